@@ -1,0 +1,190 @@
+"""Modal description of an enclosure, shared by the FEM nominal model and the truth models.
+
+This is the one hand-over point between the physics (FEM modes or analytic room modes) and the
+control side. Both produce a :class:`ModalModel`; everything downstream (state-space plant,
+generalized plant, closed loops, spectra) consumes it.
+
+Conventions (see ``DESIGN.md``)
+-------------------------------
+* Velocity potential ``phi``; pressure ``p = rho * dphi/dt``.
+* Mode shapes ``Psi`` are mass-normalised with the FEM mass ``M = (1/c^2) int N_i N_j``:
+  ``Psi^T M Psi = I``, i.e. ``(1/c^2) int psi_n^2 dV = 1``. Modal coordinates ``xi = Psi^T M phi``.
+* Modal equations: ``xi'' + Xi xi' + Omega^2 xi = G u`` with ``Omega = diag(omega)`` (rad/s),
+  ``Xi`` the modal damping matrix (``diag(2 zeta omega)`` for modal damping, a full matrix when
+  it comes from wall impedances), and ``G = Psi^T f`` the modal coupling of each source for a unit
+  source strength.
+* Source strength ``u`` is the source density ``q`` of the wave equation
+  ``lap(phi) - phi_tt / c^2 = -q`` (unit 1/s), uniform over the source region.
+* The state is ``x = [Omega xi ; xi']`` (``2n`` entries). Then every entry of ``A`` is of the
+  order of ``omega`` and the total acoustic energy is ``E = rho/2 |x|^2`` (J, or J/m in 2-D).
+* The 0 Hz rigid mode of a closed room is never part of a ``ModalModel``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+__all__ = ["ModalModel", "modal_damping_matrix"]
+
+
+def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
+    """Diagonal modal damping matrix ``diag(2 zeta_n omega_n)`` (1/s).
+
+    Parameters
+    ----------
+    omega : (n,) array_like
+        Natural angular frequencies in rad/s.
+    zeta : float or (n,) array_like
+        Modal damping ratio(s), dimensionless, >= 0.
+    """
+    omega = np.asarray(omega, dtype=float)
+    zeta = np.broadcast_to(np.asarray(zeta, dtype=float), omega.shape)
+    if np.any(~np.isfinite(zeta)) or np.any(zeta < 0):
+        raise ValueError(f"modal damping ratio must be finite and >= 0, got {zeta!r}")
+    return np.diag(2.0 * zeta * omega)
+
+
+@dataclass(frozen=True)
+class ModalModel:
+    """Modal model of a sound field in an enclosure.
+
+    Parameters
+    ----------
+    omega : (n,) ndarray
+        Natural angular frequencies of the retained non-rigid modes, rad/s, ascending, > 0.
+    damping : (n, n) ndarray
+        Modal damping matrix ``Xi`` (1/s) in ``xi'' + Xi xi' + Omega^2 xi = G u``.
+    source_coupling : (n, n_sources) ndarray
+        ``G = Psi^T f``: modal load of each source for unit strength (units: see module doc).
+    source_names : tuple of str
+        One name per column of ``source_coupling``.
+    sensor_shapes : (n_sensors, n) ndarray
+        Mass-normalised mode shapes at each microphone, ``Psi_n(r_k)``.
+    sensor_names : tuple of str
+        One name per row of ``sensor_shapes``.
+    rho : float
+        Density of the fluid, kg/m^3.
+    c : float
+        Speed of sound, m/s.
+    label : str
+        Human-readable origin ("FEM P1, 525 dofs", "analytic rectangle", ...).
+    """
+
+    omega: np.ndarray
+    damping: np.ndarray
+    source_coupling: np.ndarray
+    source_names: tuple
+    sensor_shapes: np.ndarray
+    sensor_names: tuple
+    rho: float
+    c: float
+    label: str = ""
+    extra: dict = field(default_factory=dict, compare=False)
+
+    def __post_init__(self):
+        omega = np.asarray(self.omega, dtype=float).reshape(-1)
+        n = omega.size
+        damping = np.asarray(self.damping, dtype=float)
+        g = np.asarray(self.source_coupling, dtype=float)
+        s = np.asarray(self.sensor_shapes, dtype=float)
+        if g.ndim == 1:
+            g = g[:, None]
+        if s.ndim == 1:
+            s = s[None, :]
+        object.__setattr__(self, "omega", omega)
+        object.__setattr__(self, "damping", damping)
+        object.__setattr__(self, "source_coupling", g)
+        object.__setattr__(self, "sensor_shapes", s)
+        object.__setattr__(self, "source_names", tuple(self.source_names))
+        object.__setattr__(self, "sensor_names", tuple(self.sensor_names))
+        if n == 0:
+            raise ValueError("a ModalModel needs at least one mode")
+        if not np.all(np.isfinite(omega)) or np.any(omega <= 0):
+            raise ValueError("modal frequencies must be finite and > 0 (the rigid mode is excluded)")
+        if np.any(np.diff(omega) < 0):
+            raise ValueError("modal frequencies must be sorted ascending")
+        if damping.shape != (n, n):
+            raise ValueError(f"damping must be ({n}, {n}), got {damping.shape}")
+        if g.shape[0] != n or g.shape[1] != len(self.source_names):
+            raise ValueError(
+                f"source_coupling must be ({n}, {len(self.source_names)}), got {g.shape}")
+        if s.shape[1] != n or s.shape[0] != len(self.sensor_names):
+            raise ValueError(
+                f"sensor_shapes must be ({len(self.sensor_names)}, {n}), got {s.shape}")
+        for name, arr in (("damping", damping), ("source_coupling", g), ("sensor_shapes", s)):
+            if not np.all(np.isfinite(arr)):
+                raise ValueError(f"{name} holds NaN or inf")
+        if not (np.isfinite(self.rho) and self.rho > 0):
+            raise ValueError(f"rho must be > 0 kg/m^3, got {self.rho}")
+        if not (np.isfinite(self.c) and self.c > 0):
+            raise ValueError(f"c must be > 0 m/s, got {self.c}")
+
+    # ------------------------------------------------------------------ views
+    @property
+    def n_modes(self) -> int:
+        return self.omega.size
+
+    @property
+    def n_states(self) -> int:
+        return 2 * self.omega.size
+
+    @property
+    def frequencies_hz(self) -> np.ndarray:
+        """Natural frequencies in Hz."""
+        return self.omega / (2.0 * np.pi)
+
+    def source_index(self, name: str) -> int:
+        try:
+            return self.source_names.index(name)
+        except ValueError:
+            raise KeyError(f"unknown source {name!r}; the model has {list(self.source_names)}") from None
+
+    def sensor_index(self, name: str) -> int:
+        try:
+            return self.sensor_names.index(name)
+        except ValueError:
+            raise KeyError(f"unknown sensor {name!r}; the model has {list(self.sensor_names)}") from None
+
+    def truncated(self, n: int) -> "ModalModel":
+        """The model restricted to its ``n`` lowest modes."""
+        if not 1 <= n <= self.n_modes:
+            raise ValueError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
+        return replace(self, omega=self.omega[:n], damping=self.damping[:n, :n],
+                       source_coupling=self.source_coupling[:n], sensor_shapes=self.sensor_shapes[:, :n])
+
+    def with_modal_damping(self, zeta) -> "ModalModel":
+        """The same modes with damping ``diag(2 zeta omega)``."""
+        return replace(self, damping=modal_damping_matrix(self.omega, zeta))
+
+    # ------------------------------------------------------------ state space
+    def state_matrices(self):
+        """State-space matrices in the state ``x = [Omega xi ; xi']``.
+
+        Returns
+        -------
+        A : (2n, 2n) ndarray
+            ``[[0, Omega], [-Omega, -Xi]]`` (1/s).
+        B : (2n, n_sources) ndarray
+            ``[0 ; G]``.
+        Cp : (n_sensors, 2n) ndarray
+            Pressure at the microphones, ``[0, rho Psi(r)]`` (Pa per state unit).
+        Ce : (2n, 2n) ndarray
+            Energy output ``sqrt(rho/2) I`` so that ``|Ce x|^2 = E(x)``.
+        """
+        n = self.n_modes
+        om = np.diag(self.omega)
+        A = np.block([[np.zeros((n, n)), om], [-om, -self.damping]])
+        B = np.vstack([np.zeros_like(self.source_coupling), self.source_coupling])
+        Cp = np.hstack([np.zeros_like(self.sensor_shapes), self.rho * self.sensor_shapes])
+        Ce = np.sqrt(self.rho / 2.0) * np.eye(2 * n)
+        return A, B, Cp, Ce
+
+    def energy_weight(self) -> np.ndarray:
+        """``R`` with ``E = x^T R x`` (``rho/2 I`` in this state)."""
+        return 0.5 * self.rho * np.eye(self.n_states)
+
+    def state_from_potential(self, xi: np.ndarray, xi_dot: np.ndarray) -> np.ndarray:
+        """The state ``[Omega xi; xi']`` from modal amplitudes and their rates."""
+        return np.concatenate([self.omega * np.asarray(xi), np.asarray(xi_dot)])
