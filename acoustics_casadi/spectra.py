@@ -1,0 +1,217 @@
+"""Energy spectra: the frequency spectrum of the total acoustic energy, open and closed loop.
+
+The energy spectrum of a loop ``x' = A x + B w``, ``y_e = C_e x`` is
+
+    S(f) = |G_e(j 2 pi f)|^2 = sum_channels |C_e (j omega I - A)^{-1} B|^2
+
+(the squared norm of the transfer from the primary source to ``y_e``; with ``|y_e|^2 = E`` it is the
+energy spectral density of the response to a unit-spectrum source). Levels are
+``10 log10 S`` in dB re 1 (unit: J s per (unit source strength)^2, J/m s in 2-D).
+
+The transfer is evaluated without a dense solve per frequency: ``A`` is diagonalised once,
+``A = V Lambda V^{-1}``, so ``(j omega - A)^{-1} B = V diag(1 / (j omega - lambda)) V^{-1} B`` for all
+frequencies in one vectorised product. When ``V`` is ill-conditioned (``cond(V) > 1e8``, close to a
+defective ``A``) the complex Schur form ``A = Z T Z^H`` is used instead: one triangular
+back-substitution, vectorised over all frequencies at once.
+
+The frequency grid (:func:`frequency_grid`) is a uniform grid plus the damped natural frequencies
+``|Im p| / 2 pi`` of the given poles, so that 0.01-damped peaks (half-power width ``2 zeta f``,
+about 2.4 Hz at 121 Hz) are sampled at their tops.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "to_db", "SpectrumMetrics",
+           "spectrum_metrics", "open_loop_peak_hz"]
+
+
+def to_db(s) -> np.ndarray:
+    """``10 log10(s)`` (power quantity), with zeros mapped to -300 dB."""
+    return 10.0 * np.log10(np.maximum(np.asarray(s, dtype=float), 1e-30))
+
+
+def frequency_grid(f_max_hz: float, n_points: int, poles=(), f_min_hz: float = 0.0) -> np.ndarray:
+    """Uniform grid ``f_min .. f_max`` (Hz) plus the damped natural frequencies of ``poles``.
+
+    Parameters
+    ----------
+    f_max_hz : float
+        Highest frequency, Hz.
+    n_points : int
+        Points of the uniform part.
+    poles : iterable of array_like
+        Pole sets (rad/s); every ``|Im p| / 2 pi`` inside the band is added.
+    f_min_hz : float
+        Lowest frequency, Hz.
+
+    Returns
+    -------
+    (k,) ndarray
+        Sorted, unique frequencies in Hz.
+    """
+    if not (np.isfinite(f_max_hz) and f_max_hz > f_min_hz >= 0):
+        raise ValueError(f"need 0 <= f_min_hz < f_max_hz, got {f_min_hz}, {f_max_hz}")
+    if int(n_points) != n_points or n_points < 2:
+        raise ValueError(f"n_points must be an integer >= 2, got {n_points}")
+    parts = [np.linspace(f_min_hz, f_max_hz, int(n_points))]
+    for p in poles:
+        fp = np.abs(np.asarray(p, dtype=complex).imag) / (2 * np.pi)
+        parts.append(fp[(fp > f_min_hz) & (fp < f_max_hz)])
+    f = np.unique(np.concatenate(parts))
+    # drop near-duplicates (closer than 1e-9 of the band) so that the grid stays strictly increasing
+    keep = np.concatenate([[True], np.diff(f) > 1e-9 * f_max_hz])
+    return f[keep]
+
+
+def _resolvent_eig(A, B, s):
+    lam, V = np.linalg.eig(A)
+    cond = np.linalg.cond(V)
+    if not np.isfinite(cond) or cond > 1e8:
+        return None
+    VinvB = np.linalg.solve(V, B.astype(complex))                 # (n, m)
+    R = 1.0 / (s[None, :] - lam[:, None])                          # (n, K)
+    return V, VinvB, R
+
+
+def _resolvent_schur(A, B, s):
+    """``(s I - A)^{-1} B`` for all ``s`` via the complex Schur form; returns (n, m, K)."""
+    from scipy.linalg import schur
+
+    T, Z = schur(A.astype(complex), output="complex")
+    n = A.shape[0]
+    rhs = Z.conj().T @ B.astype(complex)                           # (n, m)
+    Y = np.empty((n, B.shape[1], s.size), dtype=complex)
+    for i in range(n - 1, -1, -1):                                 # loop over states, not frequencies
+        acc = np.broadcast_to(rhs[i][:, None], (B.shape[1], s.size)).astype(complex)
+        if i < n - 1:
+            acc = acc + np.einsum("j,jmk->mk", T[i, i + 1:], Y[i + 1:])
+        Y[i] = acc / (s[None, :] - T[i, i])
+    return np.einsum("ij,jmk->imk", Z, Y)
+
+
+def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
+    """``G(j 2 pi f) = C (j 2 pi f I - A)^{-1} B + D`` for all ``f`` (Hz).
+
+    Parameters
+    ----------
+    A, B, C, D : array_like
+        State-space matrices (continuous time, s).
+    f_hz : (K,) array_like
+        Frequencies, Hz.
+    method : {"auto", "eig", "schur"}
+        ``eig``: one eigendecomposition; ``schur``: complex Schur form and a vectorised
+        back-substitution; ``auto``: ``eig`` unless the eigenvectors are ill-conditioned.
+
+    Returns
+    -------
+    (p, m, K) complex ndarray
+    """
+    A = np.asarray(A, dtype=float)
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float).ravel()
+    if method not in ("auto", "eig", "schur"):
+        raise ValueError(f"method must be 'auto', 'eig' or 'schur', got {method!r}")
+    parts = _resolvent_eig(A, B, s) if method in ("auto", "eig") else None
+    if parts is None and method == "eig":
+        raise np.linalg.LinAlgError("the eigenvectors of A are ill-conditioned (cond > 1e8): use "
+                                    "method='schur'")
+    if parts is not None:
+        V, VinvB, R = parts
+        CV = C @ V                                                 # (p, n)
+        G = np.einsum("pn,nm,nk->pmk", CV, VinvB, R, optimize=True)
+    else:
+        G = np.einsum("pn,nmk->pmk", C, _resolvent_schur(A, B, s))
+    return G + D[:, :, None]
+
+
+def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> np.ndarray:
+    """Energy spectrum ``S(f) = sum_channels |G_{y_e, w}(j 2 pi f)|^2`` of a loop (linear, not dB).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        Open or closed loop (:mod:`acoustics_casadi.closedloop`).
+    f_hz : (K,) array_like
+        Frequencies, Hz.
+    input_index : int
+        Which disturbance input (column of ``loop.B``).
+    """
+    B = loop.B[:, [input_index]]
+    G = transfer_response(loop.A, B, loop.Ce, np.zeros((loop.Ce.shape[0], 1)), f_hz, method=method)
+    return np.sum(np.abs(G[:, 0, :]) ** 2, axis=0)
+
+
+def open_loop_peak_hz(open_loop, f_mode_hz: float, f_next_hz: float | None = None,
+                      n: int = 801) -> float:
+    """Frequency (Hz) of the open-loop energy peak of the mode at ``f_mode_hz``.
+
+    Searched on a dense local grid of ``n`` points within ``+-5 %`` of the mode (and below halfway
+    to the next mode, ``f_next_hz``).
+    """
+    lo, hi = 0.95 * f_mode_hz, 1.05 * f_mode_hz
+    if f_next_hz is not None and f_next_hz > f_mode_hz:
+        hi = min(hi, 0.5 * (f_mode_hz + f_next_hz))
+    f = np.linspace(lo, hi, n)
+    return float(f[np.argmax(energy_spectrum(open_loop, f))])
+
+
+@dataclass(frozen=True)
+class SpectrumMetrics:
+    """The numbers of ``results.json`` taken from the energy spectra (dB).
+
+    Attributes
+    ----------
+    reduction_db_at_mode1 : float
+        Open minus closed level at the open-loop peak of mode 1 (positive: less energy).
+    max_increase_db_above_mode8 : float
+        Largest (closed minus open) level from the 8th truth mode's frequency to ``f_max``.
+    max_reduction_db_below_mode7 : float
+        Largest (open minus closed) level from 0 Hz to the 7th truth mode's frequency times
+        ``1 + 3 zeta`` (so that the mode-7 peak is inside).
+    mode1_peak_hz : float
+    """
+
+    reduction_db_at_mode1: float
+    max_increase_db_above_mode8: float
+    max_reduction_db_below_mode7: float
+    mode1_peak_hz: float
+
+
+def spectrum_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed_loop,
+                     zeta: float = 0.01, f_max_hz: float | None = None) -> SpectrumMetrics:
+    """Compute the :class:`SpectrumMetrics` of one controller.
+
+    Parameters
+    ----------
+    f_hz, open_db, closed_db : (K,) array_like
+        Grid (Hz) and the open and closed-loop levels (dB) on it.
+    truth_freqs_hz : array_like
+        Natural frequencies of the truth model, Hz, ascending (needs >= 8).
+    open_loop, closed_loop : ClosedLoop
+        For the level at the exact mode-1 peak.
+    zeta : float
+        Modal damping ratio (sets the mode-7 band edge).
+    f_max_hz : float, optional
+        Upper end of the mode-8 band (default: the grid's end).
+    """
+    f = np.asarray(f_hz, dtype=float)
+    od = np.asarray(open_db, dtype=float)
+    cd = np.asarray(closed_db, dtype=float)
+    fr = np.asarray(truth_freqs_hz, dtype=float)
+    if fr.size < 8:
+        raise ValueError(f"the metrics need the truth model's 8th mode; it has {fr.size} modes")
+    f_top = f[-1] if f_max_hz is None else f_max_hz
+    f1 = open_loop_peak_hz(open_loop, fr[0], fr[1])
+    red1 = float(to_db(energy_spectrum(open_loop, [f1]))[0] - to_db(energy_spectrum(closed_loop, [f1]))[0])
+    hi = (f >= fr[7]) & (f <= f_top)
+    lo = f <= fr[6] * (1 + 3 * zeta)
+    inc = float(np.max(cd[hi] - od[hi])) if np.any(hi) else float("nan")
+    red7 = float(np.max(od[lo] - cd[lo]))
+    return SpectrumMetrics(reduction_db_at_mode1=red1, max_increase_db_above_mode8=inc,
+                           max_reduction_db_below_mode7=red7, mode1_peak_hz=f1)

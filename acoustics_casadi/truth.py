@@ -1,0 +1,293 @@
+"""Truth models: the "real room" that the designed controllers are tested against.
+
+The analytic modal model of the paper's appendix (Eqs. A.1-A.8) for a rectangle (2-D) and a box
+(3-D) with rigid walls, written in the project's modal state (see :mod:`.modal_model`):
+
+* room modes ``psi_n = eps_n prod_i cos(n_i pi x_i / L_i)`` with ``int psi_n^2 dV = V``
+  (``eps_n = sqrt(prod_i (2 - delta_{n_i 0}))``, Eq. A.2-A.3), natural frequencies
+  ``omega_n = c sqrt(sum_i (n_i pi / L_i)^2)`` (Eq. A.5);
+* mass-normalised shapes ``Psi_n = (c / sqrt(V)) psi_n`` (so ``(1/c^2) int Psi_n^2 dV = 1``,
+  the FEM normalisation ``Psi^T M Psi = I``) and ``xi_n = eta_n sqrt(V) / c``; the modal equation
+  A.6 becomes ``xi'' + 2 zeta omega xi' + omega^2 xi = int_src q Psi_n dV``, and the energy of
+  Eq. A.8 becomes ``E = rho/2 |x|^2`` in the state ``x = [Omega xi; xi']``;
+* the source coupling of a uniform source box (``q = 1`` inside) is the analytic integral of the
+  cosine product over the box; a point source couples with ``Psi_n(r_s)``.
+
+``V`` is the area (m^2) in 2-D and the volume (m^3) in 3-D; the 2-D energy is then per metre of
+depth (J/m). The 0 Hz rigid mode is never included. Modes are sorted by frequency; degenerate
+modes (equal frequencies, e.g. in a square) are all kept, in a fixed order (by the index tuple).
+
+``truth_from_config`` builds the truth model a model file asks for: ``kind = "analytic"`` (a
+rectangle or a box only) or ``kind = "fem"`` (a finer FEM of the same geometry).
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+from .modal_model import ModalModel, modal_damping_matrix
+
+__all__ = ["TruthModelError", "rectangle_modal_model", "box_modal_model", "cuboid_modes",
+           "truth_from_config"]
+
+
+class TruthModelError(ValueError):
+    """A truth model that cannot be built for the given geometry or transducers."""
+
+
+# ----------------------------------------------------------------------------- mode indices
+def cuboid_modes(lengths, c: float, n_modes: int):
+    """The lowest ``n_modes`` non-rigid modes of a rigid-walled rectangle or box.
+
+    Parameters
+    ----------
+    lengths : sequence of float
+        Side lengths ``(Lx, Ly)`` or ``(Lx, Ly, Lz)``, m.
+    c : float
+        Speed of sound, m/s.
+    n_modes : int
+        Number of non-rigid modes.
+
+    Returns
+    -------
+    omega : (n_modes,) ndarray
+        Natural angular frequencies, rad/s, ascending (Eq. A.5).
+    indices : (n_modes, d) ndarray of int
+        The mode numbers ``(n_x, n_y(, n_z))`` of each mode.
+    """
+    lengths = np.asarray(lengths, dtype=float)
+    if lengths.ndim != 1 or lengths.size not in (2, 3) or np.any(~(lengths > 0)):
+        raise TruthModelError(f"side lengths must be 2 or 3 positive numbers (m), got {lengths!r}")
+    if not (np.isfinite(c) and c > 0):
+        raise TruthModelError(f"speed of sound must be > 0 m/s, got {c}")
+    if int(n_modes) != n_modes or n_modes < 1:
+        raise TruthModelError(f"n_modes must be a positive integer, got {n_modes!r}")
+    n_modes = int(n_modes)
+    d = lengths.size
+    kmax = 2
+    while True:
+        grids = np.meshgrid(*[np.arange(kmax + 1)] * d, indexing="ij")
+        idx = np.stack([g.ravel() for g in grids], axis=1)
+        idx = idx[np.any(idx > 0, axis=1)]
+        k2 = ((idx * np.pi / lengths) ** 2).sum(axis=1)
+        # stable order: frequency, then the index tuple (lexsort uses the last key first)
+        order = np.lexsort(tuple(idx[:, j] for j in reversed(range(d))) + (np.round(k2, 12),))
+        idx, k2 = idx[order], k2[order]
+        # every mode outside the grid has some n_i >= kmax + 1, hence k >= (kmax+1) pi / max(L)
+        bound = ((kmax + 1) * np.pi / lengths.max()) ** 2
+        if idx.shape[0] >= n_modes and k2[n_modes - 1] < bound:
+            break
+        kmax *= 2
+    return c * np.sqrt(k2[:n_modes]), idx[:n_modes]
+
+
+def _normalisation(idx: np.ndarray) -> np.ndarray:
+    """``eps_n`` of Eq. A.2-A.3: ``int psi_n^2 dV = V``."""
+    return np.sqrt(np.prod(np.where(idx == 0, 1.0, 2.0), axis=1))
+
+
+def _psi_at(points: np.ndarray, idx: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """``psi_n(r_k)`` (without eps), shape (n_points, n_modes)."""
+    k = idx * np.pi / lengths                         # (n, d)
+    return np.prod(np.cos(points[:, None, :] * k[None, :, :]), axis=2)
+
+
+def _cos_integral(a: np.ndarray, b: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """``int_a^b cos(k x) dx``, with the ``k = 0`` limit ``b - a``; broadcasts."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        val = (np.sin(k * b) - np.sin(k * a)) / k
+    return np.where(k == 0, b - a, val)
+
+
+def _box_integral(box: np.ndarray, idx: np.ndarray, lengths: np.ndarray) -> np.ndarray:
+    """``int_box prod_i cos(n_i pi x_i / L_i) dV`` for every mode, shape (n_modes,)."""
+    k = idx * np.pi / lengths
+    return np.prod(_cos_integral(box[:, 0][None, :], box[:, 1][None, :], k), axis=1)
+
+
+def _check_inside(name: str, pts: np.ndarray, lengths: np.ndarray, what: str):
+    tol = 1e-12 * lengths.max()
+    if np.any(pts < -tol) or np.any(pts > lengths + tol):
+        raise TruthModelError(
+            f"{what} {name!r} at {pts.tolist()} lies outside the room [0, L] with L = "
+            f"{lengths.tolist()} m: move it inside")
+
+
+def _parse_source(name, spec, d, lengths):
+    """A source spec -> ('box', (d, 2) array) or ('point', (d,) array)."""
+    if isinstance(spec, dict):
+        if "point" in spec:
+            spec = ("point", spec["point"])
+        elif "box" in spec:
+            spec = ("box", spec["box"])
+        else:
+            raise TruthModelError(f"source {name!r}: give {{'box': ...}} or {{'point': ...}}, "
+                                  f"got keys {sorted(spec)}")
+    elif isinstance(spec, tuple) and len(spec) == 2 and spec[0] in ("box", "point"):
+        pass
+    else:
+        arr = np.asarray(spec, dtype=float)
+        spec = ("box", arr) if arr.ndim == 2 else ("point", arr)
+    kind, value = spec
+    arr = np.asarray(value, dtype=float)
+    if kind == "box":
+        if arr.shape != (d, 2):
+            raise TruthModelError(f"source {name!r}: a box in {d}-D is [[xmin, xmax], ...] with "
+                                  f"{d} rows, got shape {arr.shape}")
+        if np.any(arr[:, 1] <= arr[:, 0]):
+            raise TruthModelError(f"source {name!r}: every box row needs min < max, got {arr.tolist()}")
+        _check_inside(name, arr.T, lengths, "source box")
+    else:
+        if arr.shape != (d,):
+            raise TruthModelError(f"source {name!r}: a point in {d}-D has {d} coordinates, got {arr.tolist()}")
+        _check_inside(name, arr[None, :], lengths, "source point")
+    return kind, arr
+
+
+def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label):
+    lengths = np.asarray(lengths, dtype=float)
+    d = lengths.size
+    omega, idx = cuboid_modes(lengths, c, n_modes)
+    V = float(np.prod(lengths))
+    scale = (c / np.sqrt(V)) * _normalisation(idx)     # Psi_n = scale_n * prod cos(...)
+    if not sources:
+        raise TruthModelError("a truth model needs at least one source")
+    if not sensors:
+        raise TruthModelError("a truth model needs at least one sensor")
+    cols = []
+    for name, spec in sources.items():
+        kind, arr = _parse_source(name, spec, d, lengths)
+        if kind == "box":
+            cols.append(scale * _box_integral(arr, idx, lengths))
+        else:
+            cols.append(scale * _psi_at(arr[None, :], idx, lengths)[0])
+    G = np.stack(cols, axis=1)
+    pts = []
+    for name, pos in sensors.items():
+        p = np.asarray(pos, dtype=float)
+        if p.shape != (d,):
+            raise TruthModelError(f"sensor {name!r}: a point in {d}-D has {d} coordinates, got {p.tolist()}")
+        _check_inside(name, p[None, :], lengths, "sensor")
+        pts.append(p)
+    S = scale[None, :] * _psi_at(np.array(pts), idx, lengths)
+    return ModalModel(omega=omega, damping=modal_damping_matrix(omega, zeta), source_coupling=G,
+                      source_names=tuple(sources), sensor_shapes=S, sensor_names=tuple(sensors),
+                      rho=float(rho), c=float(c), label=label,
+                      extra={"mode_indices": idx, "lengths": lengths})
+
+
+def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
+    """Analytic modal model of a rigid-walled rectangle (paper appendix, 2-D).
+
+    Parameters
+    ----------
+    lx, ly : float
+        Side lengths, m; the room is ``[0, lx] x [0, ly]``.
+    c : float
+        Speed of sound, m/s.
+    rho : float
+        Density, kg/m^3.
+    n_modes : int
+        Number of non-rigid modes kept (the lowest; the paper: 51, up to about 995 Hz).
+    zeta : float or (n_modes,) array_like
+        Modal damping ratio(s).
+    sources : dict
+        name -> ``{"box": [[xmin, xmax], [ymin, ymax]]}`` (uniform unit source density over the box),
+        ``{"point": [x, y]}``, or the bare box / point array.
+    sensors : dict
+        name -> ``[x, y]`` (microphone positions, m).
+
+    Returns
+    -------
+    ModalModel
+        With ``extra["mode_indices"]`` the ``(n_x, n_y)`` of each mode.
+    """
+    return _cuboid_modal_model((lx, ly), c, rho, n_modes, zeta, sources, sensors,
+                               f"analytic rectangle {lx} m x {ly} m, {n_modes} modes")
+
+
+def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
+    """Analytic modal model of a rigid-walled box (paper appendix, Eqs. A.1-A.8, 3-D).
+
+    Parameters are those of :func:`rectangle_modal_model` with a third side ``lz`` (m) and
+    3-D boxes ``[[xmin, xmax], [ymin, ymax], [zmin, zmax]]`` and points ``[x, y, z]``.
+    """
+    return _cuboid_modal_model((lx, ly, lz), c, rho, n_modes, zeta, sources, sensors,
+                               f"analytic box {lx} m x {ly} m x {lz} m, {n_modes} modes")
+
+
+# ----------------------------------------------------------------------------- from a model file
+def _source_specs(cfg):
+    out = {}
+    for s in cfg.sources:
+        if s.box is not None:
+            out[s.name] = {"box": s.box}
+        elif s.point is not None:
+            out[s.name] = {"point": s.point}
+        else:
+            raise TruthModelError(
+                f"source {s.name!r} is given as the mesh region {s.region!r}; the analytic truth "
+                f"model needs a box or a point: give one, or use [truth] kind = \"fem\"")
+    return out
+
+
+def truth_from_config(cfg) -> ModalModel:
+    """The truth model asked for by a model file's ``[truth]`` table.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+        A parsed model file (:func:`acoustics_casadi.config.load_model`).
+
+    Returns
+    -------
+    ModalModel
+        Sources: all sources of the file (primary and control), sensors: all microphones.
+
+    Raises
+    ------
+    TruthModelError
+        Analytic truth asked for a geometry that is not a rectangle or a box, or transducers the
+        analytic model cannot place.
+    """
+    t = cfg.truth
+    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+    geo = cfg.geometry
+    if t.kind == "analytic":
+        if zeta is None:
+            raise TruthModelError("the analytic truth model needs a modal damping ratio: set "
+                                  "[truth] modal_ratio or [damping] modal_ratio")
+        sensors = {s.name: s.position for s in cfg.sensors}
+        if geo.kind == "rectangle":
+            return rectangle_modal_model(geo.lx, geo.ly, cfg.medium.c, cfg.medium.rho, t.n_modes,
+                                         zeta, _source_specs(cfg), sensors)
+        if geo.kind == "box":
+            return box_modal_model(geo.lx, geo.ly, geo.lz, cfg.medium.c, cfg.medium.rho, t.n_modes,
+                                   zeta, _source_specs(cfg), sensors)
+        raise TruthModelError(
+            f"an analytic truth model exists only for a rectangle or a box, not for geometry kind "
+            f"{geo.kind!r}: set [truth] kind = \"fem\" (a finer FEM plays the real room)")
+    if t.kind == "fem":
+        return _fem_truth(cfg, zeta)
+    raise TruthModelError(f"unknown truth kind {t.kind!r}: use 'analytic' or 'fem'")
+
+
+def _fem_truth(cfg, zeta) -> ModalModel:
+    """A finer FEM of the same geometry (mesh refined ``[truth] refine`` times per direction)."""
+    from dataclasses import replace
+
+    from .fem import AcousticFEM
+
+    geo = cfg.geometry
+    refine = int(getattr(cfg.truth, "refine", 2) or 2)
+    if geo.kind in ("rectangle", "box"):
+        new = {k: getattr(geo, k) * refine for k in ("nx", "ny", "nz") if getattr(geo, k) is not None}
+        geo = replace(geo, **new)
+    elif geo.h is not None:
+        geo = replace(geo, h=geo.h / refine)
+    fine = replace(cfg, geometry=geo)
+    fem = AcousticFEM.from_config(fine)
+    model = fem.modal_model(cfg.truth.n_modes, zeta)
+    return replace(model, label=f"FEM truth (refined x{refine}): {model.label}")
