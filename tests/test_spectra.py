@@ -1,0 +1,95 @@
+"""Tests of the energy spectra (one eigendecomposition / Schur form, no solve per frequency)."""
+
+import control
+import numpy as np
+import pytest
+
+from acoustics_casadi.closedloop import close_loop, open_loop
+from acoustics_casadi.spectra import (energy_spectrum, frequency_grid, open_loop_peak_hz,
+                                      spectrum_metrics, to_db, transfer_response)
+from acoustics_casadi.truth import rectangle_modal_model
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 0.01,
+                                 {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
+                                  "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
+                                 {"mic": [1.3417, 1.1115]})
+
+
+@pytest.mark.parametrize("method", ["eig", "schur"])
+def test_against_direct_solve(truth, method):
+    K = control.ss([[-900.0, 300.0], [-300.0, -900.0]], [[1.0], [0.0]], [[-2e-5, 1e-5]], [[-1e-6]])
+    loop = close_loop(truth, K)
+    f = np.linspace(0, 1000, 37)
+    S = energy_spectrum(loop, f, method=method)
+    ref = np.array([np.sum(np.abs(loop.Ce @ np.linalg.solve(2j * np.pi * fk * np.eye(loop.n_states)
+                                                            - loop.A, loop.B[:, 0])) ** 2) for fk in f])
+    np.testing.assert_allclose(S, ref, rtol=1e-9)
+
+
+def test_single_mode_analytic():
+    """One mode: xi = g / (w_n^2 - w^2 + 2 j zeta w_n w), x = [w_n xi; j w xi], so
+    S = rho/2 g^2 (w_n^2 + w^2) / |w_n^2 - w^2 + 2 j zeta w_n w|^2."""
+    m = rectangle_modal_model(1.0, 0.8, 340.0, 1.21, 1, 0.02, {"primary": {"point": [0.0, 0.0]}},
+                              {"mic": [1.0, 0.8]})
+    f = np.linspace(0, 400, 801)
+    w, wn, g = 2 * np.pi * f, m.omega[0], m.source_coupling[0, 0]
+    expect = 1.21 / 2 * g ** 2 * (wn ** 2 + w ** 2) / np.abs(wn ** 2 - w ** 2 + 2j * 0.02 * wn * w) ** 2
+    np.testing.assert_allclose(energy_spectrum(open_loop(m), f), expect, rtol=1e-10)
+
+
+def test_transfer_response_mimo_matches_python_control():
+    sys = control.rss(6, 2, 3, strictly_proper=False)
+    f = np.array([0.0, 0.1, 1.0, 3.0])
+    G = transfer_response(sys.A, sys.B, sys.C, sys.D, f)
+    ref = sys(2j * np.pi * f)
+    np.testing.assert_allclose(G, ref, rtol=1e-8, atol=1e-12)
+
+
+def test_parseval_energy_integral():
+    """int_0^inf E dt = (1/pi) int_0^inf S(w) dw (Parseval) = B^T W B with the Lyapunov Gramian
+    A^T W + W A + Ce^T Ce = 0 (paper Eq. 16)."""
+    from scipy.linalg import solve_continuous_lyapunov
+    m = rectangle_modal_model(1.0, 0.8, 340.0, 1.21, 3, 0.05, {"primary": {"point": [0.1, 0.0]}},
+                              {"mic": [1.0, 0.8]})
+    loop = open_loop(m)
+    W = solve_continuous_lyapunov(loop.A.T, -loop.Ce.T @ loop.Ce)
+    total = loop.B[:, 0] @ W @ loop.B[:, 0]
+    f = np.linspace(0, 2e5, 2_000_001)
+    S = energy_spectrum(loop, f)
+    integral = 2 * np.trapezoid(S, f)                       # (1/pi) int dw = 2 int df
+    assert integral == pytest.approx(total, rel=2e-3)
+
+
+def test_grid_contains_pole_frequencies(truth):
+    p = open_loop(truth).poles()
+    f = frequency_grid(1000.0, 100, [p])
+    fd = np.abs(p.imag) / (2 * np.pi)
+    fd = fd[fd < 1000]
+    assert np.all(np.isin(np.round(fd, 9), np.round(f, 9)))
+    assert f[0] == 0 and f[-1] == 1000 and np.all(np.diff(f) > 0)
+
+
+def test_metrics_zero_for_no_control(truth):
+    ol = open_loop(truth)
+    cl = close_loop(truth, 0.0)
+    f = frequency_grid(1000.0, 500, [ol.poles()])
+    od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
+    mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
+    assert abs(mt.reduction_db_at_mode1) < 1e-9 and abs(mt.max_increase_db_above_mode8) < 1e-9
+    # the mode-1 peak of |G|^2 for a 0.01-damped mode lies within zeta of the natural frequency
+    assert abs(mt.mode1_peak_hz / truth.frequencies_hz[0] - 1) < 0.01
+    assert open_loop_peak_hz(ol, truth.frequencies_hz[0]) == pytest.approx(mt.mode1_peak_hz)
+
+
+def test_metrics_detect_added_damping(truth):
+    """Collocated-like negative feedback lowers the mode-1 peak: positive reduction."""
+    ol = open_loop(truth)
+    cl = close_loop(truth, -1e-3)
+    assert cl.summary().stable
+    f = frequency_grid(1000.0, 500, [ol.poles(), cl.poles()])
+    od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
+    mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
+    assert mt.reduction_db_at_mode1 > 0.5 and mt.max_reduction_db_below_mode7 > 0.5

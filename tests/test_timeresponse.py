@@ -1,0 +1,78 @@
+"""Tests of E(t) by the CasADi CVODES integrator and of the decay time."""
+
+import numpy as np
+import pytest
+
+from acoustics_casadi.closedloop import close_loop, open_loop
+from acoustics_casadi.timeresponse import (decay_time, energy_matrix_exponential,
+                                           impulse_energy, simulate_linear)
+from acoustics_casadi.truth import rectangle_modal_model
+
+
+@pytest.fixture(scope="module")
+def truth():
+    return rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 0.01,
+                                 {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
+                                  "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
+                                 {"mic": [1.3417, 1.1115]})
+
+
+def test_integrator_equals_matrix_exponential(truth):
+    """Issue 4: CVODES E(t) equals the exact expm solution to 1e-6 relative, on the 51-mode truth
+    model closed by a 2-state controller (a 104-state loop), 1.5 s, 3000 samples."""
+    import control
+    K = control.ss([[-900.0, 300.0], [-300.0, -900.0]], [[1.0], [0.0]], [[-2e-5, 1e-5]], [[-1e-6]])
+    for loop in (open_loop(truth), close_loop(truth, K)):
+        r = impulse_energy(loop, duration_s=1.5, n_samples=3000)
+        ref = energy_matrix_exponential(loop, r.t)
+        assert np.max(np.abs(r.energy - ref)) <= 1e-6 * ref.max()
+        big = ref >= 1e-6 * ref.max()                      # down to the 60 dB decay level
+        assert np.max(np.abs(r.energy[big] - ref[big]) / ref[big]) <= 1e-6
+
+
+def test_bdf_also_accurate():
+    A = np.array([[0.0, 50.0], [-50.0, -1.0]])
+    t = np.linspace(0, 2, 201)
+    X = simulate_linear(A, [0.0, 1.0], t, method="bdf")
+    from scipy.linalg import expm
+    ref = np.stack([expm(A * tk) @ [0.0, 1.0] for tk in t], axis=1)
+    assert np.max(np.abs(X - ref)) < 1e-6
+
+
+def test_single_mode_decay_time_is_reverberation_time():
+    """One mode, zeta = 0.01 at 121.4 Hz: E(t) = E0 exp(-2 zeta w t) up to a ripple of relative
+    size ~zeta, so T60 = ln(1e6) / (2 zeta w) (Kuttruff, Room Acoustics, Eq. 3.50 for one mode),
+    to within ln(1 + 2 zeta) / (2 zeta w)."""
+    m = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 1, 0.01, {"primary": {"point": [0.0, 0.0]}},
+                              {"mic": [1.4, 1.17]})
+    r = impulse_energy(open_loop(m), duration_s=1.5, n_samples=6000)
+    w, z = m.omega[0], 0.01
+    t60 = np.log(1e6) / (2 * z * w)
+    assert abs(r.decay_time_60db_s - t60) <= np.log(1 + 2 * z) / (2 * z * w)
+    assert np.all(np.diff(r.energy) <= 1e-12 * r.peak)       # dE/dt = -rho 2 zeta w xi'^2 <= 0
+    assert r.peak == pytest.approx(1.21 / 2 * m.source_coupling[0, 0] ** 2, rel=1e-12)
+
+
+def test_decay_time_exact_for_exponential():
+    """For E = exp(-t / tau) the log-linear interpolation is exact: T = tau ln(1e6)."""
+    t = np.linspace(0, 3, 37)
+    assert decay_time(t, np.exp(-t / 0.2)) == pytest.approx(0.2 * np.log(1e6), rel=1e-12)
+    assert decay_time(t, np.exp(-t / 0.2), drop_db=30) == pytest.approx(0.2 * np.log(1e3), rel=1e-12)
+    # last crossing counts: a late bump above the threshold
+    e = np.exp(-t / 0.2)
+    e[30] = 1e-3
+    assert decay_time(t, e) > t[30]
+
+
+def test_decay_not_reached_is_nan():
+    t = np.linspace(0, 1, 11)
+    assert np.isnan(decay_time(t, np.exp(-t)))
+
+
+def test_bad_input():
+    with pytest.raises(ValueError, match="strictly increasing"):
+        simulate_linear(np.eye(2), [1, 0], [0.0, 0.0])
+    with pytest.raises(ValueError, match="zero everywhere"):
+        decay_time([0, 1], [0.0, 0.0])
+    with pytest.raises(ValueError, match="method"):
+        simulate_linear(np.eye(2), [1, 0], [0.0, 1.0], method="rk4")

@@ -1,0 +1,143 @@
+"""Tests of the analytic truth models (paper appendix, Eqs. A.1-A.8)."""
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from acoustics_casadi.config import load_model, ConfigError, parse_model
+from acoustics_casadi.truth import (TruthModelError, box_modal_model, cuboid_modes,
+                                    rectangle_modal_model, truth_from_config)
+
+LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
+
+
+def _brute_force_freqs(lengths, n, kmax=40):
+    """Eq. A.5 (Kuttruff, Room Acoustics, Eq. 3.14): f = c/2 sqrt(sum (n_i / L_i)^2), enumerated."""
+    grids = np.meshgrid(*[np.arange(kmax)] * len(lengths), indexing="ij")
+    idx = np.stack([g.ravel() for g in grids], 1)[1:]
+    f = C / 2 * np.sqrt(((idx / np.asarray(lengths)) ** 2).sum(1))
+    return np.sort(f)[:n]
+
+
+def _gauss_grid(a, b, n):
+    x, w = np.polynomial.legendre.leggauss(n)
+    return 0.5 * (b - a) * x + 0.5 * (b + a), 0.5 * (b - a) * w
+
+
+def _shapes_on(model, X, Y):
+    """Psi_n(x, y) rebuilt from the mode indices: (c/sqrt(V)) eps cos cos (Eq. A.2 with A.3)."""
+    idx = model.extra["mode_indices"][: model.n_modes]
+    eps = np.sqrt(np.prod(np.where(idx == 0, 1.0, 2.0), axis=1))
+    kx, ky = idx[:, 0] * np.pi / LX, idx[:, 1] * np.pi / LY
+    s = C / np.sqrt(LX * LY) * eps
+    P = s * np.cos(X[..., None] * kx) * np.cos(Y[..., None] * ky)
+    Px = -s * kx * np.sin(X[..., None] * kx) * np.cos(Y[..., None] * ky)
+    Py = -s * ky * np.cos(X[..., None] * kx) * np.sin(Y[..., None] * ky)
+    return P, Px, Py
+
+
+@pytest.fixture(scope="module")
+def paper_truth():
+    return rectangle_modal_model(LX, LY, C, RHO, 51, 0.01,
+                                 {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
+                                  "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
+                                 {"mic": [1.3417, 1.1115]})
+
+
+def test_rectangle_frequencies_match_eq_a5(paper_truth):
+    """The 51 lowest non-rigid modes equal the enumerated Eq. A.5; the 51st is near 995 Hz (paper 4.1)."""
+    f = _brute_force_freqs((LX, LY), 51)
+    np.testing.assert_allclose(paper_truth.frequencies_hz, f, rtol=1e-12)
+    assert 985 < paper_truth.frequencies_hz[-1] < 1005
+    assert abs(paper_truth.frequencies_hz[6] - 316) < 3          # the 7th mode, "about 316 Hz"
+
+
+def test_box_frequencies_and_degeneracy():
+    """A cube's first non-rigid frequency c/(2L) is triple (Kuttruff); all degenerate modes kept."""
+    om, idx = cuboid_modes((2.0, 2.0, 2.0), C, 10)
+    f = om / (2 * np.pi)
+    np.testing.assert_allclose(f[:3], C / 4.0, rtol=1e-12)
+    np.testing.assert_allclose(f[3:6], C / 4.0 * np.sqrt(2), rtol=1e-12)
+    assert len({tuple(r) for r in idx.tolist()}) == 10
+    np.testing.assert_allclose(f, _brute_force_freqs((2.0, 2.0, 2.0), 10), rtol=1e-12)
+    m = box_modal_model(1.0, 1.3, 0.7, C, RHO, 20, 0.02, {"s": {"point": [0.1, 0.2, 0.3]}},
+                        {"m": [0.9, 1.0, 0.6]})
+    np.testing.assert_allclose(m.frequencies_hz, _brute_force_freqs((1.0, 1.3, 0.7), 20), rtol=1e-12)
+    np.testing.assert_allclose(np.diag(m.damping), 2 * 0.02 * m.omega)
+
+
+def test_shapes_mass_normalised_and_orthogonal(paper_truth):
+    """(1/c^2) int Psi_n Psi_m dA = delta_nm (Eq. A.3 with Psi = c psi / sqrt(V)), by Gauss quadrature."""
+    m = paper_truth.truncated(20)
+    x, wx = _gauss_grid(0, LX, 60)
+    y, wy = _gauss_grid(0, LY, 60)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    W = np.outer(wx, wy)
+    P, _, _ = _shapes_on(m, X, Y)
+    gram = np.einsum("ij,ijn,ijm->nm", W, P, P) / C ** 2
+    np.testing.assert_allclose(gram, np.eye(20), atol=1e-10)
+
+
+def test_energy_equals_field_integral(paper_truth):
+    """E = rho/2 |x|^2 equals rho/2 int (|grad phi|^2 + phi_t^2 / c^2) dA (paper Eq. 14 and A.8)."""
+    m = paper_truth.truncated(15)
+    rng = np.random.default_rng(0)
+    xi, xid = rng.normal(size=15), rng.normal(size=15)
+    x = m.state_from_potential(xi, xid)
+    gx, wx = _gauss_grid(0, LX, 70)
+    gy, wy = _gauss_grid(0, LY, 70)
+    X, Y = np.meshgrid(gx, gy, indexing="ij")
+    W = np.outer(wx, wy)
+    P, Px, Py = _shapes_on(m, X, Y)
+    phi_x, phi_y, phi_t = Px @ xi, Py @ xi, P @ xid
+    E_field = RHO / 2 * np.sum(W * (phi_x ** 2 + phi_y ** 2 + phi_t ** 2 / C ** 2))
+    np.testing.assert_allclose(x @ m.energy_weight() @ x, E_field, rtol=1e-10)
+
+
+def test_box_source_coupling_equals_quadrature(paper_truth):
+    """G_n = int_box Psi_n dA (Eq. A.7, q_p times V/c^2 in Psi scaling), against Gauss quadrature."""
+    box = np.array([[1.2833, 1.40], [1.053, 1.17]])
+    x, wx = _gauss_grid(*box[0], 40)
+    y, wy = _gauss_grid(*box[1], 40)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    P, _, _ = _shapes_on(paper_truth, X, Y)
+    G = np.einsum("ij,ijn->n", np.outer(wx, wy), P)
+    np.testing.assert_allclose(paper_truth.source_coupling[:, 1], G, rtol=1e-9, atol=1e-12)
+
+
+def test_small_box_tends_to_point_source():
+    """A box of area a around r couples like a Psi(r) as a -> 0 (error O(a * (k h)^2))."""
+    r = np.array([0.37, 0.81])
+    h = 1e-4
+    m = rectangle_modal_model(LX, LY, C, RHO, 30, 0.01,
+                              {"box": {"box": [[r[0] - h, r[0] + h], [r[1] - h, r[1] + h]]},
+                               "pt": {"point": r.tolist()}}, {"mic": r.tolist()})
+    a = (2 * h) ** 2
+    np.testing.assert_allclose(m.source_coupling[:, 0] / a, m.source_coupling[:, 1], rtol=1e-5, atol=1e-6)
+    np.testing.assert_allclose(m.sensor_shapes[0], m.source_coupling[:, 1], rtol=1e-14)
+
+
+def test_truth_from_config_paper(paper_truth):
+    cfg = load_model("models/paper2d.toml")
+    m = truth_from_config(cfg)
+    assert m.n_modes == cfg.truth.n_modes == 51
+    assert m.source_names == ("primary", "control") and m.sensor_names == ("mic",)
+    np.testing.assert_allclose(m.source_coupling, paper_truth.source_coupling, rtol=1e-12)
+
+
+def test_truth_errors():
+    cfg = load_model("models/paper2d.toml")
+    poly = replace(cfg, geometry=replace(cfg.geometry, kind="polygon", vertices=[[0, 0], [1, 0], [0, 1]]))
+    with pytest.raises(TruthModelError, match="only for a rectangle or a box"):
+        truth_from_config(poly)
+    text = open("models/paper2d.toml").read().replace('kind = "rectangle"',
+                                                     'kind = "mesh"\nfile = "x.msh"')
+    with pytest.raises(ConfigError, match="analytic truth model exists only"):
+        parse_model(text)
+    with pytest.raises(TruthModelError, match="outside the room"):
+        rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"point": [1.5, 0.5]}}, {"m": [0.5, 0.5]})
+    with pytest.raises(TruthModelError, match="min < max"):
+        rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"box": [[0.5, 0.2], [0, 1]]}}, {"m": [0.5, 0.5]})
+    with pytest.raises(TruthModelError, match="positive integer"):
+        cuboid_modes((1, 1), C, 0)
