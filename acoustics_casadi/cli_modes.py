@@ -1,0 +1,90 @@
+"""The ``modes`` subcommand: room modes of a model file or a mesh file.
+
+::
+
+    acoustics-casadi modes models/paper2d.toml --n 7 --json
+    acoustics-casadi modes --mesh room.msh --c 343 --n 20 --vtu modes.vtu
+
+JSON output: ``{"frequencies_hz": [...], "rigid_mode": true, "dofs": 525, ...}``; without
+``--json`` a table. ``--vtu FILE`` writes the mass-normalised mode shapes as point fields
+``mode_01``, ``mode_02``, ... (open in ParaView).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers) -> argparse.ArgumentParser:
+    """Register ``modes`` on an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "modes", help="room modes of a model file or a mesh",
+        description="Lowest non-rigid room modes (Hz) of a model file (TOML) or a mesh file.")
+    p.add_argument("model", nargs="?", help="model file (TOML), e.g. models/paper2d.toml")
+    p.add_argument("--mesh", metavar="FILE", help="a mesh file meshio reads, instead of a model")
+    p.add_argument("--c", type=float, default=None,
+                   help="speed of sound, m/s (with --mesh; default 343, or the model's)")
+    p.add_argument("--rho", type=float, default=None, help="density, kg/m^3 (default 1.21)")
+    p.add_argument("--n", type=int, default=None,
+                   help="number of non-rigid modes (default: the model's nominal n_modes, or 10)")
+    p.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    p.add_argument("--vtu", metavar="FILE", help="write the mode shapes to this file (.vtu)")
+    p.add_argument("--method", default=None, help="eigensolver (default: scipy shift-invert)")
+    p.set_defaults(func=run)
+    return p
+
+
+def _build(args):
+    from .fem import AcousticFEM
+    from .mesh import Mesh
+
+    if (args.model is None) == (args.mesh is None):
+        raise ValueError("give either a model file (acoustics-casadi modes MODEL.toml) or "
+                         "--mesh FILE, not both and not neither")
+    if args.mesh is not None:
+        mesh = Mesh.read(args.mesh)
+        c = 343.0 if args.c is None else args.c
+        rho = 1.21 if args.rho is None else args.rho
+        return AcousticFEM(mesh, c=c, rho=rho), (10 if args.n is None else args.n), args.mesh
+    from .config import load_model
+
+    cfg = load_model(args.model)
+    fem = AcousticFEM.from_config(cfg)
+    if args.c is not None or args.rho is not None:
+        fem = AcousticFEM(fem.mesh, c=args.c or fem.c, rho=args.rho or fem.rho,
+                          walls=fem.walls)
+    return fem, (cfg.nominal.n_modes if args.n is None else args.n), args.model
+
+
+def run(args) -> int:
+    """Run the ``modes`` subcommand; returns the exit code (errors raise ValueError)."""
+    fem, n, source = _build(args)
+    modes = fem.modes(n, method=args.method)
+    if args.vtu:
+        fields = {f"mode_{k + 1:02d}": modes.shapes[:, k] for k in range(modes.n)}
+        if modes.rigid_shape is not None:
+            fields["mode_00_rigid"] = modes.rigid_shape
+        fem.mesh.write(args.vtu, point_data=fields)
+    f = modes.frequencies_hz
+    if args.json:
+        out = {"frequencies_hz": [float(v) for v in f], "rigid_mode": modes.rigid_mode,
+               "dofs": fem.ndof, "cells": fem.mesh.n_cells, "dim": fem.mesh.dim,
+               "c": fem.c, "source": str(source)}
+        if args.vtu:
+            out["vtu"] = str(args.vtu)
+        json.dump(out, sys.stdout)
+        sys.stdout.write("\n")
+        return 0
+    kind = "triangles" if fem.mesh.dim == 2 else "tetrahedra"
+    print(f"{source}: {fem.ndof} dofs, {fem.mesh.n_cells} {kind}, c = {fem.c:g} m/s")
+    print(f"rigid (0 Hz) mode: {'found, excluded' if modes.rigid_mode else 'none'}")
+    print(f"{'mode':>4}  {'f (Hz)':>10}  {'omega (rad/s)':>14}")
+    for k, (fk, wk) in enumerate(zip(f, modes.omega), start=1):
+        print(f"{k:>4}  {fk:>10.3f}  {wk:>14.3f}")
+    if args.vtu:
+        print(f"mode shapes written to {args.vtu}")
+    return 0
