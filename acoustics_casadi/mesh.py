@@ -444,7 +444,7 @@ class Mesh:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 m = meshio.read(path)
-        except Exception as exc:  # meshio raises many kinds
+        except (Exception, SystemExit) as exc:  # meshio raises many kinds, or even exits
             raise MeshReadError(f"meshio cannot read {str(path)!r} ({type(exc).__name__}: {exc}); "
                                 f"use a format meshio knows (.msh, .vtu, .vtk, .xdmf, ...)") from None
         pts = np.asarray(m.points, dtype=float)
@@ -517,7 +517,7 @@ class Mesh:
 
         Notes
         -----
-        A gmsh file (``.msh``, format 2.2) also gets the wall tags and regions as physical groups,
+        A gmsh file (``.msh``, binary format 2.2) also gets the wall tags and regions as physical groups,
         so ``Mesh.read(path)`` gives them back. In other formats the regions are written as the
         integer cell field ``"region"`` (0 = none, k = k-th name in sorted order) for viewing only.
         """
@@ -563,7 +563,7 @@ class Mesh:
             mesh = meshio.Mesh(pts, blocks, point_data=pdata, cell_data=cdata, field_data=field_data)
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
-                meshio.write(path, mesh, file_format="gmsh22", binary=False)
+                meshio.write(path, mesh, file_format="gmsh22", binary=True)
             return
         cdata = {}
         if self.regions:

@@ -1,0 +1,187 @@
+"""Mesh: structured builders, regions, point location, validation, meshio and gmsh files."""
+
+import meshio
+import numpy as np
+import pytest
+
+from acoustics_casadi.mesh import Mesh, MeshError, MeshReadError, UnusedNodesWarning
+
+
+def _facet_measure(mesh, facets):
+    X = mesh.points[facets]
+    if mesh.dim == 2:
+        return np.linalg.norm(X[:, 1] - X[:, 0], axis=1).sum()
+    return 0.5 * np.linalg.norm(np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0]), axis=1).sum()
+
+
+def test_paper_rectangle_counts_and_walls():
+    """Paper sec. 4.1: 960 linear triangles, 525 nodes (24 x 20 grid, each rectangle split in two)."""
+    m = Mesh.rectangle(1.40, 1.17, 24, 20)
+    assert (m.n_cells, m.n_nodes, m.dim) == (960, 525, 2)
+    assert np.isclose(m.measure, 1.40 * 1.17)
+    assert np.all(m.cell_measures > 0)
+    for tag, L in (("xmin", 1.17), ("xmax", 1.17), ("ymin", 1.40), ("ymax", 1.40)):
+        assert np.isclose(_facet_measure(m, m.facets[tag]), L)
+    assert np.isclose(_facet_measure(m, m.facets["walls"]), 2 * (1.40 + 1.17))
+
+
+def test_box_counts_orientation_and_walls():
+    m = Mesh.box(1.0, 0.8, 0.6, 4, 3, 2)
+    assert m.n_cells == 6 * 4 * 3 * 2 and m.n_nodes == 5 * 4 * 3
+    assert np.all(m.cell_measures > 0)
+    assert np.isclose(m.measure, 0.48)
+    areas = {"xmin": 0.48, "xmax": 0.48, "ymin": 0.6, "ymax": 0.6, "zmin": 0.8, "zmax": 0.8}
+    for tag, A in areas.items():
+        assert np.isclose(_facet_measure(m, m.facets[tag]), A), tag
+    # conforming: every interior face is shared by exactly two cells -> boundary = 6 walls only
+    assert len(m.boundary_facets()) == sum(len(m.facets[t]) for t in areas)
+
+
+def test_region_box_paper_piston():
+    """The primary piston [0, 0.1167] x [0, 0.117] holds the 2 x 2 corner rectangles = 8 triangles."""
+    m = Mesh.rectangle(1.40, 1.17, 24, 20)
+    idx = m.add_region_box("primary", [[0.0, 0.1167], [0.0, 0.117]])
+    assert idx.size == 8
+    assert np.isclose(m.cell_measures[idx].sum(), (2 * 1.40 / 24) * (2 * 1.17 / 20))
+    with pytest.raises(MeshError, match="no cell centroid"):
+        m.add_region_box("tiny", [[0.0, 0.001], [0.0, 0.001]])
+    with pytest.raises(MeshError, match="box"):
+        m.add_region_box("bad", [[0.0, 1.0]])
+
+
+@pytest.mark.parametrize("mesh", [Mesh.rectangle(1.0, 0.7, 7, 5), Mesh.box(1.0, 0.7, 0.5, 4, 3, 3)])
+def test_locate_reconstructs_points(mesh):
+    rng = np.random.default_rng(1)
+    pts = rng.uniform(0, 1, size=(200, mesh.dim)) * mesh.points.max(axis=0)
+    cell, bary = mesh.locate(pts)
+    assert np.all(bary >= -1e-10)
+    np.testing.assert_allclose(bary.sum(axis=1), 1.0)
+    np.testing.assert_allclose(np.einsum("pa,pad->pd", bary, mesh.points[mesh.cells[cell]]), pts,
+                               atol=1e-12)
+    with pytest.raises(MeshError, match="outside the mesh"):
+        mesh.locate(np.full(mesh.dim, 1.5))
+
+
+# ----------------------------------------------------------------------------- bad input
+def test_inverted_cell_named():
+    pts = [[0, 0], [1, 0], [0, 1], [1, 1]]
+    with pytest.raises(MeshError, match=r"inverted.*cell 1"):
+        Mesh(pts, [[0, 1, 2], [1, 2, 3]])
+
+
+def test_zero_area_cell_named():
+    pts = [[0, 0], [1, 0], [0, 1], [2, 0]]
+    with pytest.raises(MeshError, match=r"zero area.*cell 1"):
+        Mesh(pts, [[0, 1, 2], [0, 1, 3]])
+    with pytest.raises(MeshError, match="repeats a node"):
+        Mesh(pts, [[0, 1, 2], [0, 0, 2]])
+
+
+def test_nan_coordinates():
+    with pytest.raises(MeshError, match="NaN"):
+        Mesh([[0, 0], [1, np.nan], [0, 1]], [[0, 1, 2]])
+
+
+def test_no_cells_and_bad_shapes():
+    with pytest.raises(MeshError, match="at least one cell"):
+        Mesh([[0, 0], [1, 0], [0, 1]], np.zeros((0, 3), int))
+    with pytest.raises(MeshError, match="tetrahedra"):
+        Mesh(np.eye(3), [[0, 1, 2]])
+    with pytest.raises(MeshError, match="outside 0..2"):
+        Mesh([[0, 0], [1, 0], [0, 1]], [[0, 1, 3]])
+
+
+def test_unused_nodes_dropped_with_warning():
+    pts = [[0, 0], [5, 5], [1, 0], [0, 1]]
+    with pytest.warns(UnusedNodesWarning, match="1 node"):
+        m = Mesh(pts, [[0, 2, 3]], facets={"w": [[0, 2]]})
+    assert m.n_nodes == 3 and m.cells.tolist() == [[0, 1, 2]]
+    assert m.facets["w"].tolist() == [[0, 1]]
+
+
+def test_facet_not_on_boundary_and_bad_region():
+    m = Mesh.rectangle(1, 1, 2, 2)
+    with pytest.raises(MeshError, match="not a boundary facet"):
+        Mesh(m.points, m.cells, facets={"inner": [[0, 4]]})  # a diagonal inside
+    with pytest.raises(MeshError, match="holds no cell"):
+        Mesh(m.points, m.cells, regions={"r": []})
+    with pytest.raises(MeshError, match="outside"):
+        Mesh(m.points, m.cells, regions={"r": [99]})
+
+
+# ----------------------------------------------------------------------------- files
+@pytest.mark.parametrize("ext", [".vtu", ".msh", ".xdmf"])
+def test_write_read_round_trip(tmp_path, ext):
+    if ext == ".xdmf":
+        pytest.importorskip("h5py")
+    m = Mesh.box(1.0, 0.7, 0.5, 3, 2, 2)
+    m.add_region_box("corner", [[0, 0.4], [0, 0.4], [0, 0.3]])
+    path = tmp_path / f"box{ext}"
+    m.write(path, point_data={"f": m.points[:, 0]})
+    r = Mesh.read(path)
+    np.testing.assert_allclose(r.points, m.points)
+    assert np.array_equal(r.cells, m.cells)
+    if ext == ".msh":
+        assert set(m.facets) <= set(r.facets)
+        for tag in m.facets:
+            assert {tuple(sorted(f)) for f in r.facets[tag]} == {tuple(sorted(f)) for f in m.facets[tag]}
+        assert np.array_equal(r.regions["corner"], m.regions["corner"])
+
+
+def test_read_reorients_negative_cells(tmp_path):
+    m = Mesh.rectangle(1, 1, 3, 3)
+    flipped = m.cells.copy()
+    flipped[::2, [1, 2]] = flipped[::2, [2, 1]]
+    pts3 = np.column_stack([m.points, np.zeros(m.n_nodes)])
+    meshio.write(tmp_path / "f.vtu", meshio.Mesh(pts3, [("triangle", flipped)]))
+    r = Mesh.read(tmp_path / "f.vtu")
+    assert r.dim == 2 and np.all(r.cell_measures > 0)
+    assert np.isclose(r.measure, 1.0)
+
+
+def test_read_errors(tmp_path):
+    with pytest.raises(MeshReadError, match="does not exist"):
+        Mesh.read(tmp_path / "missing.msh")
+    bad = tmp_path / "garbage.msh"
+    bad.write_text("this is not a mesh\n")
+    with pytest.raises(MeshReadError, match="garbage.msh"):
+        Mesh.read(bad)
+    lines = tmp_path / "lines.vtu"
+    meshio.write(lines, meshio.Mesh(np.eye(3), [("line", np.array([[0, 1], [1, 2]]))]))
+    with pytest.raises(MeshReadError, match="no triangles or tetrahedra"):
+        Mesh.read(lines)
+
+
+def _gmsh_rectangle(path, lx=1.2, ly=0.8, h=0.2):
+    gmsh = pytest.importorskip("gmsh")
+    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    try:
+        gmsh.option.setNumber("General.Terminal", 0)
+        gmsh.model.add("room")
+        occ = gmsh.model.occ
+        rect = occ.addRectangle(0, 0, 0, lx, ly)
+        occ.synchronize()
+        curves = [t for _, t in gmsh.model.getBoundary([(2, rect)], oriented=False)]
+        bottom = [c for c in curves if abs(gmsh.model.occ.getCenterOfMass(1, c)[1]) < 1e-9]
+        others = [c for c in curves if c not in bottom]
+        gmsh.model.addPhysicalGroup(1, bottom, name="floor")
+        gmsh.model.addPhysicalGroup(1, others, name="hard")
+        gmsh.model.addPhysicalGroup(2, [rect], name="air")
+        gmsh.option.setNumber("Mesh.MeshSizeMax", h)
+        gmsh.model.mesh.generate(2)
+        gmsh.option.setNumber("Mesh.MshFileVersion", 4.1)
+        gmsh.write(str(path))
+    finally:
+        gmsh.finalize()
+
+
+def test_gmsh_physical_groups_become_named_tags(tmp_path):
+    """A .msh written by gmsh's Python API: physical curve groups -> walls, surface -> region."""
+    path = tmp_path / "room.msh"
+    _gmsh_rectangle(path)
+    m = Mesh.read(path)
+    assert m.dim == 2 and set(m.facets) == {"floor", "hard"} and set(m.regions) == {"air"}
+    assert np.isclose(_facet_measure(m, m.facets["floor"]), 1.2)
+    assert np.isclose(_facet_measure(m, m.facets["hard"]), 1.2 + 2 * 0.8)
+    assert m.regions["air"].size == m.n_cells
+    assert np.isclose(m.measure, 1.2 * 0.8) and np.all(m.cell_measures > 0)
