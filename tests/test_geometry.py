@@ -6,6 +6,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 
 gmsh = pytest.importorskip("gmsh")
 
@@ -221,6 +223,51 @@ def test_mesh_box_size_and_tags():
         for ax, name in itertools.product(range(3), ("min", "max")):
             x = mesh.points[mesh.facets["xyz"[ax] + name]][..., ax]
             assert np.allclose(x, 0.0 if name == "min" else (4.0, 3.0, 2.5)[ax])
+
+
+def test_collinear_vertex_splits_a_wall():
+    """A vertex on a straight wall splits it into two named parts of the right lengths."""
+    rect = [[0, 0], [0.5, 0], [1.4, 0], [1.4, 1.17], [0, 1.17]]
+    mesh = geo.mesh_polygon(rect, h=0.1, wall_names=["panel", "floor", "right", "top", "left"])
+    length = {n: np.linalg.norm(facet_area_vectors(mesh, f), axis=1).sum()
+              for n, f in mesh.facets.items()}
+    assert length["panel"] == pytest.approx(0.5, rel=1e-12)
+    assert length["floor"] == pytest.approx(0.9, rel=1e-12)
+    assert length["walls"] == pytest.approx(2 * (1.4 + 1.17), rel=1e-12)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(0.0, 1.0), st.floats(0.3, 1.0)), min_size=3, max_size=9,
+                unique_by=lambda t: round(t[0], 3)))
+def test_star_shaped_polygons_are_accepted_and_meshed_exactly(polar):
+    """A polygon whose vertices go round a centre by increasing angle is simple: it validates,
+    and its mesh area equals the shoelace area."""
+    ang = 2 * np.pi * np.sort(np.array([p[0] for p in polar]))
+    assume(np.all(np.diff(np.r_[ang, ang[0] + 2 * np.pi]) > 0.05))
+    assume(np.all(np.diff(np.r_[ang, ang[0] + 2 * np.pi]) < np.pi - 0.05))
+    r = np.array([p[1] for p in polar])
+    v = np.column_stack([r * np.cos(ang), r * np.sin(ang)])
+    geo.validate_polygon(v)
+    mesh = geo.mesh_polygon(v, h=0.15)
+    assert mesh.cell_measures.sum() == pytest.approx(shoelace(v), rel=1e-10)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(4, 12), st.data())
+def test_any_vertex_swap_of_a_convex_polygon_self_intersects(k, data):
+    """Points in convex position form a simple polygon only in their convex (cyclic) order, so
+    swapping any two vertices of a regular k-gon (k >= 4) makes two edges cross, except swapping
+    opposite corners of a square, which only reverses the order."""
+    i = data.draw(st.integers(0, k - 1))
+    j = data.draw(st.integers(0, k - 1).filter(lambda x: x != i))
+    assume(not (k == 4 and abs(i - j) == 2))
+    ang = 2 * np.pi * np.arange(k) / k
+    v = np.column_stack([np.cos(ang), np.sin(ang)])
+    v[[i, j]] = v[[j, i]]
+    with pytest.raises(SelfIntersectionError) as info:
+        geo.validate_polygon(v)
+    a, b = info.value.edges
+    assert 0 <= a < b < k
 
 
 # --------------------------------------------------------------------------- bad input
