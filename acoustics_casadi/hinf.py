@@ -1,0 +1,648 @@
+"""H-infinity synthesis: own gamma bisection over single-gamma SLICOT SB10AD calls, with scaling.
+
+Why not ``control.hinfsyn`` as is (python-control issues #152 and #367): it starts SLICOT's own
+gamma search at 1e100 with no range or tolerance, does no scaling, checks no assumption, reports
+failures as SLICOT codes, and on this project's plant it reported gamma ~ 1.01 for a controller
+whose closed loop had an H-infinity norm ~ 6.9. Here:
+
+1. the assumptions are checked first (:meth:`GeneralizedPlant.check_assumptions`);
+2. the plant is scaled: time by ``omega0`` (``s = omega0 s~``, so ``A~ = A / omega0``,
+   ``B~ = B / omega0``), states balanced (SLICOT TB01ID on the whole system matrix), control and
+   measurement channels normalised; the controller is unscaled at the end
+   (``A_k = omega0 A~_k``, ``B_k = omega0 B~_k diag(s_y)``, ``C_k = diag(s_u) C~_k``);
+3. gamma is bracketed by cheap bounds: above by the norm with ``K = 0`` when the plant is stable
+   (``||P11||``), below by the frequency-wise Parrott bound
+   ``max_w max(||P12(jw)^perp* P11(jw)||, ||P11(jw) P21(jw)^perp||)`` at the plant's natural
+   frequencies; then bisected (geometric) with single-gamma ``slycot.sb10ad(job=4)`` calls, a
+   gamma being feasible when SB10AD returns a controller, the closed loop is stable and the
+   Riccati conditions hold (``X >= 0, Y >= 0, rho(XY) < gamma^2``, own Hamiltonian solutions);
+4. the central controller is computed at ``suboptimal * gamma_opt`` (better conditioned than at
+   the optimum), the closed loop w -> z is formed in physical units and its H-infinity norm is
+   measured independently (:func:`hinf_norm`, a Hamiltonian bisection in the style of
+   Boyd-Balakrishnan / Bruinsma-Steinbuch, no SLICOT). That measured norm is ``.gamma``.
+
+Sign convention: ``u = K y`` (positive feedback, SLICOT's convention), physical time, SI units.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+
+import control
+import numpy as np
+import scipy.linalg as sla
+import slycot
+from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
+
+from .plant import GeneralizedPlant
+
+__all__ = [
+    "OMEGA0",
+    "HinfError",
+    "HinfInfeasibleError",
+    "HinfSolverError",
+    "HinfDesign",
+    "hinf_synthesis",
+    "hinfsyn_reference",
+    "hinf_norm",
+    "riccati_solutions",
+    "closed_loop",
+]
+
+#: Default time scale of the synthesis, rad/s (the plant's modes lie at ~10^3 rad/s).
+OMEGA0 = 2.0 * np.pi * 1000.0
+
+
+class HinfError(RuntimeError):
+    """H-infinity synthesis failed."""
+
+
+class HinfInfeasibleError(HinfError, ValueError):
+    """No controller reaches the requested gamma; ``.best_gamma`` is the lowest feasible one found
+    (or None)."""
+
+    def __init__(self, msg, best_gamma=None):
+        super().__init__(msg)
+        self.best_gamma = best_gamma
+
+
+class HinfSolverError(HinfError):
+    """SLICOT failed for a structural or numerical reason (translated INFO code in the message)."""
+
+    def __init__(self, msg, info=None):
+        super().__init__(msg)
+        self.info = info
+
+
+# Plain-words translation of the SB10AD INFO codes, with the fix.
+_SB10AD_INFO = {
+    1: "P12 has a zero on the imaginary axis ([A - jwI, B2; C1, D12] loses column rank). "
+       "Change W_a / W_s so that they have no zero on the imaginary axis.",
+    2: "P21 has a zero on the imaginary axis ([A - jwI, B1; C2, D21] loses row rank): some "
+       "undamped mode is not excited by w. Give every mode damping and keep B_w = I.",
+    3: "D12 is not of full column rank: the control signal is not penalised at high frequency. "
+       "Use an actuator weight W_a with non-zero high-frequency gain.",
+    4: "D21 is not of full row rank: a measurement is noise-free. Add sensor noise w1 on every "
+       "microphone.",
+    5: "the SVD inside SLICOT did not converge: the plant is badly scaled or holds huge entries. "
+       "Check the model's units; the synthesis scales time and states, check omega0.",
+    6: "gamma is too small: the controller is not admissible.",
+    7: "the X-Riccati equation could not be solved (gamma too small or numerical difficulties).",
+    8: "the Y-Riccati equation could not be solved (gamma too small or numerical difficulties).",
+    9: "the determinant of Im2 + Tu*D11HAT*Ty*D22 is zero (singular loop transformation).",
+    10: "numerical problems estimating singular values of D11 blocks.",
+    11: "I - D22*DK or I - DK*D22 is singular to working precision (the loop is not well posed).",
+    12: "no stabilising controller was found at this gamma.",
+}
+_INFEASIBLE_INFO = {6, 7, 8, 12}
+
+
+@dataclass
+class HinfDesign:
+    """Result of :func:`hinf_synthesis`.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        ``u = K y``: input the measured pressure(s) (Pa), output the control source strength(s)
+        (1/s); physical time.
+    gamma : float
+        Achieved closed-loop H-infinity norm from w to z, measured independently on the closed
+        loop with the nominal generalized plant.
+    gamma_opt : float
+        Lowest feasible gamma of the bisection (within ``rtol``).
+    gamma_design : float
+        Gamma at which the central controller was computed (``suboptimal * gamma_opt``).
+    order : int
+        Controller order.
+    closed_loop_poles : ndarray
+        Poles of the closed loop (generalized plant with controller), rad/s.
+    alpha : float or None
+        The weighting factor of the generalized plant.
+    closed_loop : control.StateSpace
+        w -> z, physical units.
+    rcond : ndarray
+        SB10AD's reciprocal condition numbers at the design gamma.
+    n_solver_calls : int
+    timings : dict
+        ``"solver"`` (time inside SB10AD), ``"total"`` (s).
+    """
+
+    controller: control.StateSpace
+    gamma: float
+    gamma_opt: float
+    gamma_design: float
+    order: int
+    closed_loop_poles: np.ndarray
+    alpha: float | None
+    closed_loop: control.StateSpace
+    rcond: np.ndarray
+    n_solver_calls: int
+    timings: dict = field(default_factory=dict)
+    history: list = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- norms
+def _sigma_max(A, B, C, D, omegas):
+    """Largest singular value of C (jwI - A)^-1 B + D at each omega (vectorised, chunked)."""
+    omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
+    n = A.shape[0]
+    out = np.empty(omegas.size)
+    if n == 0:
+        out[:] = np.linalg.norm(D, 2)
+        return out
+    H, Q = sla.hessenberg(A, calc_q=True)
+    Bh, Ch = Q.T @ B, C @ Q
+    chunk = max(1, int(2e7 // (16 * n * n)))
+    eye = np.eye(n)
+    for i0 in range(0, omegas.size, chunk):
+        w = omegas[i0:i0 + chunk]
+        Ms = 1j * w[:, None, None] * eye - H
+        X = np.linalg.solve(Ms, np.broadcast_to(Bh, (w.size,) + Bh.shape))
+        G = Ch @ X + D
+        out[i0:i0 + chunk] = np.linalg.svd(G, compute_uv=False)[:, 0]
+    return out
+
+
+def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=False):
+    """H-infinity norm of a stable continuous-time system by Hamiltonian bisection.
+
+    The two-step algorithm of Boyd & Balakrishnan (1990) / Bruinsma & Steinbuch (1990): a lower
+    bound from sigma_max at 0, infinity and the natural frequencies of the poles; then, with
+    ``g = (1 + 2 rtol) lb``, the imaginary eigenvalues ``j w_i`` of the Hamiltonian
+
+        [[A + B R^-1 D^T C,        B R^-1 B^T            ],
+         [-C^T (I + D R^-1 D^T) C, -(A + B R^-1 D^T C)^T]],   R = g^2 I - D^T D,
+
+    are the frequencies where ``sigma_max = g``; sigma_max at their midpoints is the new lower
+    bound. When the Hamiltonian has no imaginary eigenvalue, ``||G|| < g``.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray, or a control.StateSpace as the first argument
+    rtol : float
+        Relative accuracy of the result.
+
+    Returns
+    -------
+    float
+        The norm (``inf`` if A is not stable); with ``return_peak``, also the peak frequency.
+    """
+    if isinstance(A, control.StateSpace):
+        A, B, C, D = A.A, A.B, A.C, A.D
+    A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
+    n = A.shape[0]
+    lam = np.linalg.eigvals(A) if n else np.array([])
+    if n and np.max(lam.real) >= 0:
+        return (np.inf, np.nan) if return_peak else np.inf
+    sD = np.linalg.norm(D, 2) if D.size else 0.0
+    cand = np.concatenate([[0.0], np.abs(lam[lam.imag >= 0])])
+    sig = _sigma_max(A, B, C, D, cand)
+    k = int(np.argmax(sig))
+    lb, w_peak = (sig[k], cand[k]) if sig[k] >= sD else (sD, np.inf)
+    if lb == 0.0:
+        return (0.0, 0.0) if return_peak else 0.0
+    m, p = B.shape[1], C.shape[0]
+    for _ in range(max_iter):
+        g = (1.0 + 2.0 * rtol) * lb
+        R = g * g * np.eye(m) - D.T @ D
+        Ri = np.linalg.inv(R)
+        Ah = A + B @ Ri @ D.T @ C
+        Ham = np.block([[Ah, B @ Ri @ B.T],
+                        [-C.T @ (np.eye(p) + D @ Ri @ D.T) @ C, -Ah.T]])
+        ev = np.linalg.eigvals(Ham)
+        scale = max(1.0, np.max(np.abs(ev)))
+        im = ev[(np.abs(ev.real) < 1e-8 * scale) & (ev.imag >= 0)].imag
+        if im.size == 0:
+            break
+        im = np.unique(np.round(im / (1e-12 * scale)) * (1e-12 * scale))
+        if im.size == 1:
+            mids = im
+        else:
+            mids = 0.5 * (im[:-1] + im[1:])
+        s = _sigma_max(A, B, C, D, mids)
+        j = int(np.argmax(s))
+        if s[j] <= lb * (1.0 + rtol):
+            break
+        lb, w_peak = s[j], mids[j]
+    return (lb, w_peak) if return_peak else lb
+
+
+# ------------------------------------------------------------------------- Riccati
+def _ric(H):
+    """Stabilising solution X = U21 U11^-1 of the Hamiltonian H (ordered real Schur form)."""
+    n = H.shape[0] // 2
+    T, U, sdim = sla.schur(H, output="real", sort="lhp")
+    if sdim != n:
+        return None
+    U11, U21 = U[:n, :n], U[n:, :n]
+    if np.linalg.cond(U11) > 1e12:
+        return None
+    X = np.linalg.solve(U11.T, U21.T).T
+    return 0.5 * (X + X.T)
+
+
+def riccati_solutions(A, B1, B2, C1, C2, D11, D12, D21, gamma):
+    """X and Y Riccati solutions of the general H-infinity problem at ``gamma``.
+
+    Zhou, Doyle & Glover, *Robust and Optimal Control* (1996), Sec. 17.1 (general formulas with
+    ``D1. = [D11 D12]``, ``D.1 = [D11; D21]``, ``R = D1.^T D1. - diag(gamma^2 I, 0)``,
+    ``R~ = D.1 D.1^T - diag(gamma^2 I, 0)``)::
+
+        H = [[A, 0], [-C1^T C1, -A^T]] - [[B], [-C1^T D1.]] R^-1 [D1.^T C1, B^T],  X = Ric(H)
+        J = [[A^T, 0], [-B1 B1^T, -A]] - [[C^T], [-B1 D.1^T]] R~^-1 [D.1 B1^T, C], Y = Ric(J)
+
+    Returns
+    -------
+    dict
+        ``X, Y`` (None if the Hamiltonian has imaginary-axis eigenvalues or no stable graph
+        subspace), ``res_X, res_Y`` (relative residuals of the Riccati equations
+        ``H11^T X + X H11 + X H12 X - H21 = 0``), ``feasible`` (X >= 0, Y >= 0,
+        rho(XY) < gamma^2), ``rho`` = rho(XY) / gamma^2.
+    """
+    n = A.shape[0]
+    nw, nu, nz, ny = B1.shape[1], B2.shape[1], C1.shape[0], C2.shape[0]
+    B = np.hstack([B1, B2])
+    C = np.vstack([C1, C2])
+    D1 = np.hstack([D11, D12])
+    Dd1 = np.vstack([D11, D21])
+    g2 = gamma * gamma
+    R = D1.T @ D1 - sla.block_diag(g2 * np.eye(nw), np.zeros((nu, nu)))
+    Rt = Dd1 @ Dd1.T - sla.block_diag(g2 * np.eye(nz), np.zeros((ny, ny)))
+    out = {"X": None, "Y": None, "res_X": np.inf, "res_Y": np.inf, "feasible": False,
+           "rho": np.inf}
+    try:
+        Ri, Rti = np.linalg.inv(R), np.linalg.inv(Rt)
+    except np.linalg.LinAlgError:
+        return out
+    H = (np.block([[A, np.zeros((n, n))], [-C1.T @ C1, -A.T]])
+         - np.vstack([B, -C1.T @ D1]) @ Ri @ np.hstack([D1.T @ C1, B.T]))
+    J = (np.block([[A.T, np.zeros((n, n))], [-B1 @ B1.T, -A]])
+         - np.vstack([C.T, -B1 @ Dd1.T]) @ Rti @ np.hstack([Dd1 @ B1.T, C]))
+
+    def residual(Hm, X):
+        H11, H12, H21 = Hm[:n, :n], Hm[:n, n:], Hm[n:, :n]
+        r = H11.T @ X + X @ H11 + X @ H12 @ X - H21
+        den = (np.linalg.norm(H21) + 2 * np.linalg.norm(H11) * np.linalg.norm(X)
+               + np.linalg.norm(H12) * np.linalg.norm(X) ** 2)
+        return np.linalg.norm(r) / max(den, np.finfo(float).tiny)
+
+    X, Y = _ric(H), _ric(J)
+    out["X"], out["Y"] = X, Y
+    if X is None or Y is None:
+        return out
+    out["res_X"], out["res_Y"] = residual(H, X), residual(J, Y)
+    ex, ey = np.linalg.eigvalsh(X), np.linalg.eigvalsh(Y)
+    tolx = 1e-9 * max(1.0, ex[-1])
+    toly = 1e-9 * max(1.0, ey[-1])
+    rho = np.max(np.abs(np.linalg.eigvals(X @ Y))) / g2
+    out["rho"] = rho
+    out["feasible"] = bool(ex[0] >= -tolx and ey[0] >= -toly and rho < 1.0)
+    return out
+
+
+# ------------------------------------------------------------------------ scaling
+@dataclass
+class _Scaled:
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    omega0: float
+    su: np.ndarray
+    sy: np.ndarray
+    nw: int
+    nz: int
+
+    def blocks(self):
+        nw, nz = self.nw, self.nz
+        B, C, D = self.B, self.C, self.D
+        return (self.A, B[:, :nw], B[:, nw:], C[:nz], C[nz:], D[:nz, :nw], D[:nz, nw:],
+                D[nz:, :nw])
+
+
+def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
+    nw, nu, nz, ny = gp.nw, gp.nu, gp.nz, gp.ny
+    A = gp.A / omega0
+    B = gp.B / omega0
+    C = gp.C.copy()
+    D = gp.D.copy()
+    n = A.shape[0]
+    if n:
+        _, A, B, C, _ = slycot.tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(),
+                                       C.copy(), job="A")
+    # normalise control columns [B2; D12] and measurement rows [C2, D21]
+    su = 1.0 / np.maximum(np.linalg.norm(np.vstack([B[:, nw:], D[:nz, nw:]]), axis=0), 1e-300)
+    sy = 1.0 / np.maximum(np.linalg.norm(np.hstack([C[nz:], D[nz:, :nw]]), axis=1), 1e-300)
+    B = B.copy()
+    B[:, nw:] *= su
+    D = D.copy()
+    D[:, nw:] *= su
+    C = C.copy()
+    C[nz:] *= sy[:, None]
+    D[nz:] *= sy[:, None]
+    return _Scaled(A, B, C, D, omega0, su, sy, nw, nz)
+
+
+def _parrott_lower_bound(sc: _Scaled, n_extra=40):
+    """Frequency-wise lower bound on gamma_opt (Parrott's theorem, no causality/stability)."""
+    A, B1, B2, C1, C2, D11, D12, D21 = sc.blocks()
+    lam = np.linalg.eigvals(A)
+    wmax = max(1e-3, 2 * np.max(np.abs(lam))) if lam.size else 1.0
+    wmin = max(1e-6, np.min(np.abs(lam)) / 10) if lam.size else 1e-3
+    om = np.unique(np.concatenate([np.abs(lam[lam.imag >= 0]),
+                                   np.geomspace(wmin, wmax, n_extra)]))
+    n = A.shape[0]
+    H, Q = sla.hessenberg(A, calc_q=True)
+    Bh = Q.T @ np.hstack([B1, B2])
+    Ch = np.vstack([C1, C2]) @ Q
+    Dall = np.block([[D11, D12], [D21, np.zeros((C2.shape[0], B2.shape[1]))]])
+    nw, nz = B1.shape[1], C1.shape[0]
+    best = 0.0
+    chunk = max(1, int(2e7 // (16 * n * n)))
+    for i0 in range(0, om.size, chunk):
+        w = om[i0:i0 + chunk]
+        X = np.linalg.solve(1j * w[:, None, None] * np.eye(n) - H,
+                            np.broadcast_to(Bh, (w.size,) + Bh.shape))
+        G = Ch @ X + Dall
+        P11, P12, P21 = G[:, :nz, :nw], G[:, :nz, nw:], G[:, nz:, :nw]
+        # orthogonal complements by SVD
+        U12, s12, _ = np.linalg.svd(P12)
+        r12 = P12.shape[2]
+        U12p = U12[:, :, r12:]
+        _, s21, V21h = np.linalg.svd(P21)
+        r21 = P21.shape[1]
+        V21p = np.conj(np.transpose(V21h[:, r21:, :], (0, 2, 1)))
+        b1 = (np.linalg.svd(np.conj(np.transpose(U12p, (0, 2, 1))) @ P11, compute_uv=False)[:, 0]
+              if U12p.shape[2] else np.zeros(w.size))
+        b2 = (np.linalg.svd(P11 @ V21p, compute_uv=False)[:, 0]
+              if V21p.shape[2] else np.zeros(w.size))
+        best = max(best, float(np.max(np.maximum(b1, b2))))
+    return best
+
+
+# ------------------------------------------------------------------------ solver
+class _Solver:
+    def __init__(self, sc: _Scaled, nmeas, ncon, verify_riccati=True):
+        self.sc = sc
+        self.nmeas, self.ncon = nmeas, ncon
+        self.calls = 0
+        self.t_solver = 0.0
+        self.verify_riccati = verify_riccati
+        self.history = []
+
+    def __call__(self, gamma):
+        """(feasible, output tuple or None, reason)."""
+        sc = self.sc
+        n, m, p = sc.A.shape[0], sc.B.shape[1], sc.C.shape[0]
+        self.calls += 1
+        t0 = time.perf_counter()
+        try:
+            out = slycot.sb10ad(n, m, p, self.ncon, self.nmeas, gamma, sc.A, sc.B, sc.C, sc.D,
+                                job=4)
+        except SlycotArithmeticError as e:
+            self.t_solver += time.perf_counter() - t0
+            info = getattr(e, "info", None)
+            if info in _INFEASIBLE_INFO:
+                self.history.append((gamma, False, f"SB10AD info={info}"))
+                return False, None, _SB10AD_INFO[info]
+            raise HinfSolverError(
+                f"SLICOT SB10AD failed at gamma = {gamma:.6g} with INFO = {info}: "
+                f"{_SB10AD_INFO.get(info, str(e))}", info=info) from None
+        except SlycotParameterError as e:
+            self.t_solver += time.perf_counter() - t0
+            raise HinfSolverError(f"SLICOT SB10AD rejected its arguments: {e}") from None
+        self.t_solver += time.perf_counter() - t0
+        Ac = out[5]
+        if Ac.size and np.max(np.linalg.eigvals(Ac).real) >= 0:
+            self.history.append((gamma, False, "closed loop unstable"))
+            return False, None, "the closed loop of the central controller is unstable"
+        if self.verify_riccati:
+            r = riccati_solutions(*sc.blocks(), gamma)
+            if not r["feasible"]:
+                self.history.append((gamma, False, "Riccati conditions fail"))
+                return False, None, ("the Riccati conditions X >= 0, Y >= 0, rho(XY) < gamma^2 "
+                                     "fail")
+        self.history.append((gamma, True, "ok"))
+        return True, out, "ok"
+
+
+def closed_loop(gp: GeneralizedPlant, K: control.StateSpace) -> control.StateSpace:
+    """Closed loop w -> z of the generalized plant with ``u = K y`` (lower LFT), physical units."""
+    Ak, Bk, Ck, Dk = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (K.A, K.B, K.C, K.D))
+    if np.any(gp.D22):
+        Mi = np.linalg.inv(np.eye(gp.ny) - gp.D22 @ Dk)
+    else:
+        Mi = np.eye(gp.ny)
+    # y = C2 x + D21 w + D22 u ; u = Ck xk + Dk y
+    # (I - D22 Dk) y = C2 x + D22 Ck xk + D21 w
+    Cy = Mi @ np.hstack([gp.C2, gp.D22 @ Ck])
+    Dy = Mi @ gp.D21
+    Cu = np.hstack([np.zeros((gp.nu, gp.nx)), Ck]) + Dk @ Cy
+    Du = Dk @ Dy
+    nk = Ak.shape[0]
+    Acl = np.block([[gp.A, np.zeros((gp.nx, nk))], [np.zeros((nk, gp.nx)), Ak]])
+    Acl = Acl + np.vstack([gp.B2, np.zeros((nk, gp.nu))]) @ Cu
+    Acl = Acl + np.vstack([np.zeros((gp.nx, gp.ny)), Bk]) @ Cy
+    Bcl = np.vstack([gp.B1, np.zeros((nk, gp.nw))]) + np.vstack(
+        [gp.B2, np.zeros((nk, gp.nu))]) @ Du + np.vstack([np.zeros((gp.nx, gp.ny)), Bk]) @ Dy
+    Ccl = np.hstack([gp.C1, np.zeros((gp.nz, nk))]) + gp.D12 @ Cu
+    Dcl = gp.D11 + gp.D12 @ Du
+    return control.ss(Acl, Bcl, Ccl, Dcl)
+
+
+def _unscale_controller(out, sc: _Scaled, gp: GeneralizedPlant):
+    Ak, Bk, Ck, Dk = out[1], out[2], out[3], out[4]
+    w0 = sc.omega0
+    Ak = w0 * Ak
+    Bk = w0 * Bk * sc.sy[None, :]
+    Ck = sc.su[:, None] * Ck
+    Dk = sc.su[:, None] * Dk * sc.sy[None, :]
+    inputs = gp.info.get("sensors") or [f"y{k}" for k in range(gp.ny)]
+    outputs = gp.info.get("controls") or [f"u{k}" for k in range(gp.nu)]
+    return control.ss(Ak, Bk, Ck, Dk, inputs=list(inputs), outputs=list(outputs),
+                      states=[f"xk{k}" for k in range(Ak.shape[0])], name="K_hinf")
+
+
+def _bisect(solver, sc, gp, gamma_range, rtol, suboptimal, max_iter):
+    """Geometric bisection on gamma; returns (gamma_opt, gamma_design, SB10AD output)."""
+    hi_trusted = False                       # hi known feasible without a solver call
+    if gamma_range is not None:
+        lo, hi = (float(v) for v in gamma_range)
+        if not (0 <= lo < hi and np.isfinite(hi)):
+            raise ValueError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, got {gamma_range}")
+    else:
+        lo = _parrott_lower_bound(sc)
+        A, B1, _, C1, _, D11, _, _ = sc.blocks()
+        if np.max(np.linalg.eigvals(sc.A).real) < 0:
+            # K = 0 is a stabilising controller: ||P11|| bounds gamma_opt from above
+            hi = max(1.01 * hinf_norm(A, B1, C1, D11, rtol=1e-3), 1.5 * lo, 1e-12)
+            hi_trusted = True
+        else:
+            hi = max(10.0 * lo, 1.0)
+    out_best, g_best = None, None
+    # the frequency-wise lower bound is often tight: try just above it first
+    if lo > 0:
+        g = lo * (1.0 + rtol)
+        if g < hi:
+            ok, out, _ = solver(g)
+            if ok:
+                out_best, g_best = out, g
+                hi = g
+            else:
+                lo = g
+    if out_best is None and not hi_trusted:
+        ok, out, why = solver(hi)
+        n_up = 0
+        top = hi
+        while not ok:
+            n_up += 1
+            if n_up > 30:
+                raise HinfInfeasibleError(
+                    f"no feasible gamma found up to {hi:.6g}: {why} Lower alpha, weaken W_s or "
+                    "strengthen W_a, or check that the control source couples to the modes.")
+            lo, hi = hi, hi * 4.0
+            ok, out, why = solver(hi)
+        if gamma_range is not None and n_up:
+            raise HinfInfeasibleError(
+                f"no controller reaches gamma <= {top:.6g} (the top of gamma_range); the lowest "
+                f"feasible gamma found searching upward is <= {hi:.6g}. Widen gamma_range, or "
+                "lower alpha / relax the weights.", best_gamma=hi)
+        out_best, g_best = out, hi
+    lo = max(lo, 1e-300)
+    it = 0
+    while hi / lo > 1.0 + rtol and it < max_iter:
+        it += 1
+        g = np.sqrt(lo * hi)
+        ok, out, _ = solver(g)
+        if ok:
+            hi, out_best, g_best = g, out, g
+        else:
+            lo = g
+    if out_best is None:                     # trusted hi never tested: get its controller
+        ok, out, why = solver(hi)
+        if not ok:
+            raise HinfSolverError(f"SB10AD fails at gamma = {hi:.6g} although K = 0 reaches it: "
+                                  f"{why} The plant is probably badly scaled; check omega0.")
+        out_best, g_best = out, hi
+    g_opt = g_best
+    if suboptimal > 1.0:
+        gamma_d = suboptimal * g_opt
+        ok, out, _ = solver(gamma_d)
+        if ok:
+            return g_opt, gamma_d, out
+    return g_opt, g_opt, out_best
+
+
+def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal=1.05, *,
+                   gamma=None, gamma_max=None, omega0=OMEGA0, max_iter=60,
+                   verify_riccati=True, check_assumptions=True, norm_rtol=1e-5) -> HinfDesign:
+    """H-infinity controller for a generalized plant, with the achieved norm measured.
+
+    Parameters
+    ----------
+    gp : GeneralizedPlant
+        From :func:`acoustics_casadi.plant.generalized_plant` or
+        :meth:`GeneralizedPlant.from_statespace`.
+    gamma_range : (float, float), optional
+        Bracket ``(lo, hi)`` for the bisection. Default: cheap bounds (Parrott below; the K = 0
+        norm above when the plant is stable, else a doubling search).
+    rtol : float
+        Relative tolerance of the bisection on gamma (default 1e-3).
+    suboptimal : float
+        Design the central controller at ``suboptimal * gamma_opt`` (>= 1; default 1.05).
+    gamma : float, optional
+        Skip the bisection and design at this gamma (error if infeasible).
+    gamma_max : float, optional
+        Raise :class:`HinfInfeasibleError` when the achieved norm exceeds it (e.g. 1.0 for the
+        paper's robust-performance reading of Eq. 10).
+    omega0 : float
+        Time scale in rad/s (default 2 pi 1000).
+    verify_riccati : bool
+        Also require the Riccati conditions (own Hamiltonian solutions) for feasibility.
+    check_assumptions : bool
+        Run :meth:`GeneralizedPlant.check_assumptions` first.
+    norm_rtol : float
+        Relative accuracy of the independent closed-loop norm.
+
+    Returns
+    -------
+    HinfDesign
+
+    Raises
+    ------
+    AssumptionError, HinfInfeasibleError, HinfSolverError
+    """
+    t_start = time.perf_counter()
+    if not (np.isfinite(rtol) and 0 < rtol < 0.5):
+        raise ValueError(f"rtol must be in (0, 0.5), got {rtol}")
+    if not (np.isfinite(suboptimal) and suboptimal >= 1.0):
+        raise ValueError(f"suboptimal must be >= 1 (a factor on gamma_opt), got {suboptimal}")
+    if not (np.isfinite(omega0) and omega0 > 0):
+        raise ValueError(f"omega0 must be > 0 rad/s, got {omega0}")
+    if check_assumptions:
+        gp.check_assumptions()
+    sc = _scale(gp, omega0)
+    solver = _Solver(sc, gp.ny, gp.nu, verify_riccati=False)
+
+    def design():
+        if gamma is not None:
+            ok, out, why = solver(float(gamma))
+            if not ok:
+                raise HinfInfeasibleError(
+                    f"gamma = {gamma:.6g} is infeasible: {why} Call hinf_synthesis without "
+                    "gamma= to find the lowest feasible gamma, or lower alpha / relax the "
+                    "weights.")
+            return float(gamma), float(gamma), out
+        return _bisect(solver, sc, gp, gamma_range, rtol, suboptimal, max_iter)
+
+    def evaluate(gamma_d, out):
+        K = _unscale_controller(out, sc, gp)
+        cl = closed_loop(gp, K)
+        poles = np.linalg.eigvals(cl.A)
+        if np.max(poles.real) >= 0:
+            return K, cl, poles, np.inf
+        # the norm is time-scale invariant: measure it on the time-scaled closed loop
+        return K, cl, poles, hinf_norm(cl.A / omega0, cl.B / omega0, cl.C, cl.D, rtol=norm_rtol)
+
+    g_opt, gamma_d, out = design()
+    K, cl, poles, achieved = evaluate(gamma_d, out)
+    ric_ok = (not verify_riccati) or riccati_solutions(*sc.blocks(), gamma_d)["feasible"]
+    if (achieved > gamma_d * (1.0 + 1e-2) or not ric_ok) and gamma is None:
+        # SB10AD accepted a gamma that is not truly feasible: redo the search with the own
+        # Riccati test at every step, above the rejected design gamma
+        solver.verify_riccati = True
+        gamma_range_2 = (gamma_d, max(4.0 * gamma_d, achieved if np.isfinite(achieved) else 0))
+        g_opt, gamma_d, out = _bisect(solver, sc, gp, gamma_range_2, rtol, suboptimal,
+                                      max_iter)
+        K, cl, poles, achieved = evaluate(gamma_d, out)
+    if not np.isfinite(achieved):
+        raise HinfSolverError(
+            f"the controller at gamma = {gamma_d:.6g} does not stabilise the generalized plant "
+            "after unscaling (numerical trouble); try a larger suboptimal factor or omega0")
+    if achieved > gamma_d * (1.0 + 1e-2):
+        warnings.warn(f"the central controller at gamma = {gamma_d:.6g} achieves "
+                      f"{achieved:.6g} (> gamma by {100 * (achieved / gamma_d - 1):.2f} %); "
+                      "the reported gamma is the achieved norm", RuntimeWarning, stacklevel=2)
+    if gamma_max is not None and achieved > gamma_max:
+        raise HinfInfeasibleError(
+            f"no controller reaches gamma <= {gamma_max:g}: the best found achieves "
+            f"{achieved:.6g} (gamma_opt = {g_opt:.6g}). Lower alpha, or relax W_a / W_s.",
+            best_gamma=achieved)
+    t_total = time.perf_counter() - t_start
+    return HinfDesign(controller=K, gamma=float(achieved), gamma_opt=float(g_opt),
+                      gamma_design=float(gamma_d), order=K.nstates, closed_loop_poles=poles,
+                      alpha=gp.alpha, closed_loop=cl, rcond=np.asarray(out[9]),
+                      n_solver_calls=solver.calls,
+                      timings={"solver": solver.t_solver, "total": t_total},
+                      history=solver.history)
+
+
+def hinfsyn_reference(gp: GeneralizedPlant):
+    """``control.hinfsyn`` called as it is (for the benchmark): ``(K, CL, gam, rcond)``.
+
+    Its gamma is SLICOT's own estimate, not necessarily the achieved norm.
+    """
+    return control.hinfsyn(gp.sys, gp.ny, gp.nu)

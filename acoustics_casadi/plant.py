@@ -1,0 +1,311 @@
+"""The generalized plant of Eq. 20, assembled symbolically in CasADi, and its assumption checks.
+
+States ``[x_a, x_s, x_p]`` (actuator weight, performance weight on every energy channel, sound
+field), inputs ``[w1, w2, u]`` (sensor noise on each microphone, process noise entering the
+states through ``B_w``, control source strengths), outputs ``[z1, z2, y]``::
+
+    x_a' = A_a x_a + B_a u                 z1 = C_a x_a + D_a u
+    x_s' = A_s x_s + B_s C_e x_p           z2 = alpha (C_s x_s + D_s C_e x_p)
+    x_p' = A_p x_p + B_w w2 + B_p u        y  = C_p x_p + w1
+
+with ``W_a = (A_a, B_a, C_a, D_a)`` on each control channel and ``W_s = (A_s, B_s, C_s, D_s)``
+on each channel of ``y_e = C_e x_p`` (block-diagonal copies). The right-hand sides are CasADi
+``SX`` expressions; ``A .. D22`` are their Jacobians (``casadi.jacobian``), evaluated once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import control
+import numpy as np
+
+from . import weights as _weights
+from .modal_model import ModalModel
+from .statespace import modal_energy_output, select
+
+__all__ = ["AssumptionError", "GeneralizedPlant", "generalized_plant"]
+
+
+class AssumptionError(ValueError):
+    """A standard H-infinity assumption fails; the message says which and how to fix it."""
+
+
+def _kron_eye(n, M):
+    return np.kron(np.eye(n), np.asarray(M, dtype=float))
+
+
+def _weight_blocks(W, n, name):
+    """Block-diagonal copies of a SISO weight on n channels (or a square n x n weight as is)."""
+    W = _weights.check_weight(W, name)
+    if W.ninputs == 1 and W.noutputs == 1:
+        return (_kron_eye(n, W.A), _kron_eye(n, W.B), _kron_eye(n, W.C), _kron_eye(n, W.D),
+                W.nstates)
+    if W.ninputs == n and W.noutputs == n:
+        return W.A, W.B, W.C, W.D, W.nstates
+    raise _weights.WeightError(
+        f"{name} must be SISO (applied to each of the {n} channels) or {n}x{n}, "
+        f"got {W.noutputs}x{W.ninputs}")
+
+
+@dataclass
+class GeneralizedPlant:
+    """Partitioned generalized plant ``P = [[A, B1, B2], [C1, D11, D12], [C2, D21, D22]]``.
+
+    Attributes
+    ----------
+    A, B1, B2, C1, C2, D11, D12, D21, D22 : ndarray
+        The blocks (physical time, SI units).
+    sys : control.StateSpace
+        The whole plant with named signals (inputs w..., u...; outputs z..., y...).
+    nx, nw, nu, nz, ny : int
+        Sizes.
+    alpha : float or None
+        Weighting factor on ``W_s`` (None for a plant not built by :func:`generalized_plant`).
+    info : dict
+        Names of the controls and sensors, the state partition (``"x_a"``, ``"x_s"``,
+        ``"x_p"`` slices), the energy factor ``C_e``, the nominal model.
+    """
+
+    A: np.ndarray
+    B1: np.ndarray
+    B2: np.ndarray
+    C1: np.ndarray
+    C2: np.ndarray
+    D11: np.ndarray
+    D12: np.ndarray
+    D21: np.ndarray
+    D22: np.ndarray
+    sys: control.StateSpace
+    alpha: float | None = None
+    info: dict = field(default_factory=dict)
+
+    @property
+    def nx(self):
+        return self.A.shape[0]
+
+    @property
+    def nw(self):
+        return self.B1.shape[1]
+
+    @property
+    def nu(self):
+        return self.B2.shape[1]
+
+    @property
+    def nz(self):
+        return self.C1.shape[0]
+
+    @property
+    def ny(self):
+        return self.C2.shape[0]
+
+    @property
+    def B(self):
+        return np.hstack([self.B1, self.B2])
+
+    @property
+    def C(self):
+        return np.vstack([self.C1, self.C2])
+
+    @property
+    def D(self):
+        return np.block([[self.D11, self.D12], [self.D21, self.D22]])
+
+    @classmethod
+    def from_statespace(cls, sys, nmeas, ncon, alpha=None):
+        """Partition any ``control.StateSpace``: the last ``ncon`` inputs are u, the last
+        ``nmeas`` outputs are y."""
+        sys = control.ss(sys)
+        nin, nout = sys.ninputs, sys.noutputs
+        if not (0 < ncon < nin and 0 < nmeas < nout):
+            raise ValueError(f"need 0 < ncon < {nin} inputs and 0 < nmeas < {nout} outputs, "
+                             f"got ncon={ncon}, nmeas={nmeas}")
+        nw, nz = nin - ncon, nout - nmeas
+        A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
+        return cls(A=A, B1=B[:, :nw], B2=B[:, nw:], C1=C[:nz], C2=C[nz:], D11=D[:nz, :nw],
+                   D12=D[:nz, nw:], D21=D[nz:, :nw], D22=D[nz:, nw:], sys=sys, alpha=alpha)
+
+    # ------------------------------------------------------------------ checks
+    def check_assumptions(self, tol=1e-9, zero_tol=1e-9):
+        """Check the standard assumptions of the H-infinity problem (Glover & Doyle 1988).
+
+        (A1) (A, B2) stabilisable and (C2, A) detectable; (A2) D12 full column rank and D21
+        full row rank; (A3) ``[[A - jwI, B2], [C1, D12]]`` full column rank for all real w;
+        (A4) ``[[A - jwI, B1], [C2, D21]]`` full row rank for all real w.
+
+        Raises
+        ------
+        AssumptionError
+            Naming the first assumption that fails, the offending eigenvalue or rank, and what
+            to change.
+        """
+        n = self.nx
+        # the rank conditions are invariant under a time scaling s = w0 s~: test them on
+        # A / w0, B / w0 with w0 the largest natural frequency, so that tolerances are relative
+        lam = np.linalg.eigvals(self.A)
+        w0 = max(1.0, float(np.max(np.abs(lam)))) if n else 1.0
+        A, B1, B2 = self.A / w0, self.B1 / w0, self.B2 / w0
+        C1, C2 = self.C1, self.C2
+        scale = max(1.0, np.max(np.abs(A)))
+        lam = lam / w0
+        # (A1) stabilisability / detectability by PBH on the non-decaying eigenvalues
+        bad = [l for l in lam if l.real >= -tol * max(1.0, abs(l))]
+        for l in bad:
+            M = np.hstack([A - l * np.eye(n), B2])
+            if np.linalg.svd(M, compute_uv=False)[-1] < tol * scale:
+                raise AssumptionError(
+                    f"(A1) (A, B2) is not stabilisable: the mode at s = {l * w0:.6g} rad/s is not "
+                    "decaying and the control input cannot reach it. Put the control source "
+                    "where it couples to that mode, or remove the mode / make the weight stable.")
+            M = np.vstack([A - l * np.eye(n), C2])
+            if np.linalg.svd(M, compute_uv=False)[-1] < tol * scale:
+                raise AssumptionError(
+                    f"(A1) (C2, A) is not detectable: the mode at s = {l * w0:.6g} rad/s is not "
+                    "decaying and the microphone does not see it. Move the microphone off that "
+                    "mode's nodal line.")
+        # (A2)
+        s12 = np.linalg.svd(self.D12, compute_uv=False)
+        if self.D12.shape[0] < self.nu or s12[-1] <= tol * max(1.0, s12[0]):
+            raise AssumptionError(
+                "(A2) D12 does not have full column rank: some control input has no direct "
+                "feed-through to z, so its size is not penalised at high frequency. Use an "
+                "actuator weight W_a with a non-zero high-frequency gain (D_a != 0, e.g. a "
+                "high-pass of odd order or a bi-proper filter).")
+        s21 = np.linalg.svd(self.D21, compute_uv=False)
+        if self.D21.shape[1] < self.ny or s21[-1] <= tol * max(1.0, s21[0]):
+            raise AssumptionError(
+                "(A2) D21 does not have full row rank: some measurement is noise-free. Give "
+                "every sensor its own noise input w1 (y = C_p x + w1).")
+        # (A3) zeros of (A, B2, C1, D12) on the imaginary axis
+        Dp = np.linalg.pinv(self.D12)
+        At = A - B2 @ Dp @ C1
+        Ct = (np.eye(self.nz) - self.D12 @ Dp) @ C1
+        # candidates: eigenvalues near the axis (multiple ones are perturbed by eps^(1/k)),
+        # tested on the axis itself
+        for l in np.linalg.eigvals(At):
+            if abs(l.real) <= 1e-3 * max(1.0, abs(l)):
+                l = 1j * l.imag
+                M = np.vstack([At - l * np.eye(n), Ct])
+                if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
+                    raise AssumptionError(
+                        f"(A3) P12 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
+                        "rad/s ([A - jwI, B2; C1, D12] loses column rank): the controller could "
+                        "cancel it only with a pole there. Change W_a or W_s so that they have "
+                        "no zero on the imaginary axis at that frequency (e.g. move a zero at "
+                        "s = 0 to s = -eps).")
+        # (A4) zeros of (A, B1, C2, D21) on the imaginary axis
+        Dp = np.linalg.pinv(self.D21)
+        At = A - B1 @ Dp @ C2
+        Bt = B1 @ (np.eye(self.nw) - Dp @ self.D21)
+        for l in np.linalg.eigvals(At):
+            if abs(l.real) <= 1e-3 * max(1.0, abs(l)):
+                l = 1j * l.imag
+                M = np.hstack([At - l * np.eye(n), Bt])
+                if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
+                    raise AssumptionError(
+                        f"(A4) P21 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
+                        "rad/s ([A - jwI, B1; C2, D21] loses row rank): a lightly damped or "
+                        "undamped mode is not excited by the disturbance w. Give every mode "
+                        "damping (zeta > 0) and let w2 enter every state (B_w = I).")
+        return True
+
+
+def _as_weight(W, name):
+    if isinstance(W, (control.StateSpace, control.TransferFunction)):
+        return _weights.check_weight(W, name)
+    return _weights.from_config(W)
+
+
+def generalized_plant(nominal: ModalModel, control_name, sensor, W_a, W_s, alpha,
+                      Bw=None) -> GeneralizedPlant:
+    """Build the generalized plant of Eq. 20 for a modal nominal model.
+
+    Parameters
+    ----------
+    nominal : ModalModel
+        Nominal (reduced) model, state ``x_p = [Omega xi; xi']``.
+    control_name : str or list of str
+        Control source name(s) (the input u; 1/s).
+    sensor : str or list of str
+        Microphone name(s) (the measurement y; Pa).
+    W_a, W_s : control.StateSpace, control.TransferFunction or filter config
+        Actuator weight (on each control channel) and performance weight (on each energy
+        channel); SISO or square of matching size.
+    alpha : float
+        Weighting factor > 0 multiplying ``W_s``.
+    Bw : (2n, nw2) array_like, optional
+        Disturbance input matrix, default the identity (Eq. 13: every state excited).
+
+    Returns
+    -------
+    GeneralizedPlant
+        States ``3 + 2 * (2n) + 2n`` for the paper's weights (45 for 7 modes).
+    """
+    if not isinstance(nominal, ModalModel):
+        raise TypeError(f"generalized_plant needs a ModalModel, got {type(nominal).__name__}")
+    try:
+        alpha = float(alpha)
+    except (TypeError, ValueError):
+        raise ValueError(f"alpha must be a number > 0, got {alpha!r}") from None
+    if not np.isfinite(alpha) or alpha <= 0:
+        raise ValueError(f"alpha must be finite and > 0 (the weight on the energy output), "
+                         f"got {alpha!r}; alpha <= 0 removes the performance objective")
+    iu, unames = select(control_name, nominal.source_names, "source")
+    iy, ynames = select(sensor, nominal.sensor_names, "sensor")
+    Ap, Bfull, Cpfull, _ = nominal.state_matrices()
+    Bp, Cp = Bfull[:, iu], Cpfull[iy]
+    Ce = modal_energy_output(nominal)
+    nxp, nu, ny, ne = Ap.shape[0], len(iu), len(iy), Ce.shape[0]
+    Bw = np.eye(nxp) if Bw is None else np.asarray(Bw, dtype=float)
+    if Bw.ndim != 2 or Bw.shape[0] != nxp:
+        raise ValueError(f"Bw must have {nxp} rows (one per state of the nominal model), "
+                         f"got shape {Bw.shape}")
+    nw2 = Bw.shape[1]
+    Aa, Ba, Ca, Da, na1 = _weight_blocks(_as_weight(W_a, "W_a"), nu, "W_a")
+    As, Bs, Cs, Ds, ns1 = _weight_blocks(_as_weight(W_s, "W_s"), ne, "W_s")
+    nxa, nxs = Aa.shape[0], As.shape[0]
+
+    # ---- symbolic interconnection (Eq. 20)
+    DM = ca.DM
+    xa, xs, xp = ca.SX.sym("x_a", nxa), ca.SX.sym("x_s", nxs), ca.SX.sym("x_p", nxp)
+    w1, w2, u = ca.SX.sym("w1", ny), ca.SX.sym("w2", nw2), ca.SX.sym("u", nu)
+    ye = ca.mtimes(DM(Ce), xp)
+    xa_dot = ca.mtimes(DM(Aa), xa) + ca.mtimes(DM(Ba), u)
+    xs_dot = ca.mtimes(DM(As), xs) + ca.mtimes(DM(Bs), ye)
+    xp_dot = ca.mtimes(DM(Ap), xp) + ca.mtimes(DM(Bw), w2) + ca.mtimes(DM(Bp), u)
+    z1 = ca.mtimes(DM(Ca), xa) + ca.mtimes(DM(Da), u)
+    z2 = alpha * (ca.mtimes(DM(Cs), xs) + ca.mtimes(DM(Ds), ye))
+    y = ca.mtimes(DM(Cp), xp) + w1
+    x = ca.vertcat(xa, xs, xp)
+    w = ca.vertcat(w1, w2)
+    rhs = ca.vertcat(xa_dot, xs_dot, xp_dot)
+    outs = ca.vertcat(z1, z2, y)
+    blocks = [ca.jacobian(rhs, x), ca.jacobian(rhs, w), ca.jacobian(rhs, u),
+              ca.jacobian(outs, x), ca.jacobian(outs, w), ca.jacobian(outs, u)]
+    f = ca.Function("P", [x, w, u], blocks)
+    vals = f(np.zeros(x.shape[0]), np.zeros(w.shape[0]), np.zeros(u.shape[0]))
+    A, B1, B2, C, Dw, Du = (np.asarray(ca.densify(v).full(), dtype=float) for v in vals)
+    nz = z1.shape[0] + z2.shape[0]
+    C1, C2 = C[:nz], C[nz:]
+    D11, D21 = Dw[:nz], Dw[nz:]
+    D12, D22 = Du[:nz], Du[nz:]
+
+    win = [f"w1_{s}" for s in ynames] + [f"w2_{k}" for k in range(nw2)]
+    zout = ([f"z1_{c}" for c in unames] if z1.shape[0] == nu else
+            [f"z1_{k}" for k in range(z1.shape[0])]) + [f"z2_e{k}" for k in range(z2.shape[0])]
+    states = ([f"xa{k}" for k in range(nxa)] + [f"xs{k}" for k in range(nxs)]
+              + [f"xp{k}" for k in range(nxp)])
+    sys = control.ss(A, np.hstack([B1, B2]), C, np.block([[D11, D12], [D21, D22]]),
+                     inputs=win + list(unames), outputs=zout + list(ynames), states=states,
+                     name="generalized_plant")
+    info = {
+        "controls": list(unames), "sensors": list(ynames), "Ce": Ce, "nominal": nominal,
+        "x_a": slice(0, nxa), "x_s": slice(nxa, nxa + nxs), "x_p": slice(nxa + nxs, A.shape[0]),
+        "w1": slice(0, ny), "w2": slice(ny, ny + nw2),
+        "z1": slice(0, z1.shape[0]), "z2": slice(z1.shape[0], nz),
+        "W_a": (Aa, Ba, Ca, Da), "W_s": (As, Bs, Cs, Ds), "Bw": Bw,
+    }
+    return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, D12=D12, D21=D21,
+                            D22=D22, sys=sys, alpha=alpha, info=info)

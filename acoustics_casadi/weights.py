@@ -1,0 +1,173 @@
+"""Weighting filters of the mixed-sensitivity problem (Eqs. 18-19 of the paper).
+
+``W_a(s)`` bounds the plant uncertainty seen by the control signal (a high-pass, Chebyshev type I
+in the paper), ``W_s(s)`` shapes the energy output ``y_e`` (a low-pass, Butterworth in the paper);
+the weighting factor ``alpha`` multiplies ``W_s`` in :mod:`acoustics_casadi.plant`, not here.
+
+All filters are analog prototypes (``scipy.signal.cheby1`` / ``butter`` with ``analog=True``)
+designed at a normalised cut-off of 1 rad/s and then frequency-scaled, ``A = wc A_1, B = wc B_1``,
+so the realisation has entries of the order of the cut-off ``wc`` instead of the ``wc**order``
+of a companion form at the physical cut-off. Cut-off frequencies are given in Hz; inside, rad/s.
+
+A user can pass any python-control system instead; :func:`check_weight` validates it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import control
+from scipy import signal
+
+__all__ = [
+    "WeightError",
+    "chebyshev1_highpass",
+    "butterworth_lowpass",
+    "check_weight",
+    "from_config",
+]
+
+
+class WeightError(ValueError):
+    """A weighting filter that cannot be used (improper, unstable, non-finite, bad parameters)."""
+
+
+def _positive_int(value, what):
+    if isinstance(value, bool) or int(value) != value or int(value) < 1:
+        raise WeightError(f"{what} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def _positive_float(value, what, unit):
+    value = float(value)
+    if not np.isfinite(value) or value <= 0:
+        raise WeightError(f"{what} must be a finite positive number in {unit}, got {value!r}")
+    return value
+
+
+def _scaled_prototype(b, a, wc, name):
+    """State-space of the normalised prototype b/a (cut-off 1 rad/s) scaled to cut-off wc rad/s."""
+    A1, B1, C1, D1 = signal.tf2ss(b, a)
+    sys = control.ss(wc * A1, wc * B1, C1, D1, inputs=["in"], outputs=["out"], name=name)
+    return check_weight(sys, name)
+
+
+def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
+    """Analog Chebyshev type-I high-pass filter.
+
+    Parameters
+    ----------
+    order : int
+        Filter order (number of states), >= 1.
+    cutoff_hz : float
+        Pass-band edge in Hz: above it the gain stays within ``ripple_db`` of 1 (odd orders reach
+        1 at infinite frequency, even orders ``10**(-ripple_db/20)``); at it the gain is
+        ``10**(-ripple_db/20)``.
+    ripple_db : float
+        Pass-band ripple in dB, > 0.
+
+    Returns
+    -------
+    control.StateSpace
+        SISO, continuous time, proper and stable; ``D = 1`` for odd orders.
+    """
+    order = _positive_int(order, "order of the Chebyshev high-pass")
+    fc = _positive_float(cutoff_hz, "cut-off of the Chebyshev high-pass", "Hz")
+    rp = _positive_float(ripple_db, "pass-band ripple of the Chebyshev high-pass", "dB")
+    b, a = signal.cheby1(order, rp, 1.0, btype="highpass", analog=True)
+    return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_a")
+
+
+def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
+    """Analog Butterworth low-pass filter.
+
+    Parameters
+    ----------
+    order : int
+        Filter order (number of states), >= 1.
+    cutoff_hz : float
+        -3 dB frequency in Hz.
+
+    Returns
+    -------
+    control.StateSpace
+        SISO, continuous time, strictly proper (``D = 0``), stable, unit DC gain.
+    """
+    order = _positive_int(order, "order of the Butterworth low-pass")
+    fc = _positive_float(cutoff_hz, "cut-off of the Butterworth low-pass", "Hz")
+    b, a = signal.butter(order, 1.0, btype="lowpass", analog=True)
+    return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_s")
+
+
+def check_weight(sys, name="weight") -> control.StateSpace:
+    """Validate a weighting filter and return it as a ``control.StateSpace``.
+
+    Parameters
+    ----------
+    sys : control.StateSpace or control.TransferFunction
+        Continuous-time filter.
+    name : str
+        Used in error messages ("W_a", "W_s", ...).
+
+    Raises
+    ------
+    WeightError
+        If the filter is not a python-control system, is discrete-time, improper (more zeros
+        than poles), unstable or marginally stable (a pole with real part >= 0), or holds NaN/inf.
+    """
+    if isinstance(sys, control.TransferFunction):
+        for i in range(sys.noutputs):
+            for j in range(sys.ninputs):
+                num = np.trim_zeros(np.atleast_1d(sys.num[i][j]), "f")
+                den = np.trim_zeros(np.atleast_1d(sys.den[i][j]), "f")
+                if num.size > den.size:
+                    raise WeightError(
+                        f"{name} is not proper (numerator degree {num.size - 1} > denominator "
+                        f"degree {den.size - 1}): a weight must have at least as many poles as "
+                        "zeros; add poles above the band of interest (e.g. s/(s/wh + 1)).")
+        sys = control.ss(sys)
+    if not isinstance(sys, control.StateSpace):
+        raise WeightError(f"{name} must be a control.StateSpace or control.TransferFunction, "
+                          f"got {type(sys).__name__}")
+    if sys.dt not in (0, None):
+        raise WeightError(f"{name} is discrete-time (dt={sys.dt}); give a continuous-time filter")
+    for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
+        if not np.all(np.isfinite(mat)):
+            raise WeightError(f"{name}: matrix {label} holds NaN or inf")
+    if sys.nstates:
+        poles = np.linalg.eigvals(sys.A)
+        worst = poles[np.argmax(poles.real)]
+        if worst.real >= 0:
+            raise WeightError(
+                f"{name} is not stable: pole at {worst:.6g} rad/s has real part >= 0. A weight "
+                "must be stable (its states become states of the generalized plant); move the "
+                "pole into the left half plane, e.g. replace 1/s by 1/(s + eps).")
+    return sys
+
+
+def _get(cfg, key, default=None):
+    if isinstance(cfg, dict):
+        return cfg.get(key, default)
+    return getattr(cfg, key, default)
+
+
+def from_config(filter_cfg) -> control.StateSpace:
+    """Build a filter from a model-file section.
+
+    Parameters
+    ----------
+    filter_cfg : object or dict
+        With ``kind`` ("chebyshev1_highpass" | "butterworth_lowpass"), ``order``, ``cutoff_hz``
+        (Hz) and, for the Chebyshev filter, ``ripple_db`` (dB).
+    """
+    kind = _get(filter_cfg, "kind")
+    order = _get(filter_cfg, "order")
+    cutoff = _get(filter_cfg, "cutoff_hz")
+    if kind == "chebyshev1_highpass":
+        ripple = _get(filter_cfg, "ripple_db")
+        if ripple is None:
+            raise WeightError("chebyshev1_highpass needs ripple_db (pass-band ripple in dB)")
+        return chebyshev1_highpass(order, cutoff, ripple)
+    if kind == "butterworth_lowpass":
+        return butterworth_lowpass(order, cutoff)
+    raise WeightError(f"unknown filter kind {kind!r}; use 'chebyshev1_highpass' or "
+                      "'butterworth_lowpass', or pass a control.StateSpace directly")
