@@ -1,0 +1,110 @@
+"""LQG controller for comparison with the H-infinity design (the paper's reference [9]).
+
+State feedback ``u = -K_lqr x^`` minimising ``int (E(x) + u^T R_u u) dt`` with the energy weight
+``Q = R_energy`` (half the CasADi Hessian of E, :mod:`acoustics_casadi.energy`), and a Kalman
+filter with the noise model of the H-infinity design: process noise ``w2`` on every state
+(``B_w = I``, intensity ``process_noise``) and sensor noise ``w1`` on each microphone (intensity
+``sensor_noise``). The controller, with ``u = K y`` (the project's sign convention)::
+
+    x^' = (A - B K_lqr - L C) x^ + L y,     u = -K_lqr x^.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+
+from . import energy
+from .modal_model import ModalModel
+from .statespace import select
+
+__all__ = ["LQGDesign", "lqg_design"]
+
+
+@dataclass
+class LQGDesign:
+    """Result of :func:`lqg_design`.
+
+    Attributes
+    ----------
+    controller : control.StateSpace
+        ``u = K y``: input microphone pressure(s) (Pa), output control source strength(s) (1/s).
+    K_lqr : ndarray
+        State-feedback gain (``u = -K_lqr x``).
+    L_kalman : ndarray
+        Kalman gain.
+    closed_loop_poles : ndarray
+        Poles of the nominal closed loop, ``eig(A - B K_lqr)`` and ``eig(A - L C)`` (rad/s).
+    S_lqr, P_kalman : ndarray
+        Riccati solutions of the regulator and the filter.
+    """
+
+    controller: control.StateSpace
+    K_lqr: np.ndarray
+    L_kalman: np.ndarray
+    closed_loop_poles: np.ndarray
+    S_lqr: np.ndarray
+    P_kalman: np.ndarray
+
+
+def _weight_matrix(value, n, what):
+    W = np.atleast_2d(np.asarray(value, dtype=float))
+    if W.size == 1:
+        W = float(W[0, 0]) * np.eye(n)
+    if W.shape != (n, n):
+        raise ValueError(f"{what} must be a scalar or a {n}x{n} matrix, got shape {W.shape}")
+    if not np.all(np.isfinite(W)):
+        raise ValueError(f"{what} holds NaN or inf")
+    if np.min(np.linalg.eigvalsh(0.5 * (W + W.T))) <= 0:
+        raise ValueError(f"{what} must be positive definite (> 0), got {value!r}")
+    return W
+
+
+def lqg_design(nominal: ModalModel, control_name, sensor, control_weight=1.0,
+               process_noise=1.0, sensor_noise=1.0, Bw=None) -> LQGDesign:
+    """LQG controller on the nominal modal model.
+
+    Parameters
+    ----------
+    nominal : ModalModel
+        Nominal model (state ``[Omega xi; xi']``).
+    control_name : str or list of str
+        Control source name(s).
+    sensor : str or list of str
+        Microphone name(s).
+    control_weight : float or (nu, nu) array_like
+        ``R_u`` in ``int (E(x) + u^T R_u u) dt``, > 0 (units J s^2 per (1/s)^2 ... i.e. J per
+        squared source strength).
+    process_noise : float or (nw, nw) array_like
+        Intensity of w2 (entering through ``B_w``, default I), > 0.
+    sensor_noise : float or (ny, ny) array_like
+        Intensity of the microphone noise w1 (Pa^2 s), > 0.
+    Bw : array_like, optional
+        Process-noise input matrix (default identity, as the H-infinity design).
+    """
+    if not isinstance(nominal, ModalModel):
+        raise TypeError(f"lqg_design needs a ModalModel, got {type(nominal).__name__}")
+    iu, unames = select(control_name, nominal.source_names, "source")
+    iy, ynames = select(sensor, nominal.sensor_names, "sensor")
+    A, Bfull, Cpfull, _ = nominal.state_matrices()
+    B, C = Bfull[:, iu], Cpfull[iy]
+    n = A.shape[0]
+    E, x = energy.energy_expression(nominal)
+    Q = energy.energy_weight(E, x, sparse=False)
+    Ru = _weight_matrix(control_weight, len(iu), "control_weight")
+    Bw = np.eye(n) if Bw is None else np.asarray(Bw, dtype=float)
+    if Bw.shape[0] != n:
+        raise ValueError(f"Bw must have {n} rows, got shape {Bw.shape}")
+    Qn = _weight_matrix(process_noise, Bw.shape[1], "process_noise")
+    Rn = _weight_matrix(sensor_noise, len(iy), "sensor_noise")
+    K, S, _ = control.lqr(A, B, Q, Ru)
+    L, P, _ = control.lqe(A, Bw, C, Qn, Rn)
+    K, L = np.asarray(K), np.asarray(L)
+    Ak = A - B @ K - L @ C
+    ctrl = control.ss(Ak, L, -K, np.zeros((len(iu), len(iy))), inputs=list(ynames),
+                      outputs=list(unames), states=[f"xk{k}" for k in range(n)], name="K_lqg")
+    poles = np.concatenate([np.linalg.eigvals(A - B @ K), np.linalg.eigvals(A - L @ C)])
+    return LQGDesign(controller=ctrl, K_lqr=K, L_kalman=L, closed_loop_poles=poles,
+                     S_lqr=np.asarray(S), P_kalman=np.asarray(P))
