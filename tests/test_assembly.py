@@ -128,3 +128,21 @@ def test_load_matches_quadrature_of_constant():
     np.testing.assert_allclose(f, M0 @ np.ones(m.n_nodes), rtol=1e-12)  # int N_i = int N_i * 1
     B = assemble_facet_mass(m, m.facets["xmin"], np.ones(len(m.facets["xmin"])), p)
     assert np.isclose(B.sum(), 1.0)
+
+
+@pytest.mark.parametrize("n", [300, 16384 + 1000])
+def test_compiled_kernel_equals_casadi_vm(n):
+    """The code-generated, compiled batch kernel (chunks + padded remainder) equals the SX VM."""
+    from acoustics_casadi.assembly import compiled_kernel
+    from acoustics_casadi.elements import facet_mass_kernel
+    fn = mass_stiffness_kernel(3)
+    if compiled_kernel(fn) is None:
+        pytest.skip("no C compiler")
+    rng = np.random.default_rng(n)
+    X = (np.eye(4, 3, k=-1)[None] + 0.1 * rng.normal(size=(n, 4, 3))).reshape(n, -1)
+    for f in (fn, facet_mass_kernel(3)):
+        Xf = X[:, :f.size1_in(0)]
+        a = evaluate_mapped(f, Xf, backend="vm")
+        b = evaluate_mapped(f, Xf, backend="compiled")
+        for x, y in zip(a, b):
+            np.testing.assert_allclose(y, x, rtol=1e-13, atol=1e-13 * np.abs(x).max())
