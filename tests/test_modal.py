@@ -18,6 +18,14 @@ def _small():
     return AcousticFEM(Mesh(pts, m.cells), c=343.0)
 
 
+def _quiet_modes(fem, n):
+    import warnings
+    from acoustics_casadi.modal import UnderResolvedModesWarning
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", UnderResolvedModesWarning)
+        return fem.modes(n)
+
+
 def test_lowest_eigenpairs_match_dense_generalized_eigh():
     """Shift-invert Lanczos equals LAPACK's dense K v = lam M v (scipy.linalg.eigh)."""
     fem = _small()
@@ -31,7 +39,7 @@ def test_lowest_eigenpairs_match_dense_generalized_eigh():
 
 def test_modeset_excludes_rigid_mode():
     fem = _small()
-    ms = fem.modes(5)
+    ms = _quiet_modes(fem, 5)
     assert isinstance(ms, ModeSet) and ms.rigid_mode and ms.n == 5
     assert ms.shapes.shape == (fem.ndof, 5) and np.all(ms.omega > 0)
     np.testing.assert_allclose(ms.frequencies_hz, ms.omega / (2 * np.pi))
