@@ -22,6 +22,12 @@ dispersion relation gives ``omega_h / omega = 1 + (k h)^2 / 24 + O((k h)^4)`` (t
 too high), i.e. about 1.6 % at ``f_max`` for 10 elements per wavelength and less, quadratically,
 below it. :func:`check_resolution` warns with these numbers when a mesh is coarser than the rule.
 
+``h`` means the mean edge length of the mesh throughout: gmsh's triangles have a mean edge of
+about ``h`` (longest about ``1.4 h``); its tetrahedra are asked for ``h / 1.3`` to get a mean edge of
+about ``h`` (longest about ``1.6 h``); the structured box grid is spaced ``h / 1.28``. Measured on a
+4 x 3 x 2.5 m box with ``f_max`` = its 10th mode (110 Hz) and the default rule, the first 10 P1
+frequencies are 0.1-1.3 % high (structured and gmsh meshes alike).
+
 Wall groups
 -----------
 Edge ``i`` of a polygon runs from vertex ``i`` to vertex ``i + 1`` (mod ``k``) in the order the
@@ -462,8 +468,11 @@ _KUHN_MEAN_EDGE = (3.0 + 3.0 * math.sqrt(2.0) + math.sqrt(3.0)) / 7.0
 """Mean edge of the 6-tetrahedra-per-cube (Kuhn) grid in units of its spacing."""
 
 
+_MESHERS_3D = {"delaunay": 1, "hxt": 10}
+
+
 @contextlib.contextmanager
-def _gmsh_model(name, h):
+def _gmsh_model(name, h, extra=None):
     """A fresh gmsh model; initialise/finalise gmsh unless the caller already runs it.
 
     Options are set for the meshing and restored afterwards when gmsh was already running.
@@ -477,6 +486,7 @@ def _gmsh_model(name, h):
         opts = dict(_MESH_OPTIONS)
         opts["Mesh.MeshSizeMax"] = h
         opts["Mesh.MeshSizeMin"] = 0.0
+        opts.update(extra or {})
         for k, val in opts.items():
             saved[k] = gmsh.option.getNumber(k)
             gmsh.option.setNumber(k, val)
@@ -576,7 +586,7 @@ def mesh_polygon(vertices, h=None, f_max_hz=None, c=343.0,
 
 def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
                           elements_per_wavelength=DEFAULT_ELEMENTS_PER_WAVELENGTH,
-                          wall_names=None, write=None):
+                          wall_names=None, write=None, mesher="delaunay"):
     """Mesh a 3-D room, a polygon floor plan extruded to ``height``, with P1 tetrahedra (gmsh).
 
     Parameters
@@ -589,6 +599,10 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
         See :func:`mesh_polygon`.
     wall_names : list of str or dict, optional
         Names of the side walls, one per floor edge (or groups), as in :func:`mesh_polygon`.
+    mesher : {"delaunay", "hxt"}
+        gmsh's 3-D algorithm. "delaunay" (default): the better tetrahedra (longest edge about
+        1.6 h). "hxt": 2-3x faster on large meshes (a 130k-node box: about 25 s against 50-70 s
+        here) with longer extreme edges (about 2 h) and slightly larger frequency errors.
 
     Returns
     -------
@@ -608,9 +622,12 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
         height = _positive(height, "height", "m")
     except GeometryError as exc:
         raise GeometryError(f"{exc} (room height)") from None
+    if mesher not in _MESHERS_3D:
+        raise GeometryError(f"unknown 3-D mesher {mesher!r}; use one of "
+                            f"{', '.join(map(repr, _MESHERS_3D))}")
     h = _resolve_h(h, f_max_hz, c, elements_per_wavelength)
     h_gmsh = h / _GMSH_3D_SIZE_FACTOR
-    with _gmsh_model("room3d", h_gmsh) as gmsh:
+    with _gmsh_model("room3d", h_gmsh, {"Mesh.Algorithm3D": _MESHERS_3D[mesher]}) as gmsh:
         lines, floor = _outline(gmsh, v, h_gmsh)
         out = gmsh.model.geo.extrude([(2, floor)], 0.0, 0.0, height)
         gmsh.model.geo.synchronize()
@@ -628,7 +645,8 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
 
 
 def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
-             elements_per_wavelength=DEFAULT_ELEMENTS_PER_WAVELENGTH, structured=True):
+             elements_per_wavelength=DEFAULT_ELEMENTS_PER_WAVELENGTH, structured=True,
+             mesher="delaunay"):
     """Mesh a rectangular room ``[0, lx] x [0, ly] x [0, lz]`` with P1 tetrahedra.
 
     Parameters
@@ -642,7 +660,7 @@ def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
         ``l / ceil(1.28 l / h)``.
     structured : bool
         True: ``Mesh.box`` (a structured grid of cubes split into tetrahedra). False: gmsh
-        (unstructured, :func:`mesh_extruded_polygon` of the floor rectangle).
+        (unstructured, :func:`mesh_extruded_polygon` of the floor rectangle, with ``mesher``).
 
     Returns
     -------
@@ -658,7 +676,8 @@ def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
         n = [max(1, math.ceil(length * _KUHN_MEAN_EDGE / h - 1e-9)) for length in (lx, ly, lz)]
         return Mesh.box(lx, ly, lz, *n)
     rect = [[0.0, 0.0], [lx, 0.0], [lx, ly], [0.0, ly]]
-    mesh = mesh_extruded_polygon(rect, lz, h=h, wall_names=["ymin", "xmax", "ymax", "xmin"])
+    mesh = mesh_extruded_polygon(rect, lz, h=h, wall_names=["ymin", "xmax", "ymax", "xmin"],
+                                 mesher=mesher)
     facets = dict(mesh.facets)
     facets["zmin"], facets["zmax"] = facets["floor"], facets["ceiling"]
     return _make_mesh(mesh.points, mesh.cells, facets, getattr(mesh, "regions", None))

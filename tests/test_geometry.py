@@ -139,6 +139,17 @@ def test_wall_tags_partition_the_3d_boundary_and_point_outward():
     assert np.all(facet_area_vectors(mesh, mesh.facets["ceiling"])[:, 2] > 0)
 
 
+def test_hxt_mesher_gives_a_valid_room():
+    """The faster HXT mesher: same volume, same wall partition, mean edge ~ h."""
+    h = 0.2
+    mesh = geo.mesh_extruded_polygon(L_SHAPE, 1.5, h=h, mesher="hxt")
+    assert mesh.cell_measures.sum() == pytest.approx(4.5, rel=1e-12)
+    _check_partition(mesh, [f"wall{i}" for i in range(6)] + ["floor", "ceiling"])
+    assert 0.85 * h <= unique_edge_lengths(mesh).mean() <= 1.1 * h
+    with pytest.raises(GeometryError, match="unknown 3-D mesher"):
+        geo.mesh_extruded_polygon(L_SHAPE, 1.5, h=h, mesher="netgen")
+
+
 def test_wall_names_list_and_groups():
     """A list names each edge (repeated names group edges); a dict groups edge indices."""
     names = ["floor", "front", "step", "step", "back", "roof"]
