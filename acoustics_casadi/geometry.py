@@ -23,8 +23,8 @@ too high), i.e. about 1.6 % at ``f_max`` for 10 elements per wavelength and less
 below it. :func:`check_resolution` warns with these numbers when a mesh is coarser than the rule.
 
 ``h`` means the mean edge length of the mesh throughout: gmsh's triangles have a mean edge of
-about ``h`` (longest about ``1.4 h``); its tetrahedra are asked for ``h / 1.3`` to get a mean edge of
-about ``h`` (longest about ``1.6 h``); the structured box grid is spaced ``h / 1.28``. Measured on a
+about ``h`` (longest about ``1.4 h``); its tetrahedra are asked for ``h / 1.3`` to get a mean edge
+of about ``h`` (longest about ``1.6 h``); the structured box grid is spaced ``h / 1.28``. Measured on a
 4 x 3 x 2.5 m box with ``f_max`` = its 10th mode (110 Hz) and the default rule, the first 10 P1
 frequencies are 0.1-1.3 % high (structured and gmsh meshes alike).
 

@@ -1,7 +1,6 @@
 """Tests of acoustics_casadi.geometry: polygon / extruded / box rooms meshed with gmsh."""
 
 import itertools
-import math
 import warnings
 
 import numpy as np
