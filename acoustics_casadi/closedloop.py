@@ -121,6 +121,10 @@ class ClosedLoop:
     energy_rows : slice
         The rows of ``C`` that are the energy channels ``y_e`` (``|y_e|^2 = E``).
     label : str
+    extra : dict
+        ``extra["parts"]``: the plant and controller matrices the loop was built from
+        (``Ap, Bu, Cy, Ac, Bc, Cc, Dc``; only ``Ap`` for the open room), used to write the ODE
+        in its sparse, structured form (:mod:`acoustics_casadi.timeresponse`).
     """
 
     A: np.ndarray
@@ -186,7 +190,7 @@ def open_loop(plant: ModalModel, primary="primary", sensor="mic", label="open ro
     names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor)
     return ClosedLoop(A=A, B=B[:, iw], C=C, D=np.zeros((C.shape[0], len(iw))), n_plant=A.shape[0],
                       input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label)
+                      label=label, extra={"parts": {"Ap": A}})
 
 
 def close_loop(plant: ModalModel, K, primary="primary", control="control", sensor="mic",
@@ -228,4 +232,5 @@ def close_loop(plant: ModalModel, K, primary="primary", control="control", senso
     names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor) + tuple(control)
     return ClosedLoop(A=Acl, B=Bcl, C=Ccl, D=np.zeros((Ccl.shape[0], Bw.shape[1])), n_plant=n,
                       input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label)
+                      label=label, extra={"parts": {"Ap": A, "Bu": Bu, "Cy": Cy, "Ac": Ac, "Bc": Bc,
+                                                    "Cc": Cc, "Dc": Dc}})

@@ -97,8 +97,75 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
     return float(t[i] + np.clip(s, 0.0, 1.0) * (t[i + 1] - t[i]))
 
 
-def simulate_linear(A, x0, t, method: str = "adams", reltol: float = 1e-10,
-                    abstol: float | None = None) -> np.ndarray:
+def _sparse_dm(M):
+    """A CasADi DM holding only the nonzeros of ``M`` (so SX products cost one op per nonzero)."""
+    import casadi as ca
+    import scipy.sparse as sp
+
+    M = sp.csc_matrix(np.atleast_2d(np.asarray(M, dtype=float)))
+    M.eliminate_zeros()
+    return ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
+                 M.data.tolist())
+
+
+def _controller_basis(parts):
+    """The controller in a basis with a sparse ``Ac``; returns ``(parts', T)`` with ``x_c = T z_c``.
+
+    A controller's state basis does not change the loop's response (only plant states enter ``E``).
+    The real block-diagonal (modal) form of ``Ac`` (2 x 2 blocks, via ``scipy.linalg.cdf2rdf``) cuts
+    the ODE's operations and lets CVODES run without a Jacobian; when the eigenvectors are
+    ill-conditioned (``cond > 1e6``) the orthogonal Hessenberg form is used instead.
+    """
+    from scipy.linalg import cdf2rdf, hessenberg
+
+    Ac = parts["Ac"]
+    if Ac.shape[0] == 0:
+        return parts, None
+    lam, V = np.linalg.eig(Ac)
+    T = None
+    if np.isfinite(np.linalg.cond(V)) and np.linalg.cond(V) < 1e6:
+        try:
+            _, T = cdf2rdf(lam, V)
+        except ValueError:
+            T = None
+    if T is not None and np.linalg.cond(T) < 1e6:
+        Ti = np.linalg.inv(T)
+        Az = Ti @ Ac @ T
+        Az[np.abs(Az) < 1e-13 * np.abs(Az).max()] = 0.0
+        out = dict(parts, Ac=Az, Bc=Ti @ parts["Bc"], Cc=parts["Cc"] @ T)
+        return out, T
+    H, Q = hessenberg(Ac, calc_q=True)
+    return dict(parts, Ac=H, Bc=Q.T @ parts["Bc"], Cc=parts["Cc"] @ Q), Q
+
+
+def _ode(A, x, parts=None):
+    """``x' = A x`` as a CasADi SX expression.
+
+    With ``parts`` (plant ``Ap, Bu, Cy`` and controller ``Ac, Bc, Cc, Dc``, see
+    :class:`~acoustics_casadi.closedloop.ClosedLoop`) the closed loop is written in its structured
+    form ``y = Cy xp, u = Cc xc + Dc y, xp' = Ap xp + Bu u, xc' = Ac xc + Bc y``: the same ODE,
+    with far fewer operations than the dense ``A`` (the modal plant is sparse, the loop is rank 1).
+    """
+    import casadi as ca
+
+    if parts is None or "Bu" not in parts:
+        M = parts["Ap"] if parts is not None and "Ap" in parts and parts["Ap"].shape == A.shape else A
+        return ca.mtimes(_sparse_dm(M), x)
+    n = parts["Ap"].shape[0]
+    xp, xc = x[:n], x[n:]
+    y = ca.mtimes(_sparse_dm(parts["Cy"]), xp)
+    u = ca.mtimes(_sparse_dm(parts["Dc"]), y)
+    if parts["Ac"].shape[0]:
+        u = u + ca.mtimes(_sparse_dm(parts["Cc"]), xc)
+    dxp = ca.mtimes(_sparse_dm(parts["Ap"]), xp) + ca.mtimes(_sparse_dm(parts["Bu"]), u)
+    if not parts["Ac"].shape[0]:
+        return dxp
+    dxc = ca.mtimes(_sparse_dm(parts["Ac"]), xc) + ca.mtimes(_sparse_dm(parts["Bc"]), y)
+    return ca.vertcat(dxp, dxc)
+
+
+def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
+                    abstol: float | None = None, parts: dict | None = None) -> np.ndarray:
     """Integrate ``x' = A x`` from ``x(t[0]) = x0`` with CVODES (``casadi.integrator``).
 
     Parameters
@@ -109,13 +176,22 @@ def simulate_linear(A, x0, t, method: str = "adams", reltol: float = 1e-10,
         Initial state.
     t : (k,) array_like
         Output grid, s, strictly increasing; ``t[0]`` is the initial time.
-    method : {"adams", "bdf"}
-        CVODES linear multistep method (Newton iteration with the exact Jacobian ``A`` in both).
-        Adams suits the lightly damped, oscillatory room; BDF suits stiff loops.
+    method : {"auto", "adams", "adams-newton", "bdf"}
+        CVODES linear multistep method. ``adams``: Adams-Moulton with functional
+        (fixed-point) iteration, no Jacobian, the classic choice for a non-stiff, lightly damped,
+        oscillatory system like the room; ``adams-newton``: Adams with Newton iteration on the
+        exact Jacobian; ``bdf``: BDF with Newton, for stiff loops (fast controller poles).
+        ``auto`` (default): ``adams-newton`` for the open room and controllers of order <= 20
+        (the Newton matrix stays sparse or small), ``adams`` for larger controllers (their rank-1
+        couplings make it dense and its factorisations dominate); a speed choice only, both are
+        accurate to the tolerances.
     reltol : float
         CVODES relative tolerance.
     abstol : float, optional
         CVODES absolute tolerance; default ``1e-13 |x0|``.
+    parts : dict, optional
+        Structured form of a closed loop (``ClosedLoop.extra["parts"]``); the ODE is then built from
+        the parts (the same ``A``, fewer operations).
 
     Returns
     -------
@@ -132,18 +208,34 @@ def simulate_linear(A, x0, t, method: str = "adams", reltol: float = 1e-10,
         raise ValueError(f"A must be square and x0 match it, got {A.shape} and {x0.shape}")
     if t.size < 2 or np.any(np.diff(t) <= 0):
         raise ValueError("the time grid must hold >= 2 strictly increasing times")
-    if method not in ("adams", "bdf"):
-        raise ValueError(f"method must be 'adams' or 'bdf', got {method!r}")
+    if method not in ("auto", "adams", "adams-newton", "bdf"):
+        raise ValueError(f"method must be 'auto', 'adams', 'adams-newton' or 'bdf', got {method!r}")
+    if method == "auto":
+        nc = parts["Ac"].shape[0] if parts is not None and "Ac" in parts else 0
+        method = "adams" if nc > 20 else "adams-newton"
     scale = float(np.linalg.norm(x0)) or 1.0
     if abstol is None:
         abstol = 1e-13 * scale
+    T = None
+    if parts is not None and "Bu" in parts:
+        parts, T = _controller_basis(parts)
+    z0 = x0.copy()
+    npl = n - (T.shape[0] if T is not None else 0)
+    if T is not None:
+        z0[npl:] = np.linalg.solve(T, x0[npl:])
     x = ca.SX.sym("x", n)
-    dae = {"x": x, "ode": ca.mtimes(ca.DM(A), x)}
-    opts = {"reltol": float(reltol), "abstol": float(abstol), "linear_multistep_method": method,
+    dae = {"x": x, "ode": _ode(A, x, parts)}
+    opts = {"reltol": float(reltol), "abstol": float(abstol),
+            "linear_multistep_method": "bdf" if method == "bdf" else "adams",
             "max_num_steps": 10 ** 8}
+    if method == "adams":
+        opts["nonlinear_solver_iteration"] = "functional"
     F = ca.integrator("energy_impulse", "cvodes", dae, float(t[0]), [float(v) for v in t[1:]], opts)
-    xf = np.array(F(x0=ca.DM(x0))["xf"])
-    return np.hstack([x0[:, None], xf.reshape(n, t.size - 1)])
+    Z = np.hstack([z0[:, None], np.array(F(x0=ca.DM(z0))["xf"]).reshape(n, t.size - 1)])
+    if T is not None:
+        Z[npl:] = T @ Z[npl:]
+    Z[:, 0] = x0
+    return Z
 
 
 def _grid(duration_s: float, n_samples: int) -> np.ndarray:
@@ -155,7 +247,7 @@ def _grid(duration_s: float, n_samples: int) -> np.ndarray:
 
 
 def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_index: int = 0,
-                   method: str = "adams", reltol: float = 1e-10, drop_db: float = 60.0) -> EnergyResponse:
+                   method: str = "auto", reltol: float = 1e-10, drop_db: float = 60.0) -> EnergyResponse:
     """``E(t)`` after a unit impulse of the primary source, by the CasADi CVODES integrator.
 
     Parameters
@@ -174,7 +266,8 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
         Level drop for the decay time (60 dB).
     """
     t = _grid(duration_s, n_samples)
-    X = simulate_linear(loop.A, loop.B[:, input_index], t, method=method, reltol=reltol)
+    X = simulate_linear(loop.A, loop.B[:, input_index], t, method=method, reltol=reltol,
+                        parts=loop.extra.get("parts"))
     E = loop.energy(X)
     return EnergyResponse(t=t, energy=E, decay_time_60db_s=decay_time(t, E, drop_db),
                           peak=float(E.max()))

@@ -9,6 +9,14 @@ from acoustics_casadi.timeresponse import (decay_time, energy_matrix_exponential
 from acoustics_casadi.truth import rectangle_modal_model
 
 
+@pytest.fixture(autouse=True)
+def _one_blas_thread():
+    """Small dense matrices: BLAS threads only cost time on a shared machine."""
+    from acoustics_casadi.pipeline import blas_threads
+    with blas_threads(1):
+        yield
+
+
 @pytest.fixture(scope="module")
 def truth():
     return rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 0.01,
@@ -22,8 +30,16 @@ def test_integrator_equals_matrix_exponential(truth):
     model closed by a 2-state controller (a 104-state loop), 1.5 s, 3000 samples."""
     import control
     K = control.ss([[-900.0, 300.0], [-300.0, -900.0]], [[1.0], [0.0]], [[-2e-5, 1e-5]], [[-1e-6]])
-    for loop in (open_loop(truth), close_loop(truth, K)):
-        r = impulse_energy(loop, duration_s=1.5, n_samples=3000)
+    # a 24-state controller in a non-modal basis exercises the functional-iteration path
+    rng = np.random.default_rng(3)
+    Q, _ = np.linalg.qr(rng.normal(size=(24, 24)))
+    Ad = np.kron(np.eye(12), [[-300.0, 900.0], [-900.0, -300.0]])
+    K24 = control.ss(Q @ Ad @ Q.T, Q @ rng.normal(size=(24, 1)), 1e-6 * rng.normal(size=(1, 24)) @ Q.T, -1e-6)
+    cases = [(open_loop(truth), "auto", 1.5), (close_loop(truth, K), "auto", 1.5),
+             (close_loop(truth, K), "adams", 0.3), (close_loop(truth, K24), "auto", 0.3)]
+    for loop, method, T in cases:
+        assert loop.summary().stable
+        r = impulse_energy(loop, duration_s=T, n_samples=int(2000 * T), method=method)
         ref = energy_matrix_exponential(loop, r.t)
         assert np.max(np.abs(r.energy - ref)) <= 1e-6 * ref.max()
         big = ref >= 1e-6 * ref.max()                      # down to the 60 dB decay level
@@ -34,6 +50,8 @@ def test_bdf_also_accurate():
     A = np.array([[0.0, 50.0], [-50.0, -1.0]])
     t = np.linspace(0, 2, 201)
     X = simulate_linear(A, [0.0, 1.0], t, method="bdf")
+    X2 = simulate_linear(A, [0.0, 1.0], t, method="adams-newton")
+    assert np.max(np.abs(X2 - X)) < 1e-6
     from scipy.linalg import expm
     ref = np.stack([expm(A * tk) @ [0.0, 1.0] for tk in t], axis=1)
     assert np.max(np.abs(X - ref)) < 1e-6

@@ -1,0 +1,48 @@
+"""The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet]``."""
+
+from __future__ import annotations
+
+import sys
+
+__all__ = ["add_parser", "run"]
+
+
+def add_parser(subparsers):
+    """Register ``run`` on an ``argparse`` subparsers object."""
+    p = subparsers.add_parser(
+        "run", help="the whole method on a model file: designs, truth model, responses, figures",
+        description="FEM, nominal modes, H-infinity designs for every alpha and the LQG design, "
+                    "closed loops with the truth model, impulse responses (CasADi CVODES), energy "
+                    "spectra, figures, results.json and report.md in DIR, written completely or "
+                    "not at all.")
+    p.add_argument("model", help="model file (TOML), e.g. models/paper2d.toml")
+    p.add_argument("--out", required=True, metavar="DIR", help="results folder (must not exist)")
+    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=run)
+    return p
+
+
+def run(args) -> int:
+    """Carry out ``run``; returns the exit code (0 on success)."""
+    from .config import load_model
+    from .pipeline import run_model
+    from .progress import Progress
+
+    cfg = load_model(args.model)
+    progress = Progress(quiet=args.quiet)
+    res = run_model(cfg, args.out, force=args.force, progress=progress,
+                    figures=not args.no_figures)
+    if not args.quiet:
+        print(f"wrote {args.out}: results.json, report.md, spectra.csv, impulse.csv, "
+              f"{len(res['files']['figures'])} figures, {len(res['files']['systems'])} systems "
+              f"({res['timings_s']['total']:.1f} s)", file=sys.stderr)
+        for c in res["controllers"]:
+            def f(v, spec):
+                return "n/a" if v is None else format(v, spec)
+            print(f"  {c['name']:>16}: stable {c['stable_with_truth']}, mode 1 "
+                  f"{f(c['reduction_db_at_mode1'], '.1f')} dB, above mode 8 "
+                  f"{f(c['max_increase_db_above_mode8'], '+.2f')} dB, T60 "
+                  f"{f(c['decay_time_60db_s'], '.3f')} s", file=sys.stderr)
+    return 0

@@ -1,0 +1,103 @@
+"""Figures of a run as PNG (matplotlib, Agg backend), after the paper's Figs. 10-14.
+
+* :func:`impulse_figure`: ``E(t)`` after a unit impulse of the primary source, open room and each
+  controller, in dB re the open room's peak (Fig. 10).
+* :func:`spectrum_figure`: the energy spectrum with and without one controller, dB vs Hz, with the
+  7th and 8th truth-mode frequencies marked (Figs. 11-14).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["impulse_figure", "spectrum_figure"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def impulse_figure(path, t, energies: dict, title: str = "", ref: str = "open", unit: str = "J"):
+    """Total acoustic energy after a unit impulse, dB re the peak of ``energies[ref]``.
+
+    Parameters
+    ----------
+    path : str or Path
+        PNG file to write.
+    t : (k,) array_like
+        Time, s.
+    energies : dict
+        label -> (k,) energy (``unit``).
+    """
+    plt = _plt()
+    t = np.asarray(t)
+    peak = float(np.max(energies[ref])) if ref in energies else max(float(np.max(e)) for e in energies.values())
+    fig, ax = plt.subplots(figsize=(8, 4.8), dpi=110)
+    for k, (label, e) in enumerate(energies.items()):
+        db = 10 * np.log10(np.maximum(np.asarray(e) / peak, 1e-30))
+        ax.plot(t, db, lw=1.4 if label == ref else 1.1, color="k" if label == ref else f"C{k}",
+                label=label)
+    ax.axhline(-60, color="0.5", ls=":", lw=1)
+    ax.text(t[-1], -59, "-60 dB", ha="right", va="bottom", fontsize=8, color="0.4")
+    ax.set_xlim(t[0], t[-1])
+    ax.set_ylim(-90, 5)
+    ax.set_xlabel("time t (s)")
+    ax.set_ylabel(f"total acoustic energy E(t) (dB re open-room peak {peak:.3g} {unit})")
+    ax.set_title(title or "Energy after a unit impulse of the primary source")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def spectrum_figure(path, f, open_db, closed_db, label: str, title: str = "",
+                    f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
+    """Energy spectrum with and without control (dB vs Hz).
+
+    Parameters
+    ----------
+    path : str or Path
+        PNG file to write.
+    f : (k,) array_like
+        Frequency, Hz.
+    open_db, closed_db : (k,) array_like
+        Levels, dB.
+    label : str
+        Legend entry of the controlled curve.
+    f_mode7, f_mode8 : float, optional
+        Truth-mode frequencies marked by dashed lines (end of the nominal band, start of the
+        residual modes), Hz.
+    metrics : dict, optional
+        ``reduction_db_at_mode1`` and ``max_increase_db_above_mode8`` printed in the corner.
+    """
+    plt = _plt()
+    fig, ax = plt.subplots(figsize=(8, 4.8), dpi=110)
+    ax.plot(f, open_db, color="k", lw=1.0, label="without control")
+    ax.plot(f, closed_db, color="C3", lw=1.0, label=label)
+    lo = np.min(np.concatenate([open_db, closed_db]))
+    hi = np.max(np.concatenate([open_db, closed_db]))
+    for fm, txt in ((f_mode7, "7th mode"), (f_mode8, "8th mode")):
+        if fm is not None:
+            ax.axvline(fm, color="0.5", ls="--", lw=0.8)
+            ax.text(fm, hi + 2, txt, rotation=90, va="top", ha="right", fontsize=8, color="0.35")
+    if metrics:
+        ax.text(0.99, 0.02, f"mode 1: {metrics['reduction_db_at_mode1']:.1f} dB less\n"
+                            f"above mode 8: max {metrics['max_increase_db_above_mode8']:+.2f} dB",
+                transform=ax.transAxes, ha="right", va="bottom", fontsize=9,
+                bbox=dict(facecolor="white", alpha=0.8, edgecolor="0.8"))
+    ax.set_xlim(f[0], f[-1])
+    ax.set_ylim(max(lo, hi - 70) - 2, hi + 4)
+    ax.set_xlabel("frequency f (Hz)")
+    ax.set_ylabel("energy spectrum |G_e(j2πf)|² (dB re 1 SI unit)")
+    ax.set_title(title or f"Energy spectrum with and without control ({label})")
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
