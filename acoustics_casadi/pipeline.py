@@ -110,6 +110,14 @@ def blas_threads(n: int | None = 1):
     except ImportError:  # pragma: no cover - optional
         yield
         return
+    # threadpoolctl limits the libraries loaded now: load numpy's, scipy's and slycot's BLAS first
+    import importlib
+
+    for mod in ("scipy.linalg", "slycot", "casadi"):
+        try:
+            importlib.import_module(mod)
+        except ImportError:  # pragma: no cover
+            pass
     with threadpool_limits(limits=n, user_api="blas"):
         yield
 
