@@ -32,7 +32,7 @@ def render_report(results: dict, figures: list) -> str:
     lines += [
         f"Nominal model: {len(r['nominal_frequencies_hz'])} FEM modes "
         f"({r['nominal_frequencies_hz'][0]:.1f} – {r['nominal_frequencies_hz'][-1]:.1f} Hz); "
-        f"truth model: {r['truth']['label']} ({len(r['truth_frequencies_hz'])} modes, "
+        f"truth model: {r['truth']['label']} ("
         f"{r['truth_frequencies_hz'][0]:.1f} – {r['truth_frequencies_hz'][-1]:.1f} Hz).",
         "",
         f"Open room: decay time (60 dB) {_fmt(r['open']['decay_time_60db_s'], '.3f')} s, "
