@@ -145,28 +145,56 @@ class HinfDesign:
 
 
 # --------------------------------------------------------------------------- norms
-def _sigma_max(A, B, C, D, omegas):
-    """Largest singular value of C (jwI - A)^-1 B + D at each omega (vectorised, chunked)."""
-    omegas = np.atleast_1d(np.asarray(omegas, dtype=float))
-    n = A.shape[0]
-    out = np.empty(omegas.size)
-    if n == 0:
-        out[:] = np.linalg.norm(D, 2)
+class _FreqResp:
+    """Frequency responses ``C (jwI - A)^-1 B + D`` of one system at many frequencies.
+
+    Diagonalises A once (``A = V diag(lam) V^-1``: O(n^3) once, then O(n (m + p)) per
+    frequency); when V is ill-conditioned (near-defective A) it falls back to a Hessenberg form
+    and batched solves.
+    """
+
+    def __init__(self, A, B, C, D, lam=None, V=None):
+        self.A, self.B, self.C, self.D = A, B, C, D
+        n = A.shape[0]
+        self.n = n
+        self.mode = "static" if n == 0 else "eig"
+        if n:
+            if V is None:
+                lam, V = np.linalg.eig(A)
+            if np.linalg.cond(V) > 1e8:
+                self.mode = "hess"
+                H, Q = sla.hessenberg(A, calc_q=True)
+                self.H, self.Bh, self.Ch = H, Q.T @ B, C @ Q
+            else:
+                self.lam = lam
+                self.CV = C @ V
+                self.VB = np.linalg.solve(V, B)
+
+    def __call__(self, omegas):
+        w = np.atleast_1d(np.asarray(omegas, dtype=float))
+        if self.mode == "static":
+            return np.broadcast_to(self.D, (w.size,) + self.D.shape).astype(complex)
+        if self.mode == "eig":
+            G = np.einsum("ik,fk,kj->fij", self.CV, 1.0 / (1j * w[:, None] - self.lam[None, :]),
+                          self.VB, optimize=True)
+            return G + self.D
+        n = self.n
+        out = np.empty((w.size,) + self.D.shape, dtype=complex)
+        chunk = max(1, int(2e7 // (16 * n * n)))
+        eye = np.eye(n)
+        for i0 in range(0, w.size, chunk):
+            ww = w[i0:i0 + chunk]
+            X = np.linalg.solve(1j * ww[:, None, None] * eye - self.H,
+                                np.broadcast_to(self.Bh, (ww.size,) + self.Bh.shape))
+            out[i0:i0 + chunk] = self.Ch @ X + self.D
         return out
-    H, Q = sla.hessenberg(A, calc_q=True)
-    Bh, Ch = Q.T @ B, C @ Q
-    chunk = max(1, int(2e7 // (16 * n * n)))
-    eye = np.eye(n)
-    for i0 in range(0, omegas.size, chunk):
-        w = omegas[i0:i0 + chunk]
-        Ms = 1j * w[:, None, None] * eye - H
-        X = np.linalg.solve(Ms, np.broadcast_to(Bh, (w.size,) + Bh.shape))
-        G = Ch @ X + D
-        out[i0:i0 + chunk] = np.linalg.svd(G, compute_uv=False)[:, 0]
-    return out
+
+    def sigma_max(self, omegas):
+        return np.linalg.svd(self(omegas), compute_uv=False)[:, 0]
 
 
-def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=False):
+def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=False,
+              eig=None):
     """H-infinity norm of a stable continuous-time system by Hamiltonian bisection.
 
     The two-step algorithm of Boyd & Balakrishnan (1990) / Bruinsma & Steinbuch (1990): a lower
@@ -184,6 +212,8 @@ def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=Fal
     A, B, C, D : ndarray, or a control.StateSpace as the first argument
     rtol : float
         Relative accuracy of the result.
+    eig : (lam, V), optional
+        Eigen-decomposition of A if already known.
 
     Returns
     -------
@@ -194,12 +224,23 @@ def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=Fal
         A, B, C, D = A.A, A.B, A.C, A.D
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
     n = A.shape[0]
-    lam = np.linalg.eigvals(A) if n else np.array([])
+    if eig is None:
+        lam, V = np.linalg.eig(A) if n else (np.array([]), None)
+    else:
+        lam, V = eig
     if n and np.max(lam.real) >= 0:
         return (np.inf, np.nan) if return_peak else np.inf
     sD = np.linalg.norm(D, 2) if D.size else 0.0
-    cand = np.concatenate([[0.0], np.abs(lam[lam.imag >= 0])])
-    sig = _sigma_max(A, B, C, D, cand)
+    fr = _FreqResp(A, B, C, D, lam, V)
+    up = lam.imag >= 0
+    cand = np.abs(lam[up])
+    if fr.mode == "eig" and cand.size > 24:
+        # rank the poles by the peak of their modal term |c_k||b_k| / |Re lam_k|
+        peak = (np.linalg.norm(fr.CV[:, up], axis=0) * np.linalg.norm(fr.VB[up], axis=1)
+                / np.maximum(np.abs(lam[up].real), 1e-300))
+        cand = cand[np.argsort(peak)[-24:]]
+    cand = np.concatenate([[0.0], cand])
+    sig = fr.sigma_max(cand)
     k = int(np.argmax(sig))
     lb, w_peak = (sig[k], cand[k]) if sig[k] >= sD else (sD, np.inf)
     if lb == 0.0:
@@ -222,7 +263,7 @@ def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=Fal
             mids = im
         else:
             mids = 0.5 * (im[:-1] + im[1:])
-        s = _sigma_max(A, B, C, D, mids)
+        s = fr.sigma_max(mids)
         j = int(np.argmax(s))
         if s[j] <= lb * (1.0 + rtol):
             break
@@ -349,36 +390,26 @@ def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
 def _parrott_lower_bound(sc: _Scaled, n_extra=40):
     """Frequency-wise lower bound on gamma_opt (Parrott's theorem, no causality/stability)."""
     A, B1, B2, C1, C2, D11, D12, D21 = sc.blocks()
-    lam = np.linalg.eigvals(A)
+    lam, V = np.linalg.eig(A)
     wmax = max(1e-3, 2 * np.max(np.abs(lam))) if lam.size else 1.0
     wmin = max(1e-6, np.min(np.abs(lam)) / 10) if lam.size else 1e-3
     om = np.unique(np.concatenate([np.abs(lam[lam.imag >= 0]),
                                    np.geomspace(wmin, wmax, n_extra)]))
-    n = A.shape[0]
-    H, Q = sla.hessenberg(A, calc_q=True)
-    Bh = Q.T @ np.hstack([B1, B2])
-    Ch = np.vstack([C1, C2]) @ Q
     Dall = np.block([[D11, D12], [D21, np.zeros((C2.shape[0], B2.shape[1]))]])
     nw, nz = B1.shape[1], C1.shape[0]
+    fr = _FreqResp(A, np.hstack([B1, B2]), np.vstack([C1, C2]), Dall, lam, V)
     best = 0.0
-    chunk = max(1, int(2e7 // (16 * n * n)))
-    for i0 in range(0, om.size, chunk):
-        w = om[i0:i0 + chunk]
-        X = np.linalg.solve(1j * w[:, None, None] * np.eye(n) - H,
-                            np.broadcast_to(Bh, (w.size,) + Bh.shape))
-        G = Ch @ X + Dall
+    for i0 in range(0, om.size, 512):
+        w = om[i0:i0 + 512]
+        G = fr(w)
         P11, P12, P21 = G[:, :nz, :nw], G[:, :nz, nw:], G[:, nz:, :nw]
-        # orthogonal complements by SVD
-        U12, s12, _ = np.linalg.svd(P12)
-        r12 = P12.shape[2]
-        U12p = U12[:, :, r12:]
-        _, s21, V21h = np.linalg.svd(P21)
-        r21 = P21.shape[1]
-        V21p = np.conj(np.transpose(V21h[:, r21:, :], (0, 2, 1)))
-        b1 = (np.linalg.svd(np.conj(np.transpose(U12p, (0, 2, 1))) @ P11, compute_uv=False)[:, 0]
-              if U12p.shape[2] else np.zeros(w.size))
-        b2 = (np.linalg.svd(P11 @ V21p, compute_uv=False)[:, 0]
-              if V21p.shape[2] else np.zeros(w.size))
+        # projections on the orthogonal complements of range(P12) and of the row space of P21
+        P12h = np.conj(np.transpose(P12, (0, 2, 1)))
+        Pr12 = P12 @ np.linalg.solve(P12h @ P12, P12h)
+        b1 = np.linalg.svd(P11 - Pr12 @ P11, compute_uv=False)[:, 0]
+        P21h = np.conj(np.transpose(P21, (0, 2, 1)))
+        Pr21 = P21h @ np.linalg.solve(P21 @ P21h, P21)
+        b2 = np.linalg.svd(P11 - P11 @ Pr21, compute_uv=False)[:, 0]
         best = max(best, float(np.max(np.maximum(b1, b2))))
     return best
 
@@ -474,7 +505,16 @@ def _bisect(solver, sc, gp, gamma_range, rtol, suboptimal, max_iter):
         if not (0 <= lo < hi and np.isfinite(hi)):
             raise ValueError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, got {gamma_range}")
     else:
-        lo = _parrott_lower_bound(sc)
+        lo, hi = _parrott_lower_bound(sc), None
+    out_best, g_best = None, None
+    # the frequency-wise lower bound is often tight: try just above it first
+    if lo > 0 and (hi is None or lo * (1.0 + rtol) < hi):
+        g = lo * (1.0 + rtol)
+        ok, out, _ = solver(g)
+        if ok:
+            return _finish(solver, g, out, suboptimal)
+        lo = g
+    if hi is None:
         A, B1, _, C1, _, D11, _, _ = sc.blocks()
         if np.max(np.linalg.eigvals(sc.A).real) < 0:
             # K = 0 is a stabilising controller: ||P11|| bounds gamma_opt from above
@@ -482,17 +522,6 @@ def _bisect(solver, sc, gp, gamma_range, rtol, suboptimal, max_iter):
             hi_trusted = True
         else:
             hi = max(10.0 * lo, 1.0)
-    out_best, g_best = None, None
-    # the frequency-wise lower bound is often tight: try just above it first
-    if lo > 0:
-        g = lo * (1.0 + rtol)
-        if g < hi:
-            ok, out, _ = solver(g)
-            if ok:
-                out_best, g_best = out, g
-                hi = g
-            else:
-                lo = g
     if out_best is None and not hi_trusted:
         ok, out, why = solver(hi)
         n_up = 0
@@ -527,13 +556,17 @@ def _bisect(solver, sc, gp, gamma_range, rtol, suboptimal, max_iter):
             raise HinfSolverError(f"SB10AD fails at gamma = {hi:.6g} although K = 0 reaches it: "
                                   f"{why} The plant is probably badly scaled; check omega0.")
         out_best, g_best = out, hi
-    g_opt = g_best
+    return _finish(solver, g_best, out_best, suboptimal)
+
+
+def _finish(solver, g_opt, out_opt, suboptimal):
+    """Central controller at suboptimal * gamma_opt (falls back to gamma_opt)."""
     if suboptimal > 1.0:
         gamma_d = suboptimal * g_opt
         ok, out, _ = solver(gamma_d)
         if ok:
             return g_opt, gamma_d, out
-    return g_opt, g_opt, out_best
+    return g_opt, g_opt, out_opt
 
 
 def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal=1.05, *,
@@ -561,7 +594,11 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     omega0 : float
         Time scale in rad/s (default 2 pi 1000).
     verify_riccati : bool
-        Also require the Riccati conditions (own Hamiltonian solutions) for feasibility.
+        Require at every bisection step, besides SB10AD's success, the Riccati conditions
+        (own Hamiltonian solutions, :func:`riccati_solutions`). Default True: SB10AD with
+        job=4 returns a controller for gamma below the optimum without complaint (measured: at
+        half the optimal gamma on the paper plant it returned a controller achieving 6x that
+        gamma), so its success alone is not a feasibility test.
     check_assumptions : bool
         Run :meth:`GeneralizedPlant.check_assumptions` first.
     norm_rtol : float
@@ -585,7 +622,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     if check_assumptions:
         gp.check_assumptions()
     sc = _scale(gp, omega0)
-    solver = _Solver(sc, gp.ny, gp.nu, verify_riccati=False)
+    solver = _Solver(sc, gp.ny, gp.nu, verify_riccati=verify_riccati)
 
     def design():
         if gamma is not None:
@@ -601,11 +638,13 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     def evaluate(gamma_d, out):
         K = _unscale_controller(out, sc, gp)
         cl = closed_loop(gp, K)
-        poles = np.linalg.eigvals(cl.A)
+        lam, V = np.linalg.eig(cl.A / omega0)
+        poles = omega0 * lam
         if np.max(poles.real) >= 0:
             return K, cl, poles, np.inf
         # the norm is time-scale invariant: measure it on the time-scaled closed loop
-        return K, cl, poles, hinf_norm(cl.A / omega0, cl.B / omega0, cl.C, cl.D, rtol=norm_rtol)
+        return K, cl, poles, hinf_norm(cl.A / omega0, cl.B / omega0, cl.C, cl.D, rtol=norm_rtol,
+                                       eig=(lam, V))
 
     g_opt, gamma_d, out = design()
     K, cl, poles, achieved = evaluate(gamma_d, out)
