@@ -151,8 +151,12 @@ class ModalModel:
         """The model restricted to its ``n`` lowest modes."""
         if not 1 <= n <= self.n_modes:
             raise ValueError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
+        # per-mode entries of ``extra`` (arrays with one row per mode) are sliced with the modes
+        extra = {k: (v[:n] if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == self.n_modes
+                     else v) for k, v in self.extra.items()}
         return replace(self, omega=self.omega[:n], damping=self.damping[:n, :n],
-                       source_coupling=self.source_coupling[:n], sensor_shapes=self.sensor_shapes[:, :n])
+                       source_coupling=self.source_coupling[:n], sensor_shapes=self.sensor_shapes[:, :n],
+                       extra=extra)
 
     def with_modal_damping(self, zeta) -> "ModalModel":
         """The same modes with damping ``diag(2 zeta omega)``."""

@@ -74,3 +74,10 @@ def test_bad_models_are_refused(kw, match):
     base.update(kw)
     with pytest.raises(ValueError, match=match):
         ModalModel(**base)
+
+
+def test_truncation_slices_per_mode_extra():
+    m = _model(0.01, n=5)
+    m = type(m)(**{**m.__dict__, "extra": {"mode_indices": np.arange(10).reshape(5, 2), "note": "x"}})
+    t = m.truncated(2)
+    assert t.extra["mode_indices"].shape == (2, 2) and t.extra["note"] == "x"
