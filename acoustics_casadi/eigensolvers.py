@@ -1,0 +1,336 @@
+"""Lowest eigenpairs of the generalized symmetric problem ``K v = lam M v`` for large FEM models.
+
+``K`` is the stiffness (symmetric positive *semi*definite; for a closed room its null space is
+the constant field, the 0 Hz rigid mode), ``M`` the mass (symmetric positive definite), and
+``lam = omega^2`` (rad^2/s^2). :func:`lowest_eigenpairs` returns the ``n`` smallest eigenvalues
+*including* the ~0 rigid mode: a caller who wants ``n`` room modes asks for ``n + 1`` and drops
+the first (``acoustics_casadi.modal`` does that).
+
+Where the shift sits
+--------------------
+Every method here works with a shift ``sigma`` strictly *below* the lowest eigenvalue, in
+practice ``sigma < 0``. Then ``A = K - sigma M`` is symmetric positive definite (so a Cholesky
+factorisation exists and no pivoting is needed), the shifted-inverted operator
+``T = A^{-1} M`` has eigenvalues ``theta = 1 / (lam - sigma) > 0``, largest for the smallest
+``lam``, and the rigid mode (``lam ~ 0``) is found like any other mode. The default shift is
+``-1e-3 * max(diag K / diag M) / ndof`` (the one ``acoustics_casadi.modal`` uses): far below the
+first non-zero eigenvalue of any reasonable mesh yet large enough that ``A`` is well conditioned.
+
+Methods
+-------
+``"eigsh"``
+    The baseline, as a user calls SciPy: ``eigsh(K, n, M, sigma=sigma, which="LM")``. SciPy
+    factorises ``K - sigma M`` with SuperLU in its default ordering (COLAMD, a column ordering
+    for unsymmetric LU, with partial pivoting) and runs ARPACK's implicitly restarted Lanczos.
+``"cholmod"``
+    Sparse Cholesky ``A = L L^T`` by CHOLMOD (scikit-sparse), METIS nested-dissection ordering,
+    supernodal (dense BLAS-3 kernels on the fronts), handed to the same ARPACK shift-invert
+    Lanczos as ``OPinv``. On a 3-D mesh the nested-dissection factor has far less fill than
+    SuperLU's column ordering and the supernodal kernels run at BLAS speed, so both the
+    factorisation and every solve are much cheaper. Needs ``scikit-sparse``
+    (:data:`HAVE_CHOLMOD`); CHOLMOD uses the system BLAS, so an optimised one (OpenBLAS) matters.
+``"splu"``
+    Pure SciPy: SuperLU of ``A`` in the symmetric minimum-degree ordering (MMD on ``A^T + A``,
+    no pivoting since ``A`` is SPD) as ``OPinv`` of the same ARPACK iteration.
+``"lobpcg"``
+    Pure pip: LOBPCG (``scipy.sparse.linalg.lobpcg``) preconditioned by one smoothed-aggregation
+    AMG V-cycle (pyamg) on ``K + s M`` with ``s = -1e3 * sigma``, restarted until the residual
+    test below passes. No factorisation, low memory; slower to reach tight tolerances.
+``"auto"``
+    ``"eigsh"`` below :data:`AUTO_EIGSH_MAX_DOF` unknowns (the set-up of the others does not pay
+    there), otherwise ``"cholmod"`` when scikit-sparse is importable and ``"splu"`` when not.
+
+Accuracy
+--------
+The ARPACK-based methods run with ARPACK's ``tol=0`` (machine precision) by default; measured
+on 3-D boxes they give relative residuals ``||K v - lam M v|| / ||K v||`` of ``1e-13`` or better
+for every non-rigid mode, and eigenvalues agreeing with each other to ``1e-12`` relative (see
+``scripts/bench_modes.py``). ``lobpcg`` stops when every wanted pair has a relative residual
+``||K v - lam M v|| / max(||K v||, |lam| ||M v||) <= tol`` (default ``1e-9``) or, for the rigid
+mode whose ``K v`` is pure round-off, a normwise backward error at round-off level; for a
+symmetric pencil the eigenvalue error is of the order of the *square* of the residual (Parlett,
+*The Symmetric Eigenvalue Problem*, Thm. 11.7.1). :func:`residual_norms` computes both
+measures. Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
+within a degenerate eigenvalue (a cube's triple modes) they are some ``M``-orthonormal basis of
+the eigenspace.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
+    from sksparse.cholmod import CholmodNotPositiveDefiniteError
+    from sksparse.cholmod import cholesky as _cholmod_cholesky
+
+    HAVE_CHOLMOD = True
+except ImportError:  # pragma: no cover - depends on the machine
+    HAVE_CHOLMOD = False
+
+try:
+    import pyamg
+
+    HAVE_PYAMG = True
+except ImportError:  # pragma: no cover
+    HAVE_PYAMG = False
+
+__all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
+           "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
+
+#: Method names accepted by :func:`lowest_eigenpairs`.
+METHODS = ("auto", "eigsh", "cholmod", "splu", "lobpcg")
+
+#: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
+AUTO_EIGSH_MAX_DOF = 5000
+
+_EPS = np.finfo(float).eps
+
+
+class EigenSolverError(ValueError):
+    """Bad input to an eigensolver, or a solver that could not do what was asked."""
+
+
+# --------------------------------------------------------------------------- helpers
+def default_shift(K, M) -> float:
+    """Default shift ``sigma = -1e-3 * max(diag K / diag M) / ndof`` (rad^2/s^2), negative.
+
+    ``max(diag K / diag M)`` is of the order of the largest eigenvalue (``~ c^2 / h^2``); divided
+    by the number of unknowns it stays below the lowest non-zero eigenvalue (``~ c^2 / L^2``) for
+    any mesh with at least a few nodes per side, and the extra ``1e-3`` keeps it well below.
+    """
+    ratio = K.diagonal() / M.diagonal()
+    return -1e-3 * float(np.max(ratio)) / K.shape[0]
+
+
+def residual_norms(K, M, lam, vecs):
+    """Residual measures of approximate eigenpairs of ``K v = lam M v``.
+
+    Parameters
+    ----------
+    K, M : sparse (ndof, ndof)
+    lam : (n,) array_like
+        Eigenvalues (rad^2/s^2).
+    vecs : (ndof, n) ndarray
+        Eigenvectors, one per column.
+
+    Returns
+    -------
+    relative : (n,) ndarray
+        ``||K v - lam M v|| / max(||K v||, |lam| ||M v||)`` (2-norms). About 1 for the rigid mode
+        (its ``K v`` is pure round-off), so use ``backward`` there.
+    backward : (n,) ndarray
+        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``
+        (Higham & Higham, 1998): the relative size of the smallest perturbation of ``K`` and
+        ``M`` for which the pair is exact. Round-off level (~1e-16) means as good as possible.
+    """
+    lam = np.asarray(lam, dtype=float)
+    KV = K @ vecs
+    MV = M @ vecs
+    R = KV - MV * lam
+    r = np.linalg.norm(R, axis=0)
+    kv = np.linalg.norm(KV, axis=0)
+    mv = np.linalg.norm(MV, axis=0)
+    rel = r / np.maximum(np.maximum(kv, np.abs(lam) * mv), np.finfo(float).tiny)
+    k1 = sp.linalg.norm(K, 1)
+    m1 = sp.linalg.norm(M, 1)
+    back = r / ((k1 + np.abs(lam) * m1) * np.linalg.norm(vecs, axis=0))
+    return rel, back
+
+
+def _converged(rel, back, tol):
+    return (rel <= tol) | (back <= 100.0 * _EPS)
+
+
+def _check_inputs(K, M, n):
+    if not (sp.issparse(K) and sp.issparse(M)):
+        raise EigenSolverError("K and M must be scipy.sparse matrices (convert with "
+                               "scipy.sparse.csr_matrix)")
+    if K.ndim != 2 or K.shape[0] != K.shape[1] or M.shape != K.shape:
+        raise EigenSolverError(f"K and M must be square and of the same shape, got {K.shape} and "
+                               f"{M.shape}")
+    N = K.shape[0]
+    if int(n) != n or not 1 <= n < N:
+        raise EigenSolverError(f"cannot compute n={n!r} eigenpairs of a {N}-dof problem: need an "
+                               f"integer 1 <= n < {N}")
+    for name, A in (("K", K), ("M", M)):
+        a = abs(A).max()
+        if not np.isfinite(a):
+            raise EigenSolverError(f"{name} has non-finite entries")
+        if a > 0 and abs(A - A.T).max() > 1e-12 * a:
+            raise EigenSolverError(f"{name} is not symmetric (max |{name} - {name}^T| = "
+                                   f"{abs(A - A.T).max():.3g}); symmetrise it or fix the assembly")
+    if np.any(M.diagonal() <= 0):
+        raise EigenSolverError("M has a non-positive diagonal entry: the mass matrix must be "
+                               "positive definite")
+    return int(n)
+
+
+# --------------------------------------------------------------------------- factorisations
+def _cholmod_solver(A):
+    if not HAVE_CHOLMOD:
+        raise EigenSolverError("method 'cholmod' needs scikit-sparse (CHOLMOD): apt-get install "
+                               "libsuitesparse-dev, then pip install 'scikit-sparse==0.4.16'; or "
+                               "use method='splu' or 'lobpcg'")
+    try:
+        try:
+            F = _cholmod_cholesky(A, ordering_method="metis")
+        except Exception as exc:  # CHOLMOD built without METIS
+            if isinstance(exc, CholmodNotPositiveDefiniteError):
+                raise
+            F = _cholmod_cholesky(A)
+    except CholmodNotPositiveDefiniteError as exc:
+        raise EigenSolverError(
+            "K - sigma M is not positive definite: sigma must lie below the lowest eigenvalue "
+            "(use sigma < 0 for a positive semidefinite K), and K must be positive semidefinite"
+        ) from exc
+    return F
+
+
+def _splu_solver(A):
+    lu = sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                  options={"SymmetricMode": True})
+    d = lu.U.diagonal()
+    if np.any(d <= 0):
+        raise EigenSolverError(
+            "K - sigma M is not positive definite (a non-positive pivot): sigma must lie below the "
+            "lowest eigenvalue (use sigma < 0 for a positive semidefinite K)")
+    return lu.solve
+
+
+def _fix_output(lam, vecs, M):
+    order = np.argsort(lam)
+    lam = np.asarray(lam, dtype=float)[order]
+    vecs = np.asarray(vecs)[:, order]
+    # exact M-normalisation (Rayleigh-Ritz / ARPACK vectors are M-orthogonal to round-off)
+    nrm = np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
+    return lam, vecs / nrm
+
+
+# --------------------------------------------------------------------------- public entry
+def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=False, **options):
+    """The ``n`` smallest eigenpairs of ``K v = lam M v``, the ~0 rigid mode included.
+
+    Parameters
+    ----------
+    K : scipy.sparse matrix (ndof, ndof)
+        Stiffness, symmetric positive semidefinite.
+    M : scipy.sparse matrix (ndof, ndof)
+        Mass, symmetric positive definite.
+    n : int
+        Number of pairs, ``1 <= n < ndof``. For ``m`` room modes of a closed room ask ``m + 1``
+        and drop ``lam[0]`` (the rigid mode, ``|lam[0]|`` at round-off level).
+    method : {"auto", "eigsh", "cholmod", "splu", "lobpcg"}
+        See the module doc. ``"auto"``: ``eigsh`` for fewer than :data:`AUTO_EIGSH_MAX_DOF`
+        unknowns, else ``cholmod`` (or ``splu`` without scikit-sparse).
+    sigma : float, optional
+        Shift in rad^2/s^2, below the lowest eigenvalue (negative for a semidefinite ``K``).
+        Default :func:`default_shift`.
+    tol : float, optional
+        ``eigsh`` / ``cholmod`` / ``splu``: ARPACK's tolerance, default 0 (machine precision).
+        ``lobpcg``: relative residual target, default ``1e-9``.
+    return_info : bool
+        Also return a dict: ``method``, ``sigma``, ``seconds`` (factorisation and iteration),
+        ``relative``/``backward`` residuals (:func:`residual_norms`) and method counters.
+    **options
+        ARPACK methods: ``ncv`` (Lanczos vectors, default ``max(2 n + 1, 20)``). ``lobpcg``:
+        ``maxiter``, ``block`` (default ``n + max(8, n // 2)``), ``seed``.
+
+    Returns
+    -------
+    lam : (n,) ndarray
+        Eigenvalues ``omega^2`` in rad^2/s^2, ascending.
+    vecs : (ndof, n) ndarray
+        ``vecs.T @ M @ vecs = I``.
+    info : dict
+        Only with ``return_info=True``.
+
+    Raises
+    ------
+    EigenSolverError
+        Bad shapes, asymmetric matrices, ``n`` out of range, an unknown method, a shift that
+        does not make ``K - sigma M`` positive definite, a missing optional package.
+    """
+    n = _check_inputs(K, M, n)
+    if method not in METHODS:
+        raise EigenSolverError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
+    K = sp.csr_matrix(K, dtype=float)
+    M = sp.csr_matrix(M, dtype=float)
+    N = K.shape[0]
+    if sigma is None:
+        sigma = default_shift(K, M)
+    sigma = float(sigma)
+    if method == "auto":
+        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else ("cholmod" if HAVE_CHOLMOD else "splu")
+    info = {"method": method, "sigma": sigma}
+    t0 = time.perf_counter()
+
+    if method == "eigsh":
+        lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM",
+                              tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
+        t1 = time.perf_counter()
+    elif method in ("cholmod", "splu"):
+        A = (K - sigma * M).tocsc()
+        if method == "splu":
+            solve = _splu_solver(A)
+        else:
+            solve = _cholmod_solver(A).solve_A
+        t1 = time.perf_counter()
+        op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
+        lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
+                              tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
+    else:  # lobpcg
+        lam, vecs = _lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
+        t1 = info.pop("_t_setup")
+    t2 = time.perf_counter()
+    lam, vecs = _fix_output(lam, vecs, M)
+    if return_info:
+        rel, back = residual_norms(K, M, lam, vecs)
+        info.update(relative=rel, backward=back, seconds_setup=t1 - t0, seconds_iterate=t2 - t1,
+                    seconds=t2 - t0)
+        return lam, vecs, info
+    return lam, vecs
+
+
+# --------------------------------------------------------------------------- LOBPCG + AMG
+def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
+    """LOBPCG with a smoothed-aggregation AMG preconditioner; restarted from its own iterate
+    until the relative residual test of the module doc passes (SciPy's stopping test is on the
+    absolute residual, so it is set from the current eigenvalue estimates)."""
+    if not HAVE_PYAMG:
+        raise EigenSolverError("method 'lobpcg' needs pyamg (pip install pyamg)")
+    N = K.shape[0]
+    p = min(block or n + max(8, n // 2), N // 3)
+    if p < n:
+        raise EigenSolverError(f"lobpcg needs ndof >= 3 n (got ndof={N}, n={n}); use 'eigsh'")
+    s = -1e3 * sigma
+    ml = pyamg.smoothed_aggregation_solver((K + s * M).tocsr(), symmetry="symmetric")
+    P = ml.aspreconditioner(cycle="V")
+    info["_t_setup"] = time.perf_counter()
+    X = np.random.default_rng(seed).standard_normal((N, p))
+    tol_abs, iters = 1e-30, 0
+    for attempt in range(6):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            theta, X, hist = sla.lobpcg(K, X, B=M, M=P, largest=False, tol=tol_abs,
+                                        maxiter=maxiter if attempt else 25,
+                                        retResidualNormsHistory=True)
+        iters += len(hist)
+        o = np.argsort(theta)
+        theta, X = theta[o], X[:, o]
+        rel, back = residual_norms(K, M, theta[:n], X[:, :n])
+        if np.all(_converged(rel, back, tol)):
+            break
+        # absolute target for the next run: tol * ||K v|| of the smallest non-rigid wanted pair
+        kv = np.linalg.norm(K @ X[:, :n], axis=0)
+        tol_abs = 0.3 * tol * float(np.min(kv[kv > 1e-8 * kv.max()]))
+    else:
+        raise EigenSolverError(
+            f"lobpcg did not reach the relative residual {tol:.1e} (worst "
+            f"{np.max(np.where(back <= 100 * _EPS, 0, rel)):.2e}); use method='cholmod' or 'splu'")
+    info.update(iterations=iters, amg_shift=s, block=p)
+    return theta[:n], X[:, :n]
