@@ -127,7 +127,8 @@ class HinfDesign:
         SB10AD's reciprocal condition numbers at the design gamma.
     n_solver_calls : int
     timings : dict
-        ``"solver"`` (time inside SB10AD), ``"total"`` (s).
+        ``"solver"`` (time inside SB10AD), ``"riccati_check"`` (own Riccati feasibility tests),
+        ``"achieved_norm"`` (closing the loop and measuring its norm), ``"total"`` (s).
     """
 
     controller: control.StateSpace
@@ -422,6 +423,7 @@ class _Solver:
         self.calls = 0
         self.t_solver = 0.0
         self.verify_riccati = verify_riccati
+        self.t_riccati = 0.0
         self.history = []
 
     def __call__(self, gamma):
@@ -451,7 +453,9 @@ class _Solver:
             self.history.append((gamma, False, "closed loop unstable"))
             return False, None, "the closed loop of the central controller is unstable"
         if self.verify_riccati:
+            t0 = time.perf_counter()
             r = riccati_solutions(*sc.blocks(), gamma)
+            self.t_riccati += time.perf_counter() - t0
             if not r["feasible"]:
                 self.history.append((gamma, False, "Riccati conditions fail"))
                 return False, None, ("the Riccati conditions X >= 0, Y >= 0, rho(XY) < gamma^2 "
@@ -647,9 +651,11 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
                                        eig=(lam, V))
 
     g_opt, gamma_d, out = design()
+    t_search = time.perf_counter()
     K, cl, poles, achieved = evaluate(gamma_d, out)
-    ric_ok = (not verify_riccati) or riccati_solutions(*sc.blocks(), gamma_d)["feasible"]
-    if (achieved > gamma_d * (1.0 + 1e-2) or not ric_ok) and gamma is None:
+    t_norm = time.perf_counter() - t_search
+    # every accepted gamma already passed the Riccati test when verify_riccati is set
+    if achieved > gamma_d * (1.0 + 1e-2) and gamma is None:
         # SB10AD accepted a gamma that is not truly feasible: redo the search with the own
         # Riccati test at every step, above the rejected design gamma
         solver.verify_riccati = True
@@ -675,7 +681,8 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
                       gamma_design=float(gamma_d), order=K.nstates, closed_loop_poles=poles,
                       alpha=gp.alpha, closed_loop=cl, rcond=np.asarray(out[9]),
                       n_solver_calls=solver.calls,
-                      timings={"solver": solver.t_solver, "total": t_total},
+                      timings={"solver": solver.t_solver, "riccati_check": solver.t_riccati,
+                               "achieved_norm": t_norm, "total": t_total},
                       history=solver.history)
 
 

@@ -11,6 +11,20 @@ states through ``B_w``, control source strengths), outputs ``[z1, z2, y]``::
 with ``W_a = (A_a, B_a, C_a, D_a)`` on each control channel and ``W_s = (A_s, B_s, C_s, D_s)``
 on each channel of ``y_e = C_e x_p`` (block-diagonal copies). The right-hand sides are CasADi
 ``SX`` expressions; ``A .. D22`` are their Jacobians (``casadi.jacobian``), evaluated once.
+
+alpha in this project's scaling
+-------------------------------
+The plant is in physical time and SI units: state ``x_p = [Omega xi; xi']`` (so that
+``|C_e x_p|^2 = E`` in J, J/m in 2-D, with ``C_e = sqrt(rho/2) I``), ``B_w = I`` in that state,
+``w1`` in Pa, ``u`` the source strength in 1/s. The time scaling by ``omega0 = 2 pi 1000 rad/s``
+used inside :func:`acoustics_casadi.hinf.hinf_synthesis` is a numerical device and is undone, so
+it does not change alpha's meaning. Measured with ``scripts/explore_alpha.py`` (paper case: FEM
+nominal model with 7 modes, 51-mode analytic truth model): the paper's alpha values 0.001, 0.005
+and 0.025 give 0.0, 0.03 and 0.8 dB mode-1 reduction here; the paper's ~13 dB at its largest
+alpha corresponds to **alpha ~ 0.5** here (13.8 dB, 10.7 dB at 0.25, 16.2 dB at 1), with the
+spectrum above the 8th mode raised by at most 0.2 dB. Designs exist for every alpha > 0 tried
+(1e-3 .. 100); gamma < 1 up to alpha ~ 20 (gamma 0.59); at alpha = 100 (gamma 2.9) the controller
+destabilises the truth model.
 """
 
 from __future__ import annotations

@@ -1,8 +1,9 @@
 """Benchmark: own H-infinity synthesis (bisection over single-gamma SB10AD calls, scaled) against
 ``control.hinfsyn`` called as it is, on the paper's plant with N retained modes.
 
-Prints, for each N: the plant order, our time, the time inside SB10AD and our overhead, the
-number of SB10AD calls, hinfsyn's time, the ratio, both achieved closed-loop norms (measured
+Prints, for each N: the plant order, our time, the time inside SB10AD, in our own Riccati
+feasibility checks, in closing the loop and measuring its norm, the rest ("other", % of ours),
+the number of SB10AD calls, hinfsyn's time, the ratio, both achieved closed-loop norms (measured
 independently by :func:`acoustics_casadi.hinf.hinf_norm`) and hinfsyn's own reported gamma.
 
 Usage::
@@ -40,7 +41,8 @@ def main():
                       sensors=SENSORS)
     Wa = weights.chebyshev1_highpass(3, 380.0, 0.5)
     Ws = weights.butterworth_lowpass(2, 500.0)
-    head = (f"{'N':>3} {'states':>6} {'ours[s]':>8} {'SB10AD[s]':>9} {'overhead':>8} {'calls':>5} "
+    head = (f"{'N':>3} {'states':>6} {'ours[s]':>8} {'SB10AD[s]':>9} {'Ric.chk[s]':>10} "
+            f"{'norm[s]':>7} {'other':>6} {'calls':>5} "
             f"{'hinfsyn[s]':>10} {'ratio':>7} {'gamma ours':>11} {'gamma ref':>11} "
             f"{'ref reports':>11} {'d gamma':>8}")
     print(f"alpha = {args.alpha}; gamma = achieved closed-loop norm (Hamiltonian bisection)")
@@ -58,9 +60,11 @@ def main():
             if best is None or t < best[0]:
                 best = (t, d)
         t_ours, d = best
-        t_solver = d.timings["solver"]
-        line = (f"{n:>3} {gp.nx:>6} {t_ours:>8.3f} {t_solver:>9.3f} "
-                f"{100 * (t_ours - t_solver) / t_ours:>7.1f}% {d.n_solver_calls:>5}")
+        tm = d.timings
+        other = t_ours - tm["solver"] - tm["riccati_check"] - tm["achieved_norm"]
+        line = (f"{n:>3} {gp.nx:>6} {t_ours:>8.3f} {tm['solver']:>9.3f} "
+                f"{tm['riccati_check']:>10.3f} {tm['achieved_norm']:>7.3f} "
+                f"{100 * other / t_ours:>5.1f}% {d.n_solver_calls:>5}")
         if n <= args.ref_max_modes:
             t0 = time.perf_counter()
             K, _, gam_ref, _ = hinf.hinfsyn_reference(gp)
