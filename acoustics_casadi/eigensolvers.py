@@ -47,7 +47,8 @@ on 3-D boxes they give relative residuals ``||K v - lam M v|| / ||K v||`` of ``1
 for every non-rigid mode, and eigenvalues agreeing with each other to ``1e-12`` relative (see
 ``scripts/bench_modes.py``). ``lobpcg`` stops when every wanted pair has a relative residual
 ``||K v - lam M v|| / max(||K v||, |lam| ||M v||) <= tol`` (default ``1e-9``) or, for the rigid
-mode whose ``K v`` is pure round-off, a normwise backward error at round-off level; for a
+mode whose ``K v`` is pure round-off, ``||K v - lam M v|| / (lam_1 ||M v||) <= tol`` with
+``lam_1`` the first non-zero wanted eigenvalue; for a
 symmetric pencil the eigenvalue error is of the order of the *square* of the residual (Parlett,
 *The Symmetric Eigenvalue Problem*, Thm. 11.7.1). :func:`residual_norms` computes both
 measures. Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
@@ -140,6 +141,16 @@ def residual_norms(K, M, lam, vecs):
     m1 = sp.linalg.norm(M, 1)
     back = r / ((k1 + np.abs(lam) * m1) * np.linalg.norm(vecs, axis=0))
     return rel, back
+
+
+def _rigid_rel(K, M, lam, vecs):
+    """Residual relative to the scale of the first non-zero wanted eigenvalue,
+    ``||K v - lam M v|| / (lam_1 ||M v||)``: the measure for the rigid mode (``lam ~ 0``)."""
+    a = np.abs(lam)
+    big = a > 1e-8 * a.max()
+    scale = a[big].min() if np.any(big) else 1.0
+    MV = M @ vecs
+    return np.linalg.norm(K @ vecs - MV * lam, axis=0) / (scale * np.linalg.norm(MV, axis=0))
 
 
 def _converged(rel, back, tol):
@@ -323,7 +334,7 @@ def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
         o = np.argsort(theta)
         theta, X = theta[o], X[:, o]
         rel, back = residual_norms(K, M, theta[:n], X[:, :n])
-        if np.all(_converged(rel, back, tol)):
+        if np.all(_converged(rel, back, tol) | (_rigid_rel(K, M, theta[:n], X[:, :n]) <= tol)):
             break
         # absolute target for the next run: tol * ||K v|| of the smallest non-rigid wanted pair
         kv = np.linalg.norm(K @ X[:, :n], axis=0)
@@ -331,6 +342,7 @@ def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
     else:
         raise EigenSolverError(
             f"lobpcg did not reach the relative residual {tol:.1e} (worst "
-            f"{np.max(np.where(back <= 100 * _EPS, 0, rel)):.2e}); use method='cholmod' or 'splu'")
+            f"{np.max(np.minimum(rel, _rigid_rel(K, M, theta[:n], X[:, :n]))):.2e}); use "
+            f"method='cholmod' or 'splu'")
     info.update(iterations=iters, amg_shift=s, block=p)
     return theta[:n], X[:, :n]
