@@ -17,6 +17,20 @@ so a passive wall (Re z > 0) makes ``D`` positive semidefinite and the energy de
 Eq. 12 writes ``D = -rho oint (1/z) ...``, which corresponds to the opposite sign of ``z``; with
 the convention above no minus sign appears.) A wall without a given impedance is rigid (``v_n = 0``).
 
+Complex impedance. Time dependence ``exp(+j omega t)``, ``z = r + j x`` (``x > 0`` mass-like,
+``x < 0`` spring-like), wall admittance ``beta = 1/z``. At a frequency ``omega > 0`` the boundary
+term is ``j omega rho oint beta N N``, i.e. the dynamic matrix is
+
+    K - omega D_imag + j omega D - omega^2 M,
+    D = rho oint Re(1/z) N N,   D_imag = rho oint Im(1/z) N N
+
+(:meth:`AcousticFEM.dynamic_matrix`). ``D`` is real and carries all the absorbed power
+(``1/2 omega^2 rho oint Re(beta) |phi|^2``) at every frequency, so it is the time-domain damping
+matrix. The reactive part ``-omega D_imag`` of a *frequency-independent* complex ``z`` is not a
+real causal time-domain operator (its sign would have to flip with the sign of ``omega``); the modal
+reduction evaluates it at the modes (:mod:`.walls`). ``Re z < 0`` (an active wall) and ``z = 0``
+are rejected: a pressure-release wall (``p = 0``) is a Dirichlet condition, not an impedance.
+
 The source strength ``u`` of source ``k`` is the uniform density ``q = u`` over its region
 (unit 1/s) or, for a point source, ``q = u delta(x - r)`` (``F_ik = N_i(r)``).
 """
@@ -58,9 +72,10 @@ class AcousticFEM:
         Speed of sound, m/s (> 0).
     rho : float
         Density, kg/m^3 (> 0).
-    walls : dict of str -> float, optional
-        Boundary tag -> normal impedance ``z`` (Pa*s/m), real and > 0 (a complex value with zero
-        imaginary part is accepted). Untagged or unlisted walls are rigid.
+    walls : dict of str -> float or complex, optional
+        Boundary tag -> normal impedance ``z`` (Pa*s/m), finite, ``Re z >= 0`` and ``z != 0``
+        (``Re z = 0`` is a lossless reactive wall). Complex values use ``exp(+j omega t)``.
+        Untagged or unlisted walls are rigid.
     sources : dict of str -> region name | box | {"point": [...]} | {"box": ...} | {"region": ...}
         Source regions of uniform unit strength (a box selects the cells whose centroid lies in it),
         or point sources.
@@ -73,7 +88,12 @@ class AcousticFEM:
     Attributes
     ----------
     M, K, D : scipy.sparse.csr_matrix (ndof, ndof)
-        Mass ``(1/c^2) int N_i N_j``, stiffness, boundary damping (see module doc for the sign).
+        Mass ``(1/c^2) int N_i N_j``, stiffness, boundary damping ``rho oint Re(1/z) N N``
+        (see module doc for the sign).
+    D_imag : scipy.sparse.csr_matrix (ndof, ndof)
+        Reactive boundary term ``rho oint Im(1/z) N N`` (all zero for real impedances).
+    walls : dict of str -> float or complex
+        The checked impedances (float where real).
     F : (ndof, n_sources) ndarray
         Source loads, column ``k`` for source ``source_names[k]``.
     Cs : scipy.sparse.csr_matrix (n_sensors, ndof)
@@ -94,7 +114,8 @@ class AcousticFEM:
         self.M = M0 * (1.0 / self.c ** 2)
         self.K = K
         self.walls = self._check_walls(walls or {})
-        self.D = self._damping()
+        self.D = self._boundary_matrix(np.real)
+        self.D_imag = self._boundary_matrix(np.imag)
         self.source_names, self.F = self._sources(sources or {})
         self.sensor_names, self.Cs = self._sensors(sensors or {})
 
@@ -104,27 +125,97 @@ class AcousticFEM:
         return self.mesh.n_nodes
 
     def _check_walls(self, walls):
+        if not isinstance(walls, dict):
+            raise FEMError(f"walls must be a dict of boundary tag -> impedance (Pa*s/m), "
+                           f"got {type(walls).__name__}")
         out = {}
-        for tag, z in dict(walls).items():
+        for tag, z in walls.items():
             if tag not in self.mesh.facets:
                 raise FEMError(f"unknown boundary tag {tag!r}; the mesh has "
                                f"{sorted(self.mesh.facets) or 'no tagged walls'}")
-            zc = complex(z)
-            if zc.imag != 0:
-                raise FEMError(f"wall {tag!r}: complex impedance {z!r} is not supported yet (only "
-                               f"real z > 0, a resistive wall); drop the imaginary part")
-            out[tag] = _positive(f"impedance of wall {tag!r}", zc.real, "Pa*s/m")
+            try:
+                zc = complex(z)
+            except (TypeError, ValueError):
+                raise FEMError(f"impedance of wall {tag!r} must be a real or complex number in "
+                               f"Pa*s/m, got {z!r}") from None
+            if not (np.isfinite(zc.real) and np.isfinite(zc.imag)):
+                raise FEMError(f"impedance of wall {tag!r} must be finite, got {z!r}; a rigid wall "
+                               f"is one left out of walls")
+            if zc == 0:
+                raise FEMError(f"wall {tag!r}: z = 0 is a pressure-release wall (p = 0), a "
+                               f"Dirichlet condition, not an impedance; it is not supported: give "
+                               f"a small z > 0 (nearly pressure-release) instead")
+            if zc.real < 0:
+                raise FEMError(f"wall {tag!r}: impedance {z!r} has a negative real part, an active "
+                               f"wall that feeds energy into the room; a passive wall needs "
+                               f"Re z >= 0 (must be > 0 to absorb)")
+            out[tag] = zc.real if zc.imag == 0 else zc
         return out
 
-    def _damping(self) -> sp.csr_matrix:
+    def _boundary_matrix(self, part) -> sp.csr_matrix:
+        """``rho oint part(1/z) N N`` over the walls (``part`` is ``np.real`` or ``np.imag``)."""
         d = self.mesh.dim
-        if not self.walls:
+        walls = {t: float(part(1.0 / complex(z))) for t, z in self.walls.items()}
+        walls = {t: b for t, b in walls.items() if b != 0.0}
+        if not walls:
             return self.pattern.assemble(np.zeros((0, (d * (d + 1)) // 2)),
                                          np.zeros((0, d), np.int64), np.zeros((0, 1), np.int64))
-        facets = np.vstack([self.mesh.facets[t] for t in self.walls])
-        w = np.concatenate([np.full(len(self.mesh.facets[t]), self.rho / z)
-                            for t, z in self.walls.items()])
+        facets = np.vstack([self.mesh.facets[t] for t in walls])
+        w = np.concatenate([np.full(len(self.mesh.facets[t]), self.rho * b)
+                            for t, b in walls.items()])
         return assemble_facet_mass(self.mesh, facets, w, self.pattern)
+
+    @property
+    def reactive_walls(self) -> bool:
+        """Some wall has a complex impedance (``D_imag`` is not zero)."""
+        return self.D_imag.nnz > 0 and bool(np.any(self.D_imag.data != 0))
+
+    def dynamic_matrix(self, omega: float) -> sp.csc_matrix:
+        """``K - omega D_imag + j omega D - omega^2 M`` at ``omega`` rad/s (> 0), complex CSC.
+
+        The exact frequency-domain operator of the model with frequency-independent wall
+        impedances (time dependence ``exp(+j omega t)``).
+        """
+        w = float(omega)
+        if not (np.isfinite(w) and w > 0):
+            raise FEMError(f"omega must be finite and > 0 rad/s, got {omega!r}")
+        A = (self.K - w * self.D_imag - (w * w) * self.M).astype(complex) + (1j * w) * self.D
+        return A.tocsc()
+
+    def harmonic_response(self, frequencies_hz, source=0) -> np.ndarray:
+        """Complex pressure at the sensors for a unit harmonic source, by direct sparse solves.
+
+        Solves ``dynamic_matrix(omega) Phi = F[:, source]`` at each frequency (one sparse LU each:
+        a reference for checks on small meshes, not a hot path) and returns
+        ``p = rho j omega Cs Phi``.
+
+        Parameters
+        ----------
+        frequencies_hz : (k,) array_like
+            Frequencies, Hz, > 0.
+        source : int or str
+            Source column or name.
+
+        Returns
+        -------
+        (n_sensors, k) complex ndarray
+            Pressure amplitude, Pa per unit source strength (1/s).
+        """
+        import scipy.sparse.linalg as sla
+
+        f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
+        if np.any(~np.isfinite(f)) or np.any(f <= 0):
+            raise FEMError("frequencies must be finite and > 0 Hz")
+        if isinstance(source, str):
+            if source not in self.source_names:
+                raise FEMError(f"unknown source {source!r}; the model has {list(self.source_names)}")
+            source = self.source_names.index(source)
+        b = self.F[:, int(source)].astype(complex)
+        out = np.empty((self.Cs.shape[0], f.size), dtype=complex)
+        for k, fk in enumerate(f):  # one factorisation per frequency: inherent to a direct solve
+            w = 2 * np.pi * fk
+            out[:, k] = (1j * w * self.rho) * (self.Cs @ sla.spsolve(self.dynamic_matrix(w), b))
+        return out
 
     def _source_cells(self, name, spec):
         m = self.mesh
@@ -210,8 +301,10 @@ class AcousticFEM:
         ----------
         n : int
         zeta : float or (n,) array_like, optional
-            Modal damping ratio(s): damping ``diag(2 zeta omega)``. Without it the projection
-            ``Psi^T D Psi`` of the wall damping (kept full).
+            Modal damping ratio(s) ``zeta``: adds ``diag(2 zeta omega)`` to the wall damping
+            ``Psi^T D Psi`` (the two are summed: ``zeta`` stands for the losses the walls do not
+            model, e.g. air absorption or unlisted surfaces). Without walls and without ``zeta`` the
+            model is undamped. See :func:`.modal.reduce_to_modal_model`.
         modes : ModeSet, optional
             Reuse already computed modes (at least ``n`` of them).
         """

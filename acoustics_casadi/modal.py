@@ -172,23 +172,45 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
 def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     """Modal reduction (paper Eq. 21) of ``fem`` on its ``n`` lowest non-rigid modes.
 
-    Damping ``diag(2 zeta omega)`` when ``zeta`` is given, else ``Psi^T D Psi`` (full, symmetric);
-    source coupling ``Psi^T F``; sensor shapes ``Cs Psi``.
+    Damping: the wall damping ``Psi^T D Psi`` (full, symmetric PSD; kept as it is, no
+    diagonalisation), plus ``diag(2 zeta omega)`` when ``zeta`` is given (the two are *summed*:
+    a modal ratio stands for the losses the walls do not model; with no absorbing wall it is the
+    paper's modal damping alone). Source coupling ``Psi^T F``; sensor shapes ``Cs Psi``.
+
+    Complex wall impedances: the reactive term ``-omega D_imag`` is interpolated at the modal
+    frequencies by a modal stiffness and mass ``(K_r, M_r)`` and the pencil re-diagonalised,
+    ``K_r V = M_r V diag(omega_r^2)`` (:mod:`.walls`): the model's frequencies are the shifted
+    ones, its shapes ``Psi V`` (``M_r``-normalised, no longer ``M``-normalised), its damping
+    ``V^T Psi^T D Psi V``; ``zeta`` then applies to the shifted frequencies. ``extra["omega_rigid_walls"]`` keeps the rigid-wall frequencies (rad/s).
     """
+    from .walls import reactive_modal_matrices, rediagonalise
+
     if n > modes.n:
         raise ValueError(f"{n} modes asked, only {modes.n} computed")
     psi = modes.shapes[:, :n]
     omega = modes.omega[:n]
-    if zeta is not None:
-        damping = modal_damping_matrix(omega, zeta)
-        how = f"modal damping {np.round(np.atleast_1d(zeta)[:3], 4).tolist()}"
-    else:
-        damping = np.asarray(psi.T @ (fem.D @ psi))
+    damping = np.asarray(psi.T @ (fem.D @ psi))
+    damping = 0.5 * (damping + damping.T)
+    parts = []
+    if fem.walls:
+        parts.append("wall damping Psi^T D Psi (full)")
+    extra = {}
+    if getattr(fem, "reactive_walls", False):
+        s_imag = np.asarray(psi.T @ (fem.D_imag @ psi))
+        omega_r, V = rediagonalise(*reactive_modal_matrices(omega, s_imag))
+        extra["omega_rigid_walls"] = omega.copy()
+        psi, omega = psi @ V, omega_r
+        damping = V.T @ damping @ V
         damping = 0.5 * (damping + damping.T)
-        how = "wall damping Psi^T D Psi" if fem.walls else "undamped (no walls, no zeta)"
+        parts.append("wall reactance at the modes")
+    if zeta is not None:
+        damping = damping + modal_damping_matrix(omega, zeta)
+        parts.append(f"modal damping {np.round(np.atleast_1d(zeta)[:3], 4).tolist()}")
+    how = " + ".join(parts) if parts else "undamped (no walls, no zeta)"
     kind = "triangles" if fem.mesh.dim == 2 else "tetrahedra"
     return ModalModel(
         omega=omega, damping=damping, source_coupling=np.asarray(psi.T @ fem.F),
         source_names=fem.source_names, sensor_shapes=np.asarray(fem.Cs @ psi),
         sensor_names=fem.sensor_names, rho=fem.rho, c=fem.c,
-        label=f"FEM P1, {fem.ndof} dofs, {fem.mesh.n_cells} {kind}, {n} modes, {how}")
+        label=f"FEM P1, {fem.ndof} dofs, {fem.mesh.n_cells} {kind}, {n} modes, {how}",
+        extra=extra)

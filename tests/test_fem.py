@@ -131,8 +131,8 @@ def test_bad_tags_regions_sources_sensors():
         AcousticFEM(m, walls={"ceiling": 400.0})
     with pytest.raises(FEMError, match="> 0"):
         AcousticFEM(m, walls={"xmin": -1.0})
-    with pytest.raises(FEMError, match="complex"):
-        AcousticFEM(m, walls={"xmin": 400 + 30j})
+    with pytest.raises(FEMError, match="Dirichlet"):  # complex z is supported since issue 5
+        AcousticFEM(m, walls={"xmin": 0.0})
     with pytest.raises(FEMError, match="unknown region 'piston'"):
         AcousticFEM(m, sources={"s": "piston"})
     with pytest.raises(FEMError, match="no cell centroid"):
