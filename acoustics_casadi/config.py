@@ -13,7 +13,7 @@ from __future__ import annotations
 import math
 import re
 import tomllib
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -117,6 +117,8 @@ class HinfConfig:
     alphas: list = _f((list,), None, doc="weighting factors alpha")
     suboptimal: float = _f(_NUM, 1.05, doc="design gamma / optimal gamma")
     gamma_rtol: float = _f(_NUM, 1e-3, doc="relative tolerance of the gamma search")
+    default_alpha: float | None = _f(_NUM, doc="the design the model is judged by (one of alphas; "
+                                               "default: the largest)")
 
 
 @dataclass(frozen=True)
@@ -131,7 +133,16 @@ class TruthConfig:
     kind: str = _f((str,), "analytic", doc="analytic | fem")
     n_modes: int = _f((int,), 51, doc="non-rigid modes of the truth model")
     modal_ratio: float | None = _f(_NUM, doc="modal damping ratio (default: [damping])")
-    refine: int = _f((int,), 2, doc="fem truth: refinement factor of the nominal mesh")
+    refine: int = _f((int,), 2, doc="fem truth: resolution factor (>= 2): structured grids get "
+                                     "refine x the cells per direction, gmsh geometries are "
+                                     "re-meshed at h / refine")
+    mesher: str = _f((str,), "delaunay", doc="fem truth of an extruded polygon: gmsh 3-D "
+                                             "algorithm, delaunay | hxt (faster on large meshes)")
+    eigensolver: str = _f((str,), "auto", doc="fem truth: method of "
+                                              "eigensolvers.lowest_eigenpairs (auto | eigsh | "
+                                              "cholmod | splu | lobpcg)")
+    mesh_file: str | None = _f((str,), doc="fem truth of a [geometry] kind = mesh room: a finer "
+                                           "mesh file of the same room, relative to the model file")
 
 
 @dataclass(frozen=True)
@@ -190,6 +201,7 @@ _TABLES = {
     "truth": TruthConfig, "simulation": SimulationConfig, "spectra": SpectraConfig,
 }
 _ARRAYS = {"sources": SourceConfig, "sensors": SensorConfig}
+_EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy")
 _WEIGHTS = ("actuator", "performance")
 
 
@@ -393,8 +405,16 @@ def parse_model(text: str, source: str = "<model>", path: Path | None = None) ->
             raise p.error(("hinf", "alphas"), f"every alpha must be a number > 0, got {a!r}")
     if hinf.suboptimal < 1:
         raise p.error(("hinf", "suboptimal"), f"suboptimal must be >= 1 (gamma / optimal gamma), got {hinf.suboptimal}")
-    tables["hinf"] = HinfConfig(alphas=[float(a) for a in alphas], suboptimal=hinf.suboptimal,
-                                gamma_rtol=hinf.gamma_rtol)
+    alphas = [float(a) for a in alphas]
+    default_alpha = hinf.default_alpha
+    if default_alpha is not None and not any(math.isclose(default_alpha, a, rel_tol=1e-12)
+                                             for a in alphas):
+        raise p.error(("hinf", "default_alpha"),
+                      f"default_alpha = {default_alpha:g} is not one of alphas = {alphas}: add it "
+                      f"to alphas or pick one of them")
+    if default_alpha is None and alphas:
+        default_alpha = max(alphas)
+    tables["hinf"] = replace(hinf, alphas=alphas, default_alpha=default_alpha)
     for key in ("control_weight", "process_noise", "sensor_noise"):
         if getattr(tables["lqg"], key) <= 0:
             raise p.error(("lqg", key), f"{key} must be > 0")
@@ -409,9 +429,34 @@ def parse_model(text: str, source: str = "<model>", path: Path | None = None) ->
         raise p.error(("truth", "n_modes"),
                       f"the truth model ({truth.n_modes} modes) must hold at least the nominal "
                       f"model's {tables['nominal'].n_modes} modes")
+    if truth.kind == "analytic" and walls:
+        raise p.error(("truth", "kind"),
+                      f"the analytic truth model has rigid walls, but [damping] walls gives "
+                      f"impedances for {sorted(walls)}: use kind = \"fem\" (a finer FEM with the "
+                      f"same walls plays the real room)")
+    if truth.kind == "fem":
+        if truth.refine < 2:
+            raise p.error(("truth", "refine"),
+                          f"a FEM truth model needs at least twice the nominal resolution: "
+                          f"refine must be >= 2, got {truth.refine}")
+        if truth.n_modes < 2 * tables["nominal"].n_modes:
+            raise p.error(("truth", "n_modes"),
+                          f"a FEM truth model needs many more modes than the nominal model: "
+                          f"n_modes must be >= 2 x {tables['nominal'].n_modes}, got {truth.n_modes} "
+                          f"(e.g. every mode up to [spectra] f_max_hz)")
+        if truth.mesher not in ("delaunay", "hxt"):
+            raise p.error(("truth", "mesher"),
+                          f"unknown 3-D mesher {truth.mesher!r}; use 'delaunay' or 'hxt'")
+        if truth.eigensolver not in _EIGENSOLVERS:
+            raise p.error(("truth", "eigensolver"),
+                          f"unknown eigensolver {truth.eigensolver!r}; use one of "
+                          f"{', '.join(_EIGENSOLVERS)}")
+        if geo.kind == "mesh" and truth.mesh_file is None:
+            raise p.error(("truth",),
+                          "a FEM truth model of a [geometry] kind = \"mesh\" room needs a finer mesh "
+                          "of the same room: set [truth] mesh_file")
     if truth.modal_ratio is None:
-        tables["truth"] = TruthConfig(kind=truth.kind, n_modes=truth.n_modes,
-                                      modal_ratio=tables["damping"].modal_ratio, refine=truth.refine)
+        tables["truth"] = replace(truth, modal_ratio=tables["damping"].modal_ratio)
 
     model = tables.pop("model")
     return ModelConfig(name=model.name, description=model.description, path=path,

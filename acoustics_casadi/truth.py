@@ -18,7 +18,9 @@ depth (J/m). The 0 Hz rigid mode is never included. Modes are sorted by frequenc
 modes (equal frequencies, e.g. in a square) are all kept, in a fixed order (by the index tuple).
 
 ``truth_from_config`` builds the truth model a model file asks for: ``kind = "analytic"`` (a
-rectangle or a box only) or ``kind = "fem"`` (a finer FEM of the same geometry).
+rectangle or a box with rigid walls only) or ``kind = "fem"`` (:func:`fem_truth_model`: where no
+analytic modes exist, a finer FEM of the same room, at least twice the resolution and many more
+modes than the nominal model, with the same walls and damping, plays the real room).
 """
 
 from __future__ import annotations
@@ -29,12 +31,16 @@ import numpy as np
 
 from .modal_model import ModalModel, modal_damping_matrix
 
-__all__ = ["TruthModelError", "rectangle_modal_model", "box_modal_model", "cuboid_modes",
-           "truth_from_config"]
+__all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
+           "cuboid_modes", "truth_from_config", "truth_mesh", "fem_truth_model"]
 
 
 class TruthModelError(ValueError):
     """A truth model that cannot be built for the given geometry or transducers."""
+
+
+class TruthModelWarning(UserWarning):
+    """A truth model that can be built but may not play the real room well (too few modes)."""
 
 
 # ----------------------------------------------------------------------------- mode indices
@@ -256,6 +262,10 @@ def truth_from_config(cfg) -> ModalModel:
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
     geo = cfg.geometry
     if t.kind == "analytic":
+        if cfg.damping.walls:
+            raise TruthModelError(
+                f"the analytic truth model has rigid walls, but [damping] walls gives impedances "
+                f"for {sorted(cfg.damping.walls)}: set [truth] kind = \"fem\"")
         if zeta is None:
             raise TruthModelError("the analytic truth model needs a modal damping ratio: set "
                                   "[truth] modal_ratio or [damping] modal_ratio")
@@ -270,24 +280,127 @@ def truth_from_config(cfg) -> ModalModel:
             f"an analytic truth model exists only for a rectangle or a box, not for geometry kind "
             f"{geo.kind!r}: set [truth] kind = \"fem\" (a finer FEM plays the real room)")
     if t.kind == "fem":
-        return _fem_truth(cfg, zeta)
+        return fem_truth_model(cfg)
     raise TruthModelError(f"unknown truth kind {t.kind!r}: use 'analytic' or 'fem'")
 
 
-def _fem_truth(cfg, zeta) -> ModalModel:
-    """A finer FEM of the same geometry (mesh refined ``[truth] refine`` times per direction)."""
+def truth_mesh(cfg):
+    """The mesh of a FEM truth model: the nominal geometry at ``[truth] refine`` x the resolution.
+
+    * ``rectangle`` / ``box`` (structured grids): ``refine`` x the cells along every axis (the
+      nominal mesh's nodes are nodes of the truth mesh);
+    * ``polygon`` / ``extruded_polygon`` (gmsh): the same outline re-meshed at ``h / refine``,
+      ``h`` the nominal element size (``[geometry] h`` or the elements-per-wavelength rule at
+      ``f_max_hz``, :func:`acoustics_casadi.geometry.element_size`), with ``[truth] mesher``;
+    * ``mesh`` (a file): ``[truth] mesh_file``, a finer mesh of the same room.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+
+    Returns
+    -------
+    mesh : Mesh
+    description : str
+        One line for labels and reports ("grid 48 x 40", "gmsh, h = 0.03 m", ...).
+    """
+    from pathlib import Path
+
+    from .mesh import Mesh
+
+    geo, r = cfg.geometry, int(cfg.truth.refine)
+    if geo.kind == "rectangle":
+        return (Mesh.rectangle(geo.lx, geo.ly, geo.nx * r, geo.ny * r),
+                f"grid {geo.nx * r} x {geo.ny * r} (nominal x{r})")
+    if geo.kind == "box":
+        return (Mesh.box(geo.lx, geo.ly, geo.lz, geo.nx * r, geo.ny * r, geo.nz * r),
+                f"grid {geo.nx * r} x {geo.ny * r} x {geo.nz * r} (nominal x{r})")
+    if geo.kind in ("polygon", "extruded_polygon"):
+        from . import geometry
+
+        epw = geo.elements_per_wavelength or geometry.DEFAULT_ELEMENTS_PER_WAVELENGTH
+        h_nom = geo.h if geo.h is not None else geometry.element_size(geo.f_max_hz, cfg.medium.c, epw)
+        h = h_nom / r
+        opts = {"h": h, "c": cfg.medium.c}
+        if geo.wall_names is not None:
+            opts["wall_names"] = geo.wall_names
+        if geo.kind == "polygon":
+            mesh = geometry.mesh_polygon(geo.vertices, **opts)
+        else:
+            mesh = geometry.mesh_extruded_polygon(geo.vertices, geo.height, mesher=cfg.truth.mesher,
+                                                  **opts)
+        return mesh, f"gmsh re-mesh at h = {h:.4g} m (nominal h / {r})"
+    if geo.kind == "mesh":
+        if cfg.truth.mesh_file is None:
+            raise TruthModelError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
+                                  "(a finer mesh of the same room)")
+        path = Path(cfg.truth.mesh_file)
+        if not path.is_absolute():
+            path = Path(cfg.base_dir) / path
+        return Mesh.read(path), f"mesh file {path.name}"
+    raise TruthModelError(f"unknown geometry kind {geo.kind!r}")
+
+
+def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
+    """A finer FEM of the model file's room playing the real room (``[truth] kind = "fem"``).
+
+    Same room as the nominal model (mesh: :func:`truth_mesh`), same medium, same wall impedances
+    (``[damping] walls``) and the same modal damping ratio (``[truth] modal_ratio``, by default
+    ``[damping] modal_ratio``); sources and microphones placed by the same coordinates (a source box
+    takes the truth mesh's cells whose centroid lies in it); ``[truth] n_modes`` modes
+    (at least 2 x the nominal ones, see :mod:`acoustics_casadi.config`).
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    mesh : Mesh, optional
+        Use this mesh instead of :func:`truth_mesh` (benchmarks, tests).
+    method : str, optional
+        Eigensolver (default ``[truth] eigensolver``; ``"auto"`` takes CHOLMOD shift-invert on
+        large meshes, see :mod:`acoustics_casadi.eigensolvers`).
+
+    Returns
+    -------
+    ModalModel
+        ``extra``: ``"truth_mesh"`` (description), ``"n_nodes"``, ``"refine"``, and
+        ``"f_top_hz"`` the frequency of its highest mode.
+
+    Warns
+    -----
+    TruthModelWarning
+        The truth model's highest mode lies below ``[spectra] f_max_hz``: the spectra above it
+        miss the room's higher modes.
+    """
+    import warnings
     from dataclasses import replace
 
     from .fem import AcousticFEM
 
-    geo = cfg.geometry
-    refine = int(getattr(cfg.truth, "refine", 2) or 2)
-    if geo.kind in ("rectangle", "box"):
-        new = {k: getattr(geo, k) * refine for k in ("nx", "ny", "nz") if getattr(geo, k) is not None}
-        geo = replace(geo, **new)
-    elif geo.h is not None:
-        geo = replace(geo, h=geo.h / refine)
-    fine = replace(cfg, geometry=geo)
-    fem = AcousticFEM.from_config(fine)
-    model = fem.modal_model(cfg.truth.n_modes, zeta)
-    return replace(model, label=f"FEM truth (refined x{refine}): {model.label}")
+    t = cfg.truth
+    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+    if mesh is None:
+        mesh, what = truth_mesh(cfg)
+    else:
+        what = "given mesh"
+    sources = {}
+    for s in cfg.sources:
+        if s.box is not None:
+            sources[s.name] = {"box": s.box}
+        elif s.point is not None:
+            sources[s.name] = {"point": s.point}
+        else:
+            sources[s.name] = {"region": s.region}
+    sensors = {s.name: s.position for s in cfg.sensors}
+    fem = AcousticFEM(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=dict(cfg.damping.walls or {}),
+                      sources=sources, sensors=sensors)
+    modes = fem.modes(t.n_modes, method=method or getattr(t, "eigensolver", "auto"))
+    model = fem.modal_model(t.n_modes, zeta, modes=modes)
+    f_top = float(model.frequencies_hz[-1])
+    f_max = getattr(cfg.spectra, "f_max_hz", None)
+    if f_max is not None and f_top < f_max:
+        warnings.warn(f"the FEM truth model's {t.n_modes} modes end at {f_top:.1f} Hz, below the "
+                      f"spectra's f_max_hz = {f_max:g} Hz: the room above it has no modes in the "
+                      f"truth model; raise [truth] n_modes", TruthModelWarning, stacklevel=2)
+    extra = dict(model.extra) | {"truth_mesh": what, "n_nodes": mesh.n_nodes,
+                                 "refine": int(t.refine), "f_top_hz": f_top}
+    return replace(model, label=f"FEM truth ({what}): {model.label}", extra=extra)

@@ -102,6 +102,9 @@ def test_source_needs_exactly_one_placement_and_unique_names():
 
 def test_wall_impedances_real_and_complex():
     text = PAPER.replace("modal_ratio = 0.01", "modal_ratio = 0.01\nwalls = { xmax = 415.0, ymax = [300.0, -50.0] }", 1)
+    with pytest.raises(ConfigError, match="analytic truth model has rigid walls"):
+        parse_model(text)
+    text = text.replace('kind = "analytic"', 'kind = "fem"')
     cfg = parse_model(text)
     assert cfg.damping.walls == {"xmax": 415.0 + 0j, "ymax": 300.0 - 50.0j}
     with pytest.raises(ConfigError, match="impedance"):
@@ -115,3 +118,33 @@ def test_missing_file_and_bad_toml(tmp_path):
     bad.write_text("[geometry\nkind = 1")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_model(bad)
+
+
+def test_fem_truth_needs_twice_the_resolution_and_many_more_modes():
+    """Issue 5: "a finer FEM (at least twice the resolution and many more modes than the nominal
+    model) plays the real room": refine >= 2 and n_modes >= 2 x nominal, both refused by line."""
+    fem = PAPER.replace('kind = "analytic"', 'kind = "fem"')
+    cfg = parse_model(fem)
+    assert (cfg.truth.refine, cfg.truth.mesher, cfg.truth.eigensolver) == (2, "delaunay", "auto")
+    with pytest.raises(ConfigError, match="refine must be >= 2") as err:
+        parse_model(fem.replace("n_modes = 51", "n_modes = 51\nrefine = 1"))
+    assert f"line {_line_of(fem, 'n_modes = 51') + 1}" in str(err.value)
+    with pytest.raises(ConfigError, match=r"n_modes must be >= 2 x 7"):
+        parse_model(fem.replace("n_modes = 51", "n_modes = 13"))
+    with pytest.raises(ConfigError, match="unknown 3-D mesher"):
+        parse_model(fem.replace("n_modes = 51", "n_modes = 51\nmesher = 'netgen'"))
+    with pytest.raises(ConfigError, match="unknown eigensolver"):
+        parse_model(fem.replace("n_modes = 51", "n_modes = 51\neigensolver = 'magic'"))
+    mesh = fem.replace('kind = "rectangle"', 'kind = "mesh"\nfile = "room.msh"')
+    with pytest.raises(ConfigError, match="mesh_file"):
+        parse_model(mesh)
+    ok = parse_model(mesh.replace("n_modes = 51", 'n_modes = 51\nmesh_file = "fine.msh"'))
+    assert ok.truth.mesh_file == "fine.msh"
+
+
+def test_default_alpha_is_largest_or_one_of_alphas():
+    assert load_model(MODELS / "paper2d.toml").hinf.default_alpha == 0.5
+    cfg = parse_model(PAPER.replace("suboptimal = 1.05", "suboptimal = 1.05\ndefault_alpha = 0.25"))
+    assert cfg.hinf.default_alpha == 0.25
+    with pytest.raises(ConfigError, match="not one of alphas"):
+        parse_model(PAPER.replace("suboptimal = 1.05", "suboptimal = 1.05\ndefault_alpha = 0.3"))

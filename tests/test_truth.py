@@ -141,3 +141,99 @@ def test_truth_errors():
         rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"box": [[0.5, 0.2], [0, 1]]}}, {"m": [0.5, 0.5]})
     with pytest.raises(TruthModelError, match="positive integer"):
         cuboid_modes((1, 1), C, 0)
+
+
+# ----------------------------------------------------------------------------- FEM truth
+def _fem_truth_cfg(refine, n_modes=20, **truth):
+    cfg = load_model("models/paper2d.toml")
+    return replace(cfg, truth=replace(cfg.truth, kind="fem", refine=refine, n_modes=n_modes, **truth),
+                   spectra=replace(cfg.spectra, f_max_hz=500.0))
+
+
+@pytest.fixture(scope="module")
+def fem_truths():
+    from acoustics_casadi.truth import fem_truth_model
+
+    return {r: fem_truth_model(_fem_truth_cfg(r)) for r in (2, 4)}
+
+
+def _cluster_projectors(model, f_ref, gap=0.01):
+    """For every group of modes closer than ``gap`` (relative) in ``f_ref``: the sum over the group of
+    v v^T with v = (G_primary, G_control, Psi(mic)) per mode. Invariant under the sign of each mode
+    and under rotations inside a (near-)degenerate group, where single FEM modes mix."""
+    v = np.column_stack([model.source_coupling, model.sensor_shapes.T])
+    groups, start = [], 0
+    for k in range(1, f_ref.size + 1):
+        if k == f_ref.size or f_ref[k] > f_ref[k - 1] * (1 + gap):
+            groups.append(slice(start, k))
+            start = k
+    return [v[g].T @ v[g] for g in groups]
+
+
+def test_fem_truth_of_rectangle_matches_analytic_to_discretisation_error(fem_truths, paper_truth):
+    """FEM truth (nominal grid refined x2 and x4) against the analytic modes (Eq. A.5):
+
+    * the P1 eigenvalues are upper bounds of the exact ones and decrease under nested refinement
+      (Rayleigh-Ritz min-max principle, e.g. Strang & Fix, An Analysis of the FEM, Sec. 6.3);
+    * the frequency error falls as h^2 (ratio ~4 for h/2; P1 eigenvalue error O(h^2), ibid. Thm. 6.1);
+    * the source and microphone couplings converge to the analytic ones (Eq. A.7), compared per group
+      of near-degenerate modes (see ``_cluster_projectors``), also at second order.
+    """
+    ana = paper_truth.truncated(20)
+    f = ana.frequencies_hz
+    err = {}
+    for r, m in fem_truths.items():
+        assert m.n_modes == 20 and m.extra["refine"] == r
+        assert m.source_names == ana.source_names and m.sensor_names == ana.sensor_names
+        assert np.all(m.frequencies_hz >= f * (1 - 1e-12))
+        e_f = np.max(m.frequencies_hz / f - 1)
+        P_a, P_f = _cluster_projectors(ana, f), _cluster_projectors(m, f)
+        e_g = max(np.linalg.norm(a - b) / np.linalg.norm(a) for a, b in zip(P_a, P_f))
+        err[r] = (e_f, e_g)
+        np.testing.assert_allclose(np.diag(m.damping), 2 * 0.01 * m.omega, rtol=1e-12)
+    assert np.all(fem_truths[4].frequencies_hz <= fem_truths[2].frequencies_hz * (1 + 1e-12))
+    assert err[4][0] < 2e-3 and err[4][1] < 3e-2
+    assert 3.3 < err[2][0] / err[4][0] < 4.7
+    assert err[2][1] / err[4][1] > 3.0
+
+
+def test_fem_truth_polygon_is_a_remesh_at_h_over_refine():
+    """A polygon room's FEM truth re-meshes the outline at h / refine (about refine^2 x the nodes
+    in 2-D), with the sources and microphone placed by the same coordinates and the same walls."""
+    from acoustics_casadi.fem import AcousticFEM
+    from acoustics_casadi.truth import fem_truth_model, truth_mesh
+
+    cfg = _fem_truth_cfg(2, n_modes=16)
+    rect = [[0.0, 0.0], [LX, 0.0], [LX, LY], [0.0, LY]]
+    poly = replace(cfg, geometry=replace(cfg.geometry, kind="polygon", vertices=rect, h=0.1,
+                                         wall_names=["ymin", "xmax", "ymax", "xmin"]),
+                   damping=replace(cfg.damping, walls={"xmax": 5 * RHO * C}))
+    nominal = AcousticFEM.from_config(poly)
+    mesh, what = truth_mesh(poly)
+    assert "h = 0.05" in what
+    assert 3.0 < mesh.n_nodes / nominal.ndof < 5.0
+    m = fem_truth_model(poly, mesh=mesh)
+    ana = rectangle_modal_model(LX, LY, C, RHO, 16, 0.01, {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
+                                                          "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
+                                {"mic": [1.3417, 1.1115]})
+    # wall damping rho/z oint Psi^2: off-diagonal terms kept, all modes damped more than zeta alone
+    assert np.abs(m.damping - np.diag(np.diag(m.damping))).max() > 0
+    assert np.all(np.diag(m.damping) > 2 * 0.01 * m.omega)
+    # the wall's damping of mode (1, 0): rho/z * 2 c^2 Ly / (Lx Ly) (Psi of Eq. A.2 on x = Lx)
+    np.testing.assert_allclose(m.damping[0, 0] - 2 * 0.01 * m.omega[0], 2 * C / (5 * LX), rtol=0.03)
+    np.testing.assert_allclose(m.frequencies_hz[:5], ana.frequencies_hz[:5], rtol=0.01)
+
+
+def test_fem_truth_warns_when_it_stops_below_the_spectra():
+    from acoustics_casadi.truth import TruthModelWarning, fem_truth_model
+
+    cfg = _fem_truth_cfg(2, n_modes=14)
+    with pytest.warns(TruthModelWarning, match="below the spectra's f_max_hz"):
+        fem_truth_model(cfg)
+
+
+def test_analytic_truth_refuses_walls():
+    cfg = load_model("models/paper2d.toml")
+    walled = replace(cfg, damping=replace(cfg.damping, walls={"xmax": 2000.0}))
+    with pytest.raises(TruthModelError, match="rigid walls"):
+        truth_from_config(walled)
