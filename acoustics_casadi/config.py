@@ -60,7 +60,7 @@ class GeometryConfig:
     h: float | None = _f(_NUM, doc="element size, m (default: from f_max_hz)")
     f_max_hz: float | None = _f(_NUM, doc="highest frequency the mesh must resolve, Hz")
     elements_per_wavelength: float | None = _f(_NUM, doc="mesh rule, default 10")
-    wall_names: dict | None = _f((dict,), doc="wall group name -> list of polygon edge indices")
+    wall_names: dict | list | None = _f((dict, list), doc="one name per polygon edge, or wall group name -> list of edge indices")
     file: str | None = _f((str,), doc="mesh file (any format meshio reads), relative to the model file")
 
     _kinds = ("rectangle", "box", "polygon", "extruded_polygon", "mesh")

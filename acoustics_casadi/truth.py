@@ -78,8 +78,13 @@ def cuboid_modes(lengths, c: float, n_modes: int):
         idx = np.stack([g.ravel() for g in grids], axis=1)
         idx = idx[np.any(idx > 0, axis=1)]
         k2 = ((idx * np.pi / lengths) ** 2).sum(axis=1)
-        # stable order: frequency, then the index tuple (lexsort uses the last key first)
-        order = np.lexsort(tuple(idx[:, j] for j in reversed(range(d))) + (np.round(k2, 12),))
+        # order by frequency; modes degenerate up to round-off (e.g. 3 pi / 3 and 4 pi / 4) are
+        # grouped, given one value (the group's smallest) and ordered by the index tuple
+        order = np.argsort(k2, kind="stable")
+        idx, k2 = idx[order], k2[order]
+        group = np.concatenate([[0], np.cumsum(np.diff(k2) > 1e-12 * k2[1:])])
+        k2 = k2[np.searchsorted(group, group)]
+        order = np.lexsort(tuple(idx[:, j] for j in reversed(range(d))) + (group,))
         idx, k2 = idx[order], k2[order]
         # every mode outside the grid has some n_i >= kmax + 1, hence k >= (kmax+1) pi / max(L)
         bound = ((kmax + 1) * np.pi / lengths.max()) ** 2

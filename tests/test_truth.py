@@ -237,3 +237,16 @@ def test_analytic_truth_refuses_walls():
     walled = replace(cfg, damping=replace(cfg.damping, walls={"xmax": 2000.0}))
     with pytest.raises(TruthModelError, match="rigid walls"):
         truth_from_config(walled)
+
+
+def test_degenerate_modes_up_to_round_off_are_sorted():
+    """In a 4 x 3 x 2.5 m room (3,0,0)... (0,3,0) and (4,0,0) have the same k = pi exactly
+    (Eq. A.5), but 3 pi / 3 and 4 pi / 4 differ in floating point: frequencies stay ascending and
+    the degenerate pair gets one value, ordered by the index tuple."""
+    om, idx = cuboid_modes((4.0, 3.0, 2.5), 343.0, 130)
+    assert np.all(np.diff(om) >= 0)
+    k = [i for i, r in enumerate(idx.tolist()) if r in ([0, 3, 0], [4, 0, 0])]
+    assert len(k) == 2 and om[k[0]] == om[k[1]] and idx[k[0]].tolist() == [0, 3, 0]
+    np.testing.assert_allclose(om[k[0]], 343.0 * np.pi, rtol=1e-14)
+    np.testing.assert_allclose(om / (2 * np.pi), _brute_force_freqs((4.0, 3.0, 2.5), 130, kmax=12)
+                               * 343.0 / C, rtol=1e-12)
