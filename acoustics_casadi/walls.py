@@ -27,7 +27,8 @@ as modes are added. The brief's first proposal, the stiffness ``Omega^2 - Omega^
 Omega^(1/2)`` (reactance at ``sqrt(omega_m omega_n)``), overweights the coupling of a low mode to
 high modes by ``sqrt(omega_n / omega_m)``; its error *grows* with the number of modes (measured in
 ``tests/test_walls.py``: the 1-D duct with ``z = (10 + 5j) rho c``, first-mode frequency shift
-8 % low at 160 modes against 0.3-3 % for the interpolation) and it is kept only as
+8 % low at 160 modes and drifting further, against 3 % for the interpolation at 10-160 modes)
+and it is kept only as
 :func:`reactive_modal_stiffness` for comparison.
 
 The pencil ``(K_r, M_r)`` is re-diagonalised, ``K_r V = M_r V diag(omega_r^2)``, ``V^T M_r V = I``;
