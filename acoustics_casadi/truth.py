@@ -26,6 +26,7 @@ modes than the nominal model, with the same walls and damping, plays the real ro
 from __future__ import annotations
 
 import itertools
+import time
 
 import numpy as np
 
@@ -367,8 +368,9 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
     Returns
     -------
     ModalModel
-        ``extra``: ``"truth_mesh"`` (description), ``"n_nodes"``, ``"refine"``, and
-        ``"f_top_hz"`` the frequency of its highest mode.
+        ``extra``: ``"truth_mesh"`` (description), ``"n_nodes"``, ``"n_cells"``, ``"refine"``,
+        ``"f_top_hz"`` the frequency of its highest mode and ``"timings_s"`` (seconds spent on
+        ``mesh``, ``assembly``, ``eigen``, ``reduction``).
 
     Warns
     -----
@@ -383,10 +385,18 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
 
     t = cfg.truth
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+    clock = [time.perf_counter()]
+    timings = {}
+
+    def lap(name):
+        clock.append(time.perf_counter())
+        timings[name] = clock[-1] - clock[-2]
+
     if mesh is None:
         mesh, what = truth_mesh(cfg)
     else:
         what = "given mesh"
+    lap("mesh")
     sources = {}
     for s in cfg.sources:
         if s.box is not None:
@@ -398,14 +408,17 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
     sensors = {s.name: s.position for s in cfg.sensors}
     fem = AcousticFEM(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=dict(cfg.damping.walls or {}),
                       sources=sources, sensors=sensors)
+    lap("assembly")
     modes = fem.modes(t.n_modes, method=method or getattr(t, "eigensolver", "auto"))
+    lap("eigen")
     model = fem.modal_model(t.n_modes, zeta, modes=modes)
+    lap("reduction")
     f_top = float(model.frequencies_hz[-1])
     f_max = getattr(cfg.spectra, "f_max_hz", None)
     if f_max is not None and f_top < f_max:
         warnings.warn(f"the FEM truth model's {t.n_modes} modes end at {f_top:.1f} Hz, below the "
                       f"spectra's f_max_hz = {f_max:g} Hz: the room above it has no modes in the "
                       f"truth model; raise [truth] n_modes", TruthModelWarning, stacklevel=2)
-    extra = dict(model.extra) | {"truth_mesh": what, "n_nodes": mesh.n_nodes,
-                                 "refine": int(t.refine), "f_top_hz": f_top}
+    extra = dict(model.extra) | {"truth_mesh": what, "n_nodes": mesh.n_nodes, "n_cells": mesh.n_cells,
+                                 "refine": int(t.refine), "f_top_hz": f_top, "timings_s": timings}
     return replace(model, label=f"FEM truth ({what}): {model.label}", extra=extra)

@@ -1,0 +1,81 @@
+"""Run every model in models/ (or the ones named) through the whole method and print the issue-5
+targets per model: H-inf closed loop stable with the truth model and >= 6 dB less energy at the
+first mode for the default alpha.
+
+Usage::
+
+    .venv/bin/python scripts/check_models.py [models/lshape2d.toml ...] [--all-alphas]
+
+Prints one table row per model: nominal and truth model sizes, the default alpha, stability with
+the truth model, the mode-1 reduction (dB), the largest increase above the 8th truth mode (dB) and
+the run time (s). No files are written (``compute_run``, figures skipped). Exit status 1 when a
+model misses a target.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def check(path, all_alphas=False):
+    from acoustics_casadi.config import load_model
+    from acoustics_casadi.pipeline import blas_threads, compute_run
+
+    cfg = load_model(path)
+    t = time.perf_counter()
+    with blas_threads(1), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        run = compute_run(cfg)
+    dt = time.perf_counter() - t
+    res = run.results
+    rows = []
+    for c in res["controllers"]:
+        if c["kind"] != "hinf" or not (all_alphas or c["alpha"] == cfg.hinf.default_alpha):
+            continue
+        ok = bool(c["stable_with_truth"]) and (c["reduction_db_at_mode1"] or 0) >= 6.0
+        rows.append((cfg.name, run.nominal, run.truth, c, dt, ok))
+    lqg = next((c for c in res["controllers"] if c["kind"] == "lqg"), None)
+    return rows, lqg, [str(w.message) for w in caught], res["timings_s"]
+
+
+def _fmt(v, spec):
+    return "-" if v is None else format(v, spec)
+
+
+def main(argv):
+    all_alphas = "--all-alphas" in argv
+    paths = [a for a in argv if not a.startswith("--")] or sorted(
+        str(p) for p in (ROOT / "models").glob("*.toml"))
+    print(f"{'model':<12} {'nominal':<34} {'truth':<40} {'alpha':>6} {'stable':>6} "
+          f"{'mode1 dB':>8} {'>m8 dB':>7} {'run s':>6}  ok")
+    bad = 0
+    for path in paths:
+        rows, lqg, warns, timings = check(path, all_alphas)
+        for name, nom, truth, c, dt, ok in rows:
+            nl = f"{nom.n_modes} modes, {nom.frequencies_hz[-1]:.0f} Hz top"
+            kind = "analytic" if "analytic" in truth.label else \
+                f"FEM {truth.extra.get('n_nodes', '?')} nodes"
+            tl = f"{kind}, {truth.n_modes} modes to {truth.frequencies_hz[-1]:.0f} Hz"
+            print(f"{name:<12} {nl:<34} {tl:<40} {c['alpha']:>6g} {str(c['stable_with_truth']):>6} "
+                  f"{_fmt(c['reduction_db_at_mode1'], '8.2f')} "
+                  f"{_fmt(c['max_increase_db_above_mode8'], '7.2f')} {dt:6.1f}  "
+                  f"{'yes' if ok else 'NO'}")
+            bad += not ok
+        if lqg is not None:
+            print(f"{'':<12} LQG: stable {lqg['stable_with_truth']}, mode 1 "
+                  f"{_fmt(lqg['reduction_db_at_mode1'], '.2f')} dB, above mode 8 "
+                  f"{_fmt(lqg['max_increase_db_above_mode8'], '.2f')} dB")
+        print(f"{'':<12} stages (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()
+                                                   if isinstance(v, float)))
+        for w in sorted(set(warns)):
+            print(f"{'':<12} warning: {w[:160]}")
+    return 1 if bad else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))

@@ -1,0 +1,183 @@
+"""The model variants in models/ (issue 5): each parses, builds its nominal FEM and its truth model,
+has its transducers and weights placed as the method needs, and meets the run targets: "H-inf
+closed loop stable with its truth model and at least 6 dB less energy at the first mode for its
+default alpha".
+
+The 2-D models run their default design in this suite (a few seconds each); every model, the 3-D
+ones included, runs in full with ``ACOUSTICS_CASADI_SLOW=1`` (or ``scripts/check_models.py``, which
+prints the table of figures).
+"""
+
+import os
+import warnings
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from acoustics_casadi.config import load_model
+from acoustics_casadi.fem import AcousticFEM
+
+MODELS = Path(__file__).resolve().parents[1] / "models"
+ALL = sorted(MODELS.glob("*.toml"))
+MINE = ["lshape2d", "cabin2d", "studio3d", "cabin3d", "absorbing2d"]
+SLOW = bool(os.environ.get("ACOUSTICS_CASADI_SLOW"))
+slow = pytest.mark.skipif(not SLOW, reason="slow (3-D truth models): set ACOUSTICS_CASADI_SLOW=1")
+
+
+def _cfg(name):
+    return load_model(MODELS / f"{name}.toml")
+
+
+def _dim(cfg):
+    return 3 if cfg.geometry.kind in ("box", "extruded_polygon") else 2
+
+
+@pytest.fixture(scope="module")
+def nominal():
+    """Nominal FEM and two more modes than the nominal model holds, per model."""
+    out = {}
+    for name in MINE:
+        cfg = _cfg(name)
+        fem = AcousticFEM.from_config(cfg)
+        out[name] = (cfg, fem, fem.modes(cfg.nominal.n_modes + 2))
+    return out
+
+
+def test_the_issue_lists_are_all_there():
+    """Issue 5: the paper's rectangle, an L-shaped 2-D room, a 2-D car cabin section, a 3-D studio
+    4 x 3 x 2.5 m (analytic truth), a 3-D cabin (extruded polygon, FEM truth), an absorbing wall."""
+    names = {p.stem for p in ALL}
+    assert {"paper2d", *MINE} <= names
+    s = _cfg("studio3d").geometry
+    assert (s.kind, s.lx, s.ly, s.lz) == ("box", 4.0, 3.0, 2.5) and _cfg("studio3d").truth.kind == "analytic"
+    c3 = _cfg("cabin3d")
+    assert c3.geometry.kind == "extruded_polygon" and c3.truth.kind == "fem"
+    from acoustics_casadi.geometry import polygon_area
+    v = np.array(_cfg("cabin2d").geometry.vertices)
+    span = v.max(0) - v.min(0)
+    assert 1.3 <= span[0] <= 1.7 and 1.0 <= span[1] <= 1.4 and polygon_area(v) > 0.7 * span.prod()
+    ab = _cfg("absorbing2d")
+    assert len(ab.damping.walls) == 1 and ab.damping.modal_ratio is None
+    z = next(iter(ab.damping.walls.values()))
+    assert z.imag == 0 and 2 <= z.real / (ab.medium.rho * ab.medium.c) <= 10
+
+
+@pytest.mark.parametrize("name", MINE)
+def test_transducers_and_weights_fit_the_room(name, nominal):
+    """Loudspeaker and microphone collocated (the mic inside the control piston), primary and control
+    sources far apart (different corner regions); W_a's cut-off above the highest nominal mode and
+    below the modes after the next (the paper's case: 316 Hz < 380 Hz < 379 Hz, its 9th, Sec. 4.1),
+    W_s's cut-off above W_a's; the nominal mesh keeps >= 6 P1 nodes per wavelength at W_a's cut-off
+    (Marburg 2002, the limit of modal.MIN_NODES_PER_WAVELENGTH)."""
+    cfg, fem, modes = nominal[name]
+    src = {s.name: np.array(s.box) for s in cfg.sources}
+    mic = np.array(cfg.sensors[0].position)
+    ctrl = src[cfg.control_sources[0]]
+    prim = src[cfg.primary_sources[0]]
+    assert np.all(ctrl[:, 0] <= mic) and np.all(mic <= ctrl[:, 1])
+    size = fem.mesh.points.max(0) - fem.mesh.points.min(0)
+    gap = np.linalg.norm(ctrl.mean(1) - prim.mean(1))
+    assert gap > 0.7 * np.linalg.norm(size)
+    f = modes.frequencies_hz
+    n = cfg.nominal.n_modes
+    wa, ws = cfg.weights.actuator.cutoff_hz, cfg.weights.performance.cutoff_hz
+    assert f[n - 1] < wa < f[n + 1] * 1.02
+    assert ws > wa
+    assert fem.c / (wa * fem.mesh.h_max) >= 6.0
+    # every source box holds cells of the nominal mesh (the box is resolved) and the modes couple
+    assert np.all(np.abs(fem.F).sum(0) > 0)
+
+
+@pytest.mark.parametrize("name", ["lshape2d", "cabin2d", "absorbing2d"])
+def test_fem_truth_builds_finer_with_more_modes(name, nominal):
+    """The FEM truth: about refine^d x the nominal nodes, >= 2 x the nominal modes, every mode up to
+    the spectra's f_max, and the nominal frequencies approached from above (Rayleigh-Ritz: the
+    finer P1 space lowers every eigenvalue, Strang & Fix Sec. 6.3; 3 % covers the gmsh re-mesh,
+    which is not nested)."""
+    from acoustics_casadi.truth import truth_from_config
+
+    cfg, fem, modes = nominal[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        truth = truth_from_config(cfg)
+    r, d = cfg.truth.refine, _dim(cfg)
+    assert 0.6 * r ** d < truth.extra["n_nodes"] / fem.ndof < 1.4 * r ** d
+    assert truth.n_modes >= 2 * cfg.nominal.n_modes
+    assert truth.frequencies_hz[-1] >= cfg.spectra.f_max_hz
+    n = cfg.nominal.n_modes
+    assert np.all(truth.frequencies_hz[:n] <= modes.frequencies_hz[:n] * 1.03)
+    np.testing.assert_allclose(truth.frequencies_hz[:n], modes.frequencies_hz[:n], rtol=0.03)
+    assert truth.source_names == fem.source_names and truth.sensor_names == fem.sensor_names
+
+
+@pytest.mark.parametrize("path", ALL, ids=lambda p: p.stem)
+def test_every_model_builds_nominal_and_truth(path):
+    """Every model file builds its nominal FEM (sources and microphones inside the mesh) and its
+    truth model (a FEM truth of a 3-D room only with ACOUSTICS_CASADI_SLOW=1: tens of seconds)."""
+    from acoustics_casadi.truth import truth_from_config
+
+    cfg = load_model(path)
+    fem = AcousticFEM.from_config(cfg)
+    assert fem.F.shape[1] == len(cfg.sources) and fem.Cs.shape[0] == len(cfg.sensors)
+    if cfg.truth.kind == "fem" and _dim(cfg) == 3 and not SLOW:
+        pytest.skip("3-D FEM truth: slow")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        truth = truth_from_config(cfg)
+    assert truth.n_modes == cfg.truth.n_modes
+    assert truth.source_names == fem.source_names and truth.sensor_names == fem.sensor_names
+
+
+def test_absorbing_room_damped_by_its_wall(nominal):
+    """absorbing2d: no modal ratio, all damping from the wall (paper Eq. 12): Psi^T D Psi is full
+    (not diagonal), positive definite on the modes, so every mode of the open room decays; the first
+    mode's damping matches rho/z oint Psi_1^2 = c/(5 L_y) for a (1,0) mode and a wall z = 5 rho c on
+    y = L_y (Psi of Eq. A.2 is sqrt(2) c/sqrt(V) cos(pi x/L_x) there)."""
+    from acoustics_casadi.truth import truth_from_config
+
+    cfg, fem, modes = nominal["absorbing2d"]
+    m = fem.modal_model(cfg.nominal.n_modes, None, modes=modes)
+    off = m.damping - np.diag(np.diag(m.damping))
+    assert np.abs(off).max() > 1e-3 * np.abs(np.diag(m.damping)).max()
+    assert np.linalg.eigvalsh(m.damping).min() > 0
+    np.testing.assert_allclose(m.damping[0, 0], cfg.medium.c / (5 * cfg.geometry.ly), rtol=0.02)
+    A = m.state_matrices()[0]
+    assert np.linalg.eigvals(A).real.max() < 0
+    truth = truth_from_config(cfg)
+    assert np.linalg.eigvals(truth.state_matrices()[0]).real.max() < 0
+
+
+def _default_run(cfg):
+    """The pipeline on the default alpha only (no LQG, a short impulse response)."""
+    from acoustics_casadi.pipeline import blas_threads, compute_run
+
+    cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=[cfg.hinf.default_alpha]),
+                  simulation=replace(cfg.simulation, duration_s=0.05, n_samples=100))
+    with blas_threads(1), warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        return compute_run(cfg, lqg_design=False).results["controllers"][0]
+
+
+def _check_targets(c):
+    assert c["stable_with_truth"], c
+    assert c["reduction_db_at_mode1"] >= 6.0, c
+    assert c["max_increase_db_above_mode8"] <= 1.0, c
+
+
+@pytest.mark.parametrize("name", ["lshape2d", "cabin2d", "absorbing2d"])
+def test_run_targets_2d(name):
+    """Issue 5: stable with its truth model, >= 6 dB less energy at mode 1 for the default alpha,
+    and (paper Sec. 4.1) the spectrum above the 8th mode not raised by more than 1 dB."""
+    _check_targets(_default_run(_cfg(name)))
+
+
+@slow
+@pytest.mark.parametrize("path", ALL, ids=lambda p: p.stem)
+def test_run_targets_every_model(path):
+    """The same targets for every model in models/, 3-D ones included (minutes)."""
+    cfg = load_model(path)
+    if len(cfg.control_sources) != 1 or len(cfg.sensors) != 1:
+        pytest.skip("MIMO model: its targets are tested with the MIMO pipeline")
+    _check_targets(_default_run(cfg))
