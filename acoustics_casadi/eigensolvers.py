@@ -29,6 +29,7 @@ Methods
     SuperLU's column ordering and the supernodal kernels run at BLAS speed, so both the
     factorisation and every solve are much cheaper. Needs ``scikit-sparse``
     (:data:`HAVE_CHOLMOD`); CHOLMOD uses the system BLAS, so an optimised one (OpenBLAS) matters.
+    The factorisation uses all BLAS threads, the Lanczos loop one (:func:`_one_blas_thread`).
 ``"splu"``
     Pure SciPy: SuperLU of ``A`` in the symmetric minimum-degree ordering (MMD on ``A^T + A``,
     no pivoting since ``A`` is SPD) as ``OPinv`` of the same ARPACK iteration.
@@ -72,6 +73,11 @@ try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optio
     HAVE_CHOLMOD = True
 except ImportError:  # pragma: no cover - depends on the machine
     HAVE_CHOLMOD = False
+
+try:  # to keep the BLAS thread pools from fighting during the iteration (see _one_blas_thread)
+    from threadpoolctl import threadpool_limits
+except ImportError:  # pragma: no cover
+    threadpool_limits = None
 
 try:
     import pyamg
@@ -213,6 +219,22 @@ def _splu_solver(A):
     return lu.solve
 
 
+def _one_blas_thread():
+    """Context limiting every BLAS thread pool in the process to one thread.
+
+    With CHOLMOD, three OpenBLAS copies live in one process (NumPy's, SciPy's and the system one
+    CHOLMOD links); during ARPACK's loop they alternate with short calls and their spinning
+    worker threads starve each other on a small machine. One thread each made the Lanczos
+    phase about 4x faster on 2 cores (35 s -> 9 s, 97k-node box). The factorisation itself
+    (BLAS-3 on large fronts) runs before this, with all threads.
+    """
+    if threadpool_limits is None:  # pragma: no cover
+        import contextlib
+
+        return contextlib.nullcontext()
+    return threadpool_limits(limits=1)
+
+
 def _fix_output(lam, vecs, M):
     order = np.argsort(lam)
     lam = np.asarray(lam, dtype=float)[order]
@@ -292,8 +314,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
             solve = _cholmod_solver(A).solve_A
         t1 = time.perf_counter()
         op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
-        lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
-                              tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
+        with _one_blas_thread():
+            lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
+                                  tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
     else:  # lobpcg
         lam, vecs = _lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
         t1 = info.pop("_t_setup")

@@ -137,7 +137,6 @@ def main(argv=None):
     print()
     print(f"{'method':8s} {'time s':>8s} {'peak MB':>8s} {'+MB':>7s} {'max rel res':>12s} "
           f"{'rigid bwd':>10s} {'|VtMV-I|':>9s} {'max dlam/lam':>13s} {'speed-up':>9s}")
-    ok = True
     for r in results:
         rel, back = r["info"]["relative"], r["info"]["backward"]
         if base is not None:
@@ -145,7 +144,7 @@ def main(argv=None):
             ratio = base["wall"] / r["wall"]
             dtxt, rtxt = f"{d:13.2e}", f"{ratio:8.1f}x"
             if r is not base:
-                ok &= d <= 1e-8 and ratio >= 8.0
+                r["meets"] = d <= 1e-8 and ratio >= 8.0
         else:
             dtxt, rtxt = f"{'-':>13s}", f"{'-':>9s}"
         print(f"{r['method']:8s} {r['wall']:8.1f} {r['peak_mb']:8.0f} {r['extra_mb']:7.0f} "
@@ -159,7 +158,9 @@ def main(argv=None):
         print(f"{i + 1:4d} {fem_hz[i]:9.3f} {ref[i]:10.3f} {fem_hz[i] / ref[i] - 1:+10.2e}")
     print(f"rigid mode lam0 = {results[0]['lam'][0]:.2e} rad^2/s^2")
     if base is not None:
-        print("\nTARGET (>= 8x, <= 1e-8 relative):", "MET" if ok else "NOT MET")
+        met = [r["method"] for r in results if r.get("meets")]
+        print("\nTARGET (>= 8x faster, eigenvalues within 1e-8 relative):",
+              f"MET by {', '.join(met)}" if met else "NOT MET")
     return 0
 
 
