@@ -31,8 +31,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 # nodes of a gmsh tetrahedral mesh per m^3 at mean edge h: about NODE_DENSITY / h^3 (measured on
-# the cabin with gmsh's HXT mesher: 30186 nodes at h = 0.05 m for 2.03 m^3, Delaunay ~ the same)
-NODE_DENSITY = 1.86
+# the cabin with gmsh's HXT mesher: 165026 nodes at h = 0.02648 m for 2.00 m^3)
+NODE_DENSITY = 1.53
 
 
 def _peak_rss_gib() -> float:
