@@ -250,3 +250,20 @@ def test_degenerate_modes_up_to_round_off_are_sorted():
     np.testing.assert_allclose(om[k[0]], 343.0 * np.pi, rtol=1e-14)
     np.testing.assert_allclose(om / (2 * np.pi), _brute_force_freqs((4.0, 3.0, 2.5), 130, kmax=12)
                                * 343.0 / C, rtol=1e-12)
+
+
+def test_fem_truth_of_a_mesh_file_room_reads_the_finer_file(tmp_path, fem_truths):
+    """[geometry] kind = "mesh": the truth is [truth] mesh_file; the 48 x 40 grid written and read
+    back gives the same modes as the rectangle refined x2 (same mesh, same coordinates)."""
+    from acoustics_casadi.mesh import Mesh
+    from acoustics_casadi.truth import fem_truth_model
+
+    Mesh.rectangle(LX, LY, 24, 20).write(tmp_path / "room.msh")
+    Mesh.rectangle(LX, LY, 48, 40).write(tmp_path / "fine.msh")
+    cfg = _fem_truth_cfg(2, mesh_file=str(tmp_path / "fine.msh"))
+    cfg = replace(cfg, geometry=replace(cfg.geometry, kind="mesh", file=str(tmp_path / "room.msh")))
+    m = fem_truth_model(cfg)
+    assert m.extra["truth_mesh"] == "mesh file fine.msh" and m.extra["n_nodes"] == 49 * 41
+    np.testing.assert_allclose(m.frequencies_hz, fem_truths[2].frequencies_hz, rtol=1e-9)
+    np.testing.assert_allclose(np.abs(m.source_coupling), np.abs(fem_truths[2].source_coupling),
+                               rtol=1e-6, atol=1e-9)
