@@ -4,13 +4,15 @@
   controller, in dB re the open room's peak (Fig. 10).
 * :func:`spectrum_figure`: the energy spectrum with and without one controller, dB vs Hz, with the
   7th and 8th truth-mode frequencies marked (Figs. 11-14).
+* :func:`pressure_figure`: the pressure spectrum at each microphone with and without one
+  controller, one panel per microphone.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["impulse_figure", "spectrum_figure"]
+__all__ = ["impulse_figure", "spectrum_figure", "pressure_figure"]
 
 
 def _plt():
@@ -98,6 +100,58 @@ def spectrum_figure(path, f, open_db, closed_db, label: str, title: str = "",
     ax.set_title(title or f"Energy spectrum with and without control ({label})")
     ax.grid(True, alpha=0.3)
     ax.legend(loc="upper right", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def pressure_figure(path, f, open_db, closed_db, sensors, label: str, title: str = "",
+                    f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
+    """Pressure spectra at the microphones with and without control, one panel per microphone.
+
+    Parameters
+    ----------
+    path : str or Path
+        PNG file to write.
+    f : (k,) array_like
+        Frequency, Hz.
+    open_db, closed_db : (n_mic, k) array_like
+        ``|G_{p_mic, primary}|^2`` in dB re 1 (Pa s)^2, open and closed.
+    sensors : list of str
+        Microphone names (panel titles).
+    label : str
+        Legend entry of the controlled curves.
+    metrics : dict, optional
+        microphone -> dict with ``reduction_db_at_mode1`` and ``max_increase_db_above_mode8``.
+    """
+    plt = _plt()
+    open_db, closed_db = np.atleast_2d(open_db), np.atleast_2d(closed_db)
+    n = len(sensors)
+    fig, axes = plt.subplots(n, 1, figsize=(8, 2.2 + 2.6 * n), dpi=110, sharex=True, squeeze=False)
+    for k, (ax, mic) in enumerate(zip(axes[:, 0], sensors)):
+        ax.plot(f, open_db[k], color="k", lw=1.0, label="without control")
+        ax.plot(f, closed_db[k], color="C3", lw=1.0, label=label)
+        both = np.concatenate([open_db[k], closed_db[k]])
+        lo, hi = float(np.min(both)), float(np.max(both))
+        for fm, txt in ((f_mode7, "7th mode"), (f_mode8, "8th mode")):
+            if fm is not None:
+                ax.axvline(fm, color="0.5", ls="--", lw=0.8)
+                ax.text(fm, hi + 2, txt, rotation=90, va="top", ha="right", fontsize=8, color="0.35")
+        m = (metrics or {}).get(mic)
+        if m and m.get("reduction_db_at_mode1") is not None:
+            ax.text(0.99, 0.03, f"mode 1: {m['reduction_db_at_mode1']:.1f} dB less\n"
+                                f"above mode 8: max {m['max_increase_db_above_mode8']:+.2f} dB",
+                    transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
+                    bbox=dict(facecolor="white", alpha=0.8, edgecolor="0.8"))
+        ax.set_ylim(max(lo, hi - 80) - 2, hi + 4)
+        ax.set_ylabel("|p/q|² (dB re 1 (Pa s)²)")
+        ax.set_title(f"microphone {mic}", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        if k == 0:
+            ax.legend(loc="upper right", fontsize=8)
+    axes[-1, 0].set_xlim(f[0], f[-1])
+    axes[-1, 0].set_xlabel("frequency f (Hz)")
+    fig.suptitle(title or f"Pressure spectra at the microphones ({label})", fontsize=11)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)

@@ -52,6 +52,38 @@ def render_report(results: dict, figures: list) -> str:
             f"{_fmt(c['max_increase_db_above_mode8'])} | {_fmt(c['max_reduction_db_below_mode7'])} | "
             f"{_fmt(c['decay_time_60db_s'], '.3f')} | {_fmt(c['least_damped_hz'], '.1f')}, "
             f"{_fmt(c['least_damped_zeta'], '.4f')} |")
+    mics = [(c, c.get("microphones") or {}) for c in r["controllers"]]
+    if any(m for _, m in mics):
+        lines += ["", "### Pressure at each microphone (first primary source)", "",
+                  "| controller | microphone | mode-1 reduction (dB) | max increase above mode 8 (dB) "
+                  "| max reduction below mode 7 (dB) |", "|---|---|---|---|---|"]
+        for c, m in mics:
+            for mic, v in m.items():
+                lines.append(f"| {c['name']} | {mic} | {_fmt(v['reduction_db_at_mode1'])} | "
+                             f"{_fmt(v['max_increase_db_above_mode8'])} | "
+                             f"{_fmt(v['max_reduction_db_below_mode7'])} |")
+    pp = [(c, c["per_primary"]) for c in r["controllers"] if c.get("per_primary")]
+    if pp:
+        lines += ["", "### Energy for each primary source", "",
+                  "| controller | primary source | mode-1 reduction (dB) | max increase above mode 8 "
+                  "(dB) | decay time 60 dB (s) |", "|---|---|---|---|---|"]
+        for c, m in pp:
+            for p, v in m.items():
+                lines.append(f"| {c['name']} | {p} | {_fmt(v['reduction_db_at_mode1'])} | "
+                             f"{_fmt(v['max_increase_db_above_mode8'])} | "
+                             f"{_fmt(v.get('decay_time_60db_s'), '.3f')} |")
+    cmp_ = r.get("single_loudspeaker_comparison")
+    if cmp_:
+        lines += ["", f"### All loudspeakers against each single loudspeaker (H-inf, α = "
+                      f"{cmp_['alpha']:g}, same weights, all microphones)", "",
+                  "| loudspeakers | γ | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) |",
+                  "|---|---|---|---|---|"]
+        for d in cmp_["designs"]:
+            lines.append(f"| {' + '.join(d['controls'])} | {_fmt(d['gamma'], '.4g')} | "
+                         f"{_fmt(d['stable_with_truth'])} | {_fmt(d['reduction_db_at_mode1'])} | "
+                         f"{_fmt(d['max_increase_db_above_mode8'])} |")
+        lines += ["", f"All loudspeakers minus the best single one ({_fmt(cmp_['best_single'])}) "
+                      f"at mode 1: {_fmt(cmp_['mimo_minus_best_single_db'], '+.2f')} dB."]
     t = r.get("timings_s", {})
     if t:
         lines += ["", "Timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()
@@ -64,6 +96,8 @@ def render_report(results: dict, figures: list) -> str:
         lines += [f"### {k}. {fig['caption']}", "", f"![{fig['caption']}]({fig['file']})", ""]
     lines += ["## Definitions", "",
               "* Energy spectrum: Σ over the energy channels of |G_{y_e,primary}(j2πf)|², dB.",
+              "* Pressure spectrum: |G_{p_mic,primary}(j2πf)|² at one microphone, dB re 1 (Pa s)²; "
+              "its mode-1 reduction is taken at the energy's mode-1 peak frequency.",
               "* mode-1 reduction: open minus closed level at the open-loop peak of mode 1.",
               "* max increase above mode 8: largest closed minus open level from the 8th truth "
               "mode's frequency to f_max.",

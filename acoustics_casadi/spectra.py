@@ -14,6 +14,11 @@ frequencies in one vectorised product. When ``V`` is ill-conditioned (``cond(V) 
 defective ``A``) the complex Schur form ``A = Z T Z^H`` is used instead: one triangular
 back-substitution, vectorised over all frequencies at once.
 
+The pressure spectrum at microphone k (:func:`pressure_spectrum`) is ``|G_{p_k, w}(j 2 pi f)|^2``,
+the squared transfer from the primary source to the microphone's pressure (Pa per unit source
+strength, levels dB re 1 (Pa s)^2); :func:`pressure_metrics` gives the same numbers as
+:func:`spectrum_metrics` for each microphone.
+
 The frequency grid (:func:`frequency_grid`) is a uniform grid plus the damped natural frequencies
 ``|Im p| / 2 pi`` of the given poles, so that 0.01-damped peaks (half-power width ``2 zeta f``,
 about 2.4 Hz at 121 Hz) are sampled at their tops.
@@ -25,8 +30,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "to_db", "SpectrumMetrics",
-           "spectrum_metrics", "open_loop_peak_hz"]
+__all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "pressure_spectrum", "to_db",
+           "SpectrumMetrics", "spectrum_metrics", "band_metrics", "pressure_metrics",
+           "open_loop_peak_hz"]
 
 
 def to_db(s) -> np.ndarray:
@@ -147,6 +153,94 @@ def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> n
     return np.sum(np.abs(G[:, 0, :]) ** 2, axis=0)
 
 
+def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
+                      method: str = "auto") -> np.ndarray:
+    """Pressure spectra ``|G_{p_k, w}(j 2 pi f)|^2`` at the microphones ``sensors`` (linear, not dB).
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+        Open or closed loop; its outputs named after the microphones are used.
+    f_hz : (K,) array_like
+        Frequencies, Hz.
+    sensors : str or list of str
+        Microphone names (outputs of ``loop``).
+    input_index : int
+        Which disturbance input (column of ``loop.B``).
+
+    Returns
+    -------
+    (n_sensors, K) ndarray
+        Pa^2 s^2 per unit source strength squared.
+    """
+    sensors = [sensors] if isinstance(sensors, str) else list(sensors)
+    names = list(loop.output_names)
+    missing = [m for m in sensors if m not in names]
+    if missing:
+        raise ValueError(f"microphone(s) {missing} are not outputs of the loop {loop.label!r}; "
+                         f"its outputs are {names[loop.energy_rows.stop:]}")
+    rows = [names.index(m) for m in sensors]
+    B = loop.B[:, [input_index]]
+    C = loop.C[rows]
+    G = transfer_response(loop.A, B, C, np.zeros((C.shape[0], 1)), f_hz, method=method)
+    return np.abs(G[:, 0, :]) ** 2
+
+
+def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,
+                 f_max_hz: float | None = None) -> tuple:
+    """``(max increase above mode 8, max reduction below mode 7)`` of two spectra (dB).
+
+    The bands are those of :class:`SpectrumMetrics`; ``open_db`` and ``closed_db`` may be
+    ``(K,)`` or ``(n, K)`` (one pair of numbers per row).
+    """
+    f = np.asarray(f_hz, dtype=float)
+    od = np.asarray(open_db, dtype=float)
+    cd = np.asarray(closed_db, dtype=float)
+    fr = np.asarray(truth_freqs_hz, dtype=float)
+    if fr.size < 8:
+        raise ValueError(f"the metrics need the truth model's 8th mode; it has {fr.size} modes")
+    f_top = f[-1] if f_max_hz is None else f_max_hz
+    hi = (f >= fr[7]) & (f <= f_top)
+    lo = f <= fr[6] * (1 + 3 * zeta)
+    inc = np.max(cd[..., hi] - od[..., hi], axis=-1) if np.any(hi) else np.full(od.shape[:-1], np.nan)
+    red7 = np.max(od[..., lo] - cd[..., lo], axis=-1)
+    if od.ndim == 1:
+        return float(inc), float(red7)
+    return np.asarray(inc, dtype=float), np.asarray(red7, dtype=float)
+
+
+def pressure_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed_loop, sensors,
+                     f_mode1_hz: float, input_index: int = 0, zeta: float = 0.01,
+                     f_max_hz: float | None = None) -> dict:
+    """Per-microphone :class:`SpectrumMetrics` from the pressure spectra.
+
+    Parameters
+    ----------
+    f_hz : (K,) array_like
+        Grid, Hz.
+    open_db, closed_db : (n_sensors, K) array_like
+        Pressure levels (dB) at ``sensors``, open and closed.
+    f_mode1_hz : float
+        Frequency of the mode-1 comparison (the open-loop energy peak of mode 1, Hz); the
+        pressures are evaluated exactly there.
+
+    Returns
+    -------
+    dict
+        microphone -> :class:`SpectrumMetrics`.
+    """
+    sensors = [sensors] if isinstance(sensors, str) else list(sensors)
+    inc, red7 = band_metrics(f_hz, np.atleast_2d(open_db), np.atleast_2d(closed_db),
+                             truth_freqs_hz, zeta, f_max_hz)
+    po = to_db(pressure_spectrum(open_loop, [f_mode1_hz], sensors, input_index))[:, 0]
+    pc = to_db(pressure_spectrum(closed_loop, [f_mode1_hz], sensors, input_index))[:, 0]
+    return {m: SpectrumMetrics(reduction_db_at_mode1=float(po[k] - pc[k]),
+                               max_increase_db_above_mode8=float(inc[k]),
+                               max_reduction_db_below_mode7=float(red7[k]),
+                               mode1_peak_hz=float(f_mode1_hz))
+            for k, m in enumerate(sensors)}
+
+
 def open_loop_peak_hz(open_loop, f_mode_hz: float, f_next_hz: float | None = None,
                       n: int = 801) -> float:
     """Frequency (Hz) of the open-loop energy peak of the mode at ``f_mode_hz``.
@@ -184,7 +278,8 @@ class SpectrumMetrics:
 
 
 def spectrum_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed_loop,
-                     zeta: float = 0.01, f_max_hz: float | None = None) -> SpectrumMetrics:
+                     zeta: float = 0.01, f_max_hz: float | None = None,
+                     input_index: int = 0) -> SpectrumMetrics:
     """Compute the :class:`SpectrumMetrics` of one controller.
 
     Parameters
@@ -199,19 +294,26 @@ def spectrum_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed
         Modal damping ratio (sets the mode-7 band edge).
     f_max_hz : float, optional
         Upper end of the mode-8 band (default: the grid's end).
+    input_index : int
+        The primary source (column of the loops' ``B``) the spectra belong to.
     """
-    f = np.asarray(f_hz, dtype=float)
-    od = np.asarray(open_db, dtype=float)
-    cd = np.asarray(closed_db, dtype=float)
     fr = np.asarray(truth_freqs_hz, dtype=float)
     if fr.size < 8:
         raise ValueError(f"the metrics need the truth model's 8th mode; it has {fr.size} modes")
-    f_top = f[-1] if f_max_hz is None else f_max_hz
-    f1 = open_loop_peak_hz(open_loop, fr[0], fr[1])
-    red1 = float(to_db(energy_spectrum(open_loop, [f1]))[0] - to_db(energy_spectrum(closed_loop, [f1]))[0])
-    hi = (f >= fr[7]) & (f <= f_top)
-    lo = f <= fr[6] * (1 + 3 * zeta)
-    inc = float(np.max(cd[hi] - od[hi])) if np.any(hi) else float("nan")
-    red7 = float(np.max(od[lo] - cd[lo]))
+    inc, red7 = band_metrics(f_hz, open_db, closed_db, fr, zeta, f_max_hz)
+    ol = _single_input(open_loop, input_index)
+    f1 = open_loop_peak_hz(ol, fr[0], fr[1])
+    red1 = float(to_db(energy_spectrum(ol, [f1]))[0]
+                 - to_db(energy_spectrum(closed_loop, [f1], input_index=input_index))[0])
     return SpectrumMetrics(reduction_db_at_mode1=red1, max_increase_db_above_mode8=inc,
                            max_reduction_db_below_mode7=red7, mode1_peak_hz=f1)
+
+
+def _single_input(loop, input_index):
+    """``loop`` with only the disturbance column ``input_index`` (a view for the peak search)."""
+    if loop.B.shape[1] == 1:
+        return loop
+    from dataclasses import replace
+
+    return replace(loop, B=loop.B[:, [input_index]], D=loop.D[:, [input_index]],
+                   input_names=(loop.input_names[input_index],))
