@@ -516,7 +516,26 @@ class _Solver:
         self.verify = verify
         self.t_riccati = 0.0
         self.t_check = 0.0
+        self.use_sb10fd = False
         self.history = []
+
+    def _sb10fd(self, gamma):
+        """SB10FD at ``gamma``, returned in SB10AD's layout ``(gamma, Ak, Bk, Ck, Dk, Ac, Bc, Cc,
+        Dc, rcond)`` with the closed loop formed here (lower LFT of the scaled plant)."""
+        from types import SimpleNamespace
+
+        sc = self.sc
+        n, m, p = sc.A.shape[0], sc.B.shape[1], sc.C.shape[0]
+        Ak, Bk, Ck, Dk, rcond = slycot.sb10fd(n, m, p, self.ncon, self.nmeas, gamma, sc.A, sc.B,
+                                              sc.C, sc.D)
+        A, B1, B2, C1, C2, D11, D12, D21 = sc.blocks()
+        D22 = sc.D[sc.nz:, sc.nw:]
+        g = SimpleNamespace(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, D12=D12, D21=D21, D22=D22,
+                            nx=A.shape[0], nw=B1.shape[1], nu=B2.shape[1], nz=C1.shape[0],
+                            ny=C2.shape[0])
+        cl = closed_loop(g, control.ss(Ak, Bk, Ck, Dk) if Ak.size else Dk)
+        return (gamma, Ak, Bk, Ck, Dk, np.asarray(cl.A), np.asarray(cl.B), np.asarray(cl.C),
+                np.asarray(cl.D), np.asarray(rcond))
 
     def __call__(self, gamma, check=None):
         """(feasible, output tuple or None, reason).
@@ -534,11 +553,21 @@ class _Solver:
         self.calls += 1
         t0 = time.perf_counter()
         try:
-            out = slycot.sb10ad(n, m, p, self.ncon, self.nmeas, gamma, sc.A, sc.B, sc.C, sc.D,
-                                job=4)
+            if self.use_sb10fd:
+                out = self._sb10fd(gamma)
+            else:
+                out = slycot.sb10ad(n, m, p, self.ncon, self.nmeas, gamma, sc.A, sc.B, sc.C,
+                                    sc.D, job=4)
         except SlycotArithmeticError as e:
             self.t_solver += time.perf_counter() - t0
             info = getattr(e, "info", None)
+            if info == 6 and not self.use_sb10fd and not np.any(sc.blocks()[5]):
+                # SB10AD reports "gamma too small" at every gamma for some plants with more
+                # measurements than controls (measured: 1 loudspeaker, 2 microphones), which
+                # with D11 = 0 cannot be true: use SB10FD (same formulas, fixed gamma)
+                self.use_sb10fd = True
+                self.calls -= 1
+                return self(gamma, check)
             if info in _INFEASIBLE_INFO:
                 self.history.append((gamma, False, f"SB10AD info={info}"))
                 return False, None, _SB10AD_INFO[info]
