@@ -1,8 +1,10 @@
 """Benchmark: own H-infinity synthesis (bisection over single-gamma SB10AD calls, scaled) against
 ``control.hinfsyn`` called as it is, on the paper's plant with N retained modes.
 
-Prints, for each N: the plant order, our time, the time inside SB10AD, in our own Riccati
-feasibility checks, in closing the loop and measuring its norm, the rest ("other", % of ours),
+Prints, for each N: the plant order, our time, the time inside SB10AD, in our own feasibility
+checks of the bisection (norm-based by default), in closing the loop of the final design and
+measuring its norm, the rest ("other", % of ours), the whole share outside SB10AD ("non-SB10AD",
+issue 3 target <= 10 %),
 the number of SB10AD calls, hinfsyn's time, the ratio, both achieved closed-loop norms (measured
 independently by :func:`acoustics_casadi.hinf.hinf_norm`) and hinfsyn's own reported gamma.
 
@@ -42,7 +44,7 @@ def main():
     Wa = weights.chebyshev1_highpass(3, 380.0, 0.5)
     Ws = weights.butterworth_lowpass(2, 500.0)
     head = (f"{'N':>3} {'states':>6} {'ours[s]':>8} {'SB10AD[s]':>9} {'Ric.chk[s]':>10} "
-            f"{'norm[s]':>7} {'other':>6} {'calls':>5} "
+            f"{'norm[s]':>7} {'other':>6} {'non-SB10AD':>10} {'calls':>5} "
             f"{'hinfsyn[s]':>10} {'ratio':>7} {'gamma ours':>11} {'gamma ref':>11} "
             f"{'ref reports':>11} {'d gamma':>8}")
     print(f"alpha = {args.alpha}; gamma = achieved closed-loop norm (Hamiltonian bisection)")
@@ -64,7 +66,8 @@ def main():
         other = t_ours - tm["solver"] - tm["riccati_check"] - tm["achieved_norm"]
         line = (f"{n:>3} {gp.nx:>6} {t_ours:>8.3f} {tm['solver']:>9.3f} "
                 f"{tm['riccati_check']:>10.3f} {tm['achieved_norm']:>7.3f} "
-                f"{100 * other / t_ours:>5.1f}% {d.n_solver_calls:>5}")
+                f"{100 * other / t_ours:>5.1f}% {100 * (t_ours - tm['solver']) / t_ours:>9.1f}% "
+                f"{d.n_solver_calls:>5}")
         if n <= args.ref_max_modes:
             t0 = time.perf_counter()
             K, _, gam_ref, _ = hinf.hinfsyn_reference(gp)

@@ -1,0 +1,152 @@
+"""MIMO (issue 5): several loudspeakers and microphones through the plant, H-inf, LQG, the run.
+
+One run of models/mimo2d.toml (2 loudspeakers, 2 collocated microphones, analytic truth) is shared
+by the module (about 10 s).
+"""
+
+import csv
+import functools
+import json
+
+import control
+import numpy as np
+import pytest
+
+from acoustics_casadi import hinf, lqg, plant, weights
+from acoustics_casadi.closedloop import close_loop, open_loop
+from acoustics_casadi.config import load_model
+from acoustics_casadi.fem import AcousticFEM
+from acoustics_casadi.pipeline import run_model
+from acoustics_casadi.spectra import pressure_spectrum
+from acoustics_casadi.truth import truth_from_config
+
+MODEL = "models/mimo2d.toml"
+WA = weights.chebyshev1_highpass(3, 380.0, 0.5)
+WS = weights.butterworth_lowpass(2, 500.0)
+
+
+@functools.lru_cache(maxsize=None)
+def _nominal():
+    return AcousticFEM.from_config(load_model(MODEL)).modal_model(7, 0.01)
+
+
+@pytest.fixture(scope="module")
+def mimo_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("run") / "mimo2d"
+    return out, run_model(load_model(MODEL), out, quiet=True)
+
+
+def test_mimo_beats_best_single_loudspeaker(mimo_run):
+    """Issue 5: the MIMO H-inf design (alpha = 0.5, same weights) is stable with the truth model,
+    reduces the energy at mode 1 more than the best single-loudspeaker design, and raises the
+    spectrum above mode 8 by at most 1 dB."""
+    _, res = mimo_run
+    cmp_ = res["single_loudspeaker_comparison"]
+    mimo, singles = cmp_["designs"][0], cmp_["designs"][1:]
+    assert mimo["controls"] == ["control1", "control2"] and len(singles) == 2
+    assert all(d["stable_with_truth"] for d in cmp_["designs"])
+    best = max(d["reduction_db_at_mode1"] for d in singles)
+    assert mimo["reduction_db_at_mode1"] > best + 0.5
+    assert mimo["max_increase_db_above_mode8"] <= 1.0
+    assert cmp_["mimo_minus_best_single_db"] == pytest.approx(mimo["reduction_db_at_mode1"] - best)
+    # the run's own MIMO controller at that alpha is the comparison's first row
+    c = [c for c in res["controllers"] if c["name"] == "hinf_alpha0.5"][0]
+    assert c["reduction_db_at_mode1"] == pytest.approx(mimo["reduction_db_at_mode1"])
+    assert c["order"] == 3 * 2 + 2 * 14 + 14    # two W_a copies, W_s on 14 channels, 7 modes
+
+
+def test_results_per_microphone_and_files(mimo_run):
+    out, res = mimo_run
+    assert res["signals"]["controls"] == ["control1", "control2"]
+    assert res["signals"]["sensors"] == ["mic1", "mic2"]
+    for c in res["controllers"]:
+        assert set(c["microphones"]) == {"mic1", "mic2"}
+        assert c["n_controls"] == 2 and c["n_sensors"] == 2
+    hinf_c = [c for c in res["controllers"] if c["kind"] == "hinf"]
+    assert all(m["reduction_db_at_mode1"] > 3.0 for c in hinf_c for m in c["microphones"].values())
+    header = next(csv.reader(open(out / "spectra.csv")))
+    for n in ["open"] + [c["name"] for c in res["controllers"]]:
+        assert f"{n}_db" in header and f"{n}_p_mic1_db" in header and f"{n}_p_mic2_db" in header
+    assert all(f"pressure_{c['name']}.png" in res["files"]["figures"] for c in res["controllers"])
+    K = np.load(out / "systems" / "hinf_alpha0.5.npz")
+    assert list(K["input_names"]) == ["mic1", "mic2"]
+    assert list(K["output_names"]) == ["control1", "control2"]
+    d = np.load(out / "systems" / "truth_plant.npz")
+    assert list(d["input_names"]) == ["primary", "control1", "control2"]
+    assert "comparison" in json.loads((out / "results.json").read_text())["timings_s"]
+    assert "each single loudspeaker" in (out / "report.md").read_text()
+
+
+def test_pressure_spectrum_is_the_modal_sum():
+    """Open room, pressure p = rho dphi/dt at microphone r_k (modal_model.py conventions):
+    p(jw)/q(jw) = rho jw sum_n psi_n(r_k) g_n / (w_n^2 - w^2 + 2 j zeta_n w_n w)
+    (Kinsler et al., Fundamentals of Acoustics, modal expansion of the Green's function)."""
+    truth = truth_from_config(load_model(MODEL))
+    ol = open_loop(truth, "primary", ["mic1", "mic2"])
+    f = np.array([50.0, 121.0, 200.0, 333.3, 800.0])
+    w = 2 * np.pi * f
+    g = truth.source_coupling[:, truth.source_names.index("primary")]
+    zeta = np.diag(truth.damping) / (2 * truth.omega)
+    den = truth.omega[:, None] ** 2 - w[None, :] ** 2 + 2j * zeta[:, None] * truth.omega[:, None] * w
+    ref = []
+    for mic in ("mic1", "mic2"):
+        psi = truth.sensor_shapes[truth.sensor_names.index(mic)]
+        ref.append(np.abs(truth.rho * 1j * w * np.sum((psi * g)[:, None] / den, axis=0)) ** 2)
+    np.testing.assert_allclose(pressure_spectrum(ol, f, ["mic1", "mic2"]), np.array(ref), rtol=1e-9)
+    with pytest.raises(ValueError, match="not outputs"):
+        pressure_spectrum(ol, f, ["ear"])
+
+
+def test_weights_are_diagonal_per_channel():
+    """W_a on every control channel: z1_k depends only on u_k, through W_a itself (Eq. 18)."""
+    gp = plant.generalized_plant(_nominal(), ["control1", "control2"], ["mic1", "mic2"], WA, WS, 0.5)
+    assert (gp.nu, gp.ny, gp.nw) == (2, 2, 2 + 14)
+    P = control.ss(gp.A, gp.B2, gp.C1[:2], gp.D12[:2])
+    s = 2j * np.pi * np.array([100.0, 400.0, 2000.0])
+    G = np.stack([P(x) for x in s])                                  # (3, 2, 2)
+    wa = np.array([control.ss(WA)(x) for x in s]).reshape(-1)
+    np.testing.assert_allclose(G[:, 0, 0], wa, rtol=1e-10)
+    np.testing.assert_allclose(G[:, 1, 1], wa, rtol=1e-10)
+    assert np.max(np.abs(G[:, 0, 1])) < 1e-12 * np.max(np.abs(wa))
+
+
+def test_siso_as_one_element_lists_is_unchanged():
+    """A one-element list of names gives the same plant, design and loop as the plain name."""
+    nom = _nominal()
+    a = plant.generalized_plant(nom, "control1", "mic1", WA, WS, 0.5)
+    b = plant.generalized_plant(nom, ["control1"], ["mic1"], WA, WS, 0.5)
+    for k in ("A", "B", "C", "D"):
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
+    K = lqg.lqg_design(nom, ["control1"], ["mic1"], 2e-3).controller
+    l1 = close_loop(nom, K, "primary", "control1", "mic1")
+    l2 = close_loop(nom, K, ["primary"], ["control1"], ["mic1"])
+    np.testing.assert_array_equal(l1.A, l2.A)
+
+
+def test_mimo_hinf_norm_and_lqg_shapes():
+    """MIMO H-inf: u = K y with K 2x2, stable nominal loop, the reported gamma equal (1e-4) to the
+    certified Hamiltonian norm; the single loudspeaker with two microphones (SB10FD path) has a
+    gamma_opt within 0.2 % above the frequency-wise Parrott lower bound (valid for every
+    controller) and 0.9 gamma_opt is rejected as infeasible."""
+    nom = _nominal()
+    gp = plant.generalized_plant(nom, ["control1", "control2"], ["mic1", "mic2"], WA, WS, 0.5)
+    d = hinf.hinf_synthesis(gp)
+    assert (d.controller.noutputs, d.controller.ninputs) == (2, 2)
+    cl = d.closed_loop
+    ham = hinf.hinf_norm(cl.A / hinf.OMEGA0, cl.B / hinf.OMEGA0, cl.C, cl.D, rtol=1e-7,
+                         method="hamiltonian")
+    assert d.gamma == pytest.approx(ham, rel=1e-4) and d.gamma <= d.gamma_design
+    loop = close_loop(nom, d.controller, "primary", ["control1", "control2"], ["mic1", "mic2"])
+    assert loop.summary().stable
+    K = lqg.lqg_design(nom, ["control1", "control2"], ["mic1", "mic2"], 2e-3).controller
+    assert (K.noutputs, K.ninputs) == (2, 2)
+    assert close_loop(nom, K, "primary", ["control1", "control2"], ["mic1", "mic2"]).summary().stable
+    gp1 = plant.generalized_plant(nom, ["control1"], ["mic1", "mic2"], WA, WS, 0.5)
+    d1 = hinf.hinf_synthesis(gp1)
+    lower = hinf._parrott_lower_bound(hinf._scale(gp1, hinf.OMEGA0))
+    assert lower <= d1.gamma_opt <= lower * (1 + 2e-3) and d1.gamma <= d1.gamma_design
+    with pytest.raises(hinf.HinfInfeasibleError):        # 10 % below the optimum: rejected
+        hinf.hinf_synthesis(gp1, gamma=0.9 * d1.gamma_opt)
+    # more microphones cannot make the optimum worse than the collocated SISO design
+    d_siso = hinf.hinf_synthesis(plant.generalized_plant(nom, "control1", "mic1", WA, WS, 0.5))
+    assert d1.gamma_opt <= d_siso.gamma_opt * (1 + 2e-3)
