@@ -16,7 +16,11 @@ Stages (each timed, see ``results.json["timings_s"]``):
     stability from the closed-loop poles, and ``E(t)`` after a unit impulse of the primary source by
     the CasADi CVODES integrator (:mod:`acoustics_casadi.timeresponse`), open and closed.
 ``spectra``
-    Energy spectra open and closed (:mod:`acoustics_casadi.spectra`) and their metrics.
+    Energy spectra open and closed for every primary source, pressure spectra at every
+    microphone (first primary source), and their metrics (:mod:`acoustics_casadi.spectra`).
+``comparison``
+    Only with several control sources: the MIMO H-infinity design at the largest alpha against
+    one design per single loudspeaker (:func:`compare_single_loudspeakers`).
 ``figures``
     PNG figures after the paper's Figs. 10-14.
 
@@ -26,6 +30,11 @@ Python API::
     from acoustics_casadi.pipeline import run_model, compute_run
     results = run_model(load_model("models/paper2d.toml"), "out/paper2d")   # writes the folder
     run = compute_run(load_model("models/paper2d.toml"))                    # in memory only
+
+MIMO: every source with role "control" is a controller output and every microphone an input
+(``K`` is ``n_u x n_y``, ``u = K y``); ``results["controllers"]`` holds the energy metrics for the
+first primary source, ``[k]["microphones"]`` the pressure metrics at each microphone and, with
+several primary sources, ``[k]["per_primary"]`` the energy metrics of each.
 
 A controller whose loop with the truth model is unstable is reported with
 ``stable_with_truth: false`` and ``null`` metrics (its energy grows without bound).
