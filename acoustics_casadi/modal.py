@@ -9,8 +9,8 @@ source drives it without bound, so it has no place in a reduced model.
 The eigen-solve lives in one function, :func:`lowest_eigenpairs`: shift-invert Lanczos
 (``scipy.sparse.linalg.eigsh``) around a small negative shift ``sigma``, so that
 ``K - sigma M`` is positive definite, factorised once by SuperLU with a symmetric ordering
-(MMD on ``A^T + A``). Other methods (``method="..."``) are handed to
-:func:`acoustics_casadi.eigensolvers.lowest_eigenpairs` when that module exists.
+(MMD on ``A^T + A``) for small models; large (3-D) models go to
+:func:`acoustics_casadi.eigensolvers.lowest_eigenpairs` (CHOLMOD when installed).
 """
 
 from __future__ import annotations
@@ -91,8 +91,11 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
         Shift (rad^2/s^2), must be < 0 so that ``K - sigma M`` is positive definite. Default:
         ``-1e-3 * max(diag K / diag M) / ndof``, well below the first non-zero eigenvalue.
     method : str, optional
-        None or ``"scipy"``: shift-invert ``eigsh`` with a SuperLU factorisation in symmetric
-        ordering. Anything else goes to ``acoustics_casadi.eigensolvers.lowest_eigenpairs``.
+        ``"scipy"``: shift-invert ``eigsh`` with a SuperLU factorisation in symmetric ordering.
+        Anything else (``"auto"``, ``"cholmod"``, ``"splu"``, ``"lobpcg"``, ``"eigsh"``) goes to
+        :func:`acoustics_casadi.eigensolvers.lowest_eigenpairs`. Default (None): ``"scipy"`` up to
+        ``eigensolvers.AUTO_EIGSH_MAX_DOF`` unknowns, ``"auto"`` (CHOLMOD with a nested-dissection
+        ordering when scikit-sparse is installed) above.
 
     Returns
     -------
@@ -107,10 +110,13 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
         sigma = -1e-3 * float(np.max(ratio)) / n
     if sigma >= 0:
         raise ValueError(f"the shift sigma must be < 0 (K - sigma M positive definite), got {sigma}")
-    if method in (None, "scipy"):
+    from . import eigensolvers
+    if method is None:
+        # small problems: SuperLU shift-invert; large (3-D) ones: CHOLMOD when installed
+        method = "scipy" if n <= eigensolvers.AUTO_EIGSH_MAX_DOF else "auto"
+    if method == "scipy":
         lam, vecs = _scipy_shift_invert(sp.csr_matrix(K), sp.csr_matrix(M), k, sigma)
     else:
-        from . import eigensolvers  # written separately; dropped in here
         lam, vecs = eigensolvers.lowest_eigenpairs(K, M, k, method=method, sigma=sigma)
     order = np.argsort(lam)
     lam, vecs = np.asarray(lam)[order], np.asarray(vecs)[:, order]
