@@ -1,6 +1,5 @@
 """Total acoustic energy as a CasADi expression (Eq. 14), R, C_e and Eq. 16."""
 
-import functools
 
 import casadi as ca
 import numpy as np
@@ -13,20 +12,7 @@ from acoustics_casadi.energy import EnergyError
 from acoustics_casadi.fem import AcousticFEM
 from acoustics_casadi.mesh import Mesh
 
-RHO, C = 1.21, 340.0
-SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
-SENSORS = {"mic": [1.3417, 1.1115]}
-
-
-@functools.lru_cache(maxsize=None)
-def _paper_fem():
-    return AcousticFEM(Mesh.rectangle(1.40, 1.17, 24, 20), c=C, rho=RHO, sources=SOURCES,
-                       sensors=SENSORS)
-
-
-@functools.lru_cache(maxsize=None)
-def _paper_nominal():
-    return _paper_fem().modal_model(7, zeta=0.01)
+from paper_case import C, RHO, SENSORS, SOURCES, paper_fem as _paper_fem, paper_nominal as _paper_nominal  # noqa: F401,E501
 
 
 def test_modal_energy_weight_is_rho_over_two_identity():

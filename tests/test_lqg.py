@@ -8,20 +8,9 @@ import pytest
 import scipy.linalg as sla
 
 from acoustics_casadi import lqg
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
 from acoustics_casadi.statespace import SignalError
 
-RHO, C = 1.21, 340.0
-SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
-SENSORS = {"mic": [1.3417, 1.1115]}
-
-
-@functools.lru_cache(maxsize=None)
-def _paper_nominal():
-    fem = AcousticFEM(Mesh.rectangle(1.40, 1.17, 24, 20), c=C, rho=RHO, sources=SOURCES,
-                      sensors=SENSORS)
-    return fem.modal_model(7, zeta=0.01)
+from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 
 
 @functools.lru_cache(maxsize=None)

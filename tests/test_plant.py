@@ -1,31 +1,25 @@
 """Generalized plant of Eq. 20 built in CasADi, and the standard H-infinity assumptions."""
 
 import functools
-import warnings
 
 import control
 import numpy as np
 import pytest
 
 from acoustics_casadi import plant, weights
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
 from acoustics_casadi.modal_model import ModalModel
 from acoustics_casadi.plant import AssumptionError, GeneralizedPlant
 from acoustics_casadi.statespace import SignalError
 from acoustics_casadi.weights import WeightError
 
-RHO, C = 1.21, 340.0
-SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
-SENSORS = {"mic": [1.3417, 1.1115], "mic2": [0.7, 0.6]}
+from paper_case import C, RHO, SOURCES, paper_fem  # noqa: F401
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)
 WS = weights.butterworth_lowpass(2, 500.0)
 
 
-@functools.lru_cache(maxsize=None)
 def _fem():
-    return AcousticFEM(Mesh.rectangle(1.40, 1.17, 24, 20), c=C, rho=RHO, sources=SOURCES,
-                       sensors=SENSORS)
+    """The paper's FEM with a second microphone in the middle of the room."""
+    return paper_fem(extra_sensors=(("mic2", (0.7, 0.6)),))
 
 
 @functools.lru_cache(maxsize=None)
