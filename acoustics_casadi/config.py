@@ -86,6 +86,14 @@ class SourceConfig:
     point: list | None = _f((list,), doc="[x, y(, z)], m")
     region: str | None = _f((str,), doc="a named element region of the mesh file")
 
+    def spec(self) -> dict:
+        """The placement as the FEM and the truth models take it: ``{"box": ...}``,
+        ``{"point": ...}`` or ``{"region": ...}``."""
+        for key in ("box", "point", "region"):
+            if getattr(self, key) is not None:
+                return {key: getattr(self, key)}
+        raise ConfigError(f"source {self.name!r} has no box, point or region")
+
 
 @dataclass(frozen=True)
 class SensorConfig:

@@ -338,14 +338,7 @@ class AcousticFEM:
                 mesh = geometry.mesh_extruded_polygon(g.vertices, g.height, c=cfg.medium.c, **opts)
         else:
             raise FEMError(f"unknown geometry kind {g.kind!r}")
-        sources = {}
-        for s in cfg.sources:
-            if s.box is not None:
-                sources[s.name] = {"box": s.box}
-            elif s.point is not None:
-                sources[s.name] = {"point": s.point}
-            else:
-                sources[s.name] = {"region": s.region}
+        sources = {s.name: s.spec() for s in cfg.sources}
         sensors = {s.name: s.position for s in cfg.sensors}
         walls = dict(cfg.damping.walls or {})
         return cls(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=walls, sources=sources,

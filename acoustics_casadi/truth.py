@@ -234,10 +234,8 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
 def _source_specs(cfg):
     out = {}
     for s in cfg.sources:
-        if s.box is not None:
-            out[s.name] = {"box": s.box}
-        elif s.point is not None:
-            out[s.name] = {"point": s.point}
+        if s.region is None:
+            out[s.name] = s.spec()
         else:
             raise TruthModelError(
                 f"source {s.name!r} is given as the mesh region {s.region!r}; the analytic truth "
@@ -397,14 +395,7 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
     else:
         what = "given mesh"
     lap("mesh")
-    sources = {}
-    for s in cfg.sources:
-        if s.box is not None:
-            sources[s.name] = {"box": s.box}
-        elif s.point is not None:
-            sources[s.name] = {"point": s.point}
-        else:
-            sources[s.name] = {"region": s.region}
+    sources = {s.name: s.spec() for s in cfg.sources}
     sensors = {s.name: s.position for s in cfg.sensors}
     fem = AcousticFEM(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=dict(cfg.damping.walls or {}),
                       sources=sources, sensors=sensors)
