@@ -239,6 +239,12 @@ class AcousticFEM:
             except MeshError as exc:
                 raise FEMError(f"source {name!r}: {exc}") from None
             if idx.size == 0:
+                b = np.asarray(val, dtype=float)
+                lo, hi = m.points.min(axis=0), m.points.max(axis=0)
+                if np.any(b[:, 1] < lo) or np.any(b[:, 0] > hi):
+                    room = [[float(a), float(z)] for a, z in zip(lo, hi)]
+                    raise FEMError(f"source {name!r}: the box {val!r} lies outside the room "
+                                   f"(which spans {room} m); place it inside")
                 raise FEMError(f"source {name!r}: no cell centroid lies in the box {val!r}; make "
                                f"the box larger or the mesh finer")
             return "cells", idx

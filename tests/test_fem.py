@@ -141,3 +141,11 @@ def test_bad_tags_regions_sources_sensors():
         AcousticFEM(m, sensors={"ok": [0.5, 0.5], "mic": [1.5, 0.5]})
     with pytest.raises(FEMError, match="source 'pt'.*outside"):
         AcousticFEM(m, sources={"pt": {"point": [0.5, -0.1]}})
+
+
+def test_source_box_outside_the_room_is_named_as_such():
+    mesh = Mesh.rectangle(1.0, 0.8, 5, 4)
+    with pytest.raises(FEMError, match="lies outside the room"):
+        AcousticFEM(mesh, sources={"s": [[2.0, 2.2], [0.0, 0.1]]})
+    with pytest.raises(FEMError, match="no cell centroid"):
+        AcousticFEM(mesh, sources={"s": [[0.0, 0.01], [0.0, 0.01]]})
