@@ -3,9 +3,9 @@ has its transducers and weights placed as the method needs, and meets the run ta
 closed loop stable with its truth model and at least 6 dB less energy at the first mode for its
 default alpha".
 
-The 2-D models run their default design in this suite (a few seconds each); every model, the 3-D
-ones included, runs in full with ``ACOUSTICS_CASADI_SLOW=1`` (or ``scripts/check_models.py``, which
-prints the table of figures).
+Every model, the 3-D ones included, runs its default design in this suite (about 40 s in all);
+``ACOUSTICS_CASADI_QUICK=1`` skips the 3-D FEM truth models for quick local iterations.
+``scripts/check_models.py`` prints the table of figures.
 """
 
 import os
@@ -22,8 +22,8 @@ from acoustics_casadi.fem import AcousticFEM
 MODELS = Path(__file__).resolve().parents[1] / "models"
 ALL = sorted(MODELS.glob("*.toml"))
 MINE = ["lshape2d", "cabin2d", "studio3d", "cabin3d", "absorbing2d"]
-SLOW = bool(os.environ.get("ACOUSTICS_CASADI_SLOW"))
-slow = pytest.mark.skipif(not SLOW, reason="slow (3-D truth models): set ACOUSTICS_CASADI_SLOW=1")
+SLOW = not os.environ.get("ACOUSTICS_CASADI_QUICK")
+slow = pytest.mark.skipif(not SLOW, reason="3-D truth models skipped: ACOUSTICS_CASADI_QUICK is set")
 
 
 def _cfg(name):
@@ -115,7 +115,7 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
 @pytest.mark.parametrize("path", ALL, ids=lambda p: p.stem)
 def test_every_model_builds_nominal_and_truth(path):
     """Every model file builds its nominal FEM (sources and microphones inside the mesh) and its
-    truth model (a FEM truth of a 3-D room only with ACOUSTICS_CASADI_SLOW=1: tens of seconds)."""
+    truth model (a FEM truth of a 3-D room is skipped with ACOUSTICS_CASADI_QUICK=1)."""
     from acoustics_casadi.truth import truth_from_config
 
     cfg = load_model(path)
