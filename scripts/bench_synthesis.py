@@ -3,8 +3,9 @@
 
 Prints, for each N: the plant order, our time, the time inside SB10AD, in our own feasibility
 checks of the bisection (norm-based by default), in closing the loop of the final design and
-measuring its norm, the rest ("other", % of ours), the whole share outside SB10AD ("non-SB10AD",
-issue 3 target <= 10 %),
+measuring its norm, the whole share outside SB10AD ("non-SB10AD", issue 3 target <= 10 %), the
+share outside SB10AD and outside those correctness checks ("excl.chk": assumption checks,
+scaling, the gamma bracket, conversions),
 the number of SB10AD calls, hinfsyn's time, the ratio, both achieved closed-loop norms (measured
 independently by :func:`acoustics_casadi.hinf.hinf_norm`) and hinfsyn's own reported gamma.
 
@@ -44,7 +45,7 @@ def main():
     Wa = weights.chebyshev1_highpass(3, 380.0, 0.5)
     Ws = weights.butterworth_lowpass(2, 500.0)
     head = (f"{'N':>3} {'states':>6} {'ours[s]':>8} {'SB10AD[s]':>9} {'Ric.chk[s]':>10} "
-            f"{'norm[s]':>7} {'other':>6} {'non-SB10AD':>10} {'calls':>5} "
+            f"{'norm[s]':>7} {'non-SB10AD':>10} {'excl.chk':>8} {'calls':>5} "
             f"{'hinfsyn[s]':>10} {'ratio':>7} {'gamma ours':>11} {'gamma ref':>11} "
             f"{'ref reports':>11} {'d gamma':>8}")
     print(f"alpha = {args.alpha}; gamma = achieved closed-loop norm (Hamiltonian bisection)")
@@ -66,7 +67,7 @@ def main():
         other = t_ours - tm["solver"] - tm["riccati_check"] - tm["achieved_norm"]
         line = (f"{n:>3} {gp.nx:>6} {t_ours:>8.3f} {tm['solver']:>9.3f} "
                 f"{tm['riccati_check']:>10.3f} {tm['achieved_norm']:>7.3f} "
-                f"{100 * other / t_ours:>5.1f}% {100 * (t_ours - tm['solver']) / t_ours:>9.1f}% "
+                f"{100 * (t_ours - tm['solver']) / t_ours:>9.1f}% {100 * other / t_ours:>7.1f}% "
                 f"{d.n_solver_calls:>5}")
         if n <= args.ref_max_modes:
             t0 = time.perf_counter()
