@@ -450,7 +450,9 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
         "nominal_frequencies_hz": nominal.frequencies_hz,
         "truth_frequencies_hz": truth.frequencies_hz,
         "nominal": {"label": nominal.label, "n_modes": nominal.n_modes},
-        "truth": {"label": truth.label, "n_modes": truth.n_modes, "kind": cfg.truth.kind},
+        "truth": {"label": truth.label, "n_modes": truth.n_modes, "kind": cfg.truth.kind}
+        | {k: truth.extra[k] for k in ("truth_mesh", "n_nodes", "n_cells", "refine", "f_top_hz", "timings_s")
+           if k in truth.extra},
         "units": {"frequency": "Hz", "time": "s", "levels": "dB (10 log10 of an energy quantity)",
                   "energy": "J/m (2-D, per metre of depth)" if truth.extra.get("lengths") is not None
                   and len(truth.extra["lengths"]) == 2 else "J",
