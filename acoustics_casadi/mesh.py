@@ -15,6 +15,9 @@ Units: coordinates in metres.
 
 from __future__ import annotations
 
+import contextlib
+import io
+
 import warnings
 from pathlib import Path
 
@@ -441,7 +444,9 @@ class Mesh:
         if not path.is_file():
             raise MeshReadError(f"mesh file {str(path)!r} does not exist")
         try:
-            with warnings.catch_warnings():
+            # meshio's readers print to stdout (a blank line for binary .msh): keep stdout clean
+            # for `acoustics-casadi modes --json`
+            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
                 warnings.simplefilter("ignore")
                 m = meshio.read(path)
         except (Exception, SystemExit) as exc:  # meshio raises many kinds, or even exits
