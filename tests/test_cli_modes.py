@@ -55,7 +55,7 @@ def test_needs_exactly_one_input():
 def test_mesh_json_from_msh_is_clean_json(tmp_path, capsys):
     """`modes --mesh FILE.msh --json` prints nothing but the JSON (meshio's reader prints to
     stdout; that must not reach a pipe into a JSON parser). Box (4, 3, 2.5) m: first mode
-    (1, 0, 0) at c / (2 lx) = 42.875 Hz (Kuttruff, Room Acoustics, Eq. 3.16)."""
+    (1, 0, 0) at c / (2 lx) = 42.875 Hz (rigid-walled box modes, Kuttruff, Room Acoustics, ch. 3)."""
     mesh_file = tmp_path / "box.msh"
     Mesh.box(4.0, 3.0, 2.5, 12, 9, 8).write(mesh_file)
     assert _run(["--mesh", str(mesh_file), "--c", "343", "--n", "2", "--json"]) == 0
