@@ -25,14 +25,9 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    from . import cli_modes
+    from . import cli_modes, cli_run
     cli_modes.add_parser(sub)
-    try:
-        from . import cli_run
-    except ImportError:  # pragma: no cover - during development only
-        cli_run = None
-    if cli_run is not None:
-        cli_run.add_parser(sub)
+    cli_run.add_parser(sub)
     return parser
 
 
