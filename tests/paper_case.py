@@ -26,3 +26,12 @@ def paper_fem(extra_sensors=()):
 def paper_nominal(n_modes=7, zeta=0.01):
     """The nominal modal model: the lowest ``n_modes`` non-rigid FEM modes."""
     return paper_fem().modal_model(n_modes, zeta=zeta)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_truth(n_modes=51, zeta=0.01):
+    """The paper's truth model: analytic rectangle modes up to the 51st (about 995 Hz), Eq. A.7."""
+    from acoustics_casadi.truth import rectangle_modal_model
+
+    return rectangle_modal_model(LX, LY, C, RHO, n_modes, zeta,
+                                 {name: {"box": box} for name, box in SOURCES.items()}, SENSORS)

@@ -7,6 +7,7 @@ from acoustics_casadi.closedloop import close_loop, open_loop
 from acoustics_casadi.timeresponse import (decay_time, energy_matrix_exponential,
                                            impulse_energy, simulate_linear)
 from acoustics_casadi.truth import rectangle_modal_model
+from paper_case import paper_truth
 
 
 @pytest.fixture(autouse=True)
@@ -19,10 +20,7 @@ def _one_blas_thread():
 
 @pytest.fixture(scope="module")
 def truth():
-    return rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 0.01,
-                                 {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
-                                  "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
-                                 {"mic": [1.3417, 1.1115]})
+    return paper_truth()
 
 
 def test_integrator_equals_matrix_exponential(truth):
