@@ -42,7 +42,7 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .assembly import SparsityPattern, assemble_facet_mass, assemble_load, assemble_mass_stiffness
+from .assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
 from .mesh import Mesh, MeshError
 
 __all__ = ["AcousticFEM", "FEMError"]

@@ -468,7 +468,7 @@ class _Scaled:
 
 
 def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
-    nw, nu, nz, ny = gp.nw, gp.nu, gp.nz, gp.ny
+    nw, nz = gp.nw, gp.nz
     A = gp.A / omega0
     B = gp.B / omega0
     C = gp.C.copy()

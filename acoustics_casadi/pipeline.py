@@ -50,7 +50,7 @@ from pathlib import Path
 import numpy as np
 
 from . import __version__
-from .closedloop import close_loop, open_loop, pole_summary
+from .closedloop import close_loop, open_loop
 from .progress import Progress
 from .results import atomic_output, check_output, save_system, write_csv, write_json
 from .spectra import (energy_spectrum, frequency_grid, pressure_metrics, pressure_spectrum,

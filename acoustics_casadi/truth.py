@@ -25,7 +25,6 @@ modes than the nominal model, with the same walls and damping, plays the real ro
 
 from __future__ import annotations
 
-import itertools
 import time
 
 import numpy as np

@@ -38,7 +38,7 @@ def truth_loop(truth, K=None):
     if K is None:
         return A, Bp, Ce
     Ak, Bk, Ck, Dk = (np.atleast_2d(m) for m in (K.A, K.B, K.C, K.D))
-    n, nk = A.shape[0], Ak.shape[0]
+    nk = Ak.shape[0]
     Acl = np.block([[A + Bc @ Dk @ Cm, Bc @ Ck], [Bk @ Cm, Ak]])
     return Acl, np.vstack([Bp, np.zeros((nk, 1))]), np.hstack([Ce, np.zeros((Ce.shape[0], nk))])
 

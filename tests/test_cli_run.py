@@ -3,7 +3,6 @@
 import json
 from pathlib import Path
 
-import pytest
 
 from acoustics_casadi.cli import main
 

@@ -6,7 +6,7 @@ import scipy.linalg as sla
 
 from acoustics_casadi.fem import AcousticFEM
 from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.modal import ModeSet, compute_modes, lowest_eigenpairs
+from acoustics_casadi.modal import ModeSet, lowest_eigenpairs
 
 
 def _small():
