@@ -817,13 +817,15 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
         raise ValueError(f"suboptimal must be >= 1 (a factor on gamma_opt), got {suboptimal}")
     if not (np.isfinite(omega0) and omega0 > 0):
         raise ValueError(f"omega0 must be > 0 rad/s, got {omega0}")
-    if check_assumptions:
-        gp.check_assumptions()
     if verify not in ("norm", "riccati", "stability"):
         raise ValueError(f"verify must be 'norm', 'riccati' or 'stability', got {verify!r}")
     if not verify_riccati:
         verify = "stability"
     sc = _scale(gp, omega0)
+    if check_assumptions:
+        # the scaled A is similar to A / omega0: its one eigendecomposition (shared with the
+        # gamma bounds) gives the eigenvalues of A for the checks
+        gp.check_assumptions(eigenvalues=omega0 * sc.eig()[0])
     solver = _Solver(sc, gp.ny, gp.nu, verify=verify)
 
     def design():

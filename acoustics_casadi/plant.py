@@ -142,12 +142,20 @@ class GeneralizedPlant:
                    D12=D[:nz, nw:], D21=D[nz:, :nw], D22=D[nz:, nw:], sys=sys, alpha=alpha)
 
     # ------------------------------------------------------------------ checks
-    def check_assumptions(self, tol=1e-9, zero_tol=1e-9):
+    def check_assumptions(self, tol=1e-9, zero_tol=1e-9, eigenvalues=None):
         """Check the standard assumptions of the H-infinity problem (Glover & Doyle 1988).
 
         (A1) (A, B2) stabilisable and (C2, A) detectable; (A2) D12 full column rank and D21
         full row rank; (A3) ``[[A - jwI, B2], [C1, D12]]`` full column rank for all real w;
         (A4) ``[[A - jwI, B1], [C2, D21]]`` full row rank for all real w.
+
+        Parameters
+        ----------
+        tol, zero_tol : float
+            Relative rank tolerances (PBH tests and D ranks; invariant zeros on the axis).
+        eigenvalues : ndarray, optional
+            The eigenvalues of ``A`` (rad/s) if already known (e.g. from the synthesis' own
+            eigendecomposition), so that A is not decomposed twice.
 
         Raises
         ------
@@ -158,7 +166,13 @@ class GeneralizedPlant:
         n = self.nx
         # the rank conditions are invariant under a time scaling s = w0 s~: test them on
         # A / w0, B / w0 with w0 the largest natural frequency, so that tolerances are relative
-        lam = np.linalg.eigvals(self.A)
+        if eigenvalues is None:
+            lam = np.linalg.eigvals(self.A)
+        else:
+            lam = np.asarray(eigenvalues, dtype=complex).ravel()
+            if lam.size != n:
+                raise ValueError(f"eigenvalues must hold the {n} eigenvalues of A, got "
+                                 f"{lam.size}")
         w0 = max(1.0, float(np.max(np.abs(lam)))) if n else 1.0
         A, B1, B2 = self.A / w0, self.B1 / w0, self.B2 / w0
         C1, C2 = self.C1, self.C2
@@ -198,32 +212,46 @@ class GeneralizedPlant:
         Ct = (np.eye(self.nz) - self.D12 @ Dp) @ C1
         # candidates: eigenvalues near the axis (multiple ones are perturbed by eps^(1/k)),
         # tested on the axis itself
-        for l in np.linalg.eigvals(At):
-            if abs(l.real) <= 1e-3 * max(1.0, abs(l)):
-                l = 1j * l.imag
-                M = np.vstack([At - l * np.eye(n), Ct])
-                if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
-                    raise AssumptionError(
-                        f"(A3) P12 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
-                        "rad/s ([A - jwI, B2; C1, D12] loses column rank): the controller could "
-                        "cancel it only with a pole there. Change W_a or W_s so that they have "
-                        "no zero on the imaginary axis at that frequency (e.g. move a zero at "
-                        "s = 0 to s = -eps).")
+        for l in _axis_candidates(np.linalg.eigvals(At)):
+            M = np.vstack([At - l * np.eye(n), Ct])
+            if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
+                raise AssumptionError(
+                    f"(A3) P12 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
+                    "rad/s ([A - jwI, B2; C1, D12] loses column rank): the controller could "
+                    "cancel it only with a pole there. Change W_a or W_s so that they have "
+                    "no zero on the imaginary axis at that frequency (e.g. move a zero at "
+                    "s = 0 to s = -eps).")
         # (A4) zeros of (A, B1, C2, D21) on the imaginary axis
         Dp = np.linalg.pinv(self.D21)
         At = A - B1 @ Dp @ C2
         Bt = B1 @ (np.eye(self.nw) - Dp @ self.D21)
-        for l in np.linalg.eigvals(At):
-            if abs(l.real) <= 1e-3 * max(1.0, abs(l)):
-                l = 1j * l.imag
-                M = np.hstack([At - l * np.eye(n), Bt])
-                if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
-                    raise AssumptionError(
-                        f"(A4) P21 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
-                        "rad/s ([A - jwI, B1; C2, D21] loses row rank): a lightly damped or "
-                        "undamped mode is not excited by the disturbance w. Give every mode "
-                        "damping (zeta > 0) and let w2 enter every state (B_w = I).")
+        for l in _axis_candidates(np.linalg.eigvals(At)):
+            M = np.hstack([At - l * np.eye(n), Bt])
+            if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
+                raise AssumptionError(
+                    f"(A4) P21 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
+                    "rad/s ([A - jwI, B1; C2, D21] loses row rank): a lightly damped or "
+                    "undamped mode is not excited by the disturbance w. Give every mode "
+                    "damping (zeta > 0) and let w2 enter every state (B_w = I).")
         return True
+
+
+def _axis_candidates(ev, rel=1e-3, merge=1e-12):
+    """Points ``j w`` (w >= 0) on the imaginary axis to test for invariant zeros.
+
+    The eigenvalues ``ev`` with ``|Re l| <= rel max(1, |l|)`` (multiple ones are perturbed by
+    ``eps^(1/k)``), projected onto the axis. The rank of ``M(jw)`` equals that at ``-jw`` (complex
+    conjugate of a real pencil), so only ``w = |Im l|`` is kept, and points closer than
+    ``merge max(1, w)`` are tested once.
+    """
+    ev = np.asarray(ev)
+    near = ev[np.abs(ev.real) <= rel * np.maximum(1.0, np.abs(ev))]
+    w = np.sort(np.abs(near.imag))
+    keep = []
+    for x in w:
+        if not keep or x - keep[-1] > merge * max(1.0, x):
+            keep.append(x)
+    return [1j * x for x in keep]
 
 
 def _as_weight(W, name):

@@ -166,3 +166,22 @@ def test_assumption_A4_undamped_mode_not_disturbed():
     gp = plant.generalized_plant(m, "control", "mic", WA, WS, 0.5, Bw=Bw)
     with pytest.raises(AssumptionError, match=r"\(A4\)"):
         gp.check_assumptions()
+
+
+def test_assumption_A1_with_given_eigenvalues_and_bad_count():
+    """Precomputed eigenvalues of A (as hinf_synthesis passes them) give the same verdict; a
+    wrong count is refused."""
+    gp = plant.generalized_plant(_toy(), "control", "mic", WA, WS, 0.5)
+    with pytest.raises(AssumptionError, match=r"\(A1\) \(A, B2\) is not stabilisable"):
+        gp.check_assumptions(eigenvalues=np.linalg.eigvals(gp.A))
+    with pytest.raises(ValueError, match="eigenvalues"):
+        gp.check_assumptions(eigenvalues=np.zeros(3))
+
+
+def test_axis_candidates_merge_conjugates_and_duplicates():
+    """Candidates near the axis are projected onto it; the rank of a real pencil at -jw equals
+    that at jw (complex conjugate), so a conjugate pair and a split double root at 0 give one
+    test point each; well-damped eigenvalues give none."""
+    ev = np.array([-1e-6 + 2.0j, -1e-6 - 2.0j, 3e-9, -3e-9, 1e-14, -0.5 + 1.0j])
+    got = plant._axis_candidates(ev)
+    assert got == [0j, 2.0j]
