@@ -33,6 +33,7 @@ import sys
 import time
 
 import numpy as np
+from memory import reset_peak, status_kb  # scripts/memory.py
 
 SIZES = (1e4, 1e5, 1e6)
 
@@ -44,23 +45,6 @@ def _mesh(dim, target):
         return Mesh.rectangle(1.0, 1.0, n, n)
     n = max(2, int(round((target / 6) ** (1 / 3))))
     return Mesh.box(1.0, 1.0, 1.0, n, n, n)
-
-
-def _rss_reset():
-    try:
-        with open("/proc/self/clear_refs", "w") as f:
-            f.write("5")
-        return True
-    except OSError:
-        return False
-
-
-def _status(key):
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(key):
-                return int(line.split()[1]) * 1024
-    return 0
 
 
 def _ours(mesh, parallel):
@@ -111,10 +95,10 @@ def worker(method, dim, target, repeat, parallel):
     peak = None
     first = None
     for _ in range(repeat):
-        base = _status("VmRSS")
-        ok = _rss_reset()
+        base = status_kb("VmRSS") * 1024
+        ok = reset_peak()
         mats, t = _ours(mesh, parallel) if method == "ours" else _skfem(objs)
-        p = (_status("VmHWM") - base) if ok else None
+        p = (status_kb("VmHWM") * 1024 - base) if ok else None
         del mats
         first = t["total"] if first is None else first
         if best is None or t["total"] < best["total"]:

@@ -33,30 +33,10 @@ import time
 import numpy as np
 
 from acoustics_casadi import eigensolvers as es
+from memory import reset_peak, status_kb  # scripts/memory.py
 
 ROOM = (4.0, 3.0, 2.5)
 C = 343.0
-
-
-def _status_kb(key):
-    try:
-        with open("/proc/self/status") as fh:
-            for line in fh:
-                if line.startswith(key + ":"):
-                    return int(line.split()[1])
-    except OSError:
-        pass
-    return None
-
-
-def _reset_peak():
-    """Reset the peak RSS (VmHWM) of this process; False where the kernel does not allow it."""
-    try:
-        with open("/proc/self/clear_refs", "w") as fh:
-            fh.write("5")
-        return True
-    except OSError:
-        return False
 
 
 def assemble(points, assembler):
@@ -87,12 +67,12 @@ def analytic_hz(count):
 
 
 def run(K, M, k, method, sigma):
-    _reset_peak()
-    rss0 = _status_kb("VmRSS")
+    reset_peak()
+    rss0 = status_kb("VmRSS")
     t0 = time.perf_counter()
     lam, vecs, info = es.lowest_eigenpairs(K, M, k, method=method, sigma=sigma, return_info=True)
     wall = time.perf_counter() - t0
-    peak = _status_kb("VmHWM")
+    peak = status_kb("VmHWM")
     orth = float(np.abs(vecs.T @ (M @ vecs) - np.eye(k)).max())
     return dict(method=method, lam=lam, wall=wall, info=info, peak_mb=(peak or 0) / 1024,
                 extra_mb=((peak or 0) - (rss0 or 0)) / 1024, orth=orth)
@@ -117,7 +97,7 @@ def main(argv=None):
     k = args.modes + 1
     print(f"{k} lowest eigenpairs (rigid + {args.modes}), sigma = {args.sigma} rad^2/s^2; "
           f"HAVE_CHOLMOD = {es.HAVE_CHOLMOD}; cores: {os.cpu_count()}")
-    if not _reset_peak():
+    if not reset_peak():
         print("(peak memory cannot be reset here: figures are process peaks so far)")
     sys.stdout.flush()
 
