@@ -5,6 +5,6 @@ assembly), room modes, reduced state-space plants, the total acoustic energy as 
 H-infinity and LQG controllers, truth models, closed loops, impulse responses and energy spectra.
 """
 
-__version__ = "0.1.0"
+from acoustics_casadi.core.version import __version__  # noqa: F401
 
-from .modal_model import ModalModel, modal_damping_matrix  # noqa: F401
+from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix  # noqa: F401

@@ -7,7 +7,7 @@ peak memory."
 The model is ``models/cabin3d.toml`` (an extruded car-cabin section) with its FEM truth re-meshed
 finer: ``[truth] refine = 4`` of a nominal element size chosen so that the truth mesh has about
 ``--nodes`` nodes (gmsh's HXT mesher, CHOLMOD shift-invert Lanczos for the modes). The whole
-run goes through :func:`acoustics_casadi.pipeline.run_model` (results folder, figures and all)
+run goes through :func:`acoustics_casadi.run.pipeline.run_model` (results folder, figures and all)
 into a temporary folder. Printed: the stage times of the run, the truth model's own break-down
 (mesh, assembly, eigen-solve, reduction), the peak resident memory (``getrusage`` ``ru_maxrss``
 of this process, which includes gmsh and CHOLMOD) and the H-infinity results with the truth
@@ -47,10 +47,10 @@ def main():
     ap.add_argument("--mesher", default="hxt", choices=("hxt", "delaunay"))
     args = ap.parse_args()
 
-    from acoustics_casadi import geometry
-    from acoustics_casadi.config import load_model
-    from acoustics_casadi.pipeline import blas_threads, compute_run, write_outputs
-    from acoustics_casadi.progress import Progress
+    from acoustics_casadi.fem import geometry
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.run.pipeline import blas_threads, compute_run, write_outputs
+    from acoustics_casadi.core.progress import Progress
 
     cfg = load_model(args.model)
     g = cfg.geometry

@@ -39,7 +39,7 @@ SIZES = (1e4, 1e5, 1e6)
 
 
 def _mesh(dim, target):
-    from acoustics_casadi.mesh import Mesh
+    from acoustics_casadi.fem.mesh import Mesh
     if dim == 2:
         n = max(2, int(round(np.sqrt(target / 2))))
         return Mesh.rectangle(1.0, 1.0, n, n)
@@ -48,8 +48,8 @@ def _mesh(dim, target):
 
 
 def _ours(mesh, parallel):
-    from acoustics_casadi.assembly import SparsityPattern, element_coordinates, evaluate_mapped
-    from acoustics_casadi.elements import mass_stiffness_kernel
+    from acoustics_casadi.fem.assembly import SparsityPattern, element_coordinates, evaluate_mapped
+    from acoustics_casadi.fem.elements import mass_stiffness_kernel
     t0 = time.perf_counter()
     p = SparsityPattern(mesh.cells, mesh.n_nodes)
     t1 = time.perf_counter()
@@ -87,7 +87,7 @@ def _skfem(objs):
 
 
 def worker(method, dim, target, repeat, parallel):
-    import acoustics_casadi.elements as el
+    import acoustics_casadi.fem.elements as el
     el.mass_stiffness_kernel(dim)  # build the CasADi kernel outside the timing (once per session)
     mesh = _mesh(dim, target)
     objs = _skfem_objects(mesh) if method == "skfem" else None

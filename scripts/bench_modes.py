@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 
-from acoustics_casadi import eigensolvers as es
+from acoustics_casadi.modal import eigensolvers as es
 from memory import reset_peak, status_kb  # scripts/memory.py
 
 ROOM = (4.0, 3.0, 2.5)
@@ -42,8 +42,8 @@ C = 343.0
 def assemble(points, assembler):
     """K, M (CSR) of the room on a points^3 grid of nodes."""
     if assembler == "project":
-        from acoustics_casadi.fem import AcousticFEM
-        from acoustics_casadi.mesh import Mesh
+        from acoustics_casadi.fem.model import AcousticFEM
+        from acoustics_casadi.fem.mesh import Mesh
 
         mesh = Mesh.box(*ROOM, points - 1, points - 1, points - 1)
         fem = AcousticFEM(mesh, c=C, rho=1.21)

@@ -1,6 +1,6 @@
 """Benchmark: the whole ``run`` on the paper model (target: under 20 s on a 2-core machine).
 
-Runs :func:`acoustics_casadi.pipeline.run_model` (FEM, modes, all H-infinity designs and LQG,
+Runs :func:`acoustics_casadi.run.pipeline.run_model` (FEM, modes, all H-infinity designs and LQG,
 truth-model closed loops, CVODES impulse responses, spectra, figures, files) into a temporary
 folder, ``--repeat`` times, and prints the time of each stage, its share of the total and the
 ratio of the total to the 20 s target (the best repetition counts: the machine is shared).
@@ -15,8 +15,8 @@ import tempfile
 import time
 from pathlib import Path
 
-from acoustics_casadi.config import load_model
-from acoustics_casadi.pipeline import run_model
+from acoustics_casadi.config.schema import load_model
+from acoustics_casadi.run.pipeline import run_model
 
 TARGET_S = 20.0
 STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "figures", "writing")

@@ -7,7 +7,7 @@ measuring its norm, the whole share outside SB10AD ("non-SB10AD", issue 3 target
 share outside SB10AD and outside those correctness checks ("excl.chk": assumption checks,
 scaling, the gamma bracket, conversions),
 the number of SB10AD calls, hinfsyn's time, the ratio, both achieved closed-loop norms (measured
-independently by :func:`acoustics_casadi.hinf.hinf_norm`) and hinfsyn's own reported gamma.
+independently by :func:`acoustics_casadi.synthesis.hinf.hinf_norm`) and hinfsyn's own reported gamma.
 
 Usage::
 
@@ -24,9 +24,13 @@ import warnings
 
 import numpy as np
 
-from acoustics_casadi import hinf, plant, weights
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.synthesis import hinf
+
+from acoustics_casadi.synthesis import generalized as plant
+
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
 
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
 SENSORS = {"mic": [1.3417, 1.1115]}

@@ -23,8 +23,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def check(path, all_alphas=False):
-    from acoustics_casadi.config import load_model
-    from acoustics_casadi.pipeline import blas_threads, compute_run
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.run.pipeline import blas_threads, compute_run
 
     cfg = load_model(path)
     t = time.perf_counter()

@@ -19,11 +19,17 @@ import warnings
 
 import numpy as np
 
-from acoustics_casadi import hinf, lqg, plant, weights
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.hinf import _FreqResp
-from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.truth import rectangle_modal_model
+from acoustics_casadi.synthesis import hinf
+
+from acoustics_casadi.synthesis import lqg
+
+from acoustics_casadi.synthesis import generalized as plant
+
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.synthesis.hinf import _FreqResp
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.truth import rectangle_modal_model
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}

@@ -13,11 +13,11 @@ from __future__ import annotations
 import argparse
 from dataclasses import replace
 
-from acoustics_casadi.config import load_model
-from acoustics_casadi.figures import impulse_figure
-from acoustics_casadi.pipeline import blas_threads, compute_run
-from acoustics_casadi.progress import Progress
-from acoustics_casadi.results import write_csv
+from acoustics_casadi.config.schema import load_model
+from acoustics_casadi.run.figures import impulse_figure
+from acoustics_casadi.run.pipeline import blas_threads, compute_run
+from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.files import write_csv
 
 
 def main(argv=None):

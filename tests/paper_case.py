@@ -5,8 +5,8 @@ control source as 2 x 2-cell pistons in opposite corners, the microphone on the 
 
 import functools
 
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
 
 RHO, C = 1.21, 340.0
 LX, LY, NX, NY = 1.40, 1.17, 24, 20
@@ -31,7 +31,7 @@ def paper_nominal(n_modes=7, zeta=0.01):
 @functools.lru_cache(maxsize=None)
 def paper_truth(n_modes=51, zeta=0.01):
     """The paper's truth model: analytic rectangle modes up to the 51st (about 995 Hz), Eq. A.7."""
-    from acoustics_casadi.truth import rectangle_modal_model
+    from acoustics_casadi.modal.truth import rectangle_modal_model
 
     return rectangle_modal_model(LX, LY, C, RHO, n_modes, zeta,
                                  {name: {"box": box} for name, box in SOURCES.items()}, SENSORS)

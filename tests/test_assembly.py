@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 
-from acoustics_casadi.assembly import (SparsityPattern, assemble_facet_mass, assemble_load,
+from acoustics_casadi.fem.assembly import (SparsityPattern, assemble_facet_mass, assemble_load,
                                        assemble_mass_stiffness, evaluate_mapped, element_coordinates)
-from acoustics_casadi.elements import expand_upper, mass_stiffness_kernel
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.fem.elements import expand_upper, mass_stiffness_kernel
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
 
 MESHES = {"rect": lambda: Mesh.rectangle(1.3, 0.9, 9, 7), "box": lambda: Mesh.box(1.0, 0.8, 0.6, 4, 3, 3)}
 
@@ -133,8 +133,8 @@ def test_load_matches_quadrature_of_constant():
 @pytest.mark.parametrize("n", [300, 16384 + 1000])
 def test_compiled_kernel_equals_casadi_vm(n):
     """The code-generated, compiled batch kernel (chunks + padded remainder) equals the SX VM."""
-    from acoustics_casadi.assembly import compiled_kernel
-    from acoustics_casadi.elements import facet_mass_kernel
+    from acoustics_casadi.fem.assembly import compiled_kernel
+    from acoustics_casadi.fem.elements import facet_mass_kernel
     fn = mass_stiffness_kernel(3)
     if compiled_kernel(fn) is None:
         pytest.skip("no C compiler")

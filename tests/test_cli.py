@@ -3,7 +3,7 @@
 import pytest
 
 from acoustics_casadi import __version__
-from acoustics_casadi.cli import main
+from acoustics_casadi.cli.main import main
 
 
 def test_version(capsys):

@@ -7,8 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi import cli_modes
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.cli import modes as cli_modes
+from acoustics_casadi.fem.mesh import Mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 

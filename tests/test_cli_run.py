@@ -4,7 +4,7 @@ import json
 from pathlib import Path
 
 
-from acoustics_casadi.cli import main
+from acoustics_casadi.cli.main import main
 
 PAPER = Path("models/paper2d.toml").read_text()
 

@@ -4,9 +4,9 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.closedloop import (ClosedLoopError, close_loop, controller_matrices,
+from acoustics_casadi.analysis.loops import (ClosedLoopError, close_loop, controller_matrices,
                                          open_loop, pole_summary)
-from acoustics_casadi.truth import rectangle_modal_model
+from acoustics_casadi.modal.truth import rectangle_modal_model
 
 C, RHO = 340.0, 1.21
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from acoustics_casadi.config import ConfigError, load_model, parse_model
+from acoustics_casadi.config.schema import ConfigError, load_model, parse_model
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 PAPER = (MODELS / "paper2d.toml").read_text()

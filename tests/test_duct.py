@@ -13,9 +13,11 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi import duct, walls
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.reference import duct
+
+from acoustics_casadi.fem import walls
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
 
 C, RHO, L, W = 340.0, 1.21, 1.0, 0.02
 Z0 = RHO * C
@@ -83,7 +85,7 @@ def test_reduced_modal_model_decay_rates():
     """The 40-mode reduced model (full Psi^T D Psi, no rigid mode) for z = 4 rho c: decay rates of
     the first 5 modes within 1.5 % of (c / 2L) ln(1/|R|) = 43.4 1/s ... (R = 0.6), frequencies
     within 0.7 %. (The missing rigid mode, a decaying mean-pressure state here, biases mode 1
-    most: see acoustics_casadi.walls.)"""
+    most: see acoustics_casadi.fem.walls.)"""
     z = 4 * Z0
     fem, _ = duct_fem(100, z)
     with warnings.catch_warnings():

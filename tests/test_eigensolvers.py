@@ -21,7 +21,7 @@ import scipy.sparse.linalg as sla
 skfem = pytest.importorskip("skfem")
 from skfem.helpers import dot, grad  # noqa: E402
 
-from acoustics_casadi import eigensolvers as es  # noqa: E402
+from acoustics_casadi.modal import eigensolvers as es
 
 C = 343.0
 ROOM = (4.0, 3.0, 2.5)

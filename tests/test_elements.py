@@ -9,8 +9,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from acoustics_casadi.assembly import evaluate_mapped
-from acoustics_casadi.elements import (expand_upper, facet_mass_kernel, load_kernel, mass_kernel,
+from acoustics_casadi.fem.assembly import evaluate_mapped
+from acoustics_casadi.fem.elements import (expand_upper, facet_mass_kernel, load_kernel, mass_kernel,
                                        mass_stiffness_kernel, quadrature, reference_simplex,
                                        stiffness_kernel, upper_pairs)
 

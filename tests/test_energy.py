@@ -7,10 +7,10 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from acoustics_casadi import energy
-from acoustics_casadi.energy import EnergyError
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.synthesis import energy
+from acoustics_casadi.synthesis.energy import EnergyError
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_fem as _paper_fem, paper_nominal as _paper_nominal  # noqa: F401,E501
 

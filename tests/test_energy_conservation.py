@@ -11,12 +11,12 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi import walls
-from acoustics_casadi.closedloop import open_loop
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.timeresponse import impulse_energy, simulate_linear
-from acoustics_casadi.truth import rectangle_modal_model
+from acoustics_casadi.fem import walls
+from acoustics_casadi.analysis.loops import open_loop
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.analysis.timeresponse import impulse_energy, simulate_linear
+from acoustics_casadi.modal.truth import rectangle_modal_model
 
 C, RHO, LX, LY = 340.0, 1.21, 1.40, 1.17
 Z0 = RHO * C

@@ -10,8 +10,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.fem import AcousticFEM, FEMError
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM, FEMError
+from acoustics_casadi.fem.mesh import Mesh
 
 ROOT = Path(__file__).resolve().parents[1]
 C, RHO, LX, LY = 340.0, 1.21, 1.40, 1.17
@@ -49,7 +49,7 @@ def test_second_order_convergence_2d():
     assert np.all(r1 >= 3.5) and np.all(r2 >= 3.5), (r1, r2)
 
 
-@pytest.mark.filterwarnings("ignore::acoustics_casadi.modal.UnderResolvedModesWarning")
+@pytest.mark.filterwarnings("ignore::acoustics_casadi.modal.modes.UnderResolvedModesWarning")
 def test_second_order_convergence_3d():
     """Same in 3-D on structured tetrahedra (the coarsest 5 x 4 x 3 mesh is under-resolved on
     purpose: the ratio must hold from there on)."""
@@ -103,7 +103,7 @@ def test_wall_damping_projection_and_decay():
 
 
 def test_from_config_paper_model():
-    from acoustics_casadi.config import load_model
+    from acoustics_casadi.config.schema import load_model
     fem = AcousticFEM.from_config(load_model(ROOT / "models" / "paper2d.toml"))
     assert fem.ndof == 525 and fem.source_names == ("primary", "control")
     assert fem.F.shape == (525, 2) and fem.Cs.shape == (1, 525)
@@ -112,7 +112,7 @@ def test_from_config_paper_model():
 
 def test_underresolved_modes_warn():
     """51 modes (51st near 995 Hz, paper sec. 4.1) are not resolved by the 24 x 20 mesh."""
-    from acoustics_casadi.modal import UnderResolvedModesWarning
+    from acoustics_casadi.modal.modes import UnderResolvedModesWarning
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C)
     with pytest.warns(UnderResolvedModesWarning, match="nodes per wavelength"):
         fem.modes(51)

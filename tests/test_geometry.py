@@ -10,8 +10,8 @@ from hypothesis import strategies as st
 
 gmsh = pytest.importorskip("gmsh")
 
-from acoustics_casadi import geometry as geo  # noqa: E402
-from acoustics_casadi.geometry import (  # noqa: E402
+from acoustics_casadi.fem import geometry as geo
+from acoustics_casadi.fem.geometry import (  # noqa: E402
     CoarseMeshWarning, GeometryError, SelfIntersectionError)
 
 C = 343.0
@@ -386,7 +386,7 @@ def test_running_gmsh_session_is_left_running():
 # --------------------------------------------------------------------------- FEM on these meshes
 def fem_frequencies(mesh, n, c=C):
     """The n lowest non-rigid FEM frequencies (Hz) of a rigid-walled room."""
-    fem_mod = pytest.importorskip("acoustics_casadi.fem")
+    fem_mod = pytest.importorskip("acoustics_casadi.fem.model")
     fem = fem_mod.AcousticFEM(mesh, c=c, rho=1.21)
     return np.asarray(fem.modes(n).frequencies_hz)
 

@@ -7,11 +7,15 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi import hinf, plant, weights
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.hinf import HinfInfeasibleError, HinfSolverError
-from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.plant import GeneralizedPlant
+from acoustics_casadi.synthesis import hinf
+
+from acoustics_casadi.synthesis import generalized as plant
+
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.synthesis.hinf import HinfInfeasibleError, HinfSolverError
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
 RHO, C = 1.21, 340.0
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -126,7 +130,7 @@ def test_controller_sign_convention_u_equals_K_y():
     """u = K y: positive feedback of the nominal plant (control -> mic) with K is stable and
     its poles are those of the generalized-plant closed loop minus the weight states."""
     gp, d = _paper_design(0.5)
-    from acoustics_casadi.statespace import modal_plant
+    from acoustics_casadi.synthesis.plants import modal_plant
     P = modal_plant(_paper_nominal(), inputs="control", outputs="mic")[0, 0]
     cl = control.feedback(P, d.controller, sign=+1)
     p = np.sort_complex(np.linalg.eigvals(cl.A))

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from acoustics_casadi import lqg
-from acoustics_casadi.statespace import SignalError
+from acoustics_casadi.synthesis import lqg
+from acoustics_casadi.synthesis.plants import SignalError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 

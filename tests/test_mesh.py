@@ -4,7 +4,7 @@ import meshio
 import numpy as np
 import pytest
 
-from acoustics_casadi.mesh import Mesh, MeshError, MeshReadError, UnusedNodesWarning
+from acoustics_casadi.fem.mesh import Mesh, MeshError, MeshReadError, UnusedNodesWarning
 
 
 def _facet_measure(mesh, facets):

@@ -12,13 +12,19 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi import hinf, lqg, plant, weights
-from acoustics_casadi.closedloop import close_loop, open_loop
-from acoustics_casadi.config import load_model
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.pipeline import run_model
-from acoustics_casadi.spectra import pressure_spectrum
-from acoustics_casadi.truth import truth_from_config
+from acoustics_casadi.synthesis import hinf
+
+from acoustics_casadi.synthesis import lqg
+
+from acoustics_casadi.synthesis import generalized as plant
+
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.config.schema import load_model
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.run.pipeline import run_model
+from acoustics_casadi.analysis.spectra import pressure_spectrum
+from acoustics_casadi.modal.truth import truth_from_config
 
 MODEL = "models/mimo2d.toml"
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)

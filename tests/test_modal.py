@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.modal import ModeSet, lowest_eigenpairs
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import ModeSet, lowest_eigenpairs
 
 
 def _small():
@@ -20,7 +20,7 @@ def _small():
 
 def _quiet_modes(fem, n):
     import warnings
-    from acoustics_casadi.modal import UnderResolvedModesWarning
+    from acoustics_casadi.modal.modes import UnderResolvedModesWarning
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnderResolvedModesWarning)
         return fem.modes(n)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from acoustics_casadi.modal_model import ModalModel, modal_damping_matrix
+from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
 
 def _model(zeta=0.0, n=4, seed=0):

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.config import load_model
-from acoustics_casadi.fem import AcousticFEM
+from acoustics_casadi.config.schema import load_model
+from acoustics_casadi.fem.model import AcousticFEM
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 ALL = sorted(MODELS.glob("*.toml"))
@@ -54,7 +54,7 @@ def test_the_issue_lists_are_all_there():
     assert (s.kind, s.lx, s.ly, s.lz) == ("box", 4.0, 3.0, 2.5) and _cfg("studio3d").truth.kind == "analytic"
     c3 = _cfg("cabin3d")
     assert c3.geometry.kind == "extruded_polygon" and c3.truth.kind == "fem"
-    from acoustics_casadi.geometry import polygon_area
+    from acoustics_casadi.fem.geometry import polygon_area
     v = np.array(_cfg("cabin2d").geometry.vertices)
     span = v.max(0) - v.min(0)
     assert 1.3 <= span[0] <= 1.7 and 1.0 <= span[1] <= 1.4 and polygon_area(v) > 0.7 * span.prod()
@@ -96,7 +96,7 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
     the spectra's f_max, and the nominal frequencies approached from above (Rayleigh-Ritz: the
     finer P1 space lowers every eigenvalue, Strang & Fix Sec. 6.3; 3 % covers the gmsh re-mesh,
     which is not nested)."""
-    from acoustics_casadi.truth import truth_from_config
+    from acoustics_casadi.modal.truth import truth_from_config
 
     cfg, fem, modes = nominal[name]
     with warnings.catch_warnings():
@@ -116,7 +116,7 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
 def test_every_model_builds_nominal_and_truth(path):
     """Every model file builds its nominal FEM (sources and microphones inside the mesh) and its
     truth model (a FEM truth of a 3-D room is skipped with ACOUSTICS_CASADI_QUICK=1)."""
-    from acoustics_casadi.truth import truth_from_config
+    from acoustics_casadi.modal.truth import truth_from_config
 
     cfg = load_model(path)
     fem = AcousticFEM.from_config(cfg)
@@ -135,7 +135,7 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     (not diagonal), positive definite on the modes, so every mode of the open room decays; the first
     mode's damping matches rho/z oint Psi_1^2 = c/(5 L_y) for a (1,0) mode and a wall z = 5 rho c on
     y = L_y (Psi of Eq. A.2 is sqrt(2) c/sqrt(V) cos(pi x/L_x) there)."""
-    from acoustics_casadi.truth import truth_from_config
+    from acoustics_casadi.modal.truth import truth_from_config
 
     cfg, fem, modes = nominal["absorbing2d"]
     m = fem.modal_model(cfg.nominal.n_modes, None, modes=modes)
@@ -151,7 +151,7 @@ def test_absorbing_room_damped_by_its_wall(nominal):
 
 def _default_run(cfg):
     """The pipeline on the default alpha only (no LQG, a short impulse response)."""
-    from acoustics_casadi.pipeline import blas_threads, compute_run
+    from acoustics_casadi.run.pipeline import blas_threads, compute_run
 
     cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=[cfg.hinf.default_alpha]),
                   simulation=replace(cfg.simulation, duration_s=0.05, n_samples=100))

@@ -6,12 +6,12 @@ import json
 import numpy as np
 import pytest
 
-from acoustics_casadi.closedloop import close_loop
-from acoustics_casadi.config import load_model
-from acoustics_casadi.pipeline import run_model
-from acoustics_casadi.results import load_system
-from acoustics_casadi.spectra import energy_spectrum, to_db
-from acoustics_casadi.truth import truth_from_config
+from acoustics_casadi.analysis.loops import close_loop
+from acoustics_casadi.config.schema import load_model
+from acoustics_casadi.run.pipeline import run_model
+from acoustics_casadi.run.files import load_system
+from acoustics_casadi.analysis.spectra import energy_spectrum, to_db
+from acoustics_casadi.modal.truth import truth_from_config
 
 MODEL = "models/paper2d.toml"
 
@@ -112,7 +112,7 @@ def test_interrupted_run_leaves_nothing(tmp_path):
 
 
 def test_failure_while_writing_leaves_nothing(tmp_path, monkeypatch):
-    import acoustics_casadi.report as report
+    import acoustics_casadi.run.report as report
 
     def broken(*a, **k):
         raise OSError("disk full")

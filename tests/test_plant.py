@@ -6,11 +6,13 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi import plant, weights
-from acoustics_casadi.modal_model import ModalModel
-from acoustics_casadi.plant import AssumptionError, GeneralizedPlant
-from acoustics_casadi.statespace import SignalError
-from acoustics_casadi.weights import WeightError
+from acoustics_casadi.synthesis import generalized as plant
+
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.synthesis.generalized import AssumptionError, GeneralizedPlant
+from acoustics_casadi.synthesis.plants import SignalError
+from acoustics_casadi.synthesis.weights import WeightError
 
 from paper_case import C, RHO, SOURCES, paper_fem  # noqa: F401
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)

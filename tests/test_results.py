@@ -6,7 +6,7 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.results import (OutputExistsError, atomic_output, json_clean, load_system,
+from acoustics_casadi.run.files import (OutputExistsError, atomic_output, json_clean, load_system,
                                       save_system, write_csv, write_json)
 
 

@@ -4,10 +4,10 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.closedloop import close_loop, open_loop
-from acoustics_casadi.spectra import (energy_spectrum, frequency_grid, open_loop_peak_hz,
+from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, open_loop_peak_hz,
                                       spectrum_metrics, to_db, transfer_response)
-from acoustics_casadi.truth import rectangle_modal_model
+from acoustics_casadi.modal.truth import rectangle_modal_model
 from paper_case import paper_truth
 
 

@@ -5,10 +5,10 @@ import numpy as np
 import pytest
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi import statespace
-from acoustics_casadi.fem import AcousticFEM
-from acoustics_casadi.mesh import Mesh
-from acoustics_casadi.statespace import SignalError
+from acoustics_casadi.synthesis import plants as statespace
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.synthesis.plants import SignalError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 

@@ -3,17 +3,17 @@
 import numpy as np
 import pytest
 
-from acoustics_casadi.closedloop import close_loop, open_loop
-from acoustics_casadi.timeresponse import (decay_time, energy_matrix_exponential,
+from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.analysis.timeresponse import (decay_time, energy_matrix_exponential,
                                            impulse_energy, simulate_linear)
-from acoustics_casadi.truth import rectangle_modal_model
+from acoustics_casadi.modal.truth import rectangle_modal_model
 from paper_case import paper_truth
 
 
 @pytest.fixture(autouse=True)
 def _one_blas_thread():
     """Small dense matrices: BLAS threads only cost time on a shared machine."""
-    from acoustics_casadi.pipeline import blas_threads
+    from acoustics_casadi.run.pipeline import blas_threads
     with blas_threads(1):
         yield
 

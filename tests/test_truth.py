@@ -5,8 +5,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from acoustics_casadi.config import load_model, ConfigError, parse_model
-from acoustics_casadi.truth import (TruthModelError, box_modal_model, cuboid_modes,
+from acoustics_casadi.config.schema import load_model, ConfigError, parse_model
+from acoustics_casadi.modal.truth import (TruthModelError, box_modal_model, cuboid_modes,
                                     rectangle_modal_model, truth_from_config)
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
@@ -152,7 +152,7 @@ def _fem_truth_cfg(refine, n_modes=20, **truth):
 
 @pytest.fixture(scope="module")
 def fem_truths():
-    from acoustics_casadi.truth import fem_truth_model
+    from acoustics_casadi.modal.truth import fem_truth_model
 
     return {r: fem_truth_model(_fem_truth_cfg(r)) for r in (2, 4)}
 
@@ -200,8 +200,8 @@ def test_fem_truth_of_rectangle_matches_analytic_to_discretisation_error(fem_tru
 def test_fem_truth_polygon_is_a_remesh_at_h_over_refine():
     """A polygon room's FEM truth re-meshes the outline at h / refine (about refine^2 x the nodes
     in 2-D), with the sources and microphone placed by the same coordinates and the same walls."""
-    from acoustics_casadi.fem import AcousticFEM
-    from acoustics_casadi.truth import fem_truth_model, truth_mesh
+    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.modal.truth import fem_truth_model, truth_mesh
 
     cfg = _fem_truth_cfg(2, n_modes=16)
     rect = [[0.0, 0.0], [LX, 0.0], [LX, LY], [0.0, LY]]
@@ -225,7 +225,7 @@ def test_fem_truth_polygon_is_a_remesh_at_h_over_refine():
 
 
 def test_fem_truth_warns_when_it_stops_below_the_spectra():
-    from acoustics_casadi.truth import TruthModelWarning, fem_truth_model
+    from acoustics_casadi.modal.truth import TruthModelWarning, fem_truth_model
 
     cfg = _fem_truth_cfg(2, n_modes=14)
     with pytest.warns(TruthModelWarning, match="below the spectra's f_max_hz"):
@@ -255,8 +255,8 @@ def test_degenerate_modes_up_to_round_off_are_sorted():
 def test_fem_truth_of_a_mesh_file_room_reads_the_finer_file(tmp_path, fem_truths):
     """[geometry] kind = "mesh": the truth is [truth] mesh_file; the 48 x 40 grid written and read
     back gives the same modes as the rectangle refined x2 (same mesh, same coordinates)."""
-    from acoustics_casadi.mesh import Mesh
-    from acoustics_casadi.truth import fem_truth_model
+    from acoustics_casadi.fem.mesh import Mesh
+    from acoustics_casadi.modal.truth import fem_truth_model
 
     Mesh.rectangle(LX, LY, 24, 20).write(tmp_path / "room.msh")
     Mesh.rectangle(LX, LY, 48, 40).write(tmp_path / "fine.msh")

@@ -6,9 +6,11 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi import duct, walls
-from acoustics_casadi.fem import AcousticFEM, FEMError
-from acoustics_casadi.mesh import Mesh
+from acoustics_casadi.reference import duct
+
+from acoustics_casadi.fem import walls
+from acoustics_casadi.fem.model import AcousticFEM, FEMError
+from acoustics_casadi.fem.mesh import Mesh
 
 C, RHO = 340.0, 1.21
 Z0 = RHO * C

@@ -4,8 +4,8 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi import weights
-from acoustics_casadi.weights import WeightError
+from acoustics_casadi.synthesis import weights
+from acoustics_casadi.synthesis.weights import WeightError
 
 
 def _gain(sys, f_hz):

@@ -36,7 +36,7 @@ import scipy.linalg as sla
 import slycot
 from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
 
-from .plant import GeneralizedPlant
+from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
 __all__ = [
     "OMEGA0",
@@ -760,7 +760,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     Parameters
     ----------
     gp : GeneralizedPlant
-        From :func:`acoustics_casadi.plant.generalized_plant` or
+        From :func:`acoustics_casadi.synthesis.generalized.generalized_plant` or
         :meth:`GeneralizedPlant.from_statespace`.
     gamma_range : (float, float), optional
         Bracket ``(lo, hi)`` for the bisection. Default: cheap bounds (Parrott below; the K = 0

@@ -26,9 +26,9 @@ def add_parser(subparsers):
 
 def run(args) -> int:
     """Carry out ``run``; returns the exit code (0 on success)."""
-    from .config import load_model
-    from .pipeline import run_model
-    from .progress import Progress
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.run.pipeline import run_model
+    from acoustics_casadi.core.progress import Progress
 
     cfg = load_model(args.model)
     progress = Progress(quiet=args.quiet)

@@ -15,7 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from . import __version__
+from acoustics_casadi.core.version import __version__
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -25,7 +25,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    from . import cli_modes, cli_run
+    from acoustics_casadi.cli import modes as cli_modes
+    from acoustics_casadi.cli import run as cli_run
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
     return parser

@@ -17,7 +17,7 @@ alpha in this project's scaling
 The plant is in physical time and SI units: state ``x_p = [Omega xi; xi']`` (so that
 ``|C_e x_p|^2 = E`` in J, J/m in 2-D, with ``C_e = sqrt(rho/2) I``), ``B_w = I`` in that state,
 ``w1`` in Pa, ``u`` the source strength in 1/s. The time scaling by ``omega0 = 2 pi 1000 rad/s``
-used inside :func:`acoustics_casadi.hinf.hinf_synthesis` is a numerical device and is undone, so
+used inside :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis` is a numerical device and is undone, so
 it does not change alpha's meaning. Measured with ``scripts/explore_alpha.py`` (paper case: FEM
 nominal model with 7 modes, 51-mode analytic truth model): the paper's alpha values 0.001, 0.005
 and 0.025 give 0.0, 0.03 and 0.8 dB mode-1 reduction here; the paper's ~13 dB at its largest
@@ -35,9 +35,9 @@ import casadi as ca
 import control
 import numpy as np
 
-from . import weights as _weights
-from .modal_model import ModalModel
-from .statespace import modal_energy_output, select
+from acoustics_casadi.synthesis import weights as _weights
+from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.synthesis.plants import modal_energy_output, select
 
 __all__ = ["AssumptionError", "GeneralizedPlant", "generalized_plant"]
 

@@ -39,8 +39,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _build(args):
-    from .fem import AcousticFEM
-    from .mesh import Mesh
+    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.fem.mesh import Mesh
 
     if (args.model is None) == (args.mesh is None):
         raise ValueError("give either a model file (acoustics-casadi modes MODEL.toml) or "
@@ -50,7 +50,7 @@ def _build(args):
         c = 343.0 if args.c is None else args.c
         rho = 1.21 if args.rho is None else args.rho
         return AcousticFEM(mesh, c=c, rho=rho), (10 if args.n is None else args.n), args.mesh
-    from .config import load_model
+    from acoustics_casadi.config.schema import load_model
 
     cfg = load_model(args.model)
     fem = AcousticFEM.from_config(cfg)

@@ -6,13 +6,13 @@ Stages (each timed, see ``results.json["timings_s"]``):
     The FEM of the room (:meth:`AcousticFEM.from_config`).
 ``modes``
     The nominal modal model (``[nominal] n_modes`` FEM modes) and the truth model
-    (:func:`acoustics_casadi.truth.truth_from_config`).
+    (:func:`acoustics_casadi.modal.truth.truth_from_config`).
 ``synthesis``
     One H-infinity controller per ``[hinf] alphas`` (generalized plant of Eq. 20 on the nominal
-    model, :func:`acoustics_casadi.hinf.hinf_synthesis`) and the LQG controller
-    (:func:`acoustics_casadi.lqg.lqg_design`).
+    model, :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`) and the LQG controller
+    (:func:`acoustics_casadi.synthesis.lqg.lqg_design`).
 ``simulation``
-    Each controller closed with the truth model (:func:`acoustics_casadi.closedloop.close_loop`),
+    Each controller closed with the truth model (:func:`acoustics_casadi.analysis.loops.close_loop`),
     stability from the closed-loop poles, and ``E(t)`` after a unit impulse of the primary source by
     the CasADi CVODES integrator (:mod:`acoustics_casadi.timeresponse`), open and closed.
 ``spectra``
@@ -26,8 +26,8 @@ Stages (each timed, see ``results.json["timings_s"]``):
 
 Python API::
 
-    from acoustics_casadi.config import load_model
-    from acoustics_casadi.pipeline import run_model, compute_run
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.run.pipeline import run_model, compute_run
     results = run_model(load_model("models/paper2d.toml"), "out/paper2d")   # writes the folder
     run = compute_run(load_model("models/paper2d.toml"))                    # in memory only
 
@@ -49,13 +49,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import __version__
-from .closedloop import close_loop, open_loop
-from .progress import Progress
-from .results import atomic_output, check_output, save_system, write_csv, write_json
-from .spectra import (energy_spectrum, frequency_grid, pressure_metrics, pressure_spectrum,
+from acoustics_casadi.core.version import __version__
+from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.files import atomic_output, check_output, save_system, write_csv, write_json
+from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics, pressure_spectrum,
                       spectrum_metrics, to_db)
-from .timeresponse import impulse_energy
+from acoustics_casadi.analysis.timeresponse import impulse_energy
 
 __all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
            "design_controllers", "design_hinf", "evaluate_controller", "compare_single_loudspeakers",
@@ -161,20 +161,20 @@ def _zeta(cfg):
 
 # ----------------------------------------------------------------------------- synthesis
 def _default_hinf(gp, cfg):
-    from . import hinf
+    from acoustics_casadi.synthesis import hinf
 
     return hinf.hinf_synthesis(gp, rtol=cfg.hinf.gamma_rtol, suboptimal=cfg.hinf.suboptimal)
 
 
 def _default_lqg(nominal, control, sensor, cfg):
-    from . import lqg
+    from acoustics_casadi.synthesis import lqg
 
     return lqg.lqg_design(nominal, control, sensor, cfg.lqg.control_weight, cfg.lqg.process_noise,
                           cfg.lqg.sensor_noise)
 
 
 def _hinf_weights(cfg):
-    from . import weights
+    from acoustics_casadi.synthesis import weights
 
     if cfg.weights.actuator is None or cfg.weights.performance is None:
         raise PipelineError("H-infinity designs need [weights.actuator] and [weights.performance]")
@@ -184,7 +184,7 @@ def _hinf_weights(cfg):
 def design_hinf(cfg, nominal, alpha, controls, sensors, hinf_design=None) -> Design:
     """One H-infinity design (generalized plant of Eq. 20 with ``W_a`` on every control channel and
     ``W_s`` on every channel of ``y_e``; controller ``len(controls) x len(sensors)``, ``u = K y``)."""
-    from . import plant
+    from acoustics_casadi.synthesis import generalized as plant
 
     W_a, W_s = _hinf_weights(cfg)
     t = time.perf_counter()
@@ -209,9 +209,9 @@ def design_controllers(cfg, nominal, progress: Progress | None = None, hinf_desi
     nominal : ModalModel
         The nominal (FEM, reduced) model.
     hinf_design : callable ``(GeneralizedPlant, cfg) -> design``, optional
-        Replaces :func:`acoustics_casadi.hinf.hinf_synthesis` (tests).
+        Replaces :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis` (tests).
     lqg_design : callable ``(nominal, controls, sensors, cfg) -> design``, optional
-        Replaces :func:`acoustics_casadi.lqg.lqg_design`; ``False`` skips the LQG design.
+        Replaces :func:`acoustics_casadi.synthesis.lqg.lqg_design`; ``False`` skips the LQG design.
     """
     progress = progress or Progress(quiet=True)
     _, controls, sensors = _transducers(cfg)
@@ -333,7 +333,7 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     Parameters
     ----------
     cfg : ModelConfig
-        From :func:`acoustics_casadi.config.load_model`.
+        From :func:`acoustics_casadi.config.schema.load_model`.
     progress : Progress, optional
         Progress display and stage timer (default: silent).
     hinf_design, lqg_design : callable, optional
@@ -357,7 +357,7 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     primary = primaries[0]
 
     if nominal is None:
-        from .fem import AcousticFEM
+        from acoustics_casadi.fem.model import AcousticFEM
 
         with progress.stage("assembly", "FEM matrices"):
             fem = AcousticFEM.from_config(cfg)
@@ -511,7 +511,7 @@ def _metric_dict(m):
 
 
 def _truth(cfg):
-    from .truth import truth_from_config
+    from acoustics_casadi.modal.truth import truth_from_config
 
     return truth_from_config(cfg)
 
@@ -555,8 +555,8 @@ def write_outputs(run: RunData, out_dir, force: bool = False, progress: Progress
     Everything goes into a temporary folder that is renamed to ``out_dir`` only when complete.
     Returns the results dictionary (with the final timings).
     """
-    from .figures import impulse_figure, pressure_figure, spectrum_figure
-    from .report import write_report
+    from acoustics_casadi.run.figures import impulse_figure, pressure_figure, spectrum_figure
+    from acoustics_casadi.run.report import write_report
 
     progress = progress or Progress(quiet=True)
     res = run.results
@@ -704,7 +704,7 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
         The content of ``results.json``.
     """
     if isinstance(cfg, (str, Path)):
-        from .config import load_model
+        from acoustics_casadi.config.schema import load_model
 
         cfg = load_model(cfg)
     check_output(out_dir, force)            # refuse early, before minutes of work

@@ -42,8 +42,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from .assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
-from .mesh import Mesh, MeshError
+from acoustics_casadi.fem.assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
+from acoustics_casadi.fem.mesh import Mesh, MeshError
 
 __all__ = ["AcousticFEM", "FEMError"]
 
@@ -297,7 +297,7 @@ class AcousticFEM:
     # ------------------------------------------------------------------ modes
     def modes(self, n: int, sigma: float | None = None, method: str | None = None):
         """The ``n`` lowest non-rigid room modes (see :func:`.modal.compute_modes`)."""
-        from .modal import compute_modes
+        from acoustics_casadi.modal.modes import compute_modes
         return compute_modes(self, n, sigma=sigma, method=method)
 
     def modal_model(self, n: int, zeta=None, modes=None):
@@ -314,7 +314,7 @@ class AcousticFEM:
         modes : ModeSet, optional
             Reuse already computed modes (at least ``n`` of them).
         """
-        from .modal import reduce_to_modal_model
+        from acoustics_casadi.modal.modes import reduce_to_modal_model
         if modes is None:
             modes = self.modes(n)
         return reduce_to_modal_model(self, modes, n, zeta)
@@ -335,7 +335,7 @@ class AcousticFEM:
                 path = Path(base) / path
             mesh = Mesh.read(path)
         elif g.kind in ("polygon", "extruded_polygon"):
-            from . import geometry  # meshed with gmsh (another module)
+            from acoustics_casadi.fem import geometry  # meshed with gmsh (another module
             opts = {k: getattr(g, k) for k in ("h", "f_max_hz", "elements_per_wavelength",
                                                  "wall_names") if getattr(g, k, None) is not None}
             if g.kind == "polygon":

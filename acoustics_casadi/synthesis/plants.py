@@ -20,8 +20,8 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from . import energy
-from .modal_model import ModalModel
+from acoustics_casadi.synthesis import energy
+from acoustics_casadi.modal.model import ModalModel
 
 __all__ = ["SignalError", "modal_plant", "modal_energy_output", "full_plant", "FullPlant",
            "select"]

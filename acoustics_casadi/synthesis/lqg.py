@@ -16,9 +16,9 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from . import energy
-from .modal_model import ModalModel
-from .statespace import select
+from acoustics_casadi.synthesis import energy
+from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.synthesis.plants import select
 
 __all__ = ["LQGDesign", "lqg_design"]
 

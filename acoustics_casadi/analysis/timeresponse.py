@@ -142,7 +142,7 @@ def _ode(A, x, parts=None):
     """``x' = A x`` as a CasADi SX expression.
 
     With ``parts`` (plant ``Ap, Bu, Cy`` and controller ``Ac, Bc, Cc, Dc``, see
-    :class:`~acoustics_casadi.closedloop.ClosedLoop`) the closed loop is written in its structured
+    :class:`~acoustics_casadi.analysis.loops.ClosedLoop`) the closed loop is written in its structured
     form ``y = Cy xp, u = Cc xc + Dc y, xp' = Ap xp + Bu u, xc' = Ac xc + Bc y``: the same ODE,
     with far fewer operations than the dense ``A`` (the modal plant is sparse, the loop is rank 1).
     """
@@ -253,7 +253,7 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
     Parameters
     ----------
     loop : ClosedLoop
-        From :func:`acoustics_casadi.closedloop.close_loop` or ``open_loop``.
+        From :func:`acoustics_casadi.analysis.loops.close_loop` or ``open_loop``.
     duration_s : float
         Horizon, s.
     n_samples : int

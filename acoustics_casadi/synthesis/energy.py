@@ -20,7 +20,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .modal_model import ModalModel
+from acoustics_casadi.modal.model import ModalModel
 
 __all__ = [
     "EnergyError",

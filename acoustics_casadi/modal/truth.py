@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from .modal_model import ModalModel, modal_damping_matrix
+from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
 __all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
            "cuboid_modes", "truth_from_config", "truth_mesh", "fem_truth_model"]
@@ -248,7 +248,7 @@ def truth_from_config(cfg) -> ModalModel:
     Parameters
     ----------
     cfg : ModelConfig
-        A parsed model file (:func:`acoustics_casadi.config.load_model`).
+        A parsed model file (:func:`acoustics_casadi.config.schema.load_model`).
 
     Returns
     -------
@@ -294,7 +294,7 @@ def truth_mesh(cfg):
       nominal mesh's nodes are nodes of the truth mesh);
     * ``polygon`` / ``extruded_polygon`` (gmsh): the same outline re-meshed at ``h / refine``,
       ``h`` the nominal element size (``[geometry] h`` or the elements-per-wavelength rule at
-      ``f_max_hz``, :func:`acoustics_casadi.geometry.element_size`), with ``[truth] mesher``;
+      ``f_max_hz``, :func:`acoustics_casadi.fem.geometry.element_size`), with ``[truth] mesher``;
     * ``mesh`` (a file): ``[truth] mesh_file``, a finer mesh of the same room.
 
     Parameters
@@ -309,7 +309,7 @@ def truth_mesh(cfg):
     """
     from pathlib import Path
 
-    from .mesh import Mesh
+    from acoustics_casadi.fem.mesh import Mesh
 
     geo, r = cfg.geometry, int(cfg.truth.refine)
     if geo.kind == "rectangle":
@@ -319,7 +319,7 @@ def truth_mesh(cfg):
         return (Mesh.box(geo.lx, geo.ly, geo.lz, geo.nx * r, geo.ny * r, geo.nz * r),
                 f"grid {geo.nx * r} x {geo.ny * r} x {geo.nz * r} (nominal x{r})")
     if geo.kind in ("polygon", "extruded_polygon"):
-        from . import geometry
+        from acoustics_casadi.fem import geometry
 
         epw = geo.elements_per_wavelength or geometry.DEFAULT_ELEMENTS_PER_WAVELENGTH
         h_nom = geo.h if geo.h is not None else geometry.element_size(geo.f_max_hz, cfg.medium.c, epw)
@@ -378,7 +378,7 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
     import warnings
     from dataclasses import replace
 
-    from .fem import AcousticFEM
+    from acoustics_casadi.fem.model import AcousticFEM
 
     t = cfg.truth
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio

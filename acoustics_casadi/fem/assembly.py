@@ -29,7 +29,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from .elements import facet_mass_kernel, load_kernel, mass_stiffness_kernel, upper_pairs
+from acoustics_casadi.fem.elements import facet_mass_kernel, load_kernel, mass_stiffness_kernel, upper_pairs
 
 __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coordinates",
            "assemble_mass_stiffness", "assemble_facet_mass", "assemble_load"]

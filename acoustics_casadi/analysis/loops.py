@@ -1,6 +1,6 @@
 """Closed loops: a feedback controller ``u = K y`` connected to a modal plant (the truth model).
 
-The plant is a :class:`~acoustics_casadi.modal_model.ModalModel` in the state
+The plant is a :class:`~acoustics_casadi.modal.model.ModalModel` in the state
 ``x = [Omega xi; xi']``::
 
     x'  = A x + B_p w + B_u u          (w: primary source strength, u: control source strength)
@@ -26,7 +26,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .modal_model import ModalModel
+from acoustics_casadi.modal.model import ModalModel
 
 __all__ = ["ClosedLoop", "ClosedLoopError", "PoleSummary", "close_loop", "open_loop",
            "pole_summary", "controller_matrices"]

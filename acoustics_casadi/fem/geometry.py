@@ -2,7 +2,7 @@
 
 A 2-D room is a polygon outline, a 3-D room a box or a polygon extruded to a height. The outline
 is meshed with the gmsh Python API (P1 triangles or tetrahedra) and returned as the project's
-:class:`~acoustics_casadi.mesh.Mesh`, with one boundary-facet group per wall.
+:class:`~acoustics_casadi.fem.mesh.Mesh`, with one boundary-facet group per wall.
 
 Element size from the highest frequency of interest
 ---------------------------------------------------
@@ -431,7 +431,7 @@ def _assemble(points, cells, facet_groups):
 
 
 def _make_mesh(points, cells, facets, regions=None):
-    from .mesh import Mesh
+    from acoustics_casadi.fem.mesh import Mesh
     return Mesh(points, cells, facets=facets, regions=regions)
 
 
@@ -672,7 +672,7 @@ def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
     lx, ly, lz = (_positive(val, name, "m") for val, name in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
     h = _resolve_h(h, f_max_hz, c, elements_per_wavelength)
     if structured:
-        from .mesh import Mesh
+        from acoustics_casadi.fem.mesh import Mesh
         n = [max(1, math.ceil(length * _KUHN_MEAN_EDGE / h - 1e-9)) for length in (lx, ly, lz)]
         return Mesh.box(lx, ly, lz, *n)
     rect = [[0.0, 0.0], [lx, 0.0], [lx, ly], [0.0, ly]]
@@ -700,7 +700,7 @@ def mesh_file(path, f_max_hz=None, c=343.0,
     Mesh
         With ``"walls"`` (the whole boundary) added when the file has no group of that name.
     """
-    from .mesh import Mesh
+    from acoustics_casadi.fem.mesh import Mesh
     if not os.path.exists(path):
         raise GeometryError(f"mesh file {os.fspath(path)!r} does not exist")
     mesh = Mesh.read(path)

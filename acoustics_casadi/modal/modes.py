@@ -10,7 +10,7 @@ The eigen-solve lives in one function, :func:`lowest_eigenpairs`: shift-invert L
 (``scipy.sparse.linalg.eigsh``) around a small negative shift ``sigma``, so that
 ``K - sigma M`` is positive definite, factorised once by SuperLU with a symmetric ordering
 (MMD on ``A^T + A``) for small models; large (3-D) models go to
-:func:`acoustics_casadi.eigensolvers.lowest_eigenpairs` (CHOLMOD when installed).
+:func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs` (CHOLMOD when installed).
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from .modal_model import ModalModel, modal_damping_matrix
+from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
 __all__ = ["ModeSet", "UnderResolvedModesWarning", "lowest_eigenpairs", "compute_modes",
            "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
@@ -93,7 +93,7 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
     method : str, optional
         ``"scipy"``: shift-invert ``eigsh`` with a SuperLU factorisation in symmetric ordering.
         Anything else (``"auto"``, ``"cholmod"``, ``"splu"``, ``"lobpcg"``, ``"eigsh"``) goes to
-        :func:`acoustics_casadi.eigensolvers.lowest_eigenpairs`. Default (None): ``"scipy"`` up to
+        :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`. Default (None): ``"scipy"`` up to
         ``eigensolvers.AUTO_EIGSH_MAX_DOF`` unknowns, ``"auto"`` (CHOLMOD with a nested-dissection
         ordering when scikit-sparse is installed) above.
 
@@ -110,7 +110,7 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
         sigma = -1e-3 * float(np.max(ratio)) / n
     if sigma >= 0:
         raise ValueError(f"the shift sigma must be < 0 (K - sigma M positive definite), got {sigma}")
-    from . import eigensolvers
+    from acoustics_casadi.modal import eigensolvers
     if method is None:
         # small problems: SuperLU shift-invert; large (3-D) ones: CHOLMOD when installed
         method = "scipy" if n <= eigensolvers.AUTO_EIGSH_MAX_DOF else "auto"
@@ -189,7 +189,7 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     ones, its shapes ``Psi V`` (``M_r``-normalised, no longer ``M``-normalised), its damping
     ``V^T Psi^T D Psi V``; ``zeta`` then applies to the shifted frequencies. ``extra["omega_rigid_walls"]`` keeps the rigid-wall frequencies (rad/s).
     """
-    from .walls import reactive_modal_matrices, rediagonalise
+    from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 
     if n > modes.n:
         raise ValueError(f"{n} modes asked, only {modes.n} computed")
