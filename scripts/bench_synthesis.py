@@ -31,6 +31,7 @@ from acoustics_casadi.synthesis import generalized as plant
 from acoustics_casadi.synthesis import weights
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import modal_model
 
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
 SENSORS = {"mic": [1.3417, 1.1115]}
@@ -57,7 +58,7 @@ def main():
     for n in args.modes:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            nominal = fem.modal_model(n, zeta=0.01)
+            nominal = modal_model(fem, n, zeta=0.01)
         gp = plant.generalized_plant(nominal, "control", "mic", Wa, Ws, args.alpha)
         best = None
         for _ in range(args.repeat):

@@ -30,6 +30,7 @@ from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.synthesis.hinf import _FreqResp
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.modal.modes import modal_model
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -75,7 +76,7 @@ def main():
     args = ap.parse_args()
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C, rho=RHO, sources=SOURCES,
                       sensors=SENSORS)
-    nominal = fem.modal_model(7, zeta=0.01)
+    nominal = modal_model(fem, 7, zeta=0.01)
     truth = rectangle_modal_model(LX, LY, C, RHO, 51, 0.01,
                                   {k: {"box": v} for k, v in SOURCES.items()}, SENSORS)
     fm = truth.frequencies_hz

@@ -7,6 +7,7 @@ import functools
 
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import modal_model
 
 RHO, C = 1.21, 340.0
 LX, LY, NX, NY = 1.40, 1.17, 24, 20
@@ -25,7 +26,7 @@ def paper_fem(extra_sensors=()):
 @functools.lru_cache(maxsize=None)
 def paper_nominal(n_modes=7, zeta=0.01):
     """The nominal modal model: the lowest ``n_modes`` non-rigid FEM modes."""
-    return paper_fem().modal_model(n_modes, zeta=zeta)
+    return modal_model(paper_fem(), n_modes, zeta=zeta)
 
 
 @functools.lru_cache(maxsize=None)

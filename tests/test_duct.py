@@ -18,6 +18,7 @@ from acoustics_casadi.reference import duct
 from acoustics_casadi.fem import walls
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import modal_model
 
 C, RHO, L, W = 340.0, 1.21, 1.0, 0.02
 Z0 = RHO * C
@@ -90,7 +91,7 @@ def test_reduced_modal_model_decay_rates():
     fem, _ = duct_fem(100, z)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        mm = fem.modal_model(40)
+        mm = modal_model(fem, 40)
     assert np.abs(mm.damping - np.diag(np.diag(mm.damping))).max() > 0.5 * mm.damping[0, 0]
     sm = lowest_oscillating(walls.modal_poles(mm), 5)
     sa = duct.duct_poles(np.arange(1, 6), L, z, RHO, C)

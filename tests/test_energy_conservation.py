@@ -17,6 +17,7 @@ from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.analysis.timeresponse import impulse_energy, simulate_linear
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.modal.modes import modal_model
 
 C, RHO, LX, LY = 340.0, 1.21, 1.40, 1.17
 Z0 = RHO * C
@@ -40,7 +41,7 @@ def test_rigid_room_energy_conserved_over_one_second(which):
     if which == "truth51":
         m = rectangle_modal_model(LX, LY, C, RHO, 51, 0.0, {"primary": PISTON["box"]}, {"mic": MIC})
     else:
-        m = _fem().modal_model(7)
+        m = modal_model(_fem(), 7)
         assert np.all(m.damping == 0)
     r = impulse_energy(open_loop(m, "primary", "mic"), duration_s=1.0, n_samples=1001, reltol=1e-13)
     assert np.abs(r.energy / r.energy[0] - 1).max() < 1e-8
@@ -96,7 +97,7 @@ def test_energy_decays_on_absorbing_models(name):
     w, zeta = ABSORBING[name]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        m = _fem(w).modal_model(12, zeta=zeta)
+        m = modal_model(_fem(w), 12, zeta=zeta)
     A = m.state_matrices()[0]
     assert np.linalg.eigvalsh(A + A.T).max() < 1e-9 * np.abs(A).max()
     assert np.linalg.eigvals(A).real.max() < 0

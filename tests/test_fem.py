@@ -12,6 +12,7 @@ import pytest
 
 from acoustics_casadi.fem.model import AcousticFEM, FEMError
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import room_modes, modal_model
 
 ROOT = Path(__file__).resolve().parents[1]
 C, RHO, LX, LY = 340.0, 1.21, 1.40, 1.17
@@ -29,7 +30,7 @@ def analytic(lengths, c, n, with_index=False):
 def test_paper_mesh_first_seven_within_one_percent():
     """Paper sec. 4.1: 1.40 x 1.17 m, 24 x 20 mesh, 7th mode about 316 Hz; P1 within 1 %."""
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C, rho=RHO)
-    modes = fem.modes(7)
+    modes = room_modes(fem, 7)
     fa = analytic((LX, LY), C, 7)
     rel = modes.frequencies_hz / fa - 1
     assert np.all(np.abs(rel) < 0.01), rel
@@ -38,7 +39,7 @@ def test_paper_mesh_first_seven_within_one_percent():
 
 
 def _errors(fem, lengths, n):
-    return np.abs(fem.modes(n).frequencies_hz / analytic(lengths, fem.c, n) - 1)
+    return np.abs(room_modes(fem, n).frequencies_hz / analytic(lengths, fem.c, n) - 1)
 
 
 def test_second_order_convergence_2d():
@@ -61,7 +62,7 @@ def test_second_order_convergence_3d():
 
 def test_modes_are_mass_normalised_and_stiffness_orthogonal():
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 12, 10), c=C)
-    m = fem.modes(6)
+    m = room_modes(fem, 6)
     P = m.shapes
     np.testing.assert_allclose(P.T @ fem.M @ P, np.eye(6), atol=1e-10)
     np.testing.assert_allclose(P.T @ fem.K @ P, np.diag(m.omega ** 2), atol=1e-8 * m.omega[-1] ** 2)
@@ -75,7 +76,7 @@ def test_modal_model_against_analytic_shapes():
     mic, box = [1.3417, 1.1115], [[0.0, 0.1167], [0.0, 0.117]]
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C, rho=RHO, sources={"p": box},
                       sensors={"mic": mic})
-    mm = fem.modal_model(7, zeta=0.01)
+    mm = modal_model(fem, 7, zeta=0.01)
     V = LX * LY
     psi = lambda x, y: C / np.sqrt(V) * np.sqrt(2) * np.cos(np.pi * x / LX)
     s = np.sign(mm.sensor_shapes[0, 0] / psi(*mic))
@@ -94,7 +95,7 @@ def test_wall_damping_projection_and_decay():
     rho c^2 (2 / (V z)) * lx (Kuttruff ch. 3: absorption of a mode by one wall)."""
     z = 5000.0
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 28, 24), c=C, rho=RHO, walls={"ymin": z})
-    mm = fem.modal_model(3)
+    mm = modal_model(fem, 3)
     assert np.allclose(mm.damping, mm.damping.T)
     assert np.linalg.eigvalsh(mm.damping).min() > -1e-12
     # mode 2 is (0, 1): Psi = (c/sqrt V) sqrt2 cos(pi y/ly); on y = 0 Psi^2 = 2 c^2 / V
@@ -115,7 +116,7 @@ def test_underresolved_modes_warn():
     from acoustics_casadi.modal.modes import UnderResolvedModesWarning
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C)
     with pytest.warns(UnderResolvedModesWarning, match="nodes per wavelength"):
-        fem.modes(51)
+        room_modes(fem, 51)
 
 
 # ----------------------------------------------------------------------------- bad input

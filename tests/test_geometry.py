@@ -13,6 +13,7 @@ gmsh = pytest.importorskip("gmsh")
 from acoustics_casadi.fem import geometry as geo
 from acoustics_casadi.fem.geometry import (  # noqa: E402
     CoarseMeshWarning, GeometryError, SelfIntersectionError)
+from acoustics_casadi.modal.modes import room_modes
 
 C = 343.0
 # L-shaped room made of three unit squares: [0, 2]^2 minus (1, 2]^2
@@ -388,7 +389,7 @@ def fem_frequencies(mesh, n, c=C):
     """The n lowest non-rigid FEM frequencies (Hz) of a rigid-walled room."""
     fem_mod = pytest.importorskip("acoustics_casadi.fem.model")
     fem = fem_mod.AcousticFEM(mesh, c=c, rho=1.21)
-    return np.asarray(fem.modes(n).frequencies_hz)
+    return np.asarray(room_modes(fem, n).frequencies_hz)
 
 
 def box_frequencies(lengths, n, c=C):

@@ -16,6 +16,7 @@ from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.synthesis.hinf import HinfInfeasibleError, HinfSolverError
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
+from acoustics_casadi.modal.modes import modal_model
 
 RHO, C = 1.21, 340.0
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -29,7 +30,7 @@ BLOCKS = ("A", "B1", "B2", "C1", "C2", "D11", "D12", "D21")
 def _paper_nominal():
     fem = AcousticFEM(Mesh.rectangle(1.40, 1.17, 24, 20), c=C, rho=RHO, sources=SOURCES,
                       sensors=SENSORS)
-    return fem.modal_model(7, zeta=0.01)
+    return modal_model(fem, 7, zeta=0.01)
 
 
 @functools.lru_cache(maxsize=None)

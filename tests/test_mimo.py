@@ -25,6 +25,7 @@ from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.run.pipeline import run_model
 from acoustics_casadi.analysis.spectra import pressure_spectrum
 from acoustics_casadi.modal.truth import truth_from_config
+from acoustics_casadi.modal.modes import modal_model
 
 MODEL = "models/mimo2d.toml"
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)
@@ -33,7 +34,7 @@ WS = weights.butterworth_lowpass(2, 500.0)
 
 @functools.lru_cache(maxsize=None)
 def _nominal():
-    return AcousticFEM.from_config(load_model(MODEL)).modal_model(7, 0.01)
+    return modal_model(AcousticFEM.from_config(load_model(MODEL)), 7, 0.01)
 
 
 @pytest.fixture(scope="module")

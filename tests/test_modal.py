@@ -7,6 +7,7 @@ import scipy.linalg as sla
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.modal.modes import ModeSet, lowest_eigenpairs
+from acoustics_casadi.modal.modes import room_modes, modal_model
 
 
 def _small():
@@ -23,7 +24,7 @@ def _quiet_modes(fem, n):
     from acoustics_casadi.modal.modes import UnderResolvedModesWarning
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnderResolvedModesWarning)
-        return fem.modes(n)
+        return room_modes(fem, n)
 
 
 def test_lowest_eigenpairs_match_dense_generalized_eigh():
@@ -50,15 +51,15 @@ def test_modeset_excludes_rigid_mode():
 
 def test_explicit_sigma_and_errors():
     fem = _small()
-    a = fem.modes(4).omega
-    b = fem.modes(4, sigma=-1.0).omega
+    a = room_modes(fem, 4).omega
+    b = room_modes(fem, 4, sigma=-1.0).omega
     np.testing.assert_allclose(a, b, rtol=1e-10)
     with pytest.raises(ValueError, match="sigma must be < 0"):
         lowest_eigenpairs(fem.K, fem.M, 3, sigma=10.0)
     with pytest.raises(ValueError, match="at most"):
-        fem.modes(fem.ndof)
+        room_modes(fem, fem.ndof)
     with pytest.raises(ValueError, match=">= 1"):
-        fem.modes(0)
+        room_modes(fem, 0)
 
 
 def test_disconnected_mesh_is_an_error():
@@ -68,15 +69,15 @@ def test_disconnected_mesh_is_an_error():
     cells = np.vstack([a.cells, a.cells + a.n_nodes])
     fem = AcousticFEM(Mesh(pts, cells))
     with pytest.raises(ValueError, match="disconnected"):
-        fem.modes(3)
+        room_modes(fem, 3)
 
 
 def test_modal_model_without_walls_is_undamped_and_truncates():
     fem = AcousticFEM(Mesh.rectangle(1.4, 1.17, 12, 10), sources={"s": [[0, 0.3], [0, 0.3]]})
-    ms = fem.modes(6)
-    mm = fem.modal_model(4, modes=ms)
+    ms = room_modes(fem, 6)
+    mm = modal_model(fem, 4, modes=ms)
     assert mm.n_modes == 4 and np.all(mm.damping == 0)
     np.testing.assert_allclose(mm.omega, ms.omega[:4])
     np.testing.assert_allclose(mm.source_coupling[:, 0], ms.shapes[:, :4].T @ fem.F[:, 0])
     z = np.array([0.01, 0.02, 0.03, 0.04])
-    np.testing.assert_allclose(np.diag(fem.modal_model(4, zeta=z, modes=ms).damping), 2 * z * ms.omega[:4])
+    np.testing.assert_allclose(np.diag(modal_model(fem, 4, zeta=z, modes=ms).damping), 2 * z * ms.omega[:4])

@@ -18,6 +18,7 @@ import pytest
 
 from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal.modes import room_modes, modal_model
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 ALL = sorted(MODELS.glob("*.toml"))
@@ -41,7 +42,7 @@ def nominal():
     for name in MINE:
         cfg = _cfg(name)
         fem = AcousticFEM.from_config(cfg)
-        out[name] = (cfg, fem, fem.modes(cfg.nominal.n_modes + 2))
+        out[name] = (cfg, fem, room_modes(fem, cfg.nominal.n_modes + 2))
     return out
 
 
@@ -138,7 +139,7 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     from acoustics_casadi.modal.truth import truth_from_config
 
     cfg, fem, modes = nominal["absorbing2d"]
-    m = fem.modal_model(cfg.nominal.n_modes, None, modes=modes)
+    m = modal_model(fem, cfg.nominal.n_modes, None, modes=modes)
     off = m.damping - np.diag(np.diag(m.damping))
     assert np.abs(off).max() > 1e-3 * np.abs(np.diag(m.damping)).max()
     assert np.linalg.eigvalsh(m.damping).min() > 0

@@ -15,6 +15,7 @@ from acoustics_casadi.synthesis.plants import SignalError
 from acoustics_casadi.synthesis.weights import WeightError
 
 from paper_case import C, RHO, SOURCES, paper_fem  # noqa: F401
+from acoustics_casadi.modal.modes import modal_model
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)
 WS = weights.butterworth_lowpass(2, 500.0)
 
@@ -26,7 +27,7 @@ def _fem():
 
 @functools.lru_cache(maxsize=None)
 def _paper_nominal():
-    return _fem().modal_model(7, zeta=0.01)
+    return modal_model(_fem(), 7, zeta=0.01)
 
 
 def test_paper_plant_order_and_partition():
@@ -119,7 +120,7 @@ def test_too_many_modes_warns():
     """More retained modes than the paper mesh resolves: the FEM warns (P1 needs ~6 nodes per
     wavelength)."""
     with pytest.warns(UserWarning, match="nodes per wavelength"):
-        m = _fem().modal_model(60, zeta=0.01)
+        m = modal_model(_fem(), 60, zeta=0.01)
     gp = plant.generalized_plant(m, "control", "mic", WA, WS, 0.5)
     assert gp.nx == 3 + 2 * 120 + 120
 

@@ -11,6 +11,7 @@ from acoustics_casadi.reference import duct
 from acoustics_casadi.fem import walls
 from acoustics_casadi.fem.model import AcousticFEM, FEMError
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.modal.modes import room_modes, modal_model
 
 C, RHO = 340.0, 1.21
 Z0 = RHO * C
@@ -74,20 +75,20 @@ def test_too_strong_reactance_is_refused():
     indefinite: a clear error instead of an unstable model."""
     fem = AcousticFEM(Mesh.rectangle(1.0, 0.02, 40, 1), c=C, rho=RHO, walls={"xmax": 0.02j * Z0})
     with pytest.raises(walls.WallModelError, match="too strong"):
-        fem.modal_model(20)
+        modal_model(fem, 20)
 
 
 # ----------------------------------------------------------------------------- modal damping
 def test_modal_damping_is_the_full_projection_and_zeta_adds():
     """Xi = Psi^T D Psi exactly (non-diagonal, kept); with zeta, Xi + diag(2 zeta omega)."""
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 14, 12), c=C, rho=RHO, walls={"ymin": 5 * Z0})
-    modes = fem.modes(8)
-    mm = fem.modal_model(8, modes=modes)
+    modes = room_modes(fem, 8)
+    mm = modal_model(fem, 8, modes=modes)
     P = modes.shapes[:, :8]
     np.testing.assert_allclose(mm.damping, P.T @ fem.D.toarray() @ P, atol=1e-12)
     off = mm.damping - np.diag(np.diag(mm.damping))
     assert np.abs(off).max() > 0.1 * np.abs(np.diag(mm.damping)).max()
-    mz = fem.modal_model(8, zeta=0.01, modes=modes)
+    mz = modal_model(fem, 8, zeta=0.01, modes=modes)
     np.testing.assert_allclose(mz.damping, mm.damping + np.diag(0.02 * mm.omega), atol=1e-12)
     assert "wall damping" in mz.label and "modal damping" in mz.label
 
@@ -100,14 +101,14 @@ def test_modal_poles_approach_the_exact_fem_poles():
     the coupled ones keep the bias of the missing rigid mode (< 1.5e-3), which adding it to the
     projection removes (test-side Galerkin with psi_0: < 1e-4 at 150 modes)."""
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 14, 12), c=C, rho=RHO, walls={"ymin": 10 * Z0})
-    modes = fem.modes(150)
+    modes = room_modes(fem, 150)
     exact = near(walls.quadratic_poles(fem), 1j * modes.omega[:6])
     d0 = modes.shapes[:, :6].T @ (fem.D @ modes.rigid_shape)
     free = np.abs(d0) < 1e-2 * np.abs(d0).max()
     assert free.sum() >= 2 and (~free).sum() >= 2
     err = {}
     for n in (10, 80):
-        s = near(walls.modal_poles(fem.modal_model(n, modes=modes)), exact)
+        s = near(walls.modal_poles(modal_model(fem, n, modes=modes)), exact)
         err[n] = np.abs(s - exact) / np.abs(exact)
     assert np.all(err[80][free] < err[10][free] / 4) and err[80][free].max() < 2e-4
     assert err[80][~free].max() < 1.5e-3
@@ -132,14 +133,14 @@ def test_reactive_shift_against_exact_fem_and_duct(zeta):
     (+-2.18 Hz, up for a mass-like wall) within 6 % and their decay rates within 3 %."""
     z = zeta * Z0
     fem = _duct(z)
-    modes = fem.modes(40)
+    modes = room_modes(fem, 40)
     sa = duct.duct_poles(np.arange(1, 6), 1.0, z, RHO, C)
     se = near(walls.quadratic_poles(fem), sa)
     assert (np.abs(se - sa) / np.abs(sa))[:3].max() < 5e-4  # P1 dispersion grows like n^2
     shift_exact = se.imag - modes.omega[:5]  # against the FEM's own rigid-wall frequencies
     np.testing.assert_allclose(shift_exact, sa.imag - np.pi * C * np.arange(1, 6), rtol=0.01)
     assert np.all(np.sign(shift_exact) == np.sign(zeta.imag))
-    mm = fem.modal_model(40, modes=modes)
+    mm = modal_model(fem, 40, modes=modes)
     np.testing.assert_allclose(mm.extra["omega_rigid_walls"], modes.omega[:40])
     sm = near(walls.modal_poles(mm), se)
     np.testing.assert_allclose(sm.imag - modes.omega[:5], shift_exact, rtol=0.06)
@@ -151,7 +152,7 @@ def test_interpolated_reactance_converges_where_the_geometric_mean_does_not():
     first-mode shift as modes are added; the two-point interpolation (K_r, M_r) stays within 4 %
     (duct, z = (10 + 5j) rho c)."""
     fem = _duct((10 + 5j) * Z0)
-    modes = fem.modes(160)
+    modes = room_modes(fem, 160)
     se = near(walls.quadratic_poles(fem, k=1, near_hz=modes.omega[0] / (2 * np.pi)), 1j * modes.omega[0])
     exact = se.imag[0] - modes.omega[0]
     res = {}

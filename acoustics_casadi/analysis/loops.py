@@ -27,12 +27,13 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["ClosedLoop", "ClosedLoopError", "PoleSummary", "close_loop", "open_loop",
            "pole_summary", "controller_matrices"]
 
 
-class ClosedLoopError(ValueError):
+class ClosedLoopError(InputError):
     """A controller and a plant that cannot be connected."""
 
 

@@ -15,6 +15,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from acoustics_casadi.modal.modes import room_modes
 
 __all__ = ["add_parser", "run"]
 
@@ -63,7 +64,7 @@ def _build(args):
 def run(args) -> int:
     """Run the ``modes`` subcommand; returns the exit code (errors raise ValueError)."""
     fem, n, source = _build(args)
-    modes = fem.modes(n, method=args.method)
+    modes = room_modes(fem, n, method=args.method)
     if args.vtu:
         fields = {f"mode_{k + 1:02d}": modes.shapes[:, k] for k in range(modes.n)}
         if modes.rigid_shape is not None:

@@ -16,6 +16,7 @@ import tomllib
 from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
+from acoustics_casadi.core.errors import InputError
 
 __all__ = [
     "ConfigError", "ModelConfig", "load_model", "parse_model",
@@ -25,7 +26,7 @@ __all__ = [
 ]
 
 
-class ConfigError(ValueError):
+class ConfigError(InputError):
     """A model file that cannot be used; the message names the file, line and key."""
 
 

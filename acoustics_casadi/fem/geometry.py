@@ -51,6 +51,7 @@ import warnings
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+from acoustics_casadi.core.errors import InputError
 
 __all__ = [
     "DEFAULT_ELEMENTS_PER_WAVELENGTH",
@@ -75,7 +76,7 @@ _RESERVED_2D = ("walls",)
 _RESERVED_3D = ("walls", "floor", "ceiling")
 
 
-class GeometryError(ValueError):
+class GeometryError(InputError):
     """A room geometry that cannot be meshed (bad outline, height, element size, names)."""
 
 

@@ -22,11 +22,12 @@ import warnings
 from pathlib import Path
 
 import numpy as np
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["Mesh", "MeshError", "MeshReadError", "UnusedNodesWarning", "boundary_facets"]
 
 
-class MeshError(ValueError):
+class MeshError(InputError):
     """An invalid mesh or a request the mesh cannot satisfy; the message names the culprit."""
 
 

@@ -44,11 +44,12 @@ import scipy.sparse as sp
 
 from acoustics_casadi.fem.assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
 from acoustics_casadi.fem.mesh import Mesh, MeshError
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["AcousticFEM", "FEMError"]
 
 
-class FEMError(ValueError):
+class FEMError(InputError):
     """Invalid physical parameters, tags, sources or sensors of an acoustic FEM model."""
 
 
@@ -293,31 +294,6 @@ class AcousticFEM:
         Cs = sp.csr_matrix((bary.ravel(), (rows, self.mesh.cells[cell].ravel())),
                            shape=(len(names), self.ndof))
         return tuple(names), Cs
-
-    # ------------------------------------------------------------------ modes
-    def modes(self, n: int, sigma: float | None = None, method: str | None = None):
-        """The ``n`` lowest non-rigid room modes (see :func:`.modal.compute_modes`)."""
-        from acoustics_casadi.modal.modes import compute_modes
-        return compute_modes(self, n, sigma=sigma, method=method)
-
-    def modal_model(self, n: int, zeta=None, modes=None):
-        """Reduced :class:`~.modal_model.ModalModel` of the ``n`` lowest non-rigid modes.
-
-        Parameters
-        ----------
-        n : int
-        zeta : float or (n,) array_like, optional
-            Modal damping ratio(s) ``zeta``: adds ``diag(2 zeta omega)`` to the wall damping
-            ``Psi^T D Psi`` (the two are summed: ``zeta`` stands for the losses the walls do not
-            model, e.g. air absorption or unlisted surfaces). Without walls and without ``zeta`` the
-            model is undamped. See :func:`.modal.reduce_to_modal_model`.
-        modes : ModeSet, optional
-            Reuse already computed modes (at least ``n`` of them).
-        """
-        from acoustics_casadi.modal.modes import reduce_to_modal_model
-        if modes is None:
-            modes = self.modes(n)
-        return reduce_to_modal_model(self, modes, n, zeta)
 
     # ------------------------------------------------------------------ config
     @classmethod

@@ -53,12 +53,13 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["WallModelError", "reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
            "fem_state_matrix", "fem_energy", "fem_energy_rate", "modal_poles"]
 
 
-class WallModelError(ValueError):
+class WallModelError(InputError):
     """The wall model cannot be reduced as asked (e.g. a reactance that makes a mode unstable)."""
 
 

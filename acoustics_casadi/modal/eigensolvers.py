@@ -65,6 +65,7 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+from acoustics_casadi.core.errors import InputError
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
@@ -98,7 +99,7 @@ AUTO_EIGSH_MAX_DOF = 5000
 _EPS = np.finfo(float).eps
 
 
-class EigenSolverError(ValueError):
+class EigenSolverError(InputError):
     """Bad input to an eigensolver, or a solver that could not do what was asked."""
 
 

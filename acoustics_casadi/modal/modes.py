@@ -24,7 +24,7 @@ import scipy.sparse.linalg as sla
 
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
-__all__ = ["ModeSet", "UnderResolvedModesWarning", "lowest_eigenpairs", "compute_modes",
+__all__ = ["ModeSet", "UnderResolvedModesWarning", "lowest_eigenpairs", "compute_modes", "room_modes", "modal_model",
            "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
 
 #: Fewer P1 nodes per wavelength than this at the highest mode triggers a warning. Six linear
@@ -220,3 +220,42 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
         sensor_names=fem.sensor_names, rho=fem.rho, c=fem.c,
         label=f"FEM P1, {fem.ndof} dofs, {fem.mesh.n_cells} {kind}, {n} modes, {how}",
         extra=extra)
+
+
+def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
+    """The ``n`` lowest non-rigid room modes of an :class:`~acoustics_casadi.fem.model.AcousticFEM`.
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The finite-element model (its ``K``, ``M``).
+    n : int
+        Number of non-rigid modes.
+    sigma : float, optional
+        Shift of the shift-invert eigensolver (rad^2/s^2); default from the matrices.
+    method : str, optional
+        Eigensolver (see :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`).
+    """
+    return compute_modes(fem, n, sigma=sigma, method=method)
+
+
+def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalModel:
+    """Reduced :class:`ModalModel` of the ``n`` lowest non-rigid modes of a FEM model.
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The finite-element model.
+    n : int
+        Number of retained non-rigid modes.
+    zeta : float or (n,) array_like, optional
+        Modal damping ratio(s): adds ``diag(2 zeta omega)`` to the wall damping ``Psi^T D Psi``
+        (the two are summed: ``zeta`` stands for the losses the walls do not model, e.g. air
+        absorption or unlisted surfaces). Without walls and without ``zeta`` the model is
+        undamped. See :func:`reduce_to_modal_model`.
+    modes : ModeSet, optional
+        Reuse already computed modes (at least ``n`` of them).
+    """
+    if modes is None:
+        modes = compute_modes(fem, n)
+    return reduce_to_modal_model(fem, modes, n, zeta)

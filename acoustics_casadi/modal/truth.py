@@ -30,12 +30,14 @@ import time
 import numpy as np
 
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.modes import room_modes, modal_model
 
 __all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
            "cuboid_modes", "truth_from_config", "truth_mesh", "fem_truth_model"]
 
 
-class TruthModelError(ValueError):
+class TruthModelError(InputError):
     """A truth model that cannot be built for the given geometry or transducers."""
 
 
@@ -399,9 +401,9 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
     fem = AcousticFEM(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=dict(cfg.damping.walls or {}),
                       sources=sources, sensors=sensors)
     lap("assembly")
-    modes = fem.modes(t.n_modes, method=method or getattr(t, "eigensolver", "auto"))
+    modes = room_modes(fem, t.n_modes, method=method or getattr(t, "eigensolver", "auto"))
     lap("eigen")
-    model = fem.modal_model(t.n_modes, zeta, modes=modes)
+    model = modal_model(fem, t.n_modes, zeta, modes=modes)
     lap("reduction")
     f_top = float(model.frequencies_hz[-1])
     f_max = getattr(cfg.spectra, "f_max_hz", None)

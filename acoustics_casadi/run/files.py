@@ -27,12 +27,13 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["OutputExistsError", "atomic_output", "save_system", "load_system", "write_json",
            "write_csv", "json_clean"]
 
 
-class OutputExistsError(ValueError):
+class OutputExistsError(InputError):
     """The output folder exists and overwriting was not asked for."""
 
 

@@ -43,7 +43,6 @@ A controller whose loop with the truth model is unstable is reported with
 from __future__ import annotations
 
 import time
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -52,17 +51,20 @@ import numpy as np
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.run.files import atomic_output, check_output, save_system, write_csv, write_json
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics, pressure_spectrum,
                       spectrum_metrics, to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.modes import modal_model
 
 __all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
            "design_controllers", "design_hinf", "evaluate_controller", "compare_single_loudspeakers",
            "controller_name", "blas_threads"]
 
 
-class PipelineError(ValueError):
+class PipelineError(InputError):
     """A model file that the run cannot carry out (missing sources, weights, ...)."""
 
 
@@ -106,35 +108,6 @@ class RunData:
     spectra_by_primary: dict = field(default_factory=dict)
     pressure_db: dict = field(default_factory=dict)
     comparison: dict | None = None
-
-
-# ----------------------------------------------------------------------------- BLAS threads
-@contextmanager
-def blas_threads(n: int | None = 1):
-    """Limit the BLAS/LAPACK thread pool to ``n`` threads (``None``: leave it alone).
-
-    Every dense matrix of a run is small (hundreds of rows); on a busy 2-core machine OpenBLAS's
-    thread pool made a 147 x 147 eigendecomposition take 1.9 s instead of 0.013 s. Uses
-    ``threadpoolctl`` when it is installed, and does nothing otherwise.
-    """
-    if n is None:
-        yield
-        return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - optional
-        yield
-        return
-    # threadpoolctl limits the libraries loaded now: load numpy's, scipy's and slycot's BLAS first
-    import importlib
-
-    for mod in ("scipy.linalg", "slycot", "casadi"):
-        try:
-            importlib.import_module(mod)
-        except ImportError:  # pragma: no cover
-            pass
-    with threadpool_limits(limits=n, user_api="blas"):
-        yield
 
 
 # ----------------------------------------------------------------------------- transducers
@@ -362,7 +335,7 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
         with progress.stage("assembly", "FEM matrices"):
             fem = AcousticFEM.from_config(cfg)
         with progress.stage("modes", f"{cfg.nominal.n_modes} nominal FEM modes, truth model"):
-            nominal = fem.modal_model(cfg.nominal.n_modes, _zeta(cfg))
+            nominal = modal_model(fem, cfg.nominal.n_modes, _zeta(cfg))
             truth = _truth(cfg)
     else:
         progress.timings.setdefault("assembly", 0.0)

@@ -21,6 +21,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.core.errors import InputError
 
 __all__ = [
     "EnergyError",
@@ -35,7 +36,7 @@ __all__ = [
 DEFAULT_RANK_RTOL = 1e-10
 
 
-class EnergyError(ValueError):
+class EnergyError(InputError):
     """An energy weight that is not symmetric positive semidefinite, or bad input."""
 
 

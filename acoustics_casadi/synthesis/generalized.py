@@ -38,11 +38,12 @@ import numpy as np
 from acoustics_casadi.synthesis import weights as _weights
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.synthesis.plants import modal_energy_output, select
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["AssumptionError", "GeneralizedPlant", "generalized_plant"]
 
 
-class AssumptionError(ValueError):
+class AssumptionError(InputError):
     """A standard H-infinity assumption fails; the message says which and how to fix it."""
 
 

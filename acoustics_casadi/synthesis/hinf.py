@@ -37,6 +37,7 @@ import slycot
 from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
 
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
+from acoustics_casadi.core.errors import NumericalError
 
 __all__ = [
     "OMEGA0",
@@ -55,7 +56,7 @@ __all__ = [
 OMEGA0 = 2.0 * np.pi * 1000.0
 
 
-class HinfError(RuntimeError):
+class HinfError(NumericalError):
     """H-infinity synthesis failed."""
 
 

@@ -22,12 +22,13 @@ import scipy.sparse.linalg as spla
 
 from acoustics_casadi.synthesis import energy
 from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["SignalError", "modal_plant", "modal_energy_output", "full_plant", "FullPlant",
            "select"]
 
 
-class SignalError(ValueError):
+class SignalError(InputError):
     """A source or sensor name that the model does not have."""
 
 

@@ -17,6 +17,7 @@ from __future__ import annotations
 import numpy as np
 import control
 from scipy import signal
+from acoustics_casadi.core.errors import InputError
 
 __all__ = [
     "WeightError",
@@ -27,7 +28,7 @@ __all__ = [
 ]
 
 
-class WeightError(ValueError):
+class WeightError(InputError):
     """A weighting filter that cannot be used (improper, unstable, non-finite, bad parameters)."""
 
 
