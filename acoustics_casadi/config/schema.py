@@ -186,6 +186,32 @@ class ModelConfig:
     simulation: SimulationConfig
     spectra: SpectraConfig
     raw: dict = field(default_factory=dict, compare=False, repr=False)
+    source_text: str = field(default="", compare=False, repr=False)
+
+    def resolved(self) -> dict:
+        """The fully resolved configuration (every default filled in) as JSON-ready data.
+
+        ``results/<run>/resolved.json`` holds it, beside the model file as given
+        (``model.toml``, :attr:`source_text`), so a run can be repeated from its folder.
+        """
+        import dataclasses
+
+        def clean(v):
+            if isinstance(v, complex):
+                return [v.real, v.imag]
+            if isinstance(v, Path):
+                return str(v)
+            if isinstance(v, dict):
+                return {str(k): clean(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [clean(x) for x in v]
+            return v
+
+        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
+             if f.name not in ("raw", "source_text")}
+        return clean({k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else
+                          [dataclasses.asdict(x) if dataclasses.is_dataclass(x) else x for x in v]
+                          if isinstance(v, tuple) else v) for k, v in d.items()})
 
     @property
     def primary_sources(self) -> list[str]:
@@ -470,7 +496,7 @@ def parse_model(text: str, source: str = "<model>", path: Path | None = None) ->
     model = tables.pop("model")
     return ModelConfig(name=model.name, description=model.description, path=path,
                        sources=arrays["sources"], sensors=arrays["sensors"], weights=weights,
-                       raw=data, **tables)
+                       raw=data, source_text=text, **tables)
 
 
 def load_model(path) -> ModelConfig:
