@@ -3,8 +3,91 @@
 Finite-element models of the acoustic wave equation (CasADi element kernels, scipy.sparse
 assembly), room modes, reduced state-space plants, the total acoustic energy as an output,
 H-infinity and LQG controllers, truth models, closed loops, impulse responses and energy spectra.
+
+The names a user needs are importable from the package itself (``import acoustics_casadi as ac``);
+the subpackages hold the rest: ``fem`` (meshes, elements, assembly, the FEM model), ``modal``
+(eigensolvers, modes, modal models, truth models), ``synthesis`` (energy, plants, weights, the
+generalized plant, H-infinity, LQG), ``analysis`` (loops, spectra, time responses), ``config``
+(model files), ``run`` (the ``run`` job and its files), ``cli`` (the command line).
+
+Examples
+--------
+The three lowest room modes of a 1.40 m x 1.17 m rectangle against the analytic values
+``c/2 sqrt((m/lx)^2 + (n/ly)^2)``:
+
+>>> import numpy as np
+>>> import acoustics_casadi as ac
+>>> fem = ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 24, 20), c=340.0, rho=1.21)
+>>> modes = ac.room_modes(fem, 3)
+>>> analytic = [340 / 2 / 1.40, 340 / 2 / 1.17, 340 / 2 * np.hypot(1 / 1.40, 1 / 1.17)]
+>>> bool(np.allclose(modes.frequencies_hz, analytic, rtol=0.01))
+True
+
+A reduced model, the paper's generalized plant (Eq. 20) and an H-infinity controller:
+
+>>> fem = ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 24, 20), c=340.0, rho=1.21,
+...                      sources={"primary": {"point": [0.0, 0.0]},
+...                               "control": {"point": [1.40, 1.17]}},
+...                      sensors={"mic": [1.34, 1.11]})
+>>> nominal = ac.modal_model(fem, 7, zeta=0.01)
+>>> W_a = ac.chebyshev1_highpass(3, 380.0, 0.5)
+>>> W_s = ac.butterworth_lowpass(2, 500.0)
+>>> gp = ac.generalized_plant(nominal, "control", "mic", W_a, W_s, alpha=0.5)
+>>> design = ac.hinf_synthesis(gp)
+>>> bool(np.all(ac.close_loop(nominal, design.controller).poles().real < 0))
+True
 """
 
-from acoustics_casadi.core.version import __version__  # noqa: F401
+from __future__ import annotations
 
-from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix  # noqa: F401
+import importlib
+
+from acoustics_casadi.core.version import __version__
+
+#: public name -> module that defines it (imported on first use, so ``import acoustics_casadi``
+#: and the command line start fast)
+_PUBLIC = {
+    # errors
+    "AcousticsError": "acoustics_casadi.core.errors",
+    "InputError": "acoustics_casadi.core.errors",
+    "NumericalError": "acoustics_casadi.core.errors",
+    # physics
+    "Mesh": "acoustics_casadi.fem.mesh",
+    "AcousticFEM": "acoustics_casadi.fem.model",
+    "ModalModel": "acoustics_casadi.modal.model",
+    "room_modes": "acoustics_casadi.modal.modes",
+    "modal_model": "acoustics_casadi.modal.modes",
+    "rectangle_modal_model": "acoustics_casadi.modal.truth",
+    "box_modal_model": "acoustics_casadi.modal.truth",
+    # control
+    "chebyshev1_highpass": "acoustics_casadi.synthesis.weights",
+    "butterworth_lowpass": "acoustics_casadi.synthesis.weights",
+    "generalized_plant": "acoustics_casadi.synthesis.generalized",
+    "hinf_synthesis": "acoustics_casadi.synthesis.hinf",
+    "hinf_norm": "acoustics_casadi.synthesis.norms",
+    "lqg_design": "acoustics_casadi.synthesis.lqg",
+    # analysis
+    "open_loop": "acoustics_casadi.analysis.loops",
+    "close_loop": "acoustics_casadi.analysis.loops",
+    "energy_spectrum": "acoustics_casadi.analysis.spectra",
+    "impulse_energy": "acoustics_casadi.analysis.timeresponse",
+    # model files and the run job
+    "load_model": "acoustics_casadi.config",
+    "run_model": "acoustics_casadi.run.pipeline",
+    "compute_run": "acoustics_casadi.run.pipeline",
+}
+
+__all__ = sorted(_PUBLIC) + ["__version__"]
+
+
+def __getattr__(name: str):
+    module = _PUBLIC.get(name)
+    if module is None:
+        raise AttributeError(f"module 'acoustics_casadi' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_PUBLIC))
