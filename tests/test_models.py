@@ -3,36 +3,36 @@ has its transducers and weights placed as the method needs, and meets the run ta
 closed loop stable with its truth model and at least 6 dB less energy at the first mode for its
 default alpha".
 
-Every model, the 3-D ones included, runs its default design in this suite (about 40 s in all);
-``ACOUSTICS_CASADI_QUICK=1`` skips the 3-D FEM truth models for quick local iterations.
+Every model runs its default design here; the 3-D FEM-truth model (cabin3d, about 25 s on a quiet
+machine) is marked ``slow``: ``pytest -m slow`` runs it (``.ci/run`` does). The nominal FEM, the
+truth model and the run of each model are built once per session (``helpers.py``).
 ``scripts/check_models.py`` prints the table of figures.
 """
-
-import os
-import warnings
-from dataclasses import replace
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.fem.model import AcousticFEM
+from helpers import (MODELS, default_run, load, model_fem, model_truth, model_truth_warnings,
+                     run_controllers)
 from acoustics_casadi.modal.modes import room_modes, modal_model
 
-MODELS = Path(__file__).resolve().parents[1] / "models"
-ALL = sorted(MODELS.glob("*.toml"))
+ALL = sorted(p.stem for p in MODELS.glob("*.toml"))
 MINE = ["lshape2d", "cabin2d", "studio3d", "cabin3d", "absorbing2d"]
-SLOW = not os.environ.get("ACOUSTICS_CASADI_QUICK")
-slow = pytest.mark.skipif(not SLOW, reason="3-D truth models skipped: ACOUSTICS_CASADI_QUICK is set")
 
 
 def _cfg(name):
-    return load_model(MODELS / f"{name}.toml")
+    return load(name)
 
 
 def _dim(cfg):
     return 3 if cfg.geometry.kind in ("box", "extruded_polygon") else 2
+
+
+def _slow_3d_fem_truth(name):
+    """``name`` as a parameter, marked ``slow`` when its truth is a 3-D FEM model."""
+    cfg = _cfg(name)
+    slow = cfg.truth.kind == "fem" and _dim(cfg) == 3
+    return pytest.param(name, id=name, marks=[pytest.mark.slow] if slow else [])
 
 
 @pytest.fixture(scope="module")
@@ -41,7 +41,7 @@ def nominal():
     out = {}
     for name in MINE:
         cfg = _cfg(name)
-        fem = AcousticFEM.from_config(cfg)
+        fem = model_fem(name)
         out[name] = (cfg, fem, room_modes(fem, cfg.nominal.n_modes + 2))
     return out
 
@@ -49,7 +49,7 @@ def nominal():
 def test_the_issue_lists_are_all_there():
     """Issue 5: the paper's rectangle, an L-shaped 2-D room, a 2-D car cabin section, a 3-D studio
     4 x 3 x 2.5 m (analytic truth), a 3-D cabin (extruded polygon, FEM truth), an absorbing wall."""
-    names = {p.stem for p in ALL}
+    names = set(ALL)
     assert {"paper2d", *MINE} <= names
     s = _cfg("studio3d").geometry
     assert (s.kind, s.lx, s.ly, s.lz) == ("box", 4.0, 3.0, 2.5) and _cfg("studio3d").truth.kind == "analytic"
@@ -97,12 +97,9 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
     the spectra's f_max, and the nominal frequencies approached from above (Rayleigh-Ritz: the
     finer P1 space lowers every eigenvalue, Strang & Fix Sec. 6.3; 3 % covers the gmsh re-mesh,
     which is not nested)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
     cfg, fem, modes = nominal[name]
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")
-        truth = truth_from_config(cfg)
+    truth = model_truth(name)
+    assert not [str(w.message) for w in model_truth_warnings(name)]
     r, d = cfg.truth.refine, _dim(cfg)
     assert 0.6 * r ** d < truth.extra["n_nodes"] / fem.ndof < 1.4 * r ** d
     assert truth.n_modes >= 2 * cfg.nominal.n_modes
@@ -113,20 +110,14 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
     assert truth.source_names == fem.source_names and truth.sensor_names == fem.sensor_names
 
 
-@pytest.mark.parametrize("path", ALL, ids=lambda p: p.stem)
-def test_every_model_builds_nominal_and_truth(path):
+@pytest.mark.parametrize("name", [_slow_3d_fem_truth(n) for n in ALL])
+def test_every_model_builds_nominal_and_truth(name):
     """Every model file builds its nominal FEM (sources and microphones inside the mesh) and its
-    truth model (a FEM truth of a 3-D room is skipped with ACOUSTICS_CASADI_QUICK=1)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
-    cfg = load_model(path)
-    fem = AcousticFEM.from_config(cfg)
+    truth model."""
+    cfg = _cfg(name)
+    fem = model_fem(name)
     assert fem.F.shape[1] == len(cfg.sources) and fem.Cs.shape[0] == len(cfg.sensors)
-    if cfg.truth.kind == "fem" and _dim(cfg) == 3 and not SLOW:
-        pytest.skip("3-D FEM truth: slow")
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        truth = truth_from_config(cfg)
+    truth = model_truth(name)
     assert truth.n_modes == cfg.truth.n_modes
     assert truth.source_names == fem.source_names and truth.sensor_names == fem.sensor_names
 
@@ -136,8 +127,6 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     (not diagonal), positive definite on the modes, so every mode of the open room decays; the first
     mode's damping matches rho/z oint Psi_1^2 = c/(5 L_y) for a (1,0) mode and a wall z = 5 rho c on
     y = L_y (Psi of Eq. A.2 is sqrt(2) c/sqrt(V) cos(pi x/L_x) there)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
     cfg, fem, modes = nominal["absorbing2d"]
     m = modal_model(fem, cfg.nominal.n_modes, None, modes=modes)
     off = m.damping - np.diag(np.diag(m.damping))
@@ -146,19 +135,14 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     np.testing.assert_allclose(m.damping[0, 0], cfg.medium.c / (5 * cfg.geometry.ly), rtol=0.02)
     A = m.state_matrices()[0]
     assert np.linalg.eigvals(A).real.max() < 0
-    truth = truth_from_config(cfg)
+    truth = model_truth("absorbing2d")
     assert np.linalg.eigvals(truth.state_matrices()[0]).real.max() < 0
 
 
-def _default_run(cfg):
-    """The pipeline on the default alpha only (no LQG, a short impulse response)."""
-    from acoustics_casadi.run.pipeline import blas_threads, compute_run
-
-    cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=[cfg.hinf.default_alpha]),
-                  simulation=replace(cfg.simulation, duration_s=0.05, n_samples=100))
-    with blas_threads(1), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        return compute_run(cfg, lqg_design=False).results["controllers"][0]
+def _default_run(name):
+    """The pipeline on the default alpha only (no LQG, a short impulse response): its controller."""
+    (c,) = run_controllers(default_run(name))
+    return c
 
 
 def _check_targets(c):
@@ -171,14 +155,13 @@ def _check_targets(c):
 def test_run_targets_2d(name):
     """Issue 5: stable with its truth model, >= 6 dB less energy at mode 1 for the default alpha,
     and (paper Sec. 4.1) the spectrum above the 8th mode not raised by more than 1 dB."""
-    _check_targets(_default_run(_cfg(name)))
+    _check_targets(_default_run(name))
 
 
-@slow
-@pytest.mark.parametrize("path", ALL, ids=lambda p: p.stem)
-def test_run_targets_every_model(path):
-    """The same targets for every model in models/, 3-D ones included (minutes)."""
-    cfg = load_model(path)
+@pytest.mark.parametrize("name", [_slow_3d_fem_truth(n) for n in ALL])
+def test_run_targets_every_model(name):
+    """The same targets for every model in models/, 3-D ones included."""
+    cfg = _cfg(name)
     if len(cfg.control_sources) != 1 or len(cfg.sensors) != 1:
         pytest.skip("MIMO model: its targets are tested with the MIMO pipeline")
-    _check_targets(_default_run(cfg))
+    _check_targets(_default_run(name))

@@ -1,0 +1,78 @@
+"""Session set-up of the suite: one BLAS thread, seeded random generators, shared expensive runs.
+
+* BLAS/OpenMP pools: one thread (set in the environment before numpy is loaded, so subprocesses
+  inherit it, and by threadpoolctl for the libraries already loaded). The matrices of the suite
+  are small; on a shared 2-core machine thread pools only oversubscribe the cores.
+* Random generators: numpy's legacy global generator and ``random`` are seeded before every
+  test; new tests take the ``rng`` fixture. Hypothesis runs derandomized, without a database.
+* ``paper_run_folder`` / ``mimo_run_folder``: one full ``run_model`` of models/paper2d.toml and
+  models/mimo2d.toml per session (see ``helpers.py`` for the model and run caches).
+* The marker ``slow`` (the 3-D FEM-truth targets, minutes under load) is deselected by the default
+  command (pyproject's addopts ``-m "not slow"``); ``pytest -m slow`` runs them, ``.ci/run`` both.
+"""
+
+import os
+
+for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
+
+import random  # noqa: E402
+
+import numpy as np  # noqa: E402
+import pytest  # noqa: E402
+
+from helpers import load, run_folder  # noqa: E402
+
+SEED = 20240611
+
+try:
+    from hypothesis import settings as _hyp_settings
+
+    _hyp_settings.register_profile("acoustics", derandomize=True, database=None, deadline=None)
+    _hyp_settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "acoustics"))
+except ImportError:  # pragma: no cover - hypothesis is in the test extra
+    pass
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _one_blas_thread():
+    """One BLAS thread in every library loaded now (numpy's, scipy's, slycot's OpenBLAS)."""
+    import importlib
+
+    from threadpoolctl import threadpool_limits
+
+    for mod in ("scipy.linalg", "scipy.sparse.linalg", "slycot", "casadi"):
+        try:
+            importlib.import_module(mod)
+        except ImportError:  # pragma: no cover
+            pass
+    with threadpool_limits(limits=1):
+        yield
+
+
+@pytest.fixture(autouse=True)
+def _seed_global_rngs():
+    """Every test starts from the same state of numpy's global generator and of ``random``."""
+    np.random.seed(SEED)
+    random.seed(SEED)
+    yield
+
+
+@pytest.fixture
+def rng():
+    """A fresh, seeded numpy Generator for the test."""
+    return np.random.default_rng(SEED)
+
+
+@pytest.fixture(scope="session")
+def paper_run_folder(tmp_path_factory):
+    """One full run of models/paper2d.toml written to a results folder (a ``helpers.RunFolder``:
+    ``out``, ``returned`` by run_model, ``results`` read from results.json). Read only."""
+    return run_folder(load("paper2d"), tmp_path_factory.mktemp("run") / "paper2d")
+
+
+@pytest.fixture(scope="session")
+def mimo_run_folder(tmp_path_factory):
+    """One full run of models/mimo2d.toml (as ``paper_run_folder``). Read only."""
+    return run_folder(load("mimo2d"), tmp_path_factory.mktemp("run") / "mimo2d")
+
