@@ -21,9 +21,7 @@ import random  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from helpers import load, run_folder  # noqa: E402
-
-SEED = 20240611
+from helpers import SEED, load, run_folder  # noqa: E402
 
 try:
     from hypothesis import settings as _hyp_settings

@@ -22,6 +22,7 @@ import tomli_w
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
 TESTS = ROOT / "tests"
+SEED = 20240611        # every seeded generator of the suite (conftest.py)
 
 
 def model_path(name: str | Path) -> Path:

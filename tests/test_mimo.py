@@ -1,12 +1,11 @@
 """MIMO (issue 5): several loudspeakers and microphones through the plant, H-inf, LQG, the run.
 
 One run of models/mimo2d.toml (2 loudspeakers, 2 collocated microphones, analytic truth) is shared
-by the module (about 10 s).
+by the session (conftest's ``mimo_run_folder``, about 7 s); its results are read from results.json.
 """
 
 import csv
 import functools
-import json
 
 import control
 import numpy as np
@@ -20,27 +19,23 @@ from acoustics_casadi.synthesis import generalized as plant
 
 from acoustics_casadi.synthesis import weights
 from acoustics_casadi.analysis.loops import close_loop, open_loop
-from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.fem.model import AcousticFEM
-from acoustics_casadi.run.pipeline import run_model
 from acoustics_casadi.analysis.spectra import pressure_spectrum
-from acoustics_casadi.modal.truth import truth_from_config
 from acoustics_casadi.modal.modes import modal_model
+from helpers import model_fem, model_truth
 
-MODEL = "models/mimo2d.toml"
+MODEL = "mimo2d"
 WA = weights.chebyshev1_highpass(3, 380.0, 0.5)
 WS = weights.butterworth_lowpass(2, 500.0)
 
 
 @functools.lru_cache(maxsize=None)
 def _nominal():
-    return modal_model(AcousticFEM.from_config(load_model(MODEL)), 7, 0.01)
+    return modal_model(model_fem(MODEL), 7, 0.01)
 
 
 @pytest.fixture(scope="module")
-def mimo_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run") / "mimo2d"
-    return out, run_model(load_model(MODEL), out, quiet=True)
+def mimo_run(mimo_run_folder):
+    return mimo_run_folder.out, mimo_run_folder.results
 
 
 def test_mimo_beats_best_single_loudspeaker(mimo_run):
@@ -71,7 +66,8 @@ def test_results_per_microphone_and_files(mimo_run):
         assert c["n_controls"] == 2 and c["n_sensors"] == 2
     hinf_c = [c for c in res["controllers"] if c["kind"] == "hinf"]
     assert all(m["reduction_db_at_mode1"] > 3.0 for c in hinf_c for m in c["microphones"].values())
-    header = next(csv.reader(open(out / "spectra.csv")))
+    with open(out / "spectra.csv", newline="") as f:
+        header = next(csv.reader(f))
     for n in ["open"] + [c["name"] for c in res["controllers"]]:
         assert f"{n}_db" in header and f"{n}_p_mic1_db" in header and f"{n}_p_mic2_db" in header
     assert all(f"pressure_{c['name']}.png" in res["files"]["figures"] for c in res["controllers"])
@@ -80,7 +76,7 @@ def test_results_per_microphone_and_files(mimo_run):
     assert list(K["output_names"]) == ["control1", "control2"]
     d = np.load(out / "systems" / "truth_plant.npz")
     assert list(d["input_names"]) == ["primary", "control1", "control2"]
-    assert "comparison" in json.loads((out / "results.json").read_text())["timings_s"]
+    assert "comparison" in res["timings_s"]
     assert "each single loudspeaker" in (out / "report.md").read_text()
 
 
@@ -88,7 +84,7 @@ def test_pressure_spectrum_is_the_modal_sum():
     """Open room, pressure p = rho dphi/dt at microphone r_k (modal_model.py conventions):
     p(jw)/q(jw) = rho jw sum_n psi_n(r_k) g_n / (w_n^2 - w^2 + 2 j zeta_n w_n w)
     (Kinsler et al., Fundamentals of Acoustics, modal expansion of the Green's function)."""
-    truth = truth_from_config(load_model(MODEL))
+    truth = model_truth(MODEL)
     ol = open_loop(truth, "primary", ["mic1", "mic2"])
     f = np.array([50.0, 121.0, 200.0, 333.3, 800.0])
     w = 2 * np.pi * f

@@ -8,6 +8,9 @@ import pytest
 from acoustics_casadi.config.schema import load_model, ConfigError, parse_model
 from acoustics_casadi.modal.truth import (TruthModelError, box_modal_model, cuboid_modes,
                                     rectangle_modal_model, truth_from_config)
+from helpers import MODELS, edited_text
+
+PAPER_MODEL = MODELS / "paper2d.toml"
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
 
@@ -119,7 +122,7 @@ def test_small_box_tends_to_point_source():
 
 
 def test_truth_from_config_paper(paper_truth):
-    cfg = load_model("models/paper2d.toml")
+    cfg = load_model(PAPER_MODEL)
     m = truth_from_config(cfg)
     assert m.n_modes == cfg.truth.n_modes == 51
     assert m.source_names == ("primary", "control") and m.sensor_names == ("mic",)
@@ -127,12 +130,12 @@ def test_truth_from_config_paper(paper_truth):
 
 
 def test_truth_errors():
-    cfg = load_model("models/paper2d.toml")
+    cfg = load_model(PAPER_MODEL)
     poly = replace(cfg, geometry=replace(cfg.geometry, kind="polygon", vertices=[[0, 0], [1, 0], [0, 1]]))
     with pytest.raises(TruthModelError, match="only for a rectangle or a box"):
         truth_from_config(poly)
-    text = open("models/paper2d.toml").read().replace('kind = "rectangle"',
-                                                     'kind = "mesh"\nfile = "x.msh"')
+    text = edited_text("paper2d", set={"geometry.kind": "mesh"}, add={"geometry.file": "x.msh"},
+                       remove=["geometry.lx", "geometry.ly", "geometry.nx", "geometry.ny"])
     with pytest.raises(ConfigError, match="analytic truth model exists only"):
         parse_model(text)
     with pytest.raises(TruthModelError, match="outside the room"):
@@ -145,7 +148,7 @@ def test_truth_errors():
 
 # ----------------------------------------------------------------------------- FEM truth
 def _fem_truth_cfg(refine, n_modes=20, **truth):
-    cfg = load_model("models/paper2d.toml")
+    cfg = load_model(PAPER_MODEL)
     return replace(cfg, truth=replace(cfg.truth, kind="fem", refine=refine, n_modes=n_modes, **truth),
                    spectra=replace(cfg.spectra, f_max_hz=500.0))
 
@@ -233,7 +236,7 @@ def test_fem_truth_warns_when_it_stops_below_the_spectra():
 
 
 def test_analytic_truth_refuses_walls():
-    cfg = load_model("models/paper2d.toml")
+    cfg = load_model(PAPER_MODEL)
     walled = replace(cfg, damping=replace(cfg.damping, walls={"xmax": 2000.0}))
     with pytest.raises(TruthModelError, match="rigid walls"):
         truth_from_config(walled)
