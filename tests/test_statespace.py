@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
 from acoustics_casadi.synthesis import plants as statespace
@@ -74,9 +75,12 @@ def test_full_plant_matches_direct_harmonic_solve():
         p_ref = RHO * 1j * w * (fem.Cs @ phi)[0]
         p = np.asarray(P(1j * w))[0, 0]
         assert p == pytest.approx(p_ref, rel=1e-8)
-    # energy output: C_e^T C_e = R = blkdiag(rho/2 K, rho/2 M)
+    # energy output: C_e^T C_e = R = blkdiag(rho/2 K, rho/2 M), the FEM energy
+    # E = rho/2 (phi^T K phi + phi'^T M phi') (Kinsler et al. sec. 5.8), built here from K and M
+    R_ref = sp.block_diag([0.5 * RHO * fem.K, 0.5 * RHO * fem.M]).toarray()
+    np.testing.assert_allclose(full.R.toarray(), R_ref, atol=1e-12 * np.abs(R_ref).max())
     CtC = (full.Ce.T @ full.Ce).toarray()
-    np.testing.assert_allclose(CtC, full.R.toarray(), atol=1e-12 * abs(full.R).max())
+    np.testing.assert_allclose(CtC, R_ref, atol=1e-12 * np.abs(R_ref).max())
     # descriptor form: E A = A_d
     np.testing.assert_allclose((full.E_desc @ full.A).toarray(), full.A_desc.toarray(),
                                atol=1e-8 * abs(full.A_desc).max())
