@@ -85,11 +85,6 @@ def run_controllers(run) -> list[dict]:
     return run.results["controllers"]
 
 
-def run_truth(run):
-    """The truth model a :func:`compute` result was evaluated on."""
-    return run.truth
-
-
 @dataclass(frozen=True)
 class RunFolder:
     """A results folder written by ``run_model``: where, what it returned, results.json parsed."""
