@@ -1,6 +1,7 @@
 """The public API: ``import acoustics_casadi as ac`` gives the names a user needs, and the
 package docstring's example runs (it checks the lowest room modes of the paper's rectangle
-against the analytic values c/2 sqrt((m/lx)^2 + (n/ly)^2), Kuttruff, *Room Acoustics*, Eq. 3.13)."""
+against the analytic values c/2 sqrt((m/lx)^2 + (n/ly)^2) of a rigid rectangular room, e.g.
+Kuttruff, *Room Acoustics*, chapter 3)."""
 
 import doctest
 import subprocess
