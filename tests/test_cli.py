@@ -29,3 +29,79 @@ def test_a_subcommand_is_required(capsys):
     with pytest.raises(SystemExit) as exit_:
         main([])
     assert exit_.value.code == 2
+
+
+def _patch_modes(monkeypatch, exc):
+    """Make the ``modes`` subcommand raise ``exc`` (the parser looks ``run`` up when built)."""
+    from acoustics_casadi.cli import modes as cli_modes
+
+    def boom(args):
+        raise exc
+    monkeypatch.setattr(cli_modes, "run", boom)
+
+
+def test_an_acoustics_error_is_one_line_rc_2(monkeypatch, capsys):
+    from acoustics_casadi.core.errors import NumericalError
+    _patch_modes(monkeypatch, NumericalError("the solver failed\nsecond line: try method='eigsh'"))
+    assert main(["modes", "x.toml"]) == 2
+    captured = capsys.readouterr()
+    lines = captured.err.splitlines()
+    assert lines == ["acoustics-casadi: error: the solver failed; second line: try method='eigsh'"]
+    assert captured.out == ""
+
+
+def test_keyboard_interrupt_is_one_line_rc_130(monkeypatch, capsys):
+    _patch_modes(monkeypatch, KeyboardInterrupt())
+    assert main(["modes", "x.toml"]) == 130
+    assert capsys.readouterr().err.splitlines() == ["interrupted"]
+
+
+def test_a_plain_value_error_is_not_swallowed(monkeypatch, capsys):
+    """A ValueError that is not an AcousticsError is a bug: it propagates (no one-line message)."""
+    _patch_modes(monkeypatch, ValueError("internal"))
+    with pytest.raises(ValueError, match="internal"):
+        main(["modes", "x.toml"])
+    assert "acoustics-casadi: error" not in capsys.readouterr().err
+
+
+def test_debug_prints_the_traceback_of_an_acoustics_error(monkeypatch, capsys):
+    from acoustics_casadi.core.errors import InputError
+    _patch_modes(monkeypatch, InputError("bad input"))
+    assert main(["--debug", "modes", "x.toml"]) == 2
+    err = capsys.readouterr().err
+    assert "Traceback (most recent call last)" in err and "InputError: bad input" in err
+    assert err.rstrip().splitlines()[-1] == "acoustics-casadi: error: bad input"
+
+
+_BOOM = """
+import sys
+from acoustics_casadi.cli import modes
+def boom(args):
+    raise ZeroDivisionError("an internal bug")
+modes.run = boom
+from acoustics_casadi.cli.main import main
+sys.exit(main(sys.argv[1:]))
+"""
+
+
+def test_an_unexpected_exception_shows_its_traceback_rc_1(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+    script = tmp_path / "boom.py"
+    script.write_text(_BOOM)
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.run([sys.executable, str(script), "modes", "x.toml"], env=env,
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 1
+    assert "Traceback (most recent call last)" in proc.stderr
+    assert "ZeroDivisionError: an internal bug" in proc.stderr
+    assert "acoustics-casadi: error" not in proc.stderr
+
+
+def test_a_missing_mesh_file_is_one_line_rc_2(tmp_path, capsys):
+    missing = tmp_path / "nope.msh"
+    assert main(["modes", "--mesh", str(missing)]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "nope.msh" in err[0] and "does not exist" in err[0]

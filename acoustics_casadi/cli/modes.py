@@ -15,6 +15,8 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.modes import room_modes
 
 __all__ = ["add_parser", "run"]
@@ -44,7 +46,7 @@ def _build(args):
     from acoustics_casadi.fem.mesh import Mesh
 
     if (args.model is None) == (args.mesh is None):
-        raise ValueError("give either a model file (acoustics-casadi modes MODEL.toml) or "
+        raise InputError("give either a model file (acoustics-casadi modes MODEL.toml) or "
                          "--mesh FILE, not both and not neither")
     if args.mesh is not None:
         mesh = Mesh.read(args.mesh)
@@ -62,7 +64,7 @@ def _build(args):
 
 
 def run(args) -> int:
-    """Run the ``modes`` subcommand; returns the exit code (errors raise ValueError)."""
+    """Run the ``modes`` subcommand; returns the exit code (errors raise an AcousticsError)."""
     fem, n, source = _build(args)
     modes = room_modes(fem, n, method=args.method)
     if args.vtu:
