@@ -185,3 +185,61 @@ def test_gmsh_physical_groups_become_named_tags(tmp_path):
     assert np.isclose(_facet_measure(m, m.facets["hard"]), 1.2 + 2 * 0.8)
     assert m.regions["air"].size == m.n_cells
     assert np.isclose(m.measure, 1.2 * 0.8) and np.all(m.cell_measures > 0)
+
+
+_RANDOM_BYTES = bytes((37 * i + 11) % 256 for i in range(400))  # not UTF-8
+
+
+@pytest.mark.parametrize("name, content, expect", [
+    ("garbage.msh", "this is not a mesh\n", r"could not be parsed as \.msh \(gmsh"),
+    ("garbage.vtu", "this is not a mesh\n", r"could not be parsed as \.vtu \(vtu"),
+    ("random.msh", _RANDOM_BYTES, r"could not be parsed as \.msh"),
+    ("truncated.msh", "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n1 0 0\n",
+     r"could not be parsed as \.msh"),
+    ("room.xyz", "1 2 3\n", r"extension '\.xyz' is not a mesh format"),
+    ("empty.msh", "", r"is empty"),
+])
+def test_garbage_files_give_one_clean_line(tmp_path, capfd, name, content, expect):
+    """One MeshReadError naming the file and the fix; meshio prints nothing (it would print to
+    stdout and stderr and call sys.exit on its own)."""
+    path = tmp_path / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    with pytest.raises(MeshReadError, match=expect) as err:
+        Mesh.read(path)
+    msg = str(err.value)
+    assert "\n" not in msg and repr(str(path)) in msg
+    assert "use a format meshio knows" not in msg
+    assert "export" in msg or ".vtu" in msg  # what to do
+    out, errout = capfd.readouterr()
+    assert out == "" and errout == ""
+
+
+def test_missing_file_is_a_file_not_found_error(tmp_path):
+    from acoustics_casadi.core.errors import AcousticsError
+    with pytest.raises(FileNotFoundError) as err:
+        Mesh.read(tmp_path / "nope.vtu")
+    assert isinstance(err.value, AcousticsError) and "nope.vtu" in str(err.value)
+
+
+@pytest.mark.parametrize("mesh", [Mesh.rectangle(1.4, 1.17, 7, 5), Mesh.box(1.0, 0.7, 0.5, 3, 2, 2)],
+                         ids=["rectangle", "box"])
+def test_boundary_facets_point_outward(mesh):
+    """Every boundary facet of a convex box is outward: its right-hand normal (2-D: (dy, -dx) of
+    the edge a -> b; 3-D: (b - a) x (c - a)) points from the domain centre to the facet."""
+    f = mesh.boundary_facets()
+    X = mesh.points[f]
+    centre = mesh.points.mean(axis=0)
+    if mesh.dim == 2:
+        e = X[:, 1] - X[:, 0]
+        normal = np.column_stack([e[:, 1], -e[:, 0]])
+    else:
+        normal = np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])
+    assert np.all(np.einsum("ij,ij->i", normal, X.mean(axis=1) - centre) > 0)
+    area = np.linalg.norm(normal, axis=1) / (1 if mesh.dim == 2 else 2)
+    lengths = np.ptp(mesh.points, axis=0)
+    expected = 2 * lengths.sum() if mesh.dim == 2 else 2 * (lengths[0] * lengths[1] + lengths[1]
+                                                           * lengths[2] + lengths[0] * lengths[2])
+    assert np.isclose(area.sum(), expected)

@@ -15,16 +15,17 @@ Units: coordinates in metres.
 
 from __future__ import annotations
 
-import contextlib
-import io
-
 import warnings
-from pathlib import Path
+from math import factorial
 
 import numpy as np
-from acoustics_casadi.core.errors import InputError
 
-__all__ = ["Mesh", "MeshError", "MeshReadError", "UnusedNodesWarning", "boundary_facets"]
+from acoustics_casadi.core.checks import ArgumentTypeError, positive, positive_int
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
+
+__all__ = ["Mesh", "MeshError", "MeshReadError", "MeshFileNotFoundError", "UnusedNodesWarning",
+           "boundary_facets"]
 
 
 class MeshError(InputError):
@@ -35,47 +36,20 @@ class MeshReadError(MeshError):
     """A mesh file that cannot be read or holds no usable cells."""
 
 
+class MeshFileNotFoundError(MeshReadError, FileNotFoundError):
+    """A mesh file that does not exist."""
+
+
 class UnusedNodesWarning(UserWarning):
     """Nodes referenced by no cell were dropped."""
 
 
-def _signed_measure(points: np.ndarray, cells: np.ndarray) -> np.ndarray:
-    """``det[X_1 - X_0, ...]`` per cell (d! times the signed area/volume)."""
-    X = points[cells]  # (m, d+1, d)
-    E = X[:, 1:, :] - X[:, :1, :]
-    return np.linalg.det(E)
-
-
-def _facet_keys(facets: np.ndarray) -> np.ndarray:
-    """Sorted-row copy of an integer facet array (order-independent identity)."""
-    return np.sort(facets, axis=1)
-
-
-def _unique_rows(a: np.ndarray):
-    """Unique rows of a 2-D int array: (unique, inverse, counts), rows lexicographically sorted."""
-    order = np.lexsort(a.T[::-1])
-    s = a[order]
-    new = np.ones(len(s), dtype=bool)
-    new[1:] = np.any(s[1:] != s[:-1], axis=1)
-    group = np.cumsum(new) - 1
-    inverse = np.empty(len(a), dtype=np.int64)
-    inverse[order] = group
-    counts = np.bincount(group)
-    return s[new], inverse, counts
-
-
-def _local_faces(d: int) -> np.ndarray:
-    """Local node indices of the d+1 faces of a d-simplex (face i is opposite node i)."""
-    return np.array([[j for j in range(d + 1) if j != i] for i in range(d + 1)])
-
-
-def boundary_facets(cells: np.ndarray) -> np.ndarray:
-    """Facets that belong to exactly one cell, ``(k, d)``, in the node order of that cell."""
-    cells = np.asarray(cells)
-    d = cells.shape[1] - 1
-    faces = cells[:, _local_faces(d)].reshape(-1, d)
-    _, inv, counts = _unique_rows(_facet_keys(faces))
-    return faces[counts[inv] == 1]
+def _real_array(value, name: str) -> np.ndarray:
+    """``value`` as a numpy array of numbers (strings, bools and objects refused)."""
+    arr = np.asarray(value)
+    if arr.dtype.kind not in "iuf" and arr.size:
+        raise ArgumentTypeError(f"{name} must be an array of numbers, got dtype {arr.dtype}")
+    return arr
 
 
 class Mesh:
@@ -106,7 +80,7 @@ class Mesh:
     """
 
     def __init__(self, points, cells, facets=None, regions=None):
-        points = np.asarray(points, dtype=float)
+        points = _real_array(points, "points").astype(float)
         if points.ndim != 2 or points.shape[1] not in (2, 3):
             raise MeshError(f"points must be an (n, 2) or (n, 3) array, got shape {points.shape}")
         bad = ~np.all(np.isfinite(points), axis=1)
@@ -115,7 +89,7 @@ class Mesh:
             raise MeshError(f"{idx.size} node(s) have NaN or infinite coordinates, e.g. node "
                             f"{idx[0]} at {points[idx[0]].tolist()}; fix the coordinates")
         d = points.shape[1]
-        cells = np.asarray(cells)
+        cells = _real_array(cells, "cells")
         if cells.ndim != 2 or cells.shape[1] != d + 1 or cells.shape[0] == 0:
             kind = "triangles (m, 3)" if d == 2 else "tetrahedra (m, 4)"
             raise MeshError(f"a {d}-D mesh needs at least one cell of {kind}, got cells of shape "
@@ -165,14 +139,10 @@ class Mesh:
 
         if fac:
             bnd = boundary_facets(self.cells)
-            bkeys = _facet_keys(bnd)
             for tag, f in fac.items():
                 if not f.size:
                     continue
-                keys = _facet_keys(f)
-                allk = np.vstack([bkeys, keys])
-                _, inv, _ = _unique_rows(allk)
-                found = np.isin(inv[len(bkeys):], inv[:len(bkeys)])
+                found = facet_positions(f, bnd) >= 0
                 if not found.all():
                     j = int(np.flatnonzero(~found)[0])
                     raise MeshError(f"facet {j} {f[j].tolist()} of boundary tag {tag!r} is not a "
@@ -184,7 +154,7 @@ class Mesh:
 
     # ------------------------------------------------------------------ validation
     def _check_orientation(self):
-        det = _signed_measure(self.points, self.cells)
+        det = signed_measure(self.points, self.cells)
         d = self.dim
         # a cell is degenerate when its measure is tiny against the cube of its own size
         X = self.points[self.cells]
@@ -228,8 +198,7 @@ class Mesh:
     @property
     def cell_measures(self) -> np.ndarray:
         """Area (2-D) or volume (3-D) of each cell, m^2 or m^3."""
-        from math import factorial
-        return _signed_measure(self.points, self.cells) / factorial(self.dim)
+        return signed_measure(self.points, self.cells) / factorial(self.dim)
 
     @property
     def measure(self) -> float:
@@ -432,82 +401,24 @@ class Mesh:
         3-D) become wall tags of :attr:`facets`, groups of cells become :attr:`regions`. Without
         names (no ``$PhysicalNames``) a group is called ``"group<tag>"``. Cells that are
         negatively oriented in the file are reoriented (first two nodes swapped). Nodes used by
-        no cell (gmsh's geometry points) are dropped, silently here.
+        no cell (gmsh's geometry points) are dropped, silently here. meshio's own messages are
+        captured: nothing is printed.
+
+        Parameters
+        ----------
+        path : str or Path
+            The mesh file.
 
         Raises
         ------
+        MeshFileNotFoundError
+            The file does not exist (a ``FileNotFoundError`` too).
         MeshReadError
-            The file is missing, meshio cannot read it, or it holds no triangles or tetrahedra.
+            The file is empty, its extension is not a format meshio knows, meshio cannot parse
+            it, or it holds no triangles or tetrahedra; one line naming the file and the fix.
         """
-        import meshio
-
-        path = Path(path)
-        if not path.is_file():
-            raise MeshReadError(f"mesh file {str(path)!r} does not exist")
-        try:
-            # meshio's readers print to stdout (a blank line for binary .msh): keep stdout clean
-            # for `acoustics-casadi modes --json`
-            with warnings.catch_warnings(), contextlib.redirect_stdout(io.StringIO()):
-                warnings.simplefilter("ignore")
-                m = meshio.read(path)
-        except (Exception, SystemExit) as exc:  # meshio raises many kinds, or even exits
-            raise MeshReadError(f"meshio cannot read {str(path)!r} ({type(exc).__name__}: {exc}); "
-                                f"use a format meshio knows (.msh, .vtu, .vtk, .xdmf, ...)") from None
-        pts = np.asarray(m.points, dtype=float)
-        types = {b.type for b in m.cells}
-        if "tetra" in types:
-            d = 3
-        elif "triangle" in types:
-            d = 2
-        else:
-            raise MeshReadError(f"{str(path)!r} holds no triangles or tetrahedra (cell types: "
-                                f"{sorted(types) or 'none'}); only linear simplices are supported")
-        if pts.shape[1] == 3 and d == 2:
-            if np.ptp(pts[:, 2]) > 1e-12 * max(np.ptp(pts[:, :2]), 1.0):
-                raise MeshReadError(f"{str(path)!r}: triangles that are not in a plane z = const "
-                                    f"are not a 2-D domain (surface meshes are not supported)")
-            pts = pts[:, :2]
-        cell_type, facet_type = ("triangle", "line") if d == 2 else ("tetra", "triangle")
-
-        names = {}
-        for name, data in (m.field_data or {}).items():
-            data = np.atleast_1d(data)
-            if data.size >= 2:
-                names[(int(data[1]), int(data[0]))] = name  # (dim, tag) -> name
-        phys = m.cell_data.get("gmsh:physical")
-        cell_blocks, cell_tags, facet_blocks, facet_tags = [], [], [], []
-        for i, block in enumerate(m.cells):
-            tags = None if phys is None else np.asarray(phys[i]).ravel()
-            if block.type == cell_type:
-                cell_blocks.append(block.data)
-                cell_tags.append(tags)
-            elif block.type == facet_type:
-                facet_blocks.append(block.data)
-                facet_tags.append(tags)
-        cells = np.vstack(cell_blocks).astype(np.int64)
-        det = _signed_measure(pts, cells)
-        neg = det < 0
-        cells[neg, 0], cells[neg, 1] = cells[neg, 1].copy(), cells[neg, 0].copy()
-
-        regions, facets = {}, {}
-        if phys is not None:
-            allt = np.concatenate([t if t is not None else np.full(len(b), -1)
-                                   for t, b in zip(cell_tags, cell_blocks)])
-            for tag in np.unique(allt):
-                if tag < 0:
-                    continue
-                regions[names.get((d, int(tag)), f"group{int(tag)}")] = np.flatnonzero(allt == tag)
-            if facet_blocks:
-                fac = np.vstack(facet_blocks).astype(np.int64)
-                ft = np.concatenate([t if t is not None else np.full(len(b), -1)
-                                     for t, b in zip(facet_tags, facet_blocks)])
-                for tag in np.unique(ft):
-                    if tag < 0:
-                        continue
-                    facets[names.get((d - 1, int(tag)), f"group{int(tag)}")] = fac[ft == tag]
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", UnusedNodesWarning)
-            return cls(pts, cells, facets=facets, regions=regions)
+        from acoustics_casadi.fem.mesh_io import read_mesh
+        return read_mesh(path)
 
     def write(self, path, point_data=None, cell_data=None):
         """Write the mesh (and nodal fields, e.g. mode shapes) with meshio.
@@ -523,77 +434,17 @@ class Mesh:
 
         Notes
         -----
-        A gmsh file (``.msh``, binary format 2.2) also gets the wall tags and regions as physical groups,
-        so ``Mesh.read(path)`` gives them back. In other formats the regions are written as the
-        integer cell field ``"region"`` (0 = none, k = k-th name in sorted order) for viewing only.
+        A gmsh file (``.msh``, binary format 2.2) also gets the wall tags and regions as physical
+        groups, so ``Mesh.read(path)`` gives them back. In other formats the regions are written
+        as the integer cell field ``"region"`` (0 = none, k = k-th name in sorted order) for
+        viewing only.
         """
-        import meshio
-
-        path = Path(path)
-        d = self.dim
-        cell_type, facet_type = ("triangle", "line") if d == 2 else ("tetra", "triangle")
-        pts = self.points if d == 3 else np.column_stack([self.points, np.zeros(self.n_nodes)])
-        pdata = {}
-        for k, v in (point_data or {}).items():
-            v = np.asarray(v)
-            if v.shape[0] != self.n_nodes:
-                raise MeshError(f"point_data {k!r} has {v.shape[0]} rows, the mesh {self.n_nodes} nodes")
-            pdata[k] = v
-        is_msh = path.suffix.lower() == ".msh"
-        if is_msh:
-            # gmsh physical groups: one per region (cells in several regions keep the first),
-            # one per wall tag (a facet in several tags is written once per tag).
-            field_data, tag = {}, 1
-            ctag = np.zeros(self.n_cells, dtype=np.int64)
-            for name in sorted(self.regions):
-                field_data[name] = np.array([tag, d])
-                sel = self.regions[name]
-                ctag[sel[ctag[sel] == 0]] = tag
-                tag += 1
-            if not self.regions or (ctag == 0).any():
-                field_data.setdefault("domain", np.array([tag, d]))
-                ctag[ctag == 0] = tag
-                tag += 1
-            blocks, phys = [(cell_type, self.cells)], [ctag]
-            for name in sorted(self.facets):
-                f = self.facets[name]
-                if not len(f):
-                    continue
-                field_data[name] = np.array([tag, d - 1])
-                blocks.append((facet_type, f))
-                phys.append(np.full(len(f), tag, dtype=np.int64))
-                tag += 1
-            cdata = {"gmsh:physical": phys, "gmsh:geometrical": phys}
-            if cell_data:
-                raise MeshError("cell_data is not written to .msh files; use .vtu")
-            mesh = meshio.Mesh(pts, blocks, point_data=pdata, cell_data=cdata, field_data=field_data)
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                meshio.write(path, mesh, file_format="gmsh22", binary=True)
-            return
-        cdata = {}
-        if self.regions:
-            reg = np.zeros(self.n_cells, dtype=np.int64)
-            for k, name in enumerate(sorted(self.regions), start=1):
-                reg[self.regions[name]] = k
-            cdata["region"] = [reg]
-        for k, v in (cell_data or {}).items():
-            v = np.asarray(v)
-            if v.shape[0] != self.n_cells:
-                raise MeshError(f"cell_data {k!r} has {v.shape[0]} rows, the mesh {self.n_cells} cells")
-            cdata[k] = [v]
-        mesh = meshio.Mesh(pts, [(cell_type, self.cells)], point_data=pdata, cell_data=cdata)
-        meshio.write(path, mesh)
+        from acoustics_casadi.fem.mesh_io import write_mesh
+        write_mesh(self, path, point_data=point_data, cell_data=cell_data)
 
 
 def _check_dims(lengths, counts):
-    out = []
-    for name, L in zip("xyz", lengths):
-        if not (np.isfinite(L) and L > 0):
-            raise MeshError(f"l{name} must be a length > 0 m, got {L!r}")
-        out.append(float(L))
-    for name, k in zip("xyz", counts):
-        if int(k) != k or k < 1:
-            raise MeshError(f"n{name} must be an integer >= 1, got {k!r}")
-        out.append(int(k))
+    """The builders' side lengths (m, > 0) and cell counts (int >= 1), checked by name."""
+    out = [positive(L, f"l{name}", "m") for name, L in zip("xyz", lengths)]
+    out += [positive_int(k, f"n{name}") for name, k in zip("xyz", counts)]
     return out
