@@ -22,6 +22,7 @@ import numpy as np
 
 from acoustics_casadi.core.checks import ArgumentTypeError, positive, positive_int
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
 __all__ = ["Mesh", "MeshError", "MeshReadError", "MeshFileNotFoundError", "UnusedNodesWarning",
@@ -36,8 +37,8 @@ class MeshReadError(MeshError):
     """A mesh file that cannot be read or holds no usable cells."""
 
 
-class MeshFileNotFoundError(MeshReadError, FileNotFoundError):
-    """A mesh file that does not exist."""
+class MeshFileNotFoundError(MeshReadError, GeometryError, FileNotFoundError):
+    """A mesh file that does not exist (a room geometry that cannot be read, and an OS error)."""
 
 
 class UnusedNodesWarning(UserWarning):

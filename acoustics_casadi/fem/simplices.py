@@ -14,6 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from acoustics_casadi.core.errors import InputError
+
 __all__ = ["signed_measure", "local_faces", "facet_keys", "boundary_facets", "facet_positions",
            "unique_edges", "edge_lengths"]
 
@@ -49,8 +51,8 @@ def local_faces(d: int) -> np.ndarray:
     """
     try:
         return _LOCAL_FACES[int(d)]
-    except KeyError:
-        raise ValueError(f"no facets for a {d}-simplex (supported: 2, 3)") from None
+    except KeyError as exc:
+        raise InputError(f"no facets for a {d}-simplex (supported: 2, 3)") from exc
 
 
 def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:
