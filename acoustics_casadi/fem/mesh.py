@@ -20,7 +20,7 @@ from math import factorial
 
 import numpy as np
 
-from acoustics_casadi.core.checks import ArgumentTypeError, positive, positive_int
+from acoustics_casadi.core.checks import finite_array, positive, positive_int, type_error
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
@@ -49,7 +49,7 @@ def _real_array(value, name: str) -> np.ndarray:
     """``value`` as a numpy array of numbers (strings, bools and objects refused)."""
     arr = np.asarray(value)
     if arr.dtype.kind not in "iuf" and arr.size:
-        raise ArgumentTypeError(f"{name} must be an array of numbers, got dtype {arr.dtype}")
+        raise type_error(MeshError)(f"{name} must be an array of numbers, got dtype {arr.dtype}")
     return arr
 
 
@@ -240,8 +240,8 @@ class Mesh:
         box : [[xmin, xmax], [ymin, ymax](, [zmin, zmax])]
             Bounds in metres.
         """
-        b = np.asarray(box, dtype=float)
-        if b.shape != (self.dim, 2) or not np.all(np.isfinite(b)) or np.any(b[:, 1] < b[:, 0]):
+        b = finite_array(box, "box", error=MeshError)
+        if b.shape != (self.dim, 2) or np.any(b[:, 1] < b[:, 0]):
             raise MeshError(f"a box on a {self.dim}-D mesh is [[min, max]] x {self.dim} with "
                             f"min <= max, got {box!r}")
         tol = 1e-9 * float(np.ptp(self.points, axis=0).max())
@@ -297,8 +297,8 @@ class Mesh:
         """
         from scipy.spatial import cKDTree
 
-        pts = np.atleast_2d(np.asarray(points, dtype=float))
-        if pts.shape[1] != self.dim or not np.all(np.isfinite(pts)):
+        pts = np.atleast_2d(finite_array(points, "points", error=MeshError))
+        if pts.ndim != 2 or pts.shape[1] != self.dim:
             raise MeshError(f"points must be finite ({self.dim},) coordinates, got {points!r}")
         if not hasattr(self, "_tree"):
             self._tree = cKDTree(self.centroids)

@@ -37,30 +37,22 @@ The source strength ``u`` of source ``k`` is the uniform density ``q = u`` over 
 
 from __future__ import annotations
 
+import numbers
 from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
 
+from acoustics_casadi.core.checks import finite_array, positive, type_error
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
 from acoustics_casadi.fem.mesh import Mesh, MeshError
-from acoustics_casadi.core.errors import InputError
 
 __all__ = ["AcousticFEM", "FEMError"]
 
 
 class FEMError(InputError):
     """Invalid physical parameters, tags, sources or sensors of an acoustic FEM model."""
-
-
-def _positive(name, value, unit):
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise FEMError(f"{name} must be a number in {unit}, got {value!r}") from None
-    if not (np.isfinite(v) and v > 0):
-        raise FEMError(f"{name} must be finite and > 0 {unit}, got {value!r}")
-    return v
 
 
 class AcousticFEM:
@@ -107,10 +99,11 @@ class AcousticFEM:
     def __init__(self, mesh: Mesh, c: float = 340.0, rho: float = 1.21, walls=None, sources=None,
                  sensors=None, parallelization: str = "serial"):
         if not isinstance(mesh, Mesh):
-            raise FEMError(f"mesh must be a Mesh, got {type(mesh).__name__}")
+            raise type_error(FEMError)(f"mesh must be a Mesh, got {type(mesh).__name__}; build "
+                                       f"one with Mesh.rectangle, Mesh.box or Mesh.read")
         self.mesh = mesh
-        self.c = _positive("c (speed of sound)", c, "m/s")
-        self.rho = _positive("rho (density)", rho, "kg/m^3")
+        self.c = positive(c, "c (speed of sound)", "m/s", error=FEMError)
+        self.rho = positive(rho, "rho (density)", "kg/m^3", error=FEMError)
         M0, K, self.pattern = assemble_mass_stiffness(mesh, parallelization=parallelization)
         self.M = M0 * (1.0 / self.c ** 2)
         self.K = K
@@ -127,18 +120,20 @@ class AcousticFEM:
 
     def _check_walls(self, walls):
         if not isinstance(walls, dict):
-            raise FEMError(f"walls must be a dict of boundary tag -> impedance (Pa*s/m), "
+            raise type_error(FEMError)(f"walls must be a dict of boundary tag -> impedance (Pa*s/m), "
                            f"got {type(walls).__name__}")
         out = {}
         for tag, z in walls.items():
             if tag not in self.mesh.facets:
                 raise FEMError(f"unknown boundary tag {tag!r}; the mesh has "
                                f"{sorted(self.mesh.facets) or 'no tagged walls'}")
-            try:
-                zc = complex(z)
-            except (TypeError, ValueError):
-                raise FEMError(f"impedance of wall {tag!r} must be a real or complex number in "
-                               f"Pa*s/m, got {z!r}") from None
+            if isinstance(z, np.ndarray) and z.ndim == 0:
+                z = z.item()
+            if isinstance(z, (str, bytes, bool, np.bool_)) or not isinstance(z, numbers.Number):
+                raise type_error(FEMError)(
+                    f"impedance of wall {tag!r} must be a real or complex number in Pa*s/m, got "
+                    f"{z!r} ({type(z).__name__})")
+            zc = complex(z)
             if not (np.isfinite(zc.real) and np.isfinite(zc.imag)):
                 raise FEMError(f"impedance of wall {tag!r} must be finite, got {z!r}; a rigid wall "
                                f"is one left out of walls")
@@ -177,9 +172,7 @@ class AcousticFEM:
         The exact frequency-domain operator of the model with frequency-independent wall
         impedances (time dependence ``exp(+j omega t)``).
         """
-        w = float(omega)
-        if not (np.isfinite(w) and w > 0):
-            raise FEMError(f"omega must be finite and > 0 rad/s, got {omega!r}")
+        w = positive(omega, "omega", "rad/s", error=FEMError)
         A = (self.K - w * self.D_imag - (w * w) * self.M).astype(complex) + (1j * w) * self.D
         return A.tocsc()
 
@@ -204,8 +197,8 @@ class AcousticFEM:
         """
         import scipy.sparse.linalg as sla
 
-        f = np.atleast_1d(np.asarray(frequencies_hz, dtype=float))
-        if np.any(~np.isfinite(f)) or np.any(f <= 0):
+        f = np.atleast_1d(finite_array(frequencies_hz, "frequencies_hz", error=FEMError))
+        if np.any(f <= 0):
             raise FEMError("frequencies must be finite and > 0 Hz")
         if isinstance(source, str):
             if source not in self.source_names:
@@ -238,7 +231,7 @@ class AcousticFEM:
             try:
                 idx = m.cells_in_box(val)
             except MeshError as exc:
-                raise FEMError(f"source {name!r}: {exc}") from None
+                raise FEMError(f"source {name!r}: {exc}") from exc
             if idx.size == 0:
                 b = np.asarray(val, dtype=float)
                 lo, hi = m.points.min(axis=0), m.points.max(axis=0)
@@ -250,9 +243,10 @@ class AcousticFEM:
                                f"the box larger or the mesh finer")
             return "cells", idx
         try:
-            cell, bary = m.locate(np.asarray(val, dtype=float).reshape(1, -1))
-        except (MeshError, ValueError) as exc:
-            raise FEMError(f"source {name!r}: {exc}") from None
+            point = finite_array(val, f"the point of source {name!r}", error=FEMError)
+            cell, bary = m.locate(point.reshape(1, -1))
+        except MeshError as exc:
+            raise FEMError(f"source {name!r}: {exc}") from exc
         return "point", (cell, bary)
 
     def _sources(self, sources):
@@ -276,7 +270,7 @@ class AcousticFEM:
             return (), sp.csr_matrix((0, self.ndof))
         pts = []
         for name, pos in dict(sensors).items():
-            p = np.asarray(pos, dtype=float).ravel()
+            p = finite_array(pos, f"the position of sensor {name!r}", error=FEMError).ravel()
             if p.size != self.mesh.dim:
                 raise FEMError(f"sensor {name!r}: position {pos!r} needs {self.mesh.dim} coordinates")
             pts.append(p)
@@ -288,7 +282,7 @@ class AcousticFEM:
                 try:
                     self.mesh.locate(p)
                 except MeshError as exc:
-                    raise FEMError(f"sensor {name!r}: {exc}") from None
+                    raise FEMError(f"sensor {name!r}: {exc}") from exc
             raise
         rows = np.repeat(np.arange(len(names)), self.mesh.dim + 1)
         Cs = sp.csr_matrix((bary.ravel(), (rows, self.mesh.cells[cell].ravel())),
