@@ -6,7 +6,8 @@ import scipy.linalg as sla
 
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.modal.modes import ModeSet, lowest_eigenpairs
+from acoustics_casadi.modal.eigensolvers import lowest_eigenpairs
+from acoustics_casadi.modal.modes import ModeSet
 from acoustics_casadi.modal.modes import room_modes, modal_model
 
 

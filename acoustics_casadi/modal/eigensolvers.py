@@ -37,6 +37,9 @@ Methods
     Pure pip: LOBPCG (``scipy.sparse.linalg.lobpcg``) preconditioned by one smoothed-aggregation
     AMG V-cycle (pyamg) on ``K + s M`` with ``s = -1e3 * sigma``, restarted until the residual
     test below passes. No factorisation, low memory; slower to reach tight tolerances.
+``"scipy"``
+    ``"splu"`` with more Lanczos vectors (``ncv = max(2 n + 1, n + 20)``): the default of
+    :func:`acoustics_casadi.modal.modes.room_modes` up to :data:`AUTO_EIGSH_MAX_DOF` unknowns.
 ``"auto"``
     ``"eigsh"`` below :data:`AUTO_EIGSH_MAX_DOF` unknowns (the set-up of the others does not pay
     there), otherwise ``"cholmod"`` when scikit-sparse is importable and ``"splu"`` when not.
@@ -65,6 +68,8 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+
+from acoustics_casadi.core.checks import real_number
 from acoustics_casadi.core.errors import InputError
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
@@ -91,7 +96,7 @@ __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
            "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
-METHODS = ("auto", "eigsh", "cholmod", "splu", "lobpcg")
+METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg")
 
 #: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
 AUTO_EIGSH_MAX_DOF = 5000
@@ -237,12 +242,15 @@ def _one_blas_thread():
 
 
 def _fix_output(lam, vecs, M):
+    """Ascending order, exact M-normalisation, sign: the largest entry of each vector positive."""
     order = np.argsort(lam)
     lam = np.asarray(lam, dtype=float)[order]
     vecs = np.asarray(vecs)[:, order]
     # exact M-normalisation (Rayleigh-Ritz / ARPACK vectors are M-orthogonal to round-off)
     nrm = np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
-    return lam, vecs / nrm
+    vecs = vecs / nrm
+    big = np.argmax(np.abs(vecs), axis=0)
+    return lam, vecs * np.sign(vecs[big, np.arange(vecs.shape[1])])
 
 
 # --------------------------------------------------------------------------- public entry
@@ -258,12 +266,13 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     n : int
         Number of pairs, ``1 <= n < ndof``. For ``m`` room modes of a closed room ask ``m + 1``
         and drop ``lam[0]`` (the rigid mode, ``|lam[0]|`` at round-off level).
-    method : {"auto", "eigsh", "cholmod", "splu", "lobpcg"}
-        See the module doc. ``"auto"``: ``eigsh`` for fewer than :data:`AUTO_EIGSH_MAX_DOF`
-        unknowns, else ``cholmod`` (or ``splu`` without scikit-sparse).
+    method : {"auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg"}, optional
+        See the module doc. ``"auto"`` (also None): ``eigsh`` for fewer than
+        :data:`AUTO_EIGSH_MAX_DOF` unknowns, else ``cholmod`` (or ``splu`` without
+        scikit-sparse).
     sigma : float, optional
-        Shift in rad^2/s^2, below the lowest eigenvalue (negative for a semidefinite ``K``).
-        Default :func:`default_shift`.
+        Shift in rad^2/s^2, < 0: below the lowest eigenvalue of the semidefinite ``K``, so that
+        ``K - sigma M`` is positive definite. Default :func:`default_shift`.
     tol : float, optional
         ``eigsh`` / ``cholmod`` / ``splu``: ARPACK's tolerance, default 0 (machine precision).
         ``lobpcg``: relative residual target, default ``1e-9``.
@@ -279,7 +288,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     lam : (n,) ndarray
         Eigenvalues ``omega^2`` in rad^2/s^2, ascending.
     vecs : (ndof, n) ndarray
-        ``vecs.T @ M @ vecs = I``.
+        ``vecs.T @ M @ vecs = I``; the largest entry of each column is positive.
     info : dict
         Only with ``return_info=True``.
 
@@ -290,6 +299,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         does not make ``K - sigma M`` positive definite, a missing optional package.
     """
     n = _check_inputs(K, M, n)
+    method = "auto" if method is None else method
     if method not in METHODS:
         raise EigenSolverError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
     K = sp.csr_matrix(K, dtype=float)
@@ -297,7 +307,10 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     N = K.shape[0]
     if sigma is None:
         sigma = default_shift(K, M)
-    sigma = float(sigma)
+    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=EigenSolverError)
+    if sigma >= 0:
+        raise EigenSolverError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
+                               f"got {sigma}")
     if method == "auto":
         method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else ("cholmod" if HAVE_CHOLMOD else "splu")
     info = {"method": method, "sigma": sigma}
@@ -307,17 +320,20 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM",
                               tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
         t1 = time.perf_counter()
-    elif method in ("cholmod", "splu"):
+    elif method in ("cholmod", "splu", "scipy"):
         A = (K - sigma * M).tocsc()
-        if method == "splu":
-            solve = _splu_solver(A)
-        else:
+        if method == "cholmod":
             solve = _cholmod_solver(A).solve_A
+        else:
+            solve = _splu_solver(A)
         t1 = time.perf_counter()
         op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
+        ncv = options.get("ncv")
+        if ncv is None and method == "scipy":
+            ncv = min(N, max(2 * n + 1, n + 20))
         with _one_blas_thread():
             lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
-                                  tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
+                                  tol=0.0 if tol is None else tol, ncv=ncv)
     else:  # lobpcg
         lam, vecs = _lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
         t1 = info.pop("_t_setup")

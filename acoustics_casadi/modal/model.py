@@ -26,7 +26,21 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-__all__ = ["ModalModel", "modal_damping_matrix"]
+from acoustics_casadi.core.checks import finite_array, positive, positive_int
+from acoustics_casadi.core.errors import InputError
+
+__all__ = ["ModalModel", "ModalModelError", "UnknownNameError", "modal_damping_matrix"]
+
+
+class ModalModelError(InputError):
+    """Arrays of a modal model that do not fit together, or a request it cannot satisfy."""
+
+
+class UnknownNameError(ModalModelError, KeyError):
+    """A source or sensor name the model does not have (also a ``KeyError``)."""
+
+    def __str__(self):  # KeyError would quote the message
+        return str(self.args[0]) if self.args else ""
 
 
 def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
@@ -39,10 +53,17 @@ def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
     zeta : float or (n,) array_like
         Modal damping ratio(s), dimensionless, >= 0.
     """
-    omega = np.asarray(omega, dtype=float)
-    zeta = np.broadcast_to(np.asarray(zeta, dtype=float), omega.shape)
-    if np.any(~np.isfinite(zeta)) or np.any(zeta < 0):
-        raise ValueError(f"modal damping ratio must be finite and >= 0, got {zeta!r}")
+    omega = finite_array(omega, "omega", error=ModalModelError)
+    if np.ndim(zeta) == 0:
+        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=ModalModelError)
+    zeta = finite_array(zeta, "zeta (modal damping ratio)", error=ModalModelError)
+    try:
+        zeta = np.broadcast_to(zeta, omega.shape)
+    except ValueError as exc:
+        raise ModalModelError(f"zeta (modal damping ratio) must be a number or one per mode "
+                              f"({omega.size}), got shape {zeta.shape}") from exc
+    if np.any(zeta < 0):
+        raise ModalModelError(f"zeta (modal damping ratio) must be >= 0, got {zeta!r}")
     return np.diag(2.0 * zeta * omega)
 
 
@@ -100,26 +121,25 @@ class ModalModel:
         object.__setattr__(self, "source_names", tuple(self.source_names))
         object.__setattr__(self, "sensor_names", tuple(self.sensor_names))
         if n == 0:
-            raise ValueError("a ModalModel needs at least one mode")
+            raise ModalModelError("a ModalModel needs at least one mode")
         if not np.all(np.isfinite(omega)) or np.any(omega <= 0):
-            raise ValueError("modal frequencies must be finite and > 0 (the rigid mode is excluded)")
+            raise ModalModelError("modal frequencies must be finite and > 0 (the rigid mode is "
+                                  "excluded)")
         if np.any(np.diff(omega) < 0):
-            raise ValueError("modal frequencies must be sorted ascending")
+            raise ModalModelError("modal frequencies must be sorted ascending")
         if damping.shape != (n, n):
-            raise ValueError(f"damping must be ({n}, {n}), got {damping.shape}")
+            raise ModalModelError(f"damping must be ({n}, {n}), got {damping.shape}")
         if g.shape[0] != n or g.shape[1] != len(self.source_names):
-            raise ValueError(
+            raise ModalModelError(
                 f"source_coupling must be ({n}, {len(self.source_names)}), got {g.shape}")
         if s.shape[1] != n or s.shape[0] != len(self.sensor_names):
-            raise ValueError(
+            raise ModalModelError(
                 f"sensor_shapes must be ({len(self.sensor_names)}, {n}), got {s.shape}")
         for name, arr in (("damping", damping), ("source_coupling", g), ("sensor_shapes", s)):
             if not np.all(np.isfinite(arr)):
-                raise ValueError(f"{name} holds NaN or inf")
-        if not (np.isfinite(self.rho) and self.rho > 0):
-            raise ValueError(f"rho must be > 0 kg/m^3, got {self.rho}")
-        if not (np.isfinite(self.c) and self.c > 0):
-            raise ValueError(f"c must be > 0 m/s, got {self.c}")
+                raise ModalModelError(f"{name} holds NaN or inf")
+        object.__setattr__(self, "rho", positive(self.rho, "rho", "kg/m^3", error=ModalModelError))
+        object.__setattr__(self, "c", positive(self.c, "c", "m/s", error=ModalModelError))
 
     # ------------------------------------------------------------------ views
     @property
@@ -136,21 +156,26 @@ class ModalModel:
         return self.omega / (2.0 * np.pi)
 
     def source_index(self, name: str) -> int:
+        """Column of source ``name`` in :attr:`source_coupling` (:class:`UnknownNameError`)."""
         try:
             return self.source_names.index(name)
-        except ValueError:
-            raise KeyError(f"unknown source {name!r}; the model has {list(self.source_names)}") from None
+        except ValueError as exc:
+            raise UnknownNameError(f"unknown source {name!r}; the model has "
+                                   f"{list(self.source_names)}") from exc
 
     def sensor_index(self, name: str) -> int:
+        """Row of sensor ``name`` in :attr:`sensor_shapes` (:class:`UnknownNameError`)."""
         try:
             return self.sensor_names.index(name)
-        except ValueError:
-            raise KeyError(f"unknown sensor {name!r}; the model has {list(self.sensor_names)}") from None
+        except ValueError as exc:
+            raise UnknownNameError(f"unknown sensor {name!r}; the model has "
+                                   f"{list(self.sensor_names)}") from exc
 
     def truncated(self, n: int) -> "ModalModel":
         """The model restricted to its ``n`` lowest modes."""
-        if not 1 <= n <= self.n_modes:
-            raise ValueError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
+        n = positive_int(n, "n", error=ModalModelError)
+        if n > self.n_modes:
+            raise ModalModelError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
         # per-mode entries of ``extra`` (arrays with one row per mode) are sliced with the modes
         extra = {k: (v[:n] if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == self.n_modes
                      else v) for k, v in self.extra.items()}

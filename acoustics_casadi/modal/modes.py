@@ -6,11 +6,11 @@ room with no pressure-release boundary is singular: the constant field is the 0 
 :attr:`ModeSet.rigid_shape`) and never counted among the ``n`` modes asked for: a net volume
 source drives it without bound, so it has no place in a reduced model.
 
-The eigen-solve lives in one function, :func:`lowest_eigenpairs`: shift-invert Lanczos
-(``scipy.sparse.linalg.eigsh``) around a small negative shift ``sigma``, so that
+The eigen-solve is :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`: shift-invert
+Lanczos (``scipy.sparse.linalg.eigsh``) around a small negative shift ``sigma``, so that
 ``K - sigma M`` is positive definite, factorised once by SuperLU with a symmetric ordering
-(MMD on ``A^T + A``) for small models; large (3-D) models go to
-:func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs` (CHOLMOD when installed).
+(MMD on ``A^T + A``, method ``"scipy"``) for small models; large (3-D) models use method
+``"auto"`` (CHOLMOD when installed).
 """
 
 from __future__ import annotations
@@ -19,18 +19,23 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.sparse as sp
-import scipy.sparse.linalg as sla
 
+from acoustics_casadi.core.checks import positive_int
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.eigensolvers import AUTO_EIGSH_MAX_DOF, lowest_eigenpairs
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
-__all__ = ["ModeSet", "UnderResolvedModesWarning", "lowest_eigenpairs", "compute_modes", "room_modes", "modal_model",
+__all__ = ["ModeSet", "ModesError", "UnderResolvedModesWarning", "compute_modes", "room_modes", "modal_model",
            "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
 
 #: Fewer P1 nodes per wavelength than this at the highest mode triggers a warning. Six linear
 #: elements per wavelength is the classical lower limit (e.g. Marburg, J. Comput. Acoust. 10,
 #: 2002); the dispersion error of P1 grows fast below it.
 MIN_NODES_PER_WAVELENGTH = 6.0
+
+
+class ModesError(InputError):
+    """A request for modes the model cannot give (too many, a disconnected mesh, ...)."""
 
 
 class UnderResolvedModesWarning(UserWarning):
@@ -68,72 +73,24 @@ class ModeSet:
         return self.omega.size
 
 
-def _scipy_shift_invert(K, M, k, sigma):
-    A = (K - sigma * M).tocsc()
-    lu = sla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                  options={"SymmetricMode": True})
-    op = sla.LinearOperator(A.shape, matvec=lu.solve, dtype=float)
-    ncv = min(A.shape[0], max(2 * k + 1, k + 20))
-    lam, vecs = sla.eigsh(K, k=k, M=M, sigma=sigma, which="LM", OPinv=op, ncv=ncv)
-    return lam, vecs
-
-
-def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | None = None):
-    """The ``k`` eigenpairs of ``K v = lam M v`` with the smallest ``lam`` (including ~0).
-
-    Parameters
-    ----------
-    K, M : scipy.sparse matrix (ndof, ndof)
-        Symmetric; ``K`` positive semidefinite, ``M`` positive definite.
-    k : int
-        Number of eigenpairs.
-    sigma : float, optional
-        Shift (rad^2/s^2), must be < 0 so that ``K - sigma M`` is positive definite. Default:
-        ``-1e-3 * max(diag K / diag M) / ndof``, well below the first non-zero eigenvalue.
-    method : str, optional
-        ``"scipy"``: shift-invert ``eigsh`` with a SuperLU factorisation in symmetric ordering.
-        Anything else (``"auto"``, ``"cholmod"``, ``"splu"``, ``"lobpcg"``, ``"eigsh"``) goes to
-        :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`. Default (None): ``"scipy"`` up to
-        ``eigensolvers.AUTO_EIGSH_MAX_DOF`` unknowns, ``"auto"`` (CHOLMOD with a nested-dissection
-        ordering when scikit-sparse is installed) above.
-
-    Returns
-    -------
-    lam : (k,) ndarray ascending
-    vecs : (ndof, k) ndarray, ``vecs.T M vecs = I``
-    """
-    n = K.shape[0]
-    if not 1 <= k < n:
-        raise ValueError(f"cannot compute {k} eigenpairs of a {n}-dof model (need 1 <= k < {n})")
-    if sigma is None:
-        ratio = K.diagonal() / M.diagonal()
-        sigma = -1e-3 * float(np.max(ratio)) / n
-    if sigma >= 0:
-        raise ValueError(f"the shift sigma must be < 0 (K - sigma M positive definite), got {sigma}")
-    from acoustics_casadi.modal import eigensolvers
-    if method is None:
-        # small problems: SuperLU shift-invert; large (3-D) ones: CHOLMOD when installed
-        method = "scipy" if n <= eigensolvers.AUTO_EIGSH_MAX_DOF else "auto"
-    if method == "scipy":
-        lam, vecs = _scipy_shift_invert(sp.csr_matrix(K), sp.csr_matrix(M), k, sigma)
-    else:
-        lam, vecs = eigensolvers.lowest_eigenpairs(K, M, k, method=method, sigma=sigma)
-    order = np.argsort(lam)
-    lam, vecs = np.asarray(lam)[order], np.asarray(vecs)[:, order]
-    # mass-normalise explicitly (ARPACK's M-orthonormality is to round-off already)
-    norms = np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
-    vecs = vecs / norms
-    big = np.argmax(np.abs(vecs), axis=0)
-    vecs = vecs * np.sign(vecs[big, np.arange(vecs.shape[1])])
-    return lam, vecs
-
-
 def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
     """The ``n`` lowest non-rigid modes of ``fem`` (an :class:`~.fem.AcousticFEM`).
 
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The finite-element model (its ``K``, ``M``, ``c`` and mesh).
+    n : int
+        Number of non-rigid modes, >= 1.
+    sigma : float, optional
+        Shift of the shift-invert eigensolver (rad^2/s^2, < 0); default from the matrices.
+    method : str, optional
+        Eigensolver method of :func:`~acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`;
+        default ``"scipy"`` up to ``AUTO_EIGSH_MAX_DOF`` unknowns, ``"auto"`` above.
+
     Raises
     ------
-    ValueError
+    ModesError
         ``n`` < 1 or not below the number of dofs; several zero modes (a disconnected mesh).
 
     Warns
@@ -142,16 +99,17 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
         The highest mode has fewer than :data:`MIN_NODES_PER_WAVELENGTH` nodes per wavelength,
         measured with the longest edge of the mesh (``c / (f_n h_max)``).
     """
-    if int(n) != n or n < 1:
-        raise ValueError(f"the number of modes must be an integer >= 1, got {n!r}")
-    n = int(n)
+    n = positive_int(n, "n (the number of modes)", error=ModesError)
     if n + 1 >= fem.ndof:
-        raise ValueError(f"{n} modes asked of a {fem.ndof}-dof model; at most {fem.ndof - 2}")
+        raise ModesError(f"{n} modes asked of a {fem.ndof}-dof model; at most {fem.ndof - 2}: "
+                         f"ask for fewer modes or refine the mesh")
+    if method is None:  # small models: SuperLU shift-invert; large (3-D) ones: CHOLMOD if installed
+        method = "scipy" if fem.ndof <= AUTO_EIGSH_MAX_DOF else "auto"
     lam, vecs = lowest_eigenpairs(fem.K, fem.M, n + 1, sigma=sigma, method=method)
     scale = max(abs(lam[-1]), np.finfo(float).tiny)
     zero = np.abs(lam) <= 1e-8 * scale
     if zero.sum() > 1:
-        raise ValueError(f"{int(zero.sum())} zero-frequency modes: the mesh has disconnected "
+        raise ModesError(f"{int(zero.sum())} zero-frequency modes: the mesh has disconnected "
                          f"parts; mesh one connected room")
     rigid = bool(zero.any())
     if rigid:
@@ -162,7 +120,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
         keep = np.arange(lam.size) < n
     lam, vecs = lam[keep][:n], vecs[:, keep][:, :n]
     if np.any(lam <= 0):
-        raise ValueError("negative eigenvalue: K is not positive semidefinite (check the mesh)")
+        raise ModesError("negative eigenvalue: K is not positive semidefinite (check the mesh)")
     omega = np.sqrt(lam)
     f_top = omega[-1] / (2 * np.pi)
     per_wl = fem.c / (f_top * fem.mesh.h_max)
@@ -191,8 +149,9 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     """
     from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 
+    n = positive_int(n, "n (the number of modes)", error=ModesError)
     if n > modes.n:
-        raise ValueError(f"{n} modes asked, only {modes.n} computed")
+        raise ModesError(f"{n} modes asked, only {modes.n} computed; compute more modes")
     psi = modes.shapes[:, :n]
     omega = modes.omega[:n]
     damping = np.asarray(psi.T @ (fem.D @ psi))
