@@ -29,8 +29,9 @@ import time
 
 import numpy as np
 
-from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
+from acoustics_casadi.core.checks import finite_array, positive, positive_int
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 from acoustics_casadi.modal.modes import room_modes, modal_model
 
 __all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
@@ -65,14 +66,11 @@ def cuboid_modes(lengths, c: float, n_modes: int):
     indices : (n_modes, d) ndarray of int
         The mode numbers ``(n_x, n_y(, n_z))`` of each mode.
     """
-    lengths = np.asarray(lengths, dtype=float)
+    lengths = finite_array(lengths, "lengths (side lengths)", error=TruthModelError)
     if lengths.ndim != 1 or lengths.size not in (2, 3) or np.any(~(lengths > 0)):
         raise TruthModelError(f"side lengths must be 2 or 3 positive numbers (m), got {lengths!r}")
-    if not (np.isfinite(c) and c > 0):
-        raise TruthModelError(f"speed of sound must be > 0 m/s, got {c}")
-    if int(n_modes) != n_modes or n_modes < 1:
-        raise TruthModelError(f"n_modes must be a positive integer, got {n_modes!r}")
-    n_modes = int(n_modes)
+    c = positive(c, "c (speed of sound)", "m/s", error=TruthModelError)
+    n_modes = positive_int(n_modes, "n_modes", error=TruthModelError)
     d = lengths.size
     kmax = 2
     while True:
@@ -141,10 +139,10 @@ def _parse_source(name, spec, d, lengths):
     elif isinstance(spec, tuple) and len(spec) == 2 and spec[0] in ("box", "point"):
         pass
     else:
-        arr = np.asarray(spec, dtype=float)
+        arr = finite_array(spec, f"source {name!r}", error=TruthModelError)
         spec = ("box", arr) if arr.ndim == 2 else ("point", arr)
     kind, value = spec
-    arr = np.asarray(value, dtype=float)
+    arr = finite_array(value, f"the {kind} of source {name!r}", error=TruthModelError)
     if kind == "box":
         if arr.shape != (d, 2):
             raise TruthModelError(f"source {name!r}: a box in {d}-D is [[xmin, xmax], ...] with "
@@ -179,7 +177,7 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
     G = np.stack(cols, axis=1)
     pts = []
     for name, pos in sensors.items():
-        p = np.asarray(pos, dtype=float)
+        p = finite_array(pos, f"the position of sensor {name!r}", error=TruthModelError)
         if p.shape != (d,):
             raise TruthModelError(f"sensor {name!r}: a point in {d}-D has {d} coordinates, got {p.tolist()}")
         _check_inside(name, p[None, :], lengths, "sensor")
@@ -189,6 +187,19 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
                       source_names=tuple(sources), sensor_shapes=S, sensor_names=tuple(sensors),
                       rho=float(rho), c=float(c), label=label,
                       extra={"mode_indices": idx, "lengths": lengths})
+
+
+def _medium(c, rho, n_modes, zeta):
+    """The checked ``c`` (m/s), ``rho`` (kg/m^3), ``n_modes`` and ``zeta`` (a number >= 0 or an
+    array of them) of the analytic models."""
+    c = positive(c, "c (speed of sound)", "m/s", error=TruthModelError)
+    rho = positive(rho, "rho (density)", "kg/m^3", error=TruthModelError)
+    n_modes = positive_int(n_modes, "n_modes", error=TruthModelError)
+    if np.ndim(zeta) == 0:
+        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=TruthModelError)
+    else:
+        zeta = finite_array(zeta, "zeta (modal damping ratio)", ndim=1, error=TruthModelError)
+    return c, rho, n_modes, zeta
 
 
 def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
@@ -217,6 +228,8 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
     ModalModel
         With ``extra["mode_indices"]`` the ``(n_x, n_y)`` of each mode.
     """
+    lx, ly = (positive(v, k, "m", error=TruthModelError) for v, k in ((lx, "lx"), (ly, "ly")))
+    c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly), c, rho, n_modes, zeta, sources, sensors,
                                f"analytic rectangle {lx} m x {ly} m, {n_modes} modes")
 
@@ -224,9 +237,26 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
 def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
     """Analytic modal model of a rigid-walled box (paper appendix, Eqs. A.1-A.8, 3-D).
 
-    Parameters are those of :func:`rectangle_modal_model` with a third side ``lz`` (m) and
-    3-D boxes ``[[xmin, xmax], [ymin, ymax], [zmin, zmax]]`` and points ``[x, y, z]``.
+    Parameters
+    ----------
+    lx, ly, lz : float
+        Side lengths, m; the room is ``[0, lx] x [0, ly] x [0, lz]``.
+    c, rho, n_modes, zeta
+        As for :func:`rectangle_modal_model`.
+    sources : dict
+        name -> ``{"box": [[xmin, xmax], [ymin, ymax], [zmin, zmax]]}``, ``{"point": [x, y, z]}``,
+        or the bare box / point array.
+    sensors : dict
+        name -> ``[x, y, z]`` (microphone positions, m).
+
+    Returns
+    -------
+    ModalModel
+        With ``extra["mode_indices"]`` the ``(n_x, n_y, n_z)`` of each mode.
     """
+    lx, ly, lz = (positive(v, k, "m", error=TruthModelError)
+                  for v, k in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
+    c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly, lz), c, rho, n_modes, zeta, sources, sensors,
                                f"analytic box {lx} m x {ly} m x {lz} m, {n_modes} modes")
 
