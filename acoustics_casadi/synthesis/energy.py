@@ -20,8 +20,9 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.model import ModalModel
 
 __all__ = [
     "EnergyError",
@@ -84,8 +85,7 @@ def energy_expression(model=None, *, K=None, M=None, rho=None):
     if K is None or M is None or rho is None:
         raise EnergyError("energy_expression needs a ModalModel, an FEM with K, M, rho, "
                           "or K=..., M=..., rho=...")
-    if not (np.isfinite(rho) and rho > 0):
-        raise EnergyError(f"rho must be > 0 kg/m^3, got {rho}")
+    rho = positive(rho, "rho (density)", "kg/m^3", error=EnergyError)
     ndof = K.shape[0]
     if K.shape != (ndof, ndof) or M.shape != (ndof, ndof):
         raise EnergyError(f"K and M must be square and of equal size, got {K.shape}, {M.shape}")

@@ -1,8 +1,8 @@
 """LQG controller for comparison with the H-infinity design (the paper's reference [9]).
 
 State feedback ``u = -K_lqr x^`` minimising ``int (E(x) + u^T R_u u) dt`` with the energy weight
-``Q = R_energy`` (half the CasADi Hessian of E, :mod:`acoustics_casadi.energy`), and a Kalman
-filter with the noise model of the H-infinity design: process noise ``w2`` on every state
+``Q = R_energy`` (half the CasADi Hessian of E, :mod:`acoustics_casadi.synthesis.energy`), and a
+Kalman filter with the noise model of the H-infinity design: process noise ``w2`` on every state
 (``B_w = I``, intensity ``process_noise``) and sensor noise ``w1`` on each microphone (intensity
 ``sensor_noise``). The controller, with ``u = K y`` (the project's sign convention)::
 
@@ -16,11 +16,17 @@ from dataclasses import dataclass
 import control
 import numpy as np
 
-from acoustics_casadi.synthesis import energy
+from acoustics_casadi.core.checks import finite_array, positive, type_error
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.synthesis import energy
 from acoustics_casadi.synthesis.plants import select
 
-__all__ = ["LQGDesign", "lqg_design"]
+__all__ = ["LQGDesign", "LQGError", "lqg_design"]
+
+
+class LQGError(InputError):
+    """Weights or a noise model that an LQG design cannot use."""
 
 
 @dataclass
@@ -50,15 +56,16 @@ class LQGDesign:
 
 
 def _weight_matrix(value, n, what):
-    W = np.atleast_2d(np.asarray(value, dtype=float))
+    """A scalar (> 0, times the identity) or an ``n x n`` positive definite matrix."""
+    if np.ndim(value) == 0:
+        return positive(value, what, error=LQGError) * np.eye(n)
+    W = np.atleast_2d(finite_array(value, what, error=LQGError))
     if W.size == 1:
-        W = float(W[0, 0]) * np.eye(n)
+        W = positive(float(W[0, 0]), what, error=LQGError) * np.eye(n)
     if W.shape != (n, n):
-        raise ValueError(f"{what} must be a scalar or a {n}x{n} matrix, got shape {W.shape}")
-    if not np.all(np.isfinite(W)):
-        raise ValueError(f"{what} holds NaN or inf")
+        raise LQGError(f"{what} must be a scalar or a {n}x{n} matrix, got shape {W.shape}")
     if np.min(np.linalg.eigvalsh(0.5 * (W + W.T))) <= 0:
-        raise ValueError(f"{what} must be positive definite (> 0), got {value!r}")
+        raise LQGError(f"{what} must be positive definite (> 0), got {value!r}")
     return W
 
 
@@ -83,9 +90,17 @@ def lqg_design(nominal: ModalModel, control_name, sensor, control_weight=1.0,
         Intensity of the microphone noise w1 (Pa^2 s), > 0.
     Bw : array_like, optional
         Process-noise input matrix (default identity, as the H-infinity design).
+
+    Raises
+    ------
+    LQGError
+        A weight that is not a number > 0 or a positive definite matrix of the right size
+        (a string or bool is an error of the TypeError kind too); a nominal that is not a
+        ModalModel.
     """
     if not isinstance(nominal, ModalModel):
-        raise TypeError(f"lqg_design needs a ModalModel, got {type(nominal).__name__}")
+        raise type_error(LQGError)(f"lqg_design needs a ModalModel, got "
+                                   f"{type(nominal).__name__}")
     iu, unames = select(control_name, nominal.source_names, "source")
     iy, ynames = select(sensor, nominal.sensor_names, "sensor")
     A, Bfull, Cpfull, _ = nominal.state_matrices()
@@ -94,9 +109,9 @@ def lqg_design(nominal: ModalModel, control_name, sensor, control_weight=1.0,
     E, x = energy.energy_expression(nominal)
     Q = energy.energy_weight(E, x, sparse=False)
     Ru = _weight_matrix(control_weight, len(iu), "control_weight")
-    Bw = np.eye(n) if Bw is None else np.asarray(Bw, dtype=float)
+    Bw = np.eye(n) if Bw is None else finite_array(Bw, "Bw", ndim=2, error=LQGError)
     if Bw.shape[0] != n:
-        raise ValueError(f"Bw must have {n} rows, got shape {Bw.shape}")
+        raise LQGError(f"Bw must have {n} rows, got shape {Bw.shape}")
     Qn = _weight_matrix(process_noise, Bw.shape[1], "process_noise")
     Rn = _weight_matrix(sensor_noise, len(iy), "sensor_noise")
     K, S, _ = control.lqr(A, B, Q, Ru)

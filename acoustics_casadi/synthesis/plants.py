@@ -20,16 +20,21 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi.synthesis import energy
-from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.core.checks import ArgumentTypeError
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.synthesis import energy
 
-__all__ = ["SignalError", "modal_plant", "modal_energy_output", "full_plant", "FullPlant",
-           "select"]
+__all__ = ["SignalError", "PlantSizeError", "modal_plant", "modal_energy_output", "full_plant",
+           "FullPlant", "select"]
 
 
 class SignalError(InputError):
     """A source or sensor name that the model does not have."""
+
+
+class PlantSizeError(InputError):
+    """A plant too large for the dense form asked for."""
 
 
 def select(names, available, kind):
@@ -84,7 +89,7 @@ def modal_plant(model: ModalModel, inputs=None, outputs=None) -> control.StateSp
         outputs = sensor names then ``e0..``; ``D = 0``.
     """
     if not isinstance(model, ModalModel):
-        raise TypeError(f"modal_plant needs a ModalModel, got {type(model).__name__}")
+        raise ArgumentTypeError(f"modal_plant needs a ModalModel, got {type(model).__name__}")
     iu, unames = select(inputs, model.source_names, "source")
     iy, ynames = select(outputs, model.sensor_names, "sensor")
     A, B, Cp, _ = model.state_matrices()
@@ -129,8 +134,9 @@ class FullPlant:
     def to_statespace(self, max_states=4000) -> control.StateSpace:
         """Dense ``control.StateSpace`` (inputs: sources; outputs: sensors then e0..)."""
         if self.n_states > max_states:
-            raise ValueError(f"{self.n_states} states are too many for a dense StateSpace; use "
-                             "the sparse matrices or a modal model")
+            raise PlantSizeError(f"{self.n_states} states are too many for a dense StateSpace "
+                                 f"(max_states = {max_states}); use the sparse matrices or a "
+                                 f"modal model")
         C = sp.vstack([self.Cp, self.Ce]).toarray()
         return control.ss(self.A.toarray(), self.B.toarray(), C,
                           np.zeros((C.shape[0], self.B.shape[1])),

@@ -2,7 +2,8 @@
 
 ``W_a(s)`` bounds the plant uncertainty seen by the control signal (a high-pass, Chebyshev type I
 in the paper), ``W_s(s)`` shapes the energy output ``y_e`` (a low-pass, Butterworth in the paper);
-the weighting factor ``alpha`` multiplies ``W_s`` in :mod:`acoustics_casadi.plant`, not here.
+the weighting factor ``alpha`` multiplies ``W_s`` in
+:func:`acoustics_casadi.synthesis.generalized.generalized_plant`, not here.
 
 All filters are analog prototypes (``scipy.signal.cheby1`` / ``butter`` with ``analog=True``)
 designed at a normalised cut-off of 1 rad/s and then frequency-scaled, ``A = wc A_1, B = wc B_1``,
@@ -14,9 +15,11 @@ A user can pass any python-control system instead; :func:`check_weight` validate
 
 from __future__ import annotations
 
-import numpy as np
 import control
+import numpy as np
 from scipy import signal
+
+from acoustics_casadi.core.checks import positive, positive_int, type_error
 from acoustics_casadi.core.errors import InputError
 
 __all__ = [
@@ -30,19 +33,6 @@ __all__ = [
 
 class WeightError(InputError):
     """A weighting filter that cannot be used (improper, unstable, non-finite, bad parameters)."""
-
-
-def _positive_int(value, what):
-    if isinstance(value, bool) or int(value) != value or int(value) < 1:
-        raise WeightError(f"{what} must be a positive integer, got {value!r}")
-    return int(value)
-
-
-def _positive_float(value, what, unit):
-    value = float(value)
-    if not np.isfinite(value) or value <= 0:
-        raise WeightError(f"{what} must be a finite positive number in {unit}, got {value!r}")
-    return value
 
 
 def _scaled_prototype(b, a, wc, name):
@@ -71,9 +61,10 @@ def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
     control.StateSpace
         SISO, continuous time, proper and stable; ``D = 1`` for odd orders.
     """
-    order = _positive_int(order, "order of the Chebyshev high-pass")
-    fc = _positive_float(cutoff_hz, "cut-off of the Chebyshev high-pass", "Hz")
-    rp = _positive_float(ripple_db, "pass-band ripple of the Chebyshev high-pass", "dB")
+    order = positive_int(order, "order (of the Chebyshev high-pass)", error=WeightError)
+    fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=WeightError)
+    rp = positive(ripple_db, "ripple_db (pass-band ripple of the Chebyshev high-pass)", "dB",
+                  error=WeightError)
     b, a = signal.cheby1(order, rp, 1.0, btype="highpass", analog=True)
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_a")
 
@@ -93,8 +84,8 @@ def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
     control.StateSpace
         SISO, continuous time, strictly proper (``D = 0``), stable, unit DC gain.
     """
-    order = _positive_int(order, "order of the Butterworth low-pass")
-    fc = _positive_float(cutoff_hz, "cut-off of the Butterworth low-pass", "Hz")
+    order = positive_int(order, "order (of the Butterworth low-pass)", error=WeightError)
+    fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=WeightError)
     b, a = signal.butter(order, 1.0, btype="lowpass", analog=True)
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_s")
 
@@ -127,8 +118,8 @@ def check_weight(sys, name="weight") -> control.StateSpace:
                         "zeros; add poles above the band of interest (e.g. s/(s/wh + 1)).")
         sys = control.ss(sys)
     if not isinstance(sys, control.StateSpace):
-        raise WeightError(f"{name} must be a control.StateSpace or control.TransferFunction, "
-                          f"got {type(sys).__name__}")
+        raise type_error(WeightError)(f"{name} must be a control.StateSpace or "
+                                      f"control.TransferFunction, got {type(sys).__name__}")
     if sys.dt not in (0, None):
         raise WeightError(f"{name} is discrete-time (dt={sys.dt}); give a continuous-time filter")
     for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
