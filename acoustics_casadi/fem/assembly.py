@@ -29,6 +29,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.elements import facet_mass_kernel, load_kernel, mass_stiffness_kernel, upper_pairs
 
 __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coordinates",
@@ -138,7 +139,7 @@ def evaluate_mapped(fn: ca.Function, X: np.ndarray, parallelization: str = "seri
     X = np.ascontiguousarray(X, dtype=float)
     n = X.shape[0]
     if X.ndim != 2 or X.shape[1] != fn.size1_in(0):
-        raise ValueError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
+        raise InputError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
     outs = [np.empty((n, fn.size1_out(i))) for i in range(fn.n_out())]
     if n == 0:
         return outs
@@ -228,7 +229,7 @@ class SparsityPattern:
     def edge_ids(self, conn: np.ndarray) -> np.ndarray:
         """Edge ids of the off-diagonal local pairs of other elements (e.g. boundary facets).
 
-        Raises ValueError when a pair of nodes is not an edge of the mesh.
+        Raises InputError (a ValueError) when a pair of nodes is not an edge of the mesh.
         """
         conn = np.asarray(conn, dtype=np.int64)
         off = upper_pairs(conn.shape[1])
@@ -238,7 +239,7 @@ class SparsityPattern:
         ids = np.searchsorted(self._ekey, key)
         ids = np.minimum(ids, self._ekey.size - 1)
         if not np.all(self._ekey[ids] == key):
-            raise ValueError("an element refers to a node pair that is not an edge of the mesh")
+            raise InputError("an element refers to a node pair that is not an edge of the mesh")
         return ids
 
     def assemble(self, values: np.ndarray, conn: np.ndarray, edge_ids: np.ndarray | None = None,

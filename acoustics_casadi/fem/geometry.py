@@ -218,12 +218,20 @@ def mesh_file(path, f_max_hz=None, c=343.0,
     f_max_hz : float, optional
         Highest frequency of interest, Hz: warns (:class:`CoarseMeshWarning`) when the mean edge
         length is coarser than ``c / (f_max_hz * elements_per_wavelength)``.
+    c : float
+        Speed of sound, m/s (for the resolution check).
+    elements_per_wavelength : float
+        Required linear elements per wavelength at ``f_max_hz``.
 
     Returns
     -------
     Mesh
         With ``"walls"`` (the whole boundary) added when the file has no group of that name.
     """
+    if f_max_hz is not None:
+        f_max_hz = positive(f_max_hz, "f_max_hz", "Hz", error=GeometryError)
+    c = positive(c, "c", "m/s", error=GeometryError)
+    positive(elements_per_wavelength, "elements_per_wavelength", error=GeometryError)
     mesh = Mesh.read(path)
     if "walls" not in mesh.facets:
         facets = dict(mesh.facets)

@@ -166,7 +166,21 @@ def check_resolution(mesh_h, f_max_hz, c=343.0,
 
 
 def resolve_h(h, f_max_hz, c, elements_per_wavelength):
-    """The element size: ``h`` (m, checked against ``f_max_hz`` when both are given) or the rule."""
+    """The element size: ``h`` (m, checked against ``f_max_hz`` when both are given) or the rule.
+
+    Parameters
+    ----------
+    h : float or None
+        Element size, m.
+    f_max_hz : float or None
+        Highest frequency of interest, Hz.
+    c : float
+        Speed of sound, m/s (checked even when unused).
+    elements_per_wavelength : float
+        Of the rule (checked even when unused).
+    """
+    _positive(c, "c", "m/s")
+    _positive(elements_per_wavelength, "elements_per_wavelength", "")
     if h is None:
         if f_max_hz is None:
             raise GeometryError("give the element size h (m) or the highest frequency of "

@@ -144,7 +144,7 @@ def fem_state_matrix(fem, dense: bool = True):
     n = fem.ndof
     if dense:
         if n > 4000:
-            raise ValueError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
+            raise InputError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
         Mi = np.linalg.inv(fem.M.toarray())
         return np.block([[np.zeros((n, n)), np.eye(n)],
                          [-Mi @ fem.K.toarray(), -Mi @ fem.D.toarray()]])
@@ -194,14 +194,14 @@ def quadratic_poles(fem, k: int | None = None, near_hz: float | None = None) -> 
     Dc = fem.D.astype(complex) + 1j * fem.D_imag
     if k is None:
         if n > 2000:
-            raise ValueError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
+            raise InputError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
                              f"near_hz for a sparse search")
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-fem.K.toarray(), -Dc.toarray()]])
         B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), fem.M.toarray()]])
         s = la.eigvals(A, B)
     else:
         if near_hz is None:
-            raise ValueError("give near_hz (Hz) with k for the sparse shift-invert search")
+            raise InputError("give near_hz (Hz) with k for the sparse shift-invert search")
         I = sp.identity(n, format="csc")
         A = sp.bmat([[None, I], [-fem.K, -Dc]], format="csc").astype(complex)
         B = sp.block_diag([I, fem.M], format="csc").astype(complex)
