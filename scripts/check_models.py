@@ -14,6 +14,7 @@ model misses a target.
 
 from __future__ import annotations
 
+import argparse
 import sys
 import time
 import warnings
@@ -24,7 +25,8 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def check(path, all_alphas=False):
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.pipeline import blas_threads, compute_run
+    from acoustics_casadi.core.threads import blas_threads
+    from acoustics_casadi.run.pipeline import compute_run
 
     cfg = load_model(path)
     t = time.perf_counter()
@@ -47,10 +49,24 @@ def _fmt(v, spec):
     return "-" if v is None else format(v, spec)
 
 
-def main(argv):
-    all_alphas = "--all-alphas" in argv
-    paths = [a for a in argv if not a.startswith("--")] or sorted(
-        str(p) for p in (ROOT / "models").glob("*.toml"))
+def parse_args(argv=None) -> argparse.Namespace:
+    """The command line: model files (default: every model in models/) and --all-alphas."""
+    ap = argparse.ArgumentParser(
+        description="Run model files through the whole method (no files written) and check the "
+                    "targets: H-inf closed loop stable with the truth model and >= 6 dB less "
+                    "energy at the first mode for the default alpha. Exit status 1 when a model "
+                    "misses a target.")
+    ap.add_argument("models", nargs="*", metavar="MODEL.toml",
+                    help="model files (default: every models/*.toml)")
+    ap.add_argument("--all-alphas", action="store_true",
+                    help="check every alpha of [hinf] alphas, not only the default one")
+    return ap.parse_args(argv)
+
+
+def main(argv=None):
+    args = parse_args(argv)
+    all_alphas = args.all_alphas
+    paths = args.models or sorted(str(p) for p in (ROOT / "models").glob("*.toml"))
     print(f"{'model':<12} {'nominal':<34} {'truth':<40} {'alpha':>6} {'stable':>6} "
           f"{'mode1 dB':>8} {'>m8 dB':>7} {'run s':>6}  ok")
     bad = 0
