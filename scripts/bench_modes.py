@@ -6,7 +6,7 @@ Issue 5 asks for the 20 lowest room modes of a ~100k-node 3-D box at least 8x fa
 structured P1 tetrahedral mesh (``Mesh.box`` + ``AcousticFEM``; ``--assembler skfem`` uses
 scikit-fem instead), then runs in one process
 
-* the fast method(s) of :mod:`acoustics_casadi.eigensolvers` (default ``cholmod``), and
+* the fast method(s) of :mod:`acoustics_casadi.modal.eigensolvers` (default ``cholmod``), and
 * the baseline ``eigsh(K, 21, M, sigma=sigma, which="LM")`` (SciPy's SuperLU, default ordering),
 
 all with the same shift ``sigma`` (default -1.0 rad^2/s^2, "just below 0" as a user would put it)
@@ -14,7 +14,7 @@ and 21 eigenpairs (the rigid mode and the 20 lowest room modes). It prints wall 
 resident memory of each solve (``VmHWM``, reset before each solve where the kernel allows),
 residuals, ``M``-orthonormality, the ratio of times and the largest relative difference of the
 20 non-rigid eigenvalues, and the first modes against the analytic box frequencies
-``f = c/2 sqrt((l/lx)^2 + (m/ly)^2 + (n/lz)^2)`` (Kuttruff, *Room Acoustics*, 5th ed., Eq. 3.14).
+``f = c/2 sqrt((l/lx)^2 + (m/ly)^2 + (n/lz)^2)`` (the rigid-walled box, the paper's Eq. A.5).
 
 Run::
 
@@ -133,7 +133,7 @@ def main(argv=None):
     fem_hz = np.sqrt(np.abs(results[0]["lam"][1:])) / (2 * np.pi)
     ref = analytic_hz(args.modes)
     print()
-    print("mode  FEM Hz    analytic Hz  rel. diff   (Kuttruff Eq. 3.14; P1 error, not solver)")
+    print("mode  FEM Hz    analytic Hz  rel. diff   (Eq. A.5; P1 error, not solver)")
     for i in range(min(10, args.modes)):
         print(f"{i + 1:4d} {fem_hz[i]:9.3f} {ref[i]:10.3f} {fem_hz[i] / ref[i] - 1:+10.2e}")
     print(f"rigid mode lam0 = {results[0]['lam'][0]:.2e} rad^2/s^2")

@@ -4,11 +4,12 @@ Two pieces:
 
 * :func:`evaluate_mapped` evaluates a kernel ``casadi.Function`` (see :mod:`.elements`) for all
   elements at once with ``Function.map``; arguments and results are handed to CasADi as numpy
-  buffers (``Function.buffer``), so no ``DM`` <-> numpy conversion happens (that conversion alone
-  cost ten times the kernel evaluation on 10^6 tetrahedra). By default the kernel mapped over a
+  buffers (``Function.buffer``), so no ``DM`` <-> numpy conversion happens (that conversion
+  would dominate the kernel evaluation on large meshes). By default the kernel mapped over a
   batch of 256 elements is turned into C by CasADi's code generator and compiled once (cached on
-  disk); the per-call overhead of ``map`` (microseconds) and the SX virtual machine then drop out,
-  30-50x faster than the interpreted kernel. Without a C compiler the VM is used.
+  disk); the per-call overhead of ``map`` and the SX virtual machine then drop out (the speed-up
+  is in the README's benchmarks, ``scripts/bench_assembly.py``). Without a C compiler the VM is
+  used.
 * :class:`SparsityPattern` is the CSR structure of a P1 mesh (the diagonal plus both directions
   of every mesh edge), built once per mesh. Element values arrive as upper triangles; diagonal
   terms are summed per node and off-diagonal terms per edge (``numpy.bincount``), then written
@@ -148,7 +149,7 @@ def evaluate_mapped(fn: ca.Function, X: np.ndarray, parallelization: str = "seri
     if fe is None:
         _run_map(_map(fn, n, parallelization, n_threads), X, outs)
         return outs
-    # Creating a map of an External costs time growing with its size (0.3 s for 600 copies), so
+    # Creating a map of an External costs time growing with its size, so
     # one map of CHUNK batches is made once and called chunk by chunk (a loop over ~60 chunks
     # for 10^6 elements, not over elements); the last chunk is padded.
     key = (fn.name(), parallelization, n_threads)

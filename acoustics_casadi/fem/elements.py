@@ -48,8 +48,8 @@ def quadrature(k: int):
 
     Returns points ``(n_q, k)`` and weights ``(n_q,)`` summing to the reference measure ``1/k!``.
     Rules: 2-point Gauss on the unit segment, the 3-point interior rule on the triangle
-    (points 1/6, 2/3), the 4-point rule on the tetrahedron (a = 0.5854..., b = 0.1382...); see
-    Zienkiewicz, Taylor & Zhu, *The Finite Element Method*, Vol. 1, Table 6.3-6.4.
+    (points 1/6, 2/3), the 4-point rule on the tetrahedron (a = 0.5854..., b = 0.1382...), the
+    standard degree-2 simplex rules (``tests/test_elements.py`` checks their exactness).
     """
     if k == 1:
         g = 0.5 / np.sqrt(3.0)

@@ -53,8 +53,8 @@ for every non-rigid mode, and eigenvalues agreeing with each other to ``1e-12`` 
 ``||K v - lam M v|| / max(||K v||, |lam| ||M v||) <= tol`` (default ``1e-9``) or, for the rigid
 mode whose ``K v`` is pure round-off, ``||K v - lam M v|| / (lam_1 ||M v||) <= tol`` with
 ``lam_1`` the first non-zero wanted eigenvalue; for a
-symmetric pencil the eigenvalue error is of the order of the *square* of the residual (Parlett,
-*The Symmetric Eigenvalue Problem*, Thm. 11.7.1). :func:`residual_norms` computes both
+symmetric pencil the eigenvalue error is of the order of the *square* of the residual (a
+standard result for symmetric eigenproblems). :func:`residual_norms` computes both
 measures. Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
 within a degenerate eigenvalue (a cube's triple modes) they are some ``M``-orthonormal basis of
 the eigenspace.
@@ -137,8 +137,8 @@ def residual_norms(K, M, lam, vecs):
         ``||K v - lam M v|| / max(||K v||, |lam| ||M v||)`` (2-norms). About 1 for the rigid mode
         (its ``K v`` is pure round-off), so use ``backward`` there.
     backward : (n,) ndarray
-        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``
-        (Higham & Higham, 1998): the relative size of the smallest perturbation of ``K`` and
+        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``:
+        the relative size of the smallest perturbation of ``K`` and
         ``M`` for which the pair is exact. Round-off level (~1e-16) means as good as possible.
     """
     lam = np.asarray(lam, dtype=float)
@@ -230,9 +230,9 @@ def _one_blas_thread():
 
     With CHOLMOD, three OpenBLAS copies live in one process (NumPy's, SciPy's and the system one
     CHOLMOD links); during ARPACK's loop they alternate with short calls and their spinning
-    worker threads starve each other on a small machine. One thread each made the Lanczos
-    phase about 4x faster on 2 cores (35 s -> 9 s, 97k-node box). The factorisation itself
-    (BLAS-3 on large fronts) runs before this, with all threads.
+    worker threads starve each other on a small machine, so the Lanczos phase runs with one
+    thread each (the effect is in the README's benchmarks, ``scripts/bench_modes.py``). The
+    factorisation itself (BLAS-3 on large fronts) runs before this, with all threads.
     """
     if threadpool_limits is None:  # pragma: no cover
         import contextlib

@@ -25,12 +25,12 @@ from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.eigensolvers import AUTO_EIGSH_MAX_DOF, lowest_eigenpairs
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
-__all__ = ["ModeSet", "ModesError", "UnderResolvedModesWarning", "compute_modes", "room_modes", "modal_model",
-           "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
+__all__ = ["ModeSet", "ModesError", "UnderResolvedModesWarning", "compute_modes", "room_modes",
+           "modal_model", "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
 
 #: Fewer P1 nodes per wavelength than this at the highest mode triggers a warning. Six linear
-#: elements per wavelength is the classical lower limit (e.g. Marburg, J. Comput. Acoust. 10,
-#: 2002); the dispersion error of P1 grows fast below it.
+#: elements per wavelength is the classical lower limit; the dispersion error of P1 grows fast
+#: below it (see :mod:`acoustics_casadi.fem.polygons`).
 MIN_NODES_PER_WAVELENGTH = 6.0
 
 
