@@ -87,6 +87,21 @@ def _skfem(objs):
 
 
 def worker(method, dim, target, repeat, parallel):
+    """Best of ``repeat`` timed assemblies of one mesh (run in a fresh process per size).
+
+    Parameters
+    ----------
+    method : {"ours", "skfem"}
+        Who assembles.
+    dim : int
+        2 or 3.
+    target : int
+        Approximate number of cells.
+    repeat : int
+        Timed repetitions.
+    parallel : {"serial", "thread"}
+        How our mapped kernels run.
+    """
     import acoustics_casadi.fem.elements as el
     el.mass_stiffness_kernel(dim)  # build the CasADi kernel outside the timing (once per session)
     mesh = _mesh(dim, target)
@@ -109,7 +124,15 @@ def worker(method, dim, target, repeat, parallel):
 
 
 def check(dim, target):
-    """Max relative difference of M and K between ours and scikit-fem."""
+    """Max relative difference of M and K between ours and scikit-fem.
+
+    Parameters
+    ----------
+    dim : int
+        2 or 3.
+    target : int
+        Approximate number of cells.
+    """
     mesh = _mesh(dim, target)
     (M, K), _ = _ours(mesh, "serial")
     (Ms, Ks), _ = _skfem(_skfem_objects(mesh))

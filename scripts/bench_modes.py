@@ -40,7 +40,15 @@ C = 343.0
 
 
 def assemble(points, assembler):
-    """K, M (CSR) of the room on a points^3 grid of nodes."""
+    """K, M (CSR) of the room on a points^3 grid of nodes.
+
+    Parameters
+    ----------
+    points : int
+        Nodes per side.
+    assembler : {"project", "skfem"}
+        Who assembles the matrices.
+    """
     if assembler == "project":
         from acoustics_casadi.fem.model import AcousticFEM
         from acoustics_casadi.fem.mesh import Mesh
@@ -67,6 +75,19 @@ def analytic_hz(count):
 
 
 def run(K, M, k, method, sigma):
+    """One timed solve: eigenpairs, wall time, peak memory, residuals, M-orthonormality.
+
+    Parameters
+    ----------
+    K, M : scipy.sparse matrix
+        Stiffness and mass.
+    k : int
+        Eigenpairs (the rigid mode included).
+    method : str
+        Method of ``eigensolvers.lowest_eigenpairs``.
+    sigma : float
+        Shift, rad^2/s^2 (< 0).
+    """
     reset_peak()
     rss0 = status_kb("VmRSS")
     t0 = time.perf_counter()

@@ -24,6 +24,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def check(path, all_alphas=False):
+    """Run one model file (no files written); its table rows, LQG row, warnings and timings.
+
+    Parameters
+    ----------
+    path : str
+        The model file.
+    all_alphas : bool
+        A row for every alpha of ``[hinf] alphas``, not only the default one.
+    """
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.core.threads import blas_threads
     from acoustics_casadi.run.pipeline import compute_run

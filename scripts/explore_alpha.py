@@ -38,7 +38,15 @@ SENSORS = {"mic": [1.3417, 1.1115]}
 
 
 def truth_loop(truth, K=None):
-    """(A, B_primary, C_e) of the truth model closed with u = K y (open room if K is None)."""
+    """(A, B_primary, C_e) of the truth model closed with u = K y (open room if K is None).
+
+    Parameters
+    ----------
+    truth : ModalModel
+        The truth model (sources "primary", "control", sensor "mic").
+    K : control.StateSpace, optional
+        The controller.
+    """
     A, B, Cp, Ce = truth.state_matrices()
     ip, ic = truth.source_index("primary"), truth.source_index("control")
     Bp, Bc, Cm = B[:, [ip]], B[:, [ic]], Cp[[truth.sensor_index("mic")]]
@@ -51,12 +59,34 @@ def truth_loop(truth, K=None):
 
 
 def spectrum_db(A, B, Ce, f):
+    """``10 log10 |C_e (j w - A)^-1 B|^2`` at the frequencies ``f`` (Hz), dB re 1 J.
+
+    Parameters
+    ----------
+    A, B, Ce : ndarray
+        The loop's state matrix, primary input and energy output.
+    f : (k,) ndarray
+        Frequencies, Hz.
+    """
     fr = _FreqResp(A, B, Ce, np.zeros((Ce.shape[0], 1)))
     G = fr(2 * np.pi * f)[:, :, 0]
     return 10 * np.log10(np.sum(np.abs(G) ** 2, axis=1))
 
 
 def metrics(truth, K, f, f_modes):
+    """Stability and the mode-1 / above-mode-8 energy changes of ``K`` on the truth model.
+
+    Parameters
+    ----------
+    truth : ModalModel
+        The truth model.
+    K : control.StateSpace
+        The controller.
+    f : (k,) ndarray
+        Frequency grid, Hz.
+    f_modes : (m,) ndarray
+        The truth model's natural frequencies, Hz.
+    """
     A0, B0, C0 = truth_loop(truth)
     A1, B1, C1 = truth_loop(truth, K)
     stable = bool(np.max(np.linalg.eigvals(A1).real) < 0)

@@ -38,7 +38,15 @@ __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coo
 
 
 def element_coordinates(points: np.ndarray, conn: np.ndarray) -> np.ndarray:
-    """Kernel input ``(n_elem, d * n_nodes)``: node coordinates flattened node by node."""
+    """Kernel input ``(n_elem, d * n_nodes)``: node coordinates flattened node by node.
+
+    Parameters
+    ----------
+    points : (n, d) ndarray
+        Node coordinates, m.
+    conn : (n_elem, n_nodes) int ndarray
+        Node indices of the elements (cells or facets).
+    """
     return np.ascontiguousarray(points[conn].reshape(conn.shape[0], -1))
 
 
@@ -278,6 +286,15 @@ def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
     """Unscaled P1 mass ``int N_i N_j`` and stiffness ``int grad N_i . grad N_j`` (CSR).
 
     Returns ``(M0, K, pattern)``; the acoustic mass matrix is ``M0 / c**2``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    pattern : SparsityPattern, optional
+        The mesh's CSR structure (built when not given).
+    parallelization : {"serial", "thread"}
+        How the mapped CasADi kernels run.
     """
     if pattern is None:
         pattern = SparsityPattern(mesh.cells, mesh.n_nodes)
@@ -288,7 +305,19 @@ def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
 
 def assemble_facet_mass(mesh, facets: np.ndarray, weights: np.ndarray,
                         pattern: SparsityPattern) -> sp.csr_matrix:
-    """``sum_f w_f int_f N_i N_j dS`` over boundary facets, in the mesh pattern (CSR)."""
+    """``sum_f w_f int_f N_i N_j dS`` over boundary facets, in the mesh pattern (CSR).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    facets : (k, d) int array_like
+        Boundary facets (node indices).
+    weights : (k,) array_like
+        Weight of each facet (e.g. ``rho Re(1/z)``, m^3 / (Pa s) * kg / m^3).
+    pattern : SparsityPattern
+        The mesh's CSR structure.
+    """
     facets = np.asarray(facets, dtype=np.int64)
     if facets.size == 0:
         return pattern.assemble(np.zeros((0, upper_pairs(mesh.dim).shape[0])),
@@ -300,7 +329,15 @@ def assemble_facet_mass(mesh, facets: np.ndarray, weights: np.ndarray,
 
 
 def assemble_load(mesh, cell_idx: np.ndarray) -> np.ndarray:
-    """``f_i = int_{Omega_s} N_i dV`` over the cells ``cell_idx`` (uniform unit strength)."""
+    """``f_i = int_{Omega_s} N_i dV`` over the cells ``cell_idx`` (uniform unit strength).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    cell_idx : array_like of int
+        The cells of the source region.
+    """
     conn = mesh.cells[np.asarray(cell_idx, dtype=np.int64)]
     (fe,) = evaluate_mapped(load_kernel(mesh.dim), element_coordinates(mesh.points, conn))
     return np.bincount(conn.ravel(), weights=fe.ravel(), minlength=mesh.n_nodes)

@@ -121,7 +121,15 @@ class ReferenceSimplex:
 
 @lru_cache(maxsize=None)
 def reference_simplex(k: int, d: int) -> ReferenceSimplex:
-    """Cached :class:`ReferenceSimplex`."""
+    """Cached :class:`ReferenceSimplex`.
+
+    Parameters
+    ----------
+    k : int
+        Topological dimension of the simplex (1, 2 or 3).
+    d : int
+        Dimension of the space it is embedded in (``k <= d <= 3``).
+    """
     return ReferenceSimplex(k, d)
 
 
@@ -183,7 +191,15 @@ def facet_mass_kernel(d: int) -> ca.Function:
 
 
 def expand_upper(values: np.ndarray, n_nodes: int) -> np.ndarray:
-    """Full ``(n, n_nodes, n_nodes)`` element matrices from upper-triangle rows ``(n, n_pairs)``."""
+    """Full ``(n, n_nodes, n_nodes)`` element matrices from upper-triangle rows ``(n, n_pairs)``.
+
+    Parameters
+    ----------
+    values : (n, n_pairs) array_like
+        Upper triangles in the order of :func:`upper_pairs`.
+    n_nodes : int
+        Nodes per element.
+    """
     values = np.atleast_2d(values)
     pairs = upper_pairs(n_nodes)
     out = np.empty((values.shape[0], n_nodes, n_nodes))

@@ -253,6 +253,13 @@ class Mesh:
         """Define region ``name`` as the cells whose centroid lies inside ``box``.
 
         Returns the cell indices. Raises :class:`MeshError` when the box holds no centroid.
+
+        Parameters
+        ----------
+        name : str
+            The region name.
+        box : [[xmin, xmax], [ymin, ymax](, [zmin, zmax])]
+            Bounds in metres.
         """
         idx = self.cells_in_box(box)
         if idx.size == 0:
@@ -329,6 +336,13 @@ class Mesh:
         The diagonal of every rectangle runs from its lower-left to its upper-right corner.
         Wall tags ``"xmin"``, ``"xmax"``, ``"ymin"``, ``"ymax"`` and ``"walls"`` (all of them).
         ``rectangle(1.40, 1.17, 24, 20)`` is the paper's mesh: 960 triangles, 525 nodes.
+
+        Parameters
+        ----------
+        lx, ly : float
+            Side lengths, m (> 0).
+        nx, ny : int
+            Rectangles along x and y (>= 1).
         """
         lx, ly, nx, ny = _check_dims((lx, ly), (nx, ny))
         x = np.linspace(0.0, lx, nx + 1)
@@ -348,6 +362,13 @@ class Mesh:
         Each brick is cut along its main diagonal into the six Kuhn (Freudenthal) tetrahedra,
         which match across neighbouring bricks. Wall tags ``"xmin"``, ``"xmax"``, ``"ymin"``,
         ``"ymax"``, ``"zmin"``, ``"zmax"`` and ``"walls"``.
+
+        Parameters
+        ----------
+        lx, ly, lz : float
+            Side lengths, m (> 0).
+        nx, ny, nz : int
+            Bricks along x, y and z (>= 1).
         """
         lx, ly, lz, nx, ny, nz = _check_dims((lx, ly, lz), (nx, ny, nz))
         g = [np.linspace(0.0, L, k + 1) for L, k in ((lx, nx), (ly, ny), (lz, nz))]

@@ -93,6 +93,13 @@ def reactive_modal_stiffness(omega, s_imag) -> np.ndarray:
     """``Omega^2 - Omega^(1/2) S Omega^(1/2)``: the reactance at ``sqrt(omega_m omega_n)``.
 
     Kept for comparison only (see the module doc: it does not converge with the number of modes).
+
+    Parameters
+    ----------
+    omega : (n,) array_like
+        Modal frequencies, rad/s.
+    s_imag : (n, n) array_like
+        ``Psi^T D_imag Psi`` (1/s).
     """
     omega = np.asarray(omega, dtype=float)
     s = np.asarray(s_imag, dtype=float)
@@ -106,6 +113,13 @@ def rediagonalise(stiffness, mass=None) -> tuple[np.ndarray, np.ndarray]:
 
     The sign of each column of ``V`` makes its largest entry positive (``V`` close to ``I`` for a
     small reactance). ``mass`` defaults to ``I``.
+
+    Parameters
+    ----------
+    stiffness : (n, n) array_like
+        Modal stiffness, rad^2/s^2 (symmetrised).
+    mass : (n, n) array_like, optional
+        Modal mass (symmetrised), dimensionless.
 
     Raises
     ------
@@ -140,6 +154,13 @@ def fem_state_matrix(fem, dense: bool = True):
     The reactive part ``D_imag`` has no time-domain form and is ignored here. Dense (small meshes
     only, the tests) unless ``dense=False`` (then a sparse ``(A_sp, M)`` pair for the generalized
     form ``blockdiag(I, M) x' = [[0, I], [-K, -D]] x``).
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The model.
+    dense : bool
+        A dense ``(2 ndof, 2 ndof)`` matrix (``ndof`` up to 4000) or the sparse pair.
     """
     n = fem.ndof
     if dense:
@@ -155,14 +176,30 @@ def fem_state_matrix(fem, dense: bool = True):
 
 
 def fem_energy(fem, phi, phi_dot) -> np.ndarray:
-    """``E = rho/2 (phi'^T M phi' + phi^T K phi)`` (J, J/m in 2-D); columns are time samples."""
+    """``E = rho/2 (phi'^T M phi' + phi^T K phi)`` (J, J/m in 2-D); columns are time samples.
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The model.
+    phi, phi_dot : (ndof,) or (ndof, n_t) array_like
+        Velocity potential (m^2/s) and its rate.
+    """
     phi = np.asarray(phi, dtype=float)
     v = np.asarray(phi_dot, dtype=float)
     return 0.5 * fem.rho * (np.sum(v * (fem.M @ v), axis=0) + np.sum(phi * (fem.K @ phi), axis=0))
 
 
 def fem_energy_rate(fem, phi_dot) -> np.ndarray:
-    """``dE/dt = -rho phi'^T D phi'`` (W, W/m in 2-D) of the source-free FEM."""
+    """``dE/dt = -rho phi'^T D phi'`` (W, W/m in 2-D) of the source-free FEM.
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The model.
+    phi_dot : (ndof,) or (ndof, n_t) array_like
+        Rate of the velocity potential, m^2/s^2.
+    """
     v = np.asarray(phi_dot, dtype=float)
     return -fem.rho * np.sum(v * (fem.D @ v), axis=0)
 

@@ -115,6 +115,11 @@ def default_shift(K, M) -> float:
     ``max(diag K / diag M)`` is of the order of the largest eigenvalue (``~ c^2 / h^2``); divided
     by the number of unknowns it stays below the lowest non-zero eigenvalue (``~ c^2 / L^2``) for
     any mesh with at least a few nodes per side, and the extra ``1e-3`` keeps it well below.
+
+    Parameters
+    ----------
+    K, M : scipy.sparse matrix (ndof, ndof)
+        Stiffness and mass.
     """
     ratio = K.diagonal() / M.diagonal()
     return -1e-3 * float(np.max(ratio)) / K.shape[0]

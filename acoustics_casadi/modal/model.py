@@ -215,5 +215,13 @@ class ModalModel:
         return 0.5 * self.rho * np.eye(self.n_states)
 
     def state_from_potential(self, xi: np.ndarray, xi_dot: np.ndarray) -> np.ndarray:
-        """The state ``[Omega xi; xi']`` from modal amplitudes and their rates."""
+        """The state ``[Omega xi; xi']`` from modal amplitudes and their rates.
+
+        Parameters
+        ----------
+        xi : (n,) array_like
+            Modal amplitudes.
+        xi_dot : (n,) array_like
+            Their time derivatives.
+        """
         return np.concatenate([self.omega * np.asarray(xi), np.asarray(xi_dot)])

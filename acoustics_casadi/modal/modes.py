@@ -145,7 +145,19 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     frequencies by a modal stiffness and mass ``(K_r, M_r)`` and the pencil re-diagonalised,
     ``K_r V = M_r V diag(omega_r^2)`` (:mod:`.walls`): the model's frequencies are the shifted
     ones, its shapes ``Psi V`` (``M_r``-normalised, no longer ``M``-normalised), its damping
-    ``V^T Psi^T D Psi V``; ``zeta`` then applies to the shifted frequencies. ``extra["omega_rigid_walls"]`` keeps the rigid-wall frequencies (rad/s).
+    ``V^T Psi^T D Psi V``; ``zeta`` then applies to the shifted frequencies.
+    ``extra["omega_rigid_walls"]`` keeps the rigid-wall frequencies (rad/s).
+
+    Parameters
+    ----------
+    fem : AcousticFEM
+        The finite-element model (``D``, ``D_imag``, ``F``, ``Cs``, ``rho``, ``c``).
+    modes : ModeSet
+        Its modes (at least ``n``).
+    n : int
+        Number of retained non-rigid modes.
+    zeta : float or (n,) array_like, optional
+        Modal damping ratio(s), >= 0, added to the wall damping.
     """
     from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 

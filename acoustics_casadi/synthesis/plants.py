@@ -38,7 +38,22 @@ class PlantSizeError(InputError):
 
 
 def select(names, available, kind):
-    """Indices of ``names`` (a name, a list of names or None = all) in ``available``."""
+    """Indices of ``names`` (a name, a list of names or None = all) in ``available``.
+
+    Parameters
+    ----------
+    names : str, list of str or None
+        The names asked for (None: all of ``available``).
+    available : sequence of str
+        The names the model has.
+    kind : str
+        ``"source"`` or ``"sensor"`` (for the message).
+
+    Returns
+    -------
+    idx : list of int
+    names : list of str
+    """
     available = tuple(available)
     if names is None:
         return list(range(len(available))), list(available)
