@@ -59,7 +59,7 @@ def truth_loop(truth, K=None):
 
 
 def spectrum_db(A, B, Ce, f):
-    """``10 log10 |C_e (j w - A)^-1 B|^2`` at the frequencies ``f`` (Hz), dB re 1 J.
+    """``10 log10 |C_e (j w - A)^-1 B|^2`` (dB) at the frequencies ``f`` (Hz).
 
     Parameters
     ----------
