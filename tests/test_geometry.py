@@ -449,3 +449,9 @@ def test_l_shape_exact_modes(l_shape_sweep):
     assert np.allclose(ref[2:4], exact, rtol=1e-4)
     err = np.abs(runs[:, 2:4] - exact) / exact
     assert np.all(err[:-1] / err[1:] >= 3.5), np.round(err[:-1] / err[1:], 2)
+
+
+def test_write_to_a_missing_folder_is_refused_before_meshing(tmp_path):
+    with pytest.raises(GeometryError, match="does not exist; create it first"):
+        geo.mesh_polygon(L_SHAPE, h=0.2, write=tmp_path / "no" / "room.msh")
+    assert not (tmp_path / "no").exists()

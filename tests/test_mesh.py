@@ -243,3 +243,20 @@ def test_boundary_facets_point_outward(mesh):
     expected = 2 * lengths.sum() if mesh.dim == 2 else 2 * (lengths[0] * lengths[1] + lengths[1]
                                                            * lengths[2] + lengths[0] * lengths[2])
     assert np.isclose(area.sum(), expected)
+
+
+@pytest.mark.parametrize("name, match", [
+    ("room.xyz", r"extension '\.xyz' is not a mesh format"),
+    ("no/such/folder/room.vtu", "does not exist; create it first"),
+    ("no/such/folder/room.msh", "does not exist; create it first"),
+])
+def test_write_errors_are_mesh_errors(tmp_path, name, match):
+    from acoustics_casadi.fem.mesh import MeshWriteError
+    with pytest.raises(MeshWriteError, match=match):
+        Mesh.rectangle(1.0, 1.0, 2, 2).write(tmp_path / name)
+    assert not (tmp_path / name).exists()
+
+
+def test_a_folder_is_not_a_mesh_file(tmp_path):
+    with pytest.raises(MeshReadError, match="is a folder"):
+        Mesh.read(tmp_path)

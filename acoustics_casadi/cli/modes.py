@@ -58,8 +58,8 @@ def _build(args):
     cfg = load_model(args.model)
     fem = AcousticFEM.from_config(cfg)
     if args.c is not None or args.rho is not None:
-        fem = AcousticFEM(fem.mesh, c=args.c or fem.c, rho=args.rho or fem.rho,
-                          walls=fem.walls)
+        fem = AcousticFEM(fem.mesh, c=fem.c if args.c is None else args.c,
+                          rho=fem.rho if args.rho is None else args.rho, walls=fem.walls)
     return fem, (cfg.nominal.n_modes if args.n is None else args.n), args.model
 
 

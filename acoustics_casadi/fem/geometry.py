@@ -36,8 +36,8 @@ import numpy as np
 
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.fem.gmsh_mesher import (GMSH_3D_SIZE_FACTOR, KUHN_MEAN_EDGE, MESHERS_3D,
-                                              GmshMissingError, add_outline, assemble, gmsh_model,
-                                              make_mesh, read_gmsh)
+                                              GmshMissingError, add_outline, assemble,
+                                              check_write_path, gmsh_model, make_mesh, read_gmsh)
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.polygons import (DEFAULT_ELEMENTS_PER_WAVELENGTH, RESERVED_2D,
                                            RESERVED_3D, CoarseMeshWarning, GeometryError,
@@ -99,6 +99,7 @@ def mesh_polygon(vertices, h=None, f_max_hz=None, c=343.0,
         wall group and of ``"walls"``.
     """
     v = validate_polygon(vertices)
+    check_write_path(write)
     groups = wall_groups(wall_names, v.shape[0], RESERVED_2D)
     h = resolve_h(h, f_max_hz, c, elements_per_wavelength)
     with gmsh_model("room2d", h) as gmsh:
@@ -144,6 +145,7 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
     longest edges are then about ``1.6 h``), as for the triangles of :func:`mesh_polygon`.
     """
     v = validate_polygon(vertices)
+    check_write_path(write)
     groups = wall_groups(wall_names, v.shape[0], RESERVED_3D)
     height = positive(height, "height (room height)", "m", error=GeometryError)
     if mesher not in MESHERS_3D:

@@ -17,7 +17,7 @@ from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
-__all__ = ["GmshMissingError", "gmsh_model", "read_gmsh", "add_outline", "assemble",
+__all__ = ["GmshMissingError", "check_write_path", "gmsh_model", "read_gmsh", "add_outline", "assemble",
            "make_mesh", "MESHERS_3D", "GMSH_3D_SIZE_FACTOR", "KUHN_MEAN_EDGE"]
 
 
@@ -84,6 +84,16 @@ def make_mesh(points, cells, facets, regions=None):
         As for :class:`~acoustics_casadi.fem.mesh.Mesh`.
     """
     return Mesh(points, cells, facets=facets, regions=regions)
+
+
+def check_write_path(write) -> None:
+    """Refuse a mesh output path whose folder does not exist (before any meshing)."""
+    if write is None:
+        return
+    folder = os.path.dirname(os.path.abspath(os.fspath(write)))
+    if not os.path.isdir(folder):
+        raise GeometryError(f"cannot write the mesh to {os.fspath(write)!r}: the folder "
+                            f"{folder!r} does not exist; create it first")
 
 
 def _import_gmsh():
@@ -178,7 +188,12 @@ def read_gmsh(gmsh, dim, wall_groups, write=None):
     """
     gmsh.model.mesh.generate(dim)
     if write is not None:
-        gmsh.write(os.fspath(write))
+        check_write_path(write)
+        try:
+            gmsh.write(os.fspath(write))
+        except Exception as exc:  # gmsh raises a bare Exception
+            raise GeometryError(f"gmsh cannot write {os.fspath(write)!r}: {exc}; use a .msh "
+                                f"file in a folder you may write to") from exc
     tags, coords, _ = gmsh.model.mesh.getNodes()
     tags = tags.astype(np.int64)
     lookup = np.full(int(tags.max()) + 1, -1, dtype=np.int64)

@@ -25,8 +25,8 @@ from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
-__all__ = ["Mesh", "MeshError", "MeshReadError", "MeshFileNotFoundError", "UnusedNodesWarning",
-           "boundary_facets"]
+__all__ = ["Mesh", "MeshError", "MeshReadError", "MeshWriteError", "MeshFileNotFoundError",
+           "UnusedNodesWarning", "boundary_facets"]
 
 
 class MeshError(InputError):
@@ -35,6 +35,10 @@ class MeshError(InputError):
 
 class MeshReadError(MeshError):
     """A mesh file that cannot be read or holds no usable cells."""
+
+
+class MeshWriteError(MeshError):
+    """A mesh file that cannot be written (unknown extension, missing folder, no permission)."""
 
 
 class MeshFileNotFoundError(MeshReadError, GeometryError, FileNotFoundError):
@@ -453,6 +457,11 @@ class Mesh:
             Nodal fields.
         cell_data : dict of str -> (n_cells,) array, optional
             Cell fields.
+
+        Raises
+        ------
+        MeshWriteError
+            An extension meshio does not know, a folder that does not exist, an OS error.
 
         Notes
         -----

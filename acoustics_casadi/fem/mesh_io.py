@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.fem.mesh import Mesh, MeshError, MeshFileNotFoundError, MeshReadError
+from acoustics_casadi.fem.mesh import (Mesh, MeshError, MeshFileNotFoundError, MeshReadError,
+                                       MeshWriteError)
 from acoustics_casadi.fem.simplices import signed_measure
 
 __all__ = ["read_mesh", "write_mesh"]
@@ -96,6 +97,8 @@ def read_mesh(path) -> Mesh:
         without triangles or tetrahedra.
     """
     path = Path(path)
+    if path.is_dir():
+        raise MeshReadError(f"mesh file {str(path)!r} is a folder; give the mesh file in it")
     if not path.is_file():
         raise MeshFileNotFoundError(f"mesh file {str(path)!r} does not exist; check the path")
     formats = _formats(path)
@@ -184,6 +187,13 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
     import meshio
 
     path = Path(path)
+    if path.suffix.lower() != ".msh" and not _formats(path):
+        raise MeshWriteError(f"cannot write {str(path)!r}: the extension "
+                             f"{path.suffix or '(none)'!r} is not a mesh format meshio knows; "
+                             f"use .vtu (ParaView) or .msh (gmsh)")
+    if not path.parent.is_dir():
+        raise MeshWriteError(f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does "
+                             f"not exist; create it first")
     d = mesh.dim
     cell_type, facet_type = ("triangle", "line") if d == 2 else ("tetra", "triangle")
     pts = mesh.points if d == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_nodes)])
@@ -200,7 +210,7 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
         out = meshio.Mesh(pts, blocks, point_data=pdata, cell_data=cdata, field_data=field_data)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            meshio.write(path, out, file_format="gmsh22", binary=True)
+            _write(path, out, file_format="gmsh22", binary=True)
         return
     cdata = {}
     if mesh.regions:
@@ -213,8 +223,18 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
         if v.shape[0] != mesh.n_cells:
             raise MeshError(f"cell_data {k!r} has {v.shape[0]} rows, the mesh {mesh.n_cells} cells")
         cdata[k] = [v]
-    meshio.write(path, meshio.Mesh(pts, [(cell_type, mesh.cells)], point_data=pdata,
-                                   cell_data=cdata))
+    _write(path, meshio.Mesh(pts, [(cell_type, mesh.cells)], point_data=pdata,
+                             cell_data=cdata))
+
+
+def _write(path: Path, out, **kwargs) -> None:
+    """``meshio.write``, an operating-system error (no permission, disk full) as MeshWriteError."""
+    import meshio
+
+    try:
+        meshio.write(path, out, **kwargs)
+    except OSError as exc:
+        raise MeshWriteError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
 
 
 def _physical_groups(mesh: Mesh, cell_type: str, facet_type: str):
