@@ -105,3 +105,17 @@ def test_a_missing_mesh_file_is_one_line_rc_2(tmp_path, capsys):
     assert main(["modes", "--mesh", str(missing)]) == 2
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and "nope.msh" in err[0] and "does not exist" in err[0]
+
+
+def test_a_garbage_mesh_file_is_one_line_and_nothing_else(tmp_path, capfd):
+    """Issue 8: a garbage .msh printed meshio's own lines and advised a format meshio knows,
+    although the file is .msh. Now: one line naming the file and the format, stdout empty."""
+    bad = tmp_path / "room.msh"
+    bad.write_text("this is not a mesh\n")
+    assert main(["modes", "--mesh", str(bad), "--json"]) == 2
+    out, err = capfd.readouterr()
+    assert out == ""
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("acoustics-casadi: error: mesh file")
+    assert "room.msh" in lines[0] and "could not be parsed as .msh" in lines[0]
+    assert "use a format meshio knows" not in lines[0]

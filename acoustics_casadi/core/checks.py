@@ -38,7 +38,7 @@ def type_error(error: type = InputError) -> type:
     if error is InputError or issubclass(error, ArgumentTypeError):
         return ArgumentTypeError if error is InputError else error
     if not issubclass(error, InputError):
-        raise TypeError(f"error must be a subclass of InputError, got {error!r}")
+        raise ArgumentTypeError(f"error must be a subclass of InputError, got {error!r}")
     return type(f"{error.__name__}TypeError", (error, ArgumentTypeError),
                 {"__module__": error.__module__,
                  "__doc__": f"An argument of the wrong type ({error.__name__})."})
