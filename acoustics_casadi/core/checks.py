@@ -70,7 +70,7 @@ def _looks_numeric(text: str) -> bool:
 
 
 def real_number(value, name: str, unit: str = "", error: type = InputError) -> float:
-    """``value`` as a finite float; a string, a bool, a complex or a NaN is an error naming ``name``.
+    """``value`` as a finite float; a string, bool, complex or NaN is an error naming ``name``.
 
     Parameters
     ----------

@@ -17,8 +17,8 @@ from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
-__all__ = ["GmshMissingError", "check_write_path", "gmsh_model", "read_gmsh", "add_outline", "assemble",
-           "make_mesh", "MESHERS_3D", "GMSH_3D_SIZE_FACTOR", "KUHN_MEAN_EDGE"]
+__all__ = ["GmshMissingError", "check_write_path", "gmsh_model", "read_gmsh", "add_outline",
+           "assemble", "make_mesh", "MESHERS_3D", "GMSH_3D_SIZE_FACTOR", "KUHN_MEAN_EDGE"]
 
 
 class GmshMissingError(GeometryError, ImportError):

@@ -201,7 +201,8 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
     for k, v in (point_data or {}).items():
         v = np.asarray(v)
         if v.shape[0] != mesh.n_nodes:
-            raise MeshError(f"point_data {k!r} has {v.shape[0]} rows, the mesh {mesh.n_nodes} nodes")
+            raise MeshError(f"point_data {k!r} has {v.shape[0]} rows, the mesh {mesh.n_nodes} "
+                            f"nodes")
         pdata[k] = v
     if path.suffix.lower() == ".msh":
         if cell_data:
