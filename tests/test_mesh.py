@@ -260,3 +260,20 @@ def test_write_errors_are_mesh_errors(tmp_path, name, match):
 def test_a_folder_is_not_a_mesh_file(tmp_path):
     with pytest.raises(MeshReadError, match="is a folder"):
         Mesh.read(tmp_path)
+
+
+def test_facet_keys_beyond_int64_agree_with_the_small_case():
+    """With more than ~2 million nodes n^3 overflows int64; the fallback keys must identify the
+    same facets (same nodes in any order) as the direct ones."""
+    from acoustics_casadi.fem.simplices import boundary_facets, facet_keys, facet_positions
+    m = Mesh.box(1.0, 1.0, 1.0, 2, 2, 2)
+    bnd = boundary_facets(m.cells)
+    shuffled = bnd[::-1][:, [2, 0, 1]]
+    small = facet_keys(np.vstack([bnd, shuffled]), m.n_nodes)
+    big = facet_keys(np.vstack([bnd, shuffled]), 10 ** 7)
+    for keys in (small, big):
+        k1, k2 = keys[:len(bnd)], keys[len(bnd):]
+        assert np.array_equal(k1, k2[::-1]) and np.unique(k1).size == len(bnd)
+    np.testing.assert_array_equal(facet_positions(shuffled, bnd), np.arange(len(bnd))[::-1])
+    big = boundary_facets(m.cells + 3_000_000)  # node indices beyond the int64 bound for n^3
+    assert {tuple(f) for f in big - 3_000_000} == {tuple(f) for f in bnd}  # same, same order

@@ -58,6 +58,10 @@ def local_faces(d: int) -> np.ndarray:
 def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:
     """One integer per facet, equal for two facets with the same nodes in any order.
 
+    ``ravel_multi_index`` of the sorted node indices when ``n_nodes ** d`` fits an int64 (every
+    mesh up to about two million nodes in 3-D); beyond that, the rank of the sorted row among
+    the distinct rows of ``facets`` (keys then compare only within one call).
+
     Parameters
     ----------
     facets : (k, d) int ndarray
@@ -66,7 +70,12 @@ def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:
         An upper bound of the node indices plus one.
     """
     s = np.sort(np.asarray(facets, dtype=np.int64), axis=1)
-    return np.ravel_multi_index(tuple(s.T), (int(n_nodes),) * s.shape[1])
+    if s.shape[0] == 0:
+        return np.zeros(0, dtype=np.int64)
+    if float(n_nodes) ** s.shape[1] < 2.0 ** 62:
+        return np.ravel_multi_index(tuple(s.T), (int(n_nodes),) * s.shape[1])
+    _, rank = np.unique(s, axis=0, return_inverse=True)
+    return rank.reshape(-1).astype(np.int64)
 
 
 def boundary_facets(cells: np.ndarray) -> np.ndarray:
@@ -103,7 +112,8 @@ def facet_positions(facets: np.ndarray, among: np.ndarray) -> np.ndarray:
     if among.size == 0:
         return np.full(len(facets), -1, dtype=np.int64)
     n = int(max(facets.max(), among.max())) + 1
-    keys, ref = facet_keys(facets, n), facet_keys(among, n)
+    both = facet_keys(np.vstack([facets, among]), n)  # one call: comparable in either branch
+    keys, ref = both[:len(facets)], both[len(facets):]
     order = np.argsort(ref)
     pos = np.minimum(np.searchsorted(ref[order], keys), ref.size - 1)
     found = ref[order][pos] == keys
