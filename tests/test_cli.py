@@ -119,3 +119,12 @@ def test_a_garbage_mesh_file_is_one_line_and_nothing_else(tmp_path, capfd):
     assert len(lines) == 1 and lines[0].startswith("acoustics-casadi: error: mesh file")
     assert "room.msh" in lines[0] and "could not be parsed as .msh" in lines[0]
     assert "use a format meshio knows" not in lines[0]
+
+
+def test_a_zero_speed_of_sound_is_refused_not_ignored(capsys):
+    """`--c 0` used to fall back silently to the model's c (``args.c or fem.c``)."""
+    from pathlib import Path
+    model = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
+    assert main(["modes", str(model), "--c", "0"]) == 2
+    err = capsys.readouterr().err.splitlines()
+    assert len(err) == 1 and "c (speed of sound) must be finite and > 0" in err[0]

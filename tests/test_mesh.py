@@ -276,4 +276,4 @@ def test_facet_keys_beyond_int64_agree_with_the_small_case():
         assert np.array_equal(k1, k2[::-1]) and np.unique(k1).size == len(bnd)
     np.testing.assert_array_equal(facet_positions(shuffled, bnd), np.arange(len(bnd))[::-1])
     big = boundary_facets(m.cells + 3_000_000)  # node indices beyond the int64 bound for n^3
-    assert {tuple(f) for f in big - 3_000_000} == {tuple(f) for f in bnd}  # same, same order
+    assert {tuple(f) for f in big - 3_000_000} == {tuple(f) for f in bnd}  # and orientation

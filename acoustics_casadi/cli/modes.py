@@ -17,6 +17,7 @@ import json
 import sys
 
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.eigensolvers import METHODS
 from acoustics_casadi.modal.modes import room_modes
 
 __all__ = ["add_parser", "run"]
@@ -36,7 +37,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="number of non-rigid modes (default: the model's nominal n_modes, or 10)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--vtu", metavar="FILE", help="write the mode shapes to this file (.vtu)")
-    p.add_argument("--method", default=None, help="eigensolver (default: scipy shift-invert)")
+    p.add_argument("--method", default=None, choices=METHODS,
+                   help="eigensolver (default: scipy, SuperLU shift-invert; auto = CHOLMOD on "
+                        "large 3-D meshes when installed)")
     p.set_defaults(func=run)
     return p
 
