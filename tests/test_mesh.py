@@ -185,3 +185,95 @@ def test_gmsh_physical_groups_become_named_tags(tmp_path):
     assert np.isclose(_facet_measure(m, m.facets["hard"]), 1.2 + 2 * 0.8)
     assert m.regions["air"].size == m.n_cells
     assert np.isclose(m.measure, 1.2 * 0.8) and np.all(m.cell_measures > 0)
+
+
+_RANDOM_BYTES = bytes((37 * i + 11) % 256 for i in range(400))  # not UTF-8
+
+
+@pytest.mark.parametrize("name, content, expect", [
+    ("garbage.msh", "this is not a mesh\n", r"could not be parsed as \.msh \(gmsh"),
+    ("garbage.vtu", "this is not a mesh\n", r"could not be parsed as \.vtu \(vtu"),
+    ("random.msh", _RANDOM_BYTES, r"could not be parsed as \.msh"),
+    ("truncated.msh", "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n1 0 0\n",
+     r"could not be parsed as \.msh"),
+    ("room.xyz", "1 2 3\n", r"extension '\.xyz' is not a mesh format"),
+    ("empty.msh", "", r"is empty"),
+])
+def test_garbage_files_give_one_clean_line(tmp_path, capfd, name, content, expect):
+    """One MeshReadError naming the file and the fix; meshio prints nothing (it would print to
+    stdout and stderr and call sys.exit on its own)."""
+    path = tmp_path / name
+    if isinstance(content, bytes):
+        path.write_bytes(content)
+    else:
+        path.write_text(content)
+    with pytest.raises(MeshReadError, match=expect) as err:
+        Mesh.read(path)
+    msg = str(err.value)
+    assert "\n" not in msg and repr(str(path)) in msg
+    assert "use a format meshio knows" not in msg
+    assert "export" in msg or ".vtu" in msg  # what to do
+    out, errout = capfd.readouterr()
+    assert out == "" and errout == ""
+
+
+def test_missing_file_is_a_file_not_found_error(tmp_path):
+    from acoustics_casadi.core.errors import AcousticsError
+    with pytest.raises(FileNotFoundError) as err:
+        Mesh.read(tmp_path / "nope.vtu")
+    assert isinstance(err.value, AcousticsError) and "nope.vtu" in str(err.value)
+
+
+@pytest.mark.parametrize("mesh", [Mesh.rectangle(1.4, 1.17, 7, 5), Mesh.box(1.0, 0.7, 0.5, 3, 2, 2)],
+                         ids=["rectangle", "box"])
+def test_boundary_facets_point_outward(mesh):
+    """Every boundary facet of a convex box is outward: its right-hand normal (2-D: (dy, -dx) of
+    the edge a -> b; 3-D: (b - a) x (c - a)) points from the domain centre to the facet."""
+    f = mesh.boundary_facets()
+    X = mesh.points[f]
+    centre = mesh.points.mean(axis=0)
+    if mesh.dim == 2:
+        e = X[:, 1] - X[:, 0]
+        normal = np.column_stack([e[:, 1], -e[:, 0]])
+    else:
+        normal = np.cross(X[:, 1] - X[:, 0], X[:, 2] - X[:, 0])
+    assert np.all(np.einsum("ij,ij->i", normal, X.mean(axis=1) - centre) > 0)
+    area = np.linalg.norm(normal, axis=1) / (1 if mesh.dim == 2 else 2)
+    lengths = np.ptp(mesh.points, axis=0)
+    expected = 2 * lengths.sum() if mesh.dim == 2 else 2 * (lengths[0] * lengths[1] + lengths[1]
+                                                           * lengths[2] + lengths[0] * lengths[2])
+    assert np.isclose(area.sum(), expected)
+
+
+@pytest.mark.parametrize("name, match", [
+    ("room.xyz", r"extension '\.xyz' is not a mesh format"),
+    ("no/such/folder/room.vtu", "does not exist; create it first"),
+    ("no/such/folder/room.msh", "does not exist; create it first"),
+])
+def test_write_errors_are_mesh_errors(tmp_path, name, match):
+    from acoustics_casadi.fem.mesh import MeshWriteError
+    with pytest.raises(MeshWriteError, match=match):
+        Mesh.rectangle(1.0, 1.0, 2, 2).write(tmp_path / name)
+    assert not (tmp_path / name).exists()
+
+
+def test_a_folder_is_not_a_mesh_file(tmp_path):
+    with pytest.raises(MeshReadError, match="is a folder"):
+        Mesh.read(tmp_path)
+
+
+def test_facet_keys_beyond_int64_agree_with_the_small_case():
+    """With more than ~2 million nodes n^3 overflows int64; the fallback keys must identify the
+    same facets (same nodes in any order) as the direct ones."""
+    from acoustics_casadi.fem.simplices import boundary_facets, facet_keys, facet_positions
+    m = Mesh.box(1.0, 1.0, 1.0, 2, 2, 2)
+    bnd = boundary_facets(m.cells)
+    shuffled = bnd[::-1][:, [2, 0, 1]]
+    small = facet_keys(np.vstack([bnd, shuffled]), m.n_nodes)
+    big = facet_keys(np.vstack([bnd, shuffled]), 10 ** 7)
+    for keys in (small, big):
+        k1, k2 = keys[:len(bnd)], keys[len(bnd):]
+        assert np.array_equal(k1, k2[::-1]) and np.unique(k1).size == len(bnd)
+    np.testing.assert_array_equal(facet_positions(shuffled, bnd), np.arange(len(bnd))[::-1])
+    big = boundary_facets(m.cells + 3_000_000)  # node indices beyond the int64 bound for n^3
+    assert {tuple(f) for f in big - 3_000_000} == {tuple(f) for f in bnd}  # and orientation

@@ -15,6 +15,9 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.eigensolvers import METHODS
 from acoustics_casadi.modal.modes import room_modes
 
 __all__ = ["add_parser", "run"]
@@ -34,7 +37,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="number of non-rigid modes (default: the model's nominal n_modes, or 10)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--vtu", metavar="FILE", help="write the mode shapes to this file (.vtu)")
-    p.add_argument("--method", default=None, help="eigensolver (default: scipy shift-invert)")
+    p.add_argument("--method", default=None, choices=METHODS,
+                   help="eigensolver (default: scipy, SuperLU shift-invert; auto = CHOLMOD on "
+                        "large 3-D meshes when installed)")
     p.set_defaults(func=run)
     return p
 
@@ -44,7 +49,7 @@ def _build(args):
     from acoustics_casadi.fem.mesh import Mesh
 
     if (args.model is None) == (args.mesh is None):
-        raise ValueError("give either a model file (acoustics-casadi modes MODEL.toml) or "
+        raise InputError("give either a model file (acoustics-casadi modes MODEL.toml) or "
                          "--mesh FILE, not both and not neither")
     if args.mesh is not None:
         mesh = Mesh.read(args.mesh)
@@ -56,13 +61,13 @@ def _build(args):
     cfg = load_model(args.model)
     fem = AcousticFEM.from_config(cfg)
     if args.c is not None or args.rho is not None:
-        fem = AcousticFEM(fem.mesh, c=args.c or fem.c, rho=args.rho or fem.rho,
-                          walls=fem.walls)
+        fem = AcousticFEM(fem.mesh, c=fem.c if args.c is None else args.c,
+                          rho=fem.rho if args.rho is None else args.rho, walls=fem.walls)
     return fem, (cfg.nominal.n_modes if args.n is None else args.n), args.model
 
 
 def run(args) -> int:
-    """Run the ``modes`` subcommand; returns the exit code (errors raise ValueError)."""
+    """Run the ``modes`` subcommand; returns the exit code (errors raise an AcousticsError)."""
     fem, n, source = _build(args)
     modes = room_modes(fem, n, method=args.method)
     if args.vtu:

@@ -4,11 +4,12 @@ Two pieces:
 
 * :func:`evaluate_mapped` evaluates a kernel ``casadi.Function`` (see :mod:`.elements`) for all
   elements at once with ``Function.map``; arguments and results are handed to CasADi as numpy
-  buffers (``Function.buffer``), so no ``DM`` <-> numpy conversion happens (that conversion alone
-  cost ten times the kernel evaluation on 10^6 tetrahedra). By default the kernel mapped over a
+  buffers (``Function.buffer``), so no ``DM`` <-> numpy conversion happens (that conversion
+  would dominate the kernel evaluation on large meshes). By default the kernel mapped over a
   batch of 256 elements is turned into C by CasADi's code generator and compiled once (cached on
-  disk); the per-call overhead of ``map`` (microseconds) and the SX virtual machine then drop out,
-  30-50x faster than the interpreted kernel. Without a C compiler the VM is used.
+  disk); the per-call overhead of ``map`` and the SX virtual machine then drop out (the speed-up
+  is in the README's benchmarks, ``scripts/bench_assembly.py``). Without a C compiler the VM is
+  used.
 * :class:`SparsityPattern` is the CSR structure of a P1 mesh (the diagonal plus both directions
   of every mesh edge), built once per mesh. Element values arrive as upper triangles; diagonal
   terms are summed per node and off-diagonal terms per edge (``numpy.bincount``), then written
@@ -29,6 +30,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.elements import facet_mass_kernel, load_kernel, mass_stiffness_kernel, upper_pairs
 
 __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coordinates",
@@ -36,7 +38,15 @@ __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coo
 
 
 def element_coordinates(points: np.ndarray, conn: np.ndarray) -> np.ndarray:
-    """Kernel input ``(n_elem, d * n_nodes)``: node coordinates flattened node by node."""
+    """Kernel input ``(n_elem, d * n_nodes)``: node coordinates flattened node by node.
+
+    Parameters
+    ----------
+    points : (n, d) ndarray
+        Node coordinates, m.
+    conn : (n_elem, n_nodes) int ndarray
+        Node indices of the elements (cells or facets).
+    """
     return np.ascontiguousarray(points[conn].reshape(conn.shape[0], -1))
 
 
@@ -138,7 +148,7 @@ def evaluate_mapped(fn: ca.Function, X: np.ndarray, parallelization: str = "seri
     X = np.ascontiguousarray(X, dtype=float)
     n = X.shape[0]
     if X.ndim != 2 or X.shape[1] != fn.size1_in(0):
-        raise ValueError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
+        raise InputError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
     outs = [np.empty((n, fn.size1_out(i))) for i in range(fn.n_out())]
     if n == 0:
         return outs
@@ -147,7 +157,7 @@ def evaluate_mapped(fn: ca.Function, X: np.ndarray, parallelization: str = "seri
     if fe is None:
         _run_map(_map(fn, n, parallelization, n_threads), X, outs)
         return outs
-    # Creating a map of an External costs time growing with its size (0.3 s for 600 copies), so
+    # Creating a map of an External costs time growing with its size, so
     # one map of CHUNK batches is made once and called chunk by chunk (a loop over ~60 chunks
     # for 10^6 elements, not over elements); the last chunk is padded.
     key = (fn.name(), parallelization, n_threads)
@@ -228,7 +238,7 @@ class SparsityPattern:
     def edge_ids(self, conn: np.ndarray) -> np.ndarray:
         """Edge ids of the off-diagonal local pairs of other elements (e.g. boundary facets).
 
-        Raises ValueError when a pair of nodes is not an edge of the mesh.
+        Raises InputError (a ValueError) when a pair of nodes is not an edge of the mesh.
         """
         conn = np.asarray(conn, dtype=np.int64)
         off = upper_pairs(conn.shape[1])
@@ -238,7 +248,7 @@ class SparsityPattern:
         ids = np.searchsorted(self._ekey, key)
         ids = np.minimum(ids, self._ekey.size - 1)
         if not np.all(self._ekey[ids] == key):
-            raise ValueError("an element refers to a node pair that is not an edge of the mesh")
+            raise InputError("an element refers to a node pair that is not an edge of the mesh")
         return ids
 
     def assemble(self, values: np.ndarray, conn: np.ndarray, edge_ids: np.ndarray | None = None,
@@ -276,6 +286,15 @@ def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
     """Unscaled P1 mass ``int N_i N_j`` and stiffness ``int grad N_i . grad N_j`` (CSR).
 
     Returns ``(M0, K, pattern)``; the acoustic mass matrix is ``M0 / c**2``.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    pattern : SparsityPattern, optional
+        The mesh's CSR structure (built when not given).
+    parallelization : {"serial", "thread"}
+        How the mapped CasADi kernels run.
     """
     if pattern is None:
         pattern = SparsityPattern(mesh.cells, mesh.n_nodes)
@@ -286,7 +305,19 @@ def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
 
 def assemble_facet_mass(mesh, facets: np.ndarray, weights: np.ndarray,
                         pattern: SparsityPattern) -> sp.csr_matrix:
-    """``sum_f w_f int_f N_i N_j dS`` over boundary facets, in the mesh pattern (CSR)."""
+    """``sum_f w_f int_f N_i N_j dS`` over boundary facets, in the mesh pattern (CSR).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    facets : (k, d) int array_like
+        Boundary facets (node indices).
+    weights : (k,) array_like
+        Weight of each facet (e.g. ``rho Re(1/z)``, m^3 / (Pa s) * kg / m^3).
+    pattern : SparsityPattern
+        The mesh's CSR structure.
+    """
     facets = np.asarray(facets, dtype=np.int64)
     if facets.size == 0:
         return pattern.assemble(np.zeros((0, upper_pairs(mesh.dim).shape[0])),
@@ -298,7 +329,15 @@ def assemble_facet_mass(mesh, facets: np.ndarray, weights: np.ndarray,
 
 
 def assemble_load(mesh, cell_idx: np.ndarray) -> np.ndarray:
-    """``f_i = int_{Omega_s} N_i dV`` over the cells ``cell_idx`` (uniform unit strength)."""
+    """``f_i = int_{Omega_s} N_i dV`` over the cells ``cell_idx`` (uniform unit strength).
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh (m).
+    cell_idx : array_like of int
+        The cells of the source region.
+    """
     conn = mesh.cells[np.asarray(cell_idx, dtype=np.int64)]
     (fe,) = evaluate_mapped(load_kernel(mesh.dim), element_coordinates(mesh.points, conn))
     return np.bincount(conn.ravel(), weights=fe.ravel(), minlength=mesh.n_nodes)

@@ -30,6 +30,8 @@ from itertools import combinations_with_replacement
 import casadi as ca
 import numpy as np
 
+from acoustics_casadi.core.errors import InputError
+
 __all__ = [
     "ReferenceSimplex", "reference_simplex", "upper_pairs", "quadrature",
     "mass_kernel", "stiffness_kernel", "load_kernel", "facet_mass_kernel", "mass_stiffness_kernel",
@@ -46,8 +48,8 @@ def quadrature(k: int):
 
     Returns points ``(n_q, k)`` and weights ``(n_q,)`` summing to the reference measure ``1/k!``.
     Rules: 2-point Gauss on the unit segment, the 3-point interior rule on the triangle
-    (points 1/6, 2/3), the 4-point rule on the tetrahedron (a = 0.5854..., b = 0.1382...); see
-    Zienkiewicz, Taylor & Zhu, *The Finite Element Method*, Vol. 1, Table 6.3-6.4.
+    (points 1/6, 2/3), the 4-point rule on the tetrahedron (a = 0.5854..., b = 0.1382...), the
+    standard degree-2 simplex rules (``tests/test_elements.py`` checks their exactness).
     """
     if k == 1:
         g = 0.5 / np.sqrt(3.0)
@@ -59,7 +61,7 @@ def quadrature(k: int):
         a, b = (5 + 3 * np.sqrt(5)) / 20, (5 - np.sqrt(5)) / 20
         p = np.array([[b, b, b], [a, b, b], [b, a, b], [b, b, a]])
         return p, np.full(4, 1 / 24)
-    raise ValueError(f"no quadrature rule for a {k}-simplex (supported: 1, 2, 3)")
+    raise InputError(f"no quadrature rule for a {k}-simplex (supported: 1, 2, 3)")
 
 
 class ReferenceSimplex:
@@ -85,7 +87,7 @@ class ReferenceSimplex:
 
     def __init__(self, k: int, d: int):
         if not (1 <= k <= d <= 3):
-            raise ValueError(f"unsupported simplex: dimension {k} in {d}-D space")
+            raise InputError(f"unsupported simplex: dimension {k} in {d}-D space")
         self.k, self.d = k, d
         self.n_nodes = k + 1
         self.xi = ca.SX.sym("xi", k)
@@ -113,13 +115,21 @@ class ReferenceSimplex:
     def gradients(self) -> ca.SX:
         """Physical gradients of the shape functions, ``(k + 1, d)``, rows ``grad N_a`` (cells only)."""
         if self.k != self.d:
-            raise ValueError("physical gradients need a full-dimensional cell")
+            raise InputError("physical gradients need a full-dimensional cell")
         return ca.mtimes(self.dN_dxi, ca.inv(self.J))
 
 
 @lru_cache(maxsize=None)
 def reference_simplex(k: int, d: int) -> ReferenceSimplex:
-    """Cached :class:`ReferenceSimplex`."""
+    """Cached :class:`ReferenceSimplex`.
+
+    Parameters
+    ----------
+    k : int
+        Topological dimension of the simplex (1, 2 or 3).
+    d : int
+        Dimension of the space it is embedded in (``k <= d <= 3``).
+    """
     return ReferenceSimplex(k, d)
 
 
@@ -181,7 +191,15 @@ def facet_mass_kernel(d: int) -> ca.Function:
 
 
 def expand_upper(values: np.ndarray, n_nodes: int) -> np.ndarray:
-    """Full ``(n, n_nodes, n_nodes)`` element matrices from upper-triangle rows ``(n, n_pairs)``."""
+    """Full ``(n, n_nodes, n_nodes)`` element matrices from upper-triangle rows ``(n, n_pairs)``.
+
+    Parameters
+    ----------
+    values : (n, n_pairs) array_like
+        Upper triangles in the order of :func:`upper_pairs`.
+    n_nodes : int
+        Nodes per element.
+    """
     values = np.atleast_2d(values)
     pairs = upper_pairs(n_nodes)
     out = np.empty((values.shape[0], n_nodes, n_nodes))

@@ -37,6 +37,9 @@ Methods
     Pure pip: LOBPCG (``scipy.sparse.linalg.lobpcg``) preconditioned by one smoothed-aggregation
     AMG V-cycle (pyamg) on ``K + s M`` with ``s = -1e3 * sigma``, restarted until the residual
     test below passes. No factorisation, low memory; slower to reach tight tolerances.
+``"scipy"``
+    ``"splu"`` with more Lanczos vectors (``ncv = max(2 n + 1, n + 20)``): the default of
+    :func:`acoustics_casadi.modal.modes.room_modes` up to :data:`AUTO_EIGSH_MAX_DOF` unknowns.
 ``"auto"``
     ``"eigsh"`` below :data:`AUTO_EIGSH_MAX_DOF` unknowns (the set-up of the others does not pay
     there), otherwise ``"cholmod"`` when scikit-sparse is importable and ``"splu"`` when not.
@@ -50,8 +53,8 @@ for every non-rigid mode, and eigenvalues agreeing with each other to ``1e-12`` 
 ``||K v - lam M v|| / max(||K v||, |lam| ||M v||) <= tol`` (default ``1e-9``) or, for the rigid
 mode whose ``K v`` is pure round-off, ``||K v - lam M v|| / (lam_1 ||M v||) <= tol`` with
 ``lam_1`` the first non-zero wanted eigenvalue; for a
-symmetric pencil the eigenvalue error is of the order of the *square* of the residual (Parlett,
-*The Symmetric Eigenvalue Problem*, Thm. 11.7.1). :func:`residual_norms` computes both
+symmetric pencil the eigenvalue error is of the order of the *square* of the residual (a
+standard result for symmetric eigenproblems). :func:`residual_norms` computes both
 measures. Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
 within a degenerate eigenvalue (a cube's triple modes) they are some ``M``-orthonormal basis of
 the eigenspace.
@@ -65,6 +68,8 @@ import warnings
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
+
+from acoustics_casadi.core.checks import real_number
 from acoustics_casadi.core.errors import InputError
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
@@ -91,7 +96,7 @@ __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
            "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
-METHODS = ("auto", "eigsh", "cholmod", "splu", "lobpcg")
+METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg")
 
 #: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
 AUTO_EIGSH_MAX_DOF = 5000
@@ -110,6 +115,11 @@ def default_shift(K, M) -> float:
     ``max(diag K / diag M)`` is of the order of the largest eigenvalue (``~ c^2 / h^2``); divided
     by the number of unknowns it stays below the lowest non-zero eigenvalue (``~ c^2 / L^2``) for
     any mesh with at least a few nodes per side, and the extra ``1e-3`` keeps it well below.
+
+    Parameters
+    ----------
+    K, M : scipy.sparse matrix (ndof, ndof)
+        Stiffness and mass.
     """
     ratio = K.diagonal() / M.diagonal()
     return -1e-3 * float(np.max(ratio)) / K.shape[0]
@@ -132,8 +142,8 @@ def residual_norms(K, M, lam, vecs):
         ``||K v - lam M v|| / max(||K v||, |lam| ||M v||)`` (2-norms). About 1 for the rigid mode
         (its ``K v`` is pure round-off), so use ``backward`` there.
     backward : (n,) ndarray
-        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``
-        (Higham & Higham, 1998): the relative size of the smallest perturbation of ``K`` and
+        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``:
+        the relative size of the smallest perturbation of ``K`` and
         ``M`` for which the pair is exact. Round-off level (~1e-16) means as good as possible.
     """
     lam = np.asarray(lam, dtype=float)
@@ -225,9 +235,9 @@ def _one_blas_thread():
 
     With CHOLMOD, three OpenBLAS copies live in one process (NumPy's, SciPy's and the system one
     CHOLMOD links); during ARPACK's loop they alternate with short calls and their spinning
-    worker threads starve each other on a small machine. One thread each made the Lanczos
-    phase about 4x faster on 2 cores (35 s -> 9 s, 97k-node box). The factorisation itself
-    (BLAS-3 on large fronts) runs before this, with all threads.
+    worker threads starve each other on a small machine, so the Lanczos phase runs with one
+    thread each (the effect is in the README's benchmarks, ``scripts/bench_modes.py``). The
+    factorisation itself (BLAS-3 on large fronts) runs before this, with all threads.
     """
     if threadpool_limits is None:  # pragma: no cover
         import contextlib
@@ -237,12 +247,15 @@ def _one_blas_thread():
 
 
 def _fix_output(lam, vecs, M):
+    """Ascending order, exact M-normalisation, sign: the largest entry of each vector positive."""
     order = np.argsort(lam)
     lam = np.asarray(lam, dtype=float)[order]
     vecs = np.asarray(vecs)[:, order]
     # exact M-normalisation (Rayleigh-Ritz / ARPACK vectors are M-orthogonal to round-off)
     nrm = np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
-    return lam, vecs / nrm
+    vecs = vecs / nrm
+    big = np.argmax(np.abs(vecs), axis=0)
+    return lam, vecs * np.sign(vecs[big, np.arange(vecs.shape[1])])
 
 
 # --------------------------------------------------------------------------- public entry
@@ -258,12 +271,13 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     n : int
         Number of pairs, ``1 <= n < ndof``. For ``m`` room modes of a closed room ask ``m + 1``
         and drop ``lam[0]`` (the rigid mode, ``|lam[0]|`` at round-off level).
-    method : {"auto", "eigsh", "cholmod", "splu", "lobpcg"}
-        See the module doc. ``"auto"``: ``eigsh`` for fewer than :data:`AUTO_EIGSH_MAX_DOF`
-        unknowns, else ``cholmod`` (or ``splu`` without scikit-sparse).
+    method : {"auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg"}, optional
+        See the module doc. ``"auto"`` (also None): ``eigsh`` for fewer than
+        :data:`AUTO_EIGSH_MAX_DOF` unknowns, else ``cholmod`` (or ``splu`` without
+        scikit-sparse).
     sigma : float, optional
-        Shift in rad^2/s^2, below the lowest eigenvalue (negative for a semidefinite ``K``).
-        Default :func:`default_shift`.
+        Shift in rad^2/s^2, < 0: below the lowest eigenvalue of the semidefinite ``K``, so that
+        ``K - sigma M`` is positive definite. Default :func:`default_shift`.
     tol : float, optional
         ``eigsh`` / ``cholmod`` / ``splu``: ARPACK's tolerance, default 0 (machine precision).
         ``lobpcg``: relative residual target, default ``1e-9``.
@@ -279,7 +293,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     lam : (n,) ndarray
         Eigenvalues ``omega^2`` in rad^2/s^2, ascending.
     vecs : (ndof, n) ndarray
-        ``vecs.T @ M @ vecs = I``.
+        ``vecs.T @ M @ vecs = I``; the largest entry of each column is positive.
     info : dict
         Only with ``return_info=True``.
 
@@ -290,6 +304,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         does not make ``K - sigma M`` positive definite, a missing optional package.
     """
     n = _check_inputs(K, M, n)
+    method = "auto" if method is None else method
     if method not in METHODS:
         raise EigenSolverError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
     K = sp.csr_matrix(K, dtype=float)
@@ -297,7 +312,10 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     N = K.shape[0]
     if sigma is None:
         sigma = default_shift(K, M)
-    sigma = float(sigma)
+    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=EigenSolverError)
+    if sigma >= 0:
+        raise EigenSolverError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
+                               f"got {sigma}")
     if method == "auto":
         method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else ("cholmod" if HAVE_CHOLMOD else "splu")
     info = {"method": method, "sigma": sigma}
@@ -307,17 +325,20 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM",
                               tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
         t1 = time.perf_counter()
-    elif method in ("cholmod", "splu"):
+    elif method in ("cholmod", "splu", "scipy"):
         A = (K - sigma * M).tocsc()
-        if method == "splu":
-            solve = _splu_solver(A)
-        else:
+        if method == "cholmod":
             solve = _cholmod_solver(A).solve_A
+        else:
+            solve = _splu_solver(A)
         t1 = time.perf_counter()
         op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
+        ncv = options.get("ncv")
+        if ncv is None and method == "scipy":
+            ncv = min(N, max(2 * n + 1, n + 20))
         with _one_blas_thread():
             lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
-                                  tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
+                                  tol=0.0 if tol is None else tol, ncv=ncv)
     else:  # lobpcg
         lam, vecs = _lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
         t1 = info.pop("_t_setup")
