@@ -1,28 +1,35 @@
-"""Model files: TOML descriptions of a room, its transducers and the control settings.
+"""The schema of a model file: one frozen pydantic model per TOML table.
 
-A model file (see ``models/paper2d.toml``) is parsed into a :class:`ModelConfig` of small frozen
-dataclasses, one per TOML table. Every key is checked: an unknown key, a missing required key or a
-value of the wrong type raises :class:`ConfigError` naming the file, the line and the key, and
-listing the keys that are allowed.
+A model file (see ``models/paper2d.toml``) is validated into a :class:`ModelConfig` (done by
+:func:`acoustics_casadi.config.load_model`, which maps every error back to the file's line).
+Unknown keys are refused in every table, ranges are field constraints, ``[geometry]`` is a union
+discriminated by ``kind`` (each kind accepts only its own keys), and the checks that need more than
+one table are validators of :class:`ModelConfig` (:mod:`acoustics_casadi.config.checks`).
 
-Units are SI (m, s, kg/m^3, m/s, Pa*s/m for impedances) and frequencies are in Hz.
+Units are SI (m, s, kg/m^3, m/s, Pa*s/m for impedances) and frequencies are in Hz. Every field
+carries a description and a unit (``json_schema_extra["unit"]``), from which
+:func:`acoustics_casadi.config.reference_markdown` writes the reference of the keys.
 """
 
 from __future__ import annotations
 
 import math
-import re
-import tomllib
-from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import (BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, PlainValidator,
+                      PrivateAttr, Tag, model_validator)
+
+from acoustics_casadi.config import checks
+from acoustics_casadi.config.checks import FieldError
 from acoustics_casadi.core.errors import InputError
 
 __all__ = [
     "ConfigError", "ModelConfig", "load_model", "parse_model",
-    "GeometryConfig", "MediumConfig", "DampingConfig", "SourceConfig", "SensorConfig",
-    "NominalConfig", "FilterConfig", "WeightsConfig", "HinfConfig", "LQGConfig", "TruthConfig",
-    "SimulationConfig", "SpectraConfig",
+    "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
+    "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
+    "SensorConfig", "NominalConfig", "FilterConfig", "WeightsConfig", "HinfConfig", "LQGConfig",
+    "TruthConfig", "SimulationConfig", "SpectraConfig", "GEOMETRY_KINDS", "GEOMETRY_KEYS",
 ]
 
 
@@ -30,188 +37,398 @@ class ConfigError(InputError):
     """A model file that cannot be used; the message names the file, line and key."""
 
 
-# ----------------------------------------------------------------------------- the schema
-# Each dataclass field carries metadata: the accepted TOML types and whether it is required.
+def __getattr__(name):  # load_model / parse_model live in .loading (which imports this module)
+    if name in ("load_model", "parse_model"):
+        from acoustics_casadi.config import loading
 
-def _f(types, default=None, required=False, doc=""):
-    return field(default=default, metadata={"types": types, "required": required, "doc": doc})
-
-
-_NUM = (int, float)
+        return getattr(loading, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-@dataclass(frozen=True)
-class ModelSection:
-    name: str = _f((str,), required=True, doc="short identifier of the model")
-    description: str = _f((str,), "", doc="one line for people")
+# ----------------------------------------------------------------------------- field helpers
+def _tupled(value):
+    """TOML arrays (lists) as tuples, recursively, so that a frozen model holds no mutable list."""
+    if isinstance(value, list):
+        return tuple(_tupled(v) for v in value)
+    return value
 
 
-@dataclass(frozen=True)
-class GeometryConfig:
-    kind: str = _f((str,), required=True,
-                   doc="rectangle | box | polygon | extruded_polygon | mesh")
-    lx: float | None = _f(_NUM, doc="m")
-    ly: float | None = _f(_NUM, doc="m")
-    lz: float | None = _f(_NUM, doc="m")
-    nx: int | None = _f((int,), doc="elements along x")
-    ny: int | None = _f((int,), doc="elements along y")
-    nz: int | None = _f((int,), doc="elements along z")
-    vertices: list | None = _f((list,), doc="polygon outline [[x, y], ...], m")
-    height: float | None = _f(_NUM, doc="extrusion height, m")
-    h: float | None = _f(_NUM, doc="element size, m (default: from f_max_hz)")
-    f_max_hz: float | None = _f(_NUM, doc="highest frequency the mesh must resolve, Hz")
-    elements_per_wavelength: float | None = _f(_NUM, doc="mesh rule, default 10")
-    wall_names: dict | list | None = _f((dict, list), doc="one name per polygon edge, or wall group name -> list of edge indices")
-    file: str | None = _f((str,), doc="mesh file (any format meshio reads), relative to the model file")
-
-    _kinds = ("rectangle", "box", "polygon", "extruded_polygon", "mesh")
+def _f(default=..., *, doc: str, unit: str = "", **constraints):
+    """A field with its description and unit (``...``: required)."""
+    return Field(default, description=doc, json_schema_extra={"unit": unit}, **constraints)
 
 
-@dataclass(frozen=True)
-class MediumConfig:
-    c: float = _f(_NUM, 343.0, doc="speed of sound, m/s")
-    rho: float = _f(_NUM, 1.21, doc="density, kg/m^3")
+Number = float  # strict mode: an integer is taken as a number, a bool or a string is not
+Vector = Annotated[tuple[Number, ...], BeforeValidator(_tupled), Field(min_length=2, max_length=3)]
+Interval = Annotated[tuple[Number, Number], BeforeValidator(_tupled)]
 
 
-@dataclass(frozen=True)
-class DampingConfig:
-    modal_ratio: float | None = _f(_NUM, doc="modal damping ratio of every mode")
-    walls: dict = _f((dict,), None, doc="wall tag -> normal impedance z, Pa*s/m (number or [re, im])")
+def _impedance(value) -> complex:
+    """A wall impedance: a number or ``[re, im]`` (Pa*s/m), finite, non-zero, ``Re z >= 0``."""
+    if isinstance(value, complex):
+        z = value
+    elif isinstance(value, (int, float)) and not isinstance(value, bool):
+        z = complex(value)
+    elif (isinstance(value, (list, tuple)) and len(value) == 2
+          and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        z = complex(value[0], value[1])
+    else:
+        raise ValueError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got {value!r}")
+    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+        raise ValueError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
+                         f"left out of walls)")
+    if z == 0:
+        raise ValueError("z = 0 is a pressure-release wall (a Dirichlet condition), not an "
+                         "impedance: give a small z > 0 instead")
+    if z.real < 0:
+        raise ValueError(f"impedance {value!r} has a negative real part (an active wall): "
+                         f"give Re z >= 0")
+    return z
 
 
-@dataclass(frozen=True)
-class SourceConfig:
-    name: str = _f((str,), required=True)
-    role: str = _f((str,), required=True, doc="primary | control")
-    box: list | None = _f((list,), doc="[[xmin, xmax], [ymin, ymax](, [zmin, zmax])], m")
-    point: list | None = _f((list,), doc="[x, y(, z)], m")
-    region: str | None = _f((str,), doc="a named element region of the mesh file")
+Impedance = Annotated[complex, PlainValidator(_impedance),
+                      Field(json_schema_extra={"toml_type": "number or [re, im]"})]
+
+
+class Table(BaseModel):
+    """One TOML table: unknown keys refused, values checked strictly (no string-to-number
+    conversion, no bool as a number), finite numbers only, frozen after validation."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False,
+                              validate_default=False)
+
+    def model_copy(self, *, update=None, deep=False):
+        """A copy; ``update`` is refused (it would skip validation): use
+        :meth:`ModelConfig.replace`, which validates the changed model file again."""
+        if update:
+            raise ConfigError(f"{type(self).__name__}.model_copy(update=...) skips validation: "
+                              f"use ModelConfig.replace(...), which validates the changes")
+        return super().model_copy(deep=deep)
+
+
+# ----------------------------------------------------------------------------- tables
+class ModelSection(Table):
+    name: str = _f(doc="short identifier of the model (results folder name)", min_length=1)
+    description: str = _f("", doc="one line for people")
+
+
+_L = dict(unit="m", gt=0)
+_N = dict(unit="", ge=1)
+
+
+class RectangleGeometry(Table):
+    """A 2-D rectangle ``[0, lx] x [0, ly]`` on a structured grid (walls xmin, xmax, ymin, ymax)."""
+
+    kind: Literal["rectangle"] = _f(doc="geometry kind")
+    lx: Number = _f(doc="side length along x", **_L)
+    ly: Number = _f(doc="side length along y", **_L)
+    nx: int = _f(doc="elements along x", **_N)
+    ny: int = _f(doc="elements along y", **_N)
+
+
+class BoxGeometry(Table):
+    """A 3-D box ``[0, lx] x [0, ly] x [0, lz]`` (walls xmin ... zmax)."""
+
+    kind: Literal["box"] = _f(doc="geometry kind")
+    lx: Number = _f(doc="side length along x", **_L)
+    ly: Number = _f(doc="side length along y", **_L)
+    lz: Number = _f(doc="side length along z", **_L)
+    nx: int = _f(doc="elements along x", **_N)
+    ny: int = _f(doc="elements along y", **_N)
+    nz: int = _f(doc="elements along z", **_N)
+
+
+_Vertices = Annotated[tuple[Interval, ...], BeforeValidator(_tupled)]
+_WallNames = (Annotated[tuple[str, ...], BeforeValidator(_tupled)]
+              | dict[str, Annotated[tuple[int, ...], BeforeValidator(_tupled)]] | None)
+
+
+class _Outline(Table):
+    """The checks of a polygon outline (shared by the 2-D and the extruded polygon)."""
+
+    @model_validator(mode="after")
+    def _outline(self):
+        checks.polygon(self)
+        return self
+
+
+class PolygonGeometry(_Outline):
+    """A 2-D polygon outline meshed by gmsh (walls: ``wall_names``, default wall0, wall1, ...)."""
+
+    kind: Literal["polygon"] = _f(doc="geometry kind")
+    vertices: _Vertices = _f(doc="outline [[x, y], ...] (edge i from vertex i to i+1)",
+                             unit="m", min_length=3)
+    h: Number | None = _f(None, doc="element size (default: from f_max_hz)", **_L)
+    f_max_hz: Number | None = _f(None, doc="highest frequency the mesh must resolve", unit="Hz",
+                                 gt=0)
+    elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
+                                                gt=0)
+    wall_names: _WallNames = _f(None, doc="one name per edge, or wall name -> list of edge "
+                                          "indices")
+
+
+class ExtrudedPolygonGeometry(_Outline):
+    """A 3-D room: the polygon (x, y) extruded along z (walls: the edges' names, floor, ceiling)."""
+
+    kind: Literal["extruded_polygon"] = _f(doc="geometry kind")
+    vertices: _Vertices = _f(doc="outline [[x, y], ...] in the x-y plane (edge i from vertex i "
+                                 "to i+1)", unit="m", min_length=3)
+    height: Number = _f(doc="extrusion height (along z)", **_L)
+    h: Number | None = _f(None, doc="element size (default: from f_max_hz)", **_L)
+    f_max_hz: Number | None = _f(None, doc="highest frequency the mesh must resolve", unit="Hz",
+                                 gt=0)
+    elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
+                                                gt=0)
+    wall_names: _WallNames = _f(None, doc="one name per profile edge, or wall name -> list of "
+                                          "edge indices")
+
+
+class MeshGeometry(Table):
+    """A mesh file (any format meshio reads); walls and regions are its tagged groups."""
+
+    kind: Literal["mesh"] = _f(doc="geometry kind")
+    file: str = _f(doc="mesh file, relative to the model file", min_length=1)
+
+
+_GEOMETRIES = {"rectangle": RectangleGeometry, "box": BoxGeometry, "polygon": PolygonGeometry,
+               "extruded_polygon": ExtrudedPolygonGeometry, "mesh": MeshGeometry}
+GEOMETRY_KINDS = tuple(_GEOMETRIES)
+GEOMETRY_KEYS = ("kind", "lx", "ly", "lz", "nx", "ny", "nz", "vertices", "height", "h", "f_max_hz",
+                 "elements_per_wavelength", "wall_names", "file")
+# the keys of the other kinds read as None (one attribute API for every geometry)
+for _cls in _GEOMETRIES.values():
+    for _key in GEOMETRY_KEYS:
+        if _key not in _cls.model_fields:
+            setattr(_cls, _key, property(lambda self: None))
+
+
+def _geometry_kind(value):
+    return value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
+
+
+GeometryConfig = Annotated[Union[tuple(Annotated[cls, Tag(k)] for k, cls in _GEOMETRIES.items())],
+                           Discriminator(_geometry_kind)]
+
+
+class MediumConfig(Table):
+    c: Number = _f(343.0, doc="speed of sound", unit="m/s", gt=0)
+    rho: Number = _f(1.21, doc="density", unit="kg/m^3", gt=0)
+
+
+class DampingConfig(Table):
+    modal_ratio: Number | None = _f(None, doc="modal damping ratio of every mode", ge=0, lt=1)
+    walls: dict[str, Impedance] = _f({}, doc="wall tag -> normal impedance z, a number or "
+                                             "[re, im]; unlisted walls are rigid", unit="Pa*s/m")
+
+
+class SourceConfig(Table):
+    name: str = _f(doc="unique name of the source", min_length=1)
+    role: Literal["primary", "control"] = _f(doc="primary (the noise) or control (a loudspeaker)")
+    box: (Annotated[tuple[Interval, ...], BeforeValidator(_tupled), Field(min_length=1)]
+          | None) = _f(None, doc="uniform source over the cells whose centroid lies in "
+                                 "[[xmin, xmax], [ymin, ymax](, [zmin, zmax])]", unit="m")
+    point: Vector | None = _f(None, doc="point source at [x, y(, z)]", unit="m")
+    region: str | None = _f(None, doc="a named cell region of the mesh file", min_length=1)
+
+    @model_validator(mode="after")
+    def _placement(self):
+        checks.source_placement(self)
+        return self
 
     def spec(self) -> dict:
         """The placement as the FEM and the truth models take it: ``{"box": ...}``,
-        ``{"point": ...}`` or ``{"region": ...}``."""
+        ``{"point": ...}`` or ``{"region": ...}`` (arrays as lists)."""
         for key in ("box", "point", "region"):
-            if getattr(self, key) is not None:
-                return {key: getattr(self, key)}
-        raise ConfigError(f"source {self.name!r} has no box, point or region")
+            value = getattr(self, key)
+            if value is not None:
+                return {key: [list(r) for r in value] if key == "box" else
+                        list(value) if key == "point" else value}
+        raise ConfigError(f"source {self.name!r} has no box, point or region")  # pragma: no cover
 
 
-@dataclass(frozen=True)
-class SensorConfig:
-    name: str = _f((str,), required=True)
-    position: list = _f((list,), required=True, doc="[x, y(, z)], m")
+class SensorConfig(Table):
+    name: str = _f(doc="unique name of the microphone", min_length=1)
+    position: Vector = _f(doc="microphone position [x, y(, z)]", unit="m")
 
 
-@dataclass(frozen=True)
-class NominalConfig:
-    n_modes: int = _f((int,), 7, doc="retained non-rigid FEM modes")
+class NominalConfig(Table):
+    n_modes: int = _f(7, doc="retained non-rigid FEM modes of the design model", ge=1)
 
 
-@dataclass(frozen=True)
-class FilterConfig:
-    kind: str = _f((str,), required=True, doc="chebyshev1_highpass | butterworth_lowpass")
-    order: int = _f((int,), required=True)
-    cutoff_hz: float = _f(_NUM, required=True, doc="Hz")
-    ripple_db: float | None = _f(_NUM, doc="passband ripple, dB (Chebyshev)")
+class FilterConfig(Table):
+    kind: Literal["chebyshev1_highpass", "butterworth_lowpass"] = _f(doc="filter prototype")
+    order: int = _f(doc="filter order (number of states)", ge=1)
+    cutoff_hz: Number = _f(doc="cut-off: pass-band edge (Chebyshev), -3 dB (Butterworth)",
+                           unit="Hz", gt=0)
+    ripple_db: Number | None = _f(None, doc="pass-band ripple (chebyshev1_highpass only)",
+                                  unit="dB", gt=0)
+
+    @model_validator(mode="after")
+    def _ripple(self):
+        if self.kind == "chebyshev1_highpass" and self.ripple_db is None:
+            raise FieldError((), "a chebyshev1_highpass filter needs ripple_db (pass-band "
+                                 "ripple, dB)")
+        if self.kind != "chebyshev1_highpass" and self.ripple_db is not None:
+            raise FieldError(("ripple_db",), f"ripple_db applies to chebyshev1_highpass only, "
+                                             f"not to {self.kind}: remove it")
+        return self
 
 
-@dataclass(frozen=True)
-class WeightsConfig:
-    actuator: FilterConfig | None = None
-    performance: FilterConfig | None = None
+class WeightsConfig(Table):
+    actuator: FilterConfig | None = _f(None, doc="W_a(s), the uncertainty weight on every control "
+                                                 "signal (Eq. 18)")
+    performance: FilterConfig | None = _f(None, doc="W_s(s), on every channel of y_e, times "
+                                                    "alpha (Eq. 19)")
 
 
-@dataclass(frozen=True)
-class HinfConfig:
-    alphas: list = _f((list,), None, doc="weighting factors alpha")
-    suboptimal: float = _f(_NUM, 1.05, doc="design gamma / optimal gamma")
-    gamma_rtol: float = _f(_NUM, 1e-3, doc="relative tolerance of the gamma search")
-    default_alpha: float | None = _f(_NUM, doc="the design the model is judged by (one of alphas; "
-                                               "default: the largest)")
+class HinfConfig(Table):
+    alphas: Annotated[tuple[Annotated[Number, Field(gt=0)], ...],
+                      BeforeValidator(_tupled)] = _f((), doc="weighting factors alpha, one "
+                                                             "H-infinity design each")
+    suboptimal: Number = _f(1.05, doc="design gamma / optimal gamma", ge=1)
+    gamma_rtol: Number = _f(1e-3, doc="relative tolerance of the gamma search", gt=0, lt=1)
+    default_alpha: Number | None = _f(None, doc="the design the model is judged by, one of "
+                                                "alphas (default: the largest)", gt=0)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _fill_default_alpha(cls, data: Any):
+        if isinstance(data, dict) and data.get("default_alpha") is None:
+            a = data.get("alphas")
+            if isinstance(a, (list, tuple)) and a and all(
+                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in a):
+                data = dict(data, default_alpha=float(max(a)))
+        return data
+
+    @model_validator(mode="after")
+    def _default_in_alphas(self):
+        checks.default_alpha(self)
+        return self
 
 
-@dataclass(frozen=True)
-class LQGConfig:
-    control_weight: float = _f(_NUM, 1.0, doc="r in J = int (E + r u^2) dt")
-    process_noise: float = _f(_NUM, 1.0, doc="intensity of w2 on every state")
-    sensor_noise: float = _f(_NUM, 1.0, doc="intensity of w1 on each microphone")
+class LQGConfig(Table):
+    control_weight: Number = _f(1.0, doc="r in J = int (E + r u^2) dt", gt=0)
+    process_noise: Number = _f(1.0, doc="intensity of w2 on every state", gt=0)
+    sensor_noise: Number = _f(1.0, doc="intensity of w1 on each microphone", gt=0)
 
 
-@dataclass(frozen=True)
-class TruthConfig:
-    kind: str = _f((str,), "analytic", doc="analytic | fem")
-    n_modes: int = _f((int,), 51, doc="non-rigid modes of the truth model")
-    modal_ratio: float | None = _f(_NUM, doc="modal damping ratio (default: [damping])")
-    refine: int = _f((int,), 2, doc="fem truth: resolution factor (>= 2): structured grids get "
-                                     "refine x the cells per direction, gmsh geometries are "
-                                     "re-meshed at h / refine")
-    mesher: str = _f((str,), "delaunay", doc="fem truth of an extruded polygon: gmsh 3-D "
-                                             "algorithm, delaunay | hxt (faster on large meshes)")
-    eigensolver: str = _f((str,), "auto", doc="fem truth: method of "
-                                              "eigensolvers.lowest_eigenpairs (auto | eigsh | "
-                                              "cholmod | splu | lobpcg)")
-    mesh_file: str | None = _f((str,), doc="fem truth of a [geometry] kind = mesh room: a finer "
-                                           "mesh file of the same room, relative to the model file")
+EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy")
+FEM_TRUTH_KEYS = ("refine", "mesher", "eigensolver", "mesh_file")
 
 
-@dataclass(frozen=True)
-class SimulationConfig:
-    duration_s: float = _f(_NUM, 1.5, doc="impulse response horizon, s")
-    n_samples: int = _f((int,), 3000, doc="points of the output time grid")
+class TruthConfig(Table):
+    kind: Literal["analytic", "fem"] = _f("analytic", doc="analytic (rigid rectangle or box) or "
+                                                         "fem (a finer FEM of the same room)")
+    n_modes: int = _f(51, doc="non-rigid modes of the truth model", ge=1)
+    modal_ratio: Number | None = _f(None, doc="modal damping ratio (default: [damping] "
+                                              "modal_ratio)", ge=0, lt=1)
+    refine: int = _f(2, doc="fem: resolution factor; structured grids get refine x the cells per "
+                            "direction, gmsh geometries are re-meshed at h / refine", ge=2)
+    mesher: Literal["delaunay", "hxt"] = _f("delaunay", doc="fem of an extruded polygon: gmsh "
+                                                            "3-D algorithm (hxt: faster on large "
+                                                            "meshes)")
+    eigensolver: Literal[EIGENSOLVERS] = _f("auto", doc="fem: method of the lowest-eigenpairs "
+                                                        "solver")
+    mesh_file: str | None = _f(None, doc="fem of a [geometry] kind = \"mesh\" room: a finer mesh "
+                                         "of the same room, relative to the model file",
+                               min_length=1)
+
+    @model_validator(mode="after")
+    def _fem_keys(self):
+        if self.kind != "fem":
+            given = [k for k in FEM_TRUTH_KEYS if k in self.model_fields_set]
+            if given:
+                raise FieldError((given[0],), f"{given[0]} applies to kind = \"fem\" only, not to "
+                                              f"kind = {self.kind!r}: remove it")
+        return self
 
 
-@dataclass(frozen=True)
-class SpectraConfig:
-    f_max_hz: float = _f(_NUM, 1000.0, doc="Hz")
-    n_points: int = _f((int,), 4000, doc="uniform grid points (pole frequencies are added)")
+class SimulationConfig(Table):
+    duration_s: Number = _f(1.5, doc="impulse response horizon", unit="s", gt=0)
+    n_samples: int = _f(3000, doc="points of the output time grid", ge=2)
 
 
-@dataclass(frozen=True)
-class ModelConfig:
-    """A parsed, validated model file."""
+class SpectraConfig(Table):
+    f_max_hz: Number = _f(1000.0, doc="highest frequency of the spectra", unit="Hz", gt=0)
+    n_points: int = _f(4000, doc="uniform grid points (pole frequencies are added)", ge=2)
 
-    name: str
-    description: str
-    path: Path | None
-    geometry: GeometryConfig
-    medium: MediumConfig
-    damping: DampingConfig
-    sources: tuple
-    sensors: tuple
-    nominal: NominalConfig
-    weights: WeightsConfig
-    hinf: HinfConfig
-    lqg: LQGConfig
-    truth: TruthConfig
-    simulation: SimulationConfig
-    spectra: SpectraConfig
-    raw: dict = field(default_factory=dict, compare=False, repr=False)
-    source_text: str = field(default="", compare=False, repr=False)
 
-    def resolved(self) -> dict:
-        """The fully resolved configuration (every default filled in) as JSON-ready data.
+_Items = BeforeValidator(_tupled)
 
-        ``results/<run>/resolved.json`` holds it, beside the model file as given
-        (``model.toml``, :attr:`source_text`), so a run can be repeated from its folder.
-        """
-        import dataclasses
 
-        def clean(v):
-            if isinstance(v, complex):
-                return [v.real, v.imag]
-            if isinstance(v, Path):
-                return str(v)
-            if isinstance(v, dict):
-                return {str(k): clean(x) for k, x in v.items()}
-            if isinstance(v, (list, tuple)):
-                return [clean(x) for x in v]
-            return v
+# ----------------------------------------------------------------------------- the model file
+class ModelConfig(Table):
+    """A validated model file: one attribute per TOML table, plus the file it came from.
 
-        d = {f.name: getattr(self, f.name) for f in dataclasses.fields(self)
-             if f.name not in ("raw", "source_text")}
-        return clean({k: (dataclasses.asdict(v) if dataclasses.is_dataclass(v) else
-                          [dataclasses.asdict(x) if dataclasses.is_dataclass(x) else x for x in v]
-                          if isinstance(v, tuple) else v) for k, v in d.items()})
+    Frozen: change it with :meth:`replace`, which validates the changed file again.
+    """
+
+    model: ModelSection = _f(doc="[model]: name and description")
+    geometry: GeometryConfig = _f(doc="[geometry]: the room")
+    medium: MediumConfig = _f(MediumConfig(), doc="[medium]: the air")
+    damping: DampingConfig = _f(DampingConfig(), doc="[damping]: losses")
+    sources: Annotated[tuple[SourceConfig, ...], _Items] = _f((), doc="[[sources]]: noise and "
+                                                                      "loudspeakers")
+    sensors: Annotated[tuple[SensorConfig, ...], _Items] = _f((), doc="[[sensors]]: microphones")
+    nominal: NominalConfig = _f(NominalConfig(), doc="[nominal]: the design model")
+    weights: WeightsConfig = _f(WeightsConfig(), doc="[weights.actuator], [weights.performance]")
+    hinf: HinfConfig = _f(HinfConfig(), doc="[hinf]: H-infinity designs")
+    lqg: LQGConfig = _f(LQGConfig(), doc="[lqg]: the LQG design")
+    truth: TruthConfig = _f(TruthConfig(), doc="[truth]: the model playing the real room")
+    simulation: SimulationConfig = _f(SimulationConfig(), doc="[simulation]: impulse responses")
+    spectra: SpectraConfig = _f(SpectraConfig(), doc="[spectra]: energy spectra")
+
+    _path: Path | None = PrivateAttr(None)
+    _source: str = PrivateAttr("<model>")
+    _text: str = PrivateAttr("")
+    _raw: dict = PrivateAttr(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _inherit_truth_damping(cls, data: Any):
+        """``[truth] modal_ratio`` defaults to ``[damping] modal_ratio``."""
+        if isinstance(data, dict):
+            truth, damping = data.get("truth", {}), data.get("damping", {})
+            if (isinstance(truth, dict) and isinstance(damping, dict)
+                    and truth.get("modal_ratio") is None and damping.get("modal_ratio") is not None):
+                data = dict(data, truth=dict(truth, modal_ratio=damping["modal_ratio"]))
+        return data
+
+    @model_validator(mode="after")
+    def _cross_checks(self):
+        checks.model(self)
+        return self
+
+    # ---------------------------------------------------------------- the attribute API
+    @property
+    def name(self) -> str:
+        return self.model.name
+
+    @property
+    def description(self) -> str:
+        return self.model.description
+
+    @property
+    def path(self) -> Path | None:
+        """The model file (absolute), or None for a model parsed from text."""
+        return self._path
+
+    @property
+    def base_dir(self) -> Path:
+        """The folder relative file names (mesh files) are taken from."""
+        return self._path.parent if self._path is not None else Path.cwd()
+
+    @property
+    def source_text(self) -> str:
+        """The text of the model file as given."""
+        return self._text
+
+    @property
+    def raw(self) -> dict:
+        """The TOML data as given (no defaults filled in); a copy."""
+        import copy
+
+        return copy.deepcopy(self._raw)
 
     @property
     def primary_sources(self) -> list[str]:
@@ -225,299 +442,55 @@ class ModelConfig:
     def sensor_names(self) -> list[str]:
         return [s.name for s in self.sensors]
 
-    @property
-    def base_dir(self) -> Path:
-        return self.path.parent if self.path is not None else Path.cwd()
+    def replace(self, **changes) -> "ModelConfig":
+        """A copy with some keys changed, validated again like a model file.
 
+        Parameters
+        ----------
+        **changes
+            Table name -> dict of keys to change in that table (a key set to None is removed,
+            so its default applies again); ``sources`` / ``sensors`` -> a list of dicts (the whole
+            array); ``name`` / ``description`` change ``[model]``. Defaults derived from other
+            keys (``[hinf] default_alpha``, ``[truth] modal_ratio``) are derived again.
 
-_TABLES = {
-    "model": ModelSection, "geometry": GeometryConfig, "medium": MediumConfig,
-    "damping": DampingConfig, "nominal": NominalConfig, "hinf": HinfConfig, "lqg": LQGConfig,
-    "truth": TruthConfig, "simulation": SimulationConfig, "spectra": SpectraConfig,
-}
-_ARRAYS = {"sources": SourceConfig, "sensors": SensorConfig}
-_EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy")
-_WEIGHTS = ("actuator", "performance")
+        Raises
+        ------
+        ConfigError
+            The changed configuration is invalid (the message names the key).
 
+        Examples
+        --------
+        >>> short = cfg.replace(simulation={"duration_s": 0.05}, hinf={"alphas": [0.5]})  # doctest: +SKIP
+        """
+        from acoustics_casadi.config import loading
 
-# ----------------------------------------------------------------------------- line lookup
-class _Lines:
-    """Finds the line of a key in the TOML text (for error messages)."""
+        return loading.replace(self, changes)
 
-    _header = re.compile(r"^\s*(\[\[?)\s*([A-Za-z0-9_.\-\s\"']+?)\s*\]\]?")
-    _key = re.compile(r"^\s*([A-Za-z0-9_\-\"']+)\s*=")
+    def resolved(self) -> dict:
+        """The fully resolved configuration (every default filled in) as JSON-ready data.
 
-    def __init__(self, text: str):
-        self.where: dict[tuple, int] = {}
-        counts: dict[str, int] = {}
-        table: tuple = ()
-        for lineno, line in enumerate(text.splitlines(), start=1):
-            m = self._header.match(line)
-            if m:
-                name = m.group(2).replace('"', "").replace("'", "").strip()
-                if m.group(1) == "[[":
-                    k = counts.get(name, 0)
-                    counts[name] = k + 1
-                    table = (name, k)
-                else:
-                    table = (name,)
-                self.where.setdefault(table, lineno)
-                continue
-            m = self._key.match(line)
-            if m:
-                key = m.group(1).strip("\"'")
-                self.where.setdefault(table + (key,), lineno)
+        ``results/<run>/resolved.json`` holds it, beside the model file as given
+        (``model.toml``, :attr:`source_text`), so a run can be repeated from its folder. Keys:
+        ``name``, ``description``, ``path`` and one entry per table (``sources`` and ``sensors``
+        lists); every geometry key appears (None where the kind has none).
+        """
+        def clean(v):
+            if isinstance(v, complex):
+                return [v.real, v.imag]
+            if isinstance(v, Path):
+                return str(v)
+            if isinstance(v, BaseModel):
+                return clean({k: getattr(v, k) for k in type(v).model_fields})
+            if isinstance(v, dict):
+                return {str(k): clean(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [clean(x) for x in v]
+            return v
 
-    def line(self, *path) -> int | None:
-        while path:
-            if path in self.where:
-                return self.where[path]
-            path = path[:-1]
-        return None
-
-
-# ----------------------------------------------------------------------------- parsing
-def _type_name(types) -> str:
-    names = {int: "integer", float: "number", str: "string", list: "array", dict: "table"}
-    if types == _NUM:
-        return "number"
-    return " or ".join(names[t] for t in types)
-
-
-def _article(noun: str) -> str:
-    return ("an " if noun[0] in "aeiou" else "a ") + noun
-
-
-class _Parser:
-    def __init__(self, text: str, source: str):
-        self.lines = _Lines(text)
-        self.source = source
-
-    def error(self, path: tuple, message: str) -> ConfigError:
-        line = self.lines.line(*path)
-        where = f"{self.source}" + (f", line {line}" if line else "")
-        return ConfigError(f"{where}: {message}")
-
-    def section(self, cls, data: Any, path: tuple, label: str):
-        if not isinstance(data, dict):
-            raise self.error(path, f"[{label}] must be a table")
-        allowed = {f.name: f for f in fields(cls) if not f.name.startswith("_")}
-        for key in data:
-            if key not in allowed:
-                raise self.error(path + (key,),
-                                 f"unknown key {key!r} in [{label}]; allowed keys: "
-                                 f"{', '.join(sorted(allowed))}")
-        values = {}
-        for name, f in allowed.items():
-            types = f.metadata.get("types")
-            if name not in data:
-                if f.metadata.get("required"):
-                    raise self.error(path, f"[{label}] needs the key {name!r} "
-                                           f"({_type_name(types)}{', ' + f.metadata['doc'] if f.metadata.get('doc') else ''})")
-                continue
-            value = data[name]
-            ok = isinstance(value, types) and not (isinstance(value, bool) and bool not in types)
-            if not ok:
-                raise self.error(path + (name,),
-                                 f"key {name!r} in [{label}] must be {_article(_type_name(types))}, "
-                                 f"got {type(value).__name__} {value!r}")
-            if isinstance(value, float) and not math.isfinite(value):
-                raise self.error(path + (name,), f"key {name!r} in [{label}] must be finite")
-            if types == _NUM and isinstance(value, int):
-                value = float(value)
-            values[name] = value
-        return cls(**values)
-
-
-def _impedance(value, parser: _Parser, path: tuple) -> complex:
-    if isinstance(value, bool):
-        raise parser.error(path, "a wall impedance must be a number or [re, im]")
-    if isinstance(value, (int, float)):
-        return complex(value)
-    if isinstance(value, list) and len(value) == 2 and all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-        return complex(value[0], value[1])
-    raise parser.error(path, f"wall impedance {value!r} must be a number (Pa*s/m) or [re, im]")
-
-
-def parse_model(text: str, source: str = "<model>", path: Path | None = None) -> ModelConfig:
-    """Parse and validate the text of a model file.
-
-    Raises
-    ------
-    ConfigError
-        With the file, the line and the key for every problem found.
-    """
-    p = _Parser(text, source)
-    try:
-        data = tomllib.loads(text)
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{source}: not valid TOML: {exc}") from None
-
-    known = set(_TABLES) | set(_ARRAYS) | {"weights"}
-    for key in data:
-        if key not in known:
-            raise p.error((key,), f"unknown table or key {key!r}; allowed: {', '.join(sorted(known))}")
-    for key in ("model", "geometry"):
-        if key not in data:
-            raise ConfigError(f"{source}: the model file needs a [{key}] table")
-
-    tables = {name: p.section(cls, data.get(name, {}), (name,), name) for name, cls in _TABLES.items()}
-
-    wdata = data.get("weights", {})
-    if not isinstance(wdata, dict):
-        raise p.error(("weights",), "[weights] must be a table")
-    for key in wdata:
-        if key not in _WEIGHTS:
-            raise p.error(("weights." + key,),
-                          f"unknown table [weights.{key}]; allowed: {', '.join(_WEIGHTS)}")
-    weights = WeightsConfig(**{k: p.section(FilterConfig, wdata[k], ("weights." + k,), "weights." + k)
-                               for k in _WEIGHTS if k in wdata})
-
-    arrays = {}
-    for name, cls in _ARRAYS.items():
-        items = data.get(name, [])
-        if not isinstance(items, list):
-            raise p.error((name,), f"{name} must be an array of tables: write [[{name}]]")
-        arrays[name] = tuple(p.section(cls, item, (name, i), f"[{name}] #{i + 1}")
-                             for i, item in enumerate(items))
-
-    # -------- cross-field checks
-    geo = tables["geometry"]
-    if geo.kind not in GeometryConfig._kinds:
-        raise p.error(("geometry", "kind"),
-                      f"unknown geometry kind {geo.kind!r}; use one of {', '.join(GeometryConfig._kinds)}")
-    needs = {"rectangle": ("lx", "ly", "nx", "ny"), "box": ("lx", "ly", "lz", "nx", "ny", "nz"),
-             "polygon": ("vertices",), "extruded_polygon": ("vertices", "height"), "mesh": ("file",)}
-    for key in needs[geo.kind]:
-        if getattr(geo, key) is None:
-            raise p.error(("geometry",), f"geometry kind {geo.kind!r} needs the key {key!r}")
-    for key in ("lx", "ly", "lz", "height", "h", "f_max_hz", "elements_per_wavelength"):
-        v = getattr(geo, key)
-        if v is not None and v <= 0:
-            raise p.error(("geometry", key), f"{key} must be > 0, got {v}")
-    for key in ("nx", "ny", "nz"):
-        v = getattr(geo, key)
-        if v is not None and v < 1:
-            raise p.error(("geometry", key), f"{key} must be >= 1, got {v}")
-
-    med = tables["medium"]
-    for key in ("c", "rho"):
-        if getattr(med, key) <= 0:
-            raise p.error(("medium", key), f"{key} must be > 0, got {getattr(med, key)}")
-
-    dmp = tables["damping"]
-    walls = {}
-    for tag, z in (dmp.walls or {}).items():
-        walls[tag] = _impedance(z, p, ("damping", "walls"))
-    if dmp.modal_ratio is not None and dmp.modal_ratio < 0:
-        raise p.error(("damping", "modal_ratio"), f"modal_ratio must be >= 0, got {dmp.modal_ratio}")
-    tables["damping"] = DampingConfig(modal_ratio=dmp.modal_ratio, walls=walls)
-
-    names = set()
-    for i, s in enumerate(arrays["sources"]):
-        if s.role not in ("primary", "control"):
-            raise p.error(("sources", i, "role"), f"source {s.name!r}: role must be 'primary' or 'control', got {s.role!r}")
-        given = [k for k in ("box", "point", "region") if getattr(s, k) is not None]
-        if len(given) != 1:
-            raise p.error(("sources", i), f"source {s.name!r} needs exactly one of box, point, region (got {given or 'none'})")
-        if s.name in names:
-            raise p.error(("sources", i, "name"), f"source name {s.name!r} is used twice")
-        names.add(s.name)
-    for i, s in enumerate(arrays["sensors"]):
-        if s.name in names:
-            raise p.error(("sensors", i, "name"), f"name {s.name!r} is used twice")
-        names.add(s.name)
-        if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in s.position):
-            raise p.error(("sensors", i, "position"), f"sensor {s.name!r}: position must be numbers")
-
-    if tables["nominal"].n_modes < 1:
-        raise p.error(("nominal", "n_modes"), "n_modes must be >= 1")
-    hinf = tables["hinf"]
-    alphas = hinf.alphas if hinf.alphas is not None else []
-    for a in alphas:
-        if isinstance(a, bool) or not isinstance(a, (int, float)) or not a > 0:
-            raise p.error(("hinf", "alphas"), f"every alpha must be a number > 0, got {a!r}")
-    if hinf.suboptimal < 1:
-        raise p.error(("hinf", "suboptimal"), f"suboptimal must be >= 1 (gamma / optimal gamma), got {hinf.suboptimal}")
-    alphas = [float(a) for a in alphas]
-    default_alpha = hinf.default_alpha
-    if default_alpha is not None and not any(math.isclose(default_alpha, a, rel_tol=1e-12)
-                                             for a in alphas):
-        raise p.error(("hinf", "default_alpha"),
-                      f"default_alpha = {default_alpha:g} is not one of alphas = {alphas}: add it "
-                      f"to alphas or pick one of them")
-    if default_alpha is None and alphas:
-        default_alpha = max(alphas)
-    tables["hinf"] = replace(hinf, alphas=alphas, default_alpha=default_alpha)
-    for key in ("control_weight", "process_noise", "sensor_noise"):
-        if getattr(tables["lqg"], key) <= 0:
-            raise p.error(("lqg", key), f"{key} must be > 0")
-    truth = tables["truth"]
-    if truth.kind not in ("analytic", "fem"):
-        raise p.error(("truth", "kind"), f"truth kind must be 'analytic' or 'fem', got {truth.kind!r}")
-    if truth.kind == "analytic" and geo.kind not in ("rectangle", "box"):
-        raise p.error(("truth", "kind"),
-                      f"an analytic truth model exists only for a rectangle or a box, not for geometry "
-                      f"kind {geo.kind!r}: use kind = \"fem\" (a finer FEM plays the real room)")
-    if truth.n_modes < tables["nominal"].n_modes:
-        raise p.error(("truth", "n_modes"),
-                      f"the truth model ({truth.n_modes} modes) must hold at least the nominal "
-                      f"model's {tables['nominal'].n_modes} modes")
-    if truth.kind == "analytic" and walls:
-        raise p.error(("truth", "kind"),
-                      f"the analytic truth model has rigid walls, but [damping] walls gives "
-                      f"impedances for {sorted(walls)}: use kind = \"fem\" (a finer FEM with the "
-                      f"same walls plays the real room)")
-    if truth.kind == "fem":
-        if truth.refine < 2:
-            raise p.error(("truth", "refine"),
-                          f"a FEM truth model needs at least twice the nominal resolution: "
-                          f"refine must be >= 2, got {truth.refine}")
-        if truth.n_modes < 2 * tables["nominal"].n_modes:
-            raise p.error(("truth", "n_modes"),
-                          f"a FEM truth model needs many more modes than the nominal model: "
-                          f"n_modes must be >= 2 x {tables['nominal'].n_modes}, got {truth.n_modes} "
-                          f"(e.g. every mode up to [spectra] f_max_hz)")
-        if truth.mesher not in ("delaunay", "hxt"):
-            raise p.error(("truth", "mesher"),
-                          f"unknown 3-D mesher {truth.mesher!r}; use 'delaunay' or 'hxt'")
-        if truth.eigensolver not in _EIGENSOLVERS:
-            raise p.error(("truth", "eigensolver"),
-                          f"unknown eigensolver {truth.eigensolver!r}; use one of "
-                          f"{', '.join(_EIGENSOLVERS)}")
-        if geo.kind == "mesh" and truth.mesh_file is None:
-            raise p.error(("truth",),
-                          "a FEM truth model of a [geometry] kind = \"mesh\" room needs a finer mesh "
-                          "of the same room: set [truth] mesh_file")
-    if truth.modal_ratio is None:
-        tables["truth"] = replace(truth, modal_ratio=tables["damping"].modal_ratio)
-
-    model = tables.pop("model")
-    return ModelConfig(name=model.name, description=model.description, path=path,
-                       sources=arrays["sources"], sensors=arrays["sensors"], weights=weights,
-                       raw=data, source_text=text, **tables)
-
-
-def load_model(path) -> ModelConfig:
-    """Read and validate a model file.
-
-    Parameters
-    ----------
-    path : str or Path
-        A TOML model file (see ``models/``).
-
-    Raises
-    ------
-    ConfigError
-        The file is missing, not TOML, or has an unknown key or a wrong type (the message names
-        the line and the key).
-    """
-    path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise ConfigError(f"model file {str(path)!r} not found") from None
-    except OSError as exc:
-        raise ConfigError(f"cannot read model file {str(path)!r}: {exc}") from None
-    return parse_model(text, source=str(path), path=path.resolve())
+        out = {"name": self.name, "description": self.description, "path": self.path}
+        for key in type(self).model_fields:
+            if key != "model":
+                out[key] = getattr(self, key)
+        out = clean(out)
+        out["geometry"] = {k: out["geometry"].get(k) for k in GEOMETRY_KEYS}
+        return out

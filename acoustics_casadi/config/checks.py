@@ -1,0 +1,230 @@
+"""The checks of a model file that need more than one key (validators of :mod:`.schema`).
+
+Each raises :class:`FieldError` with the path of the key at fault relative to the table being
+validated, so that :mod:`.loading` can name the key and its line in the file.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["FieldError", "dimension", "bounds", "polygon", "source_placement", "default_alpha",
+           "model"]
+
+
+class FieldError(ValueError):
+    """A value refused by a validator; ``path`` is the key (tuple of str / int) it concerns."""
+
+    def __init__(self, path: tuple, message: str):
+        super().__init__(message)
+        self.path = tuple(path)
+        self.message = message
+
+
+def dimension(geo) -> int | None:
+    """2 or 3 for the geometry kinds that fix it, None for a mesh file (known once read)."""
+    return {"rectangle": 2, "polygon": 2, "box": 3, "extruded_polygon": 3}.get(geo.kind)
+
+
+def bounds(geo) -> list[tuple[float, float]] | None:
+    """The bounding box ``[(min, max)] * d`` of the room, m (None for a mesh file)."""
+    if geo.kind == "rectangle":
+        return [(0.0, geo.lx), (0.0, geo.ly)]
+    if geo.kind == "box":
+        return [(0.0, geo.lx), (0.0, geo.ly), (0.0, geo.lz)]
+    if geo.kind in ("polygon", "extruded_polygon"):
+        xs, ys = [v[0] for v in geo.vertices], [v[1] for v in geo.vertices]
+        box = [(min(xs), max(xs)), (min(ys), max(ys))]
+        return box + [(0.0, geo.height)] if geo.kind == "extruded_polygon" else box
+    return None
+
+
+def _walls(geo) -> set[str] | None:
+    """The wall tags of the mesh the geometry gives (None for a mesh file)."""
+    if geo.kind == "rectangle":
+        return {"xmin", "xmax", "ymin", "ymax", "walls"}
+    if geo.kind == "box":
+        return {"xmin", "xmax", "ymin", "ymax", "zmin", "zmax", "walls"}
+    if geo.kind in ("polygon", "extruded_polygon"):
+        names = geo.wall_names
+        if names is None:
+            tags = {f"wall{i}" for i in range(len(geo.vertices))}
+        else:
+            tags = set(names)
+        tags.add("walls")
+        return tags | {"floor", "ceiling"} if geo.kind == "extruded_polygon" else tags
+    return None
+
+
+def polygon(geo):
+    """A simple outline (:func:`acoustics_casadi.fem.geometry.validate_polygon`) and wall names
+    that name every edge once."""
+    from acoustics_casadi.fem.geometry import GeometryError, validate_polygon
+
+    try:
+        validate_polygon(geo.vertices)
+    except GeometryError as exc:
+        raise FieldError(("vertices",), str(exc)) from exc
+    k = len(geo.vertices)
+    names = geo.wall_names
+    reserved = {"walls"} | ({"floor", "ceiling"} if geo.kind == "extruded_polygon" else set())
+    if isinstance(names, tuple):
+        if len(names) != k:
+            raise FieldError(("wall_names",), f"{len(names)} names for the {k} edges of the "
+                                              f"outline: give one name per edge (edge i runs from "
+                                              f"vertex i to i+1)")
+    elif isinstance(names, dict):
+        owner = {}
+        for name, edges in names.items():
+            if not edges:
+                raise FieldError(("wall_names", name), f"wall {name!r} lists no edge")
+            for e in edges:
+                if not 0 <= e < k:
+                    raise FieldError(("wall_names", name), f"wall {name!r}: edge {e} is not one "
+                                                           f"of the outline's edges 0..{k - 1}")
+                if e in owner:
+                    raise FieldError(("wall_names", name), f"edge {e} is in walls {owner[e]!r} "
+                                                           f"and {name!r}: give it one name")
+                owner[e] = name
+        missing = [e for e in range(k) if e not in owner]
+        if missing:
+            raise FieldError(("wall_names",), f"edges {missing} have no wall name")
+    for name in names or ():
+        if name in reserved or not name:
+            raise FieldError(("wall_names",), f"wall name {name!r} is reserved or empty "
+                                              f"(reserved: {', '.join(sorted(reserved))})")
+
+
+def source_placement(src):
+    """Exactly one of box / point / region, and box intervals with min < max."""
+    given = [k for k in ("box", "point", "region") if getattr(src, k) is not None]
+    if len(given) != 1:
+        raise FieldError((given[1],) if len(given) > 1 else (),
+                         f"source {src.name!r} needs exactly one of box, point, region "
+                         f"(got {', '.join(given) or 'none'})")
+    for axis, (lo, hi) in enumerate(src.box or ()):
+        if not lo < hi:
+            raise FieldError(("box", axis), f"source {src.name!r}: interval {axis + 1} of the box "
+                                            f"is [{lo:g}, {hi:g}]: give [min, max] with min < max")
+
+
+def default_alpha(hinf):
+    """``default_alpha`` is one of ``alphas``."""
+    a = hinf.default_alpha
+    if a is not None and not any(math.isclose(a, x, rel_tol=1e-12) for x in hinf.alphas):
+        raise FieldError(("default_alpha",), f"default_alpha = {a:g} is not one of alphas = "
+                                             f"{list(hinf.alphas)}: add it to alphas or pick one "
+                                             f"of them")
+
+
+def _inside(value, box, path, what):
+    tol = 1e-9 * max(hi - lo for lo, hi in box)
+    if any(not (lo - tol <= x <= hi + tol) for x, (lo, hi) in zip(value, box)):
+        room = " x ".join(f"[{lo:g}, {hi:g}]" for lo, hi in box)
+        raise FieldError(path, f"{what} {list(value)} lies outside the room's bounding box "
+                               f"{room} m: move it inside")
+
+
+def _transducers(cfg):
+    geo, d, box = cfg.geometry, dimension(cfg.geometry), bounds(cfg.geometry)
+    names = set()
+    dims = "[x, y]" if d == 2 else "[x, y, z]"
+    for i, s in enumerate(cfg.sources):
+        if s.box is not None:
+            if d is not None and len(s.box) != d:
+                raise FieldError(("sources", i, "box"),
+                                 f"source {s.name!r}: a box in this {d}-D room needs {d} intervals "
+                                 f"[[xmin, xmax], [ymin, ymax]{', [zmin, zmax]' if d == 3 else ''}]"
+                                 f", got {len(s.box)}")
+            if box is not None:
+                for corner in ([r[0] for r in s.box], [r[1] for r in s.box]):
+                    _inside(corner, box, ("sources", i, "box"), f"source {s.name!r}: box corner")
+        if s.point is not None:
+            if d is not None and len(s.point) != d:
+                raise FieldError(("sources", i, "point"),
+                                 f"source {s.name!r}: a point in this {d}-D room is {dims}, got "
+                                 f"{len(s.point)} coordinates")
+            if box is not None:
+                _inside(s.point, box, ("sources", i, "point"), f"source {s.name!r}: point")
+        if s.region is not None and geo.kind != "mesh":
+            raise FieldError(("sources", i, "region"),
+                             f"source {s.name!r}: a region names cells of a mesh file, but "
+                             f"[geometry] kind = {geo.kind!r} has none: give a box or a point")
+        if s.name in names:
+            raise FieldError(("sources", i, "name"), f"source name {s.name!r} is used twice")
+        names.add(s.name)
+    for i, s in enumerate(cfg.sensors):
+        if s.name in names:
+            raise FieldError(("sensors", i, "name"), f"name {s.name!r} is used twice")
+        names.add(s.name)
+        if d is not None and len(s.position) != d:
+            raise FieldError(("sensors", i, "position"),
+                             f"sensor {s.name!r}: a position in this {d}-D room is {dims}, got "
+                             f"{len(s.position)} coordinates")
+        if box is not None:
+            _inside(s.position, box, ("sensors", i, "position"), f"sensor {s.name!r}: position")
+    if not cfg.primary_sources:
+        raise FieldError(("sources",), "the model file needs a [[sources]] with role = "
+                                       "\"primary\" (the noise)")
+    if not cfg.control_sources:
+        raise FieldError(("sources",), "the model file needs a [[sources]] with role = "
+                                       "\"control\" (a loudspeaker)")
+    if not cfg.sensors:
+        raise FieldError(("sensors",), "the model file needs a [[sensors]] microphone")
+
+
+def _truth(cfg):
+    t, geo, n_nom = cfg.truth, cfg.geometry, cfg.nominal.n_modes
+    walls = cfg.damping.walls
+    if t.n_modes < n_nom:
+        raise FieldError(("truth", "n_modes"),
+                         f"the truth model ({t.n_modes} modes) must hold at least the nominal "
+                         f"model's {n_nom} modes")
+    if t.kind == "analytic":
+        if geo.kind not in ("rectangle", "box"):
+            raise FieldError(("truth", "kind"),
+                             f"an analytic truth model exists only for a rectangle or a box, not "
+                             f"for geometry kind {geo.kind!r}: use kind = \"fem\" (a finer FEM "
+                             f"plays the real room)")
+        if walls:
+            raise FieldError(("truth", "kind"),
+                             f"the analytic truth model has rigid walls, but [damping] walls "
+                             f"gives impedances for {sorted(walls)}: use kind = \"fem\" (a finer "
+                             f"FEM with the same walls plays the real room)")
+        if t.modal_ratio is None:
+            raise FieldError(("truth",), "the analytic truth model needs a modal damping ratio: "
+                                         "set [truth] modal_ratio or [damping] modal_ratio")
+        return
+    if t.n_modes < 2 * n_nom:
+        raise FieldError(("truth", "n_modes"),
+                         f"a FEM truth model needs many more modes than the nominal model: "
+                         f"n_modes must be >= 2 x {n_nom}, got {t.n_modes} (e.g. every mode up "
+                         f"to [spectra] f_max_hz)")
+    if geo.kind == "mesh" and t.mesh_file is None:
+        raise FieldError(("truth",), "a FEM truth model of a [geometry] kind = \"mesh\" room "
+                                     "needs a finer mesh of the same room: set [truth] mesh_file")
+    if geo.kind != "mesh" and t.mesh_file is not None:
+        raise FieldError(("truth", "mesh_file"), f"mesh_file applies to a [geometry] kind = "
+                                                 f"\"mesh\" room, not to {geo.kind!r}: remove it")
+
+
+def model(cfg):
+    """The checks across tables of a whole model file (:class:`.schema.ModelConfig`)."""
+    geo = cfg.geometry
+    if geo.kind in ("polygon", "extruded_polygon") and geo.h is None and geo.f_max_hz is None:
+        raise FieldError(("geometry",), f"geometry kind {geo.kind!r} needs the element size h "
+                                        f"(m) or f_max_hz (Hz, with elements_per_wavelength)")
+    tags = _walls(geo)
+    if tags is not None:
+        for tag in cfg.damping.walls:
+            if tag not in tags:
+                raise FieldError(("damping", "walls", tag),
+                                 f"unknown wall {tag!r}: the {geo.kind} has the walls "
+                                 f"{', '.join(sorted(tags))}")
+    _transducers(cfg)
+    if cfg.hinf.alphas:
+        for key in ("actuator", "performance"):
+            if getattr(cfg.weights, key) is None:
+                raise FieldError(("weights",), f"H-infinity designs ([hinf] alphas) need "
+                                               f"[weights.{key}]")
+    _truth(cfg)
