@@ -25,7 +25,6 @@ import os
 import resource
 import tempfile
 import time
-from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -58,8 +57,8 @@ def main():
         raise SystemExit("bench_3d.py sizes the truth mesh of an extruded polygon room")
     volume = abs(geometry.polygon_area(g.vertices)) * g.height
     h_truth = (NODE_DENSITY * volume / args.nodes) ** (1 / 3)
-    cfg = replace(cfg, geometry=replace(g, h=h_truth * args.refine),
-                  truth=replace(cfg.truth, refine=args.refine, mesher=args.mesher, eigensolver="auto"))
+    cfg = cfg.replace(geometry={"h": h_truth * args.refine},
+                      truth={"refine": args.refine, "mesher": args.mesher, "eigensolver": "auto"})
     print(f"model {cfg.name}: volume {volume:.3f} m^3; nominal h = {cfg.geometry.h:.4f} m; truth: "
           f"h / {args.refine} = {h_truth:.4f} m ({args.mesher}), {cfg.truth.n_modes} modes; "
           f"{os.cpu_count()} cores")

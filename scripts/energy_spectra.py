@@ -11,7 +11,6 @@ controller) and a PNG with all curves, and prints the metrics of results.json.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.run.pipeline import blas_threads, compute_run
@@ -29,9 +28,9 @@ def main(argv=None):
 
     cfg = load_model(args.model)
     if args.alphas:
-        cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=list(args.alphas)))
+        cfg = cfg.replace(hinf={"alphas": list(args.alphas)})
     if args.lqg_weight:
-        cfg = replace(cfg, lqg=replace(cfg.lqg, control_weight=args.lqg_weight))
+        cfg = cfg.replace(lqg={"control_weight": args.lqg_weight})
     with blas_threads(1):
         run = compute_run(cfg, Progress())
     names = list(run.spectra_db)

@@ -11,7 +11,6 @@ every controller) and a PNG.
 from __future__ import annotations
 
 import argparse
-from dataclasses import replace
 
 from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.run.figures import impulse_figure
@@ -30,9 +29,9 @@ def main(argv=None):
 
     cfg = load_model(args.model)
     if args.alphas:
-        cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=list(args.alphas)))
+        cfg = cfg.replace(hinf={"alphas": list(args.alphas)})
     if args.duration:
-        cfg = replace(cfg, simulation=replace(cfg.simulation, duration_s=args.duration))
+        cfg = cfg.replace(simulation={"duration_s": args.duration})
     with blas_threads(1):
         run = compute_run(cfg, Progress())
     names = list(run.impulse)

@@ -103,9 +103,10 @@ def test_wall_damping_projection_and_decay():
     assert np.isclose(mm.damping[1, 1], expect, rtol=0.01)
 
 
-def test_from_config_paper_model():
-    from acoustics_casadi.config.schema import load_model
-    fem = AcousticFEM.from_config(load_model(ROOT / "models" / "paper2d.toml"))
+def test_build_fem_paper_model():
+    from acoustics_casadi.config import load_model
+    from acoustics_casadi.run.build import build_fem
+    fem = build_fem(load_model(ROOT / "models" / "paper2d.toml"))
     assert fem.ndof == 525 and fem.source_names == ("primary", "control")
     assert fem.F.shape == (525, 2) and fem.Cs.shape == (1, 525)
     np.testing.assert_allclose(fem.F.sum(axis=0), (2 * LX / 24) * (2 * LY / 20))

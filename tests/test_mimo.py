@@ -21,10 +21,9 @@ from acoustics_casadi.synthesis import generalized as plant
 from acoustics_casadi.synthesis import weights
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.run.pipeline import run_model
 from acoustics_casadi.analysis.spectra import pressure_spectrum
-from acoustics_casadi.modal.truth import truth_from_config
+from acoustics_casadi.run.build import build_fem, build_truth
 from acoustics_casadi.modal.modes import modal_model
 
 MODEL = "models/mimo2d.toml"
@@ -34,7 +33,7 @@ WS = weights.butterworth_lowpass(2, 500.0)
 
 @functools.lru_cache(maxsize=None)
 def _nominal():
-    return modal_model(AcousticFEM.from_config(load_model(MODEL)), 7, 0.01)
+    return modal_model(build_fem(load_model(MODEL)), 7, 0.01)
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +87,7 @@ def test_pressure_spectrum_is_the_modal_sum():
     """Open room, pressure p = rho dphi/dt at microphone r_k (modal_model.py conventions):
     p(jw)/q(jw) = rho jw sum_n psi_n(r_k) g_n / (w_n^2 - w^2 + 2 j zeta_n w_n w)
     (Kinsler et al., Fundamentals of Acoustics, modal expansion of the Green's function)."""
-    truth = truth_from_config(load_model(MODEL))
+    truth = build_truth(load_model(MODEL))
     ol = open_loop(truth, "primary", ["mic1", "mic2"])
     f = np.array([50.0, 121.0, 200.0, 333.3, 800.0])
     w = 2 * np.pi * f

@@ -10,15 +10,14 @@ Every model, the 3-D ones included, runs its default design in this suite (about
 
 import os
 import warnings
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.modes import room_modes, modal_model
+from acoustics_casadi.run.build import build_fem, build_truth
 
 MODELS = Path(__file__).resolve().parents[1] / "models"
 ALL = sorted(MODELS.glob("*.toml"))
@@ -41,7 +40,7 @@ def nominal():
     out = {}
     for name in MINE:
         cfg = _cfg(name)
-        fem = AcousticFEM.from_config(cfg)
+        fem = build_fem(cfg)
         out[name] = (cfg, fem, room_modes(fem, cfg.nominal.n_modes + 2))
     return out
 
@@ -97,12 +96,10 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
     the spectra's f_max, and the nominal frequencies approached from above (Rayleigh-Ritz: the
     finer P1 space lowers every eigenvalue, Strang & Fix Sec. 6.3; 3 % covers the gmsh re-mesh,
     which is not nested)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
     cfg, fem, modes = nominal[name]
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        truth = truth_from_config(cfg)
+        truth = build_truth(cfg)
     r, d = cfg.truth.refine, _dim(cfg)
     assert 0.6 * r ** d < truth.extra["n_nodes"] / fem.ndof < 1.4 * r ** d
     assert truth.n_modes >= 2 * cfg.nominal.n_modes
@@ -117,16 +114,14 @@ def test_fem_truth_builds_finer_with_more_modes(name, nominal):
 def test_every_model_builds_nominal_and_truth(path):
     """Every model file builds its nominal FEM (sources and microphones inside the mesh) and its
     truth model (a FEM truth of a 3-D room is skipped with ACOUSTICS_CASADI_QUICK=1)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
     cfg = load_model(path)
-    fem = AcousticFEM.from_config(cfg)
+    fem = build_fem(cfg)
     assert fem.F.shape[1] == len(cfg.sources) and fem.Cs.shape[0] == len(cfg.sensors)
     if cfg.truth.kind == "fem" and _dim(cfg) == 3 and not SLOW:
         pytest.skip("3-D FEM truth: slow")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        truth = truth_from_config(cfg)
+        truth = build_truth(cfg)
     assert truth.n_modes == cfg.truth.n_modes
     assert truth.source_names == fem.source_names and truth.sensor_names == fem.sensor_names
 
@@ -136,8 +131,6 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     (not diagonal), positive definite on the modes, so every mode of the open room decays; the first
     mode's damping matches rho/z oint Psi_1^2 = c/(5 L_y) for a (1,0) mode and a wall z = 5 rho c on
     y = L_y (Psi of Eq. A.2 is sqrt(2) c/sqrt(V) cos(pi x/L_x) there)."""
-    from acoustics_casadi.modal.truth import truth_from_config
-
     cfg, fem, modes = nominal["absorbing2d"]
     m = modal_model(fem, cfg.nominal.n_modes, None, modes=modes)
     off = m.damping - np.diag(np.diag(m.damping))
@@ -146,7 +139,7 @@ def test_absorbing_room_damped_by_its_wall(nominal):
     np.testing.assert_allclose(m.damping[0, 0], cfg.medium.c / (5 * cfg.geometry.ly), rtol=0.02)
     A = m.state_matrices()[0]
     assert np.linalg.eigvals(A).real.max() < 0
-    truth = truth_from_config(cfg)
+    truth = build_truth(cfg)
     assert np.linalg.eigvals(truth.state_matrices()[0]).real.max() < 0
 
 
@@ -154,8 +147,8 @@ def _default_run(cfg):
     """The pipeline on the default alpha only (no LQG, a short impulse response)."""
     from acoustics_casadi.run.pipeline import blas_threads, compute_run
 
-    cfg = replace(cfg, hinf=replace(cfg.hinf, alphas=[cfg.hinf.default_alpha]),
-                  simulation=replace(cfg.simulation, duration_s=0.05, n_samples=100))
+    cfg = cfg.replace(hinf={"alphas": [cfg.hinf.default_alpha]},
+                      simulation={"duration_s": 0.05, "n_samples": 100})
     with blas_threads(1), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return compute_run(cfg, lqg_design=False).results["controllers"][0]

@@ -11,7 +11,7 @@ from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.run.pipeline import run_model
 from acoustics_casadi.run.files import load_system
 from acoustics_casadi.analysis.spectra import energy_spectrum, to_db
-from acoustics_casadi.modal.truth import truth_from_config
+from acoustics_casadi.run.build import build_truth
 
 MODEL = "models/paper2d.toml"
 
@@ -64,7 +64,7 @@ def test_systems_reproduce_the_results(paper_run):
     d = np.load(out / "systems" / "truth_plant.npz")
     assert list(d["input_names"]) == ["primary", "control"]
     assert list(d["output_names"][:2]) == ["mic", "e0"] and d["C"].shape[0] == 1 + 102
-    truth = truth_from_config(load_model(MODEL))
+    truth = build_truth(load_model(MODEL))
     A, B, Cp, Ce = truth.state_matrices()
     np.testing.assert_allclose(d["A"], A)
     np.testing.assert_allclose(d["C"][1:], Ce)

@@ -1,13 +1,17 @@
 """Tests of the analytic truth models (paper appendix, Eqs. A.1-A.8)."""
 
-from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from acoustics_casadi.config.schema import load_model, ConfigError, parse_model
+from acoustics_casadi.config import ConfigError, load_model, parse_model
 from acoustics_casadi.modal.truth import (TruthModelError, box_modal_model, cuboid_modes,
-                                    rectangle_modal_model, truth_from_config)
+                                          rectangle_modal_model)
+from acoustics_casadi.run.build import build_fem, build_truth, truth_mesh
+
+PAPER = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
+_RECT_KEYS = dict.fromkeys(("lx", "ly", "nx", "ny"))  # removed when the geometry kind changes
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
 
@@ -118,23 +122,21 @@ def test_small_box_tends_to_point_source():
     np.testing.assert_allclose(m.sensor_shapes[0], m.source_coupling[:, 1], rtol=1e-14)
 
 
-def test_truth_from_config_paper(paper_truth):
-    cfg = load_model("models/paper2d.toml")
-    m = truth_from_config(cfg)
+def test_build_truth_paper(paper_truth):
+    cfg = load_model(PAPER)
+    m = build_truth(cfg)
     assert m.n_modes == cfg.truth.n_modes == 51
     assert m.source_names == ("primary", "control") and m.sensor_names == ("mic",)
     np.testing.assert_allclose(m.source_coupling, paper_truth.source_coupling, rtol=1e-12)
 
 
 def test_truth_errors():
-    cfg = load_model("models/paper2d.toml")
-    poly = replace(cfg, geometry=replace(cfg.geometry, kind="polygon", vertices=[[0, 0], [1, 0], [0, 1]]))
-    with pytest.raises(TruthModelError, match="only for a rectangle or a box"):
-        truth_from_config(poly)
-    text = open("models/paper2d.toml").read().replace('kind = "rectangle"',
-                                                     'kind = "mesh"\nfile = "x.msh"')
+    cfg = load_model(PAPER)
     with pytest.raises(ConfigError, match="analytic truth model exists only"):
-        parse_model(text)
+        cfg.replace(geometry={"kind": "polygon", "vertices": [[0, 0], [3, 0], [0, 3]], "h": 0.1,
+                              **_RECT_KEYS})
+    with pytest.raises(ConfigError, match="analytic truth model exists only"):
+        cfg.replace(geometry={"kind": "mesh", "file": "x.msh", **_RECT_KEYS})
     with pytest.raises(TruthModelError, match="outside the room"):
         rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"point": [1.5, 0.5]}}, {"m": [0.5, 0.5]})
     with pytest.raises(TruthModelError, match="min < max"):
@@ -144,17 +146,15 @@ def test_truth_errors():
 
 
 # ----------------------------------------------------------------------------- FEM truth
-def _fem_truth_cfg(refine, n_modes=20, **truth):
-    cfg = load_model("models/paper2d.toml")
-    return replace(cfg, truth=replace(cfg.truth, kind="fem", refine=refine, n_modes=n_modes, **truth),
-                   spectra=replace(cfg.spectra, f_max_hz=500.0))
+def _fem_truth_cfg(refine, n_modes=20, geometry=None, **truth):
+    cfg = load_model(PAPER)
+    return cfg.replace(truth={"kind": "fem", "refine": refine, "n_modes": n_modes, **truth},
+                       spectra={"f_max_hz": 500.0}, **({"geometry": geometry} if geometry else {}))
 
 
 @pytest.fixture(scope="module")
 def fem_truths():
-    from acoustics_casadi.modal.truth import fem_truth_model
-
-    return {r: fem_truth_model(_fem_truth_cfg(r)) for r in (2, 4)}
+    return {r: build_truth(_fem_truth_cfg(r)) for r in (2, 4)}
 
 
 def _cluster_projectors(model, f_ref, gap=0.01):
@@ -200,19 +200,16 @@ def test_fem_truth_of_rectangle_matches_analytic_to_discretisation_error(fem_tru
 def test_fem_truth_polygon_is_a_remesh_at_h_over_refine():
     """A polygon room's FEM truth re-meshes the outline at h / refine (about refine^2 x the nodes
     in 2-D), with the sources and microphone placed by the same coordinates and the same walls."""
-    from acoustics_casadi.fem.model import AcousticFEM
-    from acoustics_casadi.modal.truth import fem_truth_model, truth_mesh
-
     cfg = _fem_truth_cfg(2, n_modes=16)
     rect = [[0.0, 0.0], [LX, 0.0], [LX, LY], [0.0, LY]]
-    poly = replace(cfg, geometry=replace(cfg.geometry, kind="polygon", vertices=rect, h=0.1,
-                                         wall_names=["ymin", "xmax", "ymax", "xmin"]),
-                   damping=replace(cfg.damping, walls={"xmax": 5 * RHO * C}))
-    nominal = AcousticFEM.from_config(poly)
+    poly = cfg.replace(geometry={"kind": "polygon", "vertices": rect, "h": 0.1,
+                                 "wall_names": ["ymin", "xmax", "ymax", "xmin"], **_RECT_KEYS},
+                       damping={"walls": {"xmax": 5 * RHO * C}})
+    nominal = build_fem(poly)
     mesh, what = truth_mesh(poly)
     assert "h = 0.05" in what
     assert 3.0 < mesh.n_nodes / nominal.ndof < 5.0
-    m = fem_truth_model(poly, mesh=mesh)
+    m = build_truth(poly, mesh=mesh)
     ana = rectangle_modal_model(LX, LY, C, RHO, 16, 0.01, {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]},
                                                           "control": {"box": [[1.2833, 1.40], [1.053, 1.17]]}},
                                 {"mic": [1.3417, 1.1115]})
@@ -225,18 +222,24 @@ def test_fem_truth_polygon_is_a_remesh_at_h_over_refine():
 
 
 def test_fem_truth_warns_when_it_stops_below_the_spectra():
+    """14 modes of the paper rectangle end at about 420 Hz, below the spectra's 500 Hz."""
+    from acoustics_casadi.fem.mesh import Mesh
     from acoustics_casadi.modal.truth import TruthModelWarning, fem_truth_model
 
-    cfg = _fem_truth_cfg(2, n_modes=14)
     with pytest.warns(TruthModelWarning, match="below the spectra's f_max_hz"):
-        fem_truth_model(cfg)
+        build_truth(_fem_truth_cfg(2, n_modes=14))
+    mesh = Mesh.rectangle(LX, LY, 24, 20)
+    with pytest.warns(TruthModelWarning, match="below the spectra's f_max_hz"):
+        m = fem_truth_model(mesh, C, RHO, {}, {"s": {"point": [0.1, 0.1]}}, {"m": [1.3, 1.1]}, 14,
+                            0.01, f_max_hz=500.0, mesh_label="grid 24 x 20")
+    assert m.extra["truth_mesh"] == "grid 24 x 20" and m.extra["n_nodes"] == 25 * 21
+    assert set(m.extra["timings_s"]) == {"assembly", "eigen", "reduction"}
 
 
 def test_analytic_truth_refuses_walls():
-    cfg = load_model("models/paper2d.toml")
-    walled = replace(cfg, damping=replace(cfg.damping, walls={"xmax": 2000.0}))
-    with pytest.raises(TruthModelError, match="rigid walls"):
-        truth_from_config(walled)
+    cfg = load_model(PAPER)
+    with pytest.raises(ConfigError, match="rigid walls"):
+        cfg.replace(damping={"walls": {"xmax": 2000.0}})
 
 
 def test_degenerate_modes_up_to_round_off_are_sorted():
@@ -256,13 +259,13 @@ def test_fem_truth_of_a_mesh_file_room_reads_the_finer_file(tmp_path, fem_truths
     """[geometry] kind = "mesh": the truth is [truth] mesh_file; the 48 x 40 grid written and read
     back gives the same modes as the rectangle refined x2 (same mesh, same coordinates)."""
     from acoustics_casadi.fem.mesh import Mesh
-    from acoustics_casadi.modal.truth import fem_truth_model
 
     Mesh.rectangle(LX, LY, 24, 20).write(tmp_path / "room.msh")
     Mesh.rectangle(LX, LY, 48, 40).write(tmp_path / "fine.msh")
-    cfg = _fem_truth_cfg(2, mesh_file=str(tmp_path / "fine.msh"))
-    cfg = replace(cfg, geometry=replace(cfg.geometry, kind="mesh", file=str(tmp_path / "room.msh")))
-    m = fem_truth_model(cfg)
+    cfg = _fem_truth_cfg(2, mesh_file=str(tmp_path / "fine.msh"),
+                         geometry={"kind": "mesh", "file": str(tmp_path / "room.msh"), **_RECT_KEYS})
+    m = build_truth(cfg)
+    assert list(m.extra["timings_s"]) == ["mesh", "assembly", "eigen", "reduction"]
     assert m.extra["truth_mesh"] == "mesh file fine.msh" and m.extra["n_nodes"] == 49 * 41
     np.testing.assert_allclose(m.frequencies_hz, fem_truths[2].frequencies_hz, rtol=1e-9)
     np.testing.assert_allclose(np.abs(m.source_coupling), np.abs(fem_truths[2].source_coupling),

@@ -52,9 +52,10 @@ def _build(args):
         rho = 1.21 if args.rho is None else args.rho
         return AcousticFEM(mesh, c=c, rho=rho), (10 if args.n is None else args.n), args.mesh
     from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.run.build import build_fem
 
     cfg = load_model(args.model)
-    fem = AcousticFEM.from_config(cfg)
+    fem = build_fem(cfg)
     if args.c is not None or args.rho is not None:
         fem = AcousticFEM(fem.mesh, c=args.c or fem.c, rho=args.rho or fem.rho,
                           walls=fem.walls)

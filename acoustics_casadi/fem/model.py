@@ -37,8 +37,6 @@ The source strength ``u`` of source ``k`` is the uniform density ``q = u`` over 
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import scipy.sparse as sp
 
@@ -294,37 +292,6 @@ class AcousticFEM:
         Cs = sp.csr_matrix((bary.ravel(), (rows, self.mesh.cells[cell].ravel())),
                            shape=(len(names), self.ndof))
         return tuple(names), Cs
-
-    # ------------------------------------------------------------------ config
-    @classmethod
-    def from_config(cls, cfg, **kwargs) -> "AcousticFEM":
-        """Build the model of a parsed model file (:func:`.config.load_model`)."""
-        g = cfg.geometry
-        if g.kind == "rectangle":
-            mesh = Mesh.rectangle(g.lx, g.ly, g.nx, g.ny)
-        elif g.kind == "box":
-            mesh = Mesh.box(g.lx, g.ly, g.lz, g.nx, g.ny, g.nz)
-        elif g.kind == "mesh":
-            path = Path(g.file)
-            if not path.is_absolute():
-                base = getattr(cfg, "base_dir", None) or Path.cwd()
-                path = Path(base) / path
-            mesh = Mesh.read(path)
-        elif g.kind in ("polygon", "extruded_polygon"):
-            from acoustics_casadi.fem import geometry  # meshed with gmsh (another module
-            opts = {k: getattr(g, k) for k in ("h", "f_max_hz", "elements_per_wavelength",
-                                                 "wall_names") if getattr(g, k, None) is not None}
-            if g.kind == "polygon":
-                mesh = geometry.mesh_polygon(g.vertices, c=cfg.medium.c, **opts)
-            else:
-                mesh = geometry.mesh_extruded_polygon(g.vertices, g.height, c=cfg.medium.c, **opts)
-        else:
-            raise FEMError(f"unknown geometry kind {g.kind!r}")
-        sources = {s.name: s.spec() for s in cfg.sources}
-        sensors = {s.name: s.position for s in cfg.sensors}
-        walls = dict(cfg.damping.walls or {})
-        return cls(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=walls, sources=sources,
-                   sensors=sensors, **kwargs)
 
     def __repr__(self):
         return (f"AcousticFEM({self.ndof} dofs, c={self.c} m/s, rho={self.rho} kg/m^3, "

@@ -17,10 +17,9 @@ The analytic modal model of the paper's appendix (Eqs. A.1-A.8) for a rectangle 
 depth (J/m). The 0 Hz rigid mode is never included. Modes are sorted by frequency; degenerate
 modes (equal frequencies, e.g. in a square) are all kept, in a fixed order (by the index tuple).
 
-``truth_from_config`` builds the truth model a model file asks for: ``kind = "analytic"`` (a
-rectangle or a box with rigid walls only) or ``kind = "fem"`` (:func:`fem_truth_model`: where no
-analytic modes exist, a finer FEM of the same room, at least twice the resolution and many more
-modes than the nominal model, with the same walls and damping, plays the real room).
+Where no analytic modes exist, :func:`fem_truth_model` (a finer FEM of the same room, at least
+twice the resolution and many more modes than the nominal model, with the same walls and damping)
+plays the real room; ``acoustics_casadi.run.build.build_truth`` builds either from a model file.
 """
 
 from __future__ import annotations
@@ -34,7 +33,7 @@ from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.modes import room_modes, modal_model
 
 __all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
-           "cuboid_modes", "truth_from_config", "truth_mesh", "fem_truth_model"]
+           "cuboid_modes", "fem_truth_model"]
 
 
 class TruthModelError(InputError):
@@ -231,159 +230,59 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
                                f"analytic box {lx} m x {ly} m x {lz} m, {n_modes} modes")
 
 
-# ----------------------------------------------------------------------------- from a model file
-def _source_specs(cfg):
-    out = {}
-    for s in cfg.sources:
-        if s.region is None:
-            out[s.name] = s.spec()
-        else:
-            raise TruthModelError(
-                f"source {s.name!r} is given as the mesh region {s.region!r}; the analytic truth "
-                f"model needs a box or a point: give one, or use [truth] kind = \"fem\"")
-    return out
+# ----------------------------------------------------------------------------- FEM truth
+def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method="auto",
+                    f_max_hz=None, mesh_label="given mesh") -> ModalModel:
+    """A finer FEM of the room playing the real room (a model file's ``[truth] kind = "fem"``).
 
-
-def truth_from_config(cfg) -> ModalModel:
-    """The truth model asked for by a model file's ``[truth]`` table.
+    The same medium, wall impedances, modal damping ratio and transducers as the nominal model,
+    on a finer mesh (a source box takes the mesh's cells whose centroid lies in it);
+    ``acoustics_casadi.run.build.build_truth`` makes the mesh from a model file.
 
     Parameters
     ----------
-    cfg : ModelConfig
-        A parsed model file (:func:`acoustics_casadi.config.schema.load_model`).
-
-    Returns
-    -------
-    ModalModel
-        Sources: all sources of the file (primary and control), sensors: all microphones.
-
-    Raises
-    ------
-    TruthModelError
-        Analytic truth asked for a geometry that is not a rectangle or a box, or transducers the
-        analytic model cannot place.
-    """
-    t = cfg.truth
-    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
-    geo = cfg.geometry
-    if t.kind == "analytic":
-        if cfg.damping.walls:
-            raise TruthModelError(
-                f"the analytic truth model has rigid walls, but [damping] walls gives impedances "
-                f"for {sorted(cfg.damping.walls)}: set [truth] kind = \"fem\"")
-        if zeta is None:
-            raise TruthModelError("the analytic truth model needs a modal damping ratio: set "
-                                  "[truth] modal_ratio or [damping] modal_ratio")
-        sensors = {s.name: s.position for s in cfg.sensors}
-        if geo.kind == "rectangle":
-            return rectangle_modal_model(geo.lx, geo.ly, cfg.medium.c, cfg.medium.rho, t.n_modes,
-                                         zeta, _source_specs(cfg), sensors)
-        if geo.kind == "box":
-            return box_modal_model(geo.lx, geo.ly, geo.lz, cfg.medium.c, cfg.medium.rho, t.n_modes,
-                                   zeta, _source_specs(cfg), sensors)
-        raise TruthModelError(
-            f"an analytic truth model exists only for a rectangle or a box, not for geometry kind "
-            f"{geo.kind!r}: set [truth] kind = \"fem\" (a finer FEM plays the real room)")
-    if t.kind == "fem":
-        return fem_truth_model(cfg)
-    raise TruthModelError(f"unknown truth kind {t.kind!r}: use 'analytic' or 'fem'")
-
-
-def truth_mesh(cfg):
-    """The mesh of a FEM truth model: the nominal geometry at ``[truth] refine`` x the resolution.
-
-    * ``rectangle`` / ``box`` (structured grids): ``refine`` x the cells along every axis (the
-      nominal mesh's nodes are nodes of the truth mesh);
-    * ``polygon`` / ``extruded_polygon`` (gmsh): the same outline re-meshed at ``h / refine``,
-      ``h`` the nominal element size (``[geometry] h`` or the elements-per-wavelength rule at
-      ``f_max_hz``, :func:`acoustics_casadi.fem.geometry.element_size`), with ``[truth] mesher``;
-    * ``mesh`` (a file): ``[truth] mesh_file``, a finer mesh of the same room.
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-
-    Returns
-    -------
     mesh : Mesh
-    description : str
-        One line for labels and reports ("grid 48 x 40", "gmsh, h = 0.03 m", ...).
-    """
-    from pathlib import Path
-
-    from acoustics_casadi.fem.mesh import Mesh
-
-    geo, r = cfg.geometry, int(cfg.truth.refine)
-    if geo.kind == "rectangle":
-        return (Mesh.rectangle(geo.lx, geo.ly, geo.nx * r, geo.ny * r),
-                f"grid {geo.nx * r} x {geo.ny * r} (nominal x{r})")
-    if geo.kind == "box":
-        return (Mesh.box(geo.lx, geo.ly, geo.lz, geo.nx * r, geo.ny * r, geo.nz * r),
-                f"grid {geo.nx * r} x {geo.ny * r} x {geo.nz * r} (nominal x{r})")
-    if geo.kind in ("polygon", "extruded_polygon"):
-        from acoustics_casadi.fem import geometry
-
-        epw = geo.elements_per_wavelength or geometry.DEFAULT_ELEMENTS_PER_WAVELENGTH
-        h_nom = geo.h if geo.h is not None else geometry.element_size(geo.f_max_hz, cfg.medium.c, epw)
-        h = h_nom / r
-        opts = {"h": h, "c": cfg.medium.c}
-        if geo.wall_names is not None:
-            opts["wall_names"] = geo.wall_names
-        if geo.kind == "polygon":
-            mesh = geometry.mesh_polygon(geo.vertices, **opts)
-        else:
-            mesh = geometry.mesh_extruded_polygon(geo.vertices, geo.height, mesher=cfg.truth.mesher,
-                                                  **opts)
-        return mesh, f"gmsh re-mesh at h = {h:.4g} m (nominal h / {r})"
-    if geo.kind == "mesh":
-        if cfg.truth.mesh_file is None:
-            raise TruthModelError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
-                                  "(a finer mesh of the same room)")
-        path = Path(cfg.truth.mesh_file)
-        if not path.is_absolute():
-            path = Path(cfg.base_dir) / path
-        return Mesh.read(path), f"mesh file {path.name}"
-    raise TruthModelError(f"unknown geometry kind {geo.kind!r}")
-
-
-def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
-    """A finer FEM of the model file's room playing the real room (``[truth] kind = "fem"``).
-
-    Same room as the nominal model (mesh: :func:`truth_mesh`), same medium, same wall impedances
-    (``[damping] walls``) and the same modal damping ratio (``[truth] modal_ratio``, by default
-    ``[damping] modal_ratio``); sources and microphones placed by the same coordinates (a source box
-    takes the truth mesh's cells whose centroid lies in it); ``[truth] n_modes`` modes
-    (at least 2 x the nominal ones, see :mod:`acoustics_casadi.config`).
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-    mesh : Mesh, optional
-        Use this mesh instead of :func:`truth_mesh` (benchmarks, tests).
-    method : str, optional
-        Eigensolver (default ``[truth] eigensolver``; ``"auto"`` takes CHOLMOD shift-invert on
-        large meshes, see :mod:`acoustics_casadi.eigensolvers`).
+        The truth mesh (at least twice the nominal resolution).
+    c : float
+        Speed of sound, m/s.
+    rho : float
+        Density, kg/m^3.
+    walls : dict
+        Wall tag -> normal impedance, Pa*s/m (unlisted walls are rigid).
+    sources : dict
+        Name -> ``{"box": ...}``, ``{"point": ...}`` or ``{"region": ...}`` (m).
+    sensors : dict
+        Name -> ``[x, y(, z)]`` (m).
+    n_modes : int
+        Non-rigid modes kept (many more than the nominal model's).
+    zeta : float or None
+        Modal damping ratio added to the wall damping.
+    method : str
+        Eigensolver (``"auto"`` takes CHOLMOD shift-invert on large meshes, see
+        :mod:`acoustics_casadi.modal.eigensolvers`).
+    f_max_hz : float, optional
+        Highest frequency the truth model is used at, Hz (warns if its modes end below it).
+    mesh_label : str
+        How the label and ``extra["truth_mesh"]`` describe the mesh.
 
     Returns
     -------
     ModalModel
-        ``extra``: ``"truth_mesh"`` (description), ``"n_nodes"``, ``"n_cells"``, ``"refine"``,
+        ``extra``: ``"truth_mesh"`` (``mesh_label``), ``"n_nodes"``, ``"n_cells"``,
         ``"f_top_hz"`` the frequency of its highest mode and ``"timings_s"`` (seconds spent on
-        ``mesh``, ``assembly``, ``eigen``, ``reduction``).
+        ``assembly``, ``eigen``, ``reduction``).
 
     Warns
     -----
     TruthModelWarning
-        The truth model's highest mode lies below ``[spectra] f_max_hz``: the spectra above it
-        miss the room's higher modes.
+        The truth model's highest mode lies below ``f_max_hz``: the spectra above it miss the
+        room's higher modes.
     """
     import warnings
     from dataclasses import replace
 
     from acoustics_casadi.fem.model import AcousticFEM
 
-    t = cfg.truth
-    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
     clock = [time.perf_counter()]
     timings = {}
 
@@ -391,26 +290,18 @@ def fem_truth_model(cfg, mesh=None, method=None) -> ModalModel:
         clock.append(time.perf_counter())
         timings[name] = clock[-1] - clock[-2]
 
-    if mesh is None:
-        mesh, what = truth_mesh(cfg)
-    else:
-        what = "given mesh"
-    lap("mesh")
-    sources = {s.name: s.spec() for s in cfg.sources}
-    sensors = {s.name: s.position for s in cfg.sensors}
-    fem = AcousticFEM(mesh, c=cfg.medium.c, rho=cfg.medium.rho, walls=dict(cfg.damping.walls or {}),
-                      sources=sources, sensors=sensors)
+    fem = AcousticFEM(mesh, c=c, rho=rho, walls=dict(walls or {}), sources=sources,
+                      sensors=sensors)
     lap("assembly")
-    modes = room_modes(fem, t.n_modes, method=method or getattr(t, "eigensolver", "auto"))
+    modes = room_modes(fem, n_modes, method=method)
     lap("eigen")
-    model = modal_model(fem, t.n_modes, zeta, modes=modes)
+    model = modal_model(fem, n_modes, zeta, modes=modes)
     lap("reduction")
     f_top = float(model.frequencies_hz[-1])
-    f_max = getattr(cfg.spectra, "f_max_hz", None)
-    if f_max is not None and f_top < f_max:
-        warnings.warn(f"the FEM truth model's {t.n_modes} modes end at {f_top:.1f} Hz, below the "
-                      f"spectra's f_max_hz = {f_max:g} Hz: the room above it has no modes in the "
-                      f"truth model; raise [truth] n_modes", TruthModelWarning, stacklevel=2)
-    extra = dict(model.extra) | {"truth_mesh": what, "n_nodes": mesh.n_nodes, "n_cells": mesh.n_cells,
-                                 "refine": int(t.refine), "f_top_hz": f_top, "timings_s": timings}
-    return replace(model, label=f"FEM truth ({what}): {model.label}", extra=extra)
+    if f_max_hz is not None and f_top < f_max_hz:
+        warnings.warn(f"the FEM truth model's {n_modes} modes end at {f_top:.1f} Hz, below the "
+                      f"spectra's f_max_hz = {f_max_hz:g} Hz: the room above it has no modes in "
+                      f"the truth model; raise [truth] n_modes", TruthModelWarning, stacklevel=2)
+    extra = dict(model.extra) | {"truth_mesh": mesh_label, "n_nodes": mesh.n_nodes,
+                                 "n_cells": mesh.n_cells, "f_top_hz": f_top, "timings_s": timings}
+    return replace(model, label=f"FEM truth ({mesh_label}): {model.label}", extra=extra)

@@ -58,6 +58,7 @@ from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, 
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.run.build import build_fem, build_truth, build_weights
 
 __all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
            "design_controllers", "design_hinf", "evaluate_controller", "compare_single_loudspeakers",
@@ -147,11 +148,9 @@ def _default_lqg(nominal, control, sensor, cfg):
 
 
 def _hinf_weights(cfg):
-    from acoustics_casadi.synthesis import weights
-
     if cfg.weights.actuator is None or cfg.weights.performance is None:
         raise PipelineError("H-infinity designs need [weights.actuator] and [weights.performance]")
-    return weights.from_config(cfg.weights.actuator), weights.from_config(cfg.weights.performance)
+    return build_weights(cfg)
 
 
 def design_hinf(cfg, nominal, alpha, controls, sensors, hinf_design=None) -> Design:
@@ -330,10 +329,8 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     primary = primaries[0]
 
     if nominal is None:
-        from acoustics_casadi.fem.model import AcousticFEM
-
         with progress.stage("assembly", "FEM matrices"):
-            fem = AcousticFEM.from_config(cfg)
+            fem = build_fem(cfg)
         with progress.stage("modes", f"{cfg.nominal.n_modes} nominal FEM modes, truth model"):
             nominal = modal_model(fem, cfg.nominal.n_modes, _zeta(cfg))
             truth = _truth(cfg)
@@ -484,9 +481,7 @@ def _metric_dict(m):
 
 
 def _truth(cfg):
-    from acoustics_casadi.modal.truth import truth_from_config
-
-    return truth_from_config(cfg)
+    return build_truth(cfg)
 
 
 def _nominal_stable(d, nominal, primary, control, sensor):

@@ -24,6 +24,7 @@ __all__ = [
     "chebyshev1_highpass",
     "butterworth_lowpass",
     "check_weight",
+    "weight_filter",
     "from_config",
 ]
 
@@ -145,30 +146,43 @@ def check_weight(sys, name="weight") -> control.StateSpace:
     return sys
 
 
-def _get(cfg, key, default=None):
-    if isinstance(cfg, dict):
-        return cfg.get(key, default)
-    return getattr(cfg, key, default)
-
-
-def from_config(filter_cfg) -> control.StateSpace:
-    """Build a filter from a model-file section.
+def weight_filter(kind, order, cutoff_hz, ripple_db=None) -> control.StateSpace:
+    """A weighting filter by its prototype name.
 
     Parameters
     ----------
-    filter_cfg : object or dict
-        With ``kind`` ("chebyshev1_highpass" | "butterworth_lowpass"), ``order``, ``cutoff_hz``
-        (Hz) and, for the Chebyshev filter, ``ripple_db`` (dB).
+    kind : str
+        ``"chebyshev1_highpass"`` (:func:`chebyshev1_highpass`) or ``"butterworth_lowpass"``
+        (:func:`butterworth_lowpass`).
+    order : int
+        Filter order, >= 1.
+    cutoff_hz : float
+        Cut-off, Hz.
+    ripple_db : float, optional
+        Pass-band ripple, dB (the Chebyshev filter needs it).
     """
-    kind = _get(filter_cfg, "kind")
-    order = _get(filter_cfg, "order")
-    cutoff = _get(filter_cfg, "cutoff_hz")
     if kind == "chebyshev1_highpass":
-        ripple = _get(filter_cfg, "ripple_db")
-        if ripple is None:
+        if ripple_db is None:
             raise WeightError("chebyshev1_highpass needs ripple_db (pass-band ripple in dB)")
-        return chebyshev1_highpass(order, cutoff, ripple)
+        return chebyshev1_highpass(order, cutoff_hz, ripple_db)
     if kind == "butterworth_lowpass":
-        return butterworth_lowpass(order, cutoff)
+        return butterworth_lowpass(order, cutoff_hz)
     raise WeightError(f"unknown filter kind {kind!r}; use 'chebyshev1_highpass' or "
                       "'butterworth_lowpass', or pass a control.StateSpace directly")
+
+
+def from_config(filter_cfg) -> control.StateSpace:
+    """A filter described by a mapping (or an object) with the :func:`weight_filter` keys.
+
+    Parameters
+    ----------
+    filter_cfg : dict or object
+        ``kind``, ``order``, ``cutoff_hz`` (Hz) and, for the Chebyshev filter, ``ripple_db`` (dB);
+        :func:`acoustics_casadi.synthesis.generalized.generalized_plant` takes weights so.
+    """
+    def get(key):
+        if isinstance(filter_cfg, dict):
+            return filter_cfg.get(key)
+        return getattr(filter_cfg, key, None)
+
+    return weight_filter(get("kind"), get("order"), get("cutoff_hz"), get("ripple_db"))
