@@ -153,6 +153,8 @@ def _describe(err: dict, loc: tuple, cls_at, tag: str | None) -> tuple[tuple, st
     if kind in _OPS:
         op, name = _OPS[kind]
         return loc, f"must be {op} {ctx.get(name):g}, got {value!r}"
+    if kind == "string_too_short":
+        return loc, "must not be empty"
     if kind == "finite_number":
         return loc, f"must be a finite number, got {value!r}"
     if kind == "literal_error":

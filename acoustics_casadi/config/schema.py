@@ -296,7 +296,7 @@ class HinfConfig(Table):
         if isinstance(data, dict) and data.get("default_alpha") is None:
             a = data.get("alphas")
             if isinstance(a, (list, tuple)) and a and all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) for x in a):
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in a):
                 data = dict(data, default_alpha=float(max(a)))
         return data
 
