@@ -50,7 +50,8 @@ def test_wrong_type_and_bad_truth(tmp_path, capsys):
     model = _small(tmp_path, PAPER.replace("n_modes = 51", 'n_modes = "many"'))
     assert main(["run", str(model), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "n_modes" in capsys.readouterr().err
-    text = PAPER.replace('kind = "rectangle"', 'kind = "mesh"\nfile = "room.msh"')
+    geometry = PAPER[PAPER.index("[geometry]"):PAPER.index("[medium]")]  # the rectangle's keys
+    text = PAPER.replace(geometry, '[geometry]\nkind = "mesh"\nfile = "room.msh"\n\n')
     model = _small(tmp_path, text)
     assert main(["run", str(model), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "analytic truth model exists only for a rectangle or a box" in capsys.readouterr().err
