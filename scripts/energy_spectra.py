@@ -28,7 +28,7 @@ def main(argv=None):
 
     cfg = load_model(args.model)
     if args.alphas:
-        cfg = cfg.replace(hinf={"alphas": list(args.alphas)})
+        cfg = cfg.replace(hinf={"alphas": list(args.alphas), "default_alpha": None})  # the largest
     if args.lqg_weight:
         cfg = cfg.replace(lqg={"control_weight": args.lqg_weight})
     with blas_threads(1):

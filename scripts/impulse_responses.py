@@ -29,7 +29,7 @@ def main(argv=None):
 
     cfg = load_model(args.model)
     if args.alphas:
-        cfg = cfg.replace(hinf={"alphas": list(args.alphas)})
+        cfg = cfg.replace(hinf={"alphas": list(args.alphas), "default_alpha": None})  # the largest
     if args.duration:
         cfg = cfg.replace(simulation={"duration_s": args.duration})
     with blas_threads(1):
