@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.config import ConfigError, load_model, parse_model
+from acoustics_casadi.config import ConfigError, load_model
 from acoustics_casadi.modal.truth import (TruthModelError, box_modal_model, cuboid_modes,
                                           rectangle_modal_model)
 from acoustics_casadi.run.build import build_fem, build_truth, truth_mesh

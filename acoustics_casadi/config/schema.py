@@ -226,8 +226,10 @@ class SourceConfig(Table):
     role: Literal["primary", "control"] = _f(doc="primary (the noise) or control (a loudspeaker)")
     box: (Annotated[tuple[Interval, ...], BeforeValidator(_tupled), Field(min_length=1)]
           | None) = _f(None, doc="uniform source over the cells whose centroid lies in "
-                                 "[[xmin, xmax], [ymin, ymax](, [zmin, zmax])]", unit="m")
-    point: Vector | None = _f(None, doc="point source at [x, y(, z)]", unit="m")
+                                 "[[xmin, xmax], [ymin, ymax](, [zmin, zmax])]: one [min, max] "
+                                 "with min < max per room dimension, inside the room", unit="m")
+    point: Vector | None = _f(None, doc="point source at [x, y(, z)] (the room's dimension), "
+                                        "inside the room", unit="m")
     region: str | None = _f(None, doc="a named cell region of the mesh file", min_length=1)
 
     @model_validator(mode="after")
@@ -248,7 +250,8 @@ class SourceConfig(Table):
 
 class SensorConfig(Table):
     name: str = _f(doc="unique name of the microphone", min_length=1)
-    position: Vector = _f(doc="microphone position [x, y(, z)]", unit="m")
+    position: Vector = _f(doc="microphone position [x, y(, z)] (the room's dimension), inside "
+                              "the room", unit="m")
 
 
 class NominalConfig(Table):
