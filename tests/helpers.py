@@ -57,16 +57,16 @@ def parse(text: str, path: str | Path | None = None):
 
 def build_fem(cfg):
     """The nominal FEM of a configuration."""
-    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.run.build import build_fem as _build_fem
 
-    return AcousticFEM.from_config(cfg)
+    return _build_fem(cfg)
 
 
 def build_truth(cfg):
     """The truth model (analytic or FEM) of a configuration."""
-    from acoustics_casadi.modal.truth import truth_from_config
+    from acoustics_casadi.run.build import build_truth as _build_truth
 
-    return truth_from_config(cfg)
+    return _build_truth(cfg)
 
 
 def compute(cfg, truth=None, **kwargs):
