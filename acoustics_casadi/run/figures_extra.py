@@ -1,0 +1,456 @@
+"""Figures that show the set-up and the design, beside the paper's Figs. 10-14.
+
+Each function takes plain objects (a :class:`~acoustics_casadi.fem.mesh.Mesh`, arrays, a
+controller state space), draws into one figure (a ``fig`` passed in is cleared and reused) and
+returns it; :func:`acoustics_casadi.run.style.save_figure` writes it (PNG at 200 dpi, PDF, SVG).
+
+* :func:`geometry_figure`: the room with its walls, source regions, loudspeakers and microphones
+  (2-D: the mesh and its outline; 3-D: three orthogonal views).
+* :func:`mode_shapes_figure`: the first six nominal mode shapes (2-D: filled contour maps on the
+  mesh with the nodal lines; 3-D: on the boundary facets).
+* :func:`frequencies_figure`: nominal against truth-model natural frequencies, and their
+  relative difference.
+* :func:`controller_figure`: the Bode magnitude of an H∞ controller with ``1/|W_a|`` and the
+  sensitivity of its loop with the truth model; :func:`loop_responses` computes the curves.
+
+Sign convention (as :mod:`acoustics_casadi.analysis.loops`): ``u = K y`` with ``y = G u + d``, so
+the output sensitivity of the loop is ``S = (I - G K)^{-1}`` (``1/(1 - G K)`` for one loudspeaker
+and one microphone).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from acoustics_casadi.analysis.loops import controller_matrices
+from acoustics_casadi.analysis.spectra import transfer_response
+from acoustics_casadi.run.style import (ALPHA, HINF, db_label, figure_style, mode_axis, pyplot)
+
+__all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
+           "loop_responses", "resolve_sources", "ROLE_COLORS"]
+
+#: Colours of the transducers by role (the same in every figure).
+ROLE_COLORS = {"primary": "#d62728", "control": "#1f77b4", "microphone": "#2ca02c"}
+_WALL_COLORS = ("#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
+
+
+def _figure(fig, figsize):
+    plt = pyplot()
+    if fig is None:
+        return plt.figure(figsize=figsize)
+    fig.clf()
+    fig.set_size_inches(*figsize)
+    return fig
+
+
+def resolve_sources(mesh, sources) -> dict:
+    """Where each source acts on ``mesh``: cell indices or a point.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The nominal mesh.
+    sources : dict
+        ``name -> {"role": "primary" | "control", and one of "cells", "box", "region", "point"}``
+        (the ``[[sources]]`` of a model file: ``{s.name: {"role": s.role} | s.spec()}``).
+
+    Returns
+    -------
+    dict
+        ``name -> {"role", "cells"}`` (an int array) or ``name -> {"role", "point"}`` (an array).
+    """
+    out = {}
+    for name, spec in dict(sources).items():
+        role = spec.get("role", "primary")
+        if "cells" in spec:
+            out[name] = {"role": role, "cells": np.asarray(spec["cells"], dtype=np.int64)}
+        elif "box" in spec:
+            out[name] = {"role": role, "cells": mesh.cells_in_box(spec["box"])}
+        elif "region" in spec:
+            if spec["region"] not in mesh.regions:
+                raise ValueError(f"source {name!r}: the mesh has no region {spec['region']!r} "
+                                 f"(it has {sorted(mesh.regions)})")
+            out[name] = {"role": role, "cells": np.asarray(mesh.regions[spec["region"]])}
+        elif "point" in spec:
+            out[name] = {"role": role, "point": np.asarray(spec["point"], dtype=float)}
+        else:
+            raise ValueError(f"source {name!r} needs one of cells, box, region, point")
+    return out
+
+
+def _wall_label(tag, walls):
+    z = (walls or {}).get(tag)
+    if z is None:
+        return f"wall {tag!r}"
+    z = complex(z[0], z[1]) if isinstance(z, (list, tuple)) else complex(z)
+    zs = f"{z.real:.4g}" if z.imag == 0 else f"{z.real:.4g} {'+' if z.imag >= 0 else '−'} j{abs(z.imag):.4g}"
+    return f"wall {tag!r}: z = {zs} Pa·s/m"
+
+
+def geometry_figure(mesh, sources, sensors, walls=None, title: str = "", fig=None):
+    """The room: mesh, outline, walls with an impedance, sources, loudspeakers and microphones.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The nominal mesh (2-D or 3-D).
+    sources : dict
+        See :func:`resolve_sources`.
+    sensors : dict
+        ``name -> position`` (m).
+    walls : dict, optional
+        ``tag -> z`` (normal impedance, Pa·s/m): these walls are drawn in colour and labelled.
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Cleared and reused.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    src = resolve_sources(mesh, sources)
+    sensors = {k: np.asarray(v, dtype=float) for k, v in dict(sensors).items()}
+    with figure_style():
+        if mesh.dim == 2:
+            fig = _figure(fig, (7.0, 5.2))
+            ax = fig.add_subplot(1, 1, 1)
+            _geometry_2d(ax, mesh, src, sensors, walls)
+        else:
+            fig = _figure(fig, (12.0, 4.6))
+            views = (((0, 1), "top view (x–y)"), ((0, 2), "front view (x–z)"), ((1, 2), "side view (y–z)"))
+            for k, (axes_idx, name) in enumerate(views):
+                ax = fig.add_subplot(1, 3, k + 1)
+                _geometry_projection(ax, mesh, src, sensors, walls, axes_idx, legend=(k == 2))
+                ax.set_title(name)
+        fig.suptitle(title or "Room, sources, loudspeakers and microphones")
+        fig.tight_layout()
+    return fig
+
+
+def _role_label(name, role):
+    return f"{name} ({'loudspeaker' if role == 'control' else 'primary source'})"
+
+
+def _geometry_2d(ax, mesh, src, sensors, walls):
+    from matplotlib.collections import LineCollection, PolyCollection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    x, y = mesh.points[:, 0], mesh.points[:, 1]
+    ax.triplot(x, y, mesh.cells, color="0.85", lw=0.3)
+    bf = mesh.boundary_facets()
+    ax.add_collection(LineCollection(mesh.points[bf], colors="k", linewidths=1.4))
+    handles = [Line2D([], [], color="k", lw=1.4, label="rigid wall")]
+    for k, tag in enumerate(sorted(t for t in (walls or {}) if t in mesh.facets)):
+        col = _WALL_COLORS[k % len(_WALL_COLORS)]
+        ax.add_collection(LineCollection(mesh.points[mesh.facets[tag]], colors=col, linewidths=4.0))
+        handles.append(Line2D([], [], color=col, lw=4.0, label=_wall_label(tag, walls)))
+    for name, s in src.items():
+        col = ROLE_COLORS.get(s["role"], "0.5")
+        if "cells" in s:
+            ax.add_collection(PolyCollection(mesh.points[mesh.cells[s["cells"]]], facecolors=col,
+                                             edgecolors=col, linewidths=0.3, alpha=0.75))
+            handles.append(Patch(facecolor=col, alpha=0.75, label=_role_label(name, s["role"])))
+        else:
+            ax.plot(*s["point"][:2], marker="*", ms=14, color=col, ls="none")
+            handles.append(Line2D([], [], marker="*", ms=12, color=col, ls="none",
+                                  label=_role_label(name, s["role"])))
+    if sensors:
+        P = np.array(list(sensors.values()))
+        ax.plot(P[:, 0], P[:, 1], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
+                mew=2, ls="none")
+        for name, p in sensors.items():
+            ax.annotate(name, p[:2], xytext=(6, -10), textcoords="offset points", fontsize=8,
+                        color=ROLE_COLORS["microphone"])
+        handles.append(Line2D([], [], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
+                              mew=2, ls="none", label="microphone"))
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.grid(False)
+    ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=8, frameon=False)
+
+
+def _geometry_projection(ax, mesh, src, sensors, walls, axes_idx, legend):
+    from matplotlib.collections import LineCollection
+    from matplotlib.lines import Line2D
+
+    i, j = axes_idx
+    names = "xyz"
+    bf = mesh.boundary_facets()
+    edges = np.unique(np.sort(np.concatenate([bf[:, [0, 1]], bf[:, [1, 2]], bf[:, [0, 2]]]), axis=1), axis=0)
+    P = mesh.points[:, [i, j]]
+    ax.add_collection(LineCollection(P[edges], colors="0.75", linewidths=0.25))
+    handles = [Line2D([], [], color="0.75", lw=1, label="boundary mesh")]
+    for k, tag in enumerate(sorted(t for t in (walls or {}) if t in mesh.facets)):
+        col = _WALL_COLORS[k % len(_WALL_COLORS)]
+        f = mesh.facets[tag]
+        e = np.unique(np.sort(np.concatenate([f[:, [0, 1]], f[:, [1, 2]], f[:, [0, 2]]]), axis=1), axis=0)
+        ax.add_collection(LineCollection(P[e], colors=col, linewidths=0.8))
+        handles.append(Line2D([], [], color=col, lw=2, label=_wall_label(tag, walls)))
+    cen = mesh.centroids
+    for name, s in src.items():
+        col = ROLE_COLORS.get(s["role"], "0.5")
+        pts = cen[s["cells"]][:, [i, j]] if "cells" in s else s["point"][[i, j]][None, :]
+        ax.plot(pts[:, 0], pts[:, 1], ls="none", marker="s" if "cells" in s else "*",
+                ms=3 if "cells" in s else 12, color=col, alpha=0.8)
+        handles.append(Line2D([], [], marker="s", ls="none", color=col, label=_role_label(name, s["role"])))
+    if sensors:
+        Q = np.array(list(sensors.values()))
+        ax.plot(Q[:, i], Q[:, j], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
+                mew=2, ls="none")
+        handles.append(Line2D([], [], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
+                              mew=2, ls="none", label="microphone"))
+    ax.set_aspect("equal")
+    ax.autoscale_view()
+    ax.set_xlabel(f"{names[i]} (m)")
+    ax.set_ylabel(f"{names[j]} (m)")
+    ax.grid(False)
+    if legend:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
+
+
+def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = "", fig=None):
+    """The first ``n`` mode shapes (default six), normalised to a peak of 1.
+
+    Parameters
+    ----------
+    mesh : Mesh
+        The mesh the shapes live on (their rows are its nodes).
+    shapes : (n_nodes, m) array_like
+        Mode shapes (e.g. :attr:`acoustics_casadi.modal.modes.ModeSet.shapes`, mass-normalised;
+        only their form is shown).
+    frequencies_hz : (m,) array_like
+        Natural frequencies, Hz (panel titles).
+    n : int
+        Number of modes shown (at most ``m``).
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Cleared and reused.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    shapes = np.asarray(shapes, dtype=float)
+    if shapes.ndim != 2 or shapes.shape[0] != mesh.n_nodes:
+        raise ValueError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
+    f = np.asarray(frequencies_hz, dtype=float).ravel()
+    n = min(int(n), shapes.shape[1], f.size)
+    if n < 1:
+        raise ValueError("no mode shape to show")
+    V = shapes[:, :n] / np.max(np.abs(shapes[:, :n]), axis=0)
+    cols = min(3, n)
+    rows = -(-n // cols)
+    levels = np.linspace(-1.0, 1.0, 21)
+    with figure_style():
+        if mesh.dim == 2:
+            ext = np.ptp(mesh.points, axis=0)
+            w = 3.6
+            fig = _figure(fig, (cols * w + 0.8, rows * w * ext[1] / ext[0] + 1.0))
+            x, y = mesh.points[:, 0], mesh.points[:, 1]
+            for k in range(n):
+                ax = fig.add_subplot(rows, cols, k + 1)
+                cs = ax.tricontourf(x, y, mesh.cells, V[:, k], levels=levels, cmap="RdBu_r")
+                ax.tricontour(x, y, mesh.cells, V[:, k], levels=[0.0], colors="k", linewidths=0.6)
+                _outline_2d(ax, mesh)
+                ax.set_aspect("equal")
+                ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
+                ax.set_xlabel("x (m)")
+                ax.set_ylabel("y (m)")
+                ax.grid(False)
+        else:
+            from mpl_toolkits.mplot3d.art3d import Poly3DCollection
+            from matplotlib import colormaps
+            from matplotlib.cm import ScalarMappable
+            from matplotlib.colors import Normalize
+
+            fig = _figure(fig, (cols * 4.0 + 0.8, rows * 3.6 + 0.8))
+            bf = mesh.boundary_facets()
+            tri = mesh.points[bf]
+            norm, cmap = Normalize(-1.0, 1.0), colormaps["RdBu_r"]
+            lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+            for k in range(n):
+                ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+                ax.add_collection3d(Poly3DCollection(tri, facecolors=cmap(norm(V[bf, k].mean(axis=1))),
+                                                     edgecolors="none"))
+                ax.set_xlim(lo[0], hi[0])
+                ax.set_ylim(lo[1], hi[1])
+                ax.set_zlim(lo[2], hi[2])
+                ax.set_box_aspect(hi - lo)
+                ax.view_init(elev=25, azim=-60)
+                ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
+                ax.set_xlabel("x (m)")
+                ax.set_ylabel("y (m)")
+                ax.set_zlabel("z (m)")
+            cs = ScalarMappable(norm=norm, cmap=cmap)
+        fig.suptitle(title or "Nominal mode shapes (walls; nodal lines black)" if mesh.dim == 3
+                     else title or "Nominal mode shapes (nodal lines black)")
+        fig.tight_layout(rect=(0, 0, 0.9, 1))
+        cax = fig.add_axes((0.915, 0.15, 0.015, 0.7))
+        cb = fig.colorbar(cs, cax=cax, ticks=[-1, -0.5, 0, 0.5, 1])
+        cb.set_label("potential φ / max|φ| (normalised)")
+    return fig
+
+
+def _outline_2d(ax, mesh):
+    from matplotlib.collections import LineCollection
+
+    ax.add_collection(LineCollection(mesh.points[mesh.boundary_facets()], colors="k", linewidths=1.0))
+
+
+def frequencies_figure(nominal_hz, truth_hz, title: str = "", fig=None):
+    """Nominal (reduced FEM) against truth-model natural frequencies.
+
+    Top: frequency against mode number for both models. Bottom: the relative difference
+    ``(f_nominal - f_truth) / f_truth`` of the modes the nominal model keeps, in percent.
+
+    Parameters
+    ----------
+    nominal_hz : (n,) array_like
+        Natural frequencies of the nominal model, Hz.
+    truth_hz : (m,) array_like
+        Natural frequencies of the truth model, Hz.
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Cleared and reused.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    fn = np.asarray(nominal_hz, dtype=float).ravel()
+    ft = np.asarray(truth_hz, dtype=float).ravel()
+    k = min(fn.size, ft.size)
+    with figure_style():
+        fig = _figure(fig, (7.0, 5.6))
+        ax1, ax2 = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [2, 1]})
+        ax1.plot(np.arange(1, ft.size + 1), ft, ls="none", marker="o", mfc="none", ms=5, color="0.3",
+                 label=f"truth model ({ft.size} modes)")
+        ax1.plot(np.arange(1, fn.size + 1), fn, ls="none", marker="x", ms=6, color="#1f77b4",
+                 label=f"nominal model ({fn.size} modes)")
+        ax1.axvspan(0.5, fn.size + 0.5, color="#1f77b4", alpha=0.08, lw=0)
+        ax1.set_ylabel("natural frequency f (Hz)")
+        ax1.legend(loc="upper left")
+        rel = 100.0 * (fn[:k] - ft[:k]) / ft[:k]
+        ax2.axhline(0.0, color="0.5", lw=0.8)
+        ax2.plot(np.arange(1, k + 1), rel, marker="x", color="#1f77b4", lw=0.8)
+        ax2.set_xlabel("mode number")
+        ax2.set_ylabel("f_nom / f_truth − 1 (%)")
+        ax2.set_xlim(0.5, max(ft.size, fn.size) + 0.5)
+        fig.suptitle(title or "Natural frequencies: nominal against truth model")
+        fig.tight_layout()
+    return fig
+
+
+def _sigma_max(G):
+    """Largest singular value of every ``(p, m)`` slice of a ``(p, m, K)`` response."""
+    if G.shape[0] == 1 and G.shape[1] == 1:
+        return np.abs(G[0, 0])
+    return np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False)[:, 0]
+
+
+def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic") -> dict:
+    """Frequency responses for :func:`controller_figure`.
+
+    Parameters
+    ----------
+    truth : ModalModel
+        The truth model (the plant ``G`` from the control source(s) to the microphone(s)).
+    controller : control.StateSpace or (A, B, C, D)
+        ``K`` with ``u = K y`` (input: pressure, Pa; output: source strength, 1/s).
+    W_a : control.StateSpace or (A, B, C, D)
+        The actuator weight (SISO, on every control channel).
+    f_hz : (k,) array_like
+        Frequencies, Hz (> 0).
+    control, sensor : str or list of str
+        The control source(s) and microphone(s) of ``truth``.
+
+    Returns
+    -------
+    dict
+        ``"f_hz"``; ``"K"``: ``|K|`` (largest singular value), 1/(Pa·s); ``"inv_Wa"``:
+        ``1/|W_a|``; ``"S"``: ``|(I - G K)^{-1}|`` (largest singular value), dimensionless;
+        ``"G"``: ``|G|``, Pa·s. All linear (not dB), shape ``(k,)``.
+    """
+    f = np.asarray(f_hz, dtype=float).ravel()
+    control = [control] if isinstance(control, str) else list(control)
+    sensor = [sensor] if isinstance(sensor, str) else list(sensor)
+    A, B, Cp, _ = truth.state_matrices()
+    Bu = B[:, [truth.source_index(c) for c in control]]
+    Cy = Cp[[truth.sensor_index(s) for s in sensor]]
+    G = transfer_response(A, Bu, Cy, np.zeros((Cy.shape[0], Bu.shape[1])), f)      # (ny, nu, k)
+    K = transfer_response(*controller_matrices(controller), f)                      # (nu, ny, k)
+    if K.shape[:2] != (len(control), len(sensor)):
+        raise ValueError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
+                         f"{len(control)} x {len(sensor)} (controls x microphones)")
+    W = transfer_response(*controller_matrices(W_a), f)[0, 0]
+    GK = np.einsum("ijk,jlk->kil", G, K)                                            # (k, ny, ny)
+    S = np.linalg.inv(np.eye(len(sensor))[None] - GK)
+    return {"f_hz": f, "K": _sigma_max(K), "inv_Wa": 1.0 / np.abs(W),
+            "S": _sigma_max(np.moveaxis(S, 0, -1)), "G": _sigma_max(G)}
+
+
+def _db(x):
+    return 20.0 * np.log10(np.maximum(np.asarray(x, dtype=float), 1e-300))
+
+
+def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=None, title: str = "",
+                      fig=None):
+    """An H∞ controller against its weight, and the sensitivity of its loop with the truth model.
+
+    Top: ``|K(j2πf)|`` and ``1/|W_a(j2πf)|`` in dB (the weight bounds the control effort where
+    the nominal model is not trusted). Bottom: ``|S| = |1/(1 − G K)|`` of the loop with the truth
+    model in dB: below 0 dB the loop attenuates, above 0 dB it amplifies. Truth-mode numbers on a
+    secondary axis at the top, the nominal band shaded.
+
+    Parameters
+    ----------
+    responses : dict
+        From :func:`loop_responses`.
+    alpha : float
+        The design's α (title, legend).
+    truth_hz, nominal_hz : array_like, optional
+        Truth and nominal natural frequencies, Hz (markers, shading).
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Cleared and reused.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    f = np.asarray(responses["f_hz"], dtype=float)
+    label = f"K, {HINF} {ALPHA} = {alpha:g}"
+    with figure_style():
+        fig = _figure(fig, (7.5, 6.0))
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        ax1.semilogx(f, _db(responses["K"]), color="#1f77b4", lw=1.2, label=f"|{label}|")
+        ax1.semilogx(f, _db(responses["inv_Wa"]), color="0.3", lw=1.0, ls="--",
+                     label="1/|W_a| (actuator weight)")
+        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
+        ax2.semilogx(f, _db(responses["S"]), color="#d62728", lw=1.0,
+                     label="|S| = |1/(1 − G K)|, truth model")
+        ax2.axhline(0.0, color="0.4", lw=0.8)
+        ax2.set_ylabel(db_label("sensitivity |S(j2πf)|", "1"))
+        ax2.set_xlabel("frequency f (Hz)")
+        ax2.set_xlim(f[0], f[-1])
+        if nominal_hz is not None and len(nominal_hz):
+            top = float(np.max(nominal_hz))
+            for ax in (ax1, ax2):
+                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
+                           label=f"nominal band (modes 1–{len(nominal_hz)})")
+        ax1.legend(loc="lower left")
+        ax2.legend(loc="lower left")
+        fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
+                              f"sensitivity with the truth model")
+        fig.tight_layout()
+        if truth_hz is not None:
+            mode_axis(ax1, truth_hz, label="truth mode number")
+            fig.tight_layout()          # room for the mode axis under the title
+    return fig

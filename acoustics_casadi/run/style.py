@@ -1,0 +1,265 @@
+"""The look of every figure: symbols, units, dB references, colours, file formats, mode markers.
+
+One place decides how a figure reads, so that every figure of a run (and of a paper made from it)
+agrees:
+
+* symbols as Unicode, which matplotlib's default font (DejaVu Sans) draws: ``α``, ``γ``, ``H∞``
+  (:data:`ALPHA`, :data:`GAMMA`, :data:`HINF`), and labels built from them
+  (:func:`controller_label`);
+* units written out, with the reference of every dB value stated: :func:`energy_unit` (``J/m``
+  in 2-D, per metre of depth; ``J`` in 3-D), :func:`spectrum_unit`, :func:`db_label`
+  (``"E(t) (dB re 1 J/m)"``);
+* one colour per controller, the same in every figure of a run (:func:`controller_colors`);
+* PNG at 200 dpi plus any of PDF and SVG (:func:`save_figure`, the ``formats`` list);
+* mode frequencies as ticks on a secondary x-axis at the top, labelled only where the labels
+  have room, so they never overlap each other or the curves (:func:`mode_axis`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "LQG_COLOR", "controller_label",
+           "controller_colors", "energy_unit", "spectrum_unit", "db_label", "save_figure",
+           "mode_axis", "figure_style", "pyplot"]
+
+ALPHA = "α"
+GAMMA = "γ"
+HINF = "H∞"
+DPI = 200
+FORMATS = ("png", "pdf", "svg")
+OPEN_COLOR = "black"
+LQG_COLOR = "#d62728"             # red: the comparison design
+_HINF_CMAP = "viridis"            # H-infinity designs: dark (small alpha) to light (large alpha)
+
+_RC = {
+    "font.size": 9,
+    "axes.titlesize": 10,
+    "axes.labelsize": 9,
+    "legend.fontsize": 8,
+    "xtick.labelsize": 8,
+    "ytick.labelsize": 8,
+    "axes.grid": True,
+    "grid.alpha": 0.3,
+    "savefig.dpi": DPI,
+    "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.05,
+    "svg.fonttype": "none",       # text stays text in SVG
+    "pdf.fonttype": 42,           # TrueType in PDF (editable, embeddable)
+}
+
+
+def pyplot():
+    """``matplotlib.pyplot`` on the Agg backend unless another backend was chosen already."""
+    import matplotlib
+
+    if "matplotlib.pyplot" not in __import__("sys").modules:
+        matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def figure_style():
+    """A context manager with the project's rcParams (fonts, grid, 200 dpi, tight bounding box).
+
+    Use as ``with figure_style(): fig = ...; save_figure(fig, ...)``.
+    """
+    import matplotlib
+
+    return matplotlib.rc_context(_RC)
+
+
+def controller_label(kind: str, alpha: float | None = None) -> str:
+    """Legend text of a controller: ``"H∞, α = 0.5"``, ``"LQG"`` or ``"open room"``.
+
+    Parameters
+    ----------
+    kind : str
+        ``"hinf"``, ``"lqg"`` or ``"open"``.
+    alpha : float, optional
+        The H∞ weighting factor (only with ``kind = "hinf"``).
+    """
+    if kind == "hinf":
+        return f"{HINF}, {ALPHA} = {alpha:g}" if alpha is not None else HINF
+    if kind == "lqg":
+        return "LQG"
+    if kind == "open":
+        return "open room"
+    raise ValueError(f"unknown controller kind {kind!r}; use 'hinf', 'lqg' or 'open'")
+
+
+def controller_colors(controllers) -> dict:
+    """One colour per controller of a run, the same in every figure.
+
+    Parameters
+    ----------
+    controllers : iterable of dict
+        ``results["controllers"]`` (each with ``name``, ``kind`` and ``alpha``) or any dicts with
+        those keys.
+
+    Returns
+    -------
+    dict
+        ``name -> colour`` for every controller and ``"open"`` (black). H∞ designs take colours of
+        the ``viridis`` map ordered by α (dark: small α), LQG is red; any other kind gets a
+        colour of the ``tab10`` cycle.
+    """
+    from matplotlib import colormaps, colors
+
+    controllers = list(controllers)
+    out = {"open": OPEN_COLOR}
+    hinf = sorted((c for c in controllers if c.get("kind") == "hinf"),
+                  key=lambda c: (c.get("alpha") is None, c.get("alpha") or 0.0))
+    cmap = colormaps[_HINF_CMAP]
+    pos = np.linspace(0.0, 0.85, len(hinf)) if len(hinf) > 1 else np.array([0.35])
+    out.update({c["name"]: colors.to_hex(cmap(p)) for c, p in zip(hinf, pos)})
+    others = [c for c in controllers if c.get("kind") != "hinf"]
+    cycle = colormaps["tab10"].colors
+    for k, c in enumerate(others):
+        out[c["name"]] = LQG_COLOR if c.get("kind") == "lqg" else colors.to_hex(cycle[(k + 4) % 10])
+    return out
+
+
+def energy_unit(dim: int) -> str:
+    """Unit of the total acoustic energy: ``"J/m"`` in 2-D (per metre of depth), ``"J"`` in 3-D.
+
+    Parameters
+    ----------
+    dim : int
+        Spatial dimension of the room, 2 or 3.
+    """
+    if dim not in (2, 3):
+        raise ValueError(f"dim must be 2 or 3, got {dim!r}")
+    return "J/m" if dim == 2 else "J"
+
+
+def spectrum_unit(dim: int) -> str:
+    """Unit of the energy spectrum ``Σ|G_e(j2πf)|²`` per unit source strength (1/s).
+
+    ``|y_e|² = E`` is an energy (J/m or J) and the source strength has the unit 1/s, so the
+    spectrum is in J·s²/m (2-D) or J·s² (3-D).
+
+    Parameters
+    ----------
+    dim : int
+        Spatial dimension of the room, 2 or 3.
+    """
+    return "J·s²/m" if dim == 2 else "J·s²"
+
+
+def db_label(quantity: str, reference: str) -> str:
+    """An axis label of a level with its dB reference stated: ``"E(t) (dB re 1 J/m)"``.
+
+    Parameters
+    ----------
+    quantity : str
+        What is plotted, e.g. ``"total acoustic energy E(t)"``.
+    reference : str
+        The reference value with its unit, e.g. ``"1 J/m"`` or ``"the open-room peak"``.
+    """
+    return f"{quantity} (dB re {reference})"
+
+
+def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True) -> list:
+    """Write ``fig`` as ``stem.png`` (at ``dpi``) and any other of ``formats``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+        The figure.
+    stem : str or Path
+        The file name without suffix (a suffix given is replaced).
+    formats : sequence of str
+        Any of ``"png"``, ``"pdf"``, ``"svg"`` (the ``[report] formats`` list of a model file).
+    dpi : int
+        Resolution of raster output, dots per inch (200 by default).
+    close : bool
+        Close the figure afterwards (free its memory).
+
+    Returns
+    -------
+    list of Path
+        The files written, in the order of ``formats``.
+    """
+    formats = [str(f).lower().lstrip(".") for f in formats]
+    bad = [f for f in formats if f not in FORMATS]
+    if bad:
+        raise ValueError(f"unknown figure format(s) {bad}; use any of {list(FORMATS)}")
+    stem = Path(stem)
+    if stem.suffix.lower().lstrip(".") in FORMATS:
+        stem = stem.with_suffix("")
+    paths = []
+    with figure_style():
+        for f in formats:
+            p = stem.with_name(stem.name + "." + f)
+            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f))
+            paths.append(p)
+    if close:
+        pyplot().close(fig)
+    return paths
+
+
+def _metadata(fmt):
+    # no creation dates: the same figure gives the same file
+    if fmt == "png":
+        return {"Software": None}
+    if fmt == "pdf":
+        return {"CreationDate": None, "ModDate": None, "Producer": None}
+    if fmt == "svg":
+        return {"Date": None}
+    return None
+
+
+def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first: int = 1):
+    """Mark mode frequencies as ticks of a secondary x-axis at the top of ``ax``.
+
+    Every mode inside the current x-limits gets a tick; a tick is labelled with its mode number
+    only if it is at least ``min_gap_pt`` points from the previous labelled one, so labels never
+    overlap (the other ticks stay unlabelled). Set the x-limits and the layout
+    (``tight_layout``) before calling.
+
+    Parameters
+    ----------
+    ax : matplotlib.axes.Axes
+        The axes (frequency in Hz on its x-axis).
+    freqs_hz : array_like
+        Mode frequencies, Hz (ascending).
+    label : str
+        Label of the secondary axis.
+    min_gap_pt : float
+        Smallest distance between labelled ticks, points (1/72 inch).
+    first : int
+        Number of the first mode in ``freqs_hz``.
+
+    Returns
+    -------
+    matplotlib.axes.Axes
+        The secondary axis.
+    """
+    from matplotlib.ticker import FixedFormatter, FixedLocator, NullFormatter
+
+    f = np.asarray(freqs_hz, dtype=float).ravel()
+    numbers = np.arange(first, first + f.size)
+    lo, hi = sorted(ax.get_xlim())
+    inside = (f >= lo) & (f <= hi)
+    f, numbers = f[inside], numbers[inside]
+    sec = ax.secondary_xaxis("top")
+    # positions in points through the axes' own transform (linear or logarithmic x)
+    y0 = ax.get_ylim()[0]
+    x_pt = ax.transData.transform(np.column_stack([f, np.full_like(f, y0)]))[:, 0] * 72.0 / ax.figure.dpi
+    keep = np.zeros(f.size, dtype=bool)
+    last = -np.inf
+    for k, x in enumerate(x_pt):          # greedy over the (few) modes, not over data points
+        if x - last >= min_gap_pt:
+            keep[k], last = True, x
+    sec.xaxis.set_major_locator(FixedLocator(f[keep]))
+    sec.xaxis.set_major_formatter(FixedFormatter([str(n) for n in numbers[keep]]))
+    sec.xaxis.set_minor_locator(FixedLocator(f[~keep]))
+    sec.xaxis.set_minor_formatter(NullFormatter())
+    sec.tick_params(axis="x", which="major", length=4, labelsize=7, pad=1)
+    sec.tick_params(axis="x", which="minor", length=2.5)
+    sec.set_xlabel(label, fontsize=8, labelpad=2)
+    return sec
