@@ -287,8 +287,9 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
                 ax.set_ylabel("y (m)")
                 ax.set_zlabel("z (m)")
             cs = ScalarMappable(norm=norm, cmap=cmap)
-        fig.suptitle(title or "Nominal mode shapes (walls; nodal lines black)" if mesh.dim == 3
-                     else title or "Nominal mode shapes (nodal lines black)")
+        default = ("Nominal mode shapes on the walls" if mesh.dim == 3
+                   else "Nominal mode shapes (nodal lines black)")
+        fig.suptitle(title or default)
         fig.tight_layout(rect=(0, 0, 0.9, 1))
         cax = fig.add_axes((0.915, 0.15, 0.015, 0.7))
         cb = fig.colorbar(cs, cax=cax, ticks=[-1, -0.5, 0, 0.5, 1])
