@@ -1,0 +1,102 @@
+"""The generated references of the documentation (docs/_ext/refgen.py).
+
+Every key used in any shipped model file (models/*.toml, examples/*/*.toml) must appear in the
+model-file reference under its table, and the dataclass documenter must list every field of a
+dataclass with its type, default and the description from metadata or the docstring.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import importlib.util
+import re
+import tomllib
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+@pytest.fixture(scope="module")
+def refgen():
+    spec = importlib.util.spec_from_file_location("refgen", ROOT / "docs" / "_ext" / "refgen.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def _sections(md):
+    """heading text -> body of a level-2 section."""
+    parts = re.split(r"(?m)^## ", md)
+    return {p.split("\n", 1)[0].strip(): p.split("\n", 1)[1] if "\n" in p else "" for p in parts[1:]}
+
+
+def _keys(d, prefix=""):
+    """(table, key) of a parsed TOML file; arrays of tables as [[name]]."""
+    for k, v in d.items():
+        if isinstance(v, dict) and not prefix:
+            if k == "weights":
+                for w, sub in v.items():
+                    yield from ((f"weights.{w}", kk) for kk in sub)
+            else:
+                yield from ((k, kk) for kk in v)
+        elif isinstance(v, list) and v and isinstance(v[0], dict):
+            yield from ((f"[{k}]", kk) for item in v for kk in item)
+
+
+def test_every_key_of_every_shipped_model_file_is_documented(refgen):
+    md = refgen.model_file_markdown()
+    sections = _sections(md)
+    files = sorted((ROOT / "models").glob("*.toml")) + sorted((ROOT / "examples").glob("*/*.toml"))
+    assert len(files) >= 8
+    missing = []
+    for f in files:
+        for table, key in _keys(tomllib.loads(f.read_text())):
+            heads = [h for h in sections if f"[{table}]" in h.replace("`", "")]
+            if not heads or not any(f"`{key}`" in sections[h] for h in heads):
+                missing.append(f"{f.name}: [{table}] {key}")
+    assert not missing, "keys missing from the model-file reference:\n" + "\n".join(sorted(set(missing)))
+
+
+@dataclasses.dataclass
+class Inner:
+    """A nested result.
+
+    Attributes
+    ----------
+    hz : float
+        A frequency, Hz.
+    """
+
+    hz: float = 1.0
+
+@dataclasses.dataclass
+class Outer:
+    """The outer result.
+
+    Attributes
+    ----------
+    name : str
+        Its name.
+    items : list of Inner
+        The nested ones, one per thing
+        (a second line of text).
+    """
+
+    name: str
+    items: list[Inner] = dataclasses.field(default_factory=list)
+    flag: bool = dataclasses.field(default=False, metadata={"doc": "from metadata, s"})
+
+
+
+def test_dataclass_reference_lists_every_field(refgen):
+    md = refgen.dataclass_reference_markdown([Outer], "Results")
+    sec = _sections(md)
+    assert set(sec) == {"`Outer`", "`Inner`"}                 # the nested dataclass followed
+    rows = {m.group(1): m.group(0) for m in re.finditer(r"(?m)^\| `(\w+)` \|.*$", sec["`Outer`"])}
+    assert set(rows) == {"name", "items", "flag"}
+    assert "required" in rows["name"] and "Its name." in rows["name"]
+    assert "(a second line of text)" in rows["items"] and "`[]`" in rows["items"]
+    assert "from metadata, s" in rows["flag"] and "`False`" in rows["flag"]
+    assert "A frequency, Hz." in sec["`Inner`"]
