@@ -12,7 +12,8 @@ At ``builder-inited`` it writes two MyST pages that the toctree of ``index.md`` 
     (:func:`dataclass_reference_markdown`). Until that module exists, a page that says so and
     points to the outputs section of the README.
 
-Both functions are plain Python (no Sphinx) so tests can call them.
+It also draws the tutorial's figures (:func:`tutorial_figures`) into ``_generated/tutorial/``
+once. These functions are plain Python (no Sphinx) so tests can call them.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ import typing
 from pathlib import Path
 
 __all__ = ["model_file_markdown", "results_file_markdown", "dataclass_reference_markdown",
-           "schema_fallback_markdown", "setup"]
+           "schema_fallback_markdown", "tutorial_figures", "setup"]
 
 _HEADER = ("<!-- generated at build time by docs/_ext/refgen.py: do not edit, edit the code -->\n\n")
 
@@ -222,6 +223,60 @@ def results_file_markdown() -> str:
             "`results.json` are described in the README, section *Outputs of `run`*.\n")
 
 
+# ----------------------------------------------------------------------------- tutorial figures
+def tutorial_figures(out_dir, model=None, alpha: float = 0.5) -> list:
+    """The figures ``docs/tutorial.md`` shows, made from ``examples/room/room.toml``.
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        Folder for ``geometry.png``, ``mode_shapes.png`` and ``controller_hinf_alpha<α>.png``.
+    model : str or Path, optional
+        The model file (default: the tutorial room).
+    alpha : float
+        The H∞ design shown in the controller figure.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    import numpy as np
+
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.modal.modes import modal_model, room_modes
+    from acoustics_casadi.modal.truth import truth_from_config
+    from acoustics_casadi.run import figures_extra as fx
+    from acoustics_casadi.run.style import save_figure
+    from acoustics_casadi.synthesis import hinf, weights
+    from acoustics_casadi.synthesis.generalized import generalized_plant
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    model = Path(model) if model else Path(__file__).resolve().parents[2] / "examples" / "room" / "room.toml"
+    cfg = load_model(model)
+    fem = AcousticFEM.from_config(cfg)
+    modes = room_modes(fem, max(6, cfg.nominal.n_modes))
+    sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
+    sensors = {s.name: s.position for s in cfg.sensors}
+    files = []
+    fig = fx.geometry_figure(fem.mesh, sources, sensors, walls=dict(cfg.damping.walls or {}))
+    files += save_figure(fig, out / "geometry", close=False)
+    fig = fx.mode_shapes_figure(fem.mesh, modes.shapes, modes.frequencies_hz, fig=fig)
+    files += save_figure(fig, out / "mode_shapes", close=False)
+    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes)
+    truth = truth_from_config(cfg)
+    W_a, W_s = weights.from_config(cfg.weights.actuator), weights.from_config(cfg.weights.performance)
+    ctrl, mics = cfg.control_sources[0], cfg.sensor_names[0]
+    d = hinf.hinf_synthesis(generalized_plant(nominal, ctrl, mics, W_a, W_s, alpha),
+                            rtol=cfg.hinf.gamma_rtol, suboptimal=cfg.hinf.suboptimal)
+    r = fx.loop_responses(truth, d.controller, W_a, np.geomspace(10.0, cfg.spectra.f_max_hz, 2000), ctrl, mics)
+    fig = fx.controller_figure(r, alpha, truth.frequencies_hz, nominal.frequencies_hz, fig=fig)
+    files += save_figure(fig, out / f"controller_hinf_alpha{alpha:g}", close=True)
+    return files
+
+
 # ----------------------------------------------------------------------------- Sphinx
 def _write(path: Path, text: str):
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -233,6 +288,12 @@ def _generate(app):
     src = Path(app.srcdir)
     _write(src / "reference" / "model-file.md", model_file_markdown())
     _write(src / "reference" / "results-file.md", results_file_markdown())
+    figs = src / "_generated" / "tutorial"
+    if not (figs / "controller_hinf_alpha0.5.png").is_file():   # a few seconds, once per checkout
+        import matplotlib
+
+        matplotlib.use("Agg")
+        tutorial_figures(figs)
 
 
 def setup(app):
