@@ -74,4 +74,4 @@ html_theme = "alabaster"
 html_title = f"acoustics_casadi {version}"
 html_static_path = []
 html_theme_options = {"description": "Active feedback control of sound fields: FEM, room modes, H∞",
-                      "fixed_sidebar": True}
+                      "fixed_sidebar": True, "page_width": "1240px", "body_max_width": "none"}

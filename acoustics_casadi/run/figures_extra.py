@@ -161,8 +161,9 @@ def _geometry_2d(ax, mesh, src, sensors, walls):
         ax.plot(P[:, 0], P[:, 1], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
                 mew=2, ls="none")
         for name, p in sensors.items():
-            ax.annotate(name, p[:2], xytext=(6, -10), textcoords="offset points", fontsize=8,
-                        color=ROLE_COLORS["microphone"])
+            ax.annotate(name, p[:2], xytext=(7, -12), textcoords="offset points", fontsize=8,
+                        color=ROLE_COLORS["microphone"],
+                        bbox=dict(boxstyle="round,pad=0.15", facecolor="white", edgecolor="none", alpha=0.8))
         handles.append(Line2D([], [], marker="o", ms=7, mfc="white", mec=ROLE_COLORS["microphone"],
                               mew=2, ls="none", label="microphone"))
     ax.set_aspect("equal")
