@@ -113,7 +113,7 @@ def test_geometry_2d(mesh):
     assert n_cells == sorted(len(mesh.cells_in_box(s["box"])) for s in SOURCES.values())
     legend = [t.get_text() for t in ax.get_legend().get_texts()]
     assert "wall 'ymax': z = 2075 Pa·s/m" in legend
-    assert "control (loudspeaker)" in legend and "primary (primary source)" in legend
+    assert "control: loudspeaker" in legend and "primary: primary source" in legend
     assert "microphone" in legend
     mic = [l for l in ax.lines if l.get_marker() == "o"][0]
     assert np.allclose(np.column_stack(mic.get_data()), [SENSORS["mic"]])

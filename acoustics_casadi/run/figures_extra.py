@@ -113,7 +113,8 @@ def geometry_figure(mesh, sources, sensors, walls=None, title: str = "", fig=Non
     sensors = {k: np.asarray(v, dtype=float) for k, v in dict(sensors).items()}
     with figure_style():
         if mesh.dim == 2:
-            fig = _figure(fig, (7.0, 5.2))
+            ext = np.ptp(mesh.points, axis=0)
+            fig = _figure(fig, (8.0, min(8.0, 1.2 + 4.6 * ext[1] / ext[0])))
             ax = fig.add_subplot(1, 1, 1)
             _geometry_2d(ax, mesh, src, sensors, walls)
         else:
@@ -129,7 +130,7 @@ def geometry_figure(mesh, sources, sensors, walls=None, title: str = "", fig=Non
 
 
 def _role_label(name, role):
-    return f"{name} ({'loudspeaker' if role == 'control' else 'primary source'})"
+    return f"{name}: {'loudspeaker' if role == 'control' else 'primary source'}"
 
 
 def _geometry_2d(ax, mesh, src, sensors, walls):

@@ -33,7 +33,7 @@ h2 { font-size: 1.3rem; margin-top: 2.2rem; border-bottom: 1px solid #ccd; paddi
 h3 { font-size: 1.05rem; margin-top: 1.6rem; }
 table { border-collapse: collapse; margin: .8rem 0; font-size: .86rem; display: block; overflow-x: auto; }
 th, td { border: 1px solid #c8cdd6; padding: .3rem .55rem; text-align: right; white-space: nowrap; }
-th { background: #e8eef7; text-align: center; }
+th { background: #e8eef7; text-align: center; white-space: normal; min-width: 3.5rem; }
 td:first-child, th:first-child { text-align: left; }
 tr:nth-child(even) td { background: #f6f8fb; }
 img { max-width: 100%; height: auto; border: 1px solid #e0e0e0; margin: .4rem 0 1rem; }
