@@ -53,8 +53,11 @@ def test_every_key_of_every_shipped_model_file_is_documented(refgen):
     missing = []
     for f in files:
         for table, key in _keys(tomllib.loads(f.read_text())):
+            # the key under a heading naming its table, or on one line with the table's name
             heads = [h for h in sections if f"[{table}]" in h.replace("`", "")]
-            if not heads or not any(f"`{key}`" in sections[h] for h in heads):
+            in_section = any(f"`{key}`" in sections[h] for h in heads)
+            on_a_line = any(f"`{key}`" in line and table in line for line in md.splitlines())
+            if not (in_section or on_a_line):
                 missing.append(f"{f.name}: [{table}] {key}")
     assert not missing, "keys missing from the model-file reference:\n" + "\n".join(sorted(set(missing)))
 

@@ -364,10 +364,11 @@ def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic"
     ----------
     truth : ModalModel
         The truth model (the plant ``G`` from the control source(s) to the microphone(s)).
-    controller : control.StateSpace or (A, B, C, D)
-        ``K`` with ``u = K y`` (input: pressure, Pa; output: source strength, 1/s).
-    W_a : control.StateSpace or (A, B, C, D)
-        The actuator weight (SISO, on every control channel).
+    controller : control.StateSpace or tuple
+        ``K`` with ``u = K y`` (input: pressure, Pa; output: source strength, 1/s), or its
+        matrices ``(A, B, C, D)``.
+    W_a : control.StateSpace or tuple
+        The actuator weight (SISO, on every control channel), or its matrices.
     f_hz : (k,) array_like
         Frequencies, Hz (> 0).
     control, sensor : str or list of str
