@@ -277,8 +277,9 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
             lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
             for k in range(n):
                 ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+                # rasterized: thousands of facets stay a picture, not vectors, in PDF/SVG
                 ax.add_collection3d(Poly3DCollection(tri, facecolors=cmap(norm(V[bf, k].mean(axis=1))),
-                                                     edgecolors="none"))
+                                                     edgecolors="none", rasterized=True))
                 ax.set_xlim(lo[0], hi[0])
                 ax.set_ylim(lo[1], hi[1])
                 ax.set_zlim(lo[2], hi[2])
