@@ -109,18 +109,16 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
     import control
 
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.modal.modes import room_modes
-    from acoustics_casadi.modal.truth import truth_from_config
     from acoustics_casadi.run import figures_extra as fx
     from acoustics_casadi.run.style import save_figure
-    from acoustics_casadi.synthesis import weights
 
     cfg = load_model(model)
     res = json.loads((results / "results.json").read_text())
-    fem = AcousticFEM.from_config(cfg)
+    fem = build_fem(cfg)
     modes = room_modes(fem, 6)
-    truth = truth_from_config(cfg)
+    truth = build_truth(cfg)
     sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
     sensors = {s.name: s.position for s in cfg.sensors}
     written = []
@@ -130,7 +128,7 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
     written += save_figure(fig, results / "mode_shapes", formats, close=False)
     fig = fx.frequencies_figure(res["nominal_frequencies_hz"], res["truth_frequencies_hz"], fig=fig)
     written += save_figure(fig, results / "frequencies", formats, close=False)
-    W_a = weights.from_config(cfg.weights.actuator)
+    W_a, _ = build_weights(cfg)
     f = np.geomspace(10.0, cfg.spectra.f_max_hz, 2000)
     for c in res["controllers"]:
         if c["kind"] != "hinf":
@@ -165,17 +163,16 @@ def alpha_sweep(model: Path, alphas) -> list:
     from acoustics_casadi.analysis.loops import close_loop, open_loop
     from acoustics_casadi.analysis.spectra import energy_spectrum, frequency_grid, spectrum_metrics, to_db
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.modal.truth import truth_from_config
-    from acoustics_casadi.synthesis import hinf, weights
+    from acoustics_casadi.synthesis import hinf
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
-    nominal = modal_model(AcousticFEM.from_config(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio)
-    truth = truth_from_config(cfg)
+    nominal = modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    truth = build_truth(cfg)
     prim, ctrl, mics = list(cfg.primary_sources), list(cfg.control_sources), list(cfg.sensor_names)
-    W_a, W_s = weights.from_config(cfg.weights.actuator), weights.from_config(cfg.weights.performance)
+    W_a, W_s = build_weights(cfg)
     ol = open_loop(truth, prim, mics)
     f = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol.poles()])
     open_db = to_db(energy_spectrum(ol, f, 0))

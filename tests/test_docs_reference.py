@@ -48,6 +48,13 @@ def _keys(d, prefix=""):
 def test_every_key_of_every_shipped_model_file_is_documented(refgen):
     md = refgen.model_file_markdown()
     sections = _sections(md)
+    # the rows of the reference table: | [table] (kind = ...) | key | ...; "[[sources]]" for arrays
+    rows = set()
+    for line in md.splitlines():
+        cells = [c.strip().strip("`") for c in line.strip().strip("|").split("|")]
+        if len(cells) > 2 and cells[0].startswith("["):
+            head = cells[0].split("]")[0].lstrip("[")
+            rows.add((f"[{head}]" if cells[0].startswith("[[") else head, cells[1]))
     files = sorted((ROOT / "models").glob("*.toml")) + sorted((ROOT / "examples").glob("*/*.toml"))
     assert len(files) >= 8
     missing = []
@@ -57,7 +64,8 @@ def test_every_key_of_every_shipped_model_file_is_documented(refgen):
             heads = [h for h in sections if f"[{table}]" in h.replace("`", "")]
             in_section = any(f"`{key}`" in sections[h] for h in heads)
             on_a_line = any(f"`{key}`" in line and table in line for line in md.splitlines())
-            if not (in_section or on_a_line):
+            in_a_row = (table, key) in rows
+            if not (in_section or on_a_line or in_a_row):
                 missing.append(f"{f.name}: [{table}] {key}")
     assert not missing, "keys missing from the model-file reference:\n" + "\n".join(sorted(set(missing)))
 

@@ -4,8 +4,7 @@ At ``builder-inited`` it writes two MyST pages that the toctree of ``index.md`` 
 
 ``reference/model-file.md``
     ``acoustics_casadi.config.reference_markdown()`` (every key of every table: its type, unit,
-    default and allowed range, from the schema). Until that function exists, the same table is
-    built here from the schema dataclasses' field metadata (:func:`schema_fallback_markdown`).
+    default and allowed range, from the schema).
 ``reference/results-file.md``
     The typed results of a run (``acoustics_casadi.run.results``: ``RunResult``,
     ``ControllerResult`` and the dataclasses they hold), one table of fields per dataclass
@@ -25,7 +24,7 @@ import typing
 from pathlib import Path
 
 __all__ = ["model_file_markdown", "results_file_markdown", "dataclass_reference_markdown",
-           "schema_fallback_markdown", "tutorial_figures", "setup"]
+           "tutorial_figures", "setup"]
 
 _HEADER = ("<!-- generated at build time by docs/_ext/refgen.py: do not edit, edit the code -->\n\n")
 
@@ -144,55 +143,14 @@ def dataclass_reference_markdown(classes, title: str = "", intro: str = "") -> s
 
 
 # ----------------------------------------------------------------------------- model file
-def schema_fallback_markdown() -> str:
-    """The model-file reference from the dataclass schema of ``acoustics_casadi.config.schema``
-    (field metadata ``types``, ``required``, ``doc``), for builds before ``reference_markdown``."""
-    schema = importlib.import_module("acoustics_casadi.config.schema")
-    tables = dict(getattr(schema, "_TABLES"))
-    arrays = dict(getattr(schema, "_ARRAYS", {}))
-    weights = getattr(schema, "FilterConfig", None)
-    parts = [_HEADER, "# Model-file reference\n",
-             "A model file is TOML. Every key is checked: an unknown key, a missing required key or "
-             "a wrong type is an error naming the file, the line and the key. Units are SI (m, s, "
-             "kg/m³, m/s, Pa·s/m); frequencies are in Hz.\n"]
-
-    def table(head, cls):
-        parts.append(f"## `{head}`\n")
-        parts.append("| key | type | default | description |\n|---|---|---|---|")
-        for f in dataclasses.fields(cls):
-            md = f.metadata or {}
-            if "types" not in md:
-                continue
-            types = " or ".join(t.__name__ for t in md["types"])
-            default = "required" if md.get("required") else (f"`{f.default!r}`" if f.default is not None
-                                                             else "–")
-            doc = str(md.get("doc", "")).replace("|", "\\|")
-            parts.append(f"| `{f.name}` | {types} | {default} | {doc} |")
-        parts.append("")
-
-    for name, cls in tables.items():
-        table(f"[{name}]", cls)
-    for name, cls in arrays.items():
-        table(f"[[{name}]]", cls)
-    if weights is not None:
-        table("[weights.actuator], [weights.performance]", weights)
-    return "\n".join(parts) + "\n"
-
-
 def model_file_markdown() -> str:
-    """The model-file reference: ``acoustics_casadi.config.reference_markdown()`` if it exists,
-    else :func:`schema_fallback_markdown`."""
-    config = importlib.import_module("acoustics_casadi.config")
-    fn = getattr(config, "reference_markdown", None)
-    if fn is None:
-        try:
-            fn = getattr(importlib.import_module("acoustics_casadi.config.reference"), "reference_markdown")
-        except (ImportError, AttributeError):
-            fn = None
-    if fn is not None:
-        text = fn()
-        return text if text.lstrip().startswith("<!--") else _HEADER + text
-    return schema_fallback_markdown()
+    """The model-file reference: ``acoustics_casadi.config.reference_markdown()``."""
+    from acoustics_casadi.config import reference_markdown
+
+    intro = ("# Model-file reference\n\nA model file is TOML. Every key is checked when the file is "
+             "loaded: an unknown key, a missing required key, a wrong type or a value out of range "
+             "is an error naming the file, the line and the key. Units are SI; frequencies in Hz.\n\n")
+    return _HEADER + intro + reference_markdown()
 
 
 # ----------------------------------------------------------------------------- results file
@@ -244,19 +202,18 @@ def tutorial_figures(out_dir, model=None, alpha: float = 0.5) -> list:
     import numpy as np
 
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.modal.modes import modal_model, room_modes
-    from acoustics_casadi.modal.truth import truth_from_config
     from acoustics_casadi.run import figures_extra as fx
     from acoustics_casadi.run.style import save_figure
-    from acoustics_casadi.synthesis import hinf, weights
+    from acoustics_casadi.synthesis import hinf
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     model = Path(model) if model else Path(__file__).resolve().parents[2] / "examples" / "room" / "room.toml"
     cfg = load_model(model)
-    fem = AcousticFEM.from_config(cfg)
+    fem = build_fem(cfg)
     modes = room_modes(fem, max(6, cfg.nominal.n_modes))
     sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
     sensors = {s.name: s.position for s in cfg.sensors}
@@ -266,8 +223,8 @@ def tutorial_figures(out_dir, model=None, alpha: float = 0.5) -> list:
     fig = fx.mode_shapes_figure(fem.mesh, modes.shapes, modes.frequencies_hz, fig=fig)
     files += save_figure(fig, out / "mode_shapes", close=False)
     nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes)
-    truth = truth_from_config(cfg)
-    W_a, W_s = weights.from_config(cfg.weights.actuator), weights.from_config(cfg.weights.performance)
+    truth = build_truth(cfg)
+    W_a, W_s = build_weights(cfg)
     ctrl, mics = cfg.control_sources[0], cfg.sensor_names[0]
     d = hinf.hinf_synthesis(generalized_plant(nominal, ctrl, mics, W_a, W_s, alpha),
                             rtol=cfg.hinf.gamma_rtol, suboptimal=cfg.hinf.suboptimal)
