@@ -22,7 +22,7 @@ least-damped pole (frequency in Hz and damping ratio).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -122,10 +122,6 @@ class ClosedLoop:
     energy_rows : slice
         The rows of ``C`` that are the energy channels ``y_e`` (``|y_e|^2 = E``).
     label : str
-    extra : dict
-        ``extra["parts"]``: the plant and controller matrices the loop was built from
-        (``Ap, Bu, Cy, Ac, Bc, Cc, Dc``; only ``Ap`` for the open room), used to write the ODE
-        in its sparse, structured form (:mod:`acoustics_casadi.timeresponse`).
     """
 
     A: np.ndarray
@@ -137,7 +133,6 @@ class ClosedLoop:
     output_names: tuple
     energy_rows: slice
     label: str = ""
-    extra: dict = field(default_factory=dict, compare=False)
 
     @property
     def n_states(self) -> int:
@@ -191,7 +186,7 @@ def open_loop(plant: ModalModel, primary="primary", sensor="mic", label="open ro
     names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor)
     return ClosedLoop(A=A, B=B[:, iw], C=C, D=np.zeros((C.shape[0], len(iw))), n_plant=A.shape[0],
                       input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label, extra={"parts": {"Ap": A}})
+                      label=label)
 
 
 def close_loop(plant: ModalModel, K, primary="primary", control="control", sensor="mic",
@@ -233,5 +228,4 @@ def close_loop(plant: ModalModel, K, primary="primary", control="control", senso
     names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor) + tuple(control)
     return ClosedLoop(A=Acl, B=Bcl, C=Ccl, D=np.zeros((Ccl.shape[0], Bw.shape[1])), n_plant=n,
                       input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label, extra={"parts": {"Ap": A, "Bu": Bu, "Cy": Cy, "Ac": Ac, "Bc": Bc,
-                                                    "Cc": Cc, "Dc": Dc}})
+                      label=label)

@@ -1,12 +1,32 @@
 """Time responses of the total acoustic energy ``E(t)`` with a CasADi integrator.
 
-The impulse response of a closed loop ``x' = A x + B w`` to a unit impulse ``w = delta(t)`` of the
+The impulse response of a loop ``x' = A x + B w`` to a unit impulse ``w = delta(t)`` of the
 primary source is the free response from ``x(0+) = B``. It is integrated by SUNDIALS CVODES through
-``casadi.integrator`` (casadi >= 3.6 API: ``integrator(name, "cvodes", dae, t0, tgrid, opts)``)
-with the output time grid, and the energy is ``E(t) = |C_e x(t)|^2`` (J, or J/m in 2-D).
+``casadi.integrator`` (casadi >= 3.6 API: ``integrator(name, "cvodes", dae, t0, tgrid, opts)``),
+one call over the whole output grid, and the energy is ``E(t) = |C_e x(t)|^2`` (J, or J/m in 2-D).
+
+Form of the ODE
+---------------
+:func:`impulse_energy` integrates the loop in its real block-diagonal (modal) form: with the
+eigendecomposition ``A = V Lambda V^{-1}`` made real (``scipy.linalg.cdf2rdf``), ``A = T A_b T^{-1}``
+with ``A_b`` made of ``2 x 2`` blocks ``[[s, w], [-w, s]]`` (a pair ``s +- j w``) and ``1 x 1``
+blocks (a real pole). In ``z = T^{-1} x`` every block evolves on its own (``z_b' = A_b z_b``) and
+``y_e = C_e T z``. Each block is scaled so that its columns of ``C_e T`` have unit norm: a unit
+error in any state then means the same error in ``y_e``, so one absolute tolerance
+(``min(1e-13, 1e-2 reltol)`` times the bound ``sum_b |C_e T_b| |z_b(0)|`` of ``|y_e|``) controls
+the error of ``E`` evenly. Blocks that do not reach ``E`` (``|C_e T_b| |z_b(0)| = 0`` to rounding, for a stable
+block) are left out: they cannot change ``E``. The right-hand side then costs two multiplications
+per state and the Newton matrix of CVODES is block diagonal. When the eigenvectors are
+ill-conditioned (``cond(T) > 1e8``, close to a defective ``A``) the loop is integrated in its
+original coordinates instead (:func:`simulate_linear`).
 
 :func:`energy_matrix_exponential` is the exact reference (``x(t_k) = expm(A t_k) x0``, stepped
 with one ``expm(A dt)`` on a uniform grid) used in the tests.
+
+Interrupts
+----------
+Ctrl-C during an integrator call raises ``KeyboardInterrupt`` (CVODES stops at its next
+right-hand-side evaluation), never a solver error.
 
 Decay time
 ----------
@@ -22,12 +42,18 @@ is ``nan`` (make ``[simulation] duration_s`` longer).
 
 from __future__ import annotations
 
+import signal
+import threading
 from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.core.errors import InputError, NumericalError
+
 __all__ = ["EnergyResponse", "impulse_energy", "energy_matrix_exponential", "decay_time",
-           "simulate_linear"]
+           "simulate_linear", "modal_form"]
+
+METHODS = ("auto", "adams", "adams-newton", "bdf")
 
 
 @dataclass(frozen=True)
@@ -79,15 +105,14 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
     t = np.asarray(t, dtype=float)
     e = np.asarray(energy, dtype=float)
     if t.shape != e.shape or t.ndim != 1 or t.size < 2:
-        raise ValueError("t and energy must be 1-D arrays of the same length (>= 2)")
+        raise InputError("t and energy must be 1-D arrays of the same length (>= 2)")
     if np.any(e < 0) or not np.all(np.isfinite(e)):
-        raise ValueError("energy must be finite and >= 0")
+        raise InputError("energy must be finite and >= 0")
     peak = e.max()
     if peak <= 0:
-        raise ValueError("the energy is zero everywhere: the source does not excite the room")
+        raise InputError("the energy is zero everywhere: the source does not excite the room")
     thr = peak * 10.0 ** (-drop_db / 10.0)
-    above = np.nonzero(e >= thr)[0]
-    i = above[-1]
+    i = np.nonzero(e >= thr)[0][-1]
     if i == e.size - 1:
         return float("nan")
     e0, e1 = e[i], e[i + 1]
@@ -97,6 +122,7 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
     return float(t[i] + np.clip(s, 0.0, 1.0) * (t[i + 1] - t[i]))
 
 
+# ----------------------------------------------------------------------------- CasADi plumbing
 def _sparse_dm(M):
     """A CasADi DM holding only the nonzeros of ``M`` (so SX products cost one op per nonzero)."""
     import casadi as ca
@@ -108,64 +134,129 @@ def _sparse_dm(M):
                  M.data.tolist())
 
 
-def _controller_basis(parts):
-    """The controller in a basis with a sparse ``Ac``; returns ``(parts', T)`` with ``x_c = T z_c``.
-
-    A controller's state basis does not change the loop's response (only plant states enter ``E``).
-    The real block-diagonal (modal) form of ``Ac`` (2 x 2 blocks, via ``scipy.linalg.cdf2rdf``) cuts
-    the ODE's operations and lets CVODES run without a Jacobian; when the eigenvectors are
-    ill-conditioned (``cond > 1e6``) the orthogonal Hessenberg form is used instead.
-    """
-    from scipy.linalg import cdf2rdf, hessenberg
-
-    Ac = parts["Ac"]
-    if Ac.shape[0] == 0:
-        return parts, None
-    lam, V = np.linalg.eig(Ac)
-    T = None
-    if np.isfinite(np.linalg.cond(V)) and np.linalg.cond(V) < 1e6:
-        try:
-            _, T = cdf2rdf(lam, V)
-        except ValueError:
-            T = None
-    if T is not None and np.linalg.cond(T) < 1e6:
-        Ti = np.linalg.inv(T)
-        Az = Ti @ Ac @ T
-        Az[np.abs(Az) < 1e-13 * np.abs(Az).max()] = 0.0
-        out = dict(parts, Ac=Az, Bc=Ti @ parts["Bc"], Cc=parts["Cc"] @ T)
-        return out, T
-    H, Q = hessenberg(Ac, calc_q=True)
-    return dict(parts, Ac=H, Bc=Q.T @ parts["Bc"], Cc=parts["Cc"] @ Q), Q
+def _options(method: str, reltol: float, abstol) -> dict:
+    opts = {"reltol": float(reltol), "abstol": abstol,
+            "linear_multistep_method": "bdf" if method == "bdf" else "adams",
+            "max_num_steps": 10 ** 8}
+    if method == "adams":
+        opts["nonlinear_solver_iteration"] = "functional"
+    return opts
 
 
-def _ode(A, x, parts=None):
-    """``x' = A x`` as a CasADi SX expression.
+def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
+    """``z' = M z`` from ``z(t[0]) = z0`` by one CVODES call over the grid; returns (n, k).
 
-    With ``parts`` (plant ``Ap, Bu, Cy`` and controller ``Ac, Bc, Cc, Dc``, see
-    :class:`~acoustics_casadi.analysis.loops.ClosedLoop`) the closed loop is written in its structured
-    form ``y = Cy xp, u = Cc xc + Dc y, xp' = Ap xp + Bu u, xc' = Ac xc + Bc y``: the same ODE,
-    with far fewer operations than the dense ``A`` (the modal plant is sparse, the loop is rank 1).
+    Ctrl-C during the call raises ``KeyboardInterrupt``: a SIGINT handler (main thread only)
+    records the signal and makes CasADi abort at its next interrupt check; a failure of CVODES
+    itself becomes a :class:`NumericalError`.
     """
     import casadi as ca
 
-    if parts is None or "Bu" not in parts:
-        M = parts["Ap"] if parts is not None and "Ap" in parts and parts["Ap"].shape == A.shape else A
-        return ca.mtimes(_sparse_dm(M), x)
-    n = parts["Ap"].shape[0]
-    xp, xc = x[:n], x[n:]
-    y = ca.mtimes(_sparse_dm(parts["Cy"]), xp)
-    u = ca.mtimes(_sparse_dm(parts["Dc"]), y)
-    if parts["Ac"].shape[0]:
-        u = u + ca.mtimes(_sparse_dm(parts["Cc"]), xc)
-    dxp = ca.mtimes(_sparse_dm(parts["Ap"]), xp) + ca.mtimes(_sparse_dm(parts["Bu"]), u)
-    if not parts["Ac"].shape[0]:
-        return dxp
-    dxc = ca.mtimes(_sparse_dm(parts["Ac"]), xc) + ca.mtimes(_sparse_dm(parts["Bc"]), y)
-    return ca.vertcat(dxp, dxc)
+    n = z0.size
+    x = ca.SX.sym("x", n)
+    F = ca.integrator("energy_impulse", "cvodes", {"x": x, "ode": ca.mtimes(_sparse_dm(ode_matrix), x)},
+                      float(t[0]), [float(v) for v in t[1:]], opts)
+    hit = []
+
+    def on_sigint(signum, frame):
+        hit.append(signum)
+        raise KeyboardInterrupt
+
+    main = threading.current_thread() is threading.main_thread()
+    old = signal.signal(signal.SIGINT, on_sigint) if main else None
+    try:
+        zf = F(x0=ca.DM(z0))["xf"]
+    except RuntimeError as exc:
+        if hit or "KeyboardInterrupt" in str(exc):
+            raise KeyboardInterrupt from exc
+        raise NumericalError(f"CVODES failed on a {n}-state linear ODE ({exc}); try "
+                             f"method='bdf' or a looser reltol") from exc
+    finally:
+        if main:
+            signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
+    if hit:
+        raise KeyboardInterrupt
+    return np.hstack([z0[:, None], np.array(zf).reshape(n, t.size - 1)])
 
 
+def _check(A, x0, t, method):
+    A = np.asarray(A, dtype=float)
+    x0 = np.asarray(x0, dtype=float).ravel()
+    t = np.asarray(t, dtype=float).ravel()
+    n = A.shape[0] if A.ndim == 2 else -1
+    if A.shape != (n, n) or x0.shape != (n,):
+        raise InputError(f"A must be square and x0 match it, got {A.shape} and {x0.shape}")
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise InputError("the time grid must hold >= 2 strictly increasing times")
+    if method not in METHODS:
+        raise InputError(f"method must be one of {', '.join(map(repr, METHODS))}, got {method!r}")
+    return A, x0, t
+
+
+# ----------------------------------------------------------------------------- modal form
+def modal_form(A, cond_max: float = 1e8):
+    """The real block-diagonal form ``A = T A_b T^{-1}`` (see the module docstring).
+
+    Parameters
+    ----------
+    A : (n, n) array_like
+        State matrix, 1/s.
+    cond_max : float
+        Largest accepted condition number of ``T``.
+
+    Returns
+    -------
+    (A_b, T, blocks) or None
+        ``A_b`` block diagonal (exact eigenvalues), ``T`` real, ``blocks`` a list of index
+        arrays (one per ``1 x 1`` or ``2 x 2`` block); ``None`` when ``T`` is ill-conditioned.
+    """
+    from scipy.linalg import cdf2rdf
+
+    A = np.asarray(A, dtype=float)
+    if A.shape[0] == 0:
+        return None
+    lam, V = np.linalg.eig(A)
+    try:
+        Ab, T = cdf2rdf(lam, V)
+    except ValueError:                   # conjugate pairs not adjacent
+        return None
+    c = np.linalg.cond(T)
+    if not np.isfinite(c) or c > cond_max:
+        return None
+    pair = np.concatenate([np.diag(Ab, 1) != 0, [False]])
+    blocks, i = [], 0
+    while i < A.shape[0]:
+        blocks.append(np.arange(i, i + 2) if pair[i] else np.array([i]))
+        i += 2 if pair[i] else 1
+    return Ab, T, blocks
+
+
+def _energy_modal(A, x0, Ce, t, method, reltol):
+    """``E(t)`` in the scaled modal form, or ``None`` if ``A`` has no well-conditioned one."""
+    form = modal_form(A)
+    if form is None:
+        return None
+    Ab, T, blocks = form
+    z0 = np.linalg.solve(T, x0)
+    M = Ce @ T
+    cb = np.array([np.linalg.norm(M[:, b]) for b in blocks])
+    zb = np.array([np.linalg.norm(z0[b]) for b in blocks])
+    stable = np.array([Ab[b[0], b[0]] <= 0 for b in blocks])
+    reach = cb * zb
+    keep = np.nonzero((reach > 1e-15 * reach.sum()) | ~stable)[0]
+    if keep.size == 0 or reach.sum() == 0:
+        return np.zeros(t.size)
+    idx = np.concatenate([blocks[k] for k in keep])
+    s = np.concatenate([np.full(blocks[k].size, cb[k] if cb[k] > 0 else 1.0) for k in keep])
+    Z = _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t,
+                   _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum())))
+    y = (M[:, idx] / s) @ Z
+    return np.sum(y * y, axis=0)
+
+
+# ----------------------------------------------------------------------------- original form
 def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
-                    abstol: float | None = None, parts: dict | None = None) -> np.ndarray:
+                    abstol: float | None = None) -> np.ndarray:
     """Integrate ``x' = A x`` from ``x(t[0]) = x0`` with CVODES (``casadi.integrator``).
 
     Parameters
@@ -178,71 +269,31 @@ def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
         Output grid, s, strictly increasing; ``t[0]`` is the initial time.
     method : {"auto", "adams", "adams-newton", "bdf"}
         CVODES linear multistep method. ``adams``: Adams-Moulton with functional
-        (fixed-point) iteration, no Jacobian, the classic choice for a non-stiff, lightly damped,
-        oscillatory system like the room; ``adams-newton``: Adams with Newton iteration on the
-        exact Jacobian; ``bdf``: BDF with Newton, for stiff loops (fast controller poles).
-        ``auto`` (default): ``adams-newton`` for the open room and controllers of order <= 20
-        (the Newton matrix stays sparse or small), ``adams`` for larger controllers (their rank-1
-        couplings make it dense and its factorisations dominate); a speed choice only, both are
-        accurate to the tolerances.
+        (fixed-point) iteration, no Jacobian; ``adams-newton``: Adams with Newton iteration on the
+        exact (sparse) Jacobian, the fastest for the lightly damped, oscillatory room;
+        ``bdf``: BDF with Newton, for stiff loops. ``auto`` (default): ``adams-newton``.
     reltol : float
         CVODES relative tolerance.
     abstol : float, optional
         CVODES absolute tolerance; default ``1e-13 |x0|``.
-    parts : dict, optional
-        Structured form of a closed loop (``ClosedLoop.extra["parts"]``); the ODE is then built from
-        the parts (the same ``A``, fewer operations).
 
     Returns
     -------
     (n, k) ndarray
         The states on the grid (the first column is ``x0``).
     """
-    import casadi as ca
-
-    A = np.asarray(A, dtype=float)
-    x0 = np.asarray(x0, dtype=float).ravel()
-    t = np.asarray(t, dtype=float).ravel()
-    n = A.shape[0]
-    if A.shape != (n, n) or x0.shape != (n,):
-        raise ValueError(f"A must be square and x0 match it, got {A.shape} and {x0.shape}")
-    if t.size < 2 or np.any(np.diff(t) <= 0):
-        raise ValueError("the time grid must hold >= 2 strictly increasing times")
-    if method not in ("auto", "adams", "adams-newton", "bdf"):
-        raise ValueError(f"method must be 'auto', 'adams', 'adams-newton' or 'bdf', got {method!r}")
-    if method == "auto":
-        nc = parts["Ac"].shape[0] if parts is not None and "Ac" in parts else 0
-        method = "adams" if nc > 20 else "adams-newton"
+    A, x0, t = _check(A, x0, t, method)
+    method = "adams-newton" if method == "auto" else method
     scale = float(np.linalg.norm(x0)) or 1.0
-    if abstol is None:
-        abstol = 1e-13 * scale
-    T = None
-    if parts is not None and "Bu" in parts:
-        parts, T = _controller_basis(parts)
-    z0 = x0.copy()
-    npl = n - (T.shape[0] if T is not None else 0)
-    if T is not None:
-        z0[npl:] = np.linalg.solve(T, x0[npl:])
-    x = ca.SX.sym("x", n)
-    dae = {"x": x, "ode": _ode(A, x, parts)}
-    opts = {"reltol": float(reltol), "abstol": float(abstol),
-            "linear_multistep_method": "bdf" if method == "bdf" else "adams",
-            "max_num_steps": 10 ** 8}
-    if method == "adams":
-        opts["nonlinear_solver_iteration"] = "functional"
-    F = ca.integrator("energy_impulse", "cvodes", dae, float(t[0]), [float(v) for v in t[1:]], opts)
-    Z = np.hstack([z0[:, None], np.array(F(x0=ca.DM(z0))["xf"]).reshape(n, t.size - 1)])
-    if T is not None:
-        Z[npl:] = T @ Z[npl:]
-    Z[:, 0] = x0
-    return Z
+    opts = _options(method, reltol, 1e-13 * scale if abstol is None else float(abstol))
+    return _integrate(A, x0, t, opts)
 
 
 def _grid(duration_s: float, n_samples: int) -> np.ndarray:
     if not (np.isfinite(duration_s) and duration_s > 0):
-        raise ValueError(f"duration_s must be > 0 s, got {duration_s}")
+        raise InputError(f"duration_s must be > 0 s, got {duration_s}")
     if int(n_samples) != n_samples or n_samples < 2:
-        raise ValueError(f"n_samples must be an integer >= 2, got {n_samples}")
+        raise InputError(f"n_samples must be an integer >= 2, got {n_samples}")
     return np.linspace(0.0, float(duration_s), int(n_samples))
 
 
@@ -261,14 +312,17 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
     input_index : int
         Which disturbance input is pulsed (column of ``loop.B``).
     method, reltol
-        See :func:`simulate_linear`.
+        See :func:`simulate_linear`; the ODE is the scaled modal form of the module docstring
+        (the loop's own coordinates when its eigenvectors are ill-conditioned).
     drop_db : float
         Level drop for the decay time (60 dB).
     """
     t = _grid(duration_s, n_samples)
-    X = simulate_linear(loop.A, loop.B[:, input_index], t, method=method, reltol=reltol,
-                        parts=loop.extra.get("parts"))
-    E = loop.energy(X)
+    A, x0, t = _check(loop.A, loop.B[:, input_index], t, method)
+    method = "adams-newton" if method == "auto" else method
+    E = _energy_modal(A, x0, loop.Ce, t, method, reltol)
+    if E is None:
+        E = loop.energy(simulate_linear(A, x0, t, method=method, reltol=reltol))
     return EnergyResponse(t=t, energy=E, decay_time_60db_s=decay_time(t, E, drop_db),
                           peak=float(E.max()))
 
