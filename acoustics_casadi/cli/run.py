@@ -16,33 +16,39 @@ def add_parser(subparsers):
                     "spectra, figures, results.json and report.md in DIR, written completely or "
                     "not at all.")
     p.add_argument("model", help="model file (TOML), e.g. models/paper2d.toml")
-    p.add_argument("--out", required=True, metavar="DIR", help="results folder (must not exist)")
-    p.add_argument("--force", action="store_true", help="replace DIR if it exists")
+    p.add_argument("--out", required=True, metavar="DIR",
+                   help="results folder: new or empty (it also gets model.toml and resolved.json, "
+                        "to repeat the run)")
+    p.add_argument("--force", action="store_true",
+                   help="replace DIR if it is a results folder of an earlier run (never another "
+                        "folder, nor one holding the model file)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
     p.set_defaults(func=run)
     return p
 
 
+def _fmt(v, spec):
+    return "n/a" if v is None else format(v, spec)
+
+
 def run(args) -> int:
     """Carry out ``run``; returns the exit code (0 on success)."""
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.pipeline import run_model
     from acoustics_casadi.core.progress import Progress
+    from acoustics_casadi.run.pipeline import run_model
 
     cfg = load_model(args.model)
     progress = Progress(quiet=args.quiet)
     res = run_model(cfg, args.out, force=args.force, progress=progress,
                     figures=not args.no_figures)
     if not args.quiet:
-        print(f"wrote {args.out}: results.json, report.md, spectra.csv, impulse.csv, "
-              f"{len(res['files']['figures'])} figures, {len(res['files']['systems'])} systems "
-              f"({res['timings_s']['total']:.1f} s)", file=sys.stderr)
-        for c in res["controllers"]:
-            def f(v, spec):
-                return "n/a" if v is None else format(v, spec)
-            print(f"  {c['name']:>16}: stable {c['stable_with_truth']}, mode 1 "
-                  f"{f(c['reduction_db_at_mode1'], '.1f')} dB, above mode 8 "
-                  f"{f(c['max_increase_db_above_mode8'], '+.2f')} dB, T60 "
-                  f"{f(c['decay_time_60db_s'], '.3f')} s", file=sys.stderr)
+        print(f"wrote {args.out}: results.json, report.md, spectra.csv, impulse.csv, model.toml, "
+              f"resolved.json, {len(res.files.figures)} figures, {len(res.files.systems)} systems "
+              f"({res.timings_s.total:.1f} s)", file=sys.stderr)
+        for c in res.controllers:
+            print(f"  {c.name:>16}: stable {c.stable_with_truth}, mode 1 "
+                  f"{_fmt(c.reduction_db_at_mode1, '.1f')} dB, above mode 8 "
+                  f"{_fmt(c.max_increase_db_above_mode8, '+.2f')} dB, T60 "
+                  f"{_fmt(c.decay_time_60db_s, '.3f')} s", file=sys.stderr)
     return 0

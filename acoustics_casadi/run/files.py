@@ -4,6 +4,16 @@ Everything of a run is written into a temporary folder next to the output folder
 place only when complete (:func:`atomic_output`), so an interrupted or failed run leaves no
 half-written folder: the output folder either holds all files of one run or does not exist.
 
+Safe replacement
+----------------
+A results folder holds the marker file ``.acoustics-casadi-run`` (the package version). An existing
+output folder is used only if it is empty, or, with ``force``, if it holds that marker (a results
+folder this program wrote) and not the model file being run (:func:`check_output`); anything else
+is refused before any work, with nothing touched. A replaced folder keeps its place: its old
+entries are moved aside, the new ones moved in, and the old ones deleted only then (a failure
+in between moves the old ones back). Folders get mode ``0777 & ~umask`` (0755 with the usual
+umask 022), files ``0666 & ~umask`` (0644).
+
 System files (``systems/<name>.npz``)
 -------------------------------------
 One ``numpy.savez`` archive per system with the arrays ``A, B, C, D`` (continuous time, physical
@@ -29,12 +39,19 @@ from pathlib import Path
 import numpy as np
 from acoustics_casadi.core.errors import InputError
 
-__all__ = ["OutputExistsError", "atomic_output", "save_system", "load_system", "write_json",
-           "write_csv", "json_clean"]
+__all__ = ["OutputExistsError", "NotAResultsFolderError", "MARKER", "atomic_output", "check_output",
+           "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
+           "json_clean"]
+
+MARKER = ".acoustics-casadi-run"
 
 
 class OutputExistsError(InputError):
     """The output folder exists and overwriting was not asked for."""
+
+
+class NotAResultsFolderError(OutputExistsError):
+    """``--force`` on a folder that is not a results folder, or that holds the model file."""
 
 
 def json_clean(obj):
@@ -62,6 +79,12 @@ def write_json(path, obj):
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(json_clean(obj), fh, indent=2, allow_nan=False)
         fh.write("\n")
+
+
+def write_text(path, text: str):
+    """Write ``text`` (UTF-8) to ``path``."""
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(text)
 
 
 def write_csv(path, header, columns):
@@ -100,47 +123,132 @@ def load_system(path):
                       outputs=[str(s) for s in d["output_names"]])
 
 
+def is_results_folder(folder) -> bool:
+    """``folder`` holds the marker file of a results folder this program wrote."""
+    return (Path(folder) / MARKER).is_file()
+
+
+def _inside(path: Path, folder: Path) -> bool:
+    try:
+        path.resolve().relative_to(folder.resolve())
+    except ValueError:
+        return False
+    return True
+
+
+def check_output(out_dir, force: bool = False, protect=()):
+    """Refuse an output folder that may not be written (see the module docstring).
+
+    Parameters
+    ----------
+    out_dir : str or Path
+        The results folder.
+    force : bool
+        Replace an existing results folder.
+    protect : iterable of str or Path
+        Files that must not be inside ``out_dir`` (the model file being run).
+
+    Raises
+    ------
+    OutputExistsError
+        ``out_dir`` exists, is not empty and ``force`` is false, or it is not a folder.
+    NotAResultsFolderError
+        With ``force``: ``out_dir`` holds files but no marker, or holds a protected file.
+    """
+    out = Path(out_dir)
+    if not out.exists():
+        return
+    if not out.is_dir():
+        raise OutputExistsError(f"the output path {str(out)!r} exists and is not a folder: "
+                                f"choose another --out")
+    if not any(out.iterdir()):
+        return                                      # an empty folder is used as it is
+    if not force:
+        raise OutputExistsError(f"the output folder {str(out)!r} exists: choose another --out, or "
+                                f"pass --force to replace it")
+    held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
+    if held:
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
+            f"choose another --out (a new folder)")
+    if not is_results_folder(out):
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
+            f"(no {MARKER} file) and --force only replaces those; choose another --out "
+            f"(a new or empty folder)")
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _move_all(src: Path, dst: Path, moved: list):
+    for p in sorted(src.iterdir()):
+        os.replace(p, dst / p.name)
+        moved.append((dst / p.name, p))
+
+
+def _swap_into(tmp: Path, out: Path):
+    """Replace the entries of the existing folder ``out`` by those of ``tmp`` (reversibly)."""
+    old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+    moved = []
+    try:
+        _move_all(out, old, moved)
+        _move_all(tmp, out, moved)
+    except BaseException:
+        for now, was in reversed(moved):
+            os.replace(now, was)
+        shutil.rmtree(old, ignore_errors=True)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+    tmp.rmdir()
+
+
 @contextmanager
-def atomic_output(out_dir, force: bool = False):
+def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None = None):
     """Yield a temporary folder; on success it becomes ``out_dir``, on any error it is removed.
 
     Parameters
     ----------
     out_dir : str or Path
-        The final folder. It must not exist unless ``force``; with ``force`` an existing folder is
-        replaced only after the new one is complete.
+        The final folder (see :func:`check_output`, checked before and after the work).
     force : bool
-        Replace an existing ``out_dir``.
+        Replace an existing results folder (only once the new one is complete).
+    protect : iterable of Path
+        Files that must not be inside ``out_dir`` (the model file).
+    marker : str, optional
+        Content of the marker file written into the folder (default: the package version).
 
     Raises
     ------
-    OutputExistsError
-        ``out_dir`` exists (checked before and after the work) and ``force`` is false.
+    OutputExistsError, NotAResultsFolderError
+        From :func:`check_output`.
     """
+    from acoustics_casadi.core.version import __version__
+
     out = Path(out_dir).absolute()
-    check_output(out, force)
+    check_output(out, force, protect)
+    made = [p for p in [out.parent, *out.parent.parents] if not p.exists()]
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    tmp = None
     try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+        os.chmod(tmp, 0o777 & ~_umask())
+        write_text(tmp / MARKER, (marker or f"acoustics-casadi {__version__}") + "\n")
         yield tmp
-        check_output(out, force)
+        check_output(out, force, protect)
         if out.exists():
-            old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-            os.replace(out, old / "previous")
-            os.replace(tmp, out)
-            shutil.rmtree(old, ignore_errors=True)
+            _swap_into(tmp, out)
         else:
             os.replace(tmp, out)
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        if tmp is not None:
+            shutil.rmtree(tmp, ignore_errors=True)
+        for p in made:                              # parents this call created, deepest first
+            try:
+                p.rmdir()
+            except OSError:
+                break
         raise
-
-
-def check_output(out_dir, force: bool = False):
-    """Raise :class:`OutputExistsError` if ``out_dir`` exists and ``force`` is false."""
-    out = Path(out_dir)
-    if out.exists() and not force:
-        raise OutputExistsError(f"the output folder {str(out)!r} exists: choose another --out, or "
-                                f"pass --force to replace it")
-    if out.exists() and not out.is_dir():
-        raise OutputExistsError(f"the output path {str(out)!r} exists and is not a folder")

@@ -1,0 +1,244 @@
+"""The ``figures`` and ``writing`` stages: the results folder of a run.
+
+The folder (written completely or not at all, :func:`acoustics_casadi.run.files.atomic_output`):
+
+``results.json``
+    :class:`~acoustics_casadi.run.results.RunResult`.
+``model.toml``, ``resolved.json``
+    The model file as given and the fully resolved configuration (every default filled in), so
+    the run can be repeated from its folder: ``acoustics-casadi run DIR/model.toml --out NEW``.
+    A mesh file named by a relative path in ``model.toml`` is looked up next to ``model.toml``:
+    copy the mesh file there too (``resolved.json`` holds the path the run used).
+``spectra.csv``, ``impulse.csv``
+    The spectra (dB) and ``E(t)`` of every loop (columns in ``results.json["files"]["columns"]``).
+``systems/*.npz``
+    The nominal and truth plants, every controller and every generalized plant
+    (:mod:`acoustics_casadi.run.files`).
+``*.png``, ``report.md``
+    The figures (:mod:`acoustics_casadi.run.figures`) and the report.
+``.acoustics-casadi-run``
+    The marker of a results folder (the version), the only kind ``--force`` replaces.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.files import atomic_output, save_system, write_csv, write_json, write_text
+from acoustics_casadi.run.results import OutputFiles
+
+__all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "write_tables",
+           "write_model_files"]
+
+
+@dataclass(frozen=True)
+class FigureEntry:
+    """One figure of the report: file name, caption and the paper's figure it follows."""
+
+    file: str
+    caption: str
+    paper: str = ""
+
+
+def _suffix(run, p) -> str:
+    """Column and file suffix of a primary source after the first (``@name``)."""
+    return "" if p == run.transducers.primary else f"@{p}"
+
+
+def _impulse_figures(fig, run, folder, unit) -> list:
+    tr = run.transducers
+    out = []
+    for p in tr.primaries:
+        resp, sx = run.simulation.responses[p], _suffix(run, p)
+        src = f" of {p}" if len(tr.primaries) > 1 else ""
+        series = {"open": resp["open"].energy}
+        series |= {f"H-inf, alpha = {d.alpha:g}": resp[d.name].energy
+                   for d in run.designs if d.kind == "hinf" and d.name in resp}
+        fig.impulse(folder / f"impulse_hinf{sx}.png", resp["open"].t, series, unit=unit,
+                    title=f"Energy after a unit impulse{src}, H-infinity control (paper Fig. 10)")
+        out.append(FigureEntry(f"impulse_hinf{sx}.png",
+                               f"E(t) after a unit impulse{src}, open room and every alpha", "Fig. 10"))
+        if "lqg" in resp:
+            fig.impulse(folder / f"impulse_all{sx}.png", resp["open"].t,
+                        series | {"LQG": resp["lqg"].energy}, unit=unit,
+                        title=f"Energy after a unit impulse{src}, H-infinity and LQG")
+            out.append(FigureEntry(f"impulse_all{sx}.png",
+                                   f"E(t) after a unit impulse{src}, H-infinity and LQG"))
+    return out
+
+
+def _spectrum_figures(fig, run, folder, c) -> list:
+    tr, sp = run.transducers, run.spectra
+    fr = run.truth.frequencies_hz
+    f7, f8 = (fr[6] if fr.size > 6 else None), (fr[7] if fr.size > 7 else None)
+    if c.kind == "hinf":
+        label, paper = f"H-inf control, alpha = {c.alpha:g}", "Figs. 11-13"
+    else:
+        label, paper = "LQG control", "Fig. 14"
+    out = []
+    for p in tr.primaries:
+        src = f" (primary source {p})" if len(tr.primaries) > 1 else ""
+        mets = c if p == tr.primary else (c.per_primary or {}).get(p)
+        fname = f"spectrum_{c.name}{_suffix(run, p)}.png"
+        fig.spectrum(folder / fname, sp.f_hz, sp.energy_db[p]["open"], sp.energy_db[p][c.name],
+                     label, title=f"Energy spectrum with and without {label}{src}",
+                     f_mode7=f7, f_mode8=f8, metrics=mets)
+        out.append(FigureEntry(fname, f"energy spectrum with and without {label}{src}", paper))
+    if c.name in sp.pressure_db:
+        fname = f"pressure_{c.name}.png"
+        src = f" (primary source {tr.primary})" if len(tr.primaries) > 1 else ""
+        fig.pressure(folder / fname, sp.f_hz, sp.pressure_db["open"], sp.pressure_db[c.name],
+                     list(tr.sensors), label, f_mode7=f7, f_mode8=f8, metrics=c.microphones,
+                     title=f"Pressure spectra at the microphones, {label}{src}")
+        out.append(FigureEntry(fname, f"pressure spectrum at each microphone with and without "
+                                      f"{label}"))
+    return out
+
+
+def make_figures(run, folder) -> list:
+    """Write the PNG figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
+
+    Parameters
+    ----------
+    run : RunData
+    folder : Path
+    """
+    from acoustics_casadi.run.figures import FigureWriter
+
+    fig = FigureWriter()
+    out = _impulse_figures(fig, run, folder, run.results.units.energy_symbol)
+    for c in run.results.controllers:
+        if c.name in run.spectra.energy_db[run.transducers.primary]:
+            out += _spectrum_figures(fig, run, folder, c)
+    return out
+
+
+def _plant_system(model, tr):
+    """Inputs ``[primaries..., controls...]``, outputs ``[microphones..., e0, e1, ...]``."""
+    A, B, Cp, Ce = model.state_matrices()
+    ins = list(tr.primaries) + list(tr.controls)
+    C = np.vstack([Cp[[model.sensor_index(n) for n in tr.sensors]], Ce])
+    outs = list(tr.sensors) + [f"e{k}" for k in range(Ce.shape[0])]
+    return A, B[:, [model.source_index(n) for n in ins]], C, np.zeros((C.shape[0], len(ins))), ins, outs
+
+
+def _labels(sys, attr, n, prefix):
+    names = getattr(sys, attr, None)
+    if names is None or len(names) != n:
+        return [f"{prefix}[{k}]" for k in range(n)]
+    return [str(s) for s in names]
+
+
+def _save_statespace(path, sys, description):
+    save_system(path, sys.A, sys.B, sys.C, sys.D, _labels(sys, "input_labels", sys.ninputs, "u"),
+                _labels(sys, "output_labels", sys.noutputs, "y"), description=description)
+
+
+def write_systems(run, folder) -> list:
+    """``systems/*.npz``: both plants, every controller and generalized plant; returns the names.
+
+    Parameters
+    ----------
+    run : RunData
+    folder : Path
+        The results folder (``systems/`` is made in it).
+    """
+    tr = run.transducers
+    sysdir = folder / "systems"
+    sysdir.mkdir()
+    for key, model in (("nominal_plant", run.nominal), ("truth_plant", run.truth)):
+        A, B, C, D, ins, outs = _plant_system(model, tr)
+        save_system(sysdir / f"{key}.npz", A, B, C, D, ins, outs,
+                    description=f"{key}: {model.label}; state [Omega xi; xi'], inputs source "
+                                f"strengths (1/s), outputs pressure (Pa) and y_e (|y_e|^2 = E)")
+    for d in run.designs:
+        _save_statespace(sysdir / f"{d.name}.npz", d.controller,
+                         f"controller {d.name} ({d.kind}): inputs microphone pressures (Pa) "
+                         f"{list(tr.sensors)}, outputs control source strengths (1/s) "
+                         f"{list(tr.controls)}, u = K y")
+        if d.generalized_plant is not None:
+            _save_statespace(sysdir / f"generalized_plant_{d.name}.npz", d.generalized_plant.sys,
+                             f"generalized plant (Eq. 20) of {d.name}, alpha = {d.alpha:g}: "
+                             f"inputs [w, u], outputs [z, y]")
+    return sorted(q.name for q in sysdir.iterdir())
+
+
+def write_tables(run, folder):
+    """``spectra.csv`` and ``impulse.csv`` (full float precision).
+
+    Parameters
+    ----------
+    run : RunData
+    folder : Path
+    """
+    tr, sp = run.transducers, run.spectra
+    head, cols = ["frequency_hz"], [sp.f_hz]
+    for p in tr.primaries:
+        head += [f"{n}{_suffix(run, p)}_db" for n in sp.energy_db[p]]
+        cols += list(sp.energy_db[p].values())
+    for n, P in sp.pressure_db.items():
+        head += [f"{n}_p_{mic}_db" for mic in tr.sensors]
+        cols += list(P)
+    write_csv(folder / "spectra.csv", head, cols)
+    head, cols = ["time_s"], [run.simulation.responses[tr.primary]["open"].t]
+    for p in tr.primaries:
+        head += [f"E_{n}{_suffix(run, p)}" for n in run.simulation.responses[p]]
+        cols += [r.energy for r in run.simulation.responses[p].values()]
+    write_csv(folder / "impulse.csv", head, cols)
+
+
+def write_model_files(cfg, folder):
+    """``model.toml`` (the model file as given) and ``resolved.json`` (every default filled in).
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    folder : Path
+    """
+    write_text(folder / "model.toml", cfg.source_text)
+    with open(folder / "resolved.json", "w", encoding="utf-8") as fh:
+        json.dump(cfg.resolved(), fh, indent=2)
+        fh.write("\n")
+
+
+def write_outputs(run, out_dir, force: bool = False, progress: Progress | None = None,
+                  figures: bool = True):
+    """Write the results folder of ``run`` (see the module docstring); returns its RunResult.
+
+    Parameters
+    ----------
+    run : RunData
+        From :func:`acoustics_casadi.run.pipeline.compute_run`.
+    out_dir : str or Path
+        The folder; see :func:`acoustics_casadi.run.files.check_output` for when an existing one
+        is used or replaced.
+    force : bool
+        Replace an existing results folder.
+    progress : Progress, optional
+    figures : bool
+        Make the PNG figures.
+    """
+    from acoustics_casadi.run.report import write_report
+    from acoustics_casadi.run.results import Timings
+
+    progress = progress or Progress(quiet=True)
+    res = run.results
+    with atomic_output(out_dir, force, protect=[run.cfg.path]) as tmp:
+        figs = []
+        if figures:
+            with progress.stage("figures", "PNG figures"):
+                figs = make_figures(run, tmp)
+        with progress.stage("writing", "results.json, CSV, systems, report"):
+            systems = write_systems(run, tmp)
+            write_tables(run, tmp)
+            write_model_files(run.cfg, tmp)
+            res.files = OutputFiles(figures=[f.file for f in figs], systems=systems)
+            res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
+            data = res.to_json()
+            write_report(tmp / "report.md", data, [vars(f) for f in figs])
+            write_json(tmp / "results.json", data)
+    return res

@@ -1,0 +1,298 @@
+"""The typed results of a run: what ``results.json`` holds, as dataclasses.
+
+``results.json`` is :meth:`RunResult.to_json` (``dataclasses.asdict``, numpy values turned into
+Python ones, NaN/inf into ``null``); fields marked optional are left out when they are ``None``
+(``per_primary`` with a single primary source, ``single_loudspeaker_comparison`` with a single
+loudspeaker, the FEM-truth facts of an analytic truth model, the timings of stages not run).
+
+Every result also answers ``result["key"]`` and ``result.get("key")`` like the dictionaries the
+run returned before the results were typed, so scripts reading the JSON keys keep working.
+
+Keys (SI units; frequencies in Hz, times in s, levels in dB):
+
+* ``open``: :class:`OpenRoomResult`, the room without control.
+* ``controllers``: one :class:`ControllerResult` per design, the metrics of the first primary
+  source; ``microphones`` the pressure metrics at each microphone (:class:`BandMetrics`),
+  ``per_primary`` (several primary sources) those of each (:class:`PrimaryResult`).
+* ``single_loudspeaker_comparison``: :class:`ComparisonResult` (several loudspeakers).
+* ``units``: :class:`Units`; ``energy`` is ``J`` for a 3-D room and ``J/m`` (per metre of
+  depth) for a 2-D one.
+* ``timings_s``: :class:`Timings`; ``files``: :class:`OutputFiles`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass, field
+
+from acoustics_casadi.run.files import json_clean
+
+__all__ = ["BandMetrics", "PrimaryResult", "OpenRoomResult", "ControllerResult", "ComparisonRow",
+           "ComparisonResult", "Signals", "NominalSummary", "TruthSummary", "Units", "Timings",
+           "OutputFiles", "RunResult", "energy_unit", "optional"]
+
+
+def optional(default=None):
+    """A dataclass field left out of the JSON when it is ``None``."""
+    return field(default=default, metadata={"optional": True})
+
+
+class _Keyed:
+    """Read access by JSON key (``r["name"]``, ``r.get("name")``) for scripts written against
+    the former dictionaries."""
+
+    def __getitem__(self, key):
+        if key not in {f.name for f in dataclasses.fields(self)}:
+            raise KeyError(key)
+        return getattr(self, key)
+
+    def get(self, key, default=None):
+        try:
+            v = self[key]
+        except KeyError:
+            return default
+        return default if v is None else v
+
+    def __contains__(self, key):
+        return self.get(key) is not None
+
+    def to_json(self) -> dict:
+        """JSON-ready data (``asdict``, cleaned, optional ``None`` fields left out)."""
+        return json_clean(_prune(self, dataclasses.asdict(self)))
+
+
+def _prune(obj, data):
+    """Drop the optional ``None`` fields of ``obj`` (and of nested results) from ``data``."""
+    if dataclasses.is_dataclass(obj):
+        out = {}
+        for f in dataclasses.fields(obj):
+            v = getattr(obj, f.name)
+            if v is None and f.metadata.get("optional"):
+                continue
+            out[f.name] = _prune(v, data[f.name])
+        return out
+    if isinstance(obj, dict):
+        return {k: _prune(v, data[k]) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_prune(v, d) for v, d in zip(obj, data)]
+    return data
+
+
+def energy_unit(dim: int) -> str:
+    """The unit of the energy ``E`` of a room of dimension ``dim`` (2 or 3)."""
+    return "J/m (2-D, per metre of depth)" if dim == 2 else "J"
+
+
+@dataclass
+class BandMetrics(_Keyed):
+    """Spectrum metrics of one controller (dB), see :class:`~acoustics_casadi.analysis.spectra.SpectrumMetrics`."""
+
+    reduction_db_at_mode1: float | None = None
+    max_increase_db_above_mode8: float | None = None
+    max_reduction_db_below_mode7: float | None = None
+
+    @classmethod
+    def of(cls, m) -> "BandMetrics":
+        """From a ``SpectrumMetrics`` (``None``: an unstable loop, every metric ``None``)."""
+        if m is None:
+            return cls()
+        return cls(m.reduction_db_at_mode1, m.max_increase_db_above_mode8,
+                   m.max_reduction_db_below_mode7)
+
+
+@dataclass
+class PrimaryResult(BandMetrics):
+    """Energy metrics and decay time for one primary source."""
+
+    decay_time_60db_s: float | None = None
+
+
+@dataclass
+class OpenPrimary(_Keyed):
+    """The open room's response to one primary source."""
+
+    decay_time_60db_s: float
+    peak_energy: float
+
+
+@dataclass
+class OpenRoomResult(_Keyed):
+    """The room without control (first primary source; ``per_primary``: every one)."""
+
+    decay_time_60db_s: float
+    peak_energy: float
+    least_damped_hz: float
+    least_damped_zeta: float
+    mode1_peak_hz: float | None
+    per_primary: dict | None = optional()
+
+
+@dataclass
+class ControllerResult(_Keyed):
+    """One controller closed with the truth model (``None`` metrics when that loop is unstable)."""
+
+    name: str
+    kind: str
+    alpha: float | None
+    gamma: float | None
+    order: int
+    n_controls: int
+    n_sensors: int
+    stable_with_truth: bool
+    reduction_db_at_mode1: float | None
+    max_increase_db_above_mode8: float | None
+    max_reduction_db_below_mode7: float | None
+    decay_time_60db_s: float | None
+    least_damped_hz: float
+    least_damped_zeta: float
+    max_real_pole: float
+    nominal_closed_loop_stable: bool | None
+    synthesis_s: float
+    microphones: dict = field(default_factory=dict)
+    per_primary: dict | None = optional()
+
+
+@dataclass
+class ComparisonRow(_Keyed):
+    """One design of the single-loudspeaker comparison."""
+
+    controls: list
+    sensors: list
+    gamma: float | None
+    stable_with_truth: bool
+    reduction_db_at_mode1: float | None
+    max_increase_db_above_mode8: float | None
+    max_reduction_db_below_mode7: float | None
+    synthesis_s: float
+
+
+@dataclass
+class ComparisonResult(_Keyed):
+    """The MIMO design against each single loudspeaker (``mimo_minus_best_single_db`` > 0:
+    MIMO reduces mode 1 more than the best single loudspeaker)."""
+
+    alpha: float
+    primary: str
+    designs: list
+    best_single: list | None
+    mimo_minus_best_single_db: float | None
+
+
+@dataclass
+class Signals(_Keyed):
+    """The transducers of the run (single names, or lists when there are several)."""
+
+    primary: str
+    control: object
+    sensor: object
+    primaries: list
+    controls: list
+    sensors: list
+    metrics_primary: str
+    note: str = ("controller metrics are for the first primary source; per_primary holds every "
+                 "primary source, microphones the pressure at each microphone (first primary "
+                 "source)")
+
+
+@dataclass
+class NominalSummary(_Keyed):
+    label: str
+    n_modes: int
+
+
+@dataclass
+class TruthSummary(_Keyed):
+    """The truth model; the FEM facts only for a FEM truth model."""
+
+    label: str
+    n_modes: int
+    kind: str
+    truth_mesh: str | None = optional()
+    n_nodes: int | None = optional()
+    n_cells: int | None = optional()
+    refine: float | None = optional()
+    f_top_hz: float | None = optional()
+    timings_s: dict | None = optional()
+
+
+@dataclass
+class Units(_Keyed):
+    energy: str
+    frequency: str = "Hz"
+    time: str = "s"
+    levels: str = "dB (10 log10 of an energy quantity)"
+    spectrum: str = "sum over y_e channels of |G(j 2 pi f)|^2, dB re 1 SI unit"
+    pressure_spectrum: str = "|G_{p_mic, primary}(j 2 pi f)|^2, dB re 1 (Pa s)^2"
+
+    @property
+    def energy_symbol(self) -> str:
+        """``J`` or ``J/m`` (for figure axes)."""
+        return self.energy.split(" ")[0]
+
+
+@dataclass
+class Timings(_Keyed):
+    """Wall-clock seconds per stage (``total``: their sum, without writing the files)."""
+
+    assembly: float = 0.0
+    modes: float = 0.0
+    synthesis: float = 0.0
+    simulation: float = 0.0
+    spectra: float = 0.0
+    comparison: float | None = optional()
+    figures: float | None = optional()
+    synthesis_per_controller: float | None = None
+    total: float = 0.0
+
+    @classmethod
+    def of(cls, stages: dict, synthesis_per_controller) -> "Timings":
+        """From ``Progress.timings`` (stage -> s); the ``writing`` stage is not counted."""
+        known = {f.name for f in dataclasses.fields(cls)} - {"total", "synthesis_per_controller"}
+        kept = {k: float(v) for k, v in stages.items() if k in known}
+        return cls(**kept, synthesis_per_controller=synthesis_per_controller,
+                   total=float(sum(kept.values())))
+
+
+@dataclass
+class OutputFiles(_Keyed):
+    """The files of the results folder (names relative to it)."""
+
+    figures: list
+    systems: list
+    spectra: str = "spectra.csv"
+    impulse: str = "impulse.csv"
+    report: str = "report.md"
+    model: str = "model.toml"
+    resolved: str = "resolved.json"
+    columns: dict = field(default_factory=lambda: {
+        "spectra": "<loop>[@<primary>]_db: energy spectrum (first primary without @); "
+                   "<loop>_p_<mic>_db: pressure spectrum at a microphone (first primary)",
+        "impulse": "E_<loop>[@<primary>]"})
+
+
+@dataclass
+class RunResult(_Keyed):
+    """Everything ``results.json`` holds (see the module docstring)."""
+
+    model: str
+    description: str
+    acoustics_casadi_version: str
+    model_file: str | None
+    signals: Signals
+    open: OpenRoomResult
+    controllers: list
+    nominal_frequencies_hz: list
+    truth_frequencies_hz: list
+    nominal: NominalSummary
+    truth: TruthSummary
+    units: Units
+    single_loudspeaker_comparison: ComparisonResult | None = optional()
+    timings_s: Timings = field(default_factory=Timings)
+    files: OutputFiles | None = optional()
+
+    def controller(self, name: str) -> ControllerResult:
+        """The controller called ``name``."""
+        for c in self.controllers:
+            if c.name == name:
+                return c
+        raise KeyError(f"no controller {name!r}; the run has {[c.name for c in self.controllers]}")

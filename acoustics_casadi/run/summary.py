@@ -1,0 +1,107 @@
+"""From the stage outputs of a run to its typed :class:`~acoustics_casadi.run.results.RunResult`."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from acoustics_casadi.analysis.loops import close_loop
+from acoustics_casadi.core.errors import AcousticsError
+from acoustics_casadi.core.version import __version__
+from acoustics_casadi.run.designs import Transducers
+from acoustics_casadi.run.results import (BandMetrics, ControllerResult, NominalSummary,
+                                          OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
+                                          Signals, Timings, TruthSummary, Units, energy_unit)
+
+__all__ = ["summarize", "room_dimension"]
+
+_TRUTH_FACTS = ("truth_mesh", "n_nodes", "n_cells", "refine", "f_top_hz", "timings_s")
+
+
+def room_dimension(cfg, fem=None) -> int:
+    """2 or 3: the FEM mesh's dimension, else that of the microphone positions (in the room)."""
+    if fem is not None:
+        return int(fem.mesh.dim)
+    return len(cfg.sensors[0].position)
+
+
+def _nominal_stable(d, nominal, tr: Transducers):
+    """The design closed with its own nominal model is stable (``None`` if it cannot be closed)."""
+    try:
+        return bool(close_loop(nominal, d.controller, list(tr.primaries), list(tr.controls),
+                               list(tr.sensors)).summary().stable)
+    except (AcousticsError, KeyError, np.linalg.LinAlgError):
+        return None
+
+
+def _open(tr, sim, spectra) -> OpenRoomResult:
+    first = sim.responses[tr.primary]["open"]
+    s = sim.poles["open"]
+    m = spectra.metrics[tr.primary]
+    per = None
+    if len(tr.primaries) > 1:
+        per = {p: OpenPrimary(sim.responses[p]["open"].decay_time_60db_s,
+                              sim.responses[p]["open"].peak) for p in tr.primaries}
+    return OpenRoomResult(decay_time_60db_s=first.decay_time_60db_s, peak_energy=first.peak,
+                          least_damped_hz=s.least_damped_hz, least_damped_zeta=s.least_damped_zeta,
+                          mode1_peak_hz=next(iter(m.values())).mode1_peak_hz if m else None,
+                          per_primary=per)
+
+
+def _decay(sim, p, name):
+    r = sim.responses[p].get(name)
+    return r.decay_time_60db_s if r is not None else None
+
+
+def _controller(d, tr, nominal, sim, spectra) -> ControllerResult:
+    s = sim.poles[d.name]
+    m = BandMetrics.of(spectra.metrics[tr.primary].get(d.name))
+    per = None
+    if len(tr.primaries) > 1:
+        per = {p: PrimaryResult(**vars(BandMetrics.of(spectra.metrics[p].get(d.name))),
+                                decay_time_60db_s=_decay(sim, p, d.name)) for p in tr.primaries}
+    return ControllerResult(
+        name=d.name, kind=d.kind, alpha=d.alpha, gamma=d.gamma, order=d.order,
+        n_controls=len(tr.controls), n_sensors=len(tr.sensors), stable_with_truth=bool(s.stable),
+        **vars(m), decay_time_60db_s=_decay(sim, tr.primary, d.name),
+        least_damped_hz=s.least_damped_hz, least_damped_zeta=s.least_damped_zeta,
+        max_real_pole=s.max_real, nominal_closed_loop_stable=_nominal_stable(d, nominal, tr),
+        synthesis_s=d.seconds,
+        microphones={mic: BandMetrics.of(v) for mic, v in spectra.microphones.get(d.name, {}).items()},
+        per_primary=per)
+
+
+def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: dict,
+              dim: int) -> RunResult:
+    """The :class:`RunResult` of a run (``files`` is filled in when the folder is written).
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    nominal, truth : ModalModel
+    designs : list of Design
+    sim : Simulation
+    spectra : Spectra
+    comparison : ComparisonResult or None
+    timings : dict
+        Stage -> seconds (``Progress.timings``).
+    dim : int
+        Room dimension (sets the energy unit).
+    """
+    tr = Transducers.of(cfg)
+    hinf_s = [d.seconds for d in designs if d.kind == "hinf"]
+    return RunResult(
+        model=cfg.name, description=cfg.description, acoustics_casadi_version=__version__,
+        model_file=str(cfg.path) if cfg.path else None,
+        signals=Signals(primary=tr.primary, control=tr.control, sensor=tr.sensor,
+                        primaries=list(tr.primaries), controls=list(tr.controls),
+                        sensors=list(tr.sensors), metrics_primary=tr.primary),
+        open=_open(tr, sim, spectra),
+        controllers=[_controller(d, tr, nominal, sim, spectra) for d in designs],
+        nominal_frequencies_hz=nominal.frequencies_hz.tolist(),
+        truth_frequencies_hz=truth.frequencies_hz.tolist(),
+        nominal=NominalSummary(label=nominal.label, n_modes=nominal.n_modes),
+        truth=TruthSummary(label=truth.label, n_modes=truth.n_modes, kind=cfg.truth.kind,
+                           **{k: truth.extra[k] for k in _TRUTH_FACTS if k in truth.extra}),
+        units=Units(energy=energy_unit(dim)),
+        single_loudspeaker_comparison=comparison,
+        timings_s=Timings.of(timings, float(np.mean(hinf_s)) if hinf_s else None))
