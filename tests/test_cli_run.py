@@ -5,8 +5,9 @@ from pathlib import Path
 
 
 from acoustics_casadi.cli.main import main
+from acoustics_casadi.run.files import MARKER
 
-PAPER = Path("models/paper2d.toml").read_text()
+PAPER = (Path(__file__).resolve().parents[1] / "models" / "paper2d.toml").read_text()
 
 
 def _small(tmp_path, text=None):
@@ -55,3 +56,104 @@ def test_wrong_type_and_bad_truth(tmp_path, capsys):
     assert main(["run", str(model), "--out", str(tmp_path / "o"), "--quiet"]) == 2
     assert "analytic truth model exists only for a rectangle or a box" in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def _edited(text, *pairs):
+    """``text`` with each ``(old, new)`` replaced; fails if ``old`` is not in it."""
+    for old, new in pairs:
+        assert old in text, f"{old!r} not in the model file"
+        text = text.replace(old, new)
+    return text
+
+
+def _listing(folder):
+    return sorted((str(p.relative_to(folder)), p.stat().st_mtime_ns) for p in folder.rglob("*"))
+
+
+def test_force_on_the_current_folder_is_refused(tmp_path, monkeypatch, capsys):
+    """``--out . --force`` once deleted the folder's other files, the model file included."""
+    (tmp_path / "paper2d.toml").write_text(PAPER)
+    (tmp_path / "notes.txt").write_text("mine")
+    before = _listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "paper2d.toml", "--out", ".", "--force", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "refusing to replace" in err and "model file" in err and len(err.strip().splitlines()) == 1
+    assert _listing(tmp_path) == before
+
+
+def test_force_on_the_models_folder_is_refused(tmp_path, monkeypatch, capsys):
+    models = tmp_path / "models"
+    models.mkdir()
+    (models / "paper2d.toml").write_text(PAPER)
+    (models / MARKER).write_text("acoustics-casadi 0")       # even a marker does not help
+    before = _listing(tmp_path)
+    monkeypatch.chdir(tmp_path)
+    assert main(["run", "models/paper2d.toml", "--out", "models", "--force", "--quiet"]) == 2
+    assert "model file" in capsys.readouterr().err
+    assert _listing(tmp_path) == before
+
+
+def test_force_on_a_foreign_folder_is_refused(tmp_path, capsys):
+    model = _small(tmp_path)
+    out = tmp_path / "photos"
+    out.mkdir()
+    (out / "a.jpg").write_bytes(b"\xff\xd8")
+    before = _listing(out)
+    assert main(["run", str(model), "--out", str(out), "--force", "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "not a results folder" in err and str(out) in err
+    assert _listing(out) == before
+
+
+def test_results_folder_repeats_the_run(tmp_path):
+    """model.toml in the folder is the model file as given; it resolves to the same configuration
+    (up to the path), and resolved.json is that configuration."""
+    from acoustics_casadi.config.schema import load_model
+
+    model = _small(tmp_path)
+    out = tmp_path / "out"
+    assert main(["run", str(model), "--out", str(out), "--quiet", "--no-figures"]) == 0
+    assert (out / "model.toml").read_text() == model.read_text()
+    again, first = load_model(out / "model.toml").resolved(), load_model(model).resolved()
+    assert again.pop("path") == str(out / "model.toml") and first.pop("path") == str(model)
+    assert again == first
+    resolved = json.loads((out / "resolved.json").read_text())
+    resolved.pop("path")
+    assert resolved == json.loads(json.dumps(first))
+    res = json.loads((out / "results.json").read_text())
+    assert res["files"]["model"] == "model.toml" and res["files"]["resolved"] == "resolved.json"
+
+
+def test_sigint_during_simulation(tmp_path):
+    """Ctrl-C inside the CasADi CVODES integrator: rc 130, one line 'interrupted', no folder, no
+    temporary folder, and no 'simulation done'."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    text = _edited(PAPER, ("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"),
+                   ("duration_s = 1.5", "duration_s = 60.0"), ("n_samples = 3000", "n_samples = 6000"))
+    model = tmp_path / "long.toml"
+    model.write_text(text)
+    out = tmp_path / "out"
+    env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
+    proc = subprocess.Popen([sys.executable, "-m", "acoustics_casadi.cli.main", "run", str(model),
+                             "--out", str(out), "--no-figures"], stderr=subprocess.PIPE, text=True,
+                            env=env, cwd=tmp_path)
+    lines = []
+    for line in proc.stderr:
+        lines.append(line)
+        if "] simulation:" in line:
+            break
+    else:
+        proc.wait()
+        raise AssertionError("no simulation stage: " + "".join(lines))
+    time.sleep(1.0)                       # inside an integrator call (60 s of E(t) take longer)
+    proc.send_signal(signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=60) == 130
+    assert rest.strip().splitlines() == ["interrupted"], rest
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]

@@ -1,13 +1,16 @@
 """Tests of the results files: atomic folder writing, system files, strict JSON."""
 
 import json
+import os
+import stat
 
 import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.run.files import (OutputExistsError, atomic_output, json_clean, load_system,
-                                      save_system, write_csv, write_json)
+from acoustics_casadi.run.files import (MARKER, NotAResultsFolderError, OutputExistsError,
+                                        atomic_output, check_output, is_results_folder, json_clean,
+                                        load_system, save_system, write_csv, write_json)
 
 
 def _leftovers(parent):
@@ -19,30 +22,108 @@ def test_atomic_success_and_refusal(tmp_path):
     with atomic_output(out) as tmp:
         (tmp / "a.txt").write_text("1")
         assert not out.exists()                       # nothing visible until complete
-    assert (out / "a.txt").read_text() == "1"
+    assert (out / "a.txt").read_text() == "1" and is_results_folder(out)
+    assert (out / MARKER).read_text().startswith("acoustics-casadi ")
     with pytest.raises(OutputExistsError, match="--force"):
         with atomic_output(out):
             pass
-    with atomic_output(out, force=True) as tmp:
+    with atomic_output(out, force=True) as tmp:      # an older results folder is replaced
         (tmp / "b.txt").write_text("2")
-    assert sorted(p.name for p in out.iterdir()) == ["b.txt"]
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "b.txt"])
     assert _leftovers(tmp_path) == []
+
+
+def test_empty_folder_is_used(tmp_path):
+    out = tmp_path / "empty"
+    out.mkdir()
+    inode = out.stat().st_ino
+    with atomic_output(out) as tmp:                   # no --force needed: nothing to lose
+        (tmp / "a.txt").write_text("1")
+    assert (out / "a.txt").read_text() == "1" and out.stat().st_ino == inode
+    assert _leftovers(tmp_path) == []
+
+
+def test_force_refuses_a_folder_that_is_not_a_results_folder(tmp_path):
+    out = tmp_path / "mine"
+    out.mkdir()
+    (out / "thesis.tex").write_text("precious")
+    before = sorted(p.name for p in out.iterdir())
+    with pytest.raises(NotAResultsFolderError, match="not a results folder") as err:
+        with atomic_output(out, force=True):
+            raise AssertionError("must not get here")
+    assert str(out) in str(err.value) and "--out" in str(err.value)
+    assert sorted(p.name for p in out.iterdir()) == before and (out / "thesis.tex").read_text() == "precious"
+    assert _leftovers(tmp_path) == []
+
+
+def test_force_refuses_the_folder_holding_the_model(tmp_path):
+    """Even a results folder (marker inside) is not replaced when the model being run is in it."""
+    out = tmp_path / "res"
+    with atomic_output(out) as tmp:
+        (tmp / "model.toml").write_text("[model]")
+    with pytest.raises(NotAResultsFolderError, match="model file"):
+        check_output(out, force=True, protect=[out / "model.toml"])
+    with pytest.raises(NotAResultsFolderError, match="model file"):   # at any depth
+        check_output(tmp_path, force=True, protect=[out / "model.toml"])
+    assert (out / "model.toml").read_text() == "[model]"
+
+
+def test_modes_follow_the_umask(tmp_path):
+    """mkdtemp makes 0700 folders; a results folder is 0755 and its files 0644 (umask 022)."""
+    old = os.umask(0o022)
+    try:
+        with atomic_output(tmp_path / "res") as tmp:
+            (tmp / "sub").mkdir()
+            write_json(tmp / "r.json", {"a": 1})
+    finally:
+        os.umask(old)
+    out = tmp_path / "res"
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "sub").stat().st_mode) == 0o755
+    assert stat.S_IMODE((out / "r.json").stat().st_mode) == 0o644
+    assert stat.S_IMODE((out / MARKER).stat().st_mode) == 0o644
 
 
 @pytest.mark.parametrize("exc", [RuntimeError, KeyboardInterrupt])
 def test_atomic_failure_leaves_nothing(tmp_path, exc):
-    out = tmp_path / "res"
+    out = tmp_path / "new" / "deeper" / "res"         # parents made by the call are removed too
     with pytest.raises(exc):
         with atomic_output(out) as tmp:
             (tmp / "half.txt").write_text("x")
             raise exc()
-    assert not out.exists() and _leftovers(tmp_path) == []
-    # with --force an old folder survives a failed replacement untouched
-    out.mkdir()
-    (out / "old.txt").write_text("old")
+    assert list(tmp_path.iterdir()) == []
+    # with --force an old results folder survives a failed replacement untouched
+    out = tmp_path / "res"
+    with atomic_output(out) as tmp:
+        (tmp / "old.txt").write_text("old")
     with pytest.raises(exc):
         with atomic_output(out, force=True) as tmp:
+            (tmp / "new.txt").write_text("new")
             raise exc()
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "old.txt"])
+    assert _leftovers(tmp_path) == []
+
+
+def test_failed_swap_moves_the_old_entries_back(tmp_path, monkeypatch):
+    """A failure while the new entries are moved in restores the old folder exactly."""
+    import acoustics_casadi.run.files as files
+
+    out = tmp_path / "res"
+    with atomic_output(out) as tmp:
+        (tmp / "old.txt").write_text("old")
+    real, calls = os.replace, []
+
+    def flaky(a, b):
+        calls.append(a)
+        if len(calls) == 3:                           # after the old entries moved out
+            raise OSError("disk full")
+        real(a, b)
+    monkeypatch.setattr(files.os, "replace", flaky)
+    with pytest.raises(OSError, match="disk full"):
+        with atomic_output(out, force=True) as tmp:
+            (tmp / "new.txt").write_text("new")
+    monkeypatch.undo()
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "old.txt"])
     assert (out / "old.txt").read_text() == "old" and _leftovers(tmp_path) == []
 
 

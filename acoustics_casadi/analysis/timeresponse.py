@@ -42,7 +42,10 @@ is ``nan`` (make ``[simulation] duration_s`` longer).
 
 from __future__ import annotations
 
+import contextlib
+import io
 import signal
+import sys
 import threading
 from dataclasses import dataclass
 
@@ -147,8 +150,9 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
     """``z' = M z`` from ``z(t[0]) = z0`` by one CVODES call over the grid; returns (n, k).
 
     Ctrl-C during the call raises ``KeyboardInterrupt``: a SIGINT handler (main thread only)
-    records the signal and makes CasADi abort at its next interrupt check; a failure of CVODES
-    itself becomes a :class:`NumericalError`.
+    records the signal and makes CasADi abort at its next interrupt check (its "rhs failed"
+    messages, written through ``sys.stderr``, are held back then); a failure of CVODES itself
+    becomes a :class:`NumericalError`.
     """
     import casadi as ca
 
@@ -156,7 +160,7 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
     x = ca.SX.sym("x", n)
     F = ca.integrator("energy_impulse", "cvodes", {"x": x, "ode": ca.mtimes(_sparse_dm(ode_matrix), x)},
                       float(t[0]), [float(v) for v in t[1:]], opts)
-    hit = []
+    hit, said = [], io.StringIO()
 
     def on_sigint(signum, frame):
         hit.append(signum)
@@ -165,15 +169,19 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
     main = threading.current_thread() is threading.main_thread()
     old = signal.signal(signal.SIGINT, on_sigint) if main else None
     try:
-        zf = F(x0=ca.DM(z0))["xf"]
+        with contextlib.redirect_stderr(said):      # CasADi's messages go through sys.stderr
+            zf = F(x0=ca.DM(z0))["xf"]
     except RuntimeError as exc:
-        if hit or "KeyboardInterrupt" in str(exc):
+        if hit or "KeyboardInterrupt" in said.getvalue():
+            hit.append(signal.SIGINT)
             raise KeyboardInterrupt from exc
-        raise NumericalError(f"CVODES failed on a {n}-state linear ODE ({exc}); try "
-                             f"method='bdf' or a looser reltol") from exc
+        raise NumericalError(f"CVODES failed on a {n}-state linear ODE ({said.getvalue().strip() or exc}); "
+                             f"try method='bdf' or a looser reltol") from exc
     finally:
         if main:
             signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
+        if said.getvalue() and not hit:
+            sys.stderr.write(said.getvalue())       # a solver warning is passed on
     if hit:
         raise KeyboardInterrupt
     return np.hstack([z0[:, None], np.array(zf).reshape(n, t.size - 1)])

@@ -26,6 +26,13 @@ class Progress:
     ...     pass
     >>> sorted(p.timings)
     ['assembly']
+    >>> try:
+    ...     with p.stage("simulation"):
+    ...         raise KeyboardInterrupt
+    ... except KeyboardInterrupt:
+    ...     pass
+    >>> sorted(p.timings)
+    ['assembly']
     """
 
     def __init__(self, quiet: bool = False, stream=None):
@@ -44,15 +51,17 @@ class Progress:
 
     @contextmanager
     def stage(self, key: str, text: str = ""):
-        """Time a stage; the time is added to ``timings[key]`` (stages may repeat)."""
+        """Time a stage; the time is added to ``timings[key]`` (stages may repeat).
+
+        "done" is printed (and the time recorded) only when the stage finishes; a stage left by an
+        exception or an interrupt prints nothing more.
+        """
         self._print(f"[{time.perf_counter() - self._t0:6.1f} s] {key}: {text}".rstrip(": "))
         t = time.perf_counter()
-        try:
-            yield self
-        finally:
-            dt = time.perf_counter() - t
-            self.timings[key] = self.timings.get(key, 0.0) + dt
-            self.note(f"{key} done in {dt:.2f} s")
+        yield self
+        dt = time.perf_counter() - t
+        self.timings[key] = self.timings.get(key, 0.0) + dt
+        self.note(f"{key} done in {dt:.2f} s")
 
     @property
     def total(self) -> float:
