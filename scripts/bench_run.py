@@ -1,9 +1,11 @@
-"""Benchmark: the whole ``run`` on the paper model (target: under 20 s on a 2-core machine).
+"""Benchmark: the whole ``acoustics-casadi run`` as a user starts it (whole-process wall time).
 
-Runs :func:`acoustics_casadi.run.pipeline.run_model` (FEM, modes, all H-infinity designs and LQG,
-truth-model closed loops, CVODES impulse responses, spectra, figures, files) into a temporary
-folder, ``--repeat`` times, and prints the time of each stage, its share of the total and the
-ratio of the total to the 20 s target (the best repetition counts: the machine is shared).
+Starts ``acoustics-casadi run MODEL --out TMP --force [--quiet] [--no-figures]`` as a subprocess
+(imports, parsing, every stage and the files included), ``--repeat`` times with figures and
+``--repeat`` times without, and prints the best wall time of each (and its CPU time) against the targets (6 s with
+figures, 4 s without, on a 2-core machine), the stage times of ``results.json["timings_s"]`` of
+the best run with figures, the part outside the stages (interpreter start, imports, parsing,
+writing), and the load average (``uptime``) before and after, since the machine may be shared.
 
     python scripts/bench_run.py [models/paper2d.toml] [--repeat 3]
 """
@@ -11,46 +13,69 @@ ratio of the total to the 20 s target (the best repetition counts: the machine i
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
 import tempfile
 import time
 from pathlib import Path
 
-from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.run.pipeline import run_model
+ROOT = Path(__file__).resolve().parents[1]
+TARGETS_S = {"figures": 6.0, "no figures": 4.0}
+STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "comparison", "figures")
 
-TARGET_S = 20.0
-STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "figures", "writing")
+
+def _uptime() -> str:
+    return subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip()
+
+
+def _one(model: str, figures: bool) -> tuple:
+    """``(wall s, results.json)`` of one run in a fresh process."""
+    env = dict(os.environ, PYTHONPATH=str(ROOT) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp) / "out"
+        cmd = [sys.executable, "-c", "import sys; from acoustics_casadi.cli.main import main; "
+               "sys.exit(main())", "run", model, "--out", str(out), "--quiet"]
+        cmd += [] if figures else ["--no-figures"]
+        cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t = time.perf_counter()
+        subprocess.run(cmd, check=True, env=env)
+        wall = time.perf_counter() - t
+        cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+        return wall, cpu, json.loads((out / "results.json").read_text())
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("model", nargs="?", default="models/paper2d.toml")
-    ap.add_argument("--repeat", type=int, default=1)
+    ap.add_argument("model", nargs="?", default=str(ROOT / "models" / "paper2d.toml"))
+    ap.add_argument("--repeat", type=int, default=3)
     args = ap.parse_args(argv)
-    best = None
-    for k in range(args.repeat):
-        cfg = load_model(args.model)          # parsing is part of the run
-        with tempfile.TemporaryDirectory() as tmp:
-            t = time.perf_counter()
-            res = run_model(cfg, Path(tmp) / "out", quiet=True)
-            wall = time.perf_counter() - t
-        print(f"run {k + 1}/{args.repeat}: {wall:.2f} s wall")
-        if best is None or wall < best[0]:
-            best = (wall, res)
-    wall, res = best
+    print(f"load before: {_uptime()}")
+    best = {}
+    for label, figures in (("figures", True), ("no figures", False)):
+        runs = [_one(args.model, figures) for _ in range(args.repeat)]
+        print(f"{label:>10}: wall " + ", ".join(f"{w:.2f}" for w, _, _ in runs) + " s; CPU "
+              + ", ".join(f"{c:.2f}" for _, c, _ in runs) + " s")
+        best[label] = min(runs, key=lambda r: r[0])
+    print(f"load after:  {_uptime()}\n")
+    for label, (wall, cpu, _) in best.items():
+        target = TARGETS_S[label]
+        print(f"{Path(args.model).name}, {label}: {wall:.2f} s wall, {cpu:.2f} s CPU (best of "
+              f"{args.repeat}), target {target:.0f} s: {'meets' if wall <= target else 'MISSES'} it")
+    wall, _, res = best["figures"]
     tim = res["timings_s"]
-    print(f"\n{args.model}: whole run {wall:.2f} s (best of {args.repeat}); "
-          f"target {TARGET_S:.0f} s; ratio {wall / TARGET_S:.2f} ({'meets' if wall < TARGET_S else 'MISSES'} the target)")
-    print(f"{'stage':>12} {'s':>8} {'share':>7}")
+    print(f"\nstages of the best run with figures ({wall:.2f} s):")
+    print(f"{'stage':>12} {'s':>7} {'share':>7}")
     for s in STAGES:
-        v = tim.get(s, 0.0) or 0.0
-        print(f"{s:>12} {v:8.2f} {100 * v / wall:6.1f} %")
-    other = wall - sum((tim.get(s) or 0.0) for s in STAGES)
-    print(f"{'other':>12} {other:8.2f} {100 * other / wall:6.1f} %   (imports, parsing, overhead)")
-    print(f"synthesis per H-infinity controller (mean): {tim['synthesis_per_controller']:.3f} s")
-    for c in res["controllers"]:
-        print(f"  {c['name']:>16}: stable {c['stable_with_truth']}, mode 1 {c['reduction_db_at_mode1']:.2f} dB, "
-              f"above mode 8 {c['max_increase_db_above_mode8']:+.2f} dB, T60 {c['decay_time_60db_s']:.3f} s")
+        if tim.get(s) is not None:
+            print(f"{s:>12} {tim[s]:7.2f} {100 * tim[s] / wall:6.1f} %")
+    other = wall - sum(tim.get(s) or 0.0 for s in STAGES)
+    print(f"{'other':>12} {other:7.2f} {100 * other / wall:6.1f} %   (start, imports, parsing, writing)")
+    if tim.get("synthesis_per_controller") is not None:
+        print(f"synthesis per H-infinity controller (mean): {tim['synthesis_per_controller']:.3f} s")
 
 
 if __name__ == "__main__":

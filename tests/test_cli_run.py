@@ -140,7 +140,8 @@ def test_sigint_during_simulation(tmp_path):
     model.write_text(text)
     out = tmp_path / "out"
     env = dict(os.environ, PYTHONPATH=str(Path(__file__).resolve().parents[1]))
-    proc = subprocess.Popen([sys.executable, "-m", "acoustics_casadi.cli.main", "run", str(model),
+    proc = subprocess.Popen([sys.executable, "-c", "import sys; from acoustics_casadi.cli.main import "
+                             "main; sys.exit(main())", "run", str(model),
                              "--out", str(out), "--no-figures"], stderr=subprocess.PIPE, text=True,
                             env=env, cwd=tmp_path)
     lines = []
