@@ -5,8 +5,9 @@ Python ones, NaN/inf into ``null``); fields marked optional are left out when th
 (``per_primary`` with a single primary source, ``single_loudspeaker_comparison`` with a single
 loudspeaker, the FEM-truth facts of an analytic truth model, the timings of stages not run).
 
-Every result also answers ``result["key"]`` and ``result.get("key")`` like the dictionaries the
-run returned before the results were typed, so scripts reading the JSON keys keep working.
+Every result also answers ``result["key"]``, ``result.get("key")`` and ``result.items()`` like
+the dictionaries the run returned before the results were typed, so scripts reading the JSON keys
+keep working.
 
 Keys (SI units; frequencies in Hz, times in s, levels in dB):
 
@@ -55,6 +56,13 @@ class _Keyed:
 
     def __contains__(self, key):
         return self.get(key) is not None
+
+    def keys(self):
+        return self.to_json().keys()
+
+    def items(self):
+        """``(key, JSON value)`` pairs, as in ``results.json``."""
+        return self.to_json().items()
 
     def to_json(self) -> dict:
         """JSON-ready data (``asdict``, cleaned, optional ``None`` fields left out)."""
