@@ -158,3 +158,26 @@ def test_sigint_during_simulation(tmp_path):
     assert proc.wait(timeout=60) == 130
     assert rest.strip().splitlines() == ["interrupted"], rest
     assert sorted(p.name for p in tmp_path.iterdir()) == ["long.toml"]
+
+
+def test_mesh_files_go_along(tmp_path):
+    """A mesh named by a relative path is copied, so model.toml in the folder loads alone."""
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.fem.mesh import Mesh
+    from acoustics_casadi.run.outputs import write_model_files
+
+    (tmp_path / "meshes").mkdir()
+    Mesh.rectangle(1.40, 1.17, 6, 5).write(tmp_path / "meshes" / "room.msh")
+    Mesh.rectangle(1.40, 1.17, 12, 10).write(tmp_path / "meshes" / "fine.msh")
+    text = _edited(PAPER, ('kind = "rectangle"', 'kind = "mesh"\nfile = "meshes/room.msh"'),
+                   ("lx = 1.40 ", "# lx"), ("ly = 1.17 ", "# ly"), ("nx = 24 ", "# nx"),
+                   ("ny = 20 ", "# ny"), ('kind = "analytic"', 'kind = "fem"\nmesh_file = "meshes/fine.msh"'))
+    (tmp_path / "m.toml").write_text(text)
+    cfg = load_model(tmp_path / "m.toml")
+    out = tmp_path / "out"
+    out.mkdir()
+    write_model_files(cfg, out)
+    assert (out / "meshes" / "room.msh").read_bytes() == (tmp_path / "meshes" / "room.msh").read_bytes()
+    assert (out / "meshes" / "fine.msh").is_file()
+    again = load_model(out / "model.toml")
+    assert Mesh.read(again.base_dir / again.geometry.file).n_nodes == 42

@@ -7,8 +7,10 @@ The folder (written completely or not at all, :func:`acoustics_casadi.run.files.
 ``model.toml``, ``resolved.json``
     The model file as given and the fully resolved configuration (every default filled in), so
     the run can be repeated from its folder: ``acoustics-casadi run DIR/model.toml --out NEW``.
-    A mesh file named by a relative path in ``model.toml`` is looked up next to ``model.toml``:
-    copy the mesh file there too (``resolved.json`` holds the path the run used).
+    A mesh file named by a relative path below the model file's folder is copied along (to the
+    same relative path); one named by an absolute path or a path with ``..`` is not, and
+    ``model.toml`` then finds it only from where the model file was (``resolved.json`` holds the
+    path the run used).
 ``spectra.csv``, ``impulse.csv``
     The spectra (dB) and ``E(t)`` of every loop (columns in ``results.json["files"]["columns"]``).
 ``systems/*.npz``
@@ -24,6 +26,7 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -191,15 +194,30 @@ def write_tables(run, folder):
     write_csv(folder / "impulse.csv", head, cols)
 
 
+def _mesh_files(cfg) -> list:
+    """The mesh files the model file names by a relative path inside its own folder."""
+    names = [getattr(cfg.geometry, "file", None), getattr(cfg.truth, "mesh_file", None)]
+    rel = [Path(n) for n in names if n]
+    return [r for r in rel if not r.is_absolute() and ".." not in r.parts]
+
+
 def write_model_files(cfg, folder):
-    """``model.toml`` (the model file as given) and ``resolved.json`` (every default filled in).
+    """``model.toml`` (the model file as given), ``resolved.json`` (every default filled in) and
+    the mesh files it names by a relative path below its folder (so ``model.toml`` finds them).
 
     Parameters
     ----------
     cfg : ModelConfig
     folder : Path
     """
+    import shutil
+
     write_text(folder / "model.toml", cfg.source_text)
+    for rel in _mesh_files(cfg):
+        src = cfg.base_dir / rel
+        if src.is_file():
+            (folder / rel).parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(src, folder / rel)
     with open(folder / "resolved.json", "w", encoding="utf-8") as fh:
         json.dump(cfg.resolved(), fh, indent=2)
         fh.write("\n")
