@@ -62,6 +62,13 @@ class PoleSummary:
 def pole_summary(poles, tol: float = 0.0) -> PoleSummary:
     """Stability and least-damped pole of ``poles`` (rad/s).
 
+    Parameters
+    ----------
+    poles : array_like
+        Poles, rad/s.
+    tol : float
+        Stable means ``Re p < -tol`` for every pole, 1/s.
+
     The damping ratio of a pole ``p`` is ``zeta = -Re p / |p|``; a pole at the origin counts as
     ``zeta = 0`` (not stable).
     """
@@ -179,7 +186,15 @@ def _plant_parts(plant: ModalModel, primary, control, sensor):
 
 
 def open_loop(plant: ModalModel, primary="primary", sensor="mic", label="open room") -> ClosedLoop:
-    """The room without control: from the primary source to ``[y_e; microphones]``."""
+    """The room without control: from the primary source(s) to ``[y_e; microphones]``.
+
+    Parameters
+    ----------
+    plant : ModalModel
+    primary, sensor : str or list of str
+        Disturbance source(s) and microphone(s) of ``plant``.
+    label : str
+    """
     A, B, Cp, Ce, iw, _, iy, primary, _, sensor = _plant_parts(plant, primary, None, sensor)
     C = np.vstack([Ce, Cp[iy]])
     n_e = Ce.shape[0]

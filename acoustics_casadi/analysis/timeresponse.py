@@ -339,6 +339,14 @@ def energy_matrix_exponential(loop, t, input_index: int = 0) -> np.ndarray:
     """Exact ``E(t_k) = |C_e expm(A t_k) B|^2`` (reference for the tests).
 
     On a uniform grid it steps with one ``expm(A dt)``; otherwise one ``expm`` per interval.
+
+    Parameters
+    ----------
+    loop : ClosedLoop
+    t : (k,) array_like
+        Increasing times, s.
+    input_index : int
+        Which disturbance input is pulsed.
     """
     from scipy.linalg import expm
 

@@ -75,20 +75,42 @@ def json_clean(obj):
 
 
 def write_json(path, obj):
-    """Write ``obj`` as indented JSON (strict: NaN and inf become ``null``)."""
+    """Write ``obj`` as indented JSON (strict: NaN and inf become ``null``).
+
+    Parameters
+    ----------
+    path : str or Path
+    obj : dict or list
+        Data; numpy values are converted (:func:`json_clean`).
+    """
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(json_clean(obj), fh, indent=2, allow_nan=False)
         fh.write("\n")
 
 
 def write_text(path, text: str):
-    """Write ``text`` (UTF-8) to ``path``."""
+    """Write ``text`` (UTF-8) to ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+    text : str
+    """
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(text)
 
 
 def write_csv(path, header, columns):
-    """Write equal-length ``columns`` under a ``header`` row (full float precision)."""
+    """Write equal-length ``columns`` under a ``header`` row (full float precision).
+
+    Parameters
+    ----------
+    path : str or Path
+    header : list of str
+        One name per column.
+    columns : list of array_like
+        Equal-length 1-D columns.
+    """
     cols = [np.asarray(c, dtype=float).ravel() for c in columns]
     if len(header) != len(cols) or len({c.size for c in cols}) > 1:
         raise ValueError("write_csv needs one header entry per column and equal-length columns")
@@ -100,7 +122,18 @@ def write_csv(path, header, columns):
 
 
 def save_system(path, A, B, C, D, input_names, output_names, description="", state_names=()):
-    """Save a continuous-time state-space system as ``.npz`` (see the module docstring)."""
+    """Save a continuous-time state-space system as ``.npz`` (see the module docstring).
+
+    Parameters
+    ----------
+    path : str or Path
+    A, B, C, D : array_like
+        State-space matrices (continuous time, s, SI units).
+    input_names, output_names : list of str
+        One per column of ``B`` / row of ``C``.
+    description : str
+    state_names : list of str, optional
+    """
     A, B, C, D = (np.atleast_2d(np.asarray(m, dtype=float)) for m in (A, B, C, D))
     n = A.shape[0] if A.size else 0
     A = A.reshape(n, n)

@@ -254,7 +254,15 @@ class Timings(_Keyed):
 
     @classmethod
     def of(cls, stages: dict, synthesis_per_controller) -> "Timings":
-        """From ``Progress.timings`` (stage -> s); the ``writing`` stage is not counted."""
+        """From ``Progress.timings``; the ``writing`` stage is not counted.
+
+        Parameters
+        ----------
+        stages : dict
+            Stage name -> seconds.
+        synthesis_per_controller : float or None
+            Mean H-infinity synthesis time, s.
+        """
         known = {f.name for f in dataclasses.fields(cls)} - {"total", "synthesis_per_controller"}
         kept = {k: float(v) for k, v in stages.items() if k in known}
         return cls(**kept, synthesis_per_controller=synthesis_per_controller,

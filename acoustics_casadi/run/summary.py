@@ -18,7 +18,14 @@ _TRUTH_FACTS = ("truth_mesh", "n_nodes", "n_cells", "refine", "f_top_hz", "timin
 
 
 def room_dimension(cfg, fem=None) -> int:
-    """2 or 3: the FEM mesh's dimension, else that of the microphone positions (in the room)."""
+    """2 or 3: the FEM mesh's dimension, else that of the microphone positions (in the room).
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    fem : AcousticFEM, optional
+        The assembled FEM of the room.
+    """
     if fem is not None:
         return int(fem.mesh.dim)
     return len(cfg.sensors[0].position)
