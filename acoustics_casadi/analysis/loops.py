@@ -62,15 +62,15 @@ class PoleSummary:
 def pole_summary(poles, tol: float = 0.0) -> PoleSummary:
     """Stability and least-damped pole of ``poles`` (rad/s).
 
+    The damping ratio of a pole ``p`` is ``zeta = -Re p / |p|``; a pole at the origin counts as
+    ``zeta = 0`` (not stable).
+
     Parameters
     ----------
     poles : array_like
         Poles, rad/s.
     tol : float
         Stable means ``Re p < -tol`` for every pole, 1/s.
-
-    The damping ratio of a pole ``p`` is ``zeta = -Re p / |p|``; a pole at the origin counts as
-    ``zeta = 0`` (not stable).
     """
     p = np.asarray(poles, dtype=complex).ravel()
     if p.size == 0:
