@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.analysis.loops import ClosedLoop, close_loop, open_loop
 from acoustics_casadi.analysis.timeresponse import (decay_time, energy_matrix_exponential,
-                                           impulse_energy, simulate_linear)
+                                                    impulse_energy, modal_form, simulate_linear)
 from acoustics_casadi.modal.truth import rectangle_modal_model
 from paper_case import paper_truth
 
@@ -28,7 +28,7 @@ def test_integrator_equals_matrix_exponential(truth):
     model closed by a 2-state controller (a 104-state loop), 1.5 s, 3000 samples."""
     import control
     K = control.ss([[-900.0, 300.0], [-300.0, -900.0]], [[1.0], [0.0]], [[-2e-5, 1e-5]], [[-1e-6]])
-    # a 24-state controller in a non-modal basis exercises the functional-iteration path
+    # a 24-state controller given in a non-modal basis; 'adams' is the functional-iteration path
     rng = np.random.default_rng(3)
     Q, _ = np.linalg.qr(rng.normal(size=(24, 24)))
     Ad = np.kron(np.eye(12), [[-300.0, 900.0], [-900.0, -300.0]])
@@ -92,3 +92,27 @@ def test_bad_input():
         decay_time([0, 1], [0.0, 0.0])
     with pytest.raises(ValueError, match="method"):
         simulate_linear(np.eye(2), [1, 0], [0.0, 1.0], method="rk4")
+
+
+def test_modal_form_is_exact_and_defective_matrices_fall_back():
+    """A = T A_b T^-1 with A_b's 2x2 blocks [[s, w], [-w, s]] at the eigenvalues s +- j w; a
+    Jordan block has no modal form, and E(t) then comes from the original coordinates, still
+    equal to expm's to 1e-6."""
+    rng = np.random.default_rng(5)
+    Q = np.linalg.qr(rng.normal(size=(4, 4)))[0]
+    A = Q @ np.array([[-2.0, 40.0, 0, 0], [-40.0, -2.0, 0, 0], [0, 0, -7.0, 0], [0, 0, 0, -1.0]]) @ Q.T
+    Ab, T, blocks = modal_form(A)
+    np.testing.assert_allclose(T @ Ab @ np.linalg.inv(T), A, atol=1e-12)
+    assert sorted(b.size for b in blocks) == [1, 1, 2]
+    two = next(b for b in blocks if b.size == 2)
+    s, w = Ab[two[0], two[0]], Ab[two[0], two[1]]
+    assert s == pytest.approx(-2.0) and abs(w) == pytest.approx(40.0) and Ab[two[1], two[0]] == -w
+    J = np.array([[-3.0, 1.0, 0.0], [0.0, -3.0, 1.0], [0.0, 0.0, -3.0]])
+    assert modal_form(J) is None
+    loop = ClosedLoop(A=J, B=np.array([[0.0], [0.0], [1.0]]), C=np.eye(3), D=np.zeros((3, 1)),
+                      n_plant=3, input_names=("w",), output_names=("e0", "e1", "e2"),
+                      energy_rows=slice(0, 3))
+    r = impulse_energy(loop, duration_s=3.0, n_samples=600)
+    ref = energy_matrix_exponential(loop, r.t)
+    big = ref >= 1e-6 * ref.max()
+    assert np.max(np.abs(r.energy[big] - ref[big]) / ref[big]) <= 1e-6
