@@ -184,7 +184,7 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
             sys.stderr.write(said.getvalue())       # a solver warning is passed on
     if hit:
         raise KeyboardInterrupt
-    return np.hstack([z0[:, None], np.array(zf).reshape(n, t.size - 1)])
+    return np.hstack([z0[:, None], zf.full().reshape(n, t.size - 1)])
 
 
 def _check(A, x0, t, method):

@@ -118,7 +118,7 @@ def write_csv(path, header, columns):
     with open(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(header)
-        w.writerows([[repr(float(v)) for v in row] for row in data])
+        w.writerows([[repr(v) for v in row] for row in data.tolist()])
 
 
 def save_system(path, A, B, C, D, input_names, output_names, description="", state_names=()):
