@@ -39,6 +39,14 @@ def render_report(results: dict, figures: list) -> str:
         f"least-damped pole {_fmt(r['open']['least_damped_hz'], '.1f')} Hz "
         f"(ζ = {_fmt(r['open']['least_damped_zeta'], '.4f')}).",
         "",
+    ]
+    lines += _controllers(r) + _comparison(r) + _timings(r) + _figures(figures) + _DEFINITIONS
+    return "\n".join(lines)
+
+
+def _controllers(r) -> list:
+    """The controller table, the microphone table and the per-primary table."""
+    lines = [
         "## Controllers closed with the truth model",
         "",
         "| name | kind | α | γ | order | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) "
@@ -72,6 +80,11 @@ def render_report(results: dict, figures: list) -> str:
                 lines.append(f"| {c['name']} | {p} | {_fmt(v['reduction_db_at_mode1'])} | "
                              f"{_fmt(v['max_increase_db_above_mode8'])} | "
                              f"{_fmt(v.get('decay_time_60db_s'), '.3f')} |")
+    return lines
+
+
+def _comparison(r) -> list:
+    lines = []
     cmp_ = r.get("single_loudspeaker_comparison")
     if cmp_:
         lines += ["", f"### All loudspeakers against each single loudspeaker (H-inf, α = "
@@ -84,30 +97,41 @@ def render_report(results: dict, figures: list) -> str:
                          f"{_fmt(d['max_increase_db_above_mode8'])} |")
         lines += ["", f"All loudspeakers minus the best single one ({_fmt(cmp_['best_single'])}) "
                       f"at mode 1: {_fmt(cmp_['mimo_minus_best_single_db'], '+.2f')} dB."]
+    return lines
+
+
+def _timings(r) -> list:
+    lines = []
     t = r.get("timings_s", {})
     if t:
         lines += ["", "Timings (s): " + ", ".join(f"{k} {v:.2f}" for k, v in t.items()
                                                   if isinstance(v, (int, float))), ""]
-    lines += ["## Figures", "", "| figure | file | paper |", "|---|---|---|"]
+    return lines
+
+
+def _figures(figures) -> list:
+    lines = ["## Figures", "", "| figure | file | paper |", "|---|---|---|"]
     for k, fig in enumerate(figures, start=1):
         lines.append(f"| {k}. {fig['caption']} | [{fig['file']}]({fig['file']}) | {fig.get('paper', '')} |")
     lines.append("")
     for k, fig in enumerate(figures, start=1):
         lines += [f"### {k}. {fig['caption']}", "", f"![{fig['caption']}]({fig['file']})", ""]
-    lines += ["## Definitions", "",
-              "* Energy spectrum: Σ over the energy channels of |G_{y_e,primary}(j2πf)|², dB.",
-              "* Pressure spectrum: |G_{p_mic,primary}(j2πf)|² at one microphone, dB re 1 (Pa s)²; "
-              "its mode-1 reduction is taken at the energy's mode-1 peak frequency.",
-              "* mode-1 reduction: open minus closed level at the open-loop peak of mode 1.",
-              "* max increase above mode 8: largest closed minus open level from the 8th truth "
-              "mode's frequency to f_max.",
-              "* max reduction below mode 7: largest open minus closed level from 0 Hz to the 7th "
-              "truth mode's frequency (1 + 3ζ).",
-              "* decay time 60 dB: last time E(t) is at or above its peak − 60 dB (E from a CasADi "
-              "CVODES integrator after a unit impulse of the primary source).",
-              "* Systems: `systems/<name>.npz` with A, B, C, D, input_names, output_names (SI, "
-              "physical time, unscaled).", ""]
-    return "\n".join(lines)
+    return lines
+
+
+_DEFINITIONS = ["## Definitions", "",
+                "* Energy spectrum: Σ over the energy channels of |G_{y_e,primary}(j2πf)|², dB.",
+                "* Pressure spectrum: |G_{p_mic,primary}(j2πf)|² at one microphone, dB re 1 (Pa s)²; "
+                "its mode-1 reduction is taken at the energy's mode-1 peak frequency.",
+                "* mode-1 reduction: open minus closed level at the open-loop peak of mode 1.",
+                "* max increase above mode 8: largest closed minus open level from the 8th truth "
+                "mode's frequency to f_max.",
+                "* max reduction below mode 7: largest open minus closed level from 0 Hz to the 7th "
+                "truth mode's frequency (1 + 3ζ).",
+                "* decay time 60 dB: last time E(t) is at or above its peak − 60 dB (E from a CasADi "
+                "CVODES integrator after a unit impulse of the primary source).",
+                "* Systems: `systems/<name>.npz` with A, B, C, D, input_names, output_names (SI, "
+                "physical time, unscaled).", ""]
 
 
 def write_report(path, results: dict, figures: list):
