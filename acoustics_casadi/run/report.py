@@ -135,6 +135,15 @@ _DEFINITIONS = ["## Definitions", "",
 
 
 def write_report(path, results: dict, figures: list):
-    """Write :func:`render_report` to ``path``."""
+    """Write :func:`render_report` to ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+    results : dict
+        The content of ``results.json``.
+    figures : list of dict
+        See :func:`render_report`.
+    """
     with open(path, "w", encoding="utf-8") as fh:
         fh.write(render_report(results, figures))
