@@ -116,3 +116,22 @@ def test_modal_form_is_exact_and_defective_matrices_fall_back():
     ref = energy_matrix_exponential(loop, r.t)
     big = ref >= 1e-6 * ref.max()
     assert np.max(np.abs(r.energy[big] - ref[big]) / ref[big]) <= 1e-6
+
+
+def test_ctrl_c_inside_the_integrator_is_a_keyboard_interrupt(truth, capsys):
+    """SIGINT while CVODES runs: KeyboardInterrupt (not CasADi's 'rhs failed' RuntimeError),
+    nothing printed, and the previous SIGINT handler back in place."""
+    import os
+    import signal
+    import threading
+
+    before = signal.getsignal(signal.SIGINT)
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            impulse_energy(open_loop(truth), duration_s=200.0, n_samples=1000)   # ~30 s of work
+    finally:
+        timer.cancel()
+    assert signal.getsignal(signal.SIGINT) is before
+    assert capsys.readouterr().err == ""
