@@ -116,7 +116,7 @@ def test_results_folder_repeats_the_run(tmp_path):
     assert main(["run", str(model), "--out", str(out), "--quiet", "--no-figures"]) == 0
     assert (out / "model.toml").read_text() == model.read_text()
     again, first = load_model(out / "model.toml").resolved(), load_model(model).resolved()
-    assert again.pop("path") == str(out / "model.toml") and first.pop("path") == str(model)
+    assert str(again.pop("path")) == str(out / "model.toml") and str(first.pop("path")) == str(model)
     assert again == first
     resolved = json.loads((out / "resolved.json").read_text())
     resolved.pop("path")

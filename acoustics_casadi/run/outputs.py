@@ -24,7 +24,6 @@ The folder (written completely or not at all, :func:`acoustics_casadi.run.files.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -218,9 +217,7 @@ def write_model_files(cfg, folder):
         if src.is_file():
             (folder / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, folder / rel)
-    with open(folder / "resolved.json", "w", encoding="utf-8") as fh:
-        json.dump(cfg.resolved(), fh, indent=2)
-        fh.write("\n")
+    write_json(folder / "resolved.json", cfg.resolved())
 
 
 def write_outputs(run, out_dir, force: bool = False, progress: Progress | None = None,
