@@ -153,3 +153,25 @@ def test_json_strict_and_csv(tmp_path):
     write_csv(tmp_path / "x.csv", ["t", "e"], [[0.0, 0.5], [1.0, 1 / 3]])
     rows = (tmp_path / "x.csv").read_text().splitlines()
     assert rows[0] == "t,e" and float(rows[2].split(",")[1]) == 1 / 3
+
+
+def test_ctrl_c_during_the_swap_is_held_back(tmp_path, monkeypatch):
+    """SIGINT while the new entries are moved in: the swap completes, then KeyboardInterrupt."""
+    import signal
+
+    import acoustics_casadi.run.files as files
+
+    out = tmp_path / "res"
+    with atomic_output(out) as tmp:
+        (tmp / "old.txt").write_text("old")
+    real = files._move_all
+
+    def interrupted(src, dst, moved):
+        os.kill(os.getpid(), signal.SIGINT)           # arrives in the middle of the swap
+        real(src, dst, moved)
+    monkeypatch.setattr(files, "_move_all", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        with atomic_output(out, force=True) as tmp:
+            (tmp / "new.txt").write_text("new")
+    assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "new.txt"])
+    assert _leftovers(tmp_path) == []

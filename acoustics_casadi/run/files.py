@@ -11,7 +11,7 @@ output folder is used only if it is empty, or, with ``force``, if it holds that 
 folder this program wrote) and not the model file being run (:func:`check_output`); anything else
 is refused before any work, with nothing touched. A replaced folder keeps its place: its old
 entries are moved aside, the new ones moved in, and the old ones deleted only then (a failure
-in between moves the old ones back). Folders get mode ``0777 & ~umask`` (0755 with the usual
+in between moves the old ones back; Ctrl-C is held back during these moves). Folders get mode ``0777 & ~umask`` (0755 with the usual
 umask 022), files ``0666 & ~umask`` (0644).
 
 System files (``systems/<name>.npz``)
@@ -32,7 +32,9 @@ import json
 import math
 import os
 import shutil
+import signal
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -240,6 +242,20 @@ def _swap_into(tmp: Path, out: Path):
 
 
 @contextmanager
+def _sigint_deferred():
+    """Hold SIGINT back while the folder is moved into place (it is delivered afterwards), so
+    Ctrl-C never leaves a half-swapped folder or a stray temporary one."""
+    main = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
+    if main:
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    try:
+        yield
+    finally:
+        if main:
+            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+@contextmanager
 def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None = None):
     """Yield a temporary folder; on success it becomes ``out_dir``, on any error it is removed.
 
@@ -272,10 +288,11 @@ def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None =
         write_text(tmp / MARKER, (marker or f"acoustics-casadi {__version__}") + "\n")
         yield tmp
         check_output(out, force, protect)
-        if out.exists():
-            _swap_into(tmp, out)
-        else:
-            os.replace(tmp, out)
+        with _sigint_deferred():
+            if out.exists():
+                _swap_into(tmp, out)
+            else:
+                os.replace(tmp, out)
     except BaseException:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
