@@ -243,16 +243,19 @@ def _swap_into(tmp: Path, out: Path):
 
 @contextmanager
 def _sigint_deferred():
-    """Hold SIGINT back while the folder is moved into place (it is delivered afterwards), so
-    Ctrl-C never leaves a half-swapped folder or a stray temporary one."""
-    main = threading.current_thread() is threading.main_thread() and hasattr(signal, "pthread_sigmask")
-    if main:
-        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+    """Hold Ctrl-C back while the folder is moved into place (KeyboardInterrupt is raised once
+    the moves are done), so it never leaves a half-swapped folder or a stray temporary one."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    hit = []
+    old = signal.signal(signal.SIGINT, lambda signum, frame: hit.append(signum))
     try:
         yield
     finally:
-        if main:
-            signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+        signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
+    if hit:
+        raise KeyboardInterrupt
 
 
 @contextmanager
