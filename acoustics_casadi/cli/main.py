@@ -29,6 +29,7 @@ def build_parser() -> argparse.ArgumentParser:
     from acoustics_casadi.cli import run as cli_run
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
+    __import__("acoustics_casadi.cli.export", fromlist=["add_parser"]).add_parser(sub)
     return parser
 
 

@@ -231,6 +231,12 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
     else:
         Kd, m = Kd_full, m_full
     timings["reduce_verify"] = time.perf_counter() - t
+    if not m.stable_with_truth:
+        raise UnstableReductionError(
+            f"the discrete controller (order {Kd.order}, route {route}) destabilises the truth "
+            f"model in the sampled loop at fs = {fs:g} Hz with latency {latency} (spectral radius "
+            f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha, or try the other "
+            "route")
     t = time.perf_counter()
     sos = ss_to_sos(Kd)
     chk = check_sos(Kd, sos)

@@ -21,7 +21,6 @@ import numpy as np
 import slycot
 from slycot.exceptions import SlycotError
 
-from acoustics_casadi.core.checks import positive_int
 from acoustics_casadi.core.errors import InputError, NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
 
@@ -192,25 +191,3 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
         f"(mode 1 within {tol_mode1_db} dB, increase within +{tol_increase_db} dB); "
         + (f"the lowest stable order found is {min(stable)}" if stable else
            "no reduced order is stable with the truth model"))
-
-
-def require_stable(red: Reduced, metrics: dict, stable_orders_hint) -> None:
-    """Raise :class:`UnstableReductionError` when ``metrics`` says the loop is unstable.
-
-    Parameters
-    ----------
-    red : Reduced
-    metrics : dict
-        With ``stable_with_truth``.
-    stable_orders_hint : callable ``() -> int or None``
-        Gives the lowest stable order (called only on failure).
-    """
-    if metrics["stable_with_truth"]:
-        return
-    low = stable_orders_hint()
-    raise UnstableReductionError(
-        f"the controller reduced to order {red.order} destabilises the truth model; "
-        + (f"the lowest stable order found is {low}: use --order {low} or higher, or --auto-order"
-           if low is not None else "no reduced order is stable: use the full order"))
-
-

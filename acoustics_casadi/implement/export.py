@@ -1,0 +1,279 @@
+"""The export folder of a DSP controller, written completely or not at all.
+
+:func:`export_design` designs and verifies (:func:`acoustics_casadi.implement.design.implement_controller`)
+and :func:`write_export` writes::
+
+    export.json               fs, latency, order, route, C functions, sampled-loop metrics, files
+    controller_discrete.npz   A, B, C, D, dt (u = K y, SI units, dt in s)
+    sos.csv                   one row per section: b0, b1, b2, a0, a1, a2 (gain in the first)
+    controller.c, .h          CasADi step function and the plain C SOS routines
+    bode.png                  full, reduced and discrete controller
+    report.md                 the table of metrics
+
+The folder is built next to the destination and renamed at the end. An existing destination is
+replaced only when it is an earlier export (an ``export.json`` of this kind and nothing but the
+files it lists); anything else is refused and never deleted.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.version import __version__
+from acoustics_casadi.implement.codegen import c_signatures, generate_c
+from acoustics_casadi.implement.design import Implementation, implement_controller
+
+__all__ = ["ExportExistsError", "export_design", "write_export", "EXPORT_KIND"]
+
+EXPORT_KIND = "acoustics_casadi DSP controller export"
+
+
+class ExportExistsError(InputError):
+    """The output folder exists and is not an earlier export."""
+
+
+def _clean(obj):
+    if isinstance(obj, dict):
+        return {str(k): _clean(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_clean(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        return v if np.isfinite(v) else None
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return _clean(obj.tolist())
+    return obj
+
+
+def _earlier_export(out: Path):
+    """The files of an earlier export in ``out``, or None when ``out`` is something else."""
+    meta = out / "export.json"
+    try:
+        info = json.loads(meta.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(info, dict) or info.get("kind") != EXPORT_KIND:
+        return None
+    listed = set(info.get("files", [])) | {"export.json"}
+    present = {p.name for p in out.iterdir()}
+    if not present <= listed or any((out / n).is_dir() for n in present):
+        return None
+    return present
+
+
+def _check_destination(out: Path):
+    if out.exists() and not out.is_dir():
+        raise ExportExistsError(f"{str(out)!r} exists and is not a folder: choose another --out")
+    if out.is_dir() and any(out.iterdir()) and _earlier_export(out) is None:
+        raise ExportExistsError(f"the folder {str(out)!r} exists, is not empty and is not an "
+                                f"earlier export: choose another --out (nothing was changed)")
+
+
+def _bode(path, impl: Implementation, f_hz):
+    import matplotlib
+
+    matplotlib.use("Agg", force=False)
+    import matplotlib.pyplot as plt
+
+    from acoustics_casadi.analysis.spectra import transfer_response
+
+    curves = []
+    if impl.full_continuous is not None:
+        K = impl.full_continuous
+        curves.append((f"full continuous (order {K.nstates})",
+                       transfer_response(K.A, K.B, K.C, K.D, f_hz)[0, 0]))
+        if impl.reduced is not None:
+            r = impl.reduced
+            curves.append((f"reduced continuous (order {r.order})",
+                           transfer_response(r.A, r.B, r.C, r.D, f_hz)[0, 0]))
+    else:
+        curves.append((f"full discrete (order {impl.full_discrete.order})",
+                       impl.full_discrete.response(f_hz)[0, 0]))
+    curves.append((f"discrete, implemented (order {impl.controller.order}, "
+                   f"{impl.fs_hz:g} Hz)", impl.controller.response(f_hz)[0, 0]))
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
+    for (label, H), ls in zip(curves, ["-", "--", ":"]):
+        a1.semilogx(f_hz, 20 * np.log10(np.maximum(np.abs(H), 1e-300)), ls, label=label)
+        a2.semilogx(f_hz, np.degrees(np.angle(H)), ls, label=label)
+    a1.set_ylabel("|K| (dB re 1 (1/s)/Pa)")
+    a2.set_ylabel("phase (deg)")
+    a2.set_xlabel("frequency (Hz)")
+    a1.set_title(f"Controller u = K y, route {impl.route}, latency {impl.latency} sample(s)")
+    a1.legend(fontsize=8)
+    for a in (a1, a2):
+        a.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _fmt(v, spec=".2f"):
+    return "-" if v is None else (format(v, spec) if isinstance(v, float) else str(v))
+
+
+def _report(info):
+    rows = [("continuous design (results.json)", info.get("continuous_reference") or {}),
+            (f"sampled, full order {info['full_order']}", info["metrics_full_order"]),
+            (f"sampled, order {info['order']} (exported)", info["metrics"])]
+    lines = [f"# DSP controller: {info['controller']}", "",
+             f"Route `{info['route']}`, fs = {info['fs_hz']:g} Hz, latency "
+             f"{info['latency_samples']} sample(s) ({1e3 * info['latency_s']:.3f} ms), order "
+             f"{info['order']} ({info['sos_sections']} second-order sections). Metrics with the "
+             f"truth model (energy spectra of the sampled impulse response; dB).", "",
+             "| loop | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) | "
+             "max increase 0-fs/2 (dB) | decay time 60 dB (s) |",
+             "|---|---|---|---|---|---|"]
+    for name, m in rows:
+        lines.append(f"| {name} | {m.get('stable_with_truth', '-')} | "
+                     f"{_fmt(m.get('reduction_db_at_mode1'))} | "
+                     f"{_fmt(m.get('max_increase_db_above_mode8'))} | "
+                     f"{_fmt(m.get('max_increase_db_any_frequency'))} | "
+                     f"{_fmt(m.get('decay_time_60db_s'), '.3f')} |")
+    s = info["sos_check"]
+    lines += ["", f"SOS cascade against the state space: {s['max_dev_ss_db']:.2e} dB (where the "
+              f"gain is within 60 dB of its peak); float32 against float64: "
+              f"{s['max_dev_float32_db']:.2e} dB; largest pole radius after rounding to float32: "
+              f"{s['max_pole_radius_float32']:.6f}.", "", "![Bode](bode.png)", ""]
+    return "\n".join(lines)
+
+
+def write_export(impl: Implementation, out_dir, controller_name="controller",
+                 continuous_reference=None, prefix="controller", extra=None) -> dict:
+    """Write the export folder of ``impl`` (see the module docstring).
+
+    Parameters
+    ----------
+    impl : Implementation
+    out_dir : path-like
+        Destination; must not exist, be empty, or hold an earlier export.
+    controller_name : str
+        The run's controller name (for the record).
+    continuous_reference : dict, optional
+        The continuous run's metrics of this controller (results.json's entry).
+    prefix : str
+        C file stem and symbol prefix.
+    extra : dict, optional
+        More entries for export.json (e.g. the run folder).
+
+    Returns
+    -------
+    dict
+        The contents of export.json.
+    """
+    t0 = time.perf_counter()
+    out = Path(out_dir).absolute()
+    _check_destination(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.partial-", dir=out.parent))
+    try:
+        K = impl.controller
+        np.savez(tmp / "controller_discrete.npz", A=K.A, B=K.B, C=K.C, D=K.D, dt=np.array(K.dt),
+                 input_names=np.array(["mic"]), output_names=np.array(["control"]),
+                 description=np.array("discrete controller u = K y: x[k+1] = A x[k] + B y[k], "
+                                      "u[k] = C x[k] + D y[k]; y microphone pressure (Pa), u "
+                                      "control source strength (1/s), dt sample period (s)"))
+        with open(tmp / "sos.csv", "w") as fh:
+            fh.write(f"# b0,b1,b2,a0,a1,a2 -- one row per second-order section, overall gain "
+                     f"folded into the first section; fs = {impl.fs_hz:g} Hz; u = K y\n")
+            for row in impl.sos:
+                fh.write(",".join("%.17g" % v for v in row) + "\n")
+        generate_c(K, impl.sos, tmp, prefix, impl.fs_hz, impl.latency)
+        fmax = impl.fs_hz / 2
+        f = np.unique(np.concatenate([np.geomspace(1.0, fmax * 0.999, 1500)]))
+        _bode(tmp / "bode.png", impl, f)
+        full_order = (impl.full_continuous.nstates if impl.full_continuous is not None
+                      else impl.full_discrete.order)
+        info = {
+            "kind": EXPORT_KIND, "acoustics_casadi_version": __version__,
+            "controller": controller_name, "route": impl.route, "method": impl.method,
+            "pade_order": impl.pade_order, "prewarp_hz": impl.prewarp_hz,
+            "fs_hz": impl.fs_hz, "dt_s": 1.0 / impl.fs_hz, "latency_samples": impl.latency,
+            "latency_s": impl.latency / impl.fs_hz,
+            "latency_convention": "the output computed from microphone sample k reaches the "
+                                  "loudspeaker's zero-order hold at sample k + latency",
+            "order": K.order, "full_order": full_order, "sos_sections": int(impl.sos.shape[0]),
+            "gamma_design": impl.gamma, "sign_convention": "u = K y",
+            "units": {"input": "microphone pressure, Pa", "output": "control source strength, 1/s",
+                      "frequency": "Hz", "time": "s", "levels": "dB"},
+            "c_functions": c_signatures(prefix), "c_files": [f"{prefix}.c", f"{prefix}.h"],
+            "metrics": impl.metrics.as_dict(), "metrics_full_order": impl.metrics_full.as_dict(),
+            "metrics_note": "sampled loop with the truth model (exact ZOH, the latency, the "
+                            "discrete controller); spectra of the sampled impulse response; "
+                            "keys as results.json's controllers",
+            "continuous_reference": continuous_reference,
+            "sos_check": dict(impl.sos_check.__dict__),
+            "orders_tried": [{"order": o, **m} for o, m in impl.orders_tried],
+            "timings_s": dict(impl.timings),
+        } | dict(extra or {})
+        (tmp / "report.md").write_text(_report(_clean(info)))
+        files = sorted(p.name for p in tmp.iterdir()) + ["export.json"]
+        info["files"] = sorted(set(files))
+        info["timings_s"]["writing"] = time.perf_counter() - t0
+        info = _clean(info)
+        (tmp / "export.json").write_text(json.dumps(info, indent=2) + "\n")
+        _check_destination(out)
+        if out.exists():
+            old = _earlier_export(out) if any(out.iterdir()) else set()
+            trash = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+            os.replace(out, trash / "previous")
+            os.replace(tmp, out)
+            for name in old:
+                (trash / "previous" / name).unlink()
+            (trash / "previous").rmdir()
+            trash.rmdir()
+        else:
+            os.replace(tmp, out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return info
+
+
+def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="controller",
+                  continuous_reference=None, extra=None, **kwargs) -> tuple:
+    """Design, verify and export a DSP controller (plain objects; no model file needed).
+
+    Parameters
+    ----------
+    gp : GeneralizedPlant
+        The continuous generalized plant of the design (Eq. 20).
+    truth : ModalModel or RoomSystem
+        The truth model.
+    out_dir : path-like
+        Export folder.
+    fs_hz : float
+        Sample rate, Hz.
+    latency : int
+        Loop delay, samples.
+    controller_name : str
+        The run's name of the controller.
+    continuous_reference : dict, optional
+        The continuous run's metrics (for the report).
+    extra : dict, optional
+        More entries for export.json.
+    **kwargs
+        Passed to :func:`acoustics_casadi.implement.design.implement_controller` (``route``,
+        ``order``, ``auto_order``, ``pade_order``, ``method``, signal names, ...).
+
+    Returns
+    -------
+    (Implementation, dict)
+        The implementation and export.json's contents.
+    """
+    t = time.perf_counter()
+    impl = implement_controller(gp, truth, fs_hz, latency, **kwargs)
+    info = write_export(impl, out_dir, controller_name, continuous_reference, extra=extra)
+    info["timings_s"]["export_total"] = time.perf_counter() - t
+    return impl, info
