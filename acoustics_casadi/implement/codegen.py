@@ -56,8 +56,14 @@ def c_signatures(prefix="controller") -> dict:
 
 
 def _table(sos, ctype, prefix):
-    fmt = "%.17g" if ctype == "double" else "%.9gf"
-    rows = ",\n".join("    {" + ", ".join(fmt % v for v in (r[0], r[1], r[2], r[4], r[5])) + "}"
+    # float: the float32-rounded value, printed with enough digits to round-trip
+    if ctype == "double":
+        def fmt(v):
+            return "%.17e" % v
+    else:
+        def fmt(v):
+            return "%.9ef" % float(np.float32(v))
+    rows = ",\n".join("    {" + ", ".join(fmt(v) for v in (r[0], r[1], r[2], r[4], r[5])) + "}"
                       for r in np.asarray(sos, dtype=float))
     return (f"static const {ctype} {prefix}_sos_{ctype}_c[{prefix.upper()}_SOS_N][5] = {{\n"
             f"{rows}\n}};\n")
