@@ -167,7 +167,8 @@ def run_export(args) -> int:
         nominal_freqs_hz=res["nominal_frequencies_hz"], ws_cutoff=r["W_s_cutoff_hz"],
         pade_order=args.pade_order, method=args.method, f_max_hz=cfg.spectra.f_max_hz,
         zeta=zeta, duration_s=cfg.simulation.duration_s,
-        hinf_kwargs={"rtol": cfg.hinf.gamma_rtol, "suboptimal": cfg.hinf.suboptimal})
+        hinf_kwargs={"rtol": cfg.hinf.gamma_rtol} | (
+            {"suboptimal": cfg.hinf.suboptimal} if args.route == "discretise" else {}))
     if not args.quiet:
         m = info["metrics"]
         print(f"wrote {args.out}: order {info['order']} ({info['sos_sections']} sections), "

@@ -319,7 +319,10 @@ def design_discrete(gp: GeneralizedPlant, fs_hz, latency, **hinf_kwargs):
     latency : int
         Loop delay in samples.
     **hinf_kwargs
-        Passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`.
+        Passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`; ``suboptimal`` defaults
+        to 1 here (the central controller at the lowest feasible gamma of the bisection): the
+        sampled problem's central controllers lose mode-1 reduction quickly above the optimum
+        (paper case, fs = 4 kHz, latency 1: 10.7 dB at 1.0, 9.4 dB at 1.05, 8.1 dB at 1.2).
 
     Returns
     -------
@@ -338,6 +341,7 @@ def design_discrete(gp: GeneralizedPlant, fs_hz, latency, **hinf_kwargs):
     Dc0[-ny:, -nu:] = 0.0
     gpc = GeneralizedPlant.from_statespace(control.ss(Ac, Bc, Cc, Dc0), ny, nu, alpha=gp.alpha)
     hinf_kwargs.setdefault("omega0", c)
+    hinf_kwargs.setdefault("suboptimal", 1.0)
     design = hinf_synthesis(gpc, **hinf_kwargs)
     Ak, Bk, Ck, Dk = _abcd(design.controller)
     # u = K0 (y - D22 u)  ->  u = (I + K0 D22)^-1 K0 y, realised in state space

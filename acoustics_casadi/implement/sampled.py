@@ -206,9 +206,12 @@ def sampled_spectrum(loop: SampledLoop, f_hz) -> np.ndarray:
     f = np.asarray(f_hz, dtype=float)
     z = np.exp(2j * np.pi * f * loop.dt)
     lam, V = loop.eig()
-    if np.linalg.cond(V) < 1e10:
-        CV = loop.Ce @ V
-        a = np.linalg.solve(V, loop.x0.astype(complex))
+    if "_modal" not in loop.parts:
+        cond = np.linalg.cond(V)
+        loop.parts["_modal"] = ((loop.Ce @ V, np.linalg.solve(V, loop.x0.astype(complex)))
+                                if cond < 1e10 else None)
+    if loop.parts["_modal"] is not None:
+        CV, a = loop.parts["_modal"]
         X = CV @ (a[:, None] * (z[None, :] / (z[None, :] - lam[:, None])))
     else:
         # ill-conditioned eigenvectors (the delay line's Jordan block at z = 0): complex Schur form,
