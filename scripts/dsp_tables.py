@@ -1,0 +1,144 @@
+"""The engineer's tables for paper2d: mode-1 reduction and largest increase of the sampled loop
+with the 51-mode truth model versus latency, controller order and sample rate, for both routes.
+
+Issue 9: "for paper2d, the mode-1 reduction and largest increase versus latency (0-8 samples at
+fs = 4 kHz), versus controller order, versus fs (2, 4, 8, 16 kHz), for both routes; the largest
+latency that still gives 10 dB at mode 1."
+
+Every entry: the default design (alpha of the model file), designed for that fs and latency by
+the route (``discretise``: continuous with a 3rd-order Pade delay, Tustin prewarped at mode 1;
+``design-discrete``: the sampled plant with the exact delay, bilinear transform), balanced
+truncation to the order (16 unless the table varies it), the sampled loop with the truth model.
+"increase > m8" is the largest closed-minus-open level from the 8th truth mode to 1 kHz; "any f"
+over 0 .. fs/2. Prints plain-text tables and ``uptime``.
+
+Usage::
+
+    .venv/bin/python scripts/dsp_tables.py [--order 16] [--max-latency 24]
+"""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from dsp_case import paper2d  # noqa: E402
+
+ROUTES = ("discretise", "design-discrete")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--order", type=int, default=16)
+    ap.add_argument("--max-latency", type=int, default=24)
+    args = ap.parse_args()
+    from acoustics_casadi.implement import discretise as dis
+    from acoustics_casadi.implement.reduce import balanced_truncation
+    from acoustics_casadi.implement.sampled import (sampled_loop, sampled_metrics,
+                                                    sampled_open_loop)
+    from acoustics_casadi.analysis.loops import close_loop, open_loop
+    from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid,
+                                                   spectrum_metrics, to_db)
+
+    t_start = time.perf_counter()
+    cfg, gp, truth = paper2d()
+    f1 = float(truth.frequencies_hz[0])
+    hk = {"rtol": cfg.hinf.gamma_rtol}
+    opens = {}
+
+    def design(route, fs, d):
+        if route == "discretise":
+            Kd, des = dis.design_discretise(gp, fs, d, 3, "tustin", f1,
+                                            suboptimal=cfg.hinf.suboptimal, **hk)
+            base = des.controller
+            return base, (lambda red: dis.c2d_tustin(red, 1 / fs, f1)), Kd
+        Kd, des = dis.design_discrete(gp, fs, d, **hk)
+        return Kd, (lambda red: red.discrete()), Kd
+
+    def metrics(Kd, fs, d):
+        ol = opens.setdefault(fs, sampled_open_loop(truth, fs))
+        return sampled_metrics(truth, sampled_loop(truth, Kd, d), ol,
+                               f_max_hz=cfg.spectra.f_max_hz)
+
+    def entry(route, fs, d, order):
+        base, to_d, Kd_full = design(route, fs, d)
+        n = base.nstates if hasattr(base, "nstates") else base.order
+        Kd = Kd_full if order >= n else to_d(balanced_truncation(base, order))
+        return metrics(Kd, fs, d)
+
+    def fmt(m):
+        if not m.stable_with_truth:
+            return f"{'unstable':>8} {'':>7} {'':>7}"
+        return (f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_above_mode8:+7.2f} "
+                f"{m.max_increase_db_any_frequency:+7.2f}")
+
+    head = "".join(f" | {r:^24}" for r in ROUTES)
+    sub = "".join(f" | {'mode 1':>8} {'>m8':>7} {'any f':>7}" for _ in ROUTES)
+
+    ol_c = open_loop(truth)
+    from acoustics_casadi.synthesis.hinf import hinf_synthesis
+    cl_c = close_loop(truth, hinf_synthesis(gp, rtol=cfg.hinf.gamma_rtol,
+                                            suboptimal=cfg.hinf.suboptimal).controller)
+    f = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol_c.poles(), cl_c.poles()])
+    mc = spectrum_metrics(f, to_db(energy_spectrum(ol_c, f)), to_db(energy_spectrum(cl_c, f)),
+                          truth.frequencies_hz, ol_c, cl_c)
+    print(f"paper2d, alpha = {gp.alpha:g}; continuous design (no delay, order {gp.nx}): mode 1 "
+          f"{mc.reduction_db_at_mode1:.2f} dB, increase above mode 8 "
+          f"{mc.max_increase_db_above_mode8:+.2f} dB")
+    print("columns: mode-1 reduction (dB), largest increase above mode 8 to 1 kHz (dB), largest "
+          "increase 0..fs/2 (dB)\n")
+
+    print(f"Versus latency (fs = 4 kHz, order {args.order}):")
+    print(f"{'latency':>12}{head}\n{'samples (ms)':>12}{sub}")
+    lat = {r: {} for r in ROUTES}
+    for d in range(0, 9):
+        row = []
+        for r in ROUTES:
+            lat[r][d] = entry(r, 4000.0, d, args.order)
+            row.append(fmt(lat[r][d]))
+        print(f"{d:>4} ({d / 4:5.2f})" + "".join(f" | {x}" for x in row), flush=True)
+
+    print(f"\nLargest latency still giving 10 dB at mode 1 (fs = 4 kHz, order {args.order}):")
+    for r in ROUTES:
+        best = None
+        for d in range(0, args.max_latency + 1):
+            m = lat[r].get(d) or entry(r, 4000.0, d, args.order)
+            if m.stable_with_truth and m.reduction_db_at_mode1 >= 10.0:
+                best = d
+            else:
+                break
+        print(f"  {r:>16}: " + ("none (below 10 dB at latency 0)" if best is None else
+                                 f"{best} samples ({best / 4:.2f} ms)"
+                                 + (" or more" if best == args.max_latency else "")))
+
+    print("\nVersus controller order (fs = 4 kHz, latency 1):")
+    print(f"{'order':>12}{head}\n{'':>12}{sub}")
+    des = {r: design(r, 4000.0, 1) for r in ROUTES}
+    for order in (2, 3, 4, 5, 6, 8, 10, 12, 14, 16, 20, 30):
+        row = []
+        for r in ROUTES:
+            base, to_d, _ = des[r]
+            try:
+                row.append(fmt(metrics(to_d(balanced_truncation(base, order)), 4000.0, 1)))
+            except ValueError as exc:
+                row.append(f"{str(exc)[:24]:>24}")
+        print(f"{order:>12}" + "".join(f" | {x}" for x in row), flush=True)
+    row = [fmt(metrics(des[r][2], 4000.0, 1)) for r in ROUTES]
+    print(f"{'full':>12}" + "".join(f" | {x}" for x in row))
+
+    print(f"\nVersus sample rate (latency 1 sample, order {args.order}):")
+    print(f"{'fs (Hz)':>12}{head}\n{'':>12}{sub}")
+    for fs in (2000.0, 4000.0, 8000.0, 16000.0):
+        row = [fmt(entry(r, fs, 1, args.order)) for r in ROUTES]
+        print(f"{fs:>12.0f}" + "".join(f" | {x}" for x in row), flush=True)
+    print(f"\n({time.perf_counter() - t_start:.0f} s) uptime:",
+          subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
+
+
+if __name__ == "__main__":
+    main()
