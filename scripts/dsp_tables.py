@@ -14,7 +14,7 @@ over 0 .. fs/2. Prints plain-text tables and ``uptime``.
 
 Usage::
 
-    .venv/bin/python scripts/dsp_tables.py [--order 16] [--max-latency 24]
+    .venv/bin/python scripts/dsp_tables.py [--order 16] [--max-latency 128]
 """
 
 from __future__ import annotations
@@ -35,7 +35,7 @@ ROUTES = ("discretise", "design-discrete")
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--order", type=int, default=16)
-    ap.add_argument("--max-latency", type=int, default=24)
+    ap.add_argument("--max-latency", type=int, default=128)
     args = ap.parse_args()
     from acoustics_casadi.implement import discretise as dis
     from acoustics_casadi.implement.reduce import balanced_truncation
@@ -92,6 +92,7 @@ def main():
           f"{mc.max_increase_db_above_mode8:+.2f} dB")
     print("columns: mode-1 reduction (dB), largest increase above mode 8 to 1 kHz (dB), largest "
           "increase 0..fs/2 (dB)\n")
+    where = {}
 
     print(f"Versus latency (fs = 4 kHz, order {args.order}):")
     print(f"{'latency':>12}{head}\n{'samples (ms)':>12}{sub}")
@@ -101,20 +102,38 @@ def main():
         for r in ROUTES:
             lat[r][d] = entry(r, 4000.0, d, args.order)
             row.append(fmt(lat[r][d]))
+            where.setdefault(r, []).append(lat[r][d].max_increase_any_frequency_hz)
         print(f"{d:>4} ({d / 4:5.2f})" + "".join(f" | {x}" for x in row), flush=True)
+    for r in ROUTES:
+        hz = [h for h in where[r] if h is not None]
+        print(f"  {r}: the 'any f' maximum lies at {min(hz):.0f} .. {max(hz):.0f} Hz")
 
     print(f"\nLargest latency still giving 10 dB at mode 1 (fs = 4 kHz, order {args.order}):")
     for r in ROUTES:
-        best = None
-        for d in range(0, args.max_latency + 1):
+        def ok(d):
             m = lat[r].get(d) or entry(r, 4000.0, d, args.order)
-            if m.stable_with_truth and m.reduction_db_at_mode1 >= 10.0:
-                best = d
-            else:
+            lat[r][d] = m
+            return m.stable_with_truth and m.reduction_db_at_mode1 >= 10.0
+        if not ok(0):
+            print(f"  {r:>16}: none (below 10 dB at latency 0)")
+            continue
+        good, bad = 0, None
+        for d in (1, 2, 4, 8, 12, 16, 24, 32, 48, 64, 96, 128):
+            if d > args.max_latency:
                 break
-        print(f"  {r:>16}: " + ("none (below 10 dB at latency 0)" if best is None else
-                                 f"{best} samples ({best / 4:.2f} ms)"
-                                 + (" or more" if best == args.max_latency else "")))
+            if ok(d):
+                good = d
+            else:
+                bad = d
+                break
+        while bad is not None and bad - good > 1:      # mode-1 reduction falls with the delay
+            mid = (good + bad) // 2
+            good, bad = (mid, bad) if ok(mid) else (good, mid)
+        m = lat[r][good]
+        print(f"  {r:>16}: {good} samples ({good / 4:.2f} ms), {m.reduction_db_at_mode1:.2f} dB"
+              + (f" (limit {args.max_latency} reached)" if bad is None else
+                 f"; at {bad} samples: " + (f"{lat[r][bad].reduction_db_at_mode1:.2f} dB"
+                                             if lat[r][bad].stable_with_truth else "unstable")))
 
     print("\nVersus controller order (fs = 4 kHz, latency 1):")
     print(f"{'order':>12}{head}\n{'':>12}{sub}")

@@ -28,11 +28,13 @@ int main(void) {
   double x[CONTROLLER_ORDER] = {0}, xn[CONTROLLER_ORDER], y, u;
   double sd[CONTROLLER_SOS_N][2] = {{0}};
   float sf[CONTROLLER_SOS_N][2] = {{0}};
+  casadi_int iw[controller_step_SZ_IW + 1];
+  casadi_real w[controller_step_SZ_W + 1];
   for (k = 0; k < n; ++k) {
     if (scanf("%lf", &y) != 1) return 2;
     const casadi_real* arg[2] = {x, &y};
     casadi_real* res[2] = {xn, &u};
-    if (controller_step(arg, res, 0, 0, 0)) return 3;
+    if (controller_step(arg, res, iw, w, 0)) return 3;
     for (i = 0; i < CONTROLLER_ORDER; ++i) x[i] = xn[i];
     double ud = controller_sos_double(y, sd);
     float uf = controller_sos_float((float) y, sf);

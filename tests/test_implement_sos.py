@@ -75,7 +75,9 @@ def test_polynomial_route_is_worse():
     f = np.linspace(1, FS / 2 - 1, 4000)
     H = np.abs(K.response(f)[0, 0])
     keep = H >= H.max() * 1e-3
-    dev = lambda s: np.max(np.abs(20 * np.log10(np.abs(sos_response(s, f, FS))[keep] / H[keep])))  # noqa: E731
+
+    def dev(s):
+        return np.max(np.abs(20 * np.log10(np.abs(sos_response(s, f, FS))[keep] / H[keep])))
     assert dev(sos) < 1e-6
     assert dev(sos_poly) > 0.5           # measured: 1.1 dB
 

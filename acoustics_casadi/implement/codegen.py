@@ -90,7 +90,7 @@ def _sos_c(sos, prefix):
            + "".join(body)
 
 
-def _header_doc(K, sos, prefix, fs_hz, latency):
+def _header_doc(K, sos, prefix, fs_hz, latency, sz_iw=0, sz_w=0):
     P = prefix.upper()
     return f"""/* {prefix}.h -- discrete feedback controller u = K y (acoustics_casadi export).
  *
@@ -102,7 +102,8 @@ def _header_doc(K, sos, prefix, fs_hz, latency):
  *   int {prefix}_step(const casadi_real** arg, casadi_real** res, casadi_int* iw,
  *                     casadi_real* w, int mem);
  *   arg[0] = x ({K.order} values), arg[1] = &y; res[0] = x_next ({K.order} values), res[1] = &u;
- *   iw = 0, w = 0, mem = 0 (the work sizes {prefix}_step_SZ_IW and _SZ_W are 0). Returns 0.
+ *   iw, w: work arrays of {prefix}_step_SZ_IW ({sz_iw}) and {prefix}_step_SZ_W ({sz_w}) elements
+ *   (a null pointer when the size is 0); mem = 0. Returns 0.
  *   Start from x = 0; copy x_next into x after each call.
  *
  * Cascade of {sos.shape[0]} second-order sections (the same transfer function):
@@ -160,7 +161,8 @@ def generate_c(K: DiscreteSystem, sos, out_dir, prefix="controller", fs_hz=None,
     if tail not in head:
         raise RuntimeError("unexpected CasADi header layout")
     head = head.replace(tail, decl + tail)
-    head = guard_open + _header_doc(K, sos, prefix, fs_hz, latency) + head + f"\n#endif /* {P}_H */\n"
+    doc = _header_doc(K, sos, prefix, fs_hz, latency, f.sz_iw(), f.sz_w())
+    head = guard_open + doc + head + f"\n#endif /* {P}_H */\n"
     code = code.replace("#include <math.h>", f"#include <math.h>\n#define {P}_SOS_N {sos.shape[0]}", 1)
     code += _sos_c(sos, prefix)
     c_path, h_path = out / f"{prefix}.c", out / f"{prefix}.h"

@@ -29,7 +29,8 @@ from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement.discretise import DiscreteSystem, check_latency, zoh
 from acoustics_casadi.modal.model import ModalModel
 
-__all__ = ["RoomSystem", "SampledLoop", "SampledMetrics", "sampled_loop", "sampled_open_loop", "sampled_spectrum",
+__all__ = ["RoomSystem", "SampledLoop", "SampledMetrics", "sampled_loop", "sampled_open_loop",
+           "sampled_spectrum",
            "sampled_energy", "sampled_metrics", "simulate_continuous"]
 
 
@@ -260,6 +261,8 @@ class SampledMetrics:
     max_reduction_db_below_mode7 : float or None
     decay_time_60db_s : float or None
     mode1_peak_hz : float or None
+    max_increase_any_frequency_hz : float or None
+        Where the largest increase over 0 .. fs/2 is, Hz.
     """
 
     stable_with_truth: bool
@@ -270,6 +273,7 @@ class SampledMetrics:
     max_reduction_db_below_mode7: float | None = None
     decay_time_60db_s: float | None = None
     mode1_peak_hz: float | None = None
+    max_increase_any_frequency_hz: float | None = None
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -328,7 +332,8 @@ def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop
         max_increase_db_above_mode8=float(np.max(cd[hi] - od[hi])) if np.any(hi) else None,
         max_increase_db_any_frequency=float(np.max(cd - od)),
         max_reduction_db_below_mode7=float(np.max(od[lo] - cd[lo])),
-        decay_time_60db_s=decay_time(t, E), mode1_peak_hz=f1)
+        decay_time_60db_s=decay_time(t, E), mode1_peak_hz=f1,
+        max_increase_any_frequency_hz=float(f[np.argmax(cd - od)]))
     return (m, (f, od, cd, t, E)) if with_spectra else m
 
 
