@@ -41,3 +41,11 @@ def paper_route_b(latency=1, fs=FS):
     from acoustics_casadi.implement import discretise as dis
 
     return dis.design_discrete(paper_gp(), fs, latency, suboptimal=1.0)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_implementation(order=16, latency=1, fs=FS):
+    """The implemented controller of issue 9's target (route discretise)."""
+    from acoustics_casadi.implement.design import implement_controller
+
+    return implement_controller(paper_gp(), paper_truth(), fs, latency, order=order)

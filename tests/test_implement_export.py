@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from paper_case import paper_truth
-from test_implement_case import ALPHA, paper_continuous, paper_gp
+from test_implement_case import ALPHA, paper_continuous, paper_gp, paper_implementation
 
 from acoustics_casadi.cli.main import main
 from acoustics_casadi.implement import export as ex
@@ -101,7 +101,7 @@ def test_written_completely_or_not_at_all(run_dir, tmp_path, monkeypatch):
     monkeypatch.setattr(ex, "generate_c", boom)
     out = tmp_path / "x" / "dsp"
     with pytest.raises(RuntimeError, match="disk full"):
-        ex.export_design(paper_gp(), paper_truth(), out, 4000.0, 1, order=8)
+        ex.write_export(paper_implementation(16, 1), out)
     assert not out.exists() and list(out.parent.iterdir()) == []
 
 

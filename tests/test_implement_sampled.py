@@ -7,10 +7,12 @@ import numpy as np
 import pytest
 
 from paper_case import paper_truth
-from test_implement_case import FS, paper_continuous, paper_gp, paper_route_a
+from test_implement_case import (FS, paper_continuous, paper_gp, paper_implementation,
+                                 paper_route_a)
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
-from acoustics_casadi.analysis.spectra import energy_spectrum, frequency_grid, spectrum_metrics, to_db
+from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, spectrum_metrics,
+                                               to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.implement import discretise as dis
 from acoustics_casadi.implement import sampled as S
@@ -99,7 +101,7 @@ def test_paper_target_4khz_latency1_order16():
     mode 1 (and >= 13 dB; the paper's ~13 dB) and within +1 dB of it above mode 8."""
     cont = _continuous_metrics()
     assert 13.5 < cont.reduction_db_at_mode1 < 14.5          # 14.1 dB (models/paper2d.toml)
-    impl = implement_controller(paper_gp(), paper_truth(), FS, 1, order=16)
+    impl = paper_implementation(16, 1)
     m = impl.metrics
     assert impl.controller.order <= 16
     assert m.stable_with_truth and m.spectral_radius < 1

@@ -273,6 +273,7 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
         The implementation and export.json's contents.
     """
     t = time.perf_counter()
+    _check_destination(Path(out_dir).absolute())        # refuse before the work, again at the end
     impl = implement_controller(gp, truth, fs_hz, latency, **kwargs)
     info = write_export(impl, out_dir, controller_name, continuous_reference, extra=extra)
     info["timings_s"]["export_total"] = time.perf_counter() - t
