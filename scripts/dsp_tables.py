@@ -38,7 +38,8 @@ def main():
     ap.add_argument("--max-latency", type=int, default=128)
     args = ap.parse_args()
     from acoustics_casadi.implement import discretise as dis
-    from acoustics_casadi.implement.reduce import balanced_truncation
+    from acoustics_casadi.implement.reduce import (balanced_truncation, loop_weight,
+                                                   weighted_truncation)
     from acoustics_casadi.implement.sampled import (sampled_loop, sampled_metrics,
                                                     sampled_open_loop)
     from acoustics_casadi.analysis.loops import close_loop, open_loop
@@ -135,15 +136,21 @@ def main():
                  f"; at {bad} samples: " + (f"{lat[r][bad].reduction_db_at_mode1:.2f} dB"
                                              if lat[r][bad].stable_with_truth else "unstable")))
 
-    print("\nVersus controller order (fs = 4 kHz, latency 1):")
-    print(f"{'order':>12}{head}\n{'':>12}{sub}")
+    print("\nVersus controller order (fs = 4 kHz, latency 1); balanced truncation, and for route "
+          "discretise also the closed-loop weighted (Enns) truncation:")
+    print(f"{'order':>12}{head} | {'discretise, weighted':^24}\n{'':>12}{sub}"
+          + sub.split(" | ")[0] + " | " + sub.split(" | ")[1])
     des = {r: design(r, 4000.0, 1) for r in ROUTES}
+    gpd = dis.delayed_generalized_plant(gp, 1.5 / 4000.0, 3)
+    W = loop_weight(gpd, des["discretise"][0])
     for order in (2, 3, 4, 5, 6, 8, 10, 12, 14, 16, 20, 30):
         row = []
-        for r in ROUTES:
-            base, to_d, _ = des[r]
+        for r in ROUTES + ("weighted",):
+            base, to_d, _ = des["discretise" if r == "weighted" else r]
             try:
-                row.append(fmt(metrics(to_d(balanced_truncation(base, order)), 4000.0, 1)))
+                red = (weighted_truncation(base, order, W) if r == "weighted"
+                       else balanced_truncation(base, order))
+                row.append(fmt(metrics(to_d(red), 4000.0, 1)))
             except ValueError as exc:
                 row.append(f"{str(exc)[:24]:>24}")
         print(f"{order:>12}" + "".join(f" | {x}" for x in row), flush=True)

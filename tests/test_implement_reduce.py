@@ -73,3 +73,33 @@ def test_unstable_part_is_kept():
 def test_order_out_of_range(order):
     with pytest.raises(ReductionError, match="order"):
         balanced_truncation(paper_continuous().controller, order)
+
+
+def test_weighted_truncation_with_unit_weight_is_balanced_truncation():
+    """Enns' method with the weight W = 1 balances the plain Gramians: the same reduced transfer
+    function as SLICOT's balanced truncation."""
+    from acoustics_casadi.implement.reduce import weighted_truncation
+
+    K = paper_continuous().controller
+    one = (np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.ones((1, 1)))
+    f = np.linspace(1.0, 1500.0, 400)
+    s = 2j * np.pi * f
+    for r in (6, 12):
+        a, b = balanced_truncation(K, r), weighted_truncation(K, r, one)
+        Ha = control.ss(a.A, a.B, a.C, a.D)(s).ravel()
+        Hb = control.ss(b.A, b.B, b.C, b.D)(s).ravel()
+        np.testing.assert_allclose(Hb, Ha, rtol=1e-6, atol=1e-9 * np.abs(Ha).max())
+
+
+def test_loop_weight_is_the_closed_loop_from_plant_input():
+    """W = G / (1 - K G) at a few frequencies, from the transfer functions."""
+    from acoustics_casadi.implement.reduce import loop_weight
+    from test_implement_case import paper_gp
+
+    gp, K = paper_gp(), paper_continuous().controller
+    Aw, Bw, Cw, Dw = loop_weight(gp, K)
+    s = 2j * np.pi * np.array([60.0, 121.0, 250.0])
+    G = control.ss(gp.A, gp.B2, gp.C2, gp.D22)(s).ravel()
+    Kf = K(s).ravel()
+    W = control.ss(Aw, Bw, Cw, Dw)(s).ravel()
+    np.testing.assert_allclose(W, G / (1 - Kf * G), rtol=1e-8)

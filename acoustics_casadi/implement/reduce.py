@@ -5,11 +5,14 @@ of the controller; an unstable part is kept whole (AB09MD's ALPHA-stable decompo
 stable controller the error bound is ``||K - K_r||_inf <= 2 sum_{i > r} sigma_i`` (the discarded
 Hankel singular values). The feedthrough ``D`` is kept.
 
-Which reduction: frequency-weighted (closed-loop) balancing keeps the controller's behaviour where
-the loop gain matters, but on the paper case plain balanced truncation already keeps the mode-1
-reduction within 0.05 dB of the full 45-state design from order 10 on (the controller's
-minimal order is 19), so the plain method is the one used; every reduced controller is judged by
-its loop with the truth model, not by the bound.
+Which reduction: also built is a closed-loop (frequency-weighted, Enns) balanced truncation
+(:func:`weighted_truncation` with the stability weight ``G (1 - K G)^-1`` of the nominal loop,
+:func:`loop_weight`). On the paper case (fs = 4 kHz, latency 1, route ``discretise``, sampled loop
+with the truth model) the two keep the same performance: both are unstable at order 2, both
+first pass the 0.5 dB / +0.5 dB criterion at order 5 (14.59 dB plain, 14.21 dB weighted, full
+order 13.78 dB), and from order 8 on they agree within 0.3 dB (``scripts/dsp_tables.py``). Plain
+balanced truncation is the one used: it has the error bound, keeps an unstable part and needs no
+plant; every reduced controller is judged by its loop with the truth model, not by the bound.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ from acoustics_casadi.core.errors import InputError, NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
 
 __all__ = ["ReductionError", "UnstableReductionError", "Reduced", "balanced_truncation",
+           "weighted_truncation", "loop_weight",
            "hankel_singular_values", "lowest_order", "check_order"]
 
 
@@ -191,3 +195,78 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
         f"(mode 1 within {tol_mode1_db} dB, increase within +{tol_increase_db} dB); "
         + (f"the lowest stable order found is {min(stable)}" if stable else
            "no reduced order is stable with the truth model"))
+
+
+def loop_weight(gp, K):
+    """The stability weight ``W = G (1 - K G)^-1`` of a SISO loop ``u = K y`` on ``G = P22``.
+
+    A reduced controller ``K + Delta`` keeps the nominal loop stable when
+    ``||Delta W||_inf < 1`` (small gain), so ``W`` is the input weight of a closed-loop reduction.
+
+    Parameters
+    ----------
+    gp : GeneralizedPlant
+        Its ``P22 = (A, B2, C2, D22)`` is the nominal plant (with a delay, if it has one).
+    K : control.StateSpace
+        The continuous controller, ``u = K y``.
+
+    Returns
+    -------
+    (A, B, C, D) : ndarray
+        ``W`` from a disturbance at the plant input to the measurement.
+    """
+    A, B2, C2 = gp.A, gp.B2, gp.C2
+    Ak, Bk, Ck, Dk = _abcd(K)
+    if np.any(gp.D22) or np.any(Dk):
+        raise ReductionError("the closed-loop weight needs D22 = 0 and a strictly proper "
+                             "controller")
+    Acl = np.block([[A, B2 @ Ck], [Bk @ C2, Ak]])
+    Bcl = np.vstack([B2, np.zeros((Ak.shape[0], B2.shape[1]))])
+    Ccl = np.hstack([C2, np.zeros((C2.shape[0], Ak.shape[0]))])
+    return Acl, Bcl, Ccl, np.zeros((C2.shape[0], B2.shape[1]))
+
+
+def weighted_truncation(K, order, W) -> Reduced:
+    """Frequency-weighted balanced truncation (Enns) of a stable continuous controller.
+
+    The controllability Gramian is that of ``K`` driven through the input weight ``W`` (its
+    ``K`` block), the observability Gramian that of ``K``; both balanced by the square-root
+    method and truncated. Unlike plain balanced truncation there is no error bound and no
+    guaranteed stability: every result is checked with the truth model by the caller.
+
+    Parameters
+    ----------
+    K : control.StateSpace
+        Stable continuous controller (SISO).
+    order : int
+        Target order.
+    W : (A, B, C, D)
+        Stable input weight, e.g. :func:`loop_weight`.
+    """
+    import scipy.linalg as sla
+
+    A, B, C, D = _abcd(K)
+    n = A.shape[0]
+    order = check_order(order, n)
+    if np.max(np.linalg.eigvals(A).real) >= 0:
+        raise ReductionError("the weighted reduction needs a stable controller; use "
+                             "balanced_truncation (it keeps the unstable part)")
+    Aw, Bw, Cw, Dw = (np.atleast_2d(np.asarray(M, dtype=float)) for M in W)
+    nw = Aw.shape[0]
+    Aa = np.block([[Aw, np.zeros((nw, n))], [B @ Cw, A]])
+    Ba = np.vstack([Bw, B @ Dw])
+    P = sla.solve_continuous_lyapunov(Aa, -Ba @ Ba.T)[nw:, nw:]
+    Q = sla.solve_continuous_lyapunov(A.T, -C.T @ C)
+    P, Q = 0.5 * (P + P.T), 0.5 * (Q + Q.T)
+    # square-root balancing on the (numerically) positive parts
+    wp, Vp = np.linalg.eigh(P)
+    wq, Vq = np.linalg.eigh(Q)
+    Lp = Vp * np.sqrt(np.clip(wp, 0, None))
+    Lq = Vq * np.sqrt(np.clip(wq, 0, None))
+    U, s, Vt = np.linalg.svd(Lq.T @ Lp)
+    r = min(order, int(np.sum(s > s[0] * 1e-14)))
+    S = np.diag(1.0 / np.sqrt(s[:r]))
+    T = Lp @ Vt[:r].T @ S
+    Ti = S @ U[:, :r].T @ Lq.T
+    return Reduced(A=Ti @ A @ T, B=Ti @ B, C=C @ T, D=D.copy(), order=r, n_unstable=0,
+                   hsv=s, dt=None)
