@@ -162,6 +162,14 @@ def main():
     for fs in (2000.0, 4000.0, 8000.0, 16000.0):
         row = [fmt(entry(r, fs, 1, args.order)) for r in ROUTES]
         print(f"{fs:>12.0f}" + "".join(f" | {x}" for x in row), flush=True)
+    print(f"\nController discretisation, route discretise (fs = 4 kHz, latency 1, order "
+          f"{args.order}):")
+    base = des["discretise"][0]
+    red = balanced_truncation(base, args.order)
+    for label, Kd in (("Tustin prewarped at mode 1", dis.c2d_tustin(red, 1 / 4000.0, f1)),
+                      ("Tustin, no prewarp", dis.c2d_tustin(red, 1 / 4000.0)),
+                      ("ZOH", dis.c2d_zoh(red, 1 / 4000.0))):
+        print(f"  {label:>28}: " + fmt(metrics(Kd, 4000.0, 1)))
     print(f"\n({time.perf_counter() - t_start:.0f} s) uptime:",
           subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
 
