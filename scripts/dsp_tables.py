@@ -15,6 +15,7 @@ over 0 .. fs/2. Prints plain-text tables and ``uptime``.
 Usage::
 
     .venv/bin/python scripts/dsp_tables.py [--order 16] [--max-latency 128]
+        [--max-latency-discrete 24]
 """
 
 from __future__ import annotations
@@ -35,7 +36,11 @@ ROUTES = ("discretise", "design-discrete")
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--order", type=int, default=16)
-    ap.add_argument("--max-latency", type=int, default=128)
+    ap.add_argument("--max-latency", type=int, default=128,
+                    help="latency search limit for route discretise, samples")
+    ap.add_argument("--max-latency-discrete", type=int, default=24,
+                    help="the same for route design-discrete (its plant grows by one state per "
+                         "sample of delay)")
     args = ap.parse_args()
     from acoustics_casadi.implement import discretise as dis
     from acoustics_casadi.implement.reduce import (balanced_truncation, loop_weight,
@@ -119,8 +124,9 @@ def main():
             print(f"  {r:>16}: none (below 10 dB at latency 0)")
             continue
         good, bad = 0, None
+        limit = args.max_latency if r == "discretise" else args.max_latency_discrete
         for d in (1, 2, 4, 8, 12, 16, 24, 32, 48, 64, 96, 128):
-            if d > args.max_latency:
+            if d > limit:
                 break
             if ok(d):
                 good = d
@@ -132,7 +138,7 @@ def main():
             good, bad = (mid, bad) if ok(mid) else (good, mid)
         m = lat[r][good]
         print(f"  {r:>16}: {good} samples ({good / 4:.2f} ms), {m.reduction_db_at_mode1:.2f} dB"
-              + (f" (limit {args.max_latency} reached)" if bad is None else
+              + (f" (search limit {limit} reached)" if bad is None else
                  f"; at {bad} samples: " + (f"{lat[r][bad].reduction_db_at_mode1:.2f} dB"
                                              if lat[r][bad].stable_with_truth else "unstable")))
 
