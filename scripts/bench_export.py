@@ -23,7 +23,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from dsp_case import paper2d  # noqa: E402
+from dsp_tables import paper2d  # noqa: E402
 
 
 def main():

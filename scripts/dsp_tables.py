@@ -22,15 +22,32 @@ from __future__ import annotations
 
 import argparse
 import subprocess
-import sys
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
-from dsp_case import paper2d  # noqa: E402
-
+ROOT = Path(__file__).resolve().parents[1]
 ROUTES = ("discretise", "design-discrete")
+
+
+def paper2d(model=ROOT / "models" / "paper2d.toml"):
+    """``(cfg, gp, truth)`` of the model's default H-infinity design, built as a run builds them
+    (FEM, nominal modes, the generalized plant of ``default_alpha`` or the largest alpha, the
+    truth model); also used by ``bench_export.py``."""
+    from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.modal.modes import modal_model
+    from acoustics_casadi.modal.truth import truth_from_config
+    from acoustics_casadi.synthesis import weights
+    from acoustics_casadi.synthesis.generalized import generalized_plant
+
+    cfg = load_model(model)
+    nominal = modal_model(AcousticFEM.from_config(cfg), cfg.nominal.n_modes,
+                          cfg.damping.modal_ratio)
+    alpha = getattr(cfg.hinf, "default_alpha", None) or max(cfg.hinf.alphas)
+    gp = generalized_plant(nominal, cfg.control_sources[0], cfg.sensor_names[0],
+                           weights.from_config(cfg.weights.actuator),
+                           weights.from_config(cfg.weights.performance), alpha)
+    return cfg, gp, truth_from_config(cfg)
 
 
 def main():
