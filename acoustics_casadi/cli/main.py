@@ -37,9 +37,10 @@ def build_parser() -> argparse.ArgumentParser:
     sub.required = True
     from acoustics_casadi.cli import modes as cli_modes
     from acoustics_casadi.cli import run as cli_run
+    from acoustics_casadi.cli import export as cli_export
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
-    __import__("acoustics_casadi.cli.export", fromlist=["add_parser"]).add_parser(sub)
+    cli_export.add_parser(sub)
     return parser
 
 
