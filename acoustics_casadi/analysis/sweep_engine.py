@@ -88,6 +88,7 @@ class SampleRunner:
         if self.cache_dir is not None:
             self.cache_dir.mkdir(parents=True, exist_ok=True)
         self.quiet = quiet
+        self.bar_min = 5                                   # single bisection steps get no bar
         self.fp = evaluator.fingerprint()
         self.n_computed = 0
         self.n_cached = 0
@@ -155,7 +156,7 @@ class SampleRunner:
                 results[i] = r
                 self.n_cached += 1
         bar = None
-        if not self.quiet and todo:
+        if not self.quiet and len(todo) >= self.bar_min:
             from tqdm import tqdm
 
             bar = tqdm(total=len(samples), initial=len(samples) - len(todo), unit="sample",

@@ -29,6 +29,8 @@ def build_parser() -> argparse.ArgumentParser:
     from acoustics_casadi.cli import run as cli_run
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
+    from acoustics_casadi.cli import robustness as cli_robustness
+    cli_robustness.add_parser(sub)
     return parser
 
 

@@ -1,0 +1,346 @@
+"""Robustness of a model file's design: sweeps, margins, Monte Carlo, small-gain check, files.
+
+:func:`compute_robustness` designs the H-infinity controller of a model file at one alpha (the
+same steps as a run: FEM, nominal modes, generalized plant, synthesis), keeps it fixed and
+closes it with perturbed analytic truth models (:mod:`acoustics_casadi.analysis.robustness`):
+
+* one-parameter sweeps: temperature (degC), modal damping (factor), room dimensions (factor),
+  loudspeaker and microphone positions (radius, m; every value judged over ``n_directions``
+  random directions, the worst one counts);
+* for each, the robust-stability margin either side of the design by bisection, searched over
+  the sweep's ``*_search`` range, flagged ``bounded_by_range`` when no unstable loop lies inside;
+* a Monte Carlo over the combination (temperature, positions, damping);
+* the small-gain check of the paper's Eqs. 5-6 (``Delta`` against ``W_a``).
+
+:func:`write_robustness` writes ``robustness.json``, ``samples.csv``, figures and ``report.md``
+into a folder, completely or not at all (:func:`acoustics_casadi.run.files.atomic_output`).
+
+Options (:class:`RobustnessOptions`) have defaults; :meth:`RobustnessOptions.from_mapping`
+reads a ``[robustness]`` table of a model file (keys: the field names).
+"""
+
+from __future__ import annotations
+
+import shutil
+import time
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+
+from acoustics_casadi.analysis import robustness as rb
+from acoustics_casadi.analysis.sweep_engine import SampleRunner
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.files import atomic_output, json_clean, write_csv, write_json
+
+__all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
+           "run_robustness", "SWEEP_UNITS"]
+
+SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping_factor", "factor"),
+               "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m")}
+
+
+class RobustnessRunError(InputError):
+    """A model file or option set the robustness study cannot carry out."""
+
+
+@dataclass(frozen=True)
+class RobustnessOptions:
+    """Options of the robustness study (the ``[robustness]`` table; units in the names).
+
+    Ranges are ``[lo, hi]``; ``*_search`` the wider range the margin is searched in.
+    """
+
+    alpha: float | None = None                       # default: [hinf] default_alpha
+    n_values: int = 11                               # points per sweep
+    n_points: int = 1000                             # uniform spectrum points per sample
+    temperature_degC: tuple = (-10.0, 40.0)
+    temperature_search_degC: tuple = (-200.0, 200.0)
+    temperature_tol_degC: float = 0.25
+    damping_factor: tuple = (0.5, 2.0)
+    damping_search: tuple = (0.05, 20.0)
+    damping_tol: float = 0.01
+    dimension_factor: tuple = (0.98, 1.02)
+    dimension_search: tuple = (0.8, 1.2)
+    dimension_tol: float = 0.001
+    position_radius_m: float = 0.05
+    position_search_m: float = 1.0
+    position_tol_m: float = 0.002
+    n_directions: int = 8
+    moved: tuple | None = None                       # default: control sources and microphones
+    samples: int = 200
+    seed: int = 20240611
+    mc_temperature_degC: tuple = (10.0, 30.0)
+    mc_position_radius_m: float = 0.05
+    mc_damping_factor: tuple = (0.7, 1.4)
+
+    @classmethod
+    def from_mapping(cls, data: dict | None) -> "RobustnessOptions":
+        """Options from a ``[robustness]`` table (unknown keys are an error)."""
+        data = dict(data or {})
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise RobustnessRunError(f"unknown key(s) {unknown} in [robustness]; allowed: "
+                                     f"{', '.join(sorted(known))}")
+        return cls(**{k: tuple(v) if isinstance(v, list) else v for k, v in data.items()})
+
+
+# ----------------------------------------------------------------------------- design and truth
+def _signals(cfg):
+    prim, ctrl, sens = list(cfg.primary_sources), list(cfg.control_sources), list(cfg.sensor_names)
+    if len(prim) < 1 or len(ctrl) < 1 or len(sens) < 1:
+        raise RobustnessRunError("the model file needs a primary source, a control source and a "
+                                 "microphone")
+    return prim, ctrl, sens
+
+
+def _one(names):
+    return names[0] if len(names) == 1 else list(names)
+
+
+def design(cfg, alpha):
+    """The nominal model and the H-infinity design of ``cfg`` at ``alpha`` (the run's steps)."""
+    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.modal.modes import modal_model
+    from acoustics_casadi.run.pipeline import design_hinf
+
+    _, ctrl, sens = _signals(cfg)
+    fem = AcousticFEM.from_config(cfg)
+    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    return nominal, design_hinf(cfg, nominal, alpha, _one(ctrl), _one(sens))
+
+
+def truth_factory(cfg) -> rb.CuboidTruth:
+    """The perturbable analytic truth of a model file (rectangle or box, rigid walls)."""
+    t, g = cfg.truth, cfg.geometry
+    if t.kind != "analytic" or g.kind not in ("rectangle", "box"):
+        raise RobustnessRunError(
+            f"the robustness study perturbs the analytic truth of a rectangle or a box; this model "
+            f"has [truth] kind = {t.kind!r} and geometry {g.kind!r} (FEM truths are not supported "
+            f"yet): use a rectangle or box model with [truth] kind = \"analytic\"")
+    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+    lengths = (g.lx, g.ly) if g.kind == "rectangle" else (g.lx, g.ly, g.lz)
+    sources = {}
+    for s in cfg.sources:
+        spec = s.spec()
+        if s.region is not None or not ("box" in spec or "point" in spec):
+            raise RobustnessRunError(f"source {s.name!r} must be a box or a point for the analytic "
+                                     "truth")
+        sources[s.name] = {k: np.asarray(v, dtype=float).tolist() for k, v in spec.items()
+                           if k in ("box", "point")}
+    sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
+    return rb.CuboidTruth(tuple(map(float, lengths)), float(cfg.medium.c), float(cfg.medium.rho),
+                          int(t.n_modes), float(zeta), sources, sensors)
+
+
+# ----------------------------------------------------------------------------- the study
+def _sweep_block(runner, name, make, values, nominal, search, tol, progress):
+    key, unit = SWEEP_UNITS[name]
+    with progress.stage(f"sweep {name}", f"{len(values)} values, margin by bisection"):
+        rows = rb.sweep(runner, make, values)
+        m = rb.stability_margin(runner, make, nominal, search[0], search[1], tol)
+    sides = {s: m[s] for s in ("below", "above") if m[s] is not None}
+    margins = {f"margin_{s}_{unit}": v["margin"] for s, v in sides.items()}
+    margins |= {f"inside_{s}": v["inside"] for s, v in sides.items()}
+    margins |= {f"outside_{s}": v["outside"] for s, v in sides.items()}
+    margins |= {f"bounded_by_range_{s}": v["bounded_by_range"] for s, v in sides.items()}
+    margins["bounded_by_range"] = any(v["bounded_by_range"] for v in sides.values())
+    margins["search_range"] = list(search)
+    margins["tolerance"] = tol
+    for s, v in sides.items():
+        progress.note(f"{name}: margin {s} {v['margin']:.4g} {unit}"
+                      + (" (bounded by the search range)" if v["bounded_by_range"] else ""))
+    return {"parameter": key, "unit": unit, "values": [r["value"] for r in rows],
+            "stable": [r["stable"] for r in rows], "metrics": rows, "nominal": nominal} , margins
+
+
+def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=None,
+                       n_workers: int = 0, cache_dir=None, progress: Progress | None = None,
+                       quiet: bool = True) -> dict:
+    """Carry out the study (no files); see the module docstring.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+        A parsed model file (analytic truth of a rectangle or a box).
+    options : RobustnessOptions, optional
+    scheduler : str, optional
+        Dask scheduler address; ``n_workers``: local worker processes (0: serial).
+    cache_dir : path, optional
+        Per-sample result cache (an interrupted study resumes from it).
+    progress : Progress, optional
+    quiet : bool
+        No progress bar for the samples.
+
+    Returns
+    -------
+    dict
+        The content of ``robustness.json`` plus ``"_samples"`` (the Monte Carlo perturbations
+        and results) and ``"_small_gain"`` (arrays for the figure).
+    """
+    opt = options or RobustnessOptions()
+    progress = progress or Progress(quiet=True)
+    prim, ctrl, sens = _signals(cfg)
+    alpha = opt.alpha if opt.alpha is not None else cfg.hinf.default_alpha
+    if alpha is None:
+        raise RobustnessRunError("no alpha: set [robustness] alpha or [hinf] alphas")
+    truth = truth_factory(cfg)
+    with progress.stage("design", f"H-infinity at alpha = {alpha:g}"):
+        nominal, d = design(cfg, alpha)
+    ev = rb.LoopEvaluator.for_design(d.controller, truth, primary=_one(prim), control=_one(ctrl),
+                                     sensor=_one(sens), f_max_hz=float(cfg.spectra.f_max_hz),
+                                     n_points=int(opt.n_points))
+    moved = list(opt.moved) if opt.moved is not None else ctrl + sens
+    dim = len(truth.lengths)
+    out = {"model": cfg.name, "alpha": float(alpha), "gamma": d.gamma, "controller_order": d.order,
+           "truth": truth.describe() | {"kind": "analytic"}, "options": asdict(opt),
+           "design_temperature_degC": rb.T_DESIGN_DEGC, "moved": moved, "sweeps": {},
+           "margins": {}}
+    t0 = time.perf_counter()
+    with SampleRunner(ev, scheduler=scheduler, n_workers=n_workers, cache_dir=cache_dir,
+                      quiet=quiet) as runner:
+        nominal_result = runner([{}])[0]
+        if not nominal_result["stable"]:
+            raise RobustnessRunError(f"the alpha = {alpha:g} design is unstable with the "
+                                     "unperturbed truth: no robustness to measure")
+        out["nominal_sample"] = nominal_result
+        n = opt.n_values
+        specs = {
+            "temperature": (lambda v: [{"temperature_degC": v}], np.linspace(*opt.temperature_degC, n),
+                            rb.T_DESIGN_DEGC, opt.temperature_search_degC, opt.temperature_tol_degC),
+            "damping": (lambda v: [{"damping_factor": v}], np.geomspace(*opt.damping_factor, n), 1.0,
+                        opt.damping_search, opt.damping_tol),
+            "dimensions": (lambda v: [{"dimension_factor": v}], np.linspace(*opt.dimension_factor, n),
+                           1.0, opt.dimension_search, opt.dimension_tol),
+            "position": (lambda r: [{"offsets": o} for o in rb.direction_offsets(
+                moved, r, dim, opt.n_directions, opt.seed)],
+                np.linspace(0.0, opt.position_radius_m, n), 0.0, (0.0, opt.position_search_m),
+                opt.position_tol_m),
+        }
+        for name, (make, values, nom, search, tol) in specs.items():
+            out["sweeps"][name], out["margins"][name] = _sweep_block(runner, name, make, values, nom,
+                                                                     search, tol, progress)
+        with progress.stage("monte carlo", f"{opt.samples} samples"):
+            samples = rb.monte_carlo_perturbations(
+                opt.samples, opt.seed, temperature_degC=opt.mc_temperature_degC,
+                damping_factor=opt.mc_damping_factor, position_radius_m=opt.mc_position_radius_m,
+                moved=moved, dim=dim)
+            results = runner(samples)
+            stats = rb.monte_carlo_statistics(results)
+            progress.note(f"unstable {stats['n_unstable']}/{stats['n']}; mode-1 reduction median "
+                          f"{stats['reduction_db_at_mode1']['median']} dB, 5th percentile "
+                          f"{stats['reduction_db_at_mode1']['p5']} dB")
+        out["monte_carlo"] = stats | {
+            "seed": opt.seed, "temperature_degC": list(opt.mc_temperature_degC),
+            "position_radius_m": opt.mc_position_radius_m,
+            "damping_factor": list(opt.mc_damping_factor)}
+        out["engine"] = {"scheduler": scheduler, "n_workers": n_workers,
+                         "computed": runner.n_computed, "cached": runner.n_cached,
+                         "seconds": time.perf_counter() - t0}
+    import control
+
+    W_a = control.ss(*d.generalized_plant.info["W_a"])       # the design's actuator weight
+    f = np.linspace(1.0, float(cfg.spectra.f_max_hz), 2000)
+    sg = rb.small_gain_check(nominal, truth({}), d.controller, W_a, f, _one(ctrl), _one(sens))
+    out["small_gain"] = {k: v for k, v in sg.items() if not isinstance(v, np.ndarray)}
+    out["_samples"] = (samples, results)
+    out["_small_gain"] = sg
+    return out
+
+
+# ----------------------------------------------------------------------------- files
+def _samples_csv(path, samples, results, moved):
+    cols = {"sample": np.arange(len(samples), dtype=float)}
+    for key in ("temperature_degC", "damping_factor"):
+        cols[key] = [s.get(key, np.nan) for s in samples]
+    for name in moved:
+        for ax, a in zip("xyz", range(3)):
+            vals = [s.get("offsets", {}).get(name, [np.nan] * 3) for s in samples]
+            if all(len(v) > a for v in vals):
+                cols[f"d{ax}_{name}_m"] = [v[a] for v in vals]
+    cols["stable"] = [1.0 if r["stable"] else 0.0 for r in results]
+    for key in ("reduction_db_at_mode1", "max_increase_db", "max_increase_hz", "below_mode1_db",
+                "above_mode8_db", "max_real_pole"):
+        cols[key] = [np.nan if r.get(key) is None else r[key] for r in results]
+    write_csv(path, list(cols), list(cols.values()))
+
+
+def _report(res) -> str:
+    lines = [f"# Robustness of {res['model']} (H-infinity, alpha = {res['alpha']:g})", "",
+             f"Design fixed (gamma = {res['gamma']:.4g}, order {res['controller_order']}); the "
+             f"analytic truth perturbed, design temperature {res['design_temperature_degC']:g} degC.",
+             "", "## Robust-stability margins (bisection)", "",
+             "| sweep | below | above | search range |", "|---|---|---|---|"]
+    for name, m in res["margins"].items():
+        unit = SWEEP_UNITS[name][1]
+
+        def fmt(side):
+            v = m.get(f"margin_{side}_{unit}")
+            if v is None:
+                return "n/a"
+            return f"{v:.4g} {unit}" + (" (or more: bounded by the range)"
+                                         if m.get(f"bounded_by_range_{side}") else "")
+        lines.append(f"| {name} | {fmt('below')} | {fmt('above')} | {m['search_range']} |")
+    mc = res["monte_carlo"]
+    r1, inc = mc["reduction_db_at_mode1"], mc["max_increase_db"]
+    f = lambda v: "n/a" if v is None else f"{v:.2f}"
+    lines += ["", f"## Monte Carlo ({mc['n']} samples, seed {mc['seed']})", "",
+              f"T in {mc['temperature_degC']} degC, positions within {mc['position_radius_m']} m, "
+              f"damping x {mc['damping_factor']}.", "",
+              f"- unstable loops: {mc['n_unstable']} of {mc['n']} ({100 * mc['share_unstable']:.1f} %)",
+              f"- mode-1 reduction: median {f(r1['median'])} dB, 5th percentile {f(r1['p5'])} dB",
+              f"- largest increase (any frequency): median {f(inc['median'])} dB, 95th percentile "
+              f"{f(inc['p95'])} dB", "", "## Small-gain check (Eqs. 5-6)", ""]
+    sg = res["small_gain"]
+    lines += [f"- W_a covers Delta = truth - nominal: {'yes' if sg['covered'] else 'no'} (worst "
+              f"|Delta|/|W_a| = {sg['worst_cover_ratio']:.3g} at {sg['worst_cover_hz']:.1f} Hz)",
+              f"- max |Delta T| = {sg['small_gain_peak']:.3g} at {sg['small_gain_peak_hz']:.1f} Hz: "
+              f"small-gain condition {'holds' if sg['small_gain_holds'] else 'does not hold'}", ""]
+    return "\n".join(lines)
+
+
+def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = True) -> dict:
+    """Write ``robustness.json``, ``samples.csv``, figures and ``report.md`` atomically.
+
+    Parameters
+    ----------
+    res : dict
+        From :func:`compute_robustness`.
+    out_dir : path
+        The folder (must not exist unless ``force``).
+    force : bool
+    figures : bool
+    """
+    samples, results = res["_samples"]
+    data = {k: v for k, v in res.items() if not k.startswith("_")}
+    with atomic_output(out_dir, force) as tmp:
+        names = []
+        if figures:
+            from acoustics_casadi.run import robustness_figures as rf
+
+            names = rf.write_figures(tmp, res)
+        data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
+        write_json(tmp / "robustness.json", json_clean(data))
+        _samples_csv(tmp / "samples.csv", samples, results, res["moved"])
+        (tmp / "report.md").write_text(_report(res), encoding="utf-8")
+    return data
+
+
+def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 0,
+                   force: bool = False, quiet: bool = True, figures: bool = True,
+                   progress: Progress | None = None) -> dict:
+    """:func:`compute_robustness` then :func:`write_robustness`; the per-sample cache lives next
+    to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
+    study resumes where it stopped."""
+    from acoustics_casadi.run.files import check_output
+
+    out = Path(out_dir).absolute()
+    check_output(out, force)
+    cache = out.parent / f".{out.name}.robustness-cache"
+    res = compute_robustness(cfg, options, scheduler=scheduler, n_workers=n_workers,
+                             cache_dir=cache, progress=progress, quiet=quiet)
+    data = write_robustness(res, out, force=force, figures=figures)
+    shutil.rmtree(cache, ignore_errors=True)
+    return data
