@@ -94,6 +94,7 @@ class SampleRunner:
         self.n_cached = 0
         self._client = None
         self._cluster = None
+        self._ev_future = None
 
     # ------------------------------------------------------------------ engine
     def _get_client(self):
@@ -111,6 +112,7 @@ class SampleRunner:
 
     def close(self):
         """Shut down the local cluster (if one was started) and the client."""
+        self._ev_future = None
         if self._client is not None:
             self._client.close()
             self._client = None
@@ -180,8 +182,9 @@ class SampleRunner:
         from distributed import as_completed
 
         client = self._get_client()
-        ev = client.scatter(self.evaluator, broadcast=True)
-        futures = {client.submit(_run_one, ev, samples[i], key=f"sample-{keys[i]}", pure=False): i
+        if self._ev_future is None:                      # sent to the workers once, kept
+            self._ev_future = client.scatter(self.evaluator, broadcast=True, hash=False)
+        futures = {client.submit(_run_one, self._ev_future, samples[i], pure=False): i
                    for i in todo}
         for fut in as_completed(list(futures)):
             i = futures[fut]
