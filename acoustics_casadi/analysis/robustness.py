@@ -185,6 +185,9 @@ class LoopEvaluator:
         Top of the spectra, Hz.
     n_points : int
         Uniform points of the grid (plus the open and closed-loop pole frequencies).
+    design_id : str, optional
+        Identifies the design for the cache (e.g. a hash of the model file and alpha); without
+        it the controller's frequency response does (see :meth:`fingerprint`).
     """
 
     controller: tuple
@@ -194,6 +197,7 @@ class LoopEvaluator:
     sensor: object = "mic"
     f_max_hz: float = 1000.0
     n_points: int = 2000
+    design_id: str | None = None
     meta: dict = field(default_factory=dict, compare=False)
 
     @classmethod
@@ -203,9 +207,23 @@ class LoopEvaluator:
                    **kwargs)
 
     def fingerprint(self) -> str:
-        """Identifies the design, the truth factory and the options (cache key part)."""
+        """Identifies the design, the truth factory and the options (cache key part).
+
+        The design enters through ``design_id`` when given, else through the controller's
+        frequency response (64 points, 1 Hz - 10 kHz, 6 significant digits), which does not
+        depend on its state basis. A design computed again differs in round-off (1e-10 here)
+        and may, rarely, round differently: give ``design_id`` for a cache that must hit.
+        """
         desc = self.truth.describe() if hasattr(self.truth, "describe") else repr(self.truth)
-        return fingerprint({"controller": [np.asarray(m) for m in self.controller], "truth": desc,
+        if self.design_id is not None:
+            resp = self.design_id
+        else:
+            Ac, Bc, Cc, Dc = self.controller
+            f = np.geomspace(1.0, 1e4, 64)
+            G = sp.transfer_response(Ac, Bc, Cc, Dc, f) if Ac.size else np.repeat(
+                np.asarray(Dc, dtype=complex)[:, :, None], f.size, axis=2)
+            resp = [float(f"{v:.6g}") for v in np.concatenate([G.real.ravel(), G.imag.ravel()])]
+        return fingerprint({"controller": resp, "truth": desc,
                             "signals": [self.primary, self.control, self.sensor],
                             "f_max_hz": self.f_max_hz, "n_points": self.n_points})
 

@@ -112,6 +112,14 @@ def design(cfg, alpha):
     return nominal, design_hinf(cfg, nominal, alpha, _one(ctrl), _one(sens))
 
 
+def _design_id(cfg, alpha) -> str:
+    """The cache identity of a design: the parsed model (its ``repr``: every value), alpha and
+    the package version (a re-computed design differs only in round-off)."""
+    from acoustics_casadi.core.version import __version__
+
+    return rb.fingerprint({"model": repr(cfg), "alpha": float(alpha), "version": __version__})
+
+
 def truth_factory(cfg) -> rb.CuboidTruth:
     """The perturbable analytic truth of a model file (rectangle or box, rigid walls)."""
     t, g = cfg.truth, cfg.geometry
@@ -191,7 +199,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
         nominal, d = design(cfg, alpha)
     ev = rb.LoopEvaluator.for_design(d.controller, truth, primary=_one(prim), control=_one(ctrl),
                                      sensor=_one(sens), f_max_hz=float(cfg.spectra.f_max_hz),
-                                     n_points=int(opt.n_points))
+                                     n_points=int(opt.n_points), design_id=_design_id(cfg, alpha))
     moved = list(opt.moved) if opt.moved is not None else ctrl + sens
     dim = len(truth.lengths)
     out = {"model": cfg.name, "alpha": float(alpha), "gamma": d.gamma, "controller_order": d.order,

@@ -1,0 +1,92 @@
+"""The robustness study of a model file: files written completely or not at all, keys naming the
+sweep and the unit, a resumable sample cache, and the command line's error paths."""
+
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.run import robustness as rr
+
+from helpers import load, model_path
+
+QUICK = rr.RobustnessOptions(n_values=3, n_points=300, temperature_search_degC=(-10.0, 40.0),
+                             temperature_tol_degC=5.0, damping_search=(0.5, 2.0), damping_tol=0.2,
+                             dimension_search=(0.98, 1.02), dimension_tol=0.01,
+                             position_search_m=0.05, position_tol_m=0.02, n_directions=2,
+                             samples=4, mc_temperature_degC=(10.0, 30.0))
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    out = tmp_path_factory.mktemp("rob") / "paper2d"
+    data = rr.run_robustness(load("paper2d"), out, QUICK)
+    return out, data
+
+
+def test_files_and_keys(study):
+    out, data = study
+    assert sorted(p.name for p in out.iterdir()) == sorted(
+        ["robustness.json", "samples.csv", "report.md"] + data["files"]["figures"])
+    res = json.loads((out / "robustness.json").read_text())
+    assert set(res["sweeps"]) == {"temperature", "damping", "dimensions", "position"}
+    t = res["sweeps"]["temperature"]
+    assert t["parameter"] == "temperature_degC" and t["unit"] == "degC"
+    assert t["values"] == pytest.approx([-10.0, 15.0, 40.0]) and all(t["stable"])
+    m = res["margins"]["temperature"]
+    # stable over the whole search range: the margins are the range ends, and flagged
+    assert m["margin_below_degC"] == pytest.approx(30.0) and m["margin_above_degC"] == pytest.approx(20.0)
+    assert m["bounded_by_range_below"] and m["bounded_by_range_above"] and m["bounded_by_range"]
+    assert "margin_above_m" in res["margins"]["position"]
+    assert res["monte_carlo"]["n"] == 4 and res["monte_carlo"]["share_unstable"] == 0.0
+    rows = np.genfromtxt(out / "samples.csv", delimiter=",", names=True)
+    assert rows.size == 4 and np.all((rows["temperature_degC"] >= 10) & (rows["temperature_degC"] <= 30))
+    assert np.all(rows["stable"] == 1)
+    med = np.median(rows["reduction_db_at_mode1"])
+    assert res["monte_carlo"]["reduction_db_at_mode1"]["median"] == pytest.approx(med, rel=1e-12)
+    assert "Robust-stability margins" in (out / "report.md").read_text()
+    assert not (out.parent / ".paper2d.robustness-cache").exists()      # removed on success
+
+
+def test_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch):
+    from acoustics_casadi.run import robustness_figures
+
+    out = tmp_path / "r"
+    opts = replace(QUICK, samples=3)
+
+    def boom(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(robustness_figures, "write_figures", boom)
+    with pytest.raises(KeyboardInterrupt):
+        rr.run_robustness(load("paper2d"), out, opts)
+    assert not out.exists()
+    cache = tmp_path / ".r.robustness-cache"
+    n_files = len(list(cache.glob("*.json")))
+    assert n_files > 3
+    monkeypatch.undo()
+    data = rr.run_robustness(load("paper2d"), out, opts)
+    assert data["engine"]["computed"] == 0 and data["engine"]["cached"] >= n_files
+
+
+def test_options_and_models_that_cannot_be_studied():
+    with pytest.raises(InputError, match="unknown key"):
+        rr.RobustnessOptions.from_mapping({"samplez": 3})
+    assert rr.RobustnessOptions.from_mapping({"temperature_degC": [0, 30]}).temperature_degC == (0, 30)
+    with pytest.raises(InputError, match="analytic truth"):
+        rr.truth_factory(load("absorbing2d"))
+
+
+def test_cli_refuses_an_existing_folder_and_bad_counts(tmp_path, capsys):
+    from acoustics_casadi.cli.main import main
+
+    (tmp_path / "exists").mkdir()
+    assert main(["robustness", str(model_path("paper2d")), "--out", str(tmp_path / "exists"),
+                 "--quiet"]) == 2
+    assert "--force" in capsys.readouterr().err
+    assert main(["robustness", str(model_path("paper2d")), "--out", str(tmp_path / "new"),
+                 "--samples", "0", "--quiet"]) == 2
+    assert "--samples" in capsys.readouterr().err
+    assert not (tmp_path / "new").exists()
