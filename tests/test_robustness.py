@@ -237,3 +237,52 @@ def test_sample_runner_serial_dask_and_resume(tmp_path):
         assert run.n_computed == 5 + 3 + 1 and run.n_cached == 4
     assert first == ref[:5]
     assert full == ref
+
+
+# ----------------------------------------------------------------------------- FEM truths
+def _fem_truth(walls=None, zeta=0.01):
+    from acoustics_casadi.analysis.robustness_fem import FEMTruth
+    from acoustics_casadi.fem.mesh import Mesh
+
+    return FEMTruth(Mesh.rectangle(LX, LY, 24, 20), C, RHO, dict(walls or {}), 12, zeta, BOXES,
+                    SENSORS)
+
+
+def test_fem_truth_reproduces_the_paper_fem_and_scales_with_temperature():
+    from paper_case import paper_fem
+    from acoustics_casadi.modal.modes import modal_model
+
+    t = _fem_truth()
+    np.testing.assert_allclose(t({}).omega, modal_model(paper_fem(), 12, 0.01).omega, rtol=1e-9)
+    np.testing.assert_allclose(t({"temperature_degC": -10.0}).omega / t({}).omega,
+                               np.sqrt(263.15 / 293.15), rtol=1e-9)
+
+
+def test_fem_wall_impedance_factor_scales_the_wall_damping_inversely():
+    """A real impedance z enters as rho oint (1/z) N N: z x 2 halves every entry of the modal
+    wall damping Psi^T D Psi (the undamped modes do not depend on z)."""
+    t = _fem_truth({"ymax": 2057.0}, zeta=0.0)
+    base, stiff = t({}), t({"wall_factor": 2.0})
+    np.testing.assert_allclose(base.omega, stiff.omega, rtol=1e-10)
+    assert np.abs(base.damping).max() > 0
+    np.testing.assert_allclose(np.abs(stiff.damping), 0.5 * np.abs(base.damping),
+                               atol=1e-9 * np.abs(base.damping).max())
+
+
+def test_obstacle_removes_its_cells_and_keeps_the_walls_valid():
+    """A 0.35 m x 0.351 m box of furniture on the grid (6 x 6 cells of 0.0583 m x 0.0585 m) on the
+    floor: the room's area drops by exactly its area, the wall facets under it leave the wall
+    tag, and the room's modes move (a smaller, non-rectangular room)."""
+    from acoustics_casadi.analysis.robustness_fem import without_box
+    from acoustics_casadi.fem.mesh import Mesh
+
+    mesh = Mesh.rectangle(LX, LY, 24, 20)
+    box = [[LX / 24 * 12 - 1e-9, LX / 24 * 18 + 1e-9], [-1e-9, LY / 20 * 6 + 1e-9]]
+    m2 = without_box(mesh, box)
+    assert m2.measure == pytest.approx(LX * LY - (LX / 24 * 6) * (LY / 20 * 6), rel=1e-12)
+    assert m2.facets["ymin"].shape[0] == 24 - 6
+    t = _fem_truth()
+    moved = t({"obstacle": box}).frequencies_hz
+    assert np.max(np.abs(moved - t({}).frequencies_hz)) > 1.0
+    with pytest.raises(InputError, match="no cell"):
+        without_box(mesh, [[2.0, 3.0], [2.0, 3.0]])

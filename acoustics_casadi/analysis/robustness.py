@@ -16,6 +16,9 @@ processes) with any of the keys
 ``offsets``
     ``{name: [dx, dy(, dz)]}``: sources (their box or point) and microphones moved, m; clipped so
     that they stay inside the room.
+``obstacle``
+    A box ``[[xmin, xmax], ...]`` (m) of furniture removed from the mesh (FEM truths,
+    :class:`acoustics_casadi.analysis.robustness_fem.FEMTruth`).
 
 A *truth factory* is a callable ``truth(perturbation) -> ModalModel``
 (:class:`CuboidTruth` for the analytic rectangle and box). :class:`LoopEvaluator` closes a fixed
@@ -47,7 +50,7 @@ T_DESIGN_DEGC = 20.0
 """The temperature of the design (degC)."""
 
 PERTURBATION_KEYS = ("temperature_degC", "damping_factor", "dimension_factor", "wall_factor",
-                     "offsets")
+                     "offsets", "obstacle")
 
 
 class RobustnessError(InputError):
@@ -140,6 +143,9 @@ class CuboidTruth:
         if "wall_factor" in p and p["wall_factor"] != 1.0:
             raise RobustnessError("the analytic truth has rigid walls: a wall impedance "
                                   "perturbation needs a FEM truth")
+        if p.get("obstacle") is not None:
+            raise RobustnessError("the analytic truth is an empty room: an obstacle needs a FEM "
+                                  "truth (robustness_fem.FEMTruth)")
         T = p.get("temperature_degC", self.T_design)
         c = self.c * float(speed_of_sound(T) / speed_of_sound(self.T_design))
         zeta = self.zeta * p.get("damping_factor", 1.0)
