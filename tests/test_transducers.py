@@ -188,3 +188,24 @@ def test_bad_thiele_small_parameters_are_input_errors(kwargs):
 def test_loudspeaker_cannot_be_the_primary_source():
     with pytest.raises(InputError, match="both primary"):
         td.transducer_plant(paper_nominal(), ["primary", "control"], "control", "mic", CONTROL_AREA)
+
+
+def test_robustness_evaluator_with_transducers_sees_the_coupled_truth():
+    """The robustness evaluator couples every perturbed truth with the transducers: the
+    volts-to-volts design stays stable and damps mode 1 by more than 5 dB at -10, 20 and +40 degC
+    (mode 1 moves by -4 % and +2.5 % with c)."""
+    from acoustics_casadi.analysis import robustness as rb
+    from acoustics_casadi.synthesis import hinf, weights
+    from paper_case import C, LX, LY, RHO, SENSORS
+
+    pn = td.transducer_plant(paper_nominal(), "primary", "control", "mic", CONTROL_AREA)
+    gp = td.transducer_generalized_plant(pn, weights.chebyshev1_highpass(3, 380.0, 0.5),
+                                         weights.butterworth_lowpass(2, 500.0), alpha=5.0)
+    K = hinf.hinf_synthesis(gp).controller
+    truth = rb.CuboidTruth((LX, LY), C, RHO, 51, 0.01,
+                           {k: {"box": v} for k, v in SOURCES.items()}, SENSORS)
+    ev = rb.LoopEvaluator.for_design(K, truth, n_points=500,
+                                     transducers={"source_volume": CONTROL_AREA})
+    for T in (-10.0, 20.0, 40.0):
+        r = ev({"temperature_degC": T})
+        assert r["stable"] and r["reduction_db_at_mode1"] > 5.0

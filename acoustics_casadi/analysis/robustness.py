@@ -194,6 +194,11 @@ class LoopEvaluator:
     design_id : str, optional
         Identifies the design for the cache (e.g. a hash of the model file and alpha); without
         it the controller's frequency response does (see :meth:`fingerprint`).
+    transducers : dict, optional
+        ``{"source_volume": ..., "speaker": Loudspeaker, "microphone": Microphone, "depth": ...}``
+        (keywords of :func:`~acoustics_casadi.synthesis.transducers.transducer_plant`): every
+        truth is coupled with the loudspeaker and the microphone, and the controller maps volts
+        to volts (designed on :func:`~acoustics_casadi.synthesis.transducers.transducer_generalized_plant`).
     """
 
     controller: tuple
@@ -204,6 +209,7 @@ class LoopEvaluator:
     f_max_hz: float = 1000.0
     n_points: int = 2000
     design_id: str | None = None
+    transducers: dict | None = None
     meta: dict = field(default_factory=dict, compare=False)
 
     @classmethod
@@ -231,12 +237,22 @@ class LoopEvaluator:
             resp = [float(f"{v:.6g}") for v in np.concatenate([G.real.ravel(), G.imag.ravel()])]
         return fingerprint({"controller": resp, "truth": desc,
                             "signals": [self.primary, self.control, self.sensor],
+                            "transducers": repr(sorted((self.transducers or {}).items())),
                             "f_max_hz": self.f_max_hz, "n_points": self.n_points})
 
     def __call__(self, perturbation: dict) -> dict:
         truth = self.truth(perturbation)
-        ol = open_loop(truth, self.primary, self.sensor)
-        cl = close_loop(truth, self.controller, self.primary, self.control, self.sensor)
+        if self.transducers is not None:
+            from acoustics_casadi.analysis.transducer_loops import (close_transducer_loop,
+                                                                    open_transducer_loop)
+            from acoustics_casadi.synthesis.transducers import transducer_plant
+
+            plant = transducer_plant(truth, self.primary, self.control, self.sensor,
+                                     **self.transducers)
+            ol, cl = open_transducer_loop(plant), close_transducer_loop(plant, self.controller)
+        else:
+            ol = open_loop(truth, self.primary, self.sensor)
+            cl = close_loop(truth, self.controller, self.primary, self.control, self.sensor)
         s = cl.summary()
         out = {"stable": bool(s.stable), "max_real_pole": s.max_real,
                "least_damped_hz": s.least_damped_hz, "least_damped_zeta": s.least_damped_zeta,
