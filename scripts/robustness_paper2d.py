@@ -3,6 +3,7 @@
 * the temperature margin either side of the design's 20 degC and the position margin (the
   loudspeaker and the microphone each moved by a radius, 8 random directions, the worst counts),
   each found by bisection, then checked by a run just inside (stable) and just outside (unstable);
+* the worst mode-1 reduction and largest increase versus the position offset;
 * a Monte Carlo of N samples (T 20 +- 10 degC, positions within 5 cm, damping x 0.7-1.4,
   seeded): the share of unstable loops, the median and 5th percentile of the mode-1 reduction.
 
@@ -69,6 +70,11 @@ def main():
         print(f"position margin (loudspeaker and microphone, 8 directions): {100 * m['margin']:.1f} cm"
               + (" (bounded by 150 cm)" if m["bounded_by_range"] else ""))
         print("    " + _check(run, pos, m, "cm", 100.0))
+        print("performance versus position offset (worst of the 8 directions):")
+        for row in rb.sweep(run, pos, [0.0, 0.05, 0.1, 0.2, 0.3, 0.5, 0.7]):
+            print(f"    {100 * row['value']:5.1f} cm: stable {row['stable']}, mode-1 reduction "
+                  f"{row['reduction_db_at_mode1']:6.2f} dB, largest increase "
+                  f"{row['max_increase_db']:+6.2f} dB at {row['max_increase_hz']:.0f} Hz")
     samples = rb.monte_carlo_perturbations(args.samples, 20240611, temperature_degC=(10.0, 30.0),
                                            damping_factor=(0.7, 1.4), position_radius_m=0.05,
                                            moved=("control", "mic"))
