@@ -19,6 +19,7 @@ without a file. A progress bar (tqdm, on stderr) counts the samples unless ``qui
 from __future__ import annotations
 
 import json
+import logging
 import os
 import sys
 import tempfile
@@ -104,9 +105,11 @@ class SampleRunner:
             if self.scheduler:
                 self._client = Client(self.scheduler)
             else:
+                # silence_logs: a worker's heartbeat racing the shutdown logs a traceback
                 self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
                                              processes=True, host="127.0.0.1",
-                                             dashboard_address=None)
+                                             dashboard_address=None,
+                                             silence_logs=logging.CRITICAL)
                 self._client = Client(self._cluster)
         return self._client
 
