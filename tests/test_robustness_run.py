@@ -75,8 +75,9 @@ def test_options_and_models_that_cannot_be_studied():
     with pytest.raises(InputError, match="unknown key"):
         rr.RobustnessOptions.from_mapping({"samplez": 3})
     assert rr.RobustnessOptions.from_mapping({"temperature_degC": [0, 30]}).temperature_degC == (0, 30)
-    with pytest.raises(InputError, match="analytic truth"):
-        rr.truth_factory(load("absorbing2d"))
+    fem = rr.truth_factory(load("absorbing2d"))            # [truth] kind = "fem", one wall
+    assert fem.describe()["kind"] == "fem" and set(fem.walls) == {"ymax"}
+    assert fem.mesh.n_cells == 2 * 48 * 40                 # the nominal 24 x 20 grid refined x 2
 
 
 def test_cli_refuses_an_existing_folder_and_bad_counts(tmp_path, capsys):

@@ -134,7 +134,7 @@ class CuboidTruth:
     T_design: float = T_DESIGN_DEGC
 
     def describe(self) -> dict:
-        return {"kind": "cuboid", "lengths": list(self.lengths), "c": self.c, "rho": self.rho,
+        return {"kind": "analytic", "lengths": list(self.lengths), "c": self.c, "rho": self.rho,
                 "n_modes": self.n_modes, "zeta": self.zeta, "sources": self.sources,
                 "sensors": self.sensors, "T_design": self.T_design}
 

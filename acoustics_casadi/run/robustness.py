@@ -38,7 +38,8 @@ __all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "wri
            "run_robustness", "SWEEP_UNITS"]
 
 SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping_factor", "factor"),
-               "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m")}
+               "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m"),
+               "walls": ("wall_factor", "factor")}
 
 
 class RobustnessRunError(InputError):
@@ -64,6 +65,9 @@ class RobustnessOptions:
     dimension_factor: tuple = (0.98, 1.02)
     dimension_search: tuple = (0.8, 1.2)
     dimension_tol: float = 0.001
+    wall_factor: tuple = (0.5, 1.5)                  # FEM truths with impedance walls only
+    wall_search: tuple = (0.05, 20.0)
+    wall_tol: float = 0.01
     position_radius_m: float = 0.05
     position_search_m: float = 1.0
     position_tol_m: float = 0.002
@@ -120,27 +124,45 @@ def _design_id(cfg, alpha) -> str:
     return rb.fingerprint({"model": repr(cfg), "alpha": float(alpha), "version": __version__})
 
 
-def truth_factory(cfg) -> rb.CuboidTruth:
-    """The perturbable analytic truth of a model file (rectangle or box, rigid walls)."""
+def truth_factory(cfg):
+    """The perturbable truth of a model file: the analytic rectangle or box
+    (:class:`~acoustics_casadi.analysis.robustness.CuboidTruth`), or the FEM truth
+    (:class:`~acoustics_casadi.analysis.robustness_fem.FEMTruth` on the truth mesh)."""
     t, g = cfg.truth, cfg.geometry
+    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+    if t.kind == "fem":
+        return _fem_truth_factory(cfg, zeta)
     if t.kind != "analytic" or g.kind not in ("rectangle", "box"):
         raise RobustnessRunError(
-            f"the robustness study perturbs the analytic truth of a rectangle or a box; this model "
-            f"has [truth] kind = {t.kind!r} and geometry {g.kind!r} (FEM truths are not supported "
-            f"yet): use a rectangle or box model with [truth] kind = \"analytic\"")
-    zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
+            f"the robustness study needs the analytic truth of a rectangle or a box or a FEM "
+            f"truth; this model has [truth] kind = {t.kind!r} and geometry {g.kind!r}")
     lengths = (g.lx, g.ly) if g.kind == "rectangle" else (g.lx, g.ly, g.lz)
+    sources = _cuboid_sources(cfg)
+    sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
+    return rb.CuboidTruth(tuple(map(float, lengths)), float(cfg.medium.c), float(cfg.medium.rho),
+                          int(t.n_modes), float(zeta), sources, sensors)
+
+
+def _fem_truth_factory(cfg, zeta):
+    from acoustics_casadi.analysis.robustness_fem import FEMTruth
+    from acoustics_casadi.modal.truth import truth_mesh
+
+    mesh, _ = truth_mesh(cfg)
+    sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
+    return FEMTruth(mesh, float(cfg.medium.c), float(cfg.medium.rho), dict(cfg.damping.walls or {}),
+                    int(cfg.truth.n_modes), float(zeta or 0.0), _cuboid_sources(cfg), sensors)
+
+
+def _cuboid_sources(cfg):
     sources = {}
     for s in cfg.sources:
         spec = s.spec()
         if s.region is not None or not ("box" in spec or "point" in spec):
-            raise RobustnessRunError(f"source {s.name!r} must be a box or a point for the analytic "
-                                     "truth")
+            raise RobustnessRunError(f"source {s.name!r} must be a box or a point for the "
+                                     "perturbed truths (they move it)")
         sources[s.name] = {k: np.asarray(v, dtype=float).tolist() for k, v in spec.items()
                            if k in ("box", "point")}
-    sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
-    return rb.CuboidTruth(tuple(map(float, lengths)), float(cfg.medium.c), float(cfg.medium.rho),
-                          int(t.n_modes), float(zeta), sources, sensors)
+    return sources
 
 
 # ----------------------------------------------------------------------------- the study
@@ -201,9 +223,9 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                                      sensor=_one(sens), f_max_hz=float(cfg.spectra.f_max_hz),
                                      n_points=int(opt.n_points), design_id=_design_id(cfg, alpha))
     moved = list(opt.moved) if opt.moved is not None else ctrl + sens
-    dim = len(truth.lengths)
+    dim = len(truth.lengths) if hasattr(truth, "lengths") else truth.mesh.dim
     out = {"model": cfg.name, "alpha": float(alpha), "gamma": d.gamma, "controller_order": d.order,
-           "truth": truth.describe() | {"kind": "analytic"}, "options": asdict(opt),
+           "truth": truth.describe(), "options": asdict(opt),
            "design_temperature_degC": rb.T_DESIGN_DEGC, "moved": moved, "sweeps": {},
            "margins": {}}
     t0 = time.perf_counter()
@@ -227,6 +249,9 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                 np.linspace(0.0, opt.position_radius_m, n), 0.0, (0.0, opt.position_search_m),
                 opt.position_tol_m),
         }
+        if getattr(truth, "walls", None):
+            specs["walls"] = (lambda v: [{"wall_factor": v}], np.geomspace(*opt.wall_factor, n), 1.0,
+                              opt.wall_search, opt.wall_tol)
         for name, (make, values, nom, search, tol) in specs.items():
             out["sweeps"][name], out["margins"][name] = _sweep_block(runner, name, make, values, nom,
                                                                      search, tol, progress)
