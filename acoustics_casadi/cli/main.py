@@ -41,6 +41,8 @@ def build_parser() -> argparse.ArgumentParser:
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
     cli_export.add_parser(sub)
+    from acoustics_casadi.cli import robustness as cli_robustness
+    cli_robustness.add_parser(sub)
     return parser
 
 
