@@ -8,11 +8,9 @@ The energy spectrum of a loop ``x' = A x + B w``, ``y_e = C_e x`` is
 energy spectral density of the response to a unit-spectrum source). Levels are
 ``10 log10 S`` in dB re 1 (unit: J s per (unit source strength)^2, J/m s in 2-D).
 
-The transfer is evaluated without a dense solve per frequency: ``A`` is diagonalised once,
-``A = V Lambda V^{-1}``, so ``(j omega - A)^{-1} B = V diag(1 / (j omega - lambda)) V^{-1} B`` for all
-frequencies in one vectorised product. When ``V`` is ill-conditioned (``cond(V) > 1e8``, close to a
-defective ``A``) the complex Schur form ``A = Z T Z^H`` is used instead: one triangular
-back-substitution, vectorised over all frequencies at once.
+The transfer is evaluated by the package's one frequency-response engine
+(:class:`acoustics_casadi.core.freqresp.FreqResp`): one eigendecomposition of ``A`` (or its Schur
+form when the eigenvectors are ill-conditioned), no dense solve per frequency.
 
 The pressure spectrum at microphone k (:func:`pressure_spectrum`) is ``|G_{p_k, w}(j 2 pi f)|^2``,
 the squared transfer from the primary source to the microphone's pressure (Pa per unit source
@@ -29,6 +27,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from acoustics_casadi.core.freqresp import FreqResp
 
 __all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "pressure_spectrum", "to_db",
            "SpectrumMetrics", "spectrum_metrics", "band_metrics", "pressure_metrics",
@@ -73,32 +73,6 @@ def frequency_grid(f_max_hz: float, n_points: int, poles=(), f_min_hz: float = 0
     return f[keep]
 
 
-def _resolvent_eig(A, B, s):
-    lam, V = np.linalg.eig(A)
-    cond = np.linalg.cond(V)
-    if not np.isfinite(cond) or cond > 1e8:
-        return None
-    VinvB = np.linalg.solve(V, B.astype(complex))                 # (n, m)
-    R = 1.0 / (s[None, :] - lam[:, None])                          # (n, K)
-    return V, VinvB, R
-
-
-def _resolvent_schur(A, B, s):
-    """``(s I - A)^{-1} B`` for all ``s`` via the complex Schur form; returns (n, m, K)."""
-    from scipy.linalg import schur
-
-    T, Z = schur(A.astype(complex), output="complex")
-    n = A.shape[0]
-    rhs = Z.conj().T @ B.astype(complex)                           # (n, m)
-    Y = np.empty((n, B.shape[1], s.size), dtype=complex)
-    for i in range(n - 1, -1, -1):                                 # loop over states, not frequencies
-        acc = np.broadcast_to(rhs[i][:, None], (B.shape[1], s.size)).astype(complex)
-        if i < n - 1:
-            acc = acc + np.einsum("j,jmk->mk", T[i, i + 1:], Y[i + 1:])
-        Y[i] = acc / (s[None, :] - T[i, i])
-    return np.einsum("ij,jmk->imk", Z, Y)
-
-
 def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
     """``G(j 2 pi f) = C (j 2 pi f I - A)^{-1} B + D`` for all ``f`` (Hz).
 
@@ -110,7 +84,8 @@ def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
         Frequencies, Hz.
     method : {"auto", "eig", "schur"}
         ``eig``: one eigendecomposition; ``schur``: complex Schur form and a vectorised
-        back-substitution; ``auto``: ``eig`` unless the eigenvectors are ill-conditioned.
+        back-substitution; ``auto``: ``eig`` unless the eigenvectors are ill-conditioned
+        (:class:`acoustics_casadi.core.freqresp.FreqResp`).
 
     Returns
     -------
@@ -120,20 +95,8 @@ def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
     B = np.atleast_2d(np.asarray(B, dtype=float))
     C = np.atleast_2d(np.asarray(C, dtype=float))
     D = np.atleast_2d(np.asarray(D, dtype=float))
-    s = 2j * np.pi * np.asarray(f_hz, dtype=float).ravel()
-    if method not in ("auto", "eig", "schur"):
-        raise ValueError(f"method must be 'auto', 'eig' or 'schur', got {method!r}")
-    parts = _resolvent_eig(A, B, s) if method in ("auto", "eig") else None
-    if parts is None and method == "eig":
-        raise np.linalg.LinAlgError("the eigenvectors of A are ill-conditioned (cond > 1e8): use "
-                                    "method='schur'")
-    if parts is not None:
-        V, VinvB, R = parts
-        CV = C @ V                                                 # (p, n)
-        G = np.einsum("pn,nm,nk->pmk", CV, VinvB, R, optimize=True)
-    else:
-        G = np.einsum("pn,nmk->pmk", C, _resolvent_schur(A, B, s))
-    return G + D[:, :, None]
+    w = 2 * np.pi * np.asarray(f_hz, dtype=float).ravel()
+    return np.moveaxis(FreqResp(A, B, C, D, method=method)(w), 0, -1)
 
 
 def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> np.ndarray:

@@ -34,7 +34,9 @@ from dataclasses import dataclass, field
 import casadi as ca
 import control
 import numpy as np
+import slycot
 
+from acoustics_casadi.core.checks import positive
 from acoustics_casadi.synthesis import weights as _weights
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.synthesis.plants import modal_energy_output, select
@@ -81,6 +83,9 @@ class GeneralizedPlant:
     info : dict
         Names of the controls and sensors, the state partition (``"x_a"``, ``"x_s"``,
         ``"x_p"`` slices), the energy factor ``C_e``, the nominal model.
+    origin : str
+        ``"room"`` for a plant built by :func:`generalized_plant` from a room model (the
+        assumption checks then give acoustic advice), ``"statespace"`` otherwise.
     """
 
     A: np.ndarray
@@ -95,6 +100,7 @@ class GeneralizedPlant:
     sys: control.StateSpace
     alpha: float | None = None
     info: dict = field(default_factory=dict)
+    origin: str = "statespace"
 
     @property
     def nx(self):
@@ -135,7 +141,7 @@ class GeneralizedPlant:
         sys = control.ss(sys)
         nin, nout = sys.ninputs, sys.noutputs
         if not (0 < ncon < nin and 0 < nmeas < nout):
-            raise ValueError(f"need 0 < ncon < {nin} inputs and 0 < nmeas < {nout} outputs, "
+            raise InputError(f"need 0 < ncon < {nin} inputs and 0 < nmeas < {nout} outputs, "
                              f"got ncon={ncon}, nmeas={nmeas}")
         nw, nz = nin - ncon, nout - nmeas
         A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
@@ -143,98 +149,138 @@ class GeneralizedPlant:
                    D12=D[:nz, nw:], D21=D[nz:, :nw], D22=D[nz:, nw:], sys=sys, alpha=alpha)
 
     # ------------------------------------------------------------------ checks
-    def check_assumptions(self, tol=1e-9, zero_tol=1e-9, eigenvalues=None):
+    def check_assumptions(self, tol=1e-9, zero_tol=1e-12, eigenvalues=None):
         """Check the standard assumptions of the H-infinity problem (Glover & Doyle 1988).
 
         (A1) (A, B2) stabilisable and (C2, A) detectable; (A2) D12 full column rank and D21
         full row rank; (A3) ``[[A - jwI, B2], [C1, D12]]`` full column rank for all real w;
         (A4) ``[[A - jwI, B1], [C2, D21]]`` full row rank for all real w.
 
+        The tests run on a balanced, scaled copy of the plant (time scaled by the spectral
+        radius of A, states balanced by SLICOT TB01ID, control columns and measurement rows
+        normalised: none of this changes an assumption), with tolerances relative to that copy's
+        own norms, so a plant with badly scaled states gives the verdict of the well-scaled one.
+        An invariant zero counts as on the axis only when the pencil loses rank on the axis
+        itself (smallest singular value below ``zero_tol`` times its scale): a lightly damped
+        but stable zero (e.g. a mode with zeta = 1e-9 not excited by w) does not.
+
         Parameters
         ----------
-        tol, zero_tol : float
-            Relative rank tolerances (PBH tests and D ranks; invariant zeros on the axis).
+        tol : float
+            Relative rank tolerance of the PBH tests and of the D ranks.
+        zero_tol : float
+            Relative rank tolerance of the pencils on the imaginary axis.
         eigenvalues : ndarray, optional
-            The eigenvalues of ``A`` (rad/s) if already known (e.g. from the synthesis' own
-            eigendecomposition), so that A is not decomposed twice.
+            The eigenvalues of ``A`` (rad/s) if already known, so that A is not decomposed
+            twice.
 
         Raises
         ------
         AssumptionError
             Naming the first assumption that fails, the offending eigenvalue or rank, and what
-            to change.
+            to change (in acoustic terms when the plant came from a room model).
         """
         n = self.nx
-        # the rank conditions are invariant under a time scaling s = w0 s~: test them on
-        # A / w0, B / w0 with w0 the largest natural frequency, so that tolerances are relative
         if eigenvalues is None:
-            lam = np.linalg.eigvals(self.A)
+            lam = np.linalg.eigvals(self.A) if n else np.zeros(0, complex)
         else:
             lam = np.asarray(eigenvalues, dtype=complex).ravel()
             if lam.size != n:
-                raise ValueError(f"eigenvalues must hold the {n} eigenvalues of A, got "
+                raise InputError(f"eigenvalues must hold the {n} eigenvalues of A, got "
                                  f"{lam.size}")
-        w0 = max(1.0, float(np.max(np.abs(lam)))) if n else 1.0
-        A, B1, B2 = self.A / w0, self.B1 / w0, self.B2 / w0
-        C1, C2 = self.C1, self.C2
-        scale = max(1.0, np.max(np.abs(A)))
+        w0 = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if n else 1.0
+        A, B1, B2, C1, C2, D11, D12, D21 = _balanced_blocks(self, w0)
+        scale = max(1.0, np.linalg.norm(A, 1)) if n else 1.0
         lam = lam / w0
+        room = self.origin == "room"
         # (A1) stabilisability / detectability by PBH on the non-decaying eigenvalues
-        bad = [l for l in lam if l.real >= -tol * max(1.0, abs(l))]
-        for l in bad:
+        for l in lam[lam.real >= -tol * np.maximum(1.0, np.abs(lam))]:
             M = np.hstack([A - l * np.eye(n), B2])
             if np.linalg.svd(M, compute_uv=False)[-1] < tol * scale:
                 raise AssumptionError(
                     f"(A1) (A, B2) is not stabilisable: the mode at s = {l * w0:.6g} rad/s is not "
-                    "decaying and the control input cannot reach it. Put the control source "
-                    "where it couples to that mode, or remove the mode / make the weight stable.")
+                    "decaying and the control input cannot reach it. " + _ADVICE["A1u"][room])
             M = np.vstack([A - l * np.eye(n), C2])
             if np.linalg.svd(M, compute_uv=False)[-1] < tol * scale:
                 raise AssumptionError(
                     f"(A1) (C2, A) is not detectable: the mode at s = {l * w0:.6g} rad/s is not "
-                    "decaying and the microphone does not see it. Move the microphone off that "
-                    "mode's nodal line.")
+                    "decaying and the measurement does not see it. " + _ADVICE["A1y"][room])
         # (A2)
-        s12 = np.linalg.svd(self.D12, compute_uv=False)
-        if self.D12.shape[0] < self.nu or s12[-1] <= tol * max(1.0, s12[0]):
+        s12 = np.linalg.svd(D12, compute_uv=False)
+        if D12.shape[0] < self.nu or s12[-1] <= tol * max(1.0, s12[0]):
             raise AssumptionError(
                 "(A2) D12 does not have full column rank: some control input has no direct "
-                "feed-through to z, so its size is not penalised at high frequency. Use an "
-                "actuator weight W_a with a non-zero high-frequency gain (D_a != 0, e.g. a "
-                "high-pass of odd order or a bi-proper filter).")
-        s21 = np.linalg.svd(self.D21, compute_uv=False)
-        if self.D21.shape[1] < self.ny or s21[-1] <= tol * max(1.0, s21[0]):
+                "feed-through to z, so its size is not penalised at high frequency. "
+                + _ADVICE["A2u"][room])
+        s21 = np.linalg.svd(D21, compute_uv=False)
+        if D21.shape[1] < self.ny or s21[-1] <= tol * max(1.0, s21[0]):
             raise AssumptionError(
-                "(A2) D21 does not have full row rank: some measurement is noise-free. Give "
-                "every sensor its own noise input w1 (y = C_p x + w1).")
+                "(A2) D21 does not have full row rank: some measurement is noise-free. "
+                + _ADVICE["A2y"][room])
         # (A3) zeros of (A, B2, C1, D12) on the imaginary axis
-        Dp = np.linalg.pinv(self.D12)
+        Dp = np.linalg.pinv(D12)
         At = A - B2 @ Dp @ C1
-        Ct = (np.eye(self.nz) - self.D12 @ Dp) @ C1
-        # candidates: eigenvalues near the axis (multiple ones are perturbed by eps^(1/k)),
-        # tested on the axis itself
+        Ct = (np.eye(self.nz) - D12 @ Dp) @ C1
         for l in _axis_candidates(np.linalg.eigvals(At)):
             M = np.vstack([At - l * np.eye(n), Ct])
             if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
                 raise AssumptionError(
                     f"(A3) P12 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
                     "rad/s ([A - jwI, B2; C1, D12] loses column rank): the controller could "
-                    "cancel it only with a pole there. Change W_a or W_s so that they have "
-                    "no zero on the imaginary axis at that frequency (e.g. move a zero at "
-                    "s = 0 to s = -eps).")
+                    "cancel it only with a pole there. " + _ADVICE["A3"][room])
         # (A4) zeros of (A, B1, C2, D21) on the imaginary axis
-        Dp = np.linalg.pinv(self.D21)
+        Dp = np.linalg.pinv(D21)
         At = A - B1 @ Dp @ C2
-        Bt = B1 @ (np.eye(self.nw) - Dp @ self.D21)
+        Bt = B1 @ (np.eye(self.nw) - Dp @ D21)
         for l in _axis_candidates(np.linalg.eigvals(At)):
             M = np.hstack([At - l * np.eye(n), Bt])
             if np.linalg.svd(M, compute_uv=False)[-1] < zero_tol * scale:
                 raise AssumptionError(
                     f"(A4) P21 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
-                    "rad/s ([A - jwI, B1; C2, D21] loses row rank): a lightly damped or "
-                    "undamped mode is not excited by the disturbance w. Give every mode "
-                    "damping (zeta > 0) and let w2 enter every state (B_w = I).")
+                    "rad/s ([A - jwI, B1; C2, D21] loses row rank): an undamped mode is not "
+                    "excited by the disturbance w. " + _ADVICE["A4"][room])
         return True
+
+
+# advice per assumption: (any plant, a plant built from a room model)
+_ADVICE = {
+    "A1u": ("Add a control input that reaches that mode, or stabilise it first.",
+            "Put the control source where it couples to that mode, or remove the mode."),
+    "A1y": ("Add a measurement that sees that mode, or remove it from the plant.",
+            "Move the microphone off that mode's nodal line."),
+    "A2u": ("Penalise every control input in z with a non-zero direct term (D12 full column "
+            "rank), e.g. a bi-proper weight on u.",
+            "Use an actuator weight W_a with a non-zero high-frequency gain (D_a != 0, e.g. a "
+            "high-pass of odd order or a bi-proper filter)."),
+    "A2y": ("Give every measurement a noise input (D21 full row rank).",
+            "Give every sensor its own noise input w1 (y = C_p x + w1)."),
+    "A3": ("Move the weights' zeros on the imaginary axis (e.g. an integrator in a weight at "
+           "s = 0 to s = -eps).",
+           "Change W_a or W_s so that they have no zero on the imaginary axis at that "
+           "frequency (e.g. move a zero at s = 0 to s = -eps)."),
+    "A4": ("Let the disturbance w excite every undamped mode, or give it damping.",
+           "Give every mode damping (zeta > 0) and let w2 enter every state (B_w = I)."),
+}
+
+
+def _balanced_blocks(gp, w0):
+    """The blocks of ``gp`` with time scaled by ``w0``, states balanced (SLICOT TB01ID on the
+    whole system matrix) and control columns / measurement rows normalised."""
+    nw, nz, n = gp.nw, gp.nz, gp.nx
+    A, B, C, D = gp.A / w0, gp.B / w0, gp.C.copy(), gp.D.copy()
+    if n:
+        _, A, B, C, _ = slycot.tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(),
+                                       C.copy(), job="A")
+    B, C, D = B.copy(), C.copy(), D.copy()
+    su = np.linalg.norm(np.vstack([B[:, nw:], D[:nz, nw:]]), axis=0)
+    sy = np.linalg.norm(np.hstack([C[nz:], D[nz:, :nw]]), axis=1)
+    su = 1.0 / np.where(su > 0, su, 1.0)
+    sy = 1.0 / np.where(sy > 0, sy, 1.0)
+    B[:, nw:] *= su
+    D[:, nw:] *= su
+    C[nz:] *= sy[:, None]
+    D[nz:] *= sy[:, None]
+    return (A, B[:, :nw], B[:, nw:], C[:nz], C[nz:], D[:nz, :nw], D[:nz, nw:], D[nz:, :nw])
 
 
 def _axis_candidates(ev, rel=1e-3, merge=1e-12):
@@ -288,13 +334,7 @@ def generalized_plant(nominal: ModalModel, control_name, sensor, W_a, W_s, alpha
     """
     if not isinstance(nominal, ModalModel):
         raise TypeError(f"generalized_plant needs a ModalModel, got {type(nominal).__name__}")
-    try:
-        alpha = float(alpha)
-    except (TypeError, ValueError):
-        raise ValueError(f"alpha must be a number > 0, got {alpha!r}") from None
-    if not np.isfinite(alpha) or alpha <= 0:
-        raise ValueError(f"alpha must be finite and > 0 (the weight on the energy output), "
-                         f"got {alpha!r}; alpha <= 0 removes the performance objective")
+    alpha = positive(alpha, "alpha")
     iu, unames = select(control_name, nominal.source_names, "source")
     iy, ynames = select(sensor, nominal.sensor_names, "sensor")
     Ap, Bfull, Cpfull, _ = nominal.state_matrices()
@@ -303,7 +343,7 @@ def generalized_plant(nominal: ModalModel, control_name, sensor, W_a, W_s, alpha
     nxp, nu, ny, ne = Ap.shape[0], len(iu), len(iy), Ce.shape[0]
     Bw = np.eye(nxp) if Bw is None else np.asarray(Bw, dtype=float)
     if Bw.ndim != 2 or Bw.shape[0] != nxp:
-        raise ValueError(f"Bw must have {nxp} rows (one per state of the nominal model), "
+        raise InputError(f"Bw must have {nxp} rows (one per state of the nominal model), "
                          f"got shape {Bw.shape}")
     nw2 = Bw.shape[1]
     Aa, Ba, Ca, Da, na1 = _weight_blocks(_as_weight(W_a, "W_a"), nu, "W_a")
@@ -351,4 +391,4 @@ def generalized_plant(nominal: ModalModel, control_name, sensor, W_a, W_s, alpha
         "W_a": (Aa, Ba, Ca, Da), "W_s": (As, Bs, Cs, Ds), "Bw": Bw,
     }
     return GeneralizedPlant(A=A, B1=B1, B2=B2, C1=C1, C2=C2, D11=D11, D12=D12, D21=D21,
-                            D22=D22, sys=sys, alpha=alpha, info=info)
+                            D22=D22, sys=sys, alpha=alpha, info=info, origin="room")

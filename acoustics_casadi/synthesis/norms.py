@@ -1,0 +1,398 @@
+"""H-infinity norms of stable systems and frequency-wise lower bounds of the synthesis.
+
+- :func:`hinf_norm`: ``"sweep"`` (a sampled lower bound from one eigendecomposition),
+  ``"hamiltonian"`` (two-step bisection of Boyd & Balakrishnan / Bruinsma & Steinbuch) or
+  ``"ab13dd"`` (SLICOT AB13DD);
+- :func:`certified_norm`: the norm certified from both sides: AB13DD's value, attained at its peak
+  frequency (a lower bound, re-evaluated here) and confirmed as an upper bound by a Hamiltonian
+  test at ``gamma (1 + rtol)`` (:func:`norm_below`); the sweep's value only seeds and cross-checks;
+- :func:`parrott_lower_bound`: Parrott's frequency-wise bound on the optimal gamma, sampled at
+  frequencies kept off the plant's imaginary-axis poles.
+
+Frequencies in rad/s; the engine is :class:`acoustics_casadi.core.freqresp.FreqResp`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import control
+import numpy as np
+import slycot
+from slycot.exceptions import SlycotError
+
+from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.freqresp import FreqResp, avoid_poles
+
+__all__ = ["NormCertificate", "hinf_norm", "certified_norm", "norm_below", "ab13dd_norm",
+           "parrott_lower_bound"]
+
+
+def _peak_sweep(fr, lam, rtol=1e-6, n_top=16, n_refine=2, n_grid=12, steps=4):
+    """Lower bound of ``max_w sigma_max(G(jw))`` and its frequency from one eigendecomposition.
+
+    Samples ``sigma_max`` at 0, at infinity (``||D||``), at the natural frequencies of the
+    ``n_top`` poles with the largest modal peaks ``|c_k||b_k| / |Re lam_k|`` (all poles when there
+    are fewer; damped frequencies ``|Im lam_k|``) and on a logarithmic grid of ``n_grid`` points;
+    then refines the ``n_refine`` best samples together (vectorised): ``steps`` parabolic steps on
+    ``1 / sigma^2`` (exactly a parabola in w for one dominant pole, ``|jw - lam|^2``) through
+    three points ``c - d, c, c + d``, d from 1.5 half-power widths ``|Re lam|`` shrinking 8x per
+    step (``1 + n_top + n_grid + 3 n_refine steps + n_refine`` = 55 frequency points by
+    default; on the paper's designs, N = 7 and 30, alpha = 0.1, 0.5, 5, this matched the
+    Hamiltonian value to 1e-12 relative, as did 24/3/24 at 1.7x the cost). The
+    result is a sampled value of sigma_max, so it never exceeds the true norm.
+    """
+    w_inf = float(np.linalg.norm(fr.D, 2)) if fr.D.size else 0.0
+    up = lam.imag >= 0
+    lu = lam[up]
+    if fr.mode == "eig" and lu.size > n_top:
+        peak = (np.linalg.norm(fr.CV[:, up], axis=0) * np.linalg.norm(fr.VB[up], axis=1)
+                / np.maximum(np.abs(lu.real), 1e-300))
+        lu = lu[np.argsort(peak)[-n_top:]]
+    om_p = np.abs(lu)
+    wid = np.maximum(np.abs(lu.real), 1e-9 * np.maximum(om_p, 1e-300))   # half-power half-widths
+    mags = np.abs(lam[np.abs(lam) > 0])
+    grid = (np.geomspace(mags.min() / 10, mags.max() * 10, n_grid) if mags.size
+            else np.zeros(0))
+    om = np.concatenate([[0.0], np.abs(lu.imag), grid])
+    hw = np.concatenate([[np.inf], wid, np.full(grid.size, np.inf)])
+    sig = fr.sigma_max(om)
+    k = int(np.argmax(sig))
+    best, w_best = float(sig[k]), float(om[k])
+    if w_inf > best:
+        best, w_best = w_inf, np.inf
+    # refine the best samples; h: a half-power width where known, else the local grid spacing
+    order = np.argsort(sig)[::-1]
+    starts, hs = [], []
+    for j in order:
+        if len(starts) == n_refine:
+            break
+        h = hw[j] if np.isfinite(hw[j]) else max(0.3 * om[j], 1e-12)
+        if om[j] == 0.0 or any(abs(om[j] - s0) < 0.5 * h0 for s0, h0 in zip(starts, hs)):
+            continue
+        starts.append(om[j])
+        hs.append(1.5 * h)
+    if not starts:
+        return best, w_best
+    c = np.array(starts)
+    d = np.array(hs)
+    # near a resonance sigma^-2 is close to a parabola in w (|jw - lam|^2 for one dominant pole):
+    # parabolic steps on 1 / sigma^2 through c - d, c, c + d, d shrinking 8x per step
+    for _ in range(steps):
+        ww = np.abs(np.concatenate([c - d, c, c + d]))
+        ss = fr.sigma_max(ww).reshape(3, -1)
+        k = int(np.argmax(ss))
+        if ss.flat[k] > best:
+            best, w_best = float(ss.flat[k]), float(ww[k])
+        y = 1.0 / np.maximum(ss, 1e-300) ** 2
+        den = y[0] - 2.0 * y[1] + y[2]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            step = np.where(den > 0, 0.5 * d * (y[0] - y[2]) / den, 0.0)
+        # no convex fit (not a peak): move to the best of the three samples
+        best3 = np.argmax(ss, axis=0)
+        step = np.where(den > 0, np.clip(step, -2 * d, 2 * d), (best3 - 1) * d)
+        c = np.abs(c + step)
+        d = np.maximum(d / 8.0, 1e-12 * np.maximum(c, 1e-300))
+    sv = fr.sigma_max(c)
+    if sv.max() > best:
+        best, w_best = float(sv.max()), float(c[np.argmax(sv)])
+    return best, w_best
+
+
+
+def _as_abcd(A, B, C, D):
+    if isinstance(A, control.StateSpace):
+        A, B, C, D = A.A, A.B, A.C, A.D
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    n = A.shape[0] if A.size else 0
+    B = np.asarray(B, dtype=float).reshape(n, -1) if n else np.atleast_2d(np.asarray(B, float))
+    C = np.asarray(C, dtype=float).reshape(-1, n) if n else np.atleast_2d(np.asarray(C, float))
+    D = np.atleast_2d(np.asarray(D, dtype=float))
+    return A, B, C, D, n
+
+
+def _hamiltonian_axis(A, B, C, D, g):
+    """Imaginary parts (>= 0) of the eigenvalues on the imaginary axis of the norm Hamiltonian
+
+        [[A + B R^-1 D^T C,        B R^-1 B^T            ],
+         [-C^T (I + D R^-1 D^T) C, -(A + B R^-1 D^T C)^T]],   R = g^2 I - D^T D
+
+    (``sigma_max(G(jw)) = g`` exactly at those ``w``), sorted and merged.
+    """
+    m, p = B.shape[1], C.shape[0]
+    R = g * g * np.eye(m) - D.T @ D
+    Ri = np.linalg.inv(R)
+    Ah = A + B @ Ri @ D.T @ C
+    Ham = np.block([[Ah, B @ Ri @ B.T], [-C.T @ (np.eye(p) + D @ Ri @ D.T) @ C, -Ah.T]])
+    ev = np.linalg.eigvals(Ham)
+    scale = max(1.0, np.max(np.abs(ev))) if ev.size else 1.0
+    im = ev[(np.abs(ev.real) < 1e-8 * scale) & (ev.imag >= 0)].imag
+    if im.size:
+        im = np.unique(np.round(im / (1e-12 * scale)) * (1e-12 * scale))
+    return im
+
+
+def norm_below(A, B=None, C=None, D=None, gamma=1.0) -> bool:
+    """True when ``||G||_inf < gamma`` is proven: A stable, ``gamma > ||D||`` and the norm
+    Hamiltonian at ``gamma`` has no eigenvalue on the imaginary axis.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray, or a control.StateSpace as the first argument
+        The system (continuous time).
+    gamma : float
+        The level.
+    """
+    A, B, C, D, n = _as_abcd(A, B, C, D)
+    if n and np.max(np.linalg.eigvals(A).real) >= 0:
+        return False
+    if D.size and not gamma > np.linalg.norm(D, 2):
+        return False
+    if n == 0:
+        return True
+    try:
+        return _hamiltonian_axis(A, B, C, D, gamma).size == 0
+    except np.linalg.LinAlgError:
+        return False
+
+
+def ab13dd_norm(A, B, C, D, tol=1e-10) -> tuple:
+    """``(norm, peak frequency in rad/s)`` by SLICOT AB13DD (with its own equilibration).
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        A stable continuous-time system.
+    tol : float
+        AB13DD's relative accuracy.
+
+    Raises
+    ------
+    slycot.exceptions.SlycotError
+        When AB13DD fails (the caller falls back to the Hamiltonian bisection).
+    """
+    n, m, p = A.shape[0], B.shape[1], C.shape[0]
+    g, f = slycot.ab13dd("C", "I", "S", "D", n, m, p, A, np.eye(n), B, C, D, tol=tol)
+    return float(g), float(f)
+
+
+def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=False,
+              eig=None, method="hamiltonian"):
+    """H-infinity norm of a stable continuous-time system.
+
+    ``method="hamiltonian"`` (default): a lower bound from the frequency sweep
+    (:func:`_peak_sweep`), then, with ``g = (1 + 2 rtol) lb``, the imaginary eigenvalues
+    ``j w_i`` of the norm Hamiltonian (:func:`norm_below`) are the frequencies where
+    ``sigma_max = g``; sigma_max at their midpoints is the new lower bound. When the
+    Hamiltonian has no imaginary eigenvalue, ``||G|| < g`` (certified).
+    ``method="sweep"``: the sweep alone (one eigendecomposition of A, about a hundred frequency
+    points): a lower bound, not certified.
+    ``method="ab13dd"``: SLICOT AB13DD.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray, or a control.StateSpace as the first argument
+        The system.
+    rtol : float
+        Relative accuracy of the result.
+    max_iter : int
+        Hamiltonian steps at most.
+    return_peak : bool
+        Also return the peak frequency (rad/s).
+    eig : (lam, V), optional
+        Eigendecomposition of A if already known.
+    method : {"hamiltonian", "sweep", "ab13dd"}
+        See above.
+
+    Returns
+    -------
+    float
+        The norm (``inf`` if A is not stable); with ``return_peak``, also the peak frequency.
+    """
+    if method not in ("hamiltonian", "sweep", "ab13dd"):
+        raise InputError(f"method must be 'hamiltonian', 'sweep' or 'ab13dd', got {method!r}")
+    A, B, C, D, n = _as_abcd(A, B, C, D)
+    if n == 0:
+        lb = float(np.linalg.norm(D, 2)) if D.size else 0.0
+        return (lb, np.inf) if return_peak else lb
+    lam, V = eig if eig is not None else np.linalg.eig(A)
+    if np.max(lam.real) >= 0:
+        return (np.inf, np.nan) if return_peak else np.inf
+    if method == "ab13dd":
+        g, w = ab13dd_norm(A, B, C, D, tol=min(rtol, 1e-2))
+        return (g, w) if return_peak else g
+    fr = FreqResp(A, B, C, D, eig=(lam, V))
+    lb, w_peak = _peak_sweep(fr, lam, rtol=rtol)
+    if lb == 0.0 or method == "sweep":
+        return (lb, w_peak) if return_peak else lb
+    for _ in range(max_iter):
+        im = _hamiltonian_axis(A, B, C, D, (1.0 + 2.0 * rtol) * lb)
+        if im.size == 0:
+            break
+        mids = im if im.size == 1 else 0.5 * (im[:-1] + im[1:])
+        s = fr.sigma_max(mids)
+        j = int(np.argmax(s))
+        if s[j] <= lb * (1.0 + rtol):
+            break
+        lb, w_peak = float(s[j]), float(mids[j])
+    return (lb, w_peak) if return_peak else lb
+
+
+@dataclass(frozen=True)
+class NormCertificate:
+    """The H-infinity norm of one system, certified from both sides.
+
+    Attributes
+    ----------
+    value : float
+        The norm: ``sigma_max`` is at least ``value (1 - rtol)`` at ``peak_rad_s`` and the
+        norm is below ``value (1 + rtol)`` (when ``certified``).
+    peak_rad_s : float
+        Frequency of the peak (rad/s; ``inf`` for the high-frequency limit).
+    sweep : float
+        The frequency sweep's value (a lower bound; it only seeds and cross-checks).
+    certified : bool
+        The upper bound ``value (1 + rtol)`` was proven by :func:`norm_below`.
+    method : str
+        ``"ab13dd"`` or ``"hamiltonian"`` (the fallback when AB13DD fails or disagrees).
+    rtol : float
+        The relative tolerance of the statement.
+    n_slicot_calls : int
+        AB13DD calls made.
+    """
+
+    value: float
+    peak_rad_s: float
+    sweep: float
+    certified: bool
+    method: str
+    rtol: float
+    n_slicot_calls: int = 0
+
+
+def certified_norm(A, B, C, D, rtol=1e-6, eig=None) -> NormCertificate:
+    """H-infinity norm of a stable system by AB13DD, checked from below and above.
+
+    AB13DD's value ``g`` is accepted when ``sigma_max`` at its peak frequency is at least
+    ``g (1 - rtol)``, the sweep does not exceed ``g (1 + rtol)``, and the norm Hamiltonian at
+    ``g (1 + rtol)`` has no imaginary-axis eigenvalue; otherwise the own Hamiltonian bisection
+    (:func:`hinf_norm`) gives the value, certified the same way.
+
+    Parameters
+    ----------
+    A, B, C, D : ndarray
+        The system (continuous time; better conditioned when time-scaled to ``|lam| ~ 1``).
+    rtol : float
+        Relative tolerance of the result.
+    eig : (lam, V), optional
+        Eigendecomposition of A if already known.
+
+    Returns
+    -------
+    NormCertificate
+        ``value = inf`` when A is not stable.
+    """
+    A, B, C, D, n = _as_abcd(A, B, C, D)
+    if n == 0:
+        g = float(np.linalg.norm(D, 2)) if D.size else 0.0
+        return NormCertificate(g, np.inf, g, True, "static", rtol)
+    lam, V = eig if eig is not None else np.linalg.eig(A)
+    if np.max(lam.real) >= 0:
+        return NormCertificate(np.inf, np.nan, np.inf, False, "unstable", rtol)
+    fr = FreqResp(A, B, C, D, eig=(lam, V))
+    sweep, w_sweep = _peak_sweep(fr, lam, rtol=rtol)
+    calls = 1
+    try:
+        g, w = ab13dd_norm(A, B, C, D, tol=min(1e-10, 0.01 * rtol))
+        at_peak = (float(np.linalg.norm(D, 2)) if not np.isfinite(w)
+                   else float(fr.sigma_max([w])[0]))
+        ok = (np.isfinite(g) and at_peak >= g * (1 - rtol) and sweep <= g * (1 + rtol)
+              and norm_below(A, B, C, D, g * (1 + rtol)))
+    except (SlycotError, np.linalg.LinAlgError):
+        ok = False
+    if ok:
+        return NormCertificate(g, w, sweep, True, "ab13dd", rtol, calls)
+    g, w = hinf_norm(A, B, C, D, rtol=0.25 * rtol, eig=(lam, V), return_peak=True,
+                     method="hamiltonian")
+    up = norm_below(A, B, C, D, g * (1 + rtol))
+    return NormCertificate(g, w, sweep, up, "hamiltonian", rtol, calls)
+
+
+def parrott_lower_bound(blocks, eig=None, n_extra=16, n_top=16, rel_gap=1e-4) -> float:
+    """Frequency-wise lower bound on the optimal gamma (Parrott's theorem).
+
+    ``gamma_opt >= max_w max(||(I - P12 P12^+) P11||, ||P11 (I - P21^+ P21)||)`` at every ``w``
+    (and at ``w = inf`` with the ``D`` blocks). Sampled at the natural frequencies of the
+    ``n_top`` poles with the largest modal peaks of ``P11`` and on a logarithmic grid of
+    ``n_extra`` points, every frequency kept a relative ``rel_gap`` off the poles on the
+    imaginary axis (:func:`acoustics_casadi.core.freqresp.avoid_poles`, so ``s = 0`` is never
+    sampled on a pole there). The projections use the SVD's range (rank-revealing), so a
+    rank-deficient ``P12(jw)`` or ``P21(jw)`` gives a smaller, still valid bound; a sample that
+    cannot be evaluated is skipped (the bound only becomes weaker).
+
+    Parameters
+    ----------
+    blocks : sequence of ndarray
+        ``(A, B1, B2, C1, C2, D11, D12, D21)``.
+    eig : (lam, V), optional
+        Eigendecomposition of A if already known.
+    n_extra, n_top : int
+        Grid points and pole frequencies sampled.
+    rel_gap : float
+        Relative distance kept from the imaginary-axis poles.
+    """
+    A, B1, B2, C1, C2, D11, D12, D21 = blocks
+    nw, nz, nu, ny = B1.shape[1], C1.shape[0], B2.shape[1], C2.shape[0]
+    Dall = np.block([[D11, D12], [D21, np.zeros((ny, nu))]])
+    best = _parrott(Dall[None], nz, nw)
+    n = A.shape[0] if A.size else 0
+    if n == 0:
+        return best
+    try:
+        lam, V = eig if eig is not None else np.linalg.eig(A)
+        fr = FreqResp(A, np.hstack([B1, B2]), np.vstack([C1, C2]), Dall, eig=(lam, V))
+    except (np.linalg.LinAlgError, ValueError):
+        return best
+    mags = np.abs(lam[np.abs(lam) > 0])
+    wmax = max(1e-3, 2 * np.max(mags)) if mags.size else 1.0
+    wmin = max(1e-6 * wmax, np.min(mags) / 10) if mags.size else 1e-3
+    up = lam.imag >= 0
+    lu = lam[up]
+    if fr.mode == "eig" and lu.size > n_top:
+        # the bound peaks at lightly damped modes of P11: the n_top largest modal peaks
+        with np.errstate(divide="ignore", invalid="ignore"):
+            peak = (np.linalg.norm(fr.CV[:nz, up], axis=0) * np.linalg.norm(fr.VB[up, :nw], axis=1)
+                    / np.maximum(np.abs(lu.real), 1e-300))
+        lu = lu[np.argsort(np.nan_to_num(peak, posinf=1e300))[-n_top:]]
+    om = np.unique(np.concatenate([[0.0], np.abs(lu), np.geomspace(wmin, wmax, n_extra)]))
+    om = avoid_poles(om, lam, rel=rel_gap)
+    for i0 in range(0, om.size, 512):
+        try:
+            best = max(best, _parrott(fr(om[i0:i0 + 512]), nz, nw))
+        except (np.linalg.LinAlgError, ValueError):
+            continue
+    return best
+
+
+def _parrott(G, nz, nw, rank_tol=1e-10):
+    """max over the samples ``G (f, nz + ny, nw + nu)`` of the two Parrott projections."""
+    G = G[np.all(np.isfinite(G), axis=(1, 2))]
+    if G.shape[0] == 0:
+        return 0.0
+    P11, P12, P21 = G[:, :nz, :nw], G[:, :nz, nw:], G[:, nz:, :nw]
+
+    def range_basis(M):
+        U, s, _ = np.linalg.svd(M, full_matrices=False)
+        keep = s > rank_tol * np.maximum(s[:, :1], np.finfo(float).tiny)
+        return U * keep[:, None, :]
+
+    def hermitian(M):
+        return np.conj(np.transpose(M, (0, 2, 1)))
+
+    U12 = range_basis(P12)                                         # columns span range(P12)
+    M1 = P11 - U12 @ (hermitian(U12) @ P11)
+    V21 = range_basis(hermitian(P21))                              # span of P21's rows
+    M2 = P11 - (P11 @ V21) @ hermitian(V21)
+    b1 = np.linalg.svd(M1, compute_uv=False)[:, 0] if M1.size else np.zeros(1)
+    b2 = np.linalg.svd(M2, compute_uv=False)[:, 0] if M2.size else np.zeros(1)
+    return float(max(np.max(b1), np.max(b2)))
