@@ -3,7 +3,7 @@ INFO codes translated into plain words; the lower LFT shared by the synthesis an
 
 :class:`Solver` works on a scaled plant (:func:`acoustics_casadi.synthesis.hinf._scale`) and also
 runs the Riccati feasibility tests of the gamma search
-(:func:`acoustics_casadi.synthesis.riccati.gamma_feasible`), so that every test and every SLICOT
+(:class:`acoustics_casadi.synthesis.riccati.RiccatiTest`), so that every test and every SLICOT
 call of one design is counted in one place.
 """
 
@@ -18,7 +18,7 @@ import slycot
 from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
 
 from acoustics_casadi.core.errors import NumericalError
-from acoustics_casadi.synthesis.riccati import gamma_feasible
+from acoustics_casadi.synthesis.riccati import RiccatiTest
 
 __all__ = ["SlicotDesign", "HinfError", "HinfInfeasibleError", "HinfSolverError", "Solver",
            "lower_lft"]
@@ -106,6 +106,8 @@ class Solver:
     def __init__(self, sc, nmeas, ncon):
         self.sc, self.nmeas, self.ncon = sc, nmeas, ncon
         self.blocks = sc.blocks()
+        self.riccati = RiccatiTest(self.blocks)
+        self.margin = None
         self.calls = self.tests = 0
         self.slicot = 1 if sc.A.size else 0           # TB01ID in _scale
         self.t_solver = self.t_search = 0.0
@@ -113,10 +115,16 @@ class Solver:
         self.history = []
 
     def feasible(self, gamma):
-        """Riccati test of ``gamma`` (no controller, no SLICOT call)."""
+        """Riccati test of ``gamma`` (no controller, no SLICOT call); sets ``self.margin``
+        (:attr:`acoustics_casadi.synthesis.riccati.RiccatiResult.margin`)."""
         t0 = time.perf_counter()
         self.tests += 1
-        ok, why = gamma_feasible(self.blocks, gamma)
+        try:
+            r = self.riccati(gamma)
+            ok, why = r.feasible, r.reason
+            self.margin = None if r.margin is None else dict(r.margin, failed=r.failed)
+        except (np.linalg.LinAlgError, ValueError) as exc:
+            ok, why, self.margin = False, f"the Riccati test failed numerically ({exc})", None
         self.history.append((float(gamma), bool(ok), why))
         self.t_search += time.perf_counter() - t0
         return ok

@@ -230,48 +230,99 @@ def _unscale_controller(out: SlicotDesign, sc: _Scaled, gp: GeneralizedPlant):
 def _search(solver: Solver, sc: _Scaled, rtol, gamma_range, gamma_hint, max_iter):
     """``(lo, hi)``: gamma_opt in ``(lo, hi]``, ``hi / lo <= 1 + rtol`` (``lo`` may be 0)."""
     test = solver.feasible
+    m_lo = m_hi = None
     if gamma_range is not None:
         lo, hi = (float(v) for v in gamma_range)
         if not (0 <= lo < hi and np.isfinite(hi)):
             raise InputError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, got {gamma_range}")
         if not test(hi):
             top, n_up = hi, 0
-            while not test(hi) and n_up < 30:
+            while n_up < 30:
                 lo, hi, n_up = hi, 4.0 * hi, n_up + 1
+                if test(hi):
+                    break
             raise HinfInfeasibleError(
                 f"no controller reaches gamma <= {top:.6g} (the top of gamma_range); the lowest "
                 f"feasible gamma found searching upward is <= {hi:.6g}. Widen gamma_range, or "
                 "lower alpha / relax the weights.", best_gamma=hi if n_up < 30 else None)
+        m_hi = solver.margin
     else:
         t0 = time.perf_counter()
         lo, hi = parrott_lower_bound(solver.blocks, eig=sc.eig()), None
         solver.t_search += time.perf_counter() - t0
         if gamma_hint is not None and gamma_hint > lo:
             if test(gamma_hint):
-                hi = float(gamma_hint)
+                hi, m_hi = float(gamma_hint), solver.margin
             else:
-                lo = float(gamma_hint)
+                lo, m_lo = float(gamma_hint), solver.margin
         if hi is None and lo > 0:
-            g = lo * (1.0 + rtol)
-            if test(g):
-                hi = g
-                # the bound is tight or wrong: confirm it from below
-                if test(lo / (1.0 + rtol)):
-                    hi, lo = lo / (1.0 + rtol), 0.0
-            else:
-                lo = g
+            hi, m_hi, lo, m_lo = _step_up(solver, lo, rtol)
         if hi is None:
             hi = _upper_bound(solver, sc, lo)
+            m_hi = solver.margin
         if lo == 0.0:
             lo = _lower_end(solver, hi)
-    it = 0
-    while lo > 0 and hi / lo > 1.0 + rtol and it < max_iter:
-        it += 1
-        g = np.sqrt(lo * hi)
+            m_lo = solver.margin
+    return _refine(solver, lo, hi, m_lo, m_hi, rtol, max_iter)
+
+
+def _step_up(solver, lo, rtol):
+    """From a lower bound upward: ``(hi or None, its margin, lo, its margin)``.
+
+    The lower bound is often tight: ``lo (1 + rtol)`` first (confirmed from below when it is
+    feasible). After a failure of ``rho(XY) < gamma^2`` alone, ``gamma sqrt(rho)`` is feasible
+    (X and Y do not increase with gamma); otherwise geometric steps.
+    """
+    test, lo0, m_lo = solver.feasible, lo, None
+    g = lo * (1.0 + rtol)
+    for k, f in enumerate((1.0 + 10 * rtol, 1.1, 1.5, 3.0, 10.0, None)):
         if test(g):
-            hi = g
+            if k == 0 and test(lo / (1.0 + rtol)):
+                return lo / (1.0 + rtol), solver.margin, 0.0, None   # the bound was wrong
+            return g, (solver.margin if k else None), lo, m_lo
+        lo, m_lo = g, solver.margin
+        if f is None:
+            break
+        if m_lo and m_lo.get("failed") == "rho" and m_lo["rho"] < 0:
+            g = lo * np.sqrt(1.0 - m_lo["rho"]) * (1.0 + 0.5 * rtol)
         else:
-            lo = g
+            g = max(lo * (1.0 + rtol), lo0 * f)
+    return None, None, lo, m_lo
+
+
+def _refine(solver, lo, hi, m_lo, m_hi, rtol, max_iter):
+    """Shrink ``(lo, hi]`` to ``hi / lo <= 1 + rtol``: regula falsi (Illinois) in log gamma on
+    the Riccati margin of the condition that fails at ``lo`` (:class:`RiccatiResult`), while
+    both ends have it; bisection otherwise."""
+    step = np.log1p(rtol)
+    side, w_lo, w_hi = 0, 1.0, 1.0            # Illinois weights of the two ends
+    widths = []
+    for _ in range(max_iter):
+        if not (lo > 0 and hi / lo > 1.0 + rtol):
+            break
+        a, b = np.log(lo), np.log(hi)
+        widths.append(b - a)
+        key = m_lo.get("failed") if m_lo else None
+        f_lo = m_lo.get(key) if key else None
+        f_hi = m_hi.get(key) if (key and m_hi) else None
+        # safeguard: bisect when two steps did not halve the bracket
+        slow = len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]
+        if (not slow and f_lo is not None and f_hi is not None and f_hi > 0 >= f_lo
+                and np.isfinite(f_hi) and np.isfinite(f_lo)):
+            f_lo, f_hi = w_lo * f_lo, w_hi * f_hi
+            x = a + (b - a) * f_lo / (f_lo - f_hi)
+            x = min(max(x, a + 0.4 * step), b - 0.4 * step)
+        else:
+            x = 0.5 * (a + b)
+        g = float(np.exp(x))
+        if solver.feasible(g):
+            hi, m_hi = g, solver.margin
+            w_hi, w_lo = 1.0, (0.5 * w_lo if side == 1 else 1.0)
+            side = 1
+        else:
+            lo, m_lo = g, solver.margin
+            w_lo, w_hi = 1.0, (0.5 * w_hi if side == -1 else 1.0)
+            side = -1
     return lo, hi
 
 

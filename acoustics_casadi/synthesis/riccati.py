@@ -25,12 +25,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
-__all__ = ["RiccatiResult", "riccati_solutions", "gamma_feasible"]
+__all__ = ["RiccatiResult", "RiccatiTest", "riccati_solutions", "gamma_feasible"]
 
 #: Hamiltonian eigenvalues with ``|Re l| <= AXIS_TOL * ||H||_1`` count as on the imaginary axis.
 AXIS_TOL = 1e-11
 #: ``U11`` of the stable invariant subspace with a larger condition number: no Riccati solution.
-U11_COND_MAX = 1e12
+U11_COND_MAX = 1e10
 #: Relative tolerance of the semidefiniteness tests ``X >= 0``, ``Y >= 0``.
 PSD_TOL = 1e-9
 
@@ -51,9 +51,17 @@ class RiccatiResult:
         All three conditions hold.
     reason : str
         The first condition that fails ("ok" when feasible).
+    margin : dict or None
+        Continuous measures of the conditions, positive when they hold: ``"rho"``:
+        ``1 - rho``; ``"X"``, ``"Y"``: ``ref / lam_ext`` (``lam_ext`` the eigenvalue of largest
+        modulus, which passes through infinity where the solution stops being positive
+        semidefinite, so this crosses zero there about linearly in gamma). None when X or Y does
+        not exist. They guide the search.
+    failed : str or None
+        The condition that failed among ``"X"``, ``"Y"``, ``"rho"`` (None otherwise).
     cond_X, cond_Y : float
-        Condition numbers of ``U11`` of the two stable invariant subspaces (how close the
-        Riccati solutions are to not existing).
+        Error scales of the two solutions (``cond(U11)^2 ||H|| / min |Re lam(H)|``: large when
+        a Riccati solution is close to not existing).
     """
 
     X: np.ndarray | None = None
@@ -65,6 +73,8 @@ class RiccatiResult:
     reason: str = ""
     cond_X: float = np.inf
     cond_Y: float = np.inf
+    margin: dict | None = None
+    failed: str | None = None
 
     def __getitem__(self, key):
         # dict-style access kept for callers written against the earlier dict result
@@ -72,14 +82,18 @@ class RiccatiResult:
 
 
 def _ric(H):
-    """``(X, cond(U11), why)``: stabilising solution ``X = U21 U11^-1`` of the Hamiltonian H."""
+    """``(X, err, why)``: stabilising solution ``X = U21 U11^-1`` of the Hamiltonian H and the
+    relative error scale of its entries, ``cond(U11)^2 ||H|| / min |Re lam(H)|`` (the stable
+    subspace's sensitivity to rounding grows as eigenvalues approach the imaginary axis)."""
     n = H.shape[0] // 2
-    ev = np.linalg.eigvals(H)
-    if not np.all(np.isfinite(ev)):
+    if not np.all(np.isfinite(H)):
         return None, np.inf, "the Hamiltonian holds non-finite entries"
-    if np.min(np.abs(ev.real)) <= AXIS_TOL * max(np.linalg.norm(H, 1), np.finfo(float).tiny):
+    T, U, sdim = sla.schur(H, output="real", sort="lhp", check_finite=False)
+    # in the standardised real Schur form the diagonal holds the eigenvalues' real parts
+    hn = max(np.linalg.norm(H, 1), np.finfo(float).tiny)
+    sep = np.min(np.abs(np.diag(T)))
+    if sep <= AXIS_TOL * hn:
         return None, np.inf, "the Hamiltonian has eigenvalues on the imaginary axis"
-    T, U, sdim = sla.schur(H, output="real", sort="lhp")
     if sdim != n:
         return None, np.inf, "the Hamiltonian has no n-dimensional stable subspace"
     U11, U21 = U[:n, :n], U[n:, :n]
@@ -87,7 +101,7 @@ def _ric(H):
     if not c < U11_COND_MAX:
         return None, c, "the stable subspace is not a graph (the Riccati solution does not exist)"
     X = np.linalg.solve(U11.T, U21.T).T
-    return 0.5 * (X + X.T), c, "ok"
+    return 0.5 * (X + X.T), c * c * hn / sep, "ok"
 
 
 def _inertia_ok(R, n_neg, n_pos):
@@ -97,21 +111,114 @@ def _inertia_ok(R, n_neg, n_pos):
     return int(np.sum(ev < -tol)) == n_neg and int(np.sum(ev > tol)) == n_pos
 
 
-def _psd(X, ref):
-    """``X >= 0`` up to ``PSD_TOL`` relative to ``X``'s own size or, for ``X ~ 0``, to the
-    plant's scale ``ref`` of that Riccati solution."""
-    ev = np.linalg.eigvalsh(X)
-    return bool(ev[0] >= -PSD_TOL * max(np.max(np.abs(ev)), 1e-3 * ref, np.finfo(float).tiny))
+def _psd(ev, ref, err):
+    """Eigenvalues ``ev`` of ``X`` all ``>= 0`` up to rounding: ``PSD_TOL`` relative to ``X``'s own size or, for ``X ~ 0``, to
+    the plant's scale ``ref`` of that Riccati solution, plus the rounding error of
+    ``U21 U11^-1`` (``eps err``, ``err`` from :func:`_ric`)."""
+    tol = (PSD_TOL * max(np.max(np.abs(ev)), 1e-3 * ref, np.finfo(float).tiny)
+           + 1e2 * np.finfo(float).eps * err)
+    return bool(ev[0] >= -tol)
 
 
-def riccati_solutions(A, B1, B2, C1, C2, D11, D12, D21, gamma) -> RiccatiResult:
-    """X and Y Riccati solutions of the general H-infinity problem at ``gamma``.
+class RiccatiTest:
+    """The Riccati conditions of one plant at any gamma, with the gamma-free parts formed once.
 
     Zhou, Doyle & Glover, Sec. 17.1 (``D1. = [D11 D12]``, ``D.1 = [D11; D21]``,
     ``R = D1.^T D1. - diag(gamma^2 I, 0)``, ``R~ = D.1 D.1^T - diag(gamma^2 I, 0)``)::
 
         H = [[A, 0], [-C1^T C1, -A^T]] - [[B], [-C1^T D1.]] R^-1 [D1.^T C1, B^T],  X = Ric(H)
         J = [[A^T, 0], [-B1 B1^T, -A]] - [[C^T], [-B1 D.1^T]] R~^-1 [D.1 B1^T, C], Y = Ric(J)
+
+    Parameters
+    ----------
+    blocks : sequence of ndarray
+        ``(A, B1, B2, C1, C2, D11, D12, D21)`` (``D22`` does not enter).
+    """
+
+    def __init__(self, blocks):
+        A, B1, B2, C1, C2, D11, D12, D21 = (np.asarray(b, dtype=float) for b in blocks)
+        n = self.n = A.shape[0]
+        self.nw, self.nu, self.nz, self.ny = B1.shape[1], B2.shape[1], C1.shape[0], C2.shape[0]
+        B, C = np.hstack([B1, B2]), np.vstack([C1, C2])
+        D1, Dd1 = np.hstack([D11, D12]), np.vstack([D11, D21])
+        Z = np.zeros((n, n))
+        self.H0 = np.block([[A, Z], [-C1.T @ C1, -A.T]])
+        self.J0 = np.block([[A.T, Z], [-B1 @ B1.T, -A]])
+        self.HL, self.HR = np.vstack([B, -C1.T @ D1]), np.hstack([D1.T @ C1, B.T])
+        self.JL, self.JR = np.vstack([C.T, -B1 @ Dd1.T]), np.hstack([Dd1 @ B1.T, C])
+        self.DD1, self.DD2 = D1.T @ D1, Dd1 @ Dd1.T
+        a = max(np.linalg.norm(A, 1), np.finfo(float).tiny)
+        self.refs = (np.linalg.norm(C1, 1) ** 2 / a, np.linalg.norm(B1, 1) ** 2 / a)
+
+    def hamiltonians(self, gamma):
+        """``(H, J)`` at ``gamma``, or None when ``R`` or ``R~`` has the wrong inertia."""
+        g2 = gamma * gamma
+        R, Rt = self.DD1.copy(), self.DD2.copy()
+        R[np.arange(self.nw), np.arange(self.nw)] -= g2
+        Rt[np.arange(self.nz), np.arange(self.nz)] -= g2
+        if not (_inertia_ok(R, self.nw, self.nu) and _inertia_ok(Rt, self.nz, self.ny)):
+            return None
+        return (self.H0 - self.HL @ np.linalg.solve(R, self.HR),
+                self.J0 - self.JL @ np.linalg.solve(Rt, self.JR))
+
+    def __call__(self, gamma, residuals=False) -> RiccatiResult:
+        """The :class:`RiccatiResult` at ``gamma`` (residuals computed on request)."""
+        n = self.n
+        out = RiccatiResult()
+        HJ = self.hamiltonians(gamma)
+        if HJ is None:
+            out.reason = ("gamma is below the high-frequency bound (R or R~ has the wrong "
+                          "inertia: gamma <= the Parrott bound of D11, or D12 / D21 rank "
+                          "deficient)")
+            return out
+        H, J = HJ
+        X, out.cond_X, why = _ric(H)
+        if X is None:
+            out.reason = f"X: {why}"
+            return out
+        Y, out.cond_Y, why = _ric(J)
+        out.X, out.Y = X, Y
+        if Y is None:
+            out.reason = f"Y: {why}"
+            return out
+        if residuals:
+            out.res_X, out.res_Y = _residual(H, X), _residual(J, Y)
+        psd = True
+        out.margin = {}
+        for name, ref, Z, c in (("X", self.refs[0], X, out.cond_X),
+                                ("Y", self.refs[1], Y, out.cond_Y)):
+            if n:
+                ev = np.linalg.eigvalsh(Z)
+                ext = ev[0] if -ev[0] > ev[-1] else ev[-1]
+                # ~ (gamma - gamma_X) near the gamma where the solution passes through infinity
+                out.margin[name] = max(ref, np.finfo(float).tiny) / ext if ext != 0 else np.inf
+                if psd and not _psd(ev, ref, c):
+                    psd = False
+                    out.reason = f"{name} is not positive semidefinite"
+                    out.failed = name
+        if not psd:
+            return out
+        out.rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))) / (gamma * gamma)) if n else 0.0
+        out.margin["rho"] = 1.0 - out.rho
+        if not out.rho < 1.0:
+            out.reason, out.failed = "rho(XY) >= gamma^2", "rho"
+            return out
+        out.feasible, out.reason = True, "ok"
+        return out
+
+
+def _residual(Hm, X):
+    """Relative residual of ``H11^T X + X H11 + X H12 X - H21 = 0``."""
+    n = X.shape[0]
+    H11, H12, H21 = Hm[:n, :n], Hm[:n, n:], Hm[n:, :n]
+    r = H11.T @ X + X @ H11 + X @ H12 @ X - H21
+    den = (np.linalg.norm(H21) + 2 * np.linalg.norm(H11) * np.linalg.norm(X)
+           + np.linalg.norm(H12) * np.linalg.norm(X) ** 2)
+    return float(np.linalg.norm(r) / max(den, np.finfo(float).tiny))
+
+
+def riccati_solutions(A, B1, B2, C1, C2, D11, D12, D21, gamma) -> RiccatiResult:
+    """X and Y Riccati solutions of the general H-infinity problem at ``gamma``, with residuals.
 
     Parameters
     ----------
@@ -123,57 +230,9 @@ def riccati_solutions(A, B1, B2, C1, C2, D11, D12, D21, gamma) -> RiccatiResult:
     Returns
     -------
     RiccatiResult
+        See :class:`RiccatiTest`.
     """
-    n = A.shape[0]
-    nw, nu, nz, ny = B1.shape[1], B2.shape[1], C1.shape[0], C2.shape[0]
-    B = np.hstack([B1, B2])
-    C = np.vstack([C1, C2])
-    D1 = np.hstack([D11, D12])
-    Dd1 = np.vstack([D11, D21])
-    g2 = gamma * gamma
-    R = D1.T @ D1 - sla.block_diag(g2 * np.eye(nw), np.zeros((nu, nu)))
-    Rt = Dd1 @ Dd1.T - sla.block_diag(g2 * np.eye(nz), np.zeros((ny, ny)))
-    out = RiccatiResult()
-    if not (_inertia_ok(R, nw, nu) and _inertia_ok(Rt, nz, ny)):
-        out.reason = ("gamma is below the high-frequency bound (R or R~ has the wrong inertia: "
-                      "gamma <= the Parrott bound of D11, or D12 / D21 rank deficient)")
-        return out
-    Ri, Rti = np.linalg.inv(R), np.linalg.inv(Rt)
-    H = (np.block([[A, np.zeros((n, n))], [-C1.T @ C1, -A.T]])
-         - np.vstack([B, -C1.T @ D1]) @ Ri @ np.hstack([D1.T @ C1, B.T]))
-    J = (np.block([[A.T, np.zeros((n, n))], [-B1 @ B1.T, -A]])
-         - np.vstack([C.T, -B1 @ Dd1.T]) @ Rti @ np.hstack([Dd1 @ B1.T, C]))
-
-    def residual(Hm, X):
-        H11, H12, H21 = Hm[:n, :n], Hm[:n, n:], Hm[n:, :n]
-        r = H11.T @ X + X @ H11 + X @ H12 @ X - H21
-        den = (np.linalg.norm(H21) + 2 * np.linalg.norm(H11) * np.linalg.norm(X)
-               + np.linalg.norm(H12) * np.linalg.norm(X) ** 2)
-        return float(np.linalg.norm(r) / max(den, np.finfo(float).tiny))
-
-    X, out.cond_X, why = _ric(H)
-    if X is None:
-        out.reason = f"X: {why}"
-        return out
-    Y, out.cond_Y, why = _ric(J)
-    out.X, out.Y = X, Y
-    if Y is None:
-        out.reason = f"Y: {why}"
-        return out
-    out.res_X, out.res_Y = residual(H, X), residual(J, Y)
-    tiny = np.finfo(float).tiny
-    a = max(np.linalg.norm(A, 1), tiny)
-    refs = (np.linalg.norm(C1, 1) ** 2 / a, np.linalg.norm(B1, 1) ** 2 / a)
-    for name, ref, Z in (("X", refs[0], X), ("Y", refs[1], Y)):
-        if n and not _psd(Z, ref):
-            out.reason = f"{name} is not positive semidefinite"
-            return out
-    out.rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))) / g2) if n else 0.0
-    if not out.rho < 1.0:
-        out.reason = "rho(XY) >= gamma^2"
-        return out
-    out.feasible, out.reason = True, "ok"
-    return out
+    return RiccatiTest((A, B1, B2, C1, C2, D11, D12, D21))(gamma, residuals=True)
 
 
 def gamma_feasible(blocks, gamma) -> tuple:
@@ -181,13 +240,15 @@ def gamma_feasible(blocks, gamma) -> tuple:
 
     Parameters
     ----------
-    blocks : sequence of ndarray
-        ``(A, B1, B2, C1, C2, D11, D12, D21)`` of a (balanced) generalized plant.
+    blocks : sequence of ndarray or RiccatiTest
+        ``(A, B1, B2, C1, C2, D11, D12, D21)`` of a (balanced) generalized plant, or its
+        :class:`RiccatiTest` (formed once for many gammas).
     gamma : float
         The level tested.
     """
     try:
-        r = riccati_solutions(*blocks, gamma)
+        test = blocks if isinstance(blocks, RiccatiTest) else RiccatiTest(blocks)
+        r = test(gamma)
     except (np.linalg.LinAlgError, ValueError) as exc:
         return False, f"the Riccati test failed numerically ({exc})"
     return r.feasible, r.reason
