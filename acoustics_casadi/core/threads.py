@@ -25,16 +25,31 @@ def blas_threads(n: int | None = 1):
     if n is None:
         yield
         return
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:  # pragma: no cover - optional
+    controller = _controller()
+    if controller is None:  # pragma: no cover - threadpoolctl not installed
         yield
         return
-    # threadpoolctl limits the libraries loaded now: load numpy's, scipy's and slycot's BLAS first
-    for mod in ("scipy.linalg", "slycot", "casadi"):
-        try:
-            importlib.import_module(mod)
-        except ImportError:  # pragma: no cover
-            pass
-    with threadpool_limits(limits=n, user_api="blas"):
+    with controller.limit(limits=n, user_api="blas"):
         yield
+
+
+_CONTROLLER = []
+
+
+def _controller():
+    """One ``threadpoolctl.ThreadpoolController`` for the process (finding the loaded BLAS
+    libraries scans the process' memory map, which is far slower than setting a limit)."""
+    if not _CONTROLLER:
+        try:
+            from threadpoolctl import ThreadpoolController
+        except ImportError:  # pragma: no cover - optional
+            _CONTROLLER.append(None)
+            return None
+        # the controller knows the libraries loaded now: load numpy's, scipy's and slycot's first
+        for mod in ("scipy.linalg", "slycot", "casadi"):
+            try:
+                importlib.import_module(mod)
+            except ImportError:  # pragma: no cover
+                pass
+        _CONTROLLER.append(ThreadpoolController())
+    return _CONTROLLER[0]
