@@ -375,20 +375,20 @@ def _ill_conditioned(out: SlicotDesign, sc: _Scaled):
 
 
 def _evaluate(gp, sc, out, norm_rtol, verify):
-    """``(K, closed loop, poles, NormCertificate or sweep value)`` in physical units."""
+    """``(K, closed loop, poles, NormCertificate or sweep value)``; K and the closed loop in
+    physical units, the norm measured on the closed loop of the scaled plant (SB10AD's ``Ac ..
+    Dc``: balanced states, time scaled; the same norm from w to z)."""
     K = _unscale_controller(out, sc, gp)
-    Acl, Bcl, Ccl, Dcl = lower_lft(gp, K.A, K.B, K.C, K.D)
-    cl = control.ss(Acl, Bcl, Ccl, Dcl)
-    # the norm is time-scale invariant: measure it on the time-scaled closed loop
-    As, Bs = Acl / sc.omega0, Bcl / sc.omega0
-    lam, V = np.linalg.eig(As)
-    poles = sc.omega0 * lam
-    if lam.size and np.max(lam.real) >= 0:
+    cl = control.ss(*lower_lft(gp, K.A, K.B, K.C, K.D))
+    poles = np.linalg.eigvals(cl.A) if cl.nstates else np.zeros(0, complex)
+    As, Bs, Cs, Ds = out.Ac, out.Bc, out.Cc, out.Dc
+    lam, V = np.linalg.eig(As) if As.size else (np.zeros(0, complex), None)
+    if (poles.size and np.max(poles.real) >= 0) or (lam.size and np.max(lam.real) >= 0):
         return K, cl, poles, None
     if verify == "sweep":
-        g = hinf_norm(As, Bs, Ccl, Dcl, rtol=norm_rtol, eig=(lam, V), method="sweep")
+        g = hinf_norm(As, Bs, Cs, Ds, rtol=norm_rtol, eig=(lam, V), method="sweep")
         return K, cl, poles, g
-    return K, cl, poles, certified_norm(As, Bs, Ccl, Dcl, rtol=norm_rtol, eig=(lam, V))
+    return K, cl, poles, certified_norm(As, Bs, Cs, Ds, rtol=norm_rtol, eig=(lam, V))
 
 
 def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal=1.01, *,
