@@ -6,6 +6,7 @@ import warnings
 import control
 import numpy as np
 import pytest
+import slycot
 
 from acoustics_casadi.synthesis import hinf
 
@@ -125,6 +126,15 @@ def test_paper_designs_gamma_below_one_and_achieved(alpha):
     sweep = _sweep_norm(d.closed_loop, f)
     assert sweep <= d.gamma * (1 + 1e-6)
     assert sweep == pytest.approx(d.gamma, rel=1e-2)
+    # certified: AB13DD on the physical closed loop (time-scaled) agrees to 1e-6, and so does the
+    # synthesis' own frequency sweep (a lower bound) with the certified value
+    cl = d.closed_loop
+    n = cl.nstates
+    ab = slycot.ab13dd("C", "I", "S", "D", n, cl.ninputs, cl.noutputs, cl.A / hinf.OMEGA0,
+                       np.eye(n), cl.B / hinf.OMEGA0, cl.C, cl.D, tol=1e-12)[0]
+    assert d.gamma == pytest.approx(ab, rel=1e-6)
+    assert d.gamma_certified and d.gamma_sweep == pytest.approx(d.gamma, rel=1e-6)
+    assert d.n_solver_calls == 1
 
 
 def test_controller_sign_convention_u_equals_K_y():
@@ -174,6 +184,33 @@ def test_slicot_info_is_translated():
 
 def test_bad_options():
     gp, _ = _paper_design(0.5)
-    for kw in ({"rtol": 0.0}, {"suboptimal": 0.9}, {"omega0": -1.0}):
+    for kw in ({"rtol": 0.0}, {"suboptimal": 0.9}, {"omega0": -1.0}, {"verify": "riccati"},
+               {"rtol": "1e-3"}, {"gamma_hint": -1.0}):
         with pytest.raises(ValueError):
             hinf.hinf_synthesis(gp, **kw)
+
+
+def test_default_design_within_one_percent_of_optimum():
+    """Paper plant, default suboptimal: the design gamma is at most 1 % above the proven lower
+    end of the bracket (so at most 1 % above gamma_opt), the achieved norm below it."""
+    gp, d = _paper_design(0.25)
+    assert d.gamma_lower < d.gamma_opt <= d.gamma_lower * (1 + 1e-3)
+    assert d.gamma_design <= 1.01 * d.gamma_lower * (1 + 1e-12)
+    assert d.gamma <= d.gamma_design and d.backoff is None
+
+
+def test_closed_loop_lft_matches_feedback_interconnection():
+    """The one LFT (closed_loop) equals python-control's interconnection of the plant with
+    u = K y: the transfer w -> z at several frequencies."""
+    gp = _skogestad_plant()
+    K = control.ss([[-2.0]], [[1.0]], [[-3.0]], [[-0.5]])
+    cl = hinf.closed_loop(gp, K)
+    P = gp.sys
+    nw, nz = gp.nw, gp.nz
+    Kc = control.ss(K.A, K.B, K.C, K.D, inputs=["y"], outputs=["u"])
+    Pn = control.ss(P.A, P.B, P.C, P.D, inputs=[f"w{i}" for i in range(nw)] + ["u"],
+                    outputs=[f"z{i}" for i in range(nz)] + ["y"])
+    ref = control.interconnect([Pn, Kc], inplist=[f"w{i}" for i in range(nw)],
+                               outlist=[f"z{i}" for i in range(nz)])
+    s = 1j * np.array([0.0, 0.1, 1.0, 10.0])
+    np.testing.assert_allclose(cl(s), ref(s), rtol=1e-10, atol=1e-12)

@@ -149,7 +149,7 @@ class GeneralizedPlant:
                    D12=D[:nz, nw:], D21=D[nz:, :nw], D22=D[nz:, nw:], sys=sys, alpha=alpha)
 
     # ------------------------------------------------------------------ checks
-    def check_assumptions(self, tol=1e-9, zero_tol=1e-12, eigenvalues=None):
+    def check_assumptions(self, tol=1e-9, zero_tol=1e-12, eigenvalues=None, balanced=None):
         """Check the standard assumptions of the H-infinity problem (Glover & Doyle 1988).
 
         (A1) (A, B2) stabilisable and (C2, A) detectable; (A2) D12 full column rank and D21
@@ -173,6 +173,9 @@ class GeneralizedPlant:
         eigenvalues : ndarray, optional
             The eigenvalues of ``A`` (rad/s) if already known, so that A is not decomposed
             twice.
+        balanced : (blocks, w0), optional
+            A balanced copy already formed (the synthesis' own): the blocks ``(A, B1, B2, C1,
+            C2, D11, D12, D21)`` with time scaled by ``w0`` (rad/s).
 
         Raises
         ------
@@ -188,8 +191,12 @@ class GeneralizedPlant:
             if lam.size != n:
                 raise InputError(f"eigenvalues must hold the {n} eigenvalues of A, got "
                                  f"{lam.size}")
-        w0 = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if n else 1.0
-        A, B1, B2, C1, C2, D11, D12, D21 = _balanced_blocks(self, w0)
+        if balanced is None:
+            w0 = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if n else 1.0
+            blocks = _balanced_blocks(self, w0)
+        else:
+            blocks, w0 = balanced
+        A, B1, B2, C1, C2, D11, D12, D21 = blocks
         scale = max(1.0, np.linalg.norm(A, 1)) if n else 1.0
         lam = lam / w0
         room = self.origin == "room"

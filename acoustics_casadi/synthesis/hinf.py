@@ -284,7 +284,7 @@ def _step_up(solver, lo, rtol):
         if f is None:
             break
         if m_lo and m_lo.get("failed") == "rho" and m_lo["rho"] < 0:
-            g = lo * np.sqrt(1.0 - m_lo["rho"]) * (1.0 + 0.5 * rtol)
+            g = lo * np.exp(-0.5 * m_lo["rho"]) * (1.0 + 0.5 * rtol)   # lo sqrt(rho(XY))
         else:
             g = max(lo * (1.0 + rtol), lo0 * f)
     return None, None, lo, m_lo
@@ -457,7 +457,8 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
             gamma_hint = positive(gamma_hint, "gamma_hint")
         sc = _scale(gp, omega0)
         if check_assumptions:
-            gp.check_assumptions()
+            gp.check_assumptions(eigenvalues=omega0 * sc.eig()[0],
+                                 balanced=(sc.blocks(), omega0))
         solver = Solver(sc, gp.ny, gp.nu)
         if gamma is not None:
             lo, hi = 0.0, positive(gamma, "gamma")

@@ -53,7 +53,7 @@ class RiccatiResult:
         The first condition that fails ("ok" when feasible).
     margin : dict or None
         Continuous measures of the conditions, positive when they hold: ``"rho"``:
-        ``1 - rho``; ``"X"``, ``"Y"``: ``ref / lam_ext`` (``lam_ext`` the eigenvalue of largest
+        ``-log(rho)`` (about linear in log gamma away from where X or Y stops existing); ``"X"``, ``"Y"``: ``ref / lam_ext`` (``lam_ext`` the eigenvalue of largest
         modulus, which passes through infinity where the solution stops being positive
         semidefinite, so this crosses zero there about linearly in gamma). None when X or Y does
         not exist. They guide the search.
@@ -81,6 +81,13 @@ class RiccatiResult:
         return getattr(self, key)
 
 
+_dgees = sla.get_lapack_funcs("gees", (np.zeros((1, 1)),))
+
+
+def _lhp(wr, wi):
+    return wr < 0.0
+
+
 def _ric(H):
     """``(X, err, why)``: stabilising solution ``X = U21 U11^-1`` of the Hamiltonian H and the
     relative error scale of its entries, ``cond(U11)^2 ||H|| / min |Re lam(H)|`` (the stable
@@ -88,11 +95,13 @@ def _ric(H):
     n = H.shape[0] // 2
     if not np.all(np.isfinite(H)):
         return None, np.inf, "the Hamiltonian holds non-finite entries"
-    T, U, sdim = sla.schur(H, output="real", sort="lhp", check_finite=False)
-    # in the standardised real Schur form the diagonal holds the eigenvalues' real parts
+    # ordered real Schur form by LAPACK dgees directly (stable eigenvalues first)
+    T, sdim, wr, wi, U, _, info = _dgees(_lhp, H, sort_t=1)
+    if info < 0:
+        raise ValueError(f"LAPACK dgees: illegal argument {-info}")
     hn = max(np.linalg.norm(H, 1), np.finfo(float).tiny)
-    sep = np.min(np.abs(np.diag(T)))
-    if sep <= AXIS_TOL * hn:
+    sep = np.min(np.abs(wr))
+    if info > 0 or sep <= AXIS_TOL * hn:
         return None, np.inf, "the Hamiltonian has eigenvalues on the imaginary axis"
     if sdim != n:
         return None, np.inf, "the Hamiltonian has no n-dimensional stable subspace"
@@ -147,6 +156,8 @@ class RiccatiTest:
         self.HL, self.HR = np.vstack([B, -C1.T @ D1]), np.hstack([D1.T @ C1, B.T])
         self.JL, self.JR = np.vstack([C.T, -B1 @ Dd1.T]), np.hstack([Dd1 @ B1.T, C])
         self.DD1, self.DD2 = D1.T @ D1, Dd1 @ Dd1.T
+        # the inertia condition holds on (gamma_D, inf): cache the known ends
+        self._inertia = [0.0, np.inf]           # fails at or below [0], holds from [1] on
         a = max(np.linalg.norm(A, 1), np.finfo(float).tiny)
         self.refs = (np.linalg.norm(C1, 1) ** 2 / a, np.linalg.norm(B1, 1) ** 2 / a)
 
@@ -156,8 +167,13 @@ class RiccatiTest:
         R, Rt = self.DD1.copy(), self.DD2.copy()
         R[np.arange(self.nw), np.arange(self.nw)] -= g2
         Rt[np.arange(self.nz), np.arange(self.nz)] -= g2
-        if not (_inertia_ok(R, self.nw, self.nu) and _inertia_ok(Rt, self.nz, self.ny)):
+        if gamma <= self._inertia[0]:
             return None
+        if gamma < self._inertia[1]:
+            if not (_inertia_ok(R, self.nw, self.nu) and _inertia_ok(Rt, self.nz, self.ny)):
+                self._inertia[0] = max(self._inertia[0], gamma)
+                return None
+            self._inertia[1] = gamma
         return (self.H0 - self.HL @ np.linalg.solve(R, self.HR),
                 self.J0 - self.JL @ np.linalg.solve(Rt, self.JR))
 
@@ -199,7 +215,7 @@ class RiccatiTest:
         if not psd:
             return out
         out.rho = float(np.max(np.abs(np.linalg.eigvals(X @ Y))) / (gamma * gamma)) if n else 0.0
-        out.margin["rho"] = 1.0 - out.rho
+        out.margin["rho"] = -np.log(out.rho) if out.rho > 0 else np.inf
         if not out.rho < 1.0:
             out.reason, out.failed = "rho(XY) >= gamma^2", "rho"
             return out
