@@ -142,7 +142,13 @@ class FreqResp:
         ok = np.all(np.isfinite(G), axis=(1, 2))
         out = np.full(G.shape[0], np.inf)
         if np.any(ok):
-            out[ok] = np.linalg.svd(G[ok], compute_uv=False)[:, 0] if G.size else 0.0
+            Gk = G[ok]
+            if not G.size:
+                out[ok] = 0.0
+            elif min(Gk.shape[1:]) == 1:          # a row or a column: its Euclidean norm
+                out[ok] = np.sqrt(np.sum(Gk.real ** 2 + Gk.imag ** 2, axis=(1, 2)))
+            else:
+                out[ok] = np.linalg.svd(Gk, compute_uv=False)[:, 0]
         return out
 
 

@@ -43,6 +43,7 @@ from acoustics_casadi.core.freqresp import FreqResp
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.synthesis.central import (HinfError, HinfInfeasibleError, HinfSolverError,
                                                 SlicotDesign, Solver, lower_lft)
+from acoustics_casadi.synthesis.gamma_search import search
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.norms import certified_norm, hinf_norm, parrott_lower_bound
 from acoustics_casadi.synthesis.riccati import riccati_solutions
@@ -226,137 +227,6 @@ def _unscale_controller(out: SlicotDesign, sc: _Scaled, gp: GeneralizedPlant):
                       states=[f"xk{k}" for k in range(Ak.shape[0])], name="K_hinf")
 
 
-# ------------------------------------------------------------------ gamma search
-def _search(solver: Solver, sc: _Scaled, rtol, gamma_range, gamma_hint, max_iter):
-    """``(lo, hi)``: gamma_opt in ``(lo, hi]``, ``hi / lo <= 1 + rtol`` (``lo`` may be 0)."""
-    test = solver.feasible
-    m_lo = m_hi = None
-    if gamma_range is not None:
-        lo, hi = (float(v) for v in gamma_range)
-        if not (0 <= lo < hi and np.isfinite(hi)):
-            raise InputError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, got {gamma_range}")
-        if not test(hi):
-            top, n_up = hi, 0
-            while n_up < 30:
-                lo, hi, n_up = hi, 4.0 * hi, n_up + 1
-                if test(hi):
-                    break
-            raise HinfInfeasibleError(
-                f"no controller reaches gamma <= {top:.6g} (the top of gamma_range); the lowest "
-                f"feasible gamma found searching upward is <= {hi:.6g}. Widen gamma_range, or "
-                "lower alpha / relax the weights.", best_gamma=hi if n_up < 30 else None)
-        m_hi = solver.margin
-    else:
-        t0 = time.perf_counter()
-        lo, hi = parrott_lower_bound(solver.blocks, eig=sc.eig()), None
-        solver.t_search += time.perf_counter() - t0
-        if gamma_hint is not None and gamma_hint > lo:
-            if test(gamma_hint):
-                hi, m_hi = float(gamma_hint), solver.margin
-            else:
-                lo, m_lo = float(gamma_hint), solver.margin
-        if hi is None and lo > 0:
-            hi, m_hi, lo, m_lo = _step_up(solver, lo, rtol)
-        if hi is None:
-            hi = _upper_bound(solver, sc, lo)
-            m_hi = solver.margin
-        if lo == 0.0:
-            lo = _lower_end(solver, hi)
-            m_lo = solver.margin
-    return _refine(solver, lo, hi, m_lo, m_hi, rtol, max_iter)
-
-
-def _step_up(solver, lo, rtol):
-    """From a lower bound upward: ``(hi or None, its margin, lo, its margin)``.
-
-    The lower bound is often tight: ``lo (1 + rtol)`` first (confirmed from below when it is
-    feasible). After a failure of ``rho(XY) < gamma^2`` alone, ``gamma sqrt(rho)`` is feasible
-    (X and Y do not increase with gamma); otherwise geometric steps.
-    """
-    test, lo0, m_lo = solver.feasible, lo, None
-    g = lo * (1.0 + rtol)
-    for k, f in enumerate((1.0 + 10 * rtol, 1.1, 1.5, 3.0, 10.0, None)):
-        if test(g):
-            if k == 0 and test(lo / (1.0 + rtol)):
-                return lo / (1.0 + rtol), solver.margin, 0.0, None   # the bound was wrong
-            return g, (solver.margin if k else None), lo, m_lo
-        lo, m_lo = g, solver.margin
-        if f is None:
-            break
-        if m_lo and m_lo.get("failed") == "rho" and m_lo["rho"] < 0:
-            g = lo * np.exp(-0.5 * m_lo["rho"]) * (1.0 + 0.5 * rtol)   # lo sqrt(rho(XY))
-        else:
-            g = max(lo * (1.0 + rtol), lo0 * f)
-    return None, None, lo, m_lo
-
-
-def _refine(solver, lo, hi, m_lo, m_hi, rtol, max_iter):
-    """Shrink ``(lo, hi]`` to ``hi / lo <= 1 + rtol``: regula falsi (Illinois) in log gamma on
-    the Riccati margin of the condition that fails at ``lo`` (:class:`RiccatiResult`), while
-    both ends have it; bisection otherwise."""
-    step = np.log1p(rtol)
-    side, w_lo, w_hi = 0, 1.0, 1.0            # Illinois weights of the two ends
-    widths = []
-    for _ in range(max_iter):
-        if not (lo > 0 and hi / lo > 1.0 + rtol):
-            break
-        a, b = np.log(lo), np.log(hi)
-        widths.append(b - a)
-        key = m_lo.get("failed") if m_lo else None
-        f_lo = m_lo.get(key) if key else None
-        f_hi = m_hi.get(key) if (key and m_hi) else None
-        # safeguard: bisect when two steps did not halve the bracket
-        slow = len(widths) >= 3 and widths[-1] > 0.5 * widths[-3]
-        if (not slow and f_lo is not None and f_hi is not None and f_hi > 0 >= f_lo
-                and np.isfinite(f_hi) and np.isfinite(f_lo)):
-            f_lo, f_hi = w_lo * f_lo, w_hi * f_hi
-            x = a + (b - a) * f_lo / (f_lo - f_hi)
-            x = min(max(x, a + 0.4 * step), b - 0.4 * step)
-        else:
-            x = 0.5 * (a + b)
-        g = float(np.exp(x))
-        if solver.feasible(g):
-            hi, m_hi = g, solver.margin
-            w_hi, w_lo = 1.0, (0.5 * w_lo if side == 1 else 1.0)
-            side = 1
-        else:
-            lo, m_lo = g, solver.margin
-            w_lo, w_hi = 1.0, (0.5 * w_hi if side == -1 else 1.0)
-            side = -1
-    return lo, hi
-
-
-def _upper_bound(solver, sc, lo):
-    """A feasible gamma: the ``K = 0`` norm when the plant is stable (no test), else upward."""
-    A, B1, _, C1, _, D11, _, _ = solver.blocks
-    lam, V = sc.eig()
-    if lam.size and np.max(lam.real) < 0:
-        t0 = time.perf_counter()
-        g0 = hinf_norm(A, B1, C1, D11, rtol=1e-3, eig=(lam, V))
-        solver.t_search += time.perf_counter() - t0
-        hi = (1.0 + 3e-3) * g0
-        if hi > lo * (1.0 + 1e-12) and solver.feasible(hi):
-            return hi
-    g = max(2.0 * lo, 1.0)
-    for _ in range(40):
-        if solver.feasible(g):
-            return g
-        g *= 4.0
-    raise HinfInfeasibleError(
-        f"no feasible gamma found up to {g:.6g}: check that the controls reach and the "
-        "measurements see every unstable mode, or relax the weights")
-
-
-def _lower_end(solver, hi):
-    """An infeasible gamma below ``hi`` (downward search), or 0 when none is found."""
-    g = hi / 4.0
-    for _ in range(40):
-        if not solver.feasible(g):
-            return g
-        g /= 4.0
-    return 0.0
-
-
 # ------------------------------------------------------------------ final design
 def _ill_conditioned(out: SlicotDesign, sc: _Scaled):
     """Why the central controller is ill-conditioned (None when it is not)."""
@@ -452,28 +322,15 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
         raise InputError(f"verify must be 'certify' or 'sweep', got {verify!r}")
     norm_rtol = positive(norm_rtol, "norm_rtol")
     with blas_threads(threads):
-        omega0 = default_omega0(gp) if omega0 is None else positive(omega0, "omega0", "rad/s")
-        if gamma_hint is not None:
-            gamma_hint = positive(gamma_hint, "gamma_hint")
-        sc = _scale(gp, omega0)
-        if check_assumptions:
-            gp.check_assumptions(eigenvalues=omega0 * sc.eig()[0],
-                                 balanced=(sc.blocks(), omega0))
-        solver = Solver(sc, gp.ny, gp.nu)
-        if gamma is not None:
-            lo, hi = 0.0, positive(gamma, "gamma")
-            if not solver.feasible(hi):
-                solver.design(hi)            # a structural defect: SLICOT's INFO, translated
-                raise HinfInfeasibleError(
-                    f"gamma = {hi:.6g} is infeasible: {solver.history[-1][2]}. Call "
-                    "hinf_synthesis without gamma= to find the lowest feasible gamma, or relax "
-                    "the weights.")
-            factors, suboptimal = (1.0,), 1.0
-        else:
-            lo, hi = _search(solver, sc, rtol, gamma_range, gamma_hint, max_iter)
-            factors = (1.0,) + BACKOFF_FACTORS
-        result, t_norm = _final_design(gp, sc, solver, lo, hi, suboptimal, factors, norm_rtol,
-                                       verify)
+        try:
+            result, t_norm, solver, lo, hi = _run(gp, rtol, suboptimal, gamma, gamma_range,
+                                                  gamma_hint, omega0, max_iter,
+                                                  check_assumptions, norm_rtol, verify)
+        except np.linalg.LinAlgError as exc:
+            raise HinfSolverError(
+                f"a linear-algebra step of the synthesis failed ({exc}); the plant is probably "
+                "badly scaled or has non-finite entries: check its units, or pass omega0"
+            ) from exc
     (K, cl, poles, cert, out, gamma_d, sub_used, backoff) = result
     achieved = cert.value if hasattr(cert, "value") else float(cert)
     if achieved > gamma_d * (1.0 + 1e-2):
@@ -498,6 +355,33 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
         gamma_certified=bool(getattr(cert, "certified", False)),
         n_slicot_calls=solver.slicot + n_ab13dd, n_riccati_tests=solver.tests,
         suboptimal=float(sub_used), backoff=backoff)
+
+
+def _run(gp, rtol, suboptimal, gamma, gamma_range, gamma_hint, omega0, max_iter,
+         check_assumptions, norm_rtol, verify):
+    """The synthesis proper (see :func:`hinf_synthesis`): scale, check, search, design."""
+    omega0 = default_omega0(gp) if omega0 is None else positive(omega0, "omega0", "rad/s")
+    if gamma_hint is not None:
+        gamma_hint = positive(gamma_hint, "gamma_hint")
+    sc = _scale(gp, omega0)
+    if check_assumptions:
+        gp.check_assumptions(eigenvalues=omega0 * sc.eig()[0], balanced=(sc.blocks(), omega0))
+    solver = Solver(sc, gp.ny, gp.nu)
+    if gamma is not None:
+        lo, hi = 0.0, positive(gamma, "gamma")
+        if not solver.feasible(hi):
+            solver.design(hi)                # a structural defect: SLICOT's INFO, translated
+            raise HinfInfeasibleError(
+                f"gamma = {hi:.6g} is infeasible: {solver.history[-1][2]}. Call "
+                "hinf_synthesis without gamma= to find the lowest feasible gamma, or relax "
+                "the weights.")
+        factors, suboptimal = (1.0,), 1.0
+    else:
+        lo, hi = search(solver, sc, rtol, gamma_range, gamma_hint, max_iter)
+        factors = (1.0,) + BACKOFF_FACTORS
+    result, t_norm = _final_design(gp, sc, solver, lo, hi, suboptimal, factors, norm_rtol,
+                                   verify)
+    return result, t_norm, solver, lo, hi
 
 
 def _final_design(gp, sc, solver, lo, hi, suboptimal, factors, norm_rtol, verify):

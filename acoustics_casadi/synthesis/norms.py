@@ -38,8 +38,7 @@ def _peak_sweep(fr, lam, rtol=1e-6, n_top=16, n_refine=2, n_grid=12, steps=4):
     ``1 / sigma^2`` (exactly a parabola in w for one dominant pole, ``|jw - lam|^2``) through
     three points ``c - d, c, c + d``, d from 1.5 half-power widths ``|Re lam|`` shrinking 8x per
     step (``1 + n_top + n_grid + 3 n_refine steps + n_refine`` = 55 frequency points by
-    default; on the paper's designs, N = 7 and 30, alpha = 0.1, 0.5, 5, this matched the
-    Hamiltonian value to 1e-12 relative, as did 24/3/24 at 1.7x the cost). The
+    default; tests/test_hinf.py compares it with the certified value). The
     result is a sampled value of sigma_max, so it never exceeds the true norm.
     """
     w_inf = float(np.linalg.norm(fr.D, 2)) if fr.D.size else 0.0
