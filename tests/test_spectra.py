@@ -91,3 +91,39 @@ def test_metrics_detect_added_damping(truth):
     od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
     mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
     assert mt.reduction_db_at_mode1 > 0.5 and mt.max_reduction_db_below_mode7 > 0.5
+
+
+def test_engine_schur_fallback_on_a_defective_matrix():
+    """A Jordan block (defective A): "auto" falls back to the Schur form and matches dense solves;
+    "eig" refuses with a NumericalError naming the fix, not a raw LinAlgError."""
+    from acoustics_casadi.core.errors import NumericalError
+    from acoustics_casadi.core.freqresp import FreqResp
+
+    A = np.array([[-1.0, 1.0, 0.0], [0.0, -1.0, 1.0], [0.0, 0.0, -1.0]])
+    B = np.array([[0.0], [0.0], [1.0]])
+    C = np.array([[1.0, 0.0, 0.0]])
+    D = np.zeros((1, 1))
+    fr = FreqResp(A, B, C, D)
+    assert fr.mode == "schur"
+    w = np.array([0.0, 0.5, 2.0])
+    ref = np.array([C @ np.linalg.solve(1j * wk * np.eye(3) - A, B) for wk in w])
+    np.testing.assert_allclose(fr(w), ref, rtol=1e-12)
+    np.testing.assert_allclose(fr(w)[:, 0, 0], 1 / (1j * w + 1) ** 3, rtol=1e-12)
+    with pytest.raises(NumericalError, match="schur"):
+        transfer_response(A, B, C, D, [1.0], method="eig")
+
+
+def test_avoid_poles_moves_frequencies_off_axis_poles():
+    """Frequencies on a pole of the imaginary axis (s = 0 and s = 2j) are moved off it, others
+    are kept; the resolvent there is then finite."""
+    from acoustics_casadi.core.freqresp import FreqResp, avoid_poles
+
+    lam = np.array([0.0, 2j, -2j, -1.0 + 5j])
+    w = avoid_poles([0.0, 1.0, 2.0, 5.0], lam, rel=1e-6)
+    assert w[1] == 1.0 and w[3] == 5.0
+    assert w[0] > 0 and abs(w[2] - 2.0) > 1e-7 and abs(w[2] - 2.0) < 1e-4
+    A = np.array([[0.0, 0, 0], [0, 0, 2.0], [0, -2.0, 0]])
+    fr = FreqResp(A, np.ones((3, 1)), np.ones((1, 3)), np.zeros((1, 1)))
+    assert np.all(fr.sigma_max([0.0, 2.0]) > 1e12)          # on the poles (rounding: huge)
+    assert np.max(fr.sigma_max(w)) < 1e7
+    assert np.all(np.isfinite(fr.sigma_max(w)))
