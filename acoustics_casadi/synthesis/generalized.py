@@ -132,7 +132,10 @@ class GeneralizedPlant:
 
     @property
     def D(self):
-        return np.block([[self.D11, self.D12], [self.D21, self.D22]])
+        D = np.empty((self.nz + self.ny, self.nw + self.nu))
+        D[:self.nz, :self.nw], D[:self.nz, self.nw:] = self.D11, self.D12
+        D[self.nz:, :self.nw], D[self.nz:, self.nw:] = self.D21, self.D22
+        return D
 
     @classmethod
     def from_statespace(cls, sys, nmeas, ncon, alpha=None):

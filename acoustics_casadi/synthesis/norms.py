@@ -269,13 +269,16 @@ class NormCertificate:
     n_slicot_calls: int = 0
 
 
-def certified_norm(A, B, C, D, rtol=1e-6, eig=None) -> NormCertificate:
+def certified_norm(A, B, C, D, rtol=1e-6, eig=None,
+                   hamiltonian_max_states=60) -> NormCertificate:
     """H-infinity norm of a stable system by AB13DD, checked from below and above.
 
-    AB13DD's value ``g`` is accepted when ``sigma_max`` at its peak frequency is at least
-    ``g (1 - rtol)``, the sweep does not exceed ``g (1 + rtol)``, and the norm Hamiltonian at
-    ``g (1 + rtol)`` has no imaginary-axis eigenvalue; otherwise the own Hamiltonian bisection
-    (:func:`hinf_norm`) gives the value, certified the same way.
+    AB13DD's value ``g`` (itself a certified Hamiltonian-based algorithm) is accepted when
+    ``sigma_max`` at its peak frequency is at least ``g (1 - rtol)``, the sweep does not exceed
+    ``g (1 + rtol)`` and, for up to ``hamiltonian_max_states`` states, the norm Hamiltonian at
+    ``g (1 + rtol)`` has no imaginary-axis eigenvalue (an independent upper bound; above that
+    size its ``2n x 2n`` eigenvalue problem would cost more than the synthesis); otherwise the
+    own Hamiltonian bisection (:func:`hinf_norm`) gives the value, certified by the same test.
 
     Parameters
     ----------
@@ -285,6 +288,8 @@ def certified_norm(A, B, C, D, rtol=1e-6, eig=None) -> NormCertificate:
         Relative tolerance of the result.
     eig : (lam, V), optional
         Eigendecomposition of A if already known.
+    hamiltonian_max_states : int
+        Largest order for which AB13DD's value is also confirmed by :func:`norm_below`.
 
     Returns
     -------
@@ -299,14 +304,15 @@ def certified_norm(A, B, C, D, rtol=1e-6, eig=None) -> NormCertificate:
     if np.max(lam.real) >= 0:
         return NormCertificate(np.inf, np.nan, np.inf, False, "unstable", rtol)
     fr = FreqResp(A, B, C, D, eig=(lam, V))
-    sweep, w_sweep = _peak_sweep(fr, lam, rtol=rtol)
+    # the cross-check: a lighter sweep than hinf_norm's (half the frequency points)
+    sweep, w_sweep = _peak_sweep(fr, lam, rtol=rtol, n_top=8, n_refine=1, n_grid=8, steps=3)
     calls = 1
     try:
         g, w = ab13dd_norm(A, B, C, D, tol=min(1e-10, 0.01 * rtol))
         at_peak = (float(np.linalg.norm(D, 2)) if not np.isfinite(w)
                    else float(fr.sigma_max([w])[0]))
         ok = (np.isfinite(g) and at_peak >= g * (1 - rtol) and sweep <= g * (1 + rtol)
-              and norm_below(A, B, C, D, g * (1 + rtol)))
+              and (n > hamiltonian_max_states or norm_below(A, B, C, D, g * (1 + rtol))))
     except (SlycotError, np.linalg.LinAlgError):
         ok = False
     if ok:

@@ -53,7 +53,8 @@ class RiccatiResult:
         The first condition that fails ("ok" when feasible).
     margin : dict or None
         Continuous measures of the conditions, positive when they hold: ``"rho"``:
-        ``-log(rho)`` (about linear in log gamma away from where X or Y stops existing); ``"X"``, ``"Y"``: ``ref / lam_ext`` (``lam_ext`` the eigenvalue of largest
+        ``-log(rho)`` (about linear in log gamma away from where X or Y stops existing);
+        ``"X"``, ``"Y"``: ``ref / lam_ext`` (``lam_ext`` the eigenvalue of largest
         modulus, which passes through infinity where the solution stops being positive
         semidefinite, so this crosses zero there about linearly in gamma). None when X or Y does
         not exist. They guide the search.
@@ -121,9 +122,9 @@ def _inertia_ok(R, n_neg, n_pos):
 
 
 def _psd(ev, ref, err):
-    """Eigenvalues ``ev`` of ``X`` all ``>= 0`` up to rounding: ``PSD_TOL`` relative to ``X``'s own size or, for ``X ~ 0``, to
-    the plant's scale ``ref`` of that Riccati solution, plus the rounding error of
-    ``U21 U11^-1`` (``eps err``, ``err`` from :func:`_ric`)."""
+    """Eigenvalues ``ev`` of ``X`` all ``>= 0`` up to rounding: ``PSD_TOL`` relative to ``X``'s
+    own size or, for ``X ~ 0``, to the plant's scale ``ref`` of that Riccati solution, plus the
+    rounding error of ``U21 U11^-1`` (``eps err``, ``err`` from :func:`_ric`)."""
     tol = (PSD_TOL * max(np.max(np.abs(ev)), 1e-3 * ref, np.finfo(float).tiny)
            + 1e2 * np.finfo(float).eps * err)
     return bool(ev[0] >= -tol)
