@@ -104,11 +104,12 @@ def test_engine_schur_fallback_on_a_defective_matrix():
     C = np.array([[1.0, 0.0, 0.0]])
     D = np.zeros((1, 1))
     fr = FreqResp(A, B, C, D)
-    assert fr.mode == "schur"
+    assert fr.mode == "dense" and FreqResp(A, B, C, D, method="schur").mode == "schur"
     w = np.array([0.0, 0.5, 2.0])
     ref = np.array([C @ np.linalg.solve(1j * wk * np.eye(3) - A, B) for wk in w])
     np.testing.assert_allclose(fr(w), ref, rtol=1e-12)
     np.testing.assert_allclose(fr(w)[:, 0, 0], 1 / (1j * w + 1) ** 3, rtol=1e-12)
+    np.testing.assert_allclose(FreqResp(A, B, C, D, method="schur")(w), ref, rtol=1e-12)
     with pytest.raises(NumericalError, match="schur"):
         transfer_response(A, B, C, D, [1.0], method="eig")
 

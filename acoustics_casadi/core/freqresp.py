@@ -4,7 +4,8 @@
 frequency, one large matrix product per chunk of frequencies). When ``V`` is ill-conditioned
 (``A`` close to defective; LAPACK ``gecon`` estimate of ``1 / cond_1(V)`` below ``1e-8``) the
 complex Schur form ``A = Z T Z^H`` is used instead: one triangular back-substitution over the
-states, vectorised over all frequencies at once.
+states, vectorised over all frequencies at once (for up to ``DENSE_MAX_STATES`` states, batched
+dense solves, cheaper at that size).
 
 Used by the synthesis (norms, bounds) and by the analysis (spectra): it lives in ``core`` so that
 both layers share it. Frequencies are in rad/s.
@@ -21,6 +22,15 @@ __all__ = ["FreqResp", "avoid_poles"]
 
 #: Below this reciprocal condition number of the eigenvector matrix the Schur form is used.
 EIG_RCOND_MIN = 1e-8
+#: Up to this order a near-defective A is handled by batched dense solves instead.
+DENSE_MAX_STATES = 32
+
+
+def _solve_or_inf(M, B):
+    try:
+        return np.linalg.solve(M, B)
+    except np.linalg.LinAlgError:
+        return np.full(B.shape, np.inf, dtype=complex)
 
 
 class FreqResp:
@@ -39,8 +49,8 @@ class FreqResp:
 
     Attributes
     ----------
-    mode : {"static", "eig", "schur"}
-        The engine in use.
+    mode : {"static", "eig", "dense", "schur"}
+        The engine in use (``"dense"``: batched solves, for a small near-defective A).
     lam : ndarray
         Eigenvalues of ``A`` (rad/s).
     CV, VB : ndarray
@@ -76,6 +86,10 @@ class FreqResp:
                 raise NumericalError(
                     "the eigenvectors of A are ill-conditioned (1/cond > 1e-8 fails): use "
                     "method='schur' or 'auto'")
+        if method == "auto" and n <= DENSE_MAX_STATES:
+            # small and near-defective: one batched dense solve per chunk of frequencies
+            self.mode, self.A = "dense", A
+            return
         self.mode = "schur"
         T, Z = sla.schur(A.astype(complex), output="complex")
         self.lam = np.diag(T).copy()
@@ -114,6 +128,18 @@ class FreqResp:
                         X = (r[:, :, None] * self.VB[None, :, :]).transpose(1, 0, 2)  # (n, f, m)
                         out[i0:i0 + f] = (self.CV @ X.reshape(self.n, f * m)).reshape(
                             p, f, m).transpose(1, 0, 2)
+        elif self.mode == "dense":
+            eye = np.eye(self.n)
+            chunk = max(1, int(2e6 // max(1, self.n * self.n)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                for i0 in range(0, w.size, chunk):
+                    ww = w[i0:i0 + chunk]
+                    M = 1j * ww[:, None, None] * eye - self.A
+                    try:
+                        X = np.linalg.solve(M, np.broadcast_to(self.B, (ww.size,) + self.B.shape))
+                    except np.linalg.LinAlgError:    # a frequency exactly on a pole
+                        X = np.stack([_solve_or_inf(Mk, self.B) for Mk in M])
+                    out[i0:i0 + ww.size] = self.C @ X
         else:
             chunk = max(1, int(2e6 // max(1, self.n * m)))
             for i0 in range(0, w.size, chunk):
