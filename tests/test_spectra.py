@@ -39,6 +39,7 @@ def test_single_mode_analytic():
 
 
 def test_transfer_response_mimo_matches_python_control():
+    np.random.seed(11)                 # control.rss draws from numpy's global generator
     sys = control.rss(6, 2, 3, strictly_proper=False)
     f = np.array([0.0, 0.1, 1.0, 3.0])
     G = transfer_response(sys.A, sys.B, sys.C, sys.D, f)
