@@ -250,10 +250,11 @@ def _evaluate(gp, sc, out, norm_rtol, verify):
     Dc``: balanced states, time scaled; the same norm from w to z)."""
     K = _unscale_controller(out, sc, gp)
     cl = control.ss(*lower_lft(gp, K.A, K.B, K.C, K.D))
-    poles = np.linalg.eigvals(cl.A) if cl.nstates else np.zeros(0, complex)
     As, Bs, Cs, Ds = out.Ac, out.Bc, out.Cc, out.Dc
     lam, V = np.linalg.eig(As) if As.size else (np.zeros(0, complex), None)
-    if (poles.size and np.max(poles.real) >= 0) or (lam.size and np.max(lam.real) >= 0):
+    # the physical closed loop is similar to the scaled one with time scaled by omega0
+    poles = sc.omega0 * lam
+    if lam.size and np.max(lam.real) >= 0:
         return K, cl, poles, None
     if verify == "sweep":
         g = hinf_norm(As, Bs, Cs, Ds, rtol=norm_rtol, eig=(lam, V), method="sweep")

@@ -131,7 +131,7 @@ def _hamiltonian_axis(A, B, C, D, g):
     return im
 
 
-def norm_below(A, B=None, C=None, D=None, gamma=1.0) -> bool:
+def norm_below(A, B=None, C=None, D=None, gamma=1.0, stable=None) -> bool:
     """True when ``||G||_inf < gamma`` is proven: A stable, ``gamma > ||D||`` and the norm
     Hamiltonian at ``gamma`` has no eigenvalue on the imaginary axis.
 
@@ -141,9 +141,11 @@ def norm_below(A, B=None, C=None, D=None, gamma=1.0) -> bool:
         The system (continuous time).
     gamma : float
         The level.
+    stable : bool, optional
+        A is known to be stable (skips its eigenvalues).
     """
     A, B, C, D, n = _as_abcd(A, B, C, D)
-    if n and np.max(np.linalg.eigvals(A).real) >= 0:
+    if n and not stable and np.max(np.linalg.eigvals(A).real) >= 0:
         return False
     if D.size and not gamma > np.linalg.norm(D, 2):
         return False
@@ -312,14 +314,15 @@ def certified_norm(A, B, C, D, rtol=1e-6, eig=None,
         at_peak = (float(np.linalg.norm(D, 2)) if not np.isfinite(w)
                    else float(fr.sigma_max([w])[0]))
         ok = (np.isfinite(g) and at_peak >= g * (1 - rtol) and sweep <= g * (1 + rtol)
-              and (n > hamiltonian_max_states or norm_below(A, B, C, D, g * (1 + rtol))))
+              and (n > hamiltonian_max_states
+                   or norm_below(A, B, C, D, g * (1 + rtol), stable=True)))
     except (SlycotError, np.linalg.LinAlgError):
         ok = False
     if ok:
         return NormCertificate(g, w, sweep, True, "ab13dd", rtol, calls)
     g, w = hinf_norm(A, B, C, D, rtol=0.25 * rtol, eig=(lam, V), return_peak=True,
                      method="hamiltonian")
-    up = norm_below(A, B, C, D, g * (1 + rtol))
+    up = norm_below(A, B, C, D, g * (1 + rtol), stable=True)
     return NormCertificate(g, w, sweep, up, "hamiltonian", rtol, calls)
 
 

@@ -83,6 +83,15 @@ class RiccatiResult:
 
 
 _dgees = sla.get_lapack_funcs("gees", (np.zeros((1, 1)),))
+_dgesv = sla.get_lapack_funcs("gesv", (np.zeros((1, 1)),))
+
+
+def _solve(M, B):
+    """``M^-1 B`` by LAPACK dgesv directly (M checked nonsingular by the caller)."""
+    _, _, x, info = _dgesv(M, B)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"LAPACK dgesv: info = {info}")
+    return x
 
 
 def _lhp(wr, wi):
@@ -94,23 +103,25 @@ def _ric(H):
     relative error scale of its entries, ``cond(U11)^2 ||H|| / min |Re lam(H)|`` (the stable
     subspace's sensitivity to rounding grows as eigenvalues approach the imaginary axis)."""
     n = H.shape[0] // 2
-    if not np.all(np.isfinite(H)):
+    hn = float(np.abs(H).sum(axis=0).max())              # ||H||_1 (nan/inf propagate)
+    if not np.isfinite(hn):
         return None, np.inf, "the Hamiltonian holds non-finite entries"
+    hn = max(hn, np.finfo(float).tiny)
     # ordered real Schur form by LAPACK dgees directly (stable eigenvalues first)
     T, sdim, wr, wi, U, _, info = _dgees(_lhp, H, sort_t=1)
     if info < 0:
         raise ValueError(f"LAPACK dgees: illegal argument {-info}")
-    hn = max(np.linalg.norm(H, 1), np.finfo(float).tiny)
-    sep = np.min(np.abs(wr))
+    sep = float(np.abs(wr).min())
     if info > 0 or sep <= AXIS_TOL * hn:
         return None, np.inf, "the Hamiltonian has eigenvalues on the imaginary axis"
     if sdim != n:
         return None, np.inf, "the Hamiltonian has no n-dimensional stable subspace"
     U11, U21 = U[:n, :n], U[n:, :n]
-    c = np.linalg.cond(U11)
+    sv = np.linalg.svd(U11, compute_uv=False)
+    c = sv[0] / sv[-1] if sv[-1] > 0 else np.inf
     if not c < U11_COND_MAX:
         return None, c, "the stable subspace is not a graph (the Riccati solution does not exist)"
-    X = np.linalg.solve(U11.T, U21.T).T
+    X = _solve(U11.T, U21.T).T
     return 0.5 * (X + X.T), c * c * hn / sep, "ok"
 
 
@@ -175,8 +186,7 @@ class RiccatiTest:
                 self._inertia[0] = max(self._inertia[0], gamma)
                 return None
             self._inertia[1] = gamma
-        return (self.H0 - self.HL @ np.linalg.solve(R, self.HR),
-                self.J0 - self.JL @ np.linalg.solve(Rt, self.JR))
+        return (self.H0 - self.HL @ _solve(R, self.HR), self.J0 - self.JL @ _solve(Rt, self.JR))
 
     def __call__(self, gamma, residuals=False) -> RiccatiResult:
         """The :class:`RiccatiResult` at ``gamma`` (residuals computed on request)."""
