@@ -4,25 +4,30 @@ Why not ``control.hinfsyn`` as is (python-control issues #152 and #367): it star
 gamma search at 1e100 with no range or tolerance, does no scaling, checks no assumption and
 reports SLICOT's gamma estimate rather than the achieved norm. Here:
 
-1. the plant is scaled: time by ``omega0`` (``A~ = A / omega0``, ``B~ = B / omega0``), states
+1. the plant is scaled: time by ``omega0`` (:func:`default_omega0`: ``A~ = A / omega0``,
+   ``B~ = B / omega0``), states
    balanced (SLICOT TB01ID on the whole system matrix), control and measurement channels
    normalised; the assumptions are checked (:meth:`GeneralizedPlant.check_assumptions`, itself
    on a balanced copy);
 2. gamma_opt is bracketed by cheap bounds: below by Parrott's frequency-wise bound
    (:func:`acoustics_casadi.synthesis.norms.parrott_lower_bound`, sampled off the imaginary-axis
-   poles), optionally a ``gamma_hint``, above by the ``K = 0`` norm when the plant is stable; then
-   bisected (geometric) to ``rtol`` with the Riccati conditions alone
-   (:func:`acoustics_casadi.synthesis.riccati.gamma_feasible`: no controller is formed, no SLICOT
-   call);
+   poles), optionally a ``gamma_hint``, above by steps up from the lower bound or the ``K = 0``
+   norm; then shrunk to ``rtol`` with the Riccati conditions alone
+   (:mod:`acoustics_casadi.synthesis.gamma_search`: regula falsi on the failing condition's
+   margin, bisection as the safeguard; no controller is formed, no SLICOT call);
 3. the central controller is computed once, by SB10AD (SB10FD as a fallback) at
    ``gamma_d = max(hi, suboptimal * lo)`` for the final bracket ``lo < gamma_opt <= hi``, so
    ``gamma_d <= suboptimal * gamma_opt``; when that controller is ill-conditioned (fast poles,
    ill-conditioned Riccati solutions, or a closed loop that misses ``gamma_d``) the design backs
    off to a larger gamma, with a warning and ``HinfDesign.backoff`` saying why;
-4. the closed loop ``w -> z`` is formed in physical units and its norm certified
+4. the closed loop ``w -> z`` is formed in physical units (:func:`closed_loop`, the one lower
+   LFT) and its norm certified on SB10AD's balanced closed loop
    (:func:`acoustics_casadi.synthesis.norms.certified_norm`: SLICOT AB13DD, checked from below at
-   its peak and from above by a Hamiltonian test at ``gamma (1 + norm_rtol)``). That norm is
-   ``.gamma``.
+   its peak frequency, against the frequency sweep, and for small loops from above by a
+   Hamiltonian test at ``gamma (1 + norm_rtol)``). That norm is ``.gamma``.
+
+BLAS runs single-threaded inside (``threads=1``): on a busy machine a multi-threaded BLAS made
+these small dense problems many times slower.
 
 Sign convention: ``u = K y`` (positive feedback, SLICOT's convention), physical time, SI units.
 """
