@@ -214,3 +214,14 @@ def test_closed_loop_lft_matches_feedback_interconnection():
                                outlist=[f"z{i}" for i in range(nz)])
     s = 1j * np.array([0.0, 0.1, 1.0, 10.0])
     np.testing.assert_allclose(cl(s), ref(s), rtol=1e-10, atol=1e-12)
+
+
+def test_verify_sweep_is_the_uncertified_lower_bound():
+    """verify="sweep": the same design, its norm from the frequency sweep alone (not certified),
+    at most the certified value and equal to it to 1e-6 on the lightly damped paper loop."""
+    gp, d = _paper_design(0.5)
+    d2 = hinf.hinf_synthesis(gp, verify="sweep")
+    assert not d2.gamma_certified and d.gamma_certified
+    assert d2.gamma_design == pytest.approx(d.gamma_design, rel=1e-12)
+    assert d2.gamma <= d.gamma * (1 + 1e-9)
+    assert d2.gamma == pytest.approx(d.gamma, rel=1e-6)
