@@ -229,3 +229,19 @@ def test_lightly_damped_mode_not_excited_is_not_an_axis_zero():
     assert plant(1e-9).check_assumptions()
     with pytest.raises(AssumptionError, match=r"\(A4\)"):
         plant(0.0).check_assumptions()
+
+
+def test_mixed_sensitivity_with_an_integrator_is_refused_clearly():
+    """S/KS for G = 1/(s(s+1)) (w = r enters y only, so the plant's integrator is not excited
+    by w: a zero of P21 at s = 0, assumption A4 fails; SLICOT agrees, INFO = 2). The checks name
+    it; without them SLICOT's INFO comes back translated; never a raw LinAlgError. (The
+    Glover-McFarlane formulation of the same plant is regular: test_glover_mcfarlane_closed_form.)"""
+    s = control.tf("s")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        P = control.augw(1 / (s * (s + 1)), (s / 1.5 + 1) / (s + 1e-4), control.tf(1, 1))
+    gp = GeneralizedPlant.from_statespace(P, 1, 1)
+    with pytest.raises(AssumptionError, match=r"\(A4\).*s = 0"):
+        hinf.hinf_synthesis(gp)
+    with pytest.raises(hinf.HinfSolverError, match="INFO = 2"):
+        hinf.hinf_synthesis(gp, check_assumptions=False)

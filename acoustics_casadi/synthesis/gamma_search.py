@@ -154,6 +154,7 @@ def _upper_bound(solver, sc, lo):
         if solver.feasible(g):
             return g
         g *= 4.0
+    solver.design(g)                           # a structural defect: SLICOT's INFO, translated
     raise HinfInfeasibleError(
         f"no feasible gamma found up to {g:.6g}: check that the controls reach and the "
         "measurements see every unstable mode, or relax the weights")
