@@ -74,7 +74,13 @@ def external(repeat):
           f"{'SLICOT':>6} {'Ric.tests':>9} {'gamma ours':>11} {'gamma hinfsyn':>13} "
           f"{'(reports)':>10}")
     ratios = []
-    for name, gp in textbook.all_problems().items():
+    problems = textbook.all_problems()
+    with blas_threads(1), warnings.catch_warnings():   # untimed warm-up of both (imports, caches)
+        warnings.simplefilter("ignore")
+        first = next(iter(problems.values()))
+        hinf.hinf_synthesis(first)
+        hinfsyn_reference(first)
+    for name, gp in problems.items():
         with blas_threads(1), warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t_ours, d = _best(lambda: hinf.hinf_synthesis(gp), repeat)
