@@ -25,7 +25,7 @@ def add_parser(subparsers):
     p.add_argument("--samples", type=int, default=None, metavar="N",
                    help="Monte Carlo samples (default 200)")
     p.add_argument("--scheduler", default=None, metavar="ADDR",
-                   help="a dask.distributed scheduler, e.g. tcp://10.0.0.5:8786")
+                   help="a dask.distributed scheduler, e.g. tcp://SCHEDULER-HOST:8786")
     p.add_argument("--workers", type=int, default=2, metavar="K",
                    help="local Dask worker processes when no --scheduler is given (0: serial in "
                         "this process; default 2)")
