@@ -29,7 +29,7 @@ def open_transducer_loop(plant, label: str = "open room") -> ClosedLoop:
     names = tuple(f"e{k}" for k in range(n_e)) + (f"{plant.sensor}_V",)
     return ClosedLoop(A=plant.A, B=plant.Bw, C=C, D=np.zeros((C.shape[0], plant.Bw.shape[1])),
                       n_plant=plant.A.shape[0], input_names=plant.primary, output_names=names,
-                      energy_rows=slice(0, n_e), label=label, extra={"parts": {"Ap": plant.A}})
+                      energy_rows=slice(0, n_e), label=label)
 
 
 def close_transducer_loop(plant, K, label: str = "closed loop") -> ClosedLoop:
@@ -58,6 +58,4 @@ def close_transducer_loop(plant, K, label: str = "closed loop") -> ClosedLoop:
     names = tuple(f"e{k}" for k in range(n_e)) + (f"{plant.sensor}_V", "voltage")
     return ClosedLoop(A=Acl, B=Bcl, C=Ccl, D=np.zeros((Ccl.shape[0], Bw.shape[1])),
                       n_plant=A.shape[0], input_names=plant.primary, output_names=names,
-                      energy_rows=slice(0, n_e), label=label,
-                      extra={"parts": {"Ap": A, "Bu": Bu, "Cy": Cy, "Ac": Ac, "Bc": Bc, "Cc": Cc,
-                                       "Dc": Dc}})
+                      energy_rows=slice(0, n_e), label=label)
