@@ -1,4 +1,7 @@
-"""The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet]``."""
+"""The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet] [--strict]``.
+
+Exit codes: 0 done; 3 with ``--strict`` when the run gave warnings (``results.json["warnings"]``).
+"""
 
 from __future__ import annotations
 
@@ -23,7 +26,11 @@ def add_parser(subparsers):
                    help="replace DIR if it is a results folder of an earlier run (never another "
                         "folder, nor one holding the model file)")
     p.add_argument("--quiet", action="store_true", help="no progress display")
-    p.add_argument("--no-figures", action="store_true", help="skip the PNG figures")
+    p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    p.add_argument("--strict", action="store_true",
+                   help="exit with 3 when the run gives a warning (a loop unstable with the truth "
+                        "model, a decay slower than the open room's, an increase above [report] "
+                        "max_increase_db); the results folder is written all the same")
     p.set_defaults(func=run)
     return p
 
@@ -37,6 +44,7 @@ def run(args) -> int:
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.core.progress import Progress
     from acoustics_casadi.run.pipeline import run_model
+    from acoustics_casadi.run.warn import STRICT_EXIT_CODE
 
     cfg = load_model(args.model)
     progress = Progress(quiet=args.quiet)
@@ -50,5 +58,12 @@ def run(args) -> int:
             print(f"  {c.name:>16}: stable {c.stable_with_truth}, mode 1 "
                   f"{_fmt(c.reduction_db_at_mode1, '.1f')} dB, above mode 8 "
                   f"{_fmt(c.max_increase_db_above_mode8, '+.2f')} dB, T60 "
-                  f"{_fmt(c.decay_time_60db_s, '.3f')} s", file=sys.stderr)
+                  f"{_fmt(c.decay_time_60db_s, '.3f')} s, anywhere "
+                  f"{_fmt(c.max_increase_db_any, '+.2f')} dB", file=sys.stderr)
+    if res.warnings:
+        print(f"{len(res.warnings)} warning(s):", file=sys.stderr)
+        for w in res.warnings:
+            print(f"  warning ({w.category}): {w.message}", file=sys.stderr)
+    if args.strict and res.warnings:
+        return STRICT_EXIT_CODE
     return 0

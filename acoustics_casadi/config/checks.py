@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 
 __all__ = ["FieldError", "dimension", "bounds", "polygon", "source_placement", "default_alpha",
-           "model"]
+           "rigid_mode_hz", "implementation", "model"]
 
 
 class FieldError(ValueError):
@@ -208,6 +208,63 @@ def _truth(cfg):
                                                  f"\"mesh\" room, not to {geo.kind!r}: remove it")
 
 
+def rigid_mode_hz(geo, c: float, n: int) -> float | None:
+    """The ``n``-th non-rigid natural frequency (Hz) of a rigid rectangle or box, else None.
+
+    A lower bound of the FEM's (linear elements over-estimate the frequencies), so a sample
+    rate refused with it is refused by the FEM's too.
+
+    Parameters
+    ----------
+    geo : GeometryConfig
+    c : float
+        Speed of sound, m/s.
+    n : int
+        Mode number (1: the first non-rigid mode).
+    """
+    if geo.kind not in ("rectangle", "box"):
+        return None
+    dims = [geo.lx, geo.ly] + ([geo.lz] if geo.kind == "box" else [])
+    k = n + 1
+    grids = [[(i / L) ** 2 for i in range(k + 1)] for L in dims]
+    sums = [0.0]
+    for g in grids:
+        sums = [a + b for a in sums for b in g]
+    return 0.5 * c * math.sqrt(sorted(sums)[n])
+
+
+def _hinf_name(alpha) -> str:
+    return f"hinf_alpha{alpha:g}"
+
+
+def implementation(cfg):
+    """``[implementation]``: an H-infinity controller of the run, SISO, fs high enough."""
+    imp = cfg.implementation
+    if imp is None:
+        return
+    if not cfg.hinf.alphas:
+        raise FieldError(("implementation",), "[implementation] exports an H-infinity design: "
+                                              "give [hinf] alphas")
+    names = [_hinf_name(a) for a in cfg.hinf.alphas]
+    if imp.controller is not None and imp.controller not in names:
+        raise FieldError(("implementation", "controller"),
+                         f"controller {imp.controller!r} is not a design of the run; the "
+                         f"H-infinity designs are {names}")
+    if len(cfg.control_sources) != 1 or len(cfg.sensors) != 1:
+        raise FieldError(("implementation",), "[implementation] handles one loudspeaker and one "
+                                              "microphone; remove it for a MIMO model")
+    ws = cfg.weights.performance
+    if ws is not None and imp.fs_hz < 2 * ws.cutoff_hz:
+        raise FieldError(("implementation", "fs_hz"),
+                         f"fs_hz = {imp.fs_hz:g} Hz is below twice W_s's cut-off "
+                         f"({ws.cutoff_hz:g} Hz): use fs_hz >= {2 * ws.cutoff_hz:g}")
+    f_top = rigid_mode_hz(cfg.geometry, cfg.medium.c, cfg.nominal.n_modes)
+    if f_top is not None and imp.fs_hz < 2 * f_top:
+        raise FieldError(("implementation", "fs_hz"),
+                         f"fs_hz = {imp.fs_hz:g} Hz is below twice the highest nominal mode "
+                         f"(about {f_top:.1f} Hz): use fs_hz >= {2 * f_top:.0f}")
+
+
 def model(cfg):
     """The checks across tables of a whole model file (:class:`.schema.ModelConfig`)."""
     geo = cfg.geometry
@@ -228,3 +285,4 @@ def model(cfg):
                 raise FieldError(("weights",), f"H-infinity designs ([hinf] alphas) need "
                                                f"[weights.{key}]")
     _truth(cfg)
+    implementation(cfg)

@@ -17,24 +17,23 @@ import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import (BaseModel, BeforeValidator, ConfigDict, Discriminator, Field, PlainValidator,
-                      PrivateAttr, Tag, model_validator)
+from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainValidator, PrivateAttr,
+                      Tag, model_validator)
 
 from acoustics_casadi.config import checks
+from acoustics_casadi.config.base import (ConfigError, Interval, Number, Table, Vector,  # noqa: F401
+                                          _f, _tupled)
 from acoustics_casadi.config.checks import FieldError
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.config.output import ImplementationConfig, ReportConfig
 
 __all__ = [
     "ConfigError", "ModelConfig", "load_model", "parse_model",
     "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
     "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
     "SensorConfig", "NominalConfig", "FilterConfig", "WeightsConfig", "HinfConfig", "LQGConfig",
-    "TruthConfig", "SimulationConfig", "SpectraConfig", "GEOMETRY_KINDS", "GEOMETRY_KEYS",
+    "TruthConfig", "SimulationConfig", "SpectraConfig", "ReportConfig", "ImplementationConfig",
+    "GEOMETRY_KINDS", "GEOMETRY_KEYS",
 ]
-
-
-class ConfigError(InputError):
-    """A model file that cannot be used; the message names the file, line and key."""
 
 
 def __getattr__(name):  # load_model / parse_model live in .loading (which imports this module)
@@ -43,24 +42,6 @@ def __getattr__(name):  # load_model / parse_model live in .loading (which impor
 
         return getattr(loading, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
-# ----------------------------------------------------------------------------- field helpers
-def _tupled(value):
-    """TOML arrays (lists) as tuples, recursively, so that a frozen model holds no mutable list."""
-    if isinstance(value, list):
-        return tuple(_tupled(v) for v in value)
-    return value
-
-
-def _f(default=..., *, doc: str, unit: str = "", **constraints):
-    """A field with its description and unit (``...``: required)."""
-    return Field(default, description=doc, json_schema_extra={"unit": unit}, **constraints)
-
-
-Number = float  # strict mode: an integer is taken as a number, a bool or a string is not
-Vector = Annotated[tuple[Number, ...], BeforeValidator(_tupled), Field(min_length=2, max_length=3)]
-Interval = Annotated[tuple[Number, Number], BeforeValidator(_tupled)]
 
 
 def _impedance(value) -> complex:
@@ -89,21 +70,6 @@ def _impedance(value) -> complex:
 Impedance = Annotated[complex, PlainValidator(_impedance),
                       Field(json_schema_extra={"toml_type": "number or [re, im]"})]
 
-
-class Table(BaseModel):
-    """One TOML table: unknown keys refused, values checked strictly (no string-to-number
-    conversion, no bool as a number), finite numbers only, frozen after validation."""
-
-    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False,
-                              validate_default=False)
-
-    def model_copy(self, *, update=None, deep=False):
-        """A copy; ``update`` is refused (it would skip validation): use
-        :meth:`ModelConfig.replace`, which validates the changed model file again."""
-        if update:
-            raise ConfigError(f"{type(self).__name__}.model_copy(update=...) skips validation: "
-                              f"use ModelConfig.replace(...), which validates the changes")
-        return super().model_copy(deep=deep)
 
 
 # ----------------------------------------------------------------------------- tables
@@ -380,6 +346,9 @@ class ModelConfig(Table):
     truth: TruthConfig = _f(TruthConfig(), doc="[truth]: the model playing the real room")
     simulation: SimulationConfig = _f(SimulationConfig(), doc="[simulation]: impulse responses")
     spectra: SpectraConfig = _f(SpectraConfig(), doc="[spectra]: energy spectra")
+    report: ReportConfig = _f(ReportConfig(), doc="[report]: warnings and figures")
+    implementation: ImplementationConfig | None = _f(None, doc="[implementation]: the DSP export "
+                                                               "of one controller by run")
 
     _path: Path | None = PrivateAttr(None)
     _source: str = PrivateAttr("<model>")

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
+from acoustics_casadi.analysis.metrics import increase_metrics
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics,
                                                pressure_spectrum, spectrum_metrics, to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
@@ -79,6 +80,10 @@ class Spectra:
         primary -> {controller name -> SpectrumMetrics}.
     microphones : dict
         controller name -> {microphone -> SpectrumMetrics}.
+    increases : dict
+        primary -> {controller name -> IncreaseMetrics} of the energy spectra.
+    microphone_increases : dict
+        controller name -> {microphone -> IncreaseMetrics} of the pressure spectra.
     """
 
     f_hz: np.ndarray
@@ -86,6 +91,8 @@ class Spectra:
     pressure_db: dict
     metrics: dict
     microphones: dict
+    increases: dict
+    microphone_increases: dict
 
 
 def simulate(cfg, truth, designs, progress: Progress | None = None) -> Simulation:
@@ -136,16 +143,22 @@ def spectra(cfg, truth, simulation: Simulation) -> Spectra:
     energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(tr.primaries)}
     pressure = {"open": to_db(pressure_spectrum(ol, f, list(tr.sensors), 0))}
     metrics, mics = {p: {} for p in tr.primaries}, {}
+    incs, mic_incs = {p: {} for p in tr.primaries}, {}
     for name, cl in stable.items():
         for i, p in enumerate(tr.primaries):
             energy[p][name] = to_db(energy_spectrum(cl, f, i))
             metrics[p][name] = spectrum_metrics(f, energy[p]["open"], energy[p][name], fr, ol, cl,
                                                 zeta=zeta, f_max_hz=sp.f_max_hz, input_index=i)
+            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, sp.f_max_hz)
         pressure[name] = to_db(pressure_spectrum(cl, f, list(tr.sensors), 0))
         mics[name] = pressure_metrics(f, pressure["open"], pressure[name], fr, ol, cl,
                                       list(tr.sensors), metrics[tr.primary][name].mode1_peak_hz, 0,
                                       zeta=zeta, f_max_hz=sp.f_max_hz)
-    return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics, microphones=mics)
+        rows = increase_metrics(f, np.atleast_2d(pressure["open"]), np.atleast_2d(pressure[name]),
+                                fr, sp.f_max_hz)
+        mic_incs[name] = dict(zip(tr.sensors, rows))
+    return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics, microphones=mics,
+                   increases=incs, microphone_increases=mic_incs)
 
 
 def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_loop_,

@@ -186,6 +186,8 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
             comparison = compare_single_loudspeakers(cfg, nominal, truth, weights, alpha, mimo,
                                                      spec.f_hz, progress, hinf_design)
     results = summarize(cfg, nominal, truth, designs, sim, spec, comparison, progress.timings, dim)
+    for w in results.warnings:
+        progress.note(f"WARNING ({w.category}) {w.message}")
     return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,
                    simulation=sim, spectra=spec, results=results)
 

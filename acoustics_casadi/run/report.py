@@ -40,8 +40,53 @@ def render_report(results: dict, figures: list) -> str:
         f"(ζ = {_fmt(r['open']['least_damped_zeta'], '.4f')}).",
         "",
     ]
-    lines += _controllers(r) + _comparison(r) + _timings(r) + _figures(figures) + _DEFINITIONS
+    lines += (_warnings(r) + _controllers(r) + _increases(r) + _implementation(r) + _comparison(r)
+              + _timings(r) + _figures(figures) + _DEFINITIONS)
     return "\n".join(lines)
+
+
+def _warnings(r) -> list:
+    ws = r.get("warnings") or []
+    if not ws:
+        return ["## Warnings", "", "None: every loop is stable with the truth model, decays at "
+                "least as fast as the open room and raises no level by more than the threshold.",
+                ""]
+    return (["## Warnings", ""] + [f"* **{w['category']}**: {w['message']}" for w in ws] + [""])
+
+
+def _hz(db, hz):
+    return "–" if db is None else f"{db:+.2f} @ {hz:.1f} Hz"
+
+
+def _increases(r) -> list:
+    """The largest increase in every band, energy and each microphone's pressure."""
+    lines = ["", "### Largest increase over the open room (dB, at the frequency)", "",
+             "| controller | quantity | anywhere | below mode 1 | above mode 8 |",
+             "|---|---|---|---|---|"]
+    for c in r["controllers"]:
+        rows = [("energy", c)] + [(f"pressure at {mic}", v)
+                                  for mic, v in (c.get("microphones") or {}).items()]
+        for what, m in rows:
+            lines.append(f"| {c['name']} | {what} | "
+                         f"{_hz(m.get('max_increase_db_any'), m.get('max_increase_hz_any'))} | "
+                         f"{_hz(m.get('max_increase_db_below_mode1'), m.get('max_increase_hz_below_mode1'))} | "
+                         f"{_hz(m.get('max_increase_db_above_mode8'), m.get('max_increase_hz_above_mode8'))} |")
+    return lines
+
+
+def _implementation(r) -> list:
+    imp = r.get("implementation")
+    if not imp:
+        return []
+    m, ref = imp.get("metrics") or {}, imp.get("continuous_reference") or {}
+    return ["", f"### DSP controller ({imp['controller']}, `implementation/`)", "",
+            f"Route `{imp['route']}`, fs = {imp['fs_hz']:g} Hz, latency {imp['latency_samples']} "
+            f"sample(s), order {imp['order']} of {imp['full_order']}; sampled loop with the truth "
+            f"model: stable {_fmt(m.get('stable_with_truth'))}, mode-1 reduction "
+            f"{_fmt(m.get('reduction_db_at_mode1'))} dB (continuous "
+            f"{_fmt(ref.get('reduction_db_at_mode1'))} dB), max increase above mode 8 "
+            f"{_fmt(m.get('max_increase_db_above_mode8'))} dB. Details: "
+            f"[implementation/report.md](implementation/report.md).", ""]
 
 
 def _controllers(r) -> list:
@@ -126,6 +171,8 @@ _DEFINITIONS = ["## Definitions", "",
                 "* mode-1 reduction: open minus closed level at the open-loop peak of mode 1.",
                 "* max increase above mode 8: largest closed minus open level from the 8th truth "
                 "mode's frequency to f_max.",
+                "* largest increase anywhere / below mode 1: largest closed minus open level from "
+                "0 Hz to f_max / below the 1st truth mode's frequency, with its frequency.",
                 "* max reduction below mode 7: largest open minus closed level from 0 Hz to the 7th "
                 "truth mode's frequency (1 + 3ζ).",
                 "* decay time 60 dB: last time E(t) is at or above its peak − 60 dB (E from a CasADi "

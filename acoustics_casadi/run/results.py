@@ -16,6 +16,13 @@ Keys (SI units; frequencies in Hz, times in s, levels in dB):
   source; ``microphones`` the pressure metrics at each microphone (:class:`BandMetrics`),
   ``per_primary`` (several primary sources) those of each (:class:`PrimaryResult`).
 * ``single_loudspeaker_comparison``: :class:`ComparisonResult` (several loudspeakers).
+* ``warnings``: a list of :class:`RunWarning` (``category``, ``controller``, ``message``):
+  loops unstable with the truth model, decays slower than the open room's, increases above
+  ``[report] max_increase_db``; ``acoustics-casadi run --strict`` exits with 3 when it is not
+  empty.
+* ``implementation`` (with an ``[implementation]`` table): the DSP export of one controller,
+  ``export.json`` of ``implementation/`` (fs, latency, order, route, the metrics of the sampled
+  loop with the truth model under the controller keys, the files).
 * ``units``: :class:`Units`; ``energy`` is ``J`` for a 3-D room and ``J/m`` (per metre of
   depth) for a 2-D one.
 * ``timings_s``: :class:`Timings`; ``files``: :class:`OutputFiles`.
@@ -29,8 +36,8 @@ from dataclasses import dataclass, field
 from acoustics_casadi.run.files import json_clean
 
 __all__ = ["BandMetrics", "PrimaryResult", "OpenRoomResult", "ControllerResult", "ComparisonRow",
-           "ComparisonResult", "Signals", "NominalSummary", "TruthSummary", "Units", "Timings",
-           "OutputFiles", "RunResult", "energy_unit", "optional"]
+           "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
+           "Timings", "OutputFiles", "RunResult", "energy_unit", "optional"]
 
 
 def optional(default=None):
@@ -93,19 +100,47 @@ def energy_unit(dim: int) -> str:
 
 @dataclass
 class BandMetrics(_Keyed):
-    """Spectrum metrics of one controller (dB), see :class:`~acoustics_casadi.analysis.spectra.SpectrumMetrics`."""
+    """Spectrum metrics of one controller (dB, Hz).
+
+    ``reduction_db_at_mode1``, ``max_increase_db_above_mode8`` and
+    ``max_reduction_db_below_mode7`` as in
+    :class:`~acoustics_casadi.analysis.spectra.SpectrumMetrics`; the largest increases of the
+    closed over the open level in the other bands as in
+    :class:`~acoustics_casadi.analysis.metrics.IncreaseMetrics`:
+
+    * ``max_increase_db_any``, ``max_increase_hz_any``: anywhere from 0 Hz to ``f_max``, dB and
+      where (Hz);
+    * ``max_increase_db_below_mode1``, ``max_increase_hz_below_mode1``: below the truth model's
+      first natural frequency;
+    * ``max_increase_hz_above_mode8``: where the increase above mode 8 occurs, Hz.
+
+    Every value is ``null`` for a loop unstable with the truth model.
+    """
 
     reduction_db_at_mode1: float | None = None
     max_increase_db_above_mode8: float | None = None
     max_reduction_db_below_mode7: float | None = None
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
 
     @classmethod
-    def of(cls, m) -> "BandMetrics":
-        """From a ``SpectrumMetrics`` (``None``: an unstable loop, every metric ``None``)."""
+    def of(cls, m, inc=None) -> "BandMetrics":
+        """From a ``SpectrumMetrics`` and an ``IncreaseMetrics`` (``None``: an unstable loop,
+        every metric ``None``).
+
+        Parameters
+        ----------
+        m : SpectrumMetrics or None
+        inc : IncreaseMetrics, optional
+        """
         if m is None:
             return cls()
+        extra = {} if inc is None else vars(inc)
         return cls(m.reduction_db_at_mode1, m.max_increase_db_above_mode8,
-                   m.max_reduction_db_below_mode7)
+                   m.max_reduction_db_below_mode7, **extra)
 
 
 @dataclass
@@ -137,7 +172,12 @@ class OpenRoomResult(_Keyed):
 
 @dataclass
 class ControllerResult(_Keyed):
-    """One controller closed with the truth model (``None`` metrics when that loop is unstable)."""
+    """One controller closed with the truth model (``None`` metrics when that loop is unstable).
+
+    The energy metrics of the first primary source are those of :class:`BandMetrics` (the
+    largest increase anywhere, below mode 1 and above mode 8 with their frequencies);
+    ``microphones`` holds the same for the pressure at each microphone.
+    """
 
     name: str
     kind: str
@@ -156,6 +196,11 @@ class ControllerResult(_Keyed):
     max_real_pole: float
     nominal_closed_loop_stable: bool | None
     synthesis_s: float
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
     microphones: dict = field(default_factory=dict)
     per_primary: dict | None = optional()
 
@@ -172,6 +217,11 @@ class ComparisonRow(_Keyed):
     max_increase_db_above_mode8: float | None
     max_reduction_db_below_mode7: float | None
     synthesis_s: float
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
 
 
 @dataclass
@@ -184,6 +234,28 @@ class ComparisonResult(_Keyed):
     designs: list
     best_single: list | None
     mimo_minus_best_single_db: float | None
+
+
+@dataclass
+class RunWarning(_Keyed):
+    """One warning of a run (also printed on the terminal and listed in ``report.md``).
+
+    Attributes
+    ----------
+    category : str
+        ``"unstable_with_truth"`` (the loop with the truth model has a pole with Re p >= 0),
+        ``"slow_decay"`` (the 60 dB decay time is longer than the open room's) or
+        ``"increase"`` (the energy, or the pressure at a microphone, rises more than
+        ``[report] max_increase_db`` over the open room at some frequency of the band).
+    controller : str
+        The controller's name (``results.json["controllers"][i]["name"]``).
+    message : str
+        One line for a person.
+    """
+
+    category: str
+    controller: str
+    message: str
 
 
 @dataclass
@@ -303,6 +375,8 @@ class RunResult(_Keyed):
     truth: TruthSummary
     units: Units
     single_loudspeaker_comparison: ComparisonResult | None = optional()
+    warnings: list = field(default_factory=list)
+    implementation: dict | None = optional()
     timings_s: Timings = field(default_factory=Timings)
     files: OutputFiles | None = optional()
 

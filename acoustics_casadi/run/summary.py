@@ -8,6 +8,7 @@ from acoustics_casadi.analysis.loops import close_loop
 from acoustics_casadi.core.errors import AcousticsError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.run.designs import Transducers
+from acoustics_casadi.run.warn import run_warnings
 from acoustics_casadi.run.results import (BandMetrics, ControllerResult, NominalSummary,
                                           OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
                                           Signals, Timings, TruthSummary, Units, energy_unit)
@@ -61,11 +62,14 @@ def _decay(sim, p, name):
 
 def _controller(d, tr, nominal, sim, spectra) -> ControllerResult:
     s = sim.poles[d.name]
-    m = BandMetrics.of(spectra.metrics[tr.primary].get(d.name))
+    m = BandMetrics.of(spectra.metrics[tr.primary].get(d.name),
+                       spectra.increases[tr.primary].get(d.name))
     per = None
     if len(tr.primaries) > 1:
-        per = {p: PrimaryResult(**vars(BandMetrics.of(spectra.metrics[p].get(d.name))),
+        per = {p: PrimaryResult(**vars(BandMetrics.of(spectra.metrics[p].get(d.name),
+                                                      spectra.increases[p].get(d.name))),
                                 decay_time_60db_s=_decay(sim, p, d.name)) for p in tr.primaries}
+    mic_inc = spectra.microphone_increases.get(d.name, {})
     return ControllerResult(
         name=d.name, kind=d.kind, alpha=d.alpha, gamma=d.gamma, order=d.order,
         n_controls=len(tr.controls), n_sensors=len(tr.sensors), stable_with_truth=bool(s.stable),
@@ -73,13 +77,15 @@ def _controller(d, tr, nominal, sim, spectra) -> ControllerResult:
         least_damped_hz=s.least_damped_hz, least_damped_zeta=s.least_damped_zeta,
         max_real_pole=s.max_real, nominal_closed_loop_stable=_nominal_stable(d, nominal, tr),
         synthesis_s=d.seconds,
-        microphones={mic: BandMetrics.of(v) for mic, v in spectra.microphones.get(d.name, {}).items()},
+        microphones={mic: BandMetrics.of(v, mic_inc.get(mic))
+                     for mic, v in spectra.microphones.get(d.name, {}).items()},
         per_primary=per)
 
 
 def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: dict,
               dim: int) -> RunResult:
-    """The :class:`RunResult` of a run (``files`` is filled in when the folder is written).
+    """The :class:`RunResult` of a run with its warnings (``files`` is filled in when the folder
+    is written).
 
     Parameters
     ----------
@@ -96,7 +102,7 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
     """
     tr = Transducers.of(cfg)
     hinf_s = [d.seconds for d in designs if d.kind == "hinf"]
-    return RunResult(
+    res = RunResult(
         model=cfg.name, description=cfg.description, acoustics_casadi_version=__version__,
         model_file=str(cfg.path) if cfg.path else None,
         signals=Signals(primary=tr.primary, control=tr.control, sensor=tr.sensor,
@@ -112,3 +118,5 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
         units=Units(energy=energy_unit(dim)),
         single_loudspeaker_comparison=comparison,
         timings_s=Timings.of(timings, float(np.mean(hinf_s)) if hinf_s else None))
+    res.warnings = run_warnings(res, cfg.report.max_increase_db)
+    return res
