@@ -1,194 +1,306 @@
-"""Figures of a run as PNG (matplotlib, Agg backend), after the paper's Figs. 10-14.
+"""Figures of a run after the paper's Figs. 10-14, in the look of :mod:`acoustics_casadi.run.style`.
 
-* :func:`impulse_figure`: ``E(t)`` after a unit impulse of the primary source, open room and each
-  controller, in dB re the open room's peak (Fig. 10).
-* :func:`spectrum_figure`: the energy spectrum with and without one controller, dB vs Hz, with the
-  7th and 8th truth-mode frequencies marked (Figs. 11-14).
-* :func:`pressure_figure`: the pressure spectrum at each microphone with and without one
-  controller, one panel per microphone.
+* :meth:`FigureWriter.impulse`: ``E(t)`` after a unit impulse of the primary source, the open room
+  and any number of controllers, in dB re the open room's peak (Fig. 10);
+* :meth:`FigureWriter.spectrum`: energy spectra, the open room and one or several controllers
+  (Figs. 11-14, and every α on one plot), dB re 1 J·s²/m (2-D) or J·s² (3-D);
+* :meth:`FigureWriter.pressure`: the pressure spectrum at each microphone, one panel each, dB re
+  1 (Pa·s)².
 
-:class:`FigureWriter` draws them all on one reused matplotlib ``Figure`` with the Agg canvas
-(no pyplot, no layout engine: fixed margins), which is what a run uses; the functions above make
-one figure each through it. matplotlib is imported when the first figure is drawn.
+Symbols α, γ, H∞; the truth-model modes as ticks of a secondary axis at the top
+(:func:`~acoustics_casadi.run.style.mode_axis`); a controller unstable with the truth model
+appears as a note on the figure (``dropped``), never silently. Each curve is a
+:class:`Curve` (label, data, colour: :func:`~acoustics_casadi.run.style.controller_colors` gives
+the same colour to a controller in every figure).
+
+:class:`FigureWriter` draws every figure on one reused matplotlib ``Figure`` with the Agg canvas
+(no pyplot, fixed margins, no tight bounding box: one draw per file) and writes PNG at 200 dpi
+plus the other ``[report] formats``. :func:`impulse_figure`, :func:`spectrum_figure` and
+:func:`pressure_figure` make one figure each through it.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ["FigureWriter", "impulse_figure", "spectrum_figure", "pressure_figure"]
+from acoustics_casadi.run.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
+                                        save_figure)
 
-_DPI = 110
-_MARGINS = dict(left=0.11, right=0.975, bottom=0.11, top=0.92)
+__all__ = ["Curve", "FigureWriter", "impulse_figure", "spectrum_figure", "pressure_figure"]
+
+_WIDTH = 8.0
+_LEFT, _RIGHT = 0.95, 0.2          # inches
+_BOTTOM, _TOP = 0.55, 0.85         # inches (the top holds the mode axis and the title)
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One curve of a figure.
+
+    Attributes
+    ----------
+    label : str
+        Legend text (e.g. ``style.controller_label("hinf", 0.5)``).
+    data : ndarray
+        The values (energy in J/m or J for :meth:`FigureWriter.impulse`; dB for the spectra,
+        ``(n_mic, K)`` for :meth:`FigureWriter.pressure`).
+    color : str
+        Any matplotlib colour.
+    """
+
+    label: str
+    data: np.ndarray
+    color: str = "C0"
+
+
+def _note(ax, dropped, y=0.02):
+    if dropped:
+        ax.text(0.01, y, "\n".join(dropped), transform=ax.transAxes, ha="left", va="bottom",
+                fontsize=8, color="#b00000",
+                bbox=dict(facecolor="white", alpha=0.9, edgecolor="#b00000"))
+
+
+def _box(ax, text, y=0.02):
+    if text:
+        ax.text(0.99, y, text, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
+                bbox=dict(facecolor="white", alpha=0.85, edgecolor="0.8"))
+
+
+def metrics_text(m) -> str:
+    """The corner box of a spectrum: mode-1 reduction and the largest increases (dB, Hz).
+
+    Parameters
+    ----------
+    m : mapping or None
+        With ``reduction_db_at_mode1``, ``max_increase_db_above_mode8`` and, when present,
+        ``max_increase_db_any`` / ``max_increase_hz_any``.
+    """
+    if not m or m.get("reduction_db_at_mode1") is None:
+        return ""
+    lines = [f"mode 1: {m['reduction_db_at_mode1']:.1f} dB less",
+             f"above mode 8: max {m['max_increase_db_above_mode8']:+.2f} dB"]
+    if m.get("max_increase_db_any") is not None:
+        lines.append(f"anywhere: max {m['max_increase_db_any']:+.2f} dB at "
+                     f"{m['max_increase_hz_any']:.0f} Hz")
+    return "\n".join(lines)
 
 
 class FigureWriter:
-    """Writes PNG figures on one reused Agg figure (see the module docstring)."""
+    """Writes the figures of a run on one reused Agg figure (see the module docstring).
 
-    def __init__(self):
+    Parameters
+    ----------
+    formats : sequence of str
+        ``[report] formats``: ``"png"`` plus any of ``"pdf"``, ``"svg"``.
+    """
+
+    def __init__(self, formats=("png",)):
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        self.fig = Figure(figsize=(8, 4.8), dpi=_DPI)
+        self.formats = tuple(formats)
+        with figure_style():
+            self.fig = Figure(figsize=(_WIDTH, 4.8), dpi=DPI)
         FigureCanvasAgg(self.fig)
 
     def _axes(self, n: int = 1, height: float = 4.8):
         self.fig.clear()
-        self.fig.set_size_inches(8, height)
+        self.fig.set_size_inches(_WIDTH, height)
         axes = self.fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-        top = (0.8 if n > 1 else 0.38) / height   # inches kept free for the titles
-        self.fig.subplots_adjust(**(_MARGINS | dict(bottom=0.55 / height, top=1 - top, hspace=0.4)))
+        self.fig.subplots_adjust(left=_LEFT / _WIDTH, right=1 - _RIGHT / _WIDTH,
+                                 bottom=_BOTTOM / height, top=1 - (_TOP + 0.2 * (n > 1)) / height,
+                                 hspace=0.55)
         return axes
 
-    def _save(self, path):
-        self.fig.savefig(path, dpi=_DPI)
+    def _save(self, stem) -> list:
+        return save_figure(self.fig, stem, self.formats, close=False, tight=False)
 
-    def impulse(self, path, t, energies: dict, title: str = "", ref: str = "open", unit: str = "J"):
-        """See :func:`impulse_figure`."""
-        (ax,) = self._axes()
-        _draw_impulse(ax, t, energies, title, ref, unit)
-        self._save(path)
+    def impulse(self, stem, t, curves, title: str = "", unit: str = "J", dropped=()) -> list:
+        """``E(t)`` in dB re the first curve's peak (the open room); returns the files written.
 
-    def spectrum(self, path, f, open_db, closed_db, label: str, title: str = "",
-                 f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
-        """See :func:`spectrum_figure`."""
-        (ax,) = self._axes()
-        _draw_spectrum(ax, f, open_db, closed_db, label, title, f_mode7, f_mode8, metrics)
-        self._save(path)
+        Parameters
+        ----------
+        stem : str or Path
+            File name without suffix.
+        t : (k,) array_like
+            Time, s.
+        curves : list of Curve
+            Energies (``unit``); the first is the reference (0 dB at its peak).
+        title : str
+        unit : str
+            ``J`` (3-D) or ``J/m`` (2-D).
+        dropped : list of str
+            Notes on controllers left out (unstable with the truth model).
+        """
+        with figure_style():
+            (ax,) = self._axes()
+            t = np.asarray(t)
+            peak = float(np.max(curves[0].data))
+            for k, c in enumerate(curves):
+                db = 10 * np.log10(np.maximum(np.asarray(c.data) / peak, 1e-30))
+                ax.plot(t, db, lw=1.4 if k == 0 else 1.1, color=c.color, label=c.label)
+            ax.axhline(-60, color="0.5", ls=":", lw=1)
+            ax.text(t[0] + 0.01 * (t[-1] - t[0]), -58.5, "−60 dB", ha="left", va="bottom",
+                    fontsize=8, color="0.35")
+            ax.set_xlim(t[0], t[-1])
+            ax.set_ylim(-90, 5)
+            ax.set_xlabel("time t (s)")
+            ax.set_ylabel(db_label("total acoustic energy E(t)",
+                                   f"the open-room peak, {peak:.3g} {unit}"))
+            ax.set_title(title or "Energy after a unit impulse of the primary source", y=1.0,
+                         pad=6)
+            ax.legend(loc="upper right")
+            _note(ax, list(dropped))
+            return self._save(stem)
 
-    def pressure(self, path, f, open_db, closed_db, sensors, label: str, title: str = "",
-                 f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
-        """See :func:`pressure_figure`."""
+    def _spectrum_axes(self, ax, f, curves, truth_hz, span, f_lines):
+        for k, c in enumerate(curves):
+            ax.plot(f, c.data, color=c.color, lw=1.0 if k else 1.1, label=c.label)
+        data = np.concatenate([np.ravel(c.data) for c in curves])
+        data = data[np.isfinite(data) & (data > -250)]
+        hi, lo = float(np.max(data)), float(np.min(data))
+        for fm in f_lines:
+            ax.axvline(fm, color="0.55", ls="--", lw=0.7)
+        ax.set_xlim(f[0], f[-1])
+        ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
+        if truth_hz is not None and len(truth_hz):
+            mode_axis(ax, truth_hz, label="truth-model mode number")
+
+    def spectrum(self, stem, f, curves, title: str = "", unit: str = "J·s²/m", truth_hz=None,
+                 box: str = "", dropped=(), f_lines=()) -> list:
+        """Energy spectra (dB re 1 ``unit``); returns the files written.
+
+        Parameters
+        ----------
+        stem : str or Path
+        f : (K,) array_like
+            Frequency, Hz.
+        curves : list of Curve
+            Levels in dB; the open room first.
+        title : str
+        unit : str
+            Unit of the spectrum (``style.spectrum_unit``).
+        truth_hz : array_like, optional
+            Truth-model natural frequencies, Hz (ticks at the top).
+        box : str
+            Text in the lower right corner (:func:`metrics_text`).
+        dropped : list of str
+            Notes on controllers left out.
+        f_lines : sequence of float
+            Frequencies marked by thin dashed lines (the 7th and 8th truth modes), Hz.
+        """
+        with figure_style():
+            (ax,) = self._axes()
+            self._spectrum_axes(ax, np.asarray(f), curves, truth_hz, 70, f_lines)
+            ax.set_xlabel("frequency f (Hz)")
+            ax.set_ylabel(db_label("energy spectrum Σ|G_e(j2πf)|²", f"1 {unit}"))
+            ax.set_title(title or "Energy spectrum", y=1.0, pad=24)
+            ax.legend(loc="upper right")
+            _box(ax, box)
+            _note(ax, list(dropped))
+            return self._save(stem)
+
+    def pressure(self, stem, f, curves, sensors, title: str = "", truth_hz=None, boxes=None,
+                 dropped=(), f_lines=()) -> list:
+        """Pressure spectra at the microphones, one panel each; returns the files written.
+
+        Parameters
+        ----------
+        stem : str or Path
+        f : (K,) array_like
+            Frequency, Hz.
+        curves : list of Curve
+            ``(n_mic, K)`` levels in dB re 1 (Pa·s)²; the open room first.
+        sensors : list of str
+            Microphone names (panel titles).
+        title : str
+        truth_hz : array_like, optional
+        boxes : dict, optional
+            microphone -> corner text.
+        dropped : list of str
+        f_lines : sequence of float
+        """
         n = len(sensors)
-        axes = self._axes(n, 2.2 + 2.6 * n)
-        _draw_pressure(self.fig, axes, f, open_db, closed_db, sensors, label, title, f_mode7,
-                       f_mode8, metrics)
-        self._save(path)
+        with figure_style():
+            axes = self._axes(n, 1.6 + 2.6 * n)
+            f = np.asarray(f)
+            for k, (ax, mic) in enumerate(zip(axes, sensors)):
+                rows = [Curve(c.label, np.atleast_2d(c.data)[k], c.color) for c in curves]
+                self._spectrum_axes(ax, f, rows, truth_hz if k == 0 else None, 80, f_lines)
+                ax.set_ylabel(db_label("|p/q|²", "1 (Pa·s)²"))
+                ax.set_title(f"microphone {mic}", y=1.0, pad=24 if k == 0 else 4)
+                _box(ax, (boxes or {}).get(mic, ""))
+                if k == 0:
+                    ax.legend(loc="upper right")
+                    _note(ax, list(dropped))
+            axes[-1].set_xlabel("frequency f (Hz)")
+            self.fig.suptitle(title or "Pressure spectra at the microphones", fontsize=10)
+            return self._save(stem)
 
 
-def _mode_lines(ax, f_mode7, f_mode8, hi):
-    for fm, txt in ((f_mode7, "7th mode"), (f_mode8, "8th mode")):
-        if fm is not None:
-            ax.axvline(fm, color="0.5", ls="--", lw=0.8)
-            ax.text(fm, hi + 2, txt, rotation=90, va="top", ha="right", fontsize=8, color="0.35")
-
-
-def _metrics_box(ax, m, fontsize, y):
-    if m and m.get("reduction_db_at_mode1") is not None:
-        ax.text(0.99, y, f"mode 1: {m['reduction_db_at_mode1']:.1f} dB less\n"
-                         f"above mode 8: max {m['max_increase_db_above_mode8']:+.2f} dB",
-                transform=ax.transAxes, ha="right", va="bottom", fontsize=fontsize,
-                bbox=dict(facecolor="white", alpha=0.8, edgecolor="0.8"))
-
-
-def _draw_impulse(ax, t, energies, title, ref, unit):
-    t = np.asarray(t)
-    peak = (float(np.max(energies[ref])) if ref in energies
-            else max(float(np.max(e)) for e in energies.values()))
-    for k, (label, e) in enumerate(energies.items()):
-        db = 10 * np.log10(np.maximum(np.asarray(e) / peak, 1e-30))
-        ax.plot(t, db, lw=1.4 if label == ref else 1.1, color="k" if label == ref else f"C{k}",
-                label=label)
-    ax.axhline(-60, color="0.5", ls=":", lw=1)
-    ax.text(t[-1], -59, "-60 dB", ha="right", va="bottom", fontsize=8, color="0.4")
-    ax.set_xlim(t[0], t[-1])
-    ax.set_ylim(-90, 5)
-    ax.set_xlabel("time t (s)")
-    ax.set_ylabel(f"total acoustic energy E(t) (dB re open-room peak {peak:.3g} {unit})")
-    ax.set_title(title or "Energy after a unit impulse of the primary source", fontsize=11)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=9)
-
-
-def _draw_spectrum(ax, f, open_db, closed_db, label, title, f_mode7, f_mode8, metrics):
-    ax.plot(f, open_db, color="k", lw=1.0, label="without control")
-    ax.plot(f, closed_db, color="C3", lw=1.0, label=label)
-    lo = min(np.min(open_db), np.min(closed_db))
-    hi = max(np.max(open_db), np.max(closed_db))
-    _mode_lines(ax, f_mode7, f_mode8, hi)
-    _metrics_box(ax, metrics, 9, 0.02)
-    ax.set_xlim(f[0], f[-1])
-    ax.set_ylim(max(lo, hi - 70) - 2, hi + 4)
-    ax.set_xlabel("frequency f (Hz)")
-    ax.set_ylabel("energy spectrum |G_e(j2πf)|² (dB re 1 SI unit)")
-    ax.set_title(title or f"Energy spectrum with and without control ({label})", fontsize=11)
-    ax.grid(True, alpha=0.3)
-    ax.legend(loc="upper right", fontsize=9)
-
-
-def _draw_pressure(fig, axes, f, open_db, closed_db, sensors, label, title, f_mode7, f_mode8,
-                   metrics):
-    open_db, closed_db = np.atleast_2d(open_db), np.atleast_2d(closed_db)
-    for k, (ax, mic) in enumerate(zip(axes, sensors)):
-        ax.plot(f, open_db[k], color="k", lw=1.0, label="without control")
-        ax.plot(f, closed_db[k], color="C3", lw=1.0, label=label)
-        lo = min(np.min(open_db[k]), np.min(closed_db[k]))
-        hi = max(np.max(open_db[k]), np.max(closed_db[k]))
-        _mode_lines(ax, f_mode7, f_mode8, hi)
-        _metrics_box(ax, (metrics or {}).get(mic), 8, 0.03)
-        ax.set_ylim(max(lo, hi - 80) - 2, hi + 4)
-        ax.set_ylabel("|p/q|² (dB re 1 (Pa s)²)")
-        ax.set_title(f"microphone {mic}", fontsize=10)
-        ax.grid(True, alpha=0.3)
-        if k == 0:
-            ax.legend(loc="upper right", fontsize=8)
-    axes[-1].set_xlim(f[0], f[-1])
-    axes[-1].set_xlabel("frequency f (Hz)")
-    fig.suptitle(title or f"Pressure spectra at the microphones ({label})", fontsize=11)
-
-
-def impulse_figure(path, t, energies: dict, title: str = "", ref: str = "open", unit: str = "J"):
+def impulse_figure(path, t, energies: dict, title: str = "", ref: str = "open", unit: str = "J",
+                   formats=("png",)) -> list:
     """Total acoustic energy after a unit impulse, dB re the peak of ``energies[ref]``.
 
     Parameters
     ----------
     path : str or Path
-        PNG file to write.
+        File to write (the suffix is replaced by each of ``formats``).
     t : (k,) array_like
         Time, s.
     energies : dict
         label -> (k,) energy (``unit``).
     title : str
     ref : str
-        The curve whose peak is 0 dB.
+        The curve whose peak is 0 dB (drawn first, in black).
     unit : str
         ``J`` (3-D) or ``J/m`` (2-D), on the axis.
+    formats : sequence of str
+        ``png`` plus any of ``pdf``, ``svg``.
     """
-    FigureWriter().impulse(path, t, energies, title, ref, unit)
+    first = [ref] if ref in energies else list(energies)[:1]
+    curves = [Curve(n, energies[n], OPEN_COLOR if n == ref else "C0") for n in first]
+    curves += [Curve(n, e, f"C{k}") for k, (n, e) in enumerate(energies.items()) if n not in first]
+    return FigureWriter(formats).impulse(path, t, curves, title, unit)
 
 
-def spectrum_figure(path, f, open_db, closed_db, label: str, title: str = "",
-                    f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
-    """Energy spectrum with and without control (dB vs Hz).
+def spectrum_figure(path, f, open_db, closed_db, label: str, title: str = "", truth_hz=None,
+                    metrics=None, unit: str = "J·s²/m", formats=("png",)) -> list:
+    """Energy spectrum with and without one controller (dB vs Hz).
 
     Parameters
     ----------
     path : str or Path
-        PNG file to write.
+        File to write (the suffix is replaced by each of ``formats``).
     f : (k,) array_like
         Frequency, Hz.
     open_db, closed_db : (k,) array_like
-        Levels, dB.
+        Levels, dB re 1 ``unit``.
     label : str
         Legend entry of the controlled curve.
     title : str
-    f_mode7, f_mode8 : float, optional
-        Truth-mode frequencies marked by dashed lines (end of the nominal band, start of the
-        residual modes), Hz.
+    truth_hz : array_like, optional
+        Truth-model natural frequencies (ticks on the top axis), Hz.
     metrics : mapping, optional
-        ``reduction_db_at_mode1`` and ``max_increase_db_above_mode8`` printed in the corner.
+        For the corner box (:func:`metrics_text`).
+    unit : str
+    formats : sequence of str
     """
-    FigureWriter().spectrum(path, f, open_db, closed_db, label, title, f_mode7, f_mode8, metrics)
+    curves = [Curve("open room", open_db, OPEN_COLOR), Curve(label, closed_db, "C3")]
+    return FigureWriter(formats).spectrum(path, f, curves, title, unit, truth_hz,
+                                          metrics_text(metrics))
 
 
 def pressure_figure(path, f, open_db, closed_db, sensors, label: str, title: str = "",
-                    f_mode7: float | None = None, f_mode8: float | None = None, metrics=None):
+                    truth_hz=None, metrics=None, formats=("png",)) -> list:
     """Pressure spectra at the microphones with and without control, one panel per microphone.
 
     Parameters
     ----------
     path : str or Path
-        PNG file to write.
+        File to write (the suffix is replaced by each of ``formats``).
     f : (k,) array_like
         Frequency, Hz.
     open_db, closed_db : (n_mic, k) array_like
@@ -198,10 +310,11 @@ def pressure_figure(path, f, open_db, closed_db, sensors, label: str, title: str
     label : str
         Legend entry of the controlled curves.
     title : str
-    f_mode7, f_mode8 : float, optional
-        As in :func:`spectrum_figure`.
+    truth_hz : array_like, optional
     metrics : mapping, optional
-        microphone -> mapping with ``reduction_db_at_mode1`` and ``max_increase_db_above_mode8``.
+        microphone -> mapping for :func:`metrics_text`.
+    formats : sequence of str
     """
-    FigureWriter().pressure(path, f, open_db, closed_db, sensors, label, title, f_mode7, f_mode8,
-                            metrics)
+    curves = [Curve("open room", open_db, OPEN_COLOR), Curve(label, closed_db, "C3")]
+    boxes = {m: metrics_text(v) for m, v in (metrics or {}).items()}
+    return FigureWriter(formats).pressure(path, f, curves, sensors, title, truth_hz, boxes)

@@ -347,8 +347,14 @@ def frequencies_figure(nominal_hz, truth_hz, title: str = "", fig=None):
         ax2.set_ylabel("f_nom / f_truth − 1 (%)")
         ax2.set_xlim(0.5, max(ft.size, fn.size) + 0.5)
         fig.suptitle(title or "Natural frequencies: nominal against truth model")
-        fig.tight_layout()
+        _fixed_margins(fig, 7.0, 5.6, top=0.55)
     return fig
+
+
+def _fixed_margins(fig, width, height, top, left=0.85, right=0.2, bottom=0.55):
+    """Margins in inches (no layout engine: one draw per file instead of three)."""
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
+                        top=1 - top / height, hspace=0.3)
 
 
 def _sigma_max(G):
@@ -454,8 +460,7 @@ def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=N
         ax2.legend(loc="lower left")
         fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
                               f"sensitivity with the truth model")
-        fig.tight_layout()
+        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
         if truth_hz is not None:
             mode_axis(ax1, truth_hz, label="truth mode number")
-            fig.tight_layout()          # room for the mode axis under the title
     return fig

@@ -16,20 +16,25 @@ The folder (written completely or not at all, :func:`acoustics_casadi.run.files.
 ``systems/*.npz``
     The nominal and truth plants, every controller and every generalized plant
     (:mod:`acoustics_casadi.run.files`).
-``*.png``, ``report.md``
-    The figures (:mod:`acoustics_casadi.run.figures`) and the report.
+``*.png`` (and ``*.pdf``, ``*.svg``), ``report.md``, ``report.html``
+    The figures (:mod:`acoustics_casadi.run.figureset`, PNG at 200 dpi plus the other
+    ``[report] formats``), the report and the same as one self-contained web page
+    (:func:`acoustics_casadi.run.html.write_html_report`).
+``implementation/``
+    With an ``[implementation]`` table: the DSP export of one controller
+    (:mod:`acoustics_casadi.run.implementation`).
 ``.acoustics-casadi-run``
     The marker of a results folder (the version), the only kind ``--force`` replaces.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.figureset import FigureEntry, make_figures
 from acoustics_casadi.run.files import atomic_output, save_system, write_csv, write_json, write_text
 from acoustics_casadi.run.results import OutputFiles
 
@@ -37,86 +42,9 @@ __all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "wri
            "write_model_files"]
 
 
-@dataclass(frozen=True)
-class FigureEntry:
-    """One figure of the report: file name, caption and the paper's figure it follows."""
-
-    file: str
-    caption: str
-    paper: str = ""
-
-
 def _suffix(run, p) -> str:
-    """Column and file suffix of a primary source after the first (``@name``)."""
+    """Column suffix of a primary source after the first (``@name``)."""
     return "" if p == run.transducers.primary else f"@{p}"
-
-
-def _impulse_figures(fig, run, folder, unit) -> list:
-    tr = run.transducers
-    out = []
-    for p in tr.primaries:
-        resp, sx = run.simulation.responses[p], _suffix(run, p)
-        src = f" of {p}" if len(tr.primaries) > 1 else ""
-        series = {"open": resp["open"].energy}
-        series |= {f"H-inf, alpha = {d.alpha:g}": resp[d.name].energy
-                   for d in run.designs if d.kind == "hinf" and d.name in resp}
-        fig.impulse(folder / f"impulse_hinf{sx}.png", resp["open"].t, series, unit=unit,
-                    title=f"Energy after a unit impulse{src}, H-infinity control (paper Fig. 10)")
-        out.append(FigureEntry(f"impulse_hinf{sx}.png",
-                               f"E(t) after a unit impulse{src}, open room and every alpha", "Fig. 10"))
-        if "lqg" in resp:
-            fig.impulse(folder / f"impulse_all{sx}.png", resp["open"].t,
-                        series | {"LQG": resp["lqg"].energy}, unit=unit,
-                        title=f"Energy after a unit impulse{src}, H-infinity and LQG")
-            out.append(FigureEntry(f"impulse_all{sx}.png",
-                                   f"E(t) after a unit impulse{src}, H-infinity and LQG"))
-    return out
-
-
-def _spectrum_figures(fig, run, folder, c) -> list:
-    tr, sp = run.transducers, run.spectra
-    fr = run.truth.frequencies_hz
-    f7, f8 = (fr[6] if fr.size > 6 else None), (fr[7] if fr.size > 7 else None)
-    if c.kind == "hinf":
-        label, paper = f"H-inf control, alpha = {c.alpha:g}", "Figs. 11-13"
-    else:
-        label, paper = "LQG control", "Fig. 14"
-    out = []
-    for p in tr.primaries:
-        src = f" (primary source {p})" if len(tr.primaries) > 1 else ""
-        mets = c if p == tr.primary else (c.per_primary or {}).get(p)
-        fname = f"spectrum_{c.name}{_suffix(run, p)}.png"
-        fig.spectrum(folder / fname, sp.f_hz, sp.energy_db[p]["open"], sp.energy_db[p][c.name],
-                     label, title=f"Energy spectrum with and without {label}{src}",
-                     f_mode7=f7, f_mode8=f8, metrics=mets)
-        out.append(FigureEntry(fname, f"energy spectrum with and without {label}{src}", paper))
-    if c.name in sp.pressure_db:
-        fname = f"pressure_{c.name}.png"
-        src = f" (primary source {tr.primary})" if len(tr.primaries) > 1 else ""
-        fig.pressure(folder / fname, sp.f_hz, sp.pressure_db["open"], sp.pressure_db[c.name],
-                     list(tr.sensors), label, f_mode7=f7, f_mode8=f8, metrics=c.microphones,
-                     title=f"Pressure spectra at the microphones, {label}{src}")
-        out.append(FigureEntry(fname, f"pressure spectrum at each microphone with and without "
-                                      f"{label}"))
-    return out
-
-
-def make_figures(run, folder) -> list:
-    """Write the PNG figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
-
-    Parameters
-    ----------
-    run : RunData
-    folder : Path
-    """
-    from acoustics_casadi.run.figures import FigureWriter
-
-    fig = FigureWriter()
-    out = _impulse_figures(fig, run, folder, run.results.units.energy_symbol)
-    for c in run.results.controllers:
-        if c.name in run.spectra.energy_db[run.transducers.primary]:
-            out += _spectrum_figures(fig, run, folder, c)
-    return out
 
 
 def _plant_system(model, tr):
@@ -235,25 +163,34 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
         Replace an existing results folder.
     progress : Progress, optional
     figures : bool
-        Make the PNG figures.
+        Make the figures.
     """
+    from acoustics_casadi.run.html import write_html_report
     from acoustics_casadi.run.report import write_report
     from acoustics_casadi.run.results import Timings
 
     progress = progress or Progress(quiet=True)
     res = run.results
     with atomic_output(out_dir, force, protect=[run.cfg.path]) as tmp:
+        if run.cfg.implementation is not None:
+            with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
+                from acoustics_casadi.run.implementation import export_implementation
+
+                res.implementation = export_implementation(run, tmp, progress)
         figs = []
         if figures:
-            with progress.stage("figures", "PNG figures"):
+            with progress.stage("figures", f"figures ({', '.join(run.cfg.report.formats)})"):
                 figs = make_figures(run, tmp)
         with progress.stage("writing", "results.json, CSV, systems, report"):
             systems = write_systems(run, tmp)
             write_tables(run, tmp)
             write_model_files(run.cfg, tmp)
-            res.files = OutputFiles(figures=[f.file for f in figs], systems=systems)
+            res.files = OutputFiles(figures=[n for f in figs for n in (f.files or (f.file,))],
+                                    systems=systems)
             res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
             data = res.to_json()
-            write_report(tmp / "report.md", data, [vars(f) for f in figs])
+            write_report(tmp / "report.md", data,
+                         [{"file": f.file, "caption": f.caption, "paper": f.paper} for f in figs])
             write_json(tmp / "results.json", data)
+            write_html_report(tmp)
     return res

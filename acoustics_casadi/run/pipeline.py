@@ -49,6 +49,7 @@ from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_l
                                            evaluate_controller, simulate, spectra)
 from acoustics_casadi.run.build import build_fem, build_truth, build_weights
 from acoustics_casadi.run.files import check_output
+from acoustics_casadi.run.implementation import check_implementation
 from acoustics_casadi.run.outputs import write_outputs
 from acoustics_casadi.run.results import RunResult
 from acoustics_casadi.run.summary import room_dimension, summarize
@@ -66,6 +67,12 @@ class RunData:
     ----------
     cfg : ModelConfig
     nominal, truth : ModalModel
+    fem : AcousticFEM or None
+        The FEM of the room (``None`` when a nominal model was given).
+    modes : ModeSet or None
+        The nominal FEM modes (shapes on the mesh's nodes) the nominal model was reduced with.
+    weights : (StateSpace, StateSpace) or None
+        ``(W_a, W_s)`` of the H-infinity designs.
     transducers : Transducers
     designs : list of Design
     simulation : Simulation
@@ -84,6 +91,9 @@ class RunData:
     simulation: Simulation
     spectra: Spectra
     results: RunResult
+    fem: object = None
+    modes: object = None
+    weights: tuple | None = None
 
     @property
     def open_loop(self):
@@ -130,21 +140,22 @@ def _hinf_weights(cfg):
 
 # ----------------------------------------------------------------------------- the run
 def _models(cfg, progress, nominal):
-    """``(nominal, truth, dim)``: the assembly and modes stages."""
-    from acoustics_casadi.modal.modes import modal_model
+    """``(nominal, truth, dim, fem, modes)``: the assembly and modes stages."""
+    from acoustics_casadi.modal.modes import compute_modes, modal_model
 
-    fem = None
+    fem = modes = None
     if nominal is None:
         with progress.stage("assembly", "FEM matrices"):
             fem = _fem(cfg)
         with progress.stage("modes", f"{cfg.nominal.n_modes} nominal FEM modes, truth model"):
-            nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
+            modes = compute_modes(fem, cfg.nominal.n_modes)
+            nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes)
             truth = _truth(cfg)
     else:
         progress.timings.setdefault("assembly", 0.0)
         with progress.stage("modes", "truth model"):
             truth = _truth(cfg)
-    return nominal, truth, room_dimension(cfg, fem)
+    return nominal, truth, room_dimension(cfg, fem), fem, modes
 
 
 def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_design=None,
@@ -167,7 +178,8 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     """
     progress = progress or Progress(quiet=True)
     tr = Transducers.of(cfg)
-    nominal, truth, dim = _models(cfg, progress, nominal)
+    nominal, truth, dim, fem, modes = _models(cfg, progress, nominal)
+    check_implementation(cfg, nominal)
     progress.note(f"nominal: {nominal.label}; truth: {truth.label}; {len(tr.controls)} "
                   f"loudspeaker(s), {len(tr.sensors)} microphone(s), {len(tr.primaries)} primary "
                   f"source(s)")
@@ -189,7 +201,8 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     for w in results.warnings:
         progress.note(f"WARNING ({w.category}) {w.message}")
     return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,
-                   simulation=sim, spectra=spec, results=results)
+                   simulation=sim, spectra=spec, results=results, fem=fem, modes=modes,
+                   weights=weights)
 
 
 def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: Progress | None = None,

@@ -320,6 +320,7 @@ class Timings(_Keyed):
     simulation: float = 0.0
     spectra: float = 0.0
     comparison: float | None = optional()
+    implementation: float | None = optional()
     figures: float | None = optional()
     synthesis_per_controller: float | None = None
     total: float = 0.0
@@ -350,6 +351,7 @@ class OutputFiles(_Keyed):
     spectra: str = "spectra.csv"
     impulse: str = "impulse.csv"
     report: str = "report.md"
+    html: str = "report.html"
     model: str = "model.toml"
     resolved: str = "resolved.json"
     columns: dict = field(default_factory=lambda: {

@@ -163,7 +163,8 @@ def db_label(quantity: str, reference: str) -> str:
     return f"{quantity} (dB re {reference})"
 
 
-def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True) -> list:
+def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True,
+                tight: bool = True) -> list:
     """Write ``fig`` as ``stem.png`` (at ``dpi``) and any other of ``formats``.
 
     Parameters
@@ -177,7 +178,10 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True)
     dpi : int
         Resolution of raster output, dots per inch (200 by default).
     close : bool
-        Close the figure afterwards (free its memory).
+        Close the figure afterwards (free its memory; a pyplot figure only).
+    tight : bool
+        Crop to the drawn content (one more draw per file); ``False`` keeps the figure's own
+        margins (a figure laid out with fixed margins).
 
     Returns
     -------
@@ -192,10 +196,13 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True)
     if stem.suffix.lower().lstrip(".") in FORMATS:
         stem = stem.with_suffix("")
     paths = []
-    with figure_style():
+    import matplotlib
+
+    with figure_style(), matplotlib.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
         for f in formats:
             p = stem.with_name(stem.name + "." + f)
-            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f))
+            extra = {"pil_kwargs": {"compress_level": 3}} if f == "png" else {}
+            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f), **extra)
             paths.append(p)
     if close:
         pyplot().close(fig)
@@ -257,9 +264,12 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
             keep[k], last = True, x
     sec.xaxis.set_major_locator(FixedLocator(f[keep]))
     sec.xaxis.set_major_formatter(FixedFormatter([str(n) for n in numbers[keep]]))
-    sec.xaxis.set_minor_locator(FixedLocator(f[~keep]))
+    sec.xaxis.set_minor_locator(FixedLocator([]))
     sec.xaxis.set_minor_formatter(NullFormatter())
     sec.tick_params(axis="x", which="major", length=4, labelsize=7, pad=1)
-    sec.tick_params(axis="x", which="minor", length=2.5)
+    if np.any(~keep):
+        # the unlabelled modes as one artist (short marks under the top edge), not as Tick objects
+        ax.plot(f[~keep], np.ones(int(np.sum(~keep))), ls="none", marker="|", ms=5, mew=0.8,
+                color="0.15", transform=ax.get_xaxis_transform(), clip_on=False, zorder=3)
     sec.set_xlabel(label, fontsize=8, labelpad=2)
     return sec
