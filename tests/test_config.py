@@ -10,6 +10,7 @@ import sys
 import tomllib
 from pathlib import Path
 
+import numpy as np
 import pytest
 import tomli_w
 
@@ -404,6 +405,61 @@ def test_default_alpha_is_largest_or_one_of_alphas():
                                      f"alphas = [0.1, 0.25, 0.5]")
 
 
+# ----------------------------------------------------------------------------- [report], [implementation]
+def _with(table, values, name="paper2d"):
+    def edit(d):
+        d[table] = dict(values)
+    return _variant(edit, name)
+
+
+def test_report_table_defaults_and_ranges():
+    cfg = load_model(MODELS / "paper2d.toml")
+    assert cfg.report.max_increase_db == 3.0 and cfg.report.formats == ("png",)
+    cfg = parse_model(_with("report", {"max_increase_db": 1.5, "formats": ["png", "pdf", "svg"]}))
+    assert cfg.report.max_increase_db == 1.5 and cfg.report.formats == ("png", "pdf", "svg")
+    assert "max_increase_db" in _refused(_with("report", {"max_increase_db": 0.0}))
+    assert "formats" in _refused(_with("report", {"formats": ["png", "jpeg"]}))
+    assert "lacks \"png\"" in _refused(_with("report", {"formats": ["svg"]}))
+    assert "twice" in _refused(_with("report", {"formats": ["png", "png"]}))
+    assert "colour" in _refused(_with("report", {"colour": "red"}))             # extra=forbid
+
+
+def test_implementation_table_checked_at_load_time():
+    cfg = load_model(MODELS / "paper2d_dsp.toml")
+    imp = cfg.implementation
+    assert (imp.fs_hz, imp.latency_samples, imp.order, imp.route) == (4000.0, 1, 16, "discretise")
+    assert load_model(MODELS / "paper2d.toml").implementation is None
+    ok = {"fs_hz": 4000.0}
+    assert parse_model(_with("implementation", ok)).implementation.controller is None
+    # paper2d's 7th rigid-rectangle mode: the (1, 2) mode, c/2 sqrt((1/1.4)^2 + (2/1.17)^2)
+    f7 = 0.5 * 340.0 * np.hypot(1 / 1.4, 2 / 1.17)
+    assert f7 == pytest.approx(314.9, abs=0.1)
+    def low_ws(d):          # W_s's cut-off at 200 Hz: the modes bound fs, not W_s
+        d["weights"]["performance"]["cutoff_hz"] = 200.0
+        d["implementation"] = {"fs_hz": 1.9 * f7}
+    msg = _refused(_variant(low_ws))
+    assert "twice the highest nominal mode" in msg and "implementation.fs_hz" in msg
+    # twice W_s's cut-off (500 Hz) = 1000 Hz is the other bound
+    assert "W_s's cut-off" in _refused(_with("implementation", {"fs_hz": 900.0}))
+    assert "latency" in _refused(_with("implementation", ok | {"latency_samples": -1}))
+    assert "order" in _refused(_with("implementation", ok | {"order": 0}))
+    assert "not both" in _refused(_with("implementation", ok | {"order": 8, "auto_order": True}))
+    assert "route" in _refused(_with("implementation", ok | {"route": "bilinear"}))
+    msg = _refused(_with("implementation", ok | {"controller": "hinf_alpha7"}))
+    assert "hinf_alpha7" in msg and "hinf_alpha0.5" in msg
+    assert "one loudspeaker" in _refused(_with("implementation", {"fs_hz": 4000.0}, "mimo2d"))
+
+
+def test_rigid_mode_frequencies_of_a_rectangle_and_a_box():
+    from acoustics_casadi.config.checks import rigid_mode_hz
+
+    cfg = load_model(MODELS / "paper2d.toml")
+    c, lx, ly = 340.0, 1.4, 1.17
+    expect = sorted(0.5 * c * np.hypot(i / lx, j / ly) for i in range(9) for j in range(9))[1:9]
+    got = [rigid_mode_hz(cfg.geometry, c, n) for n in range(1, 9)]
+    assert got == pytest.approx(expect, rel=1e-12)
+
+
 # ----------------------------------------------------------------------------- immutability
 def test_configurations_are_frozen():
     cfg = load_model(MODELS / "paper2d.toml")
@@ -472,6 +528,7 @@ def test_reference_lists_every_key_of_every_model_and_of_the_schema():
                                             schema.FilterConfig, schema.HinfConfig,
                                             schema.LQGConfig, schema.TruthConfig,
                                             schema.SimulationConfig, schema.SpectraConfig,
+                                            schema.ReportConfig, schema.ImplementationConfig,
                                             *schema._GEOMETRIES.values())
               for k in cls.model_fields}
     assert len(rows) == len(fields) + len(schema.FilterConfig.model_fields)  # two weights
