@@ -270,3 +270,47 @@ def _static():
     import control
     from types import SimpleNamespace
     return SimpleNamespace(controller=control.ss([[-1000.0]], [[1.0]], [[-1e-3]], [[0.0]]), gamma=1.0)
+
+
+# ----------------------------------------------------------------------------- [implementation]
+@pytest.fixture(scope="module")
+def dsp_run(tmp_path_factory):
+    """models/paper2d_dsp.toml (paper2d plus [implementation]) with the default alpha only."""
+    cfg = load_model(ROOT / "models" / "paper2d_dsp.toml")
+    cfg = cfg.replace(hinf={"alphas": [0.5], "default_alpha": None})
+    out = tmp_path_factory.mktemp("dsp") / "paper2d_dsp"
+    run_model(cfg, out, quiet=True, figures=False, lqg_design=False)
+    return out, json.loads((out / "results.json").read_text())
+
+
+def test_run_writes_the_dsp_export_of_the_default_design(dsp_run):
+    out, res = dsp_run
+    imp = res["implementation"]
+    exp = json.loads((out / "implementation" / "export.json").read_text())
+    assert imp["controller"] == exp["controller"] == "hinf_alpha0.5"
+    assert (imp["fs_hz"], imp["latency_samples"], imp["order"]) == (4000.0, 1, 16)
+    assert imp["metrics"] == exp["metrics"]
+    assert {f"implementation/{f}" for f in exp["files"]} == set(imp["files"])
+    for f in exp["files"]:
+        assert (out / "implementation" / f).is_file()
+    d = np.load(out / "implementation" / "controller_discrete.npz")
+    assert float(d["dt"]) == pytest.approx(1 / 4000.0)
+    assert d["A"].shape == (16, 16)
+    m, ref = imp["metrics"], imp["continuous_reference"]
+    assert m["stable_with_truth"] is True
+    # issue 9: within 1 dB of the continuous design at mode 1, within +1 dB above mode 8
+    assert abs(m["reduction_db_at_mode1"] - ref["reduction_db_at_mode1"]) <= 1.0
+    assert m["max_increase_db_above_mode8"] <= ref["max_increase_db_above_mode8"] + 1.0
+    assert "implementation/report.md" in (out / "report.md").read_text()
+
+
+def test_a_sample_rate_below_twice_the_nominal_fem_modes_is_refused_before_the_synthesis():
+    from types import SimpleNamespace
+
+    from acoustics_casadi.run.designs import PipelineError
+    from acoustics_casadi.run.implementation import check_implementation
+
+    cfg = load_model(ROOT / "models" / "paper2d_dsp.toml")
+    check_implementation(cfg, SimpleNamespace(frequencies_hz=np.array([100.0, 1999.0])))
+    with pytest.raises(PipelineError, match="twice the highest nominal mode"):
+        check_implementation(cfg, SimpleNamespace(frequencies_hz=np.array([100.0, 2001.0])))

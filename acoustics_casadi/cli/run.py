@@ -60,7 +60,7 @@ def run(args) -> int:
                   f"{_fmt(c.max_increase_db_above_mode8, '+.2f')} dB, T60 "
                   f"{_fmt(c.decay_time_60db_s, '.3f')} s, anywhere "
                   f"{_fmt(c.max_increase_db_any, '+.2f')} dB", file=sys.stderr)
-    if res.warnings:
+    if res.warnings and not args.quiet:
         print(f"{len(res.warnings)} warning(s):", file=sys.stderr)
         for w in res.warnings:
             print(f"  warning ({w.category}): {w.message}", file=sys.stderr)
