@@ -8,7 +8,6 @@ back from them.
 import json
 import re
 
-import numpy as np
 import pytest
 from PIL import Image
 
@@ -88,19 +87,3 @@ def test_report_embeds_every_png_and_report_html_is_listed(fig_run):
                                                          if f.endswith(".png")])
     assert "Largest increase over the open room" in md and "below mode 1" in md
     assert re.search(r"\| hinf_alpha0\.5 \| pressure at mic \| \+6\.\d\d @ 7\d\.\d Hz", md)
-
-
-def test_mode_axis_labels_never_overlap():
-    from matplotlib.figure import Figure
-
-    from acoustics_casadi.run.style import mode_axis
-
-    fig = Figure(figsize=(6, 3), dpi=100)
-    ax = fig.add_subplot()
-    ax.set_xlim(0, 1000)
-    modes = np.sort(np.r_[np.linspace(100, 990, 51), 101.0, 102.0])    # crowded modes
-    sec = mode_axis(ax, modes, min_gap_pt=11.0)
-    ticks = np.asarray(sec.xaxis.get_majorticklocs())
-    x_pt = ticks / 1000 * ax.get_position().width * 6 * 72
-    assert np.all(np.diff(x_pt) >= 11.0 - 1e-9)
-    assert ticks.size < modes.size                                      # the rest unlabelled

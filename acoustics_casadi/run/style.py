@@ -264,12 +264,9 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
             keep[k], last = True, x
     sec.xaxis.set_major_locator(FixedLocator(f[keep]))
     sec.xaxis.set_major_formatter(FixedFormatter([str(n) for n in numbers[keep]]))
-    sec.xaxis.set_minor_locator(FixedLocator([]))
+    sec.xaxis.set_minor_locator(FixedLocator(f[~keep]))
     sec.xaxis.set_minor_formatter(NullFormatter())
     sec.tick_params(axis="x", which="major", length=4, labelsize=7, pad=1)
-    if np.any(~keep):
-        # the unlabelled modes as one artist (short marks under the top edge), not as Tick objects
-        ax.plot(f[~keep], np.ones(int(np.sum(~keep))), ls="none", marker="|", ms=5, mew=0.8,
-                color="0.15", transform=ax.get_xaxis_transform(), clip_on=False, zorder=3)
+    sec.tick_params(axis="x", which="minor", length=2.5)
     sec.set_xlabel(label, fontsize=8, labelpad=2)
     return sec
