@@ -35,7 +35,7 @@ def test_every_figure_in_every_format_at_200_dpi(fig_run):
     pngs = sorted(f for f in res["files"]["figures"] if f.endswith(".png"))
     assert {"impulse_hinf.png", "impulse_all.png", "spectra_hinf.png", "spectrum_lqg.png",
             "pressure_hinf_alpha0.5.png", "geometry.png", "mode_shapes.png", "frequencies.png",
-            "controller_hinf_alpha0.25.png", "controller_hinf_alpha0.5.png"} <= set(pngs)
+            "controllers.png"} <= set(pngs)
     for png in pngs:
         stem = png[:-4]
         assert {f"{stem}.pdf", f"{stem}.svg"} <= set(res["files"]["figures"])
@@ -59,8 +59,9 @@ def test_symbols_units_and_references_are_written_out(fig_run):
     both = _svg(out, "spectra_hinf")
     assert "H∞, α = 0.25" in both and "H∞, α = 0.5" in both  # every α on one spectrum plot
     assert "dB re 1 (Pa·s)²" in _svg(out, "pressure_lqg")
-    ctrl = _svg(out, "controller_hinf_alpha0.5")
+    ctrl = _svg(out, "controllers")
     assert "1/|W_a|" in ctrl and "truth model" in ctrl
+    assert "|K|, H∞ α = 0.25" in ctrl and "|K|, H∞ α = 0.5" in ctrl
 
 
 def test_a_controller_has_one_colour_in_every_figure(fig_run):
@@ -69,7 +70,7 @@ def test_a_controller_has_one_colour_in_every_figure(fig_run):
     assert len(set(colors.values())) == len(colors)
     for name in ("hinf_alpha0.25", "hinf_alpha0.5"):
         hexcol = colors[name].lower()
-        for stem in ("impulse_hinf", "spectra_hinf", f"spectrum_{name}"):
+        for stem in ("impulse_hinf", "spectra_hinf", f"spectrum_{name}", "controllers"):
             assert hexcol in _svg(out, stem).lower(), (name, stem)
     # two α, two different colours, and neither is the open room's black
     assert colors["hinf_alpha0.25"] != colors["hinf_alpha0.5"] != "#000000"

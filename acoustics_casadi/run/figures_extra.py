@@ -11,7 +11,8 @@ returns it; :func:`acoustics_casadi.run.style.save_figure` writes it (PNG at 200
 * :func:`frequencies_figure`: nominal against truth-model natural frequencies, and their
   relative difference.
 * :func:`controller_figure`: the Bode magnitude of an H∞ controller with ``1/|W_a|`` and the
-  sensitivity of its loop with the truth model; :func:`loop_responses` computes the curves.
+  sensitivity of its loop with the truth model; :func:`controllers_figure` the same for every
+  H∞ design of a run on one figure; :func:`loop_responses` computes the curves.
 
 Sign convention (as :mod:`acoustics_casadi.analysis.loops`): ``u = K y`` with ``y = G u + d``, so
 the output sensitivity of the loop is ``S = (I - G K)^{-1}`` (``1/(1 - G K)`` for one loudspeaker
@@ -27,6 +28,7 @@ from acoustics_casadi.analysis.spectra import transfer_response
 from acoustics_casadi.run.style import (ALPHA, HINF, db_label, figure_style, mode_axis, pyplot)
 
 __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
+           "controllers_figure",
            "loop_responses", "resolve_sources", "ROLE_COLORS"]
 
 #: Colours of the transducers by role (the same in every figure).
@@ -261,6 +263,9 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
                 _outline_2d(ax, mesh)
                 ax.set_aspect("equal")
                 ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
+                # three ticks per axis (fewer artists to draw)
+                ax.set_xticks(np.linspace(x.min(), x.max(), 3))
+                ax.set_yticks(np.linspace(y.min(), y.max(), 3))
                 ax.set_xlabel("x (m)")
                 ax.set_ylabel("y (m)")
                 ax.grid(False)
@@ -460,6 +465,61 @@ def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=N
         ax2.legend(loc="lower left")
         fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
                               f"sensitivity with the truth model")
+        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
+        if truth_hz is not None:
+            mode_axis(ax1, truth_hz, label="truth mode number")
+    return fig
+
+
+def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", fig=None):
+    """Every H∞ controller of a run on one figure: ``|K|`` against ``1/|W_a|`` (top) and the
+    sensitivity ``|S|`` of each loop with the truth model (bottom), one colour per controller.
+
+    As :func:`controller_figure` (one figure, one draw) for several designs that share the
+    actuator weight ``W_a``.
+
+    Parameters
+    ----------
+    items : list of (dict, float, str)
+        ``(responses, alpha, colour)``: :func:`loop_responses` of each design on one frequency
+        grid, its α and its colour (:func:`acoustics_casadi.run.style.controller_colors`).
+    truth_hz, nominal_hz : array_like, optional
+        Truth and nominal natural frequencies, Hz (mode ticks, shading).
+    title : str
+        Figure title.
+    fig : matplotlib.figure.Figure, optional
+        Cleared and reused.
+
+    Returns
+    -------
+    matplotlib.figure.Figure
+    """
+    items = list(items)
+    if not items:
+        raise ValueError("no controller to show")
+    f = np.asarray(items[0][0]["f_hz"], dtype=float)
+    with figure_style():
+        fig = _figure(fig, (7.5, 6.0))
+        ax1, ax2 = fig.subplots(2, 1, sharex=True)
+        for r, alpha, color in items:
+            ax1.semilogx(f, _db(r["K"]), color=color, lw=1.1, label=f"|K|, {HINF} {ALPHA} = {alpha:g}")
+            ax2.semilogx(f, _db(r["S"]), color=color, lw=1.0, label=f"|S|, {ALPHA} = {alpha:g}")
+        ax1.semilogx(f, _db(items[0][0]["inv_Wa"]), color="0.3", lw=1.0, ls="--",
+                     label="1/|W_a| (actuator weight)")
+        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
+        ax2.axhline(0.0, color="0.4", lw=0.8)
+        ax2.set_ylabel(db_label("sensitivity |S| = |1/(1 − G K)|", "1"))
+        ax2.set_xlabel("frequency f (Hz)")
+        ax2.set_xlim(f[0], f[-1])
+        if nominal_hz is not None and len(nominal_hz):
+            top = float(np.max(nominal_hz))
+            for ax in (ax1, ax2):
+                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
+                           label=f"nominal band (modes 1–{len(nominal_hz)})")
+        ax1.legend(loc="lower left", fontsize=7)
+        ax2.legend(loc="lower left", fontsize=7)
+        fig.suptitle(title or f"{HINF} controllers against 1/|W_a|, and the sensitivity of their "
+                              f"loops with the truth model")
         _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
         if truth_hz is not None:
             mode_axis(ax1, truth_hz, label="truth mode number")

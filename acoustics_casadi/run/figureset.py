@@ -9,8 +9,9 @@ The paper's figures (:mod:`acoustics_casadi.run.figures`, one reused Agg figure)
 
 With ``[report] figures = "all"`` (the default) also the set-up and design figures
 (:mod:`acoustics_casadi.run.figures_extra`): ``geometry``, ``mode_shapes`` (the first six nominal
-modes), ``frequencies`` (nominal against truth) and ``controller_<name>`` (each H∞ controller's
-Bode magnitude with ``1/|W_a|`` and the sensitivity of its loop with the truth model).
+modes), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
+magnitude against ``1/|W_a|`` and the sensitivity of its loop with the truth model, one colour
+per controller as in the other figures).
 
 A controller unstable with the truth model has no closed-loop curve: every figure it would
 be in carries a note saying so, and its ``spectrum_<controller>`` shows the open room with that
@@ -164,20 +165,17 @@ def _setup(F: _Figures):
     fig = fx.frequencies_figure(res.nominal_frequencies_hz, res.truth_frequencies_hz, fig=fig)
     F.add("frequencies", "natural frequencies: nominal against truth model", "",
           save_figure(fig, F.folder / "frequencies", F.formats, close=False, tight=False))
-    if run.weights is not None:
-        W_a = run.weights[0]
+    hinf = [d for d in run.designs if d.kind == "hinf"]
+    if run.weights is not None and hinf:
+        W_a, tr = run.weights[0], run.transducers
         f = np.geomspace(cfg.spectra.f_max_hz / 100, cfg.spectra.f_max_hz, 600)
-        tr = run.transducers
-        for d in run.designs:
-            if d.kind != "hinf":
-                continue
-            r = fx.loop_responses(run.truth, d.controller, W_a, f, list(tr.controls),
-                                  list(tr.sensors))
-            fig = fx.controller_figure(r, d.alpha, res.truth_frequencies_hz,
-                                       res.nominal_frequencies_hz, fig=fig)
-            F.add(f"controller_{d.name}", f"|K| of {F.label(d)} with 1/|W_a|, and the "
-                  f"sensitivity of its loop with the truth model", "",
-                  save_figure(fig, F.folder / f"controller_{d.name}", F.formats, close=False, tight=False))
+        items = [(fx.loop_responses(run.truth, d.controller, W_a, f, list(tr.controls),
+                                    list(tr.sensors)), d.alpha, F.colors[d.name]) for d in hinf]
+        fig = fx.controllers_figure(items, res.truth_frequencies_hz, res.nominal_frequencies_hz,
+                                    fig=fig)
+        F.add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "
+              "of each loop with the truth model", "",
+              save_figure(fig, F.folder / "controllers", F.formats, close=False, tight=False))
     if fig is not None:
         pyplot().close(fig)
 
