@@ -12,7 +12,8 @@ returns it; :func:`acoustics_casadi.run.style.save_figure` writes it (PNG at 200
   relative difference.
 * :func:`controller_figure`: the Bode magnitude of an H∞ controller with ``1/|W_a|`` and the
   sensitivity of its loop with the truth model; :func:`controllers_figure` the same for every
-  H∞ design of a run on one figure; :func:`loop_responses` computes the curves.
+  H∞ design of a run on one figure; :func:`loop_responses` computes the curves (these three
+  live in :mod:`acoustics_casadi.run.figures_loop`).
 
 Sign convention (as :mod:`acoustics_casadi.analysis.loops`): ``u = K y`` with ``y = G u + d``, so
 the output sensitivity of the loop is ``S = (I - G K)^{-1}`` (``1/(1 - G K)`` for one loudspeaker
@@ -23,9 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.analysis.loops import controller_matrices
-from acoustics_casadi.analysis.spectra import transfer_response
-from acoustics_casadi.run.style import (ALPHA, HINF, db_label, figure_style, mode_axis, pyplot)
+from acoustics_casadi.run.figures_loop import controller_figure, controllers_figure, loop_responses
+from acoustics_casadi.run.style import figure_style, fixed_margins as _fixed_margins
+from acoustics_casadi.run.style import reuse_figure as _figure
 
 __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
            "controllers_figure",
@@ -34,15 +35,6 @@ __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "contr
 #: Colours of the transducers by role (the same in every figure).
 ROLE_COLORS = {"primary": "#d62728", "control": "#1f77b4", "microphone": "#2ca02c"}
 _WALL_COLORS = ("#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf", "#bcbd22")
-
-
-def _figure(fig, figsize):
-    plt = pyplot()
-    if fig is None:
-        return plt.figure(figsize=figsize)
-    fig.clf()
-    fig.set_size_inches(*figsize)
-    return fig
 
 
 def resolve_sources(mesh, sources) -> dict:
@@ -353,174 +345,4 @@ def frequencies_figure(nominal_hz, truth_hz, title: str = "", fig=None):
         ax2.set_xlim(0.5, max(ft.size, fn.size) + 0.5)
         fig.suptitle(title or "Natural frequencies: nominal against truth model")
         _fixed_margins(fig, 7.0, 5.6, top=0.55)
-    return fig
-
-
-def _fixed_margins(fig, width, height, top, left=0.85, right=0.2, bottom=0.55):
-    """Margins in inches (no layout engine: one draw per file instead of three)."""
-    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
-                        top=1 - top / height, hspace=0.3)
-
-
-def _sigma_max(G):
-    """Largest singular value of every ``(p, m)`` slice of a ``(p, m, K)`` response."""
-    if G.shape[0] == 1 and G.shape[1] == 1:
-        return np.abs(G[0, 0])
-    return np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False)[:, 0]
-
-
-def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic") -> dict:
-    """Frequency responses for :func:`controller_figure`.
-
-    Parameters
-    ----------
-    truth : ModalModel
-        The truth model (the plant ``G`` from the control source(s) to the microphone(s)).
-    controller : control.StateSpace or tuple
-        ``K`` with ``u = K y`` (input: pressure, Pa; output: source strength, 1/s), or its
-        matrices ``(A, B, C, D)``.
-    W_a : control.StateSpace or tuple
-        The actuator weight (SISO, on every control channel), or its matrices.
-    f_hz : (k,) array_like
-        Frequencies, Hz (> 0).
-    control, sensor : str or list of str
-        The control source(s) and microphone(s) of ``truth``.
-
-    Returns
-    -------
-    dict
-        ``"f_hz"``; ``"K"``: ``|K|`` (largest singular value), 1/(Pa·s); ``"inv_Wa"``:
-        ``1/|W_a|``; ``"S"``: ``|(I - G K)^{-1}|`` (largest singular value), dimensionless;
-        ``"G"``: ``|G|``, Pa·s. All linear (not dB), shape ``(k,)``.
-    """
-    f = np.asarray(f_hz, dtype=float).ravel()
-    control = [control] if isinstance(control, str) else list(control)
-    sensor = [sensor] if isinstance(sensor, str) else list(sensor)
-    A, B, Cp, _ = truth.state_matrices()
-    Bu = B[:, [truth.source_index(c) for c in control]]
-    Cy = Cp[[truth.sensor_index(s) for s in sensor]]
-    G = transfer_response(A, Bu, Cy, np.zeros((Cy.shape[0], Bu.shape[1])), f)      # (ny, nu, k)
-    K = transfer_response(*controller_matrices(controller), f)                      # (nu, ny, k)
-    if K.shape[:2] != (len(control), len(sensor)):
-        raise ValueError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
-                         f"{len(control)} x {len(sensor)} (controls x microphones)")
-    W = transfer_response(*controller_matrices(W_a), f)[0, 0]
-    GK = np.einsum("ijk,jlk->kil", G, K)                                            # (k, ny, ny)
-    S = np.linalg.inv(np.eye(len(sensor))[None] - GK)
-    return {"f_hz": f, "K": _sigma_max(K), "inv_Wa": 1.0 / np.abs(W),
-            "S": _sigma_max(np.moveaxis(S, 0, -1)), "G": _sigma_max(G)}
-
-
-def _db(x):
-    return 20.0 * np.log10(np.maximum(np.asarray(x, dtype=float), 1e-300))
-
-
-def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=None, title: str = "",
-                      fig=None):
-    """An H∞ controller against its weight, and the sensitivity of its loop with the truth model.
-
-    Top: ``|K(j2πf)|`` and ``1/|W_a(j2πf)|`` in dB (the weight bounds the control effort where
-    the nominal model is not trusted). Bottom: ``|S| = |1/(1 − G K)|`` of the loop with the truth
-    model in dB: below 0 dB the loop attenuates, above 0 dB it amplifies. Truth-mode numbers on a
-    secondary axis at the top, the nominal band shaded.
-
-    Parameters
-    ----------
-    responses : dict
-        From :func:`loop_responses`.
-    alpha : float
-        The design's α (title, legend).
-    truth_hz, nominal_hz : array_like, optional
-        Truth and nominal natural frequencies, Hz (markers, shading).
-    title : str
-        Figure title.
-    fig : matplotlib.figure.Figure, optional
-        Cleared and reused.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    f = np.asarray(responses["f_hz"], dtype=float)
-    label = f"K, {HINF} {ALPHA} = {alpha:g}"
-    with figure_style():
-        fig = _figure(fig, (7.5, 6.0))
-        ax1, ax2 = fig.subplots(2, 1, sharex=True)
-        ax1.semilogx(f, _db(responses["K"]), color="#1f77b4", lw=1.2, label=f"|{label}|")
-        ax1.semilogx(f, _db(responses["inv_Wa"]), color="0.3", lw=1.0, ls="--",
-                     label="1/|W_a| (actuator weight)")
-        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
-        ax2.semilogx(f, _db(responses["S"]), color="#d62728", lw=1.0,
-                     label="|S| = |1/(1 − G K)|, truth model")
-        ax2.axhline(0.0, color="0.4", lw=0.8)
-        ax2.set_ylabel(db_label("sensitivity |S(j2πf)|", "1"))
-        ax2.set_xlabel("frequency f (Hz)")
-        ax2.set_xlim(f[0], f[-1])
-        if nominal_hz is not None and len(nominal_hz):
-            top = float(np.max(nominal_hz))
-            for ax in (ax1, ax2):
-                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
-                           label=f"nominal band (modes 1–{len(nominal_hz)})")
-        ax1.legend(loc="lower left")
-        ax2.legend(loc="lower left")
-        fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
-                              f"sensitivity with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
-        if truth_hz is not None:
-            mode_axis(ax1, truth_hz, label="truth mode number")
-    return fig
-
-
-def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", fig=None):
-    """Every H∞ controller of a run on one figure: ``|K|`` against ``1/|W_a|`` (top) and the
-    sensitivity ``|S|`` of each loop with the truth model (bottom), one colour per controller.
-
-    As :func:`controller_figure` (one figure, one draw) for several designs that share the
-    actuator weight ``W_a``.
-
-    Parameters
-    ----------
-    items : list of (dict, float, str)
-        ``(responses, alpha, colour)``: :func:`loop_responses` of each design on one frequency
-        grid, its α and its colour (:func:`acoustics_casadi.run.style.controller_colors`).
-    truth_hz, nominal_hz : array_like, optional
-        Truth and nominal natural frequencies, Hz (mode ticks, shading).
-    title : str
-        Figure title.
-    fig : matplotlib.figure.Figure, optional
-        Cleared and reused.
-
-    Returns
-    -------
-    matplotlib.figure.Figure
-    """
-    items = list(items)
-    if not items:
-        raise ValueError("no controller to show")
-    f = np.asarray(items[0][0]["f_hz"], dtype=float)
-    with figure_style():
-        fig = _figure(fig, (7.5, 6.0))
-        ax1, ax2 = fig.subplots(2, 1, sharex=True)
-        for r, alpha, color in items:
-            ax1.semilogx(f, _db(r["K"]), color=color, lw=1.1, label=f"|K|, {HINF} {ALPHA} = {alpha:g}")
-            ax2.semilogx(f, _db(r["S"]), color=color, lw=1.0, label=f"|S|, {ALPHA} = {alpha:g}")
-        ax1.semilogx(f, _db(items[0][0]["inv_Wa"]), color="0.3", lw=1.0, ls="--",
-                     label="1/|W_a| (actuator weight)")
-        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
-        ax2.axhline(0.0, color="0.4", lw=0.8)
-        ax2.set_ylabel(db_label("sensitivity |S| = |1/(1 − G K)|", "1"))
-        ax2.set_xlabel("frequency f (Hz)")
-        ax2.set_xlim(f[0], f[-1])
-        if nominal_hz is not None and len(nominal_hz):
-            top = float(np.max(nominal_hz))
-            for ax in (ax1, ax2):
-                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
-                           label=f"nominal band (modes 1–{len(nominal_hz)})")
-        ax1.legend(loc="lower left", fontsize=7)
-        ax2.legend(loc="lower left", fontsize=7)
-        fig.suptitle(title or f"{HINF} controllers against 1/|W_a|, and the sensitivity of their "
-                              f"loops with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
-        if truth_hz is not None:
-            mode_axis(ax1, truth_hz, label="truth mode number")
     return fig

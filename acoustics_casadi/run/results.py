@@ -100,21 +100,24 @@ def energy_unit(dim: int) -> str:
 
 @dataclass
 class BandMetrics(_Keyed):
-    """Spectrum metrics of one controller (dB, Hz).
+    """Spectrum metrics of one controller, dB and Hz (every value ``null`` for a loop unstable
+    with the truth model).
 
-    ``reduction_db_at_mode1``, ``max_increase_db_above_mode8`` and
-    ``max_reduction_db_below_mode7`` as in
-    :class:`~acoustics_casadi.analysis.spectra.SpectrumMetrics`; the largest increases of the
-    closed over the open level in the other bands as in
-    :class:`~acoustics_casadi.analysis.metrics.IncreaseMetrics`:
-
-    * ``max_increase_db_any``, ``max_increase_hz_any``: anywhere from 0 Hz to ``f_max``, dB and
-      where (Hz);
-    * ``max_increase_db_below_mode1``, ``max_increase_hz_below_mode1``: below the truth model's
-      first natural frequency;
-    * ``max_increase_hz_above_mode8``: where the increase above mode 8 occurs, Hz.
-
-    Every value is ``null`` for a loop unstable with the truth model.
+    Attributes
+    ----------
+    reduction_db_at_mode1 : float
+        Open minus closed level at the open-loop peak of mode 1, dB (positive: less).
+    max_increase_db_above_mode8 : float
+        Largest closed minus open level from the 8th truth mode's frequency to ``f_max``, dB.
+    max_reduction_db_below_mode7 : float
+        Largest open minus closed level from 0 Hz to the 7th truth mode (times 1 + 3 zeta), dB.
+    max_increase_hz_above_mode8 : float
+        Where the largest increase above mode 8 occurs, Hz.
+    max_increase_db_any, max_increase_hz_any : float
+        Largest closed minus open level anywhere in ``0 < f <= f_max``, dB, and where, Hz
+        (:class:`~acoustics_casadi.analysis.metrics.IncreaseMetrics`).
+    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
+        The same below the truth model's first natural frequency.
     """
 
     reduction_db_at_mode1: float | None = None
@@ -177,6 +180,18 @@ class ControllerResult(_Keyed):
     The energy metrics of the first primary source are those of :class:`BandMetrics` (the
     largest increase anywhere, below mode 1 and above mode 8 with their frequencies);
     ``microphones`` holds the same for the pressure at each microphone.
+
+    Attributes
+    ----------
+    max_increase_db_any, max_increase_hz_any : float
+        Largest increase of the energy over the open room anywhere in ``0 < f <= f_max``, dB,
+        and its frequency, Hz.
+    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
+        The same below the truth model's first mode.
+    max_increase_hz_above_mode8 : float
+        Where ``max_increase_db_above_mode8`` occurs, Hz.
+    microphones : dict
+        microphone -> :class:`BandMetrics` of the pressure there (first primary source).
     """
 
     name: str
@@ -362,7 +377,18 @@ class OutputFiles(_Keyed):
 
 @dataclass
 class RunResult(_Keyed):
-    """Everything ``results.json`` holds (see the module docstring)."""
+    """Everything ``results.json`` holds (see the module docstring).
+
+    Attributes
+    ----------
+    warnings : list of RunWarning
+        Loops unstable with the truth model, decays slower than the open room's, increases
+        above ``[report] max_increase_db`` (``run --strict`` exits with 3 when not empty).
+    implementation : dict
+        With an ``[implementation]`` table: the DSP export of one controller (fs, latency,
+        order, route, ``metrics`` of the sampled loop with the truth model, ``files`` under
+        ``implementation/``).
+    """
 
     model: str
     description: str

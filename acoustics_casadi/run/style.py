@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "LQG_COLOR", "controller_label",
            "controller_colors", "energy_unit", "spectrum_unit", "db_label", "save_figure",
-           "mode_axis", "figure_style", "pyplot"]
+           "mode_axis", "figure_style", "pyplot", "reuse_figure", "fixed_margins"]
 
 ALPHA = "α"
 GAMMA = "γ"
@@ -270,3 +270,34 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
     sec.tick_params(axis="x", which="minor", length=2.5)
     sec.set_xlabel(label, fontsize=8, labelpad=2)
     return sec
+
+
+def reuse_figure(fig, figsize):
+    """``fig`` cleared and resized to ``figsize`` (inches), or a new pyplot figure if ``None``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure or None
+    figsize : (float, float)
+        Width and height, inches.
+    """
+    if fig is None:
+        return pyplot().figure(figsize=figsize)
+    fig.clf()
+    fig.set_size_inches(*figsize)
+    return fig
+
+
+def fixed_margins(fig, width, height, top, left=0.85, right=0.2, bottom=0.55):
+    """Margins in inches (no layout engine: one draw per file instead of three).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    width, height : float
+        The figure's size, inches.
+    top, left, right, bottom : float
+        Margins, inches.
+    """
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
+                        top=1 - top / height, hspace=0.3)
