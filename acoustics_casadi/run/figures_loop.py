@@ -29,7 +29,8 @@ def _sigma_max(G):
     return np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False)[:, 0]
 
 
-def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic") -> dict:
+def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic",
+                   plant=None) -> dict:
     """Frequency responses for :func:`controller_figure`.
 
     Parameters
@@ -45,13 +46,17 @@ def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic"
         Frequencies, Hz (> 0).
     control, sensor : str or list of str
         The control source(s) and microphone(s) of ``truth``.
+    plant : (n_y, n_u, k) complex ndarray, optional
+        ``G(j2πf)`` on ``f_hz`` if already computed (the ``"G_complex"`` entry of an earlier
+        call with the same truth model, transducers and grid).
 
     Returns
     -------
     dict
         ``"f_hz"``; ``"K"``: ``|K|`` (largest singular value), 1/(Pa·s); ``"inv_Wa"``:
         ``1/|W_a|``; ``"S"``: ``|(I - G K)^{-1}|`` (largest singular value), dimensionless;
-        ``"G"``: ``|G|``, Pa·s. All linear (not dB), shape ``(k,)``.
+        ``"G"``: ``|G|``, Pa·s. All linear (not dB), shape ``(k,)``; ``"G_complex"``: ``G`` itself,
+        ``(n_y, n_u, k)`` (for ``plant`` of the next call).
     """
     f = np.asarray(f_hz, dtype=float).ravel()
     control = [control] if isinstance(control, str) else list(control)
@@ -59,7 +64,9 @@ def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic"
     A, B, Cp, _ = truth.state_matrices()
     Bu = B[:, [truth.source_index(c) for c in control]]
     Cy = Cp[[truth.sensor_index(s) for s in sensor]]
-    G = transfer_response(A, Bu, Cy, np.zeros((Cy.shape[0], Bu.shape[1])), f)      # (ny, nu, k)
+    if plant is None:
+        plant = transfer_response(A, Bu, Cy, np.zeros((Cy.shape[0], Bu.shape[1])), f)
+    G = plant                                                                        # (ny, nu, k)
     K = transfer_response(*controller_matrices(controller), f)                      # (nu, ny, k)
     if K.shape[:2] != (len(control), len(sensor)):
         raise ValueError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
@@ -68,7 +75,7 @@ def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic"
     GK = np.einsum("ijk,jlk->kil", G, K)                                            # (k, ny, ny)
     S = np.linalg.inv(np.eye(len(sensor))[None] - GK)
     return {"f_hz": f, "K": _sigma_max(K), "inv_Wa": 1.0 / np.abs(W),
-            "S": _sigma_max(np.moveaxis(S, 0, -1)), "G": _sigma_max(G)}
+            "S": _sigma_max(np.moveaxis(S, 0, -1)), "G": _sigma_max(G), "G_complex": G}
 
 
 def _db(x):
@@ -125,7 +132,7 @@ def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=N
         ax2.legend(loc="lower left")
         fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
                               f"sensitivity with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
+        _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
         if truth_hz is not None:
             mode_axis(ax1, truth_hz, label="truth mode number")
     return fig
@@ -180,7 +187,7 @@ def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", f
         ax2.legend(loc="lower left", fontsize=7)
         fig.suptitle(title or f"{HINF} controllers against 1/|W_a|, and the sensitivity of their "
                               f"loops with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.95 if truth_hz is not None else 0.55)
+        _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
         if truth_hz is not None:
             mode_axis(ax1, truth_hz, label="truth mode number")
     return fig

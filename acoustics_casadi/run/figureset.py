@@ -169,8 +169,12 @@ def _setup(F: _Figures):
     if run.weights is not None and hinf:
         W_a, tr = run.weights[0], run.transducers
         f = np.geomspace(cfg.spectra.f_max_hz / 100, cfg.spectra.f_max_hz, 600)
-        items = [(fx.loop_responses(run.truth, d.controller, W_a, f, list(tr.controls),
-                                    list(tr.sensors)), d.alpha, F.colors[d.name]) for d in hinf]
+        items, G = [], None
+        for d in hinf:
+            r = fx.loop_responses(run.truth, d.controller, W_a, f, list(tr.controls),
+                                  list(tr.sensors), plant=G)
+            G = r["G_complex"]
+            items.append((r, d.alpha, F.colors[d.name]))
         fig = fx.controllers_figure(items, res.truth_frequencies_hz, res.nominal_frequencies_hz,
                                     fig=fig)
         F.add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "

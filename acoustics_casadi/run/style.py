@@ -201,7 +201,7 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True,
     with figure_style(), matplotlib.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
         for f in formats:
             p = stem.with_name(stem.name + "." + f)
-            extra = {"pil_kwargs": {"compress_level": 3}} if f == "png" else {}
+            extra = {"pil_kwargs": {"compress_level": 1}} if f == "png" else {}
             fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f), **extra)
             paths.append(p)
     if close:
