@@ -182,3 +182,18 @@ def test_mesh_files_go_along(tmp_path):
     assert (out / "meshes" / "fine.msh").is_file()
     again = load_model(out / "model.toml")
     assert Mesh.read(again.base_dir / again.geometry.file).n_nodes == 42
+
+
+def test_strict_exit_code_follows_the_warning_threshold(tmp_path, capsys):
+    """paper2d at α = 0.5 raises the microphone pressure by about 6.8 dB below mode 1: a warning
+    with the default 3 dB threshold (``--strict``: exit 3), none with a 10 dB one (exit 0)."""
+    strict = _small(tmp_path)
+    assert main(["run", str(strict), "--out", str(tmp_path / "a"), "--no-figures", "--strict"]) == 3
+    err = capsys.readouterr().err
+    assert "warning (increase): hinf_alpha0.5: the pressure at microphone mic" in err
+    lenient = _small(tmp_path, PAPER + "\n[report]\nmax_increase_db = 10.0\n")
+    assert main(["run", str(lenient), "--out", str(tmp_path / "b"), "--no-figures", "--strict",
+                 "--quiet"]) == 0
+    res = json.loads((tmp_path / "b" / "results.json").read_text())
+    assert res["warnings"] == []
+    assert "report.html" in {p.name for p in (tmp_path / "b").iterdir()}
