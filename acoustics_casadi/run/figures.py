@@ -105,12 +105,12 @@ class FigureWriter:
             self.fig = Figure(figsize=(_WIDTH, 4.8), dpi=DPI)
         FigureCanvasAgg(self.fig)
 
-    def _axes(self, n: int = 1, height: float = 4.8):
+    def _axes(self, n: int = 1, height: float = 4.8, top: float = _TOP):
         self.fig.clear()
         self.fig.set_size_inches(_WIDTH, height)
         axes = self.fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
         self.fig.subplots_adjust(left=_LEFT / _WIDTH, right=1 - _RIGHT / _WIDTH,
-                                 bottom=_BOTTOM / height, top=1 - (_TOP + 0.2 * (n > 1)) / height,
+                                 bottom=_BOTTOM / height, top=1 - (top + 0.2 * (n > 1)) / height,
                                  hspace=0.55)
         return axes
 
@@ -135,7 +135,7 @@ class FigureWriter:
             Notes on controllers left out (unstable with the truth model).
         """
         with figure_style():
-            (ax,) = self._axes()
+            (ax,) = self._axes(top=0.4)               # no mode axis: only the title above
             t = np.asarray(t)
             peak = float(np.max(curves[0].data))
             for k, c in enumerate(curves):
