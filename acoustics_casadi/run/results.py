@@ -16,6 +16,13 @@ Keys (SI units; frequencies in Hz, times in s, levels in dB):
   source; ``microphones`` the pressure metrics at each microphone (:class:`BandMetrics`),
   ``per_primary`` (several primary sources) those of each (:class:`PrimaryResult`).
 * ``single_loudspeaker_comparison``: :class:`ComparisonResult` (several loudspeakers).
+* ``warnings``: a list of :class:`RunWarning` (``category``, ``controller``, ``message``):
+  loops unstable with the truth model, decays slower than the open room's, increases above
+  ``[report] max_increase_db``; ``acoustics-casadi run --strict`` exits with 3 when it is not
+  empty.
+* ``implementation`` (with an ``[implementation]`` table): the DSP export of one controller,
+  ``export.json`` of ``implementation/`` (fs, latency, order, route, the metrics of the sampled
+  loop with the truth model under the controller keys, the files).
 * ``units``: :class:`Units`; ``energy`` is ``J`` for a 3-D room and ``J/m`` (per metre of
   depth) for a 2-D one.
 * ``timings_s``: :class:`Timings`; ``files``: :class:`OutputFiles`.
@@ -29,8 +36,8 @@ from dataclasses import dataclass, field
 from acoustics_casadi.run.files import json_clean
 
 __all__ = ["BandMetrics", "PrimaryResult", "OpenRoomResult", "ControllerResult", "ComparisonRow",
-           "ComparisonResult", "Signals", "NominalSummary", "TruthSummary", "Units", "Timings",
-           "OutputFiles", "RunResult", "energy_unit", "optional"]
+           "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
+           "Timings", "OutputFiles", "RunResult", "energy_unit", "optional"]
 
 
 def optional(default=None):
@@ -93,19 +100,50 @@ def energy_unit(dim: int) -> str:
 
 @dataclass
 class BandMetrics(_Keyed):
-    """Spectrum metrics of one controller (dB), see :class:`~acoustics_casadi.analysis.spectra.SpectrumMetrics`."""
+    """Spectrum metrics of one controller, dB and Hz (every value ``null`` for a loop unstable
+    with the truth model).
+
+    Attributes
+    ----------
+    reduction_db_at_mode1 : float
+        Open minus closed level at the open-loop peak of mode 1, dB (positive: less).
+    max_increase_db_above_mode8 : float
+        Largest closed minus open level from the 8th truth mode's frequency to ``f_max``, dB.
+    max_reduction_db_below_mode7 : float
+        Largest open minus closed level from 0 Hz to the 7th truth mode (times 1 + 3 zeta), dB.
+    max_increase_hz_above_mode8 : float
+        Where the largest increase above mode 8 occurs, Hz.
+    max_increase_db_any, max_increase_hz_any : float
+        Largest closed minus open level anywhere in ``0 < f <= f_max``, dB, and where, Hz
+        (:class:`~acoustics_casadi.analysis.metrics.IncreaseMetrics`).
+    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
+        The same below the truth model's first natural frequency.
+    """
 
     reduction_db_at_mode1: float | None = None
     max_increase_db_above_mode8: float | None = None
     max_reduction_db_below_mode7: float | None = None
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
 
     @classmethod
-    def of(cls, m) -> "BandMetrics":
-        """From a ``SpectrumMetrics`` (``None``: an unstable loop, every metric ``None``)."""
+    def of(cls, m, inc=None) -> "BandMetrics":
+        """From a ``SpectrumMetrics`` and an ``IncreaseMetrics`` (``None``: an unstable loop,
+        every metric ``None``).
+
+        Parameters
+        ----------
+        m : SpectrumMetrics or None
+        inc : IncreaseMetrics, optional
+        """
         if m is None:
             return cls()
+        extra = {} if inc is None else vars(inc)
         return cls(m.reduction_db_at_mode1, m.max_increase_db_above_mode8,
-                   m.max_reduction_db_below_mode7)
+                   m.max_reduction_db_below_mode7, **extra)
 
 
 @dataclass
@@ -137,7 +175,24 @@ class OpenRoomResult(_Keyed):
 
 @dataclass
 class ControllerResult(_Keyed):
-    """One controller closed with the truth model (``None`` metrics when that loop is unstable)."""
+    """One controller closed with the truth model (``None`` metrics when that loop is unstable).
+
+    The energy metrics of the first primary source are those of :class:`BandMetrics` (the
+    largest increase anywhere, below mode 1 and above mode 8 with their frequencies);
+    ``microphones`` holds the same for the pressure at each microphone.
+
+    Attributes
+    ----------
+    max_increase_db_any, max_increase_hz_any : float
+        Largest increase of the energy over the open room anywhere in ``0 < f <= f_max``, dB,
+        and its frequency, Hz.
+    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
+        The same below the truth model's first mode.
+    max_increase_hz_above_mode8 : float
+        Where ``max_increase_db_above_mode8`` occurs, Hz.
+    microphones : dict
+        microphone -> :class:`BandMetrics` of the pressure there (first primary source).
+    """
 
     name: str
     kind: str
@@ -156,6 +211,11 @@ class ControllerResult(_Keyed):
     max_real_pole: float
     nominal_closed_loop_stable: bool | None
     synthesis_s: float
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
     microphones: dict = field(default_factory=dict)
     per_primary: dict | None = optional()
 
@@ -172,6 +232,11 @@ class ComparisonRow(_Keyed):
     max_increase_db_above_mode8: float | None
     max_reduction_db_below_mode7: float | None
     synthesis_s: float
+    max_increase_hz_above_mode8: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
 
 
 @dataclass
@@ -184,6 +249,28 @@ class ComparisonResult(_Keyed):
     designs: list
     best_single: list | None
     mimo_minus_best_single_db: float | None
+
+
+@dataclass
+class RunWarning(_Keyed):
+    """One warning of a run (also printed on the terminal and listed in ``report.md``).
+
+    Attributes
+    ----------
+    category : str
+        ``"unstable_with_truth"`` (the loop with the truth model has a pole with Re p >= 0),
+        ``"slow_decay"`` (the 60 dB decay time is longer than the open room's) or
+        ``"increase"`` (the energy, or the pressure at a microphone, rises more than
+        ``[report] max_increase_db`` over the open room at some frequency of the band).
+    controller : str
+        The controller's name (``results.json["controllers"][i]["name"]``).
+    message : str
+        One line for a person.
+    """
+
+    category: str
+    controller: str
+    message: str
 
 
 @dataclass
@@ -248,6 +335,7 @@ class Timings(_Keyed):
     simulation: float = 0.0
     spectra: float = 0.0
     comparison: float | None = optional()
+    implementation: float | None = optional()
     figures: float | None = optional()
     synthesis_per_controller: float | None = None
     total: float = 0.0
@@ -278,6 +366,7 @@ class OutputFiles(_Keyed):
     spectra: str = "spectra.csv"
     impulse: str = "impulse.csv"
     report: str = "report.md"
+    html: str = "report.html"
     model: str = "model.toml"
     resolved: str = "resolved.json"
     columns: dict = field(default_factory=lambda: {
@@ -288,7 +377,18 @@ class OutputFiles(_Keyed):
 
 @dataclass
 class RunResult(_Keyed):
-    """Everything ``results.json`` holds (see the module docstring)."""
+    """Everything ``results.json`` holds (see the module docstring).
+
+    Attributes
+    ----------
+    warnings : list of RunWarning
+        Loops unstable with the truth model, decays slower than the open room's, increases
+        above ``[report] max_increase_db`` (``run --strict`` exits with 3 when not empty).
+    implementation : dict
+        With an ``[implementation]`` table: the DSP export of one controller (fs, latency,
+        order, route, ``metrics`` of the sampled loop with the truth model, ``files`` under
+        ``implementation/``).
+    """
 
     model: str
     description: str
@@ -303,6 +403,8 @@ class RunResult(_Keyed):
     truth: TruthSummary
     units: Units
     single_loudspeaker_comparison: ComparisonResult | None = optional()
+    warnings: list = field(default_factory=list)
+    implementation: dict | None = optional()
     timings_s: Timings = field(default_factory=Timings)
     files: OutputFiles | None = optional()
 

@@ -23,7 +23,7 @@ import numpy as np
 
 __all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "LQG_COLOR", "controller_label",
            "controller_colors", "energy_unit", "spectrum_unit", "db_label", "save_figure",
-           "mode_axis", "figure_style", "pyplot"]
+           "mode_axis", "figure_style", "pyplot", "reuse_figure", "fixed_margins"]
 
 ALPHA = "α"
 GAMMA = "γ"
@@ -163,7 +163,8 @@ def db_label(quantity: str, reference: str) -> str:
     return f"{quantity} (dB re {reference})"
 
 
-def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True) -> list:
+def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True,
+                tight: bool = True) -> list:
     """Write ``fig`` as ``stem.png`` (at ``dpi``) and any other of ``formats``.
 
     Parameters
@@ -177,7 +178,10 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True)
     dpi : int
         Resolution of raster output, dots per inch (200 by default).
     close : bool
-        Close the figure afterwards (free its memory).
+        Close the figure afterwards (free its memory; a pyplot figure only).
+    tight : bool
+        Crop to the drawn content (one more draw per file); ``False`` keeps the figure's own
+        margins (a figure laid out with fixed margins).
 
     Returns
     -------
@@ -192,10 +196,13 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True)
     if stem.suffix.lower().lstrip(".") in FORMATS:
         stem = stem.with_suffix("")
     paths = []
-    with figure_style():
+    import matplotlib
+
+    with figure_style(), matplotlib.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
         for f in formats:
             p = stem.with_name(stem.name + "." + f)
-            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f))
+            extra = {"pil_kwargs": {"compress_level": 1}} if f == "png" else {}
+            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f), **extra)
             paths.append(p)
     if close:
         pyplot().close(fig)
@@ -263,3 +270,34 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
     sec.tick_params(axis="x", which="minor", length=2.5)
     sec.set_xlabel(label, fontsize=8, labelpad=2)
     return sec
+
+
+def reuse_figure(fig, figsize):
+    """``fig`` cleared and resized to ``figsize`` (inches), or a new pyplot figure if ``None``.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure or None
+    figsize : (float, float)
+        Width and height, inches.
+    """
+    if fig is None:
+        return pyplot().figure(figsize=figsize)
+    fig.clf()
+    fig.set_size_inches(*figsize)
+    return fig
+
+
+def fixed_margins(fig, width, height, top, left=0.85, right=0.2, bottom=0.55):
+    """Margins in inches (no layout engine: one draw per file instead of three).
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    width, height : float
+        The figure's size, inches.
+    top, left, right, bottom : float
+        Margins, inches.
+    """
+    fig.subplots_adjust(left=left / width, right=1 - right / width, bottom=bottom / height,
+                        top=1 - top / height, hspace=0.3)
