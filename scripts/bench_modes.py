@@ -2,11 +2,12 @@
 
 Issue 5 asks for the 20 lowest room modes of a ~100k-node 3-D box at least 8x faster than
 ``scipy.sparse.linalg.eigsh`` in its default shift-invert use, with the same eigenvalues to
-1e-8 relative. This script builds the studio room (4 m x 3 m x 2.5 m, c = 343 m/s) as a
+1e-8 relative; issue 11 tightens it to 1e-10 for the default (pip-installed) path. This script builds the studio room (4 m x 3 m x 2.5 m, c = 343 m/s) as a
 structured P1 tetrahedral mesh (``Mesh.box`` + ``AcousticFEM``; ``--assembler skfem`` uses
 scikit-fem instead), then runs in one process
 
-* the fast method(s) of :mod:`acoustics_casadi.eigensolvers` (default ``cholmod``), and
+* the fast method(s) of :mod:`acoustics_casadi.modal.eigensolvers` (default ``auto``: the
+  default path, MKL PARDISO when ``pypardiso`` is installed, as it is by ``pip install .``), and
 * the baseline ``eigsh(K, 21, M, sigma=sigma, which="LM")`` (SciPy's SuperLU, default ordering),
 
 all with the same shift ``sigma`` (default -1.0 rad^2/s^2, "just below 0" as a user would put it)
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import itertools
+import logging
 import os
 import sys
 import time
@@ -74,7 +76,8 @@ def run(K, M, k, method, sigma):
     wall = time.perf_counter() - t0
     peak = status_kb("VmHWM")
     orth = float(np.abs(vecs.T @ (M @ vecs) - np.eye(k)).max())
-    return dict(method=method, lam=lam, wall=wall, info=info, peak_mb=(peak or 0) / 1024,
+    label = method if info["method"] == method else f"{method}:{info['method']}"
+    return dict(method=label, lam=lam, wall=wall, info=info, peak_mb=(peak or 0) / 1024,
                 extra_mb=((peak or 0) - (rss0 or 0)) / 1024, orth=orth)
 
 
@@ -83,11 +86,12 @@ def main(argv=None):
     ap.add_argument("--points", type=int, default=46, help="nodes per side (46 -> 97,336 nodes)")
     ap.add_argument("--modes", type=int, default=20, help="non-rigid modes wanted")
     ap.add_argument("--sigma", type=float, default=-1.0, help="shift, rad^2/s^2 (< 0)")
-    ap.add_argument("--methods", default="cholmod",
-                    help="comma-separated fast methods (cholmod, splu, lobpcg)")
+    ap.add_argument("--methods", default="auto",
+                    help="comma-separated fast methods (auto, pardiso, cholmod, splu, lobpcg)")
     ap.add_argument("--assembler", choices=("project", "skfem"), default="project")
     ap.add_argument("--no-baseline", action="store_true", help="skip the (slow) eigsh baseline")
     args = ap.parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="    %(message)s")  # which factorisation runs
 
     t0 = time.perf_counter()
     K, M = assemble(args.points, args.assembler)
@@ -96,7 +100,8 @@ def main(argv=None):
           f"{time.perf_counter() - t0:.1f} s")
     k = args.modes + 1
     print(f"{k} lowest eigenpairs (rigid + {args.modes}), sigma = {args.sigma} rad^2/s^2; "
-          f"HAVE_CHOLMOD = {es.HAVE_CHOLMOD}; cores: {os.cpu_count()}")
+          f"factorisations installed: {', '.join(es._fz.available_backends())}; "
+          f"cores: {os.cpu_count()}")
     if not reset_peak():
         print("(peak memory cannot be reset here: figures are process peaks so far)")
     sys.stdout.flush()
@@ -105,7 +110,8 @@ def main(argv=None):
     for meth in [m.strip() for m in args.methods.split(",") if m.strip()]:
         results.append(run(K, M, k, meth, args.sigma))
         r = results[-1]
-        print(f"  {meth:8s} {r['wall']:8.1f} s  (set-up {r['info']['seconds_setup']:.1f} s)")
+        print(f"  {meth:8s} {r['wall']:8.1f} s  (set-up {r['info']['seconds_setup']:.1f} s; "
+              f"ran {r['info']['method']})")
         sys.stdout.flush()
     base = None
     if not args.no_baseline:
@@ -115,7 +121,7 @@ def main(argv=None):
         results.append(base)
 
     print()
-    print(f"{'method':8s} {'time s':>8s} {'peak MB':>8s} {'+MB':>7s} {'max rel res':>12s} "
+    print(f"{'method':13s} {'time s':>8s} {'peak MB':>8s} {'+MB':>7s} {'max rel res':>12s} "
           f"{'rigid bwd':>10s} {'|VtMV-I|':>9s} {'max dlam/lam':>13s} {'speed-up':>9s}")
     for r in results:
         rel, back = r["info"]["relative"], r["info"]["backward"]
@@ -124,10 +130,10 @@ def main(argv=None):
             ratio = base["wall"] / r["wall"]
             dtxt, rtxt = f"{d:13.2e}", f"{ratio:8.1f}x"
             if r is not base:
-                r["meets"] = d <= 1e-8 and ratio >= 8.0
+                r["meets"] = d <= 1e-10 and ratio >= 8.0
         else:
             dtxt, rtxt = f"{'-':>13s}", f"{'-':>9s}"
-        print(f"{r['method']:8s} {r['wall']:8.1f} {r['peak_mb']:8.0f} {r['extra_mb']:7.0f} "
+        print(f"{r['method']:13s} {r['wall']:8.1f} {r['peak_mb']:8.0f} {r['extra_mb']:7.0f} "
               f"{rel[1:].max():12.2e} {back[0]:10.1e} {r['orth']:9.1e} {dtxt} {rtxt}")
 
     fem_hz = np.sqrt(np.abs(results[0]["lam"][1:])) / (2 * np.pi)
@@ -139,7 +145,7 @@ def main(argv=None):
     print(f"rigid mode lam0 = {results[0]['lam'][0]:.2e} rad^2/s^2")
     if base is not None:
         met = [r["method"] for r in results if r.get("meets")]
-        print("\nTARGET (>= 8x faster, eigenvalues within 1e-8 relative):",
+        print("\nTARGET (>= 8x faster, eigenvalues within 1e-10 relative):",
               f"MET by {', '.join(met)}" if met else "NOT MET")
     return 0
 

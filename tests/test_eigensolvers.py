@@ -133,7 +133,9 @@ def test_auto_choice(room, monkeypatch):
     assert info["method"] == "eigsh"
     monkeypatch.setattr(es, "AUTO_EIGSH_MAX_DOF", 100)
     *_, info = es.lowest_eigenpairs(K, M, 5, return_info=True)
-    assert info["method"] == ("cholmod" if es.HAVE_CHOLMOD else "splu")
+    have = es._fz.available_backends()
+    assert info["method"] == ("pardiso" if "pardiso" in have
+                              else "cholmod" if es.HAVE_CHOLMOD else "splu")
 
 
 def test_default_shift_is_below_spectrum(room):

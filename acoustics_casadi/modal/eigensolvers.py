@@ -37,9 +37,19 @@ Methods
     Pure pip: LOBPCG (``scipy.sparse.linalg.lobpcg``) preconditioned by one smoothed-aggregation
     AMG V-cycle (pyamg) on ``K + s M`` with ``s = -1e3 * sigma``, restarted until the residual
     test below passes. No factorisation, low memory; slower to reach tight tolerances.
+``"pardiso"``
+    Intel MKL PARDISO (pip: ``pypardiso``), real SPD Cholesky in parallel METIS ordering, as
+    ``OPinv`` of the same ARPACK iteration (:mod:`acoustics_casadi.modal.factorize`). The
+    fastest factorisation a plain ``pip install`` gives (``scripts/bench_modes.py``).
+``"slepc"``
+    PETSc/SLEPc in a separate ``mpiexec -n mpi_ranks`` process (:mod:`acoustics_casadi.modal.slepc`):
+    Krylov-Schur shift-invert with a parallel direct solver (MUMPS), for models larger than
+    one machine. Options ``mpi_ranks``, ``hostfile``, ``mpiexec``, ``python``.
 ``"auto"``
     ``"eigsh"`` below :data:`AUTO_EIGSH_MAX_DOF` unknowns (the set-up of the others does not pay
-    there), otherwise ``"cholmod"`` when scikit-sparse is importable and ``"splu"`` when not.
+    there), otherwise the first installed of ``"pardiso"``, ``"cholmod"``, ``"splu"``
+    (:data:`acoustics_casadi.modal.factorize.PREFERENCE`). The factorisation that runs is logged
+    (logger ``acoustics_casadi.modal.eigensolvers``, level INFO) and returned in ``info``.
 
 Accuracy
 --------
@@ -59,6 +69,7 @@ the eigenspace.
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings
 
@@ -66,6 +77,7 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal import factorize as _fz
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
@@ -91,7 +103,9 @@ __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
            "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
-METHODS = ("auto", "eigsh", "cholmod", "splu", "lobpcg")
+METHODS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "pardiso", "slepc")
+
+_log = logging.getLogger(__name__)
 
 #: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
 AUTO_EIGSH_MAX_DOF = 5000
@@ -260,7 +274,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         and drop ``lam[0]`` (the rigid mode, ``|lam[0]|`` at round-off level).
     method : {"auto", "eigsh", "cholmod", "splu", "lobpcg"}
         See the module doc. ``"auto"``: ``eigsh`` for fewer than :data:`AUTO_EIGSH_MAX_DOF`
-        unknowns, else ``cholmod`` (or ``splu`` without scikit-sparse).
+        unknowns, else ``pardiso`` (or ``cholmod``, or ``splu``, whichever is installed).
     sigma : float, optional
         Shift in rad^2/s^2, below the lowest eigenvalue (negative for a semidefinite ``K``).
         Default :func:`default_shift`.
@@ -272,7 +286,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         ``relative``/``backward`` residuals (:func:`residual_norms`) and method counters.
     **options
         ARPACK methods: ``ncv`` (Lanczos vectors, default ``max(2 n + 1, 20)``). ``lobpcg``:
-        ``maxiter``, ``block`` (default ``n + max(8, n // 2)``), ``seed``.
+        ``maxiter``, ``block`` (default ``n + max(8, n // 2)``), ``seed``. ``slepc``:
+        ``mpi_ranks``, ``hostfile``, ``mpiexec``, ``python``, ``workdir`` (see
+        :func:`acoustics_casadi.modal.slepc.slepc_eigenpairs`).
 
     Returns
     -------
@@ -299,7 +315,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         sigma = default_shift(K, M)
     sigma = float(sigma)
     if method == "auto":
-        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else ("cholmod" if HAVE_CHOLMOD else "splu")
+        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else _fz.default_backend()
     info = {"method": method, "sigma": sigma}
     t0 = time.perf_counter()
 
@@ -307,14 +323,29 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM",
                               tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
         t1 = time.perf_counter()
-    elif method in ("cholmod", "splu"):
+    elif method == "slepc":
+        from acoustics_casadi.modal.slepc import slepc_eigenpairs
+
+        lam, vecs, sinfo = slepc_eigenpairs(K, M, n, sigma=sigma, tol=tol, log=_log.info,
+                                            **options)
+        info.update(sinfo)
+        t1 = t0 + sinfo.get("seconds_setup", 0.0)
+    elif method in ("cholmod", "splu", "pardiso"):
         A = (K - sigma * M).tocsc()
+        _log.info("modal extraction: %s factorisation of K - sigma M (%d unknowns), then "
+                  "ARPACK shift-invert Lanczos", method, N)
         if method == "splu":
             solve = _splu_solver(A)
+        elif method == "pardiso":
+            try:
+                solve = _fz.factorize(A, "pardiso").solve
+            except (_fz.NotPositiveDefiniteError, _fz.FactorizationError) as exc:
+                raise EigenSolverError(str(exc)) from exc
         else:
             solve = _cholmod_solver(A).solve_A
         t1 = time.perf_counter()
-        op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
+        _log.info("  factorised in %.1f s", t1 - t0)
+        op = _fz.shift_invert_operator(_fz.Factor(method, N, solve, t1 - t0), log=_log.info)
         with _one_blas_thread():
             lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
                                   tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
