@@ -35,6 +35,12 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--vtu", metavar="FILE", help="write the mode shapes to this file (.vtu)")
     p.add_argument("--method", default=None, help="eigensolver (default: scipy shift-invert)")
+    p.add_argument("--eigensolver", dest="method", default=None,
+                   help="same as --method: auto, pardiso, cholmod, splu, lobpcg, slepc, ...")
+    p.add_argument("--mpi-ranks", type=int, default=None, metavar="N",
+                   help="with --eigensolver slepc: MPI ranks (mpiexec -n N; default 1)")
+    p.add_argument("--hostfile", default=None, metavar="FILE",
+                   help="with --eigensolver slepc: MPI host file for a run across nodes")
     p.set_defaults(func=run)
     return p
 
@@ -64,7 +70,18 @@ def _build(args):
 def run(args) -> int:
     """Run the ``modes`` subcommand; returns the exit code (errors raise ValueError)."""
     fem, n, source = _build(args)
-    modes = room_modes(fem, n, method=args.method)
+    opts = {}
+    if args.method == "slepc":
+        opts = {"mpi_ranks": args.mpi_ranks or 1, "hostfile": args.hostfile}
+    elif args.mpi_ranks is not None or args.hostfile is not None:
+        raise ValueError("--mpi-ranks and --hostfile need --eigensolver slepc")
+    import logging
+
+    log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr
+    if not log.handlers:
+        log.addHandler(logging.StreamHandler())
+        log.setLevel(logging.INFO)
+    modes = room_modes(fem, n, method=args.method, **opts)
     if args.vtu:
         fields = {f"mode_{k + 1:02d}": modes.shapes[:, k] for k in range(modes.n)}
         if modes.rigid_shape is not None:

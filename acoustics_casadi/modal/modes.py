@@ -78,7 +78,8 @@ def _scipy_shift_invert(K, M, k, sigma):
     return lam, vecs
 
 
-def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | None = None):
+def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | None = None,
+                      **options):
     """The ``k`` eigenpairs of ``K v = lam M v`` with the smallest ``lam`` (including ~0).
 
     Parameters
@@ -117,7 +118,8 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
     if method == "scipy":
         lam, vecs = _scipy_shift_invert(sp.csr_matrix(K), sp.csr_matrix(M), k, sigma)
     else:
-        lam, vecs = eigensolvers.lowest_eigenpairs(K, M, k, method=method, sigma=sigma)
+        lam, vecs = eigensolvers.lowest_eigenpairs(K, M, k, method=method, sigma=sigma,
+                                                   **options)
     order = np.argsort(lam)
     lam, vecs = np.asarray(lam)[order], np.asarray(vecs)[:, order]
     # mass-normalise explicitly (ARPACK's M-orthonormality is to round-off already)
@@ -128,7 +130,8 @@ def lowest_eigenpairs(K, M, k: int, sigma: float | None = None, method: str | No
     return lam, vecs
 
 
-def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
+def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = None,
+                  **options) -> ModeSet:
     """The ``n`` lowest non-rigid modes of ``fem`` (an :class:`~.fem.AcousticFEM`).
 
     Raises
@@ -147,7 +150,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
     n = int(n)
     if n + 1 >= fem.ndof:
         raise ValueError(f"{n} modes asked of a {fem.ndof}-dof model; at most {fem.ndof - 2}")
-    lam, vecs = lowest_eigenpairs(fem.K, fem.M, n + 1, sigma=sigma, method=method)
+    lam, vecs = lowest_eigenpairs(fem.K, fem.M, n + 1, sigma=sigma, method=method, **options)
     scale = max(abs(lam[-1]), np.finfo(float).tiny)
     zero = np.abs(lam) <= 1e-8 * scale
     if zero.sum() > 1:
@@ -222,7 +225,8 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
         extra=extra)
 
 
-def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
+def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None,
+               **options) -> ModeSet:
     """The ``n`` lowest non-rigid room modes of an :class:`~acoustics_casadi.fem.model.AcousticFEM`.
 
     Parameters
@@ -234,9 +238,12 @@ def room_modes(fem, n: int, sigma: float | None = None, method: str | None = Non
     sigma : float, optional
         Shift of the shift-invert eigensolver (rad^2/s^2); default from the matrices.
     method : str, optional
-        Eigensolver (see :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`).
+        Eigensolver (see :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`), e.g.
+        ``"pardiso"``, ``"cholmod"`` or ``"slepc"``.
+    **options
+        Passed to the eigensolver, e.g. ``mpi_ranks=4, hostfile="hosts"`` for ``"slepc"``.
     """
-    return compute_modes(fem, n, sigma=sigma, method=method)
+    return compute_modes(fem, n, sigma=sigma, method=method, **options)
 
 
 def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalModel:

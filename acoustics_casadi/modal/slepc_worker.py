@@ -1,0 +1,159 @@
+"""MPI worker of the ``"slepc"`` eigensolver: run as ``mpiexec -n N python3 slepc_worker.py DIR``.
+
+This file is executed by its path under the Python that has ``petsc4py``/``slepc4py`` (on Debian
+the system ``/usr/bin/python3``), not imported by the package: it needs only NumPy, petsc4py and
+slepc4py. ``DIR`` holds ``job.json`` (``n``, ``sigma``, ``tol``, ``solver``, ``ncv``) and the
+matrices ``K.petsc``, ``M.petsc`` in PETSc's binary format (written by
+:func:`acoustics_casadi.modal.slepc.write_petsc_binary`). The worker loads both row-distributed,
+solves the generalized Hermitian problem ``K x = lam M x`` with SLEPc's Krylov-Schur in
+shift-and-invert around ``sigma`` (``K - sigma M`` factorised by the parallel direct solver
+``solver``, Cholesky for the SPD shifted matrix) or, with ``solver = "gamg"``, solved by
+conjugate gradients preconditioned with PETSc's algebraic multigrid to near round-off (no
+factorisation: for sizes where a factor does not fit), and writes into ``DIR``
+
+* ``eigenvalues.npy`` (``nconv``,) and ``eigenvectors.npy`` (``ndof``, ``nconv``) (rank 0),
+* ``result.json``: times of the stages (s), iterations, the peak resident memory of every rank
+  (KiB), the number of ranks, the residual norms SLEPc computes.
+
+Progress lines (converged pairs per outer iteration) go to standard output, flushed.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+
+
+def _peak_kib():
+    try:
+        with open("/proc/self/status") as fh:
+            for line in fh:
+                if line.startswith("VmHWM:"):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return 0
+
+
+def main(workdir):
+    import numpy as np
+    import petsc4py
+    import slepc4py
+
+    slepc4py.init([sys.argv[0]])
+    del petsc4py
+    from petsc4py import PETSc
+    from slepc4py import SLEPc
+
+    comm = PETSc.COMM_WORLD
+    rank, size = comm.getRank(), comm.getSize()
+    with open(os.path.join(workdir, "job.json")) as fh:
+        job = json.load(fh)
+    times = {}
+    t0 = time.perf_counter()
+
+    def load(name):
+        viewer = PETSc.Viewer().createBinary(os.path.join(workdir, name), "r", comm=comm)
+        A = PETSc.Mat().create(comm=comm)
+        A.setType(PETSc.Mat.Type.AIJ)
+        A.load(viewer)
+        viewer.destroy()
+        return A
+
+    K = load("K.petsc")
+    M = load("M.petsc")
+    times["load"] = time.perf_counter() - t0
+
+    eps = SLEPc.EPS().create(comm=comm)
+    eps.setOperators(K, M)
+    eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
+    n = int(job["n"])
+    sigma = float(job["sigma"])
+    solver = job.get("solver", "mumps")
+    ncv = job.get("ncv") or max(2 * n + 1, n + 20)
+    eps.setType(SLEPc.EPS.Type.KRYLOVSCHUR)
+    eps.setDimensions(nev=n, ncv=min(ncv, K.getSize()[0]))
+    eps.setTarget(sigma)
+    eps.setWhichEigenpairs(SLEPc.EPS.Which.TARGET_MAGNITUDE)
+    st = eps.getST()
+    st.setType(SLEPc.ST.Type.SINVERT)
+    st.setShift(sigma)
+    ksp = st.getKSP()
+    pc = ksp.getPC()
+    if solver == "gamg":  # no factorisation: CG + algebraic multigrid, solved to near round-off
+        ksp.setType(PETSc.KSP.Type.CG)
+        pc.setType(PETSc.PC.Type.GAMG)
+        ksp.setTolerances(rtol=float(job.get("ksp_rtol") or 1e-13), max_it=5000)
+    else:
+        ksp.setType(PETSc.KSP.Type.PREONLY)
+        pc.setType(PETSc.PC.Type.CHOLESKY)
+        pc.setFactorSolverType(solver)
+    eps.setTolerances(tol=float(job.get("tol") or 1e-12), max_it=int(job.get("max_it", 1000)))
+    eps.setFromOptions()
+
+    last = [0.0, -1]
+
+    def monitor(eps_, its, nconv, eig, err):
+        now = time.perf_counter()
+        if rank == 0 and (nconv != last[1] or now - last[0] > 10.0):
+            last[0], last[1] = now, nconv
+            print(f"slepc: iteration {its}, {nconv} of {n} pairs converged, "
+                  f"{time.perf_counter() - t0:.1f} s", flush=True)
+
+    eps.setMonitor(monitor)
+    t1 = time.perf_counter()
+    eps.setUp()  # shift-invert: the factorisation of K - sigma M happens here
+    times["setup"] = time.perf_counter() - t1
+    if rank == 0:
+        print(f"slepc: {size} rank(s), {solver} set-up (factorisation) in "
+              f"{times['setup']:.1f} s", flush=True)
+    t2 = time.perf_counter()
+    eps.solve()
+    times["solve"] = time.perf_counter() - t2
+    nconv = min(eps.getConverged(), n)
+
+    t3 = time.perf_counter()
+    vr = K.createVecRight()
+    scatter, v0 = PETSc.Scatter.toZero(vr)
+    lam = np.empty(nconv)
+    errors = np.empty(nconv)
+    vecs = None
+    if rank == 0:
+        vecs = np.lib.format.open_memmap(os.path.join(workdir, "eigenvectors.tmp.npy"), mode="w+",
+                                         dtype=np.float64, shape=(K.getSize()[0], nconv),
+                                         fortran_order=True)
+    for i in range(nconv):
+        lam[i] = eps.getEigenpair(i, vr).real
+        errors[i] = eps.computeError(i)
+        scatter.scatter(vr, v0, addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
+        if rank == 0:
+            vecs[:, i] = v0.getArray()
+    times["gather"] = time.perf_counter() - t3
+    with open(os.path.join(workdir, f"peak_{rank}.txt"), "w") as fh:
+        fh.write(str(_peak_kib()))
+    comm.barrier()
+    if rank == 0:
+        peaks = []
+        for r in range(size):
+            with open(os.path.join(workdir, f"peak_{r}.txt")) as fh:
+                peaks.append(int(fh.read()))
+        vecs.flush()
+        del vecs
+        os.replace(os.path.join(workdir, "eigenvectors.tmp.npy"),
+                   os.path.join(workdir, "eigenvectors.npy"))
+        np.save(os.path.join(workdir, "eigenvalues.npy"), lam)
+        its = eps.getIterationNumber()
+        result = dict(ranks=size, nconv=int(nconv), requested=n, iterations=int(its),
+                      times=times, peak_kib=peaks, errors=errors.tolist(), solver=solver,
+                      eps_type=eps.getType(), petsc=".".join(map(str, PETSc.Sys.getVersion())),
+                      slepc=".".join(map(str, SLEPc.Sys.getVersion())))
+        with open(os.path.join(workdir, "result.json"), "w") as fh:
+            json.dump(result, fh)
+    comm.barrier()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1]))
