@@ -112,6 +112,7 @@ def _environment():
     env.setdefault("OMP_NUM_THREADS", "1")  # one thread per rank: the ranks are the parallelism
     env.setdefault("OPENBLAS_NUM_THREADS", "1")
     env.setdefault("OMPI_MCA_rmaps_base_oversubscribe", "1")
+    env.setdefault("OMPI_MCA_mpi_yield_when_idle", "1")  # waiting ranks yield their core
     return env
 
 
@@ -148,7 +149,7 @@ def _command(mpiexec, ranks, hostfile, python, workdir):
 
 def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiexec="mpiexec",
                      python=None, workdir=None, solver="mumps", log=None, timeout=None,
-                     keep=False, ncv=None):
+                     keep=False, ncv=None, petsc_options=None):
     """The ``n`` eigenpairs of ``K x = lam M x`` nearest ``sigma``, by SLEPc under MPI.
 
     Parameters
@@ -184,6 +185,10 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
         Keep ``workdir``.
     ncv : int, optional
         Krylov subspace size (default ``max(2 n + 1, n + 20)``).
+    petsc_options : dict, optional
+        Extra PETSc options database entries for the worker, e.g.
+        ``{"mat_mumps_icntl_14": 50}`` (MUMPS workspace +50 %). By default MUMPS orders with
+        METIS (``mat_mumps_icntl_7 = 5``).
 
     Returns
     -------
@@ -226,7 +231,8 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
         write_petsc_binary(work / "K.petsc", K)
         write_petsc_binary(work / "M.petsc", M)
         with open(work / "job.json", "w") as fh:
-            json.dump(dict(n=int(n), sigma=float(sigma), tol=tol, solver=solver, ncv=ncv), fh)
+            json.dump(dict(n=int(n), sigma=float(sigma), tol=tol, solver=solver, ncv=ncv,
+                           petsc_options=dict(petsc_options or {})), fh)
         cmd = _command(mpiexec, int(mpi_ranks), hostfile, exe, work)
         if log is not None:
             log("modal extraction: SLEPc Krylov-Schur shift-invert, " +

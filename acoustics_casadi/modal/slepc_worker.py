@@ -90,6 +90,11 @@ def main(workdir):
         ksp.setType(PETSc.KSP.Type.PREONLY)
         pc.setType(PETSc.PC.Type.CHOLESKY)
         pc.setFactorSolverType(solver)
+    opts = PETSc.Options()
+    if solver == "mumps":
+        opts.setValue("mat_mumps_icntl_7", 5)  # METIS ordering (nested dissection) of the front
+    for key, value in (job.get("petsc_options") or {}).items():
+        opts.setValue(key, value)
     eps.setTolerances(tol=float(job.get("tol") or 1e-12), max_it=int(job.get("max_it", 1000)))
     eps.setFromOptions()
 
