@@ -21,7 +21,8 @@ loops      ``analysis.loops.open_loop`` / ``close_loop`` of the controller with 
 report     ``analysis.spectra.energy_spectrum``: energy reduction at the first mode, the worst
            increase above it, FEM vs analytic frequencies of the 100 modes
 
-For every stage the wall time, the resident memory after it and the peak resident memory
+For every stage the wall time, the CPU time of the process (all threads; less sensitive to other
+jobs on the machine than the wall time), the resident memory after it and the peak resident memory
 during it (``VmHWM``, reset before each stage where the kernel allows) are printed, and at the
 end one table; ``--json FILE`` also writes the figures (input to ``docs/scale.md``'s model).
 
@@ -63,15 +64,21 @@ class Stages:
     def run(self, name, what, fn):
         reset_peak()
         print(f"[{time.perf_counter() - self.t0:7.1f} s] {name}: {what} ...", flush=True)
-        t = time.perf_counter()
+        t, c = time.perf_counter(), _cpu()
         out = fn()
-        dt = time.perf_counter() - t
+        dt, cpu = time.perf_counter() - t, _cpu() - c
         rss = (status_kb("VmRSS") or 0) / 2**20
         peak = (status_kb("VmHWM") or 0) / 2**20
-        self.rows.append(dict(stage=name, seconds=dt, rss_gib=rss, peak_gib=peak))
-        print(f"          {name} done in {dt:.1f} s, RSS {rss:.2f} GiB, peak {peak:.2f} GiB",
-              flush=True)
+        self.rows.append(dict(stage=name, seconds=dt, cpu_s=cpu, rss_gib=rss, peak_gib=peak))
+        print(f"          {name} done in {dt:.1f} s (CPU {cpu:.1f} s), RSS {rss:.2f} GiB, peak "
+              f"{peak:.2f} GiB", flush=True)
         return out
+
+
+def _cpu():
+    """User + system CPU seconds of this process (all threads) so far."""
+    t = os.times()
+    return t.user + t.system
 
 
 def grid_for(nodes):
@@ -170,11 +177,15 @@ def main(argv=None):
               f"{r['reduction_mode1_db']:.2f} dB lower, at most {r['max_increase_above_db']:+.2f} "
               f"dB above the nominal band")
     print()
-    print(f"{'stage':<10} {'time s':>8} {'RSS GiB':>8} {'peak GiB':>9}")
+    print(f"{'stage':<10} {'time s':>8} {'CPU s':>8} {'RSS GiB':>8} {'peak GiB':>9}")
     for r in st.rows:
-        print(f"{r['stage']:<10} {r['seconds']:8.1f} {r['rss_gib']:8.2f} {r['peak_gib']:9.2f}")
+        print(f"{r['stage']:<10} {r['seconds']:8.1f} {r['cpu_s']:8.1f} {r['rss_gib']:8.2f} "
+              f"{r['peak_gib']:9.2f}")
     peak = max(r["peak_gib"] for r in st.rows)
-    print(f"{'total':<10} {total:8.1f} {'':>8} {peak:9.2f}   (targets: 900 s, 16 GiB)")
+    cpu = sum(r["cpu_s"] for r in st.rows)
+    print(f"{'total':<10} {total:8.1f} {cpu:8.1f} {'':>8} {peak:9.2f}   (targets: 900 s, 16 GiB)")
+    print("(CPU s: this process's user + system time, all threads; on an idle 2-core machine the "
+          "wall time is between CPU / 2 and CPU)")
     print(f"load average now {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores")
     print("TARGET (<= 15 min, <= 16 GiB):", "MET" if total <= 900 and peak <= 16 else "NOT MET")
     if args.json:
