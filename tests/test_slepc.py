@@ -106,3 +106,37 @@ def test_slepc_without_factorisation(fem):
     lam, _ = es.lowest_eigenpairs(fem.K, fem.M, 7, method="slepc", solver="gamg", mpi_ranks=2)
     ref, _ = es.lowest_eigenpairs(fem.K, fem.M, 7, method="splu")
     assert np.max(np.abs(lam[1:] / ref[1:] - 1)) < 1e-8
+
+
+def _cli(argv):
+    import argparse
+
+    from acoustics_casadi.cli import modes as cli_modes
+
+    parser = argparse.ArgumentParser()
+    cli_modes.add_parser(parser.add_subparsers(dest="command"))
+    args = parser.parse_args(["modes", *argv])
+    return args.func(args)
+
+
+def test_cli_mpi_options_need_slepc(tmp_path):
+    mesh_file = tmp_path / "box.vtu"
+    Mesh.box(*BOX, 6, 5, 4).write(mesh_file)
+    with pytest.raises(ValueError, match="--eigensolver slepc"):
+        _cli(["--mesh", str(mesh_file), "--n", "3", "--mpi-ranks", "2"])
+
+
+@needs_slepc
+def test_cli_modes_slepc_two_ranks(tmp_path, capsys):
+    """modes --mesh FILE --eigensolver slepc --mpi-ranks 2: the box's frequencies, and the
+    factorisation named on stderr."""
+    import json
+
+    mesh_file = tmp_path / "box.vtu"
+    Mesh.box(*BOX, 16, 12, 9).write(mesh_file)
+    assert _cli(["--mesh", str(mesh_file), "--c", "343", "--n", "6", "--json",
+                 "--eigensolver", "slepc", "--mpi-ranks", "2"]) == 0
+    captured = capsys.readouterr()
+    f = np.array(json.loads(captured.out)["frequencies_hz"])
+    assert np.max(np.abs(f / box_hz(6) - 1)) < 0.03
+    assert "SLEPc" in captured.err and "2 MPI rank" in captured.err

@@ -78,10 +78,14 @@ def run(args) -> int:
     import logging
 
     log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr
-    if not log.handlers:
-        log.addHandler(logging.StreamHandler())
-        log.setLevel(logging.INFO)
-    modes = room_modes(fem, n, method=args.method, **opts)
+    handler, level = logging.StreamHandler(sys.stderr), log.level
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    try:
+        modes = room_modes(fem, n, method=args.method, **opts)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
     if args.vtu:
         fields = {f"mode_{k + 1:02d}": modes.shapes[:, k] for k in range(modes.n)}
         if modes.rigid_shape is not None:

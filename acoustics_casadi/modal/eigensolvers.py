@@ -338,7 +338,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
             solve = _splu_solver(A)
         elif method == "pardiso":
             try:
-                solve = _fz.factorize(A, "pardiso").solve
+                factor = _fz.factorize(A, "pardiso")
+                solve = factor.solve
+                _log.info("  %s", factor.describe())
             except (_fz.NotPositiveDefiniteError, _fz.FactorizationError) as exc:
                 raise EigenSolverError(str(exc)) from exc
         else:
