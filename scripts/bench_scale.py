@@ -114,9 +114,10 @@ def main(argv=None):
           f"{os.getloadavg()[0]:.2f} (other processes share the cores)", flush=True)
     st = Stages()
     mesh = st.run("mesh", "Mesh.box", lambda: Mesh.box(*ROOM, nx, ny, nz))
+    h_max = float(np.sqrt(sum((L / k) ** 2 for L, k in zip(ROOM, (nx, ny, nz)))))  # brick diagonal
     print(f"          points {mesh.points.dtype}, cells {mesh.cells.dtype}, "
-          f"h_max {mesh.h_max:.4f} m -> 6 nodes per wavelength up to "
-          f"{C / (6 * mesh.h_max):.0f} Hz", flush=True)
+          f"h_max {h_max:.4f} m -> 6 nodes per wavelength up to "
+          f"{C / (6 * h_max):.0f} Hz", flush=True)
     fem = st.run("assembly", "AcousticFEM (M, K, sources, sensor)",
                  lambda: AcousticFEM(mesh, c=C, rho=RHO, sources=SOURCES, sensors=SENSORS))
     print(f"          nnz(K) = {fem.K.nnz:,}, index dtype {fem.K.indices.dtype}", flush=True)
