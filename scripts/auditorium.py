@@ -40,12 +40,12 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--dof", type=float, default=7.0e6, help="target degrees of freedom")
     ap.add_argument("--nodes-ref", type=float, default=1_031_940, help="measured model size")
-    ap.add_argument("--nnz-l-ref", type=float, default=None,
-                    help="nnz of the factor at --nodes-ref (default 9.6 N^(4/3), measured)")
-    ap.add_argument("--factor-s", type=float, required=False, default=434.0,
+    ap.add_argument("--nnz-l-ref", type=float, default=1.11e9,
+                    help="nnz of the factor at --nodes-ref (measured, PARDISO)")
+    ap.add_argument("--factor-s", type=float, required=False, default=246.0,
                     help="measured factorisation time at --nodes-ref, s")
-    ap.add_argument("--solve-s", type=float, default=1.4, help="measured time of one solve, s")
-    ap.add_argument("--solves-per-mode", type=float, default=3.2)
+    ap.add_argument("--solve-s", type=float, default=1.1, help="measured time of one solve, s")
+    ap.add_argument("--solves-per-mode", type=float, default=3.3)
     ap.add_argument("--efficiency", type=float, default=0.8,
                     help="parallel efficiency kept at each doubling of the ranks")
     ap.add_argument("--overhead", type=float, default=1.3,
@@ -63,7 +63,7 @@ def main(argv=None):
             data = json.load(fh)
         args.nodes_ref = data["nodes"]
     N0, N = args.nodes_ref, args.dof
-    nnz0 = args.nnz_l_ref or 9.6 * N0 ** (4 / 3)
+    nnz0 = args.nnz_l_ref
     nnz = nnz0 * (N / N0) ** (4 / 3)
     t_fac = args.factor_s * (N / N0) ** 2
     t_solve = args.solve_s * (N / N0) ** (4 / 3)
