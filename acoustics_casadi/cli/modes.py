@@ -37,9 +37,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
                    help="number of non-rigid modes (default: the model's nominal n_modes, or 10)")
     p.add_argument("--json", action="store_true", help="print JSON instead of a table")
     p.add_argument("--vtu", metavar="FILE", help="write the mode shapes to this file (.vtu)")
-    p.add_argument("--method", default=None, choices=METHODS,
-                   help="eigensolver (default: scipy, SuperLU shift-invert; auto = CHOLMOD on "
-                        "large 3-D meshes when installed)")
+    p.add_argument("--method", "--eigensolver", dest="method", default=None, choices=METHODS,
+                   help="eigensolver (default: SuperLU shift-invert for small models, the fastest "
+                        "installed factorisation, MKL PARDISO, for large ones; slepc: PETSc/SLEPc "
+                        "under mpiexec)")
+    p.add_argument("--mpi-ranks", type=int, default=None, metavar="N",
+                   help="with --eigensolver slepc: MPI ranks (mpiexec -n N; default 1)")
+    p.add_argument("--hostfile", default=None, metavar="FILE",
+                   help="with --eigensolver slepc: MPI host file for a run across nodes")
     p.set_defaults(func=run)
     return p
 
@@ -70,7 +75,22 @@ def _build(args):
 def run(args) -> int:
     """Run the ``modes`` subcommand; returns the exit code (errors raise an AcousticsError)."""
     fem, n, source = _build(args)
-    modes = room_modes(fem, n, method=args.method)
+    opts = {}
+    if args.method == "slepc":
+        opts = {"mpi_ranks": args.mpi_ranks or 1, "hostfile": args.hostfile}
+    elif args.mpi_ranks is not None or args.hostfile is not None:
+        raise InputError("--mpi-ranks and --hostfile need --eigensolver slepc")
+    import logging
+
+    log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr
+    handler, level = logging.StreamHandler(sys.stderr), log.level
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    try:
+        modes = room_modes(fem, n, method=args.method, **opts)
+    finally:
+        log.removeHandler(handler)
+        log.setLevel(level)
     if args.vtu:
         fields = {f"mode_{k + 1:02d}": modes.shapes[:, k] for k in range(modes.n)}
         if modes.rigid_shape is not None:

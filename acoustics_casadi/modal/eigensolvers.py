@@ -40,9 +40,19 @@ Methods
 ``"scipy"``
     ``"splu"`` with more Lanczos vectors (``ncv = max(2 n + 1, n + 20)``): the default of
     :func:`acoustics_casadi.modal.modes.room_modes` up to :data:`AUTO_EIGSH_MAX_DOF` unknowns.
+``"pardiso"``
+    Intel MKL PARDISO (pip: ``pypardiso``), real SPD Cholesky in parallel METIS ordering, as
+    ``OPinv`` of the same ARPACK iteration (:mod:`acoustics_casadi.modal.factorize`). The
+    fastest factorisation a plain ``pip install`` gives (``scripts/bench_modes.py``).
+``"slepc"``
+    PETSc/SLEPc in a separate ``mpiexec -n mpi_ranks`` process (:mod:`acoustics_casadi.modal.slepc`):
+    Krylov-Schur shift-invert with a parallel direct solver (MUMPS), for models larger than
+    one machine. Options ``mpi_ranks``, ``hostfile``, ``mpiexec``, ``python``.
 ``"auto"``
     ``"eigsh"`` below :data:`AUTO_EIGSH_MAX_DOF` unknowns (the set-up of the others does not pay
-    there), otherwise ``"cholmod"`` when scikit-sparse is importable and ``"splu"`` when not.
+    there), otherwise the first installed of ``"pardiso"``, ``"cholmod"``, ``"splu"``
+    (:data:`acoustics_casadi.modal.factorize.PREFERENCE`). The factorisation that runs is logged
+    (logger ``acoustics_casadi.modal.eigensolvers``, level INFO) and returned in ``info``.
 
 Accuracy
 --------
@@ -62,6 +72,7 @@ the eigenspace.
 
 from __future__ import annotations
 
+import logging
 import time
 import warnings
 
@@ -71,6 +82,7 @@ import scipy.sparse.linalg as sla
 
 from acoustics_casadi.core.checks import real_number
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal import factorize as _fz
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
@@ -96,7 +108,9 @@ __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
            "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
-METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg")
+METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg", "pardiso", "slepc")
+
+_log = logging.getLogger(__name__)
 
 #: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
 AUTO_EIGSH_MAX_DOF = 5000
@@ -271,10 +285,10 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     n : int
         Number of pairs, ``1 <= n < ndof``. For ``m`` room modes of a closed room ask ``m + 1``
         and drop ``lam[0]`` (the rigid mode, ``|lam[0]|`` at round-off level).
-    method : {"auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg"}, optional
+    method : {"auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg", "pardiso", "slepc"}, optional
         See the module doc. ``"auto"`` (also None): ``eigsh`` for fewer than
-        :data:`AUTO_EIGSH_MAX_DOF` unknowns, else ``cholmod`` (or ``splu`` without
-        scikit-sparse).
+        :data:`AUTO_EIGSH_MAX_DOF` unknowns, else ``pardiso`` (or ``cholmod``, or ``splu``,
+        whichever is installed).
     sigma : float, optional
         Shift in rad^2/s^2, < 0: below the lowest eigenvalue of the semidefinite ``K``, so that
         ``K - sigma M`` is positive definite. Default :func:`default_shift`.
@@ -286,7 +300,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         ``relative``/``backward`` residuals (:func:`residual_norms`) and method counters.
     **options
         ARPACK methods: ``ncv`` (Lanczos vectors, default ``max(2 n + 1, 20)``). ``lobpcg``:
-        ``maxiter``, ``block`` (default ``n + max(8, n // 2)``), ``seed``.
+        ``maxiter``, ``block`` (default ``n + max(8, n // 2)``), ``seed``. ``slepc``:
+        ``mpi_ranks``, ``hostfile``, ``mpiexec``, ``python``, ``workdir`` (see
+        :func:`acoustics_casadi.modal.slepc.slepc_eigenpairs`).
 
     Returns
     -------
@@ -317,7 +333,7 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         raise EigenSolverError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
                                f"got {sigma}")
     if method == "auto":
-        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else ("cholmod" if HAVE_CHOLMOD else "splu")
+        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else _fz.default_backend()
     info = {"method": method, "sigma": sigma}
     t0 = time.perf_counter()
 
@@ -325,14 +341,31 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM",
                               tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
         t1 = time.perf_counter()
-    elif method in ("cholmod", "splu", "scipy"):
+    elif method == "slepc":
+        from acoustics_casadi.modal.slepc import slepc_eigenpairs
+
+        lam, vecs, sinfo = slepc_eigenpairs(K, M, n, sigma=sigma, tol=tol, log=_log.info,
+                                            **options)
+        info.update(sinfo)
+        t1 = t0 + sinfo.get("seconds_setup", 0.0)
+    elif method in ("cholmod", "splu", "scipy", "pardiso"):
         A = (K - sigma * M).tocsc()
-        if method == "cholmod":
-            solve = _cholmod_solver(A).solve_A
-        else:
+        _log.info("modal extraction: %s factorisation of K - sigma M (%d unknowns), then "
+                  "ARPACK shift-invert Lanczos", method, N)
+        if method in ("splu", "scipy"):
             solve = _splu_solver(A)
+        elif method == "pardiso":
+            try:
+                factor = _fz.factorize(A, "pardiso")
+                solve = factor.solve
+                _log.info("  %s", factor.describe())
+            except (_fz.NotPositiveDefiniteError, _fz.FactorizationError) as exc:
+                raise EigenSolverError(str(exc)) from exc
+        else:
+            solve = _cholmod_solver(A).solve_A
         t1 = time.perf_counter()
-        op = sla.LinearOperator((N, N), matvec=solve, dtype=float)
+        _log.info("  factorised in %.1f s", t1 - t0)
+        op = _fz.shift_invert_operator(_fz.Factor(method, N, solve, t1 - t0), log=_log.info)
         ncv = options.get("ncv")
         if ncv is None and method == "scipy":
             ncv = min(N, max(2 * n + 1, n + 20))

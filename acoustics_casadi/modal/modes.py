@@ -73,7 +73,8 @@ class ModeSet:
         return self.omega.size
 
 
-def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
+def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = None,
+                  **options) -> ModeSet:
     """The ``n`` lowest non-rigid modes of ``fem`` (an :class:`~.fem.AcousticFEM`).
 
     Parameters
@@ -105,7 +106,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
                          f"ask for fewer modes or refine the mesh")
     if method is None:  # small models: SuperLU shift-invert; large (3-D) ones: CHOLMOD if installed
         method = "scipy" if fem.ndof <= AUTO_EIGSH_MAX_DOF else "auto"
-    lam, vecs = lowest_eigenpairs(fem.K, fem.M, n + 1, sigma=sigma, method=method)
+    lam, vecs = lowest_eigenpairs(fem.K, fem.M, n + 1, sigma=sigma, method=method, **options)
     scale = max(abs(lam[-1]), np.finfo(float).tiny)
     zero = np.abs(lam) <= 1e-8 * scale
     if zero.sum() > 1:
@@ -193,7 +194,8 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
         extra=extra)
 
 
-def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None) -> ModeSet:
+def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None,
+               **options) -> ModeSet:
     """The ``n`` lowest non-rigid room modes of an :class:`~acoustics_casadi.fem.model.AcousticFEM`.
 
     Parameters
@@ -205,9 +207,12 @@ def room_modes(fem, n: int, sigma: float | None = None, method: str | None = Non
     sigma : float, optional
         Shift of the shift-invert eigensolver (rad^2/s^2); default from the matrices.
     method : str, optional
-        Eigensolver (see :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`).
+        Eigensolver (see :func:`acoustics_casadi.modal.eigensolvers.lowest_eigenpairs`), e.g.
+        ``"pardiso"``, ``"cholmod"`` or ``"slepc"``.
+    **options
+        Passed to the eigensolver, e.g. ``mpi_ranks=4, hostfile="hosts"`` for ``"slepc"``.
     """
-    return compute_modes(fem, n, sigma=sigma, method=method)
+    return compute_modes(fem, n, sigma=sigma, method=method, **options)
 
 
 def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalModel:
