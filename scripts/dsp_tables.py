@@ -98,7 +98,7 @@ def main():
         if not m.stable_with_truth:
             return f"{'unstable':>8} {'':>7} {'':>7}"
         return (f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_above_mode8:+7.2f} "
-                f"{m.max_increase_db_any_frequency:+7.2f}")
+                f"{m.max_increase_db_any:+7.2f}")
 
     head = "".join(f" | {r:^24}" for r in ROUTES)
     sub = "".join(f" | {'mode 1':>8} {'>m8':>7} {'any f':>7}" for _ in ROUTES)
@@ -125,7 +125,7 @@ def main():
         for r in ROUTES:
             lat[r][d] = entry(r, 4000.0, d, args.order)
             row.append(fmt(lat[r][d]))
-            where.setdefault(r, []).append(lat[r][d].max_increase_any_frequency_hz)
+            where.setdefault(r, []).append(lat[r][d].max_increase_hz_any)
         print(f"{d:>4} ({d / 4:5.2f})" + "".join(f" | {x}" for x in row), flush=True)
     for r in ROUTES:
         hz = [h for h in where[r] if h is not None]

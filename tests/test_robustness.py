@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.analysis import robustness as rb
-from acoustics_casadi.analysis.metrics_extra import increase_metrics
+from acoustics_casadi.analysis.metrics import increase_metrics, largest_increase
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.truth import rectangle_modal_model
 
@@ -93,11 +93,14 @@ def test_increase_metrics_find_the_bumps_in_each_band():
     bump = lambda f0, h, w: h * np.exp(-0.5 * ((f - f0) / w) ** 2)
     cd = od + bump(50.0, 3.0, 5.0) + bump(900.0, 1.0, 10.0) - bump(100.0, 10.0, 5.0)
     m = increase_metrics(f, od, cd, fr)
-    assert (m.max_increase_db, m.max_increase_hz) == (pytest.approx(3.0, abs=1e-9), 50.0)
-    assert (m.below_mode1_db, m.below_mode1_hz) == (pytest.approx(3.0, abs=1e-9), 50.0)
-    assert (m.above_mode8_db, m.above_mode8_hz) == (pytest.approx(1.0, abs=1e-9), 900.0)
-    assert np.isnan(increase_metrics(f, od, cd, fr[:5]).above_mode8_db)
-    assert increase_metrics(f, od, cd, fr, f_max_hz=600.0).max_increase_hz == 50.0
+    assert (m.max_increase_db_any, m.max_increase_hz_any) == (pytest.approx(3.0, abs=1e-9), 50.0)
+    assert (m.max_increase_db_below_mode1, m.max_increase_hz_below_mode1) == (
+        pytest.approx(3.0, abs=1e-9), 50.0)
+    d8, f8 = largest_increase(f, od, cd, f >= fr[7])
+    assert (float(d8), float(f8)) == (pytest.approx(1.0, abs=1e-9), 900.0)
+    assert m.max_increase_hz_above_mode8 == 900.0
+    assert increase_metrics(f, od, cd, fr[:5]).max_increase_hz_above_mode8 is None
+    assert increase_metrics(f, od, cd, fr, f_max_hz=600.0).max_increase_hz_any == 50.0
 
 
 def test_evaluator_reproduces_the_run_metrics_of_the_paper_design():

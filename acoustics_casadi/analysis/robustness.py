@@ -38,7 +38,7 @@ import numpy as np
 
 from acoustics_casadi.analysis import spectra as sp
 from acoustics_casadi.analysis.loops import close_loop, controller_matrices, open_loop
-from acoustics_casadi.analysis.metrics_extra import increase_metrics
+from acoustics_casadi.analysis.metrics import increase_metrics, largest_increase
 from acoustics_casadi.analysis.small_gain import small_gain_check
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.truth import box_modal_model, rectangle_modal_model
@@ -269,9 +269,12 @@ class LoopEvaluator:
         red1 = float(sp.to_db(sp.energy_spectrum(ol, [f1]))[0]
                      - sp.to_db(sp.energy_spectrum(cl, [f1]))[0])
         inc = increase_metrics(f, od, cd, fr, self.f_max_hz)
-        return out | {"reduction_db_at_mode1": red1, "max_increase_db": inc.max_increase_db,
-                      "max_increase_hz": inc.max_increase_hz, "below_mode1_db": inc.below_mode1_db,
-                      "above_mode8_db": inc.above_mode8_db}
+        above = (f >= fr[7]) & (f <= self.f_max_hz) if fr.size >= 8 else np.zeros(f.size, bool)
+        d8, _ = largest_increase(f, od, cd, above)
+        return out | {"reduction_db_at_mode1": red1, "max_increase_db": inc.max_increase_db_any,
+                      "max_increase_hz": inc.max_increase_hz_any,
+                      "below_mode1_db": inc.max_increase_db_below_mode1,
+                      "above_mode8_db": float(d8) if np.isfinite(d8) else None}
 
 
 # ----------------------------------------------------------------------------- sweeps

@@ -139,7 +139,7 @@ def _report(info):
         lines.append(f"| {name} | {m.get('stable_with_truth', '-')} | "
                      f"{_fmt(m.get('reduction_db_at_mode1'))} | "
                      f"{_fmt(m.get('max_increase_db_above_mode8'))} | "
-                     f"{_fmt(m.get('max_increase_db_any_frequency'))} | "
+                     f"{_fmt(m.get('max_increase_db_any'))} | "
                      f"{_fmt(m.get('decay_time_60db_s'), '.3f')} |")
     s = info["sos_check"]
     lines += ["", f"SOS cascade against the state space: {s['max_dev_ss_db']:.2e} dB (where the "

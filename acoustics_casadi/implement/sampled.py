@@ -22,6 +22,7 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
+from acoustics_casadi.analysis.metrics import increase_metrics
 from acoustics_casadi.analysis.spectra import to_db
 from acoustics_casadi.analysis.timeresponse import decay_time
 from acoustics_casadi.core.checks import positive, positive_int
@@ -256,24 +257,26 @@ class SampledMetrics:
         Open minus closed level at the open room's mode-1 peak, dB.
     max_increase_db_above_mode8 : float or None
         Largest closed minus open level from the 8th truth mode to ``f_max_hz``, dB.
-    max_increase_db_any_frequency : float or None
-        The same over 0 .. fs/2.
+    max_increase_db_any, max_increase_hz_any : float or None
+        The largest increase over 0 < f <= fs/2, dB, and where, Hz (results.json's names).
+    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float or None
+        The same below the truth model's first natural frequency.
     max_reduction_db_below_mode7 : float or None
     decay_time_60db_s : float or None
     mode1_peak_hz : float or None
-    max_increase_any_frequency_hz : float or None
-        Where the largest increase over 0 .. fs/2 is, Hz.
     """
 
     stable_with_truth: bool
     spectral_radius: float
     reduction_db_at_mode1: float | None = None
     max_increase_db_above_mode8: float | None = None
-    max_increase_db_any_frequency: float | None = None
+    max_increase_db_any: float | None = None
+    max_increase_hz_any: float | None = None
+    max_increase_db_below_mode1: float | None = None
+    max_increase_hz_below_mode1: float | None = None
     max_reduction_db_below_mode7: float | None = None
     decay_time_60db_s: float | None = None
     mode1_peak_hz: float | None = None
-    max_increase_any_frequency_hz: float | None = None
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
@@ -327,13 +330,15 @@ def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop
     f1 = float(f_loc[np.argmax(sampled_spectrum(ol, f_loc))])
     red1 = float(to_db(sampled_spectrum(ol, [f1]))[0] - to_db(sampled_spectrum(loop, [f1]))[0])
     t, E = sampled_energy(loop, max(2, int(round(duration_s * fs))))
+    inc = increase_metrics(f, od, cd, fr, fs / 2)
     m = SampledMetrics(
         stable_with_truth=True, spectral_radius=rho, reduction_db_at_mode1=red1,
         max_increase_db_above_mode8=float(np.max(cd[hi] - od[hi])) if np.any(hi) else None,
-        max_increase_db_any_frequency=float(np.max(cd - od)),
+        max_increase_db_any=inc.max_increase_db_any, max_increase_hz_any=inc.max_increase_hz_any,
+        max_increase_db_below_mode1=inc.max_increase_db_below_mode1,
+        max_increase_hz_below_mode1=inc.max_increase_hz_below_mode1,
         max_reduction_db_below_mode7=float(np.max(od[lo] - cd[lo])),
-        decay_time_60db_s=decay_time(t, E), mode1_peak_hz=f1,
-        max_increase_any_frequency_hz=float(f[np.argmax(cd - od)]))
+        decay_time_60db_s=decay_time(t, E), mode1_peak_hz=f1)
     return (m, (f, od, cd, t, E)) if with_spectra else m
 
 
