@@ -72,12 +72,26 @@ def parse_args(argv=None) -> argparse.Namespace:
     return ap.parse_args(argv)
 
 
+def _at(db, hz) -> str:
+    """``+1.66 @ 87.5`` (dB at Hz), or a dash."""
+    return f"{'-':>14}" if db is None or hz is None else f"{db:+7.2f} @{hz:6.1f}"
+
+
+def _worst_mic(c):
+    """The largest pressure increase over every microphone: (dB, Hz)."""
+    mics = [m for m in (c.get("microphones") or {}).values() if m.get("max_increase_db_any") is not None]
+    if not mics:
+        return None, None
+    m = max(mics, key=lambda m: m["max_increase_db_any"])
+    return m["max_increase_db_any"], m["max_increase_hz_any"]
+
+
 def main(argv=None):
     args = parse_args(argv)
     all_alphas = args.all_alphas
     paths = args.models or sorted(str(p) for p in (ROOT / "models").glob("*.toml"))
     print(f"{'model':<12} {'nominal':<34} {'truth':<40} {'alpha':>6} {'stable':>6} "
-          f"{'mode1 dB':>8} {'>m8 dB':>7} {'run s':>6}  ok")
+          f"{'mode1 dB':>8} {'>m8 dB':>7} {'<m1 dB @ Hz':>14} {'mic dB @ Hz':>14} {'run s':>6}  ok")
     bad = 0
     for path in paths:
         rows, lqg, warns, timings = check(path, all_alphas)
@@ -88,7 +102,9 @@ def main(argv=None):
             tl = f"{kind}, {truth.n_modes} modes to {truth.frequencies_hz[-1]:.0f} Hz"
             print(f"{name:<12} {nl:<34} {tl:<40} {c['alpha']:>6g} {str(c['stable_with_truth']):>6} "
                   f"{_fmt(c['reduction_db_at_mode1'], '8.2f')} "
-                  f"{_fmt(c['max_increase_db_above_mode8'], '7.2f')} {dt:6.1f}  "
+                  f"{_fmt(c['max_increase_db_above_mode8'], '7.2f')} "
+                  f"{_at(c.get('max_increase_db_below_mode1'), c.get('max_increase_hz_below_mode1'))} "
+                  f"{_at(*_worst_mic(c))} {dt:6.1f}  "
                   f"{'yes' if ok else 'NO'}")
             bad += not ok
         if lqg is not None:

@@ -16,6 +16,7 @@ import tomli_w
 
 from acoustics_casadi.config import ConfigError, ModelConfig, load_model, parse_model
 from acoustics_casadi.config.reference import reference_markdown, reference_rows
+from helpers import load_edited
 
 ROOT = Path(__file__).resolve().parents[1]
 MODELS = ROOT / "models"
@@ -561,3 +562,20 @@ def test_cli_refuses_a_bad_model_with_one_line_before_any_work(tmp_path):
     assert f"{bad}, line {_line(text, 'weights.actuator', 'cutoff_hz')}: " \
            f"weights.actuator.cutoff_hz: must be > 0, got -500.0" in lines[0]
     assert not out.exists()
+
+
+def test_slepc_truth_options_resolve_and_are_fem_only(tmp_path):
+    """``[truth] eigensolver = "slepc"`` with ``mpi_ranks`` and a host file relative to the model
+    file reaches the eigensolver as options; the keys are refused for an analytic truth."""
+    from acoustics_casadi.run.build import _eigen_options
+
+    cfg = load_edited("paper2d", set={"truth.kind": "fem", "truth.n_modes": 20},
+                      add={"truth.eigensolver": "slepc", "truth.mpi_ranks": 2,
+                           "truth.hostfile": "hosts.txt"})
+    opts = _eigen_options(cfg, cfg.truth.eigensolver)
+    assert opts == {"mpi_ranks": 2, "hostfile": str(cfg.base_dir / "hosts.txt"), "solver": "mumps"}
+    assert _eigen_options(cfg, "pardiso") == {}
+    with pytest.raises(ConfigError, match="mpi_ranks applies to kind"):
+        load_edited("paper2d", add={"truth.mpi_ranks": 2})
+    with pytest.raises(ConfigError, match="mpi_ranks"):
+        load_edited("paper2d", set={"truth.kind": "fem"}, add={"truth.mpi_ranks": 0})

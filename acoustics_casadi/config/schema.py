@@ -281,8 +281,9 @@ class LQGConfig(Table):
     sensor_noise: Number = _f(1.0, doc="intensity of w1 on each microphone", gt=0)
 
 
-EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy")
-FEM_TRUTH_KEYS = ("refine", "mesher", "eigensolver", "mesh_file")
+EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy", "pardiso", "slepc")
+FEM_TRUTH_KEYS = ("refine", "mesher", "eigensolver", "mesh_file", "mpi_ranks", "hostfile",
+                  "slepc_solver")
 
 
 class TruthConfig(Table):
@@ -301,6 +302,13 @@ class TruthConfig(Table):
     mesh_file: str | None = _f(None, doc="fem of a [geometry] kind = \"mesh\" room: a finer mesh "
                                          "of the same room, relative to the model file",
                                min_length=1)
+    mpi_ranks: int = _f(1, doc="fem with eigensolver = \"slepc\": MPI ranks (mpiexec -n)", ge=1)
+    hostfile: str | None = _f(None, doc="fem with eigensolver = \"slepc\": MPI host file for a "
+                                        "run across nodes, relative to the model file",
+                              min_length=1)
+    slepc_solver: Literal["mumps", "superlu_dist", "petsc", "gamg"] = _f(
+        "mumps", doc="fem with eigensolver = \"slepc\": the parallel solver of the shift-invert "
+                     "step (gamg: no factorisation)")
 
     @model_validator(mode="after")
     def _fem_keys(self):

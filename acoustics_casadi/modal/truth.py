@@ -262,7 +262,7 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
 
 # ----------------------------------------------------------------------------- FEM truth
 def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method="auto",
-                    f_max_hz=None, mesh_label="given mesh") -> ModalModel:
+                    f_max_hz=None, mesh_label="given mesh", **eigen_options) -> ModalModel:
     """A finer FEM of the room playing the real room (a model file's ``[truth] kind = "fem"``).
 
     The same medium, wall impedances, modal damping ratio and transducers as the nominal model,
@@ -288,12 +288,14 @@ def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method
     zeta : float or None
         Modal damping ratio added to the wall damping.
     method : str
-        Eigensolver (``"auto"`` takes CHOLMOD shift-invert on large meshes, see
-        :mod:`acoustics_casadi.modal.eigensolvers`).
+        Eigensolver (``"auto"`` takes the fastest installed shift-invert factorisation on large
+        meshes, see :mod:`acoustics_casadi.modal.eigensolvers`).
     f_max_hz : float, optional
         Highest frequency the truth model is used at, Hz (warns if its modes end below it).
     mesh_label : str
         How the label and ``extra["truth_mesh"]`` describe the mesh.
+    **eigen_options
+        Passed to the eigensolver (e.g. ``mpi_ranks``, ``hostfile``, ``solver`` for ``"slepc"``).
 
     Returns
     -------
@@ -323,7 +325,7 @@ def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method
     fem = AcousticFEM(mesh, c=c, rho=rho, walls=dict(walls or {}), sources=sources,
                       sensors=sensors)
     lap("assembly")
-    modes = room_modes(fem, n_modes, method=method)
+    modes = room_modes(fem, n_modes, method=method, **eigen_options)
     lap("eigen")
     model = modal_model(fem, n_modes, zeta, modes=modes)
     lap("reduction")

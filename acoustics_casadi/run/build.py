@@ -171,6 +171,18 @@ def _analytic_sources(cfg) -> dict:
     return out
 
 
+def _eigen_options(cfg, method) -> dict:
+    """The options of the SLEPc eigensolver from ``[truth]`` (none for the other methods)."""
+    t = cfg.truth
+    if method != "slepc":
+        return {}
+    hostfile = None
+    if t.hostfile is not None:
+        hostfile = Path(t.hostfile)
+        hostfile = str(hostfile if hostfile.is_absolute() else Path(cfg.base_dir) / hostfile)
+    return {"mpi_ranks": int(t.mpi_ranks), "hostfile": hostfile, "solver": t.slepc_solver}
+
+
 def build_truth(cfg, mesh=None, method=None):
     """The truth model asked for by a model file's ``[truth]`` table.
 
@@ -215,7 +227,7 @@ def build_truth(cfg, mesh=None, method=None):
     model = truth.fem_truth_model(mesh, med.c, med.rho, _walls(cfg), source_specs(cfg),
                                   sensor_positions(cfg), t.n_modes, zeta,
                                   method=method or t.eigensolver, f_max_hz=cfg.spectra.f_max_hz,
-                                  mesh_label=what)
+                                  mesh_label=what, **_eigen_options(cfg, method or t.eigensolver))
     extra = dict(model.extra)
     extra["refine"] = int(t.refine)
     extra["timings_s"] = {"mesh": t_mesh} | dict(extra.get("timings_s", {}))
