@@ -277,3 +277,24 @@ def test_facet_keys_beyond_int64_agree_with_the_small_case():
     np.testing.assert_array_equal(facet_positions(shuffled, bnd), np.arange(len(bnd))[::-1])
     big = boundary_facets(m.cells + 3_000_000)  # node indices beyond the int64 bound for n^3
     assert {tuple(f) for f in big - 3_000_000} == {tuple(f) for f in bnd}  # and orientation
+
+
+def test_locate_brute_force_and_tree_agree(monkeypatch, rng):
+    """The two search paths of ``Mesh.locate`` (every cell at once on small meshes, a centroid
+    tree on large ones) find the same cells and barycentric coordinates, which reproduce the
+    points: sum_i lam_i x_i = p."""
+    from acoustics_casadi.fem import mesh as mesh_mod
+
+    m = Mesh.box(1.0, 0.8, 0.6, 6, 5, 4)
+    pts = rng.uniform([0, 0, 0], [1.0, 0.8, 0.6], size=(40, 3))
+    c1, b1 = m.locate(pts)
+    monkeypatch.setattr(mesh_mod, "_BRUTE_FORCE_PAIRS", 0)
+    m2 = Mesh.box(1.0, 0.8, 0.6, 6, 5, 4)
+    c2, b2 = m2.locate(pts)
+    assert hasattr(m2, "_tree") and not hasattr(m, "_tree")
+    for c, b in ((c1, b1), (c2, b2)):
+        assert b.min() >= -1e-10
+        np.testing.assert_allclose(np.einsum("pi,pij->pj", b, m.points[m.cells[c]]), pts, atol=1e-12)
+    # a point on a shared face may go to either neighbour: compare the interpolated positions
+    np.testing.assert_allclose(np.einsum("pi,pij->pj", b1, m.points[m.cells[c1]]),
+                               np.einsum("pi,pij->pj", b2, m.points[m.cells[c2]]), atol=1e-12)

@@ -57,6 +57,10 @@ def _real_array(value, name: str) -> np.ndarray:
     return arr
 
 
+#: Below this many (point, cell) pairs :meth:`Mesh.locate` tests every cell (no search tree).
+_BRUTE_FORCE_PAIRS = 200_000
+
+
 class Mesh:
     """A simplicial P1 mesh with tagged boundary facets and named cell regions.
 
@@ -306,16 +310,19 @@ class Mesh:
         MeshError
             For a point outside the domain (its coordinates are named).
         """
-        from scipy.spatial import cKDTree
-
         pts = np.atleast_2d(finite_array(points, "points", error=MeshError))
         if pts.ndim != 2 or pts.shape[1] != self.dim:
             raise MeshError(f"points must be finite ({self.dim},) coordinates, got {points!r}")
-        if not hasattr(self, "_tree"):
-            self._tree = cKDTree(self.centroids)
-        k = min(32, self.n_cells)
-        _, cand = self._tree.query(pts, k=k)
-        cand = np.asarray(cand).reshape(len(pts), k)
+        if len(pts) * self.n_cells <= _BRUTE_FORCE_PAIRS:  # small meshes: every cell at once
+            cand = np.broadcast_to(np.arange(self.n_cells), (len(pts), self.n_cells))
+        else:  # candidates: the cells with the nearest centroids
+            from scipy.spatial import cKDTree
+
+            if not hasattr(self, "_tree"):
+                self._tree = cKDTree(self.centroids)
+            k = min(32, self.n_cells)
+            _, cand = self._tree.query(pts, k=k)
+            cand = np.asarray(cand).reshape(len(pts), k)
         lam = self._barycentric(pts[:, None, :], cand)  # (p, k, d+1)
         best = np.argmax(lam.min(axis=2), axis=1)
         rows = np.arange(len(pts))
