@@ -20,6 +20,7 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.metrics import increase_metrics
+from acoustics_casadi.core.parallel import fork_split
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics,
                                                pressure_spectrum, spectrum_metrics, to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
@@ -113,14 +114,23 @@ def simulate(cfg, truth, designs, progress: Progress | None = None) -> Simulatio
     loops = {d.name: close_loop(truth, d.controller, list(tr.primaries), list(tr.controls),
                                 list(tr.sensors), label=d.name) for d in designs}
     poles = {"open": ol.summary()} | {n: cl.summary() for n, cl in loops.items()}
-    responses = {p: {} for p in tr.primaries}
+    jobs = []
     for name, loop in ({"open": ol} | loops).items():
         if name != "open" and not poles[name].stable:
             progress.note(f"{name}: UNSTABLE with the truth model (max Re p = "
                           f"{poles[name].max_real:.3g} 1/s)")
             continue
-        for i, p in enumerate(tr.primaries):
-            responses[p][name] = impulse_energy(loop, sim.duration_s, sim.n_samples, input_index=i)
+        jobs += [(p, name, loop, i) for i, p in enumerate(tr.primaries)]
+
+    def integrate(part):
+        return [impulse_energy(loop, sim.duration_s, sim.n_samples, input_index=i)
+                for _, _, loop, i in part]
+
+    k = (len(jobs) + 1) // 2  # two halves at once (core.parallel), the same numbers either way
+    first, second = fork_split(lambda: integrate(jobs[:k]), lambda: integrate(jobs[k:]))
+    responses = {p: {} for p in tr.primaries}
+    for (p, name, _, _), resp in zip(jobs, first + second):
+        responses[p][name] = resp
     return Simulation(open_loop=ol, loops=loops, poles=poles, responses=responses)
 
 

@@ -20,15 +20,11 @@ note. Files: PNG at 200 dpi plus the other ``[report] formats``; the report embe
 
 from __future__ import annotations
 
-import os
-import pickle
-import signal
-import sys
-import traceback
 from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.core.parallel import fork_split
 from acoustics_casadi.run.figures import Curve, FigureWriter, metrics_text
 from acoustics_casadi.run.style import (OPEN_COLOR, controller_colors, controller_label,
                                         spectrum_unit)
@@ -216,51 +212,12 @@ def _run_tasks(run, folder, tasks) -> list:
     return F.entries
 
 
-def _forked(run, folder, tasks):
-    """Start a child process (fork: it shares the run in memory) drawing ``tasks``; returns
-    ``(pid, read end of its pipe)``, or ``None`` where fork is not available."""
-    if not hasattr(os, "fork") or (os.cpu_count() or 1) < 2 \
-            or os.environ.get("ACOUSTICS_CASADI_FIGURE_PROCESSES", "2") == "1":
-        return None
-    sys.stdout.flush()
-    sys.stderr.flush()
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # the child: draw, send the entries, leave without any cleanup of the parent's
-        os.close(r)
-        code = 0
-        try:
-            signal.signal(signal.SIGINT, signal.SIG_DFL)
-            payload = pickle.dumps(("ok", _run_tasks(run, folder, tasks)))
-        except BaseException:  # noqa: BLE001 - reported to the parent, which draws them itself
-            payload, code = pickle.dumps(("failed", traceback.format_exc())), 1
-        with os.fdopen(w, "wb") as f:
-            f.write(payload)
-        os._exit(code)
-    os.close(w)
-    return pid, r
-
-
-def _collect(child):
-    """The child's entries, or ``None`` if it failed (its tasks are then drawn here)."""
-    pid, r = child
-    with os.fdopen(r, "rb") as f:
-        data = f.read()
-    os.waitpid(pid, 0)
-    try:
-        status, value = pickle.loads(data)
-    except Exception:  # noqa: BLE001 - a child killed half-way: nothing usable came back
-        return None
-    return value if status == "ok" else None
-
-
 def make_figures(run, folder) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
-    On a machine with two or more cores the jobs are split in two halves of about equal cost
-    and the second half is drawn by a forked child process at the same time (set
-    ``ACOUSTICS_CASADI_FIGURE_PROCESSES=1`` to draw everything in this process); if the child
-    fails, this process draws its half too, so the figures are the same either way.
+    The jobs are split in two halves of about equal cost, the second drawn by a forked child
+    process at the same time (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
+    are the same either way.
 
     Parameters
     ----------
@@ -269,16 +226,6 @@ def make_figures(run, folder) -> list:
     """
     tasks = _tasks(run)
     k = _split(tasks)
-    child = _forked(run, folder, tasks[k:]) if k < len(tasks) else None
-    if child is None:
-        return _run_tasks(run, folder, tasks)
-    try:
-        first = _run_tasks(run, folder, tasks[:k])
-    except BaseException:
-        os.kill(child[0], signal.SIGTERM)
-        _collect(child)
-        raise
-    second = _collect(child)
-    if second is None:
-        second = _run_tasks(run, folder, tasks[k:])
+    first, second = fork_split(lambda: _run_tasks(run, folder, tasks[:k]),
+                               lambda: _run_tasks(run, folder, tasks[k:]))
     return first + second

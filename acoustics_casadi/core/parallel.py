@@ -1,0 +1,78 @@
+"""Two halves of independent work at once: the second one in a forked child process.
+
+The run's heavy stages are lists of independent jobs on data already in memory (E(t) of each
+closed loop, the figures). On a POSIX machine with two or more cores :func:`fork_split` forks
+one child that shares that memory, gives it the second half of the jobs and does the first half
+itself; the child's results come back pickled through a pipe. Where fork is not available, on
+one core, or with ``ACOUSTICS_CASADI_PROCESSES=1``, everything runs here; if the child fails,
+its half is done again here, so the results never depend on the path taken. Ctrl-C ends the
+child and is raised here.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+import sys
+import traceback
+
+__all__ = ["fork_split", "parallel_enabled"]
+
+
+def parallel_enabled() -> bool:
+    """Whether :func:`fork_split` forks (POSIX fork, >= 2 cores, not switched off)."""
+    return (hasattr(os, "fork") and (os.cpu_count() or 1) >= 2
+            and os.environ.get("ACOUSTICS_CASADI_PROCESSES", "2") != "1")
+
+
+def _child(r, w, run_second):
+    os.close(r)
+    code = 0
+    try:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        payload = pickle.dumps(("ok", run_second()))
+    except BaseException:  # noqa: BLE001 - reported to the parent, which does the work again
+        payload, code = pickle.dumps(("failed", traceback.format_exc())), 1
+    with os.fdopen(w, "wb") as f:
+        f.write(payload)
+    os._exit(code)  # no cleanup of the parent's state (temporary folders, atexit handlers)
+
+
+def _collect(pid, r):
+    with os.fdopen(r, "rb") as f:
+        data = f.read()
+    os.waitpid(pid, 0)
+    try:
+        status, value = pickle.loads(data)
+    except Exception:  # noqa: BLE001 - a child ended half-way: nothing usable came back
+        return False, None
+    return status == "ok", value
+
+
+def fork_split(run_first, run_second):
+    """``(run_first(), run_second())``, the second computed by a forked child at the same time.
+
+    Parameters
+    ----------
+    run_first, run_second : callable
+        Functions of no argument; ``run_second``'s result must be picklable. Both may write
+        files (into folders of their own or with distinct names).
+    """
+    if not parallel_enabled():
+        return run_first(), run_second()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - runs in the child (its exit code is checked instead)
+        _child(r, w, run_second)
+    os.close(w)
+    try:
+        first = run_first()
+    except BaseException:
+        os.kill(pid, signal.SIGTERM)
+        _collect(pid, r)
+        raise
+    ok, second = _collect(pid, r)
+    return first, (second if ok else run_second())
