@@ -27,7 +27,7 @@ from acoustics_casadi.config.checks import FieldError
 from acoustics_casadi.config.output import ImplementationConfig, ReportConfig
 
 __all__ = [
-    "ConfigError", "ModelConfig", "load_model", "parse_model",
+    "ConfigError", "ModelConfig",
     "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
     "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
     "SensorConfig", "NominalConfig", "FilterConfig", "WeightsConfig", "HinfConfig", "LQGConfig",

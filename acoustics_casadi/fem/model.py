@@ -38,7 +38,6 @@ The source strength ``u`` of source ``k`` is the uniform density ``q = u`` over 
 from __future__ import annotations
 
 import numbers
-from pathlib import Path
 
 import numpy as np
 import scipy.sparse as sp
