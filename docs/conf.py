@@ -52,6 +52,7 @@ napoleon_numpy_docstring = True
 napoleon_google_docstring = False
 napoleon_use_rtype = False
 napoleon_use_ivar = True
+napoleon_preprocess_types = False
 
 # --- markdown pages
 myst_enable_extensions = ["dollarmath", "colon_fence", "deflist"]
@@ -62,9 +63,9 @@ myst_heading_anchors = 3
 # "control.StateSpace") are prose, not targets: nitpicky mode would flag every one.
 nitpicky = False
 suppress_warnings = [
-    # inline markup in plain-text docstrings: |G|^2 read as a substitution, and autosummary's
+
     # one-line summaries cut at the first period, also inside a literal (``casadi.Function``)
-    "docutils",
+    # (docutils warnings are errors: docstrings use ``literals`` or "::" blocks for formulas)
     # napoleon makes every word of a parameter's type a cross-reference: "(A, B, C, D)" or "ny"
     # then match attributes of several classes (ClosedLoop.A, GeneralizedPlant.A, ...)
     "ref.python",

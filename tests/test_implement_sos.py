@@ -67,8 +67,9 @@ def test_paper_controller_order16_cascade():
 
 def test_polynomial_route_is_worse():
     """Going through the 16th-order polynomial coefficients (control.ss -> tf) and back loses
-    accuracy that the state-space route keeps: 0.42 dB at order 16 for the paper's design (1.1 dB
-    for the design before the near-optimal default of the synthesis), against < 1e-6 dB."""
+    accuracy that the state-space route keeps: the polynomial route's error is round-off amplified
+    by the conditioning of a 16th-order polynomial, so its size follows the last digits of the
+    design (measured between 0.08 and 1.1 dB in different runs), against < 1e-6 dB here."""
     K = _order16()
     tf = control.tf(control.ss(K.A, K.B, K.C, K.D, K.dt))
     sos_poly = sig.tf2sos(tf.num[0][0], tf.den[0][0])
@@ -80,8 +81,8 @@ def test_polynomial_route_is_worse():
     def dev(s):
         return np.max(np.abs(20 * np.log10(np.abs(sos_response(s, f, FS))[keep] / H[keep])))
     assert dev(sos) < 1e-6
-    assert dev(sos_poly) > 0.3           # measured: 0.42 dB
-    assert dev(sos_poly) > 1e5 * dev(sos)
+    assert dev(sos_poly) > 0.01          # measured: 0.08 .. 1.1 dB
+    assert dev(sos_poly) > 1e4 * max(dev(sos), 1e-9)
 
 
 def test_filter_in_time_equals_state_space():

@@ -1,6 +1,6 @@
 """Energy spectra: the frequency spectrum of the total acoustic energy, open and closed loop.
 
-The energy spectrum of a loop ``x' = A x + B w``, ``y_e = C_e x`` is
+The energy spectrum of a loop ``x' = A x + B w``, ``y_e = C_e x`` is::
 
     S(f) = |G_e(j 2 pi f)|^2 = sum_channels |C_e (j omega I - A)^{-1} B|^2
 
@@ -41,7 +41,7 @@ def to_db(s) -> np.ndarray:
 
 
 def frequency_grid(f_max_hz: float, n_points: int, poles=(), f_min_hz: float = 0.0) -> np.ndarray:
-    """Uniform grid ``f_min .. f_max`` (Hz) plus the damped natural frequencies of ``poles``.
+    """Uniform grid from ``f_min`` to ``f_max`` (Hz) plus the damped natural frequencies of ``poles``.
 
     Parameters
     ----------

@@ -283,7 +283,7 @@ class SparsityPattern:
 
 def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
                             parallelization: str = "serial"):
-    """Unscaled P1 mass ``int N_i N_j`` and stiffness ``int grad N_i . grad N_j`` (CSR).
+    """Unscaled P1 mass ``int N_i N_j`` and stiffness ``int grad N_i * grad N_j`` (dot product; CSR).
 
     Returns ``(M0, K, pattern)``; the acoustic mass matrix is ``M0 / c**2``.
 

@@ -1,4 +1,4 @@
-"""Reference P1 elements as CasADi expressions and their element matrices as ``casadi.Function``.
+"""Reference P1 elements as CasADi expressions, and their element matrices as CasADi Functions.
 
 For a linear simplex in ``d`` dimensions (triangle ``d = 2``, tetrahedron ``d = 3``) and for its
 boundary facets (a segment in 2-D, a triangle in 3-D) this module builds
@@ -153,7 +153,7 @@ def mass_kernel(d: int) -> ca.Function:
 
 @lru_cache(maxsize=None)
 def stiffness_kernel(d: int) -> ca.Function:
-    """``casadi.Function`` ``X -> K_e``: P1 cell stiffness ``int grad N_a . grad N_b dV``."""
+    """``casadi.Function`` ``X -> K_e``: P1 cell stiffness ``int grad N_a * grad N_b dV`` (dot product)."""
     s = reference_simplex(d, d)
     G = s.gradients()
     Ke = s.integrate(ca.mtimes(G, G.T))
