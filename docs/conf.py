@@ -63,9 +63,7 @@ myst_heading_anchors = 3
 # "control.StateSpace") are prose, not targets: nitpicky mode would flag every one.
 nitpicky = False
 suppress_warnings = [
-
-    # one-line summaries cut at the first period, also inside a literal (``casadi.Function``)
-    # (docutils warnings are errors: docstrings use ``literals`` or "::" blocks for formulas)
+    # (docutils warnings stay errors: docstrings put formulas in ``literals`` or "::" blocks)
     # napoleon makes every word of a parameter's type a cross-reference: "(A, B, C, D)" or "ny"
     # then match attributes of several classes (ClosedLoop.A, GeneralizedPlant.A, ...)
     "ref.python",
