@@ -33,21 +33,17 @@ def paper2d(model=ROOT / "models" / "paper2d.toml"):
     """``(cfg, gp, truth)`` of the model's default H-infinity design, built as a run builds them
     (FEM, nominal modes, the generalized plant of ``default_alpha`` or the largest alpha, the
     truth model); also used by ``bench_export.py``."""
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.fem.model import AcousticFEM
+    from acoustics_casadi.config import load_model
     from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.modal.truth import truth_from_config
-    from acoustics_casadi.synthesis import weights
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
-    nominal = modal_model(AcousticFEM.from_config(cfg), cfg.nominal.n_modes,
-                          cfg.damping.modal_ratio)
+    nominal = modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio)
     alpha = getattr(cfg.hinf, "default_alpha", None) or max(cfg.hinf.alphas)
-    gp = generalized_plant(nominal, cfg.control_sources[0], cfg.sensor_names[0],
-                           weights.from_config(cfg.weights.actuator),
-                           weights.from_config(cfg.weights.performance), alpha)
-    return cfg, gp, truth_from_config(cfg)
+    W_a, W_s = build_weights(cfg)
+    gp = generalized_plant(nominal, cfg.control_sources[0], cfg.sensor_names[0], W_a, W_s, alpha)
+    return cfg, gp, build_truth(cfg)
 
 
 def main():
