@@ -7,6 +7,8 @@ the paper's largest alpha, see models/paper2d.toml).
 
 import functools
 
+import numpy as np
+
 from paper_case import paper_nominal, paper_truth
 
 from acoustics_casadi.synthesis import generalized, hinf, weights
@@ -49,3 +51,25 @@ def paper_implementation(order=16, latency=1, fs=FS):
     from acoustics_casadi.implement.design import implement_controller
 
     return implement_controller(paper_gp(), paper_truth(), fs, latency, order=order)
+
+
+@functools.lru_cache(maxsize=None)
+def paper_order16_tustin():
+    """The paper's route-a design (latency 1) reduced to order 16 and discretised by Tustin
+    prewarped at mode 1: the discrete controller the SOS and C-code tests use."""
+    from acoustics_casadi.implement import discretise as dis
+    from acoustics_casadi.implement.reduce import balanced_truncation
+
+    _, design = paper_route_a(1)
+    red = balanced_truncation(design.controller, 16)
+    return dis.c2d_tustin(red, 1 / FS, float(paper_truth().frequencies_hz[0]))
+
+
+def simulate_ss(K, x):
+    """The SISO discrete state space ``K`` run sample by sample on ``x`` (the reference of the
+    filter and C-code tests: ``u[k] = C s[k] + D x[k]``, ``s[k+1] = A s[k] + B x[k]``)."""
+    s, out = np.zeros(K.order), np.empty(len(x))
+    for k, v in enumerate(x):
+        out[k] = K.C[0] @ s + K.D[0, 0] * v
+        s = K.A @ s + K.B[:, 0] * v
+    return out

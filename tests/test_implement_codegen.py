@@ -7,12 +7,9 @@ import subprocess
 import numpy as np
 import pytest
 
-from paper_case import paper_truth
-from test_implement_case import FS, paper_route_a
+from test_implement_case import FS, paper_order16_tustin, simulate_ss
 
-from acoustics_casadi.implement import discretise as dis
 from acoustics_casadi.implement.codegen import generate_c, step_function
-from acoustics_casadi.implement.reduce import balanced_truncation
 from acoustics_casadi.implement.sos import sos_filter, ss_to_sos
 
 CC = shutil.which("cc")
@@ -45,22 +42,8 @@ int main(void) {
 """
 
 
-def _controller():
-    _, design = paper_route_a(1)
-    red = balanced_truncation(design.controller, 16)
-    return dis.c2d_tustin(red, 1 / FS, float(paper_truth().frequencies_hz[0]))
-
-
-def _ss_sim(K, x):
-    s, out = np.zeros(K.order), np.empty(len(x))
-    for k, v in enumerate(x):
-        out[k] = K.C[0] @ s + K.D[0, 0] * v
-        s = K.A @ s + K.B[:, 0] * v
-    return out
-
-
 def test_casadi_step_function_is_the_state_space():
-    K = _controller()
+    K = paper_order16_tustin()
     f = step_function(K)
     rng = np.random.default_rng(2)
     x, y = rng.standard_normal(K.order), rng.standard_normal(1)
@@ -71,7 +54,7 @@ def test_casadi_step_function_is_the_state_space():
 
 @pytest.mark.skipif(CC is None, reason="no system C compiler (cc)")
 def test_compiled_c_equals_python(tmp_path):
-    K = _controller()
+    K = paper_order16_tustin()
     sos = ss_to_sos(K)
     c_file, h_file = generate_c(K, sos, tmp_path, "controller", FS, 1)
     assert "controller_sos_float" in h_file.read_text()
@@ -88,7 +71,7 @@ def test_compiled_c_equals_python(tmp_path):
     inp = f"{n}\n" + "\n".join("%.17g" % v for v in y) + "\n"
     out = subprocess.run([str(exe)], input=inp, capture_output=True, text=True, check=True)
     res = np.array([[float(v) for v in line.split()] for line in out.stdout.splitlines()])
-    u_ss = _ss_sim(K, y)
+    u_ss = simulate_ss(K, y)
     scale = np.abs(u_ss).max()
     # double: the CasADi step function and the double cascade equal the Python simulation
     assert np.abs(res[:, 0] - u_ss).max() <= 1e-9 * scale

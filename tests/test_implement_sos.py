@@ -6,26 +6,10 @@ import numpy as np
 import pytest
 import scipy.signal as sig
 
-from paper_case import paper_truth
-from test_implement_case import FS, paper_route_a
+from test_implement_case import FS, paper_order16_tustin, simulate_ss
 
 from acoustics_casadi.implement import discretise as dis
-from acoustics_casadi.implement.reduce import balanced_truncation
 from acoustics_casadi.implement.sos import check_sos, sos_filter, sos_response, ss_to_sos, zeros_poles
-
-
-def _order16():
-    _, design = paper_route_a(1)
-    red = balanced_truncation(design.controller, 16)
-    return dis.c2d_tustin(red, 1 / FS, float(paper_truth().frequencies_hz[0]))
-
-
-def _ss_sim(K, x):
-    s, out = np.zeros(K.order), np.empty(len(x))
-    for k, v in enumerate(x):
-        out[k] = K.C[0] @ s + K.D[0, 0] * v
-        s = K.A @ s + K.B[:, 0] * v
-    return out
 
 
 @pytest.mark.parametrize("rel_degree", [0, 1, 2])
@@ -51,7 +35,7 @@ def test_cascade_of_a_known_zpk(rel_degree):
 
 
 def test_paper_controller_order16_cascade():
-    K = _order16()
+    K = paper_order16_tustin()
     sos = ss_to_sos(K)
     assert sos.shape == (8, 6)
     chk = check_sos(K, sos)
@@ -70,7 +54,7 @@ def test_polynomial_route_is_worse():
     accuracy that the state-space route keeps: the polynomial route's error is round-off amplified
     by the conditioning of a 16th-order polynomial, so its size follows the last digits of the
     design (measured between 0.08 and 1.1 dB in different runs), against < 1e-6 dB here."""
-    K = _order16()
+    K = paper_order16_tustin()
     tf = control.tf(control.ss(K.A, K.B, K.C, K.D, K.dt))
     sos_poly = sig.tf2sos(tf.num[0][0], tf.den[0][0])
     sos = ss_to_sos(K)
@@ -86,10 +70,10 @@ def test_polynomial_route_is_worse():
 
 
 def test_filter_in_time_equals_state_space():
-    K = _order16()
+    K = paper_order16_tustin()
     sos = ss_to_sos(K)
     x = np.random.default_rng(0).standard_normal(3000)
-    y = _ss_sim(K, x)
+    y = simulate_ss(K, x)
     scale = np.abs(y).max()
     assert np.abs(sos_filter(sos, x) - y).max() <= 1e-9 * scale
     y32 = sos_filter(sos, x, np.float32)
