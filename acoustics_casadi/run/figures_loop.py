@@ -114,28 +114,35 @@ def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=N
         fig = _figure(fig, (7.5, 6.0))
         ax1, ax2 = fig.subplots(2, 1, sharex=True)
         ax1.semilogx(f, _db(responses["K"]), color="#1f77b4", lw=1.2, label=f"|{label}|")
-        ax1.semilogx(f, _db(responses["inv_Wa"]), color="0.3", lw=1.0, ls="--",
-                     label="1/|W_a| (actuator weight)")
-        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
         ax2.semilogx(f, _db(responses["S"]), color="#d62728", lw=1.0,
                      label="|S| = |1/(1 − G K)|, truth model")
-        ax2.axhline(0.0, color="0.4", lw=0.8)
-        ax2.set_ylabel(db_label("sensitivity |S(j2πf)|", "1"))
-        ax2.set_xlabel("frequency f (Hz)")
-        ax2.set_xlim(f[0], f[-1])
-        if nominal_hz is not None and len(nominal_hz):
-            top = float(np.max(nominal_hz))
-            for ax in (ax1, ax2):
-                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
-                           label=f"nominal band (modes 1–{len(nominal_hz)})")
-        ax1.legend(loc="lower left")
-        ax2.legend(loc="lower left")
-        fig.suptitle(title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
-                              f"sensitivity with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
-        if truth_hz is not None:
-            mode_axis(ax1, truth_hz, label="truth mode number")
+        _finish(fig, ax1, ax2, f, responses["inv_Wa"], "sensitivity |S(j2πf)|", truth_hz,
+                nominal_hz, None,
+                title or f"{HINF} controller, {ALPHA} = {alpha:g}: |K|, 1/|W_a| and the "
+                         f"sensitivity with the truth model")
     return fig
+
+
+def _finish(fig, ax1, ax2, f, inv_wa, s_label, truth_hz, nominal_hz, legend_size, title):
+    """What the one- and the many-controller figures share: ``1/|W_a|``, axis labels, the
+    nominal band, legends, title, margins and the truth-mode axis."""
+    ax1.semilogx(f, _db(inv_wa), color="0.3", lw=1.0, ls="--", label="1/|W_a| (actuator weight)")
+    ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
+    ax2.axhline(0.0, color="0.4", lw=0.8)
+    ax2.set_ylabel(db_label(s_label, "1"))
+    ax2.set_xlabel("frequency f (Hz)")
+    ax2.set_xlim(f[0], f[-1])
+    if nominal_hz is not None and len(nominal_hz):
+        top = float(np.max(nominal_hz))
+        for ax in (ax1, ax2):
+            ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
+                       label=f"nominal band (modes 1–{len(nominal_hz)})")
+    ax1.legend(loc="lower left", fontsize=legend_size)
+    ax2.legend(loc="lower left", fontsize=legend_size)
+    fig.suptitle(title)
+    _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
+    if truth_hz is not None:
+        mode_axis(ax1, truth_hz, label="truth mode number")
 
 
 def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", fig=None):
@@ -171,23 +178,8 @@ def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", f
         for r, alpha, color in items:
             ax1.semilogx(f, _db(r["K"]), color=color, lw=1.1, label=f"|K|, {HINF} {ALPHA} = {alpha:g}")
             ax2.semilogx(f, _db(r["S"]), color=color, lw=1.0, label=f"|S|, {ALPHA} = {alpha:g}")
-        ax1.semilogx(f, _db(items[0][0]["inv_Wa"]), color="0.3", lw=1.0, ls="--",
-                     label="1/|W_a| (actuator weight)")
-        ax1.set_ylabel(db_label("|K(j2πf)|", "1 1/(Pa·s)"))
-        ax2.axhline(0.0, color="0.4", lw=0.8)
-        ax2.set_ylabel(db_label("sensitivity |S| = |1/(1 − G K)|", "1"))
-        ax2.set_xlabel("frequency f (Hz)")
-        ax2.set_xlim(f[0], f[-1])
-        if nominal_hz is not None and len(nominal_hz):
-            top = float(np.max(nominal_hz))
-            for ax in (ax1, ax2):
-                ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
-                           label=f"nominal band (modes 1–{len(nominal_hz)})")
-        ax1.legend(loc="lower left", fontsize=7)
-        ax2.legend(loc="lower left", fontsize=7)
-        fig.suptitle(title or f"{HINF} controllers against 1/|W_a|, and the sensitivity of their "
-                              f"loops with the truth model")
-        _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
-        if truth_hz is not None:
-            mode_axis(ax1, truth_hz, label="truth mode number")
+        _finish(fig, ax1, ax2, f, items[0][0]["inv_Wa"], "sensitivity |S| = |1/(1 − G K)|",
+                truth_hz, nominal_hz, 7,
+                title or f"{HINF} controllers against 1/|W_a|, and the sensitivity of their "
+                         f"loops with the truth model")
     return fig
