@@ -22,6 +22,7 @@ least-damped pole (frequency in Hz and damping ratio).
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -150,9 +151,15 @@ class ClosedLoop:
         """Energy output matrix (rows of ``C`` for ``y_e``)."""
         return self.C[self.energy_rows]
 
+    @functools.cached_property
+    def eigen(self) -> tuple:
+        """``(lam, V)``: the eigendecomposition of ``A`` (rad/s), computed once per loop and
+        shared by :meth:`poles` and the frequency responses of :mod:`.spectra`."""
+        return np.linalg.eig(self.A)
+
     def poles(self) -> np.ndarray:
         """Closed-loop poles, rad/s."""
-        return np.linalg.eigvals(self.A)
+        return self.eigen[0].copy()
 
     def summary(self) -> PoleSummary:
         return pole_summary(self.poles())

@@ -73,7 +73,7 @@ def frequency_grid(f_max_hz: float, n_points: int, poles=(), f_min_hz: float = 0
     return f[keep]
 
 
-def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
+def transfer_response(A, B, C, D, f_hz, method: str = "auto", eig=None) -> np.ndarray:
     """``G(j 2 pi f) = C (j 2 pi f I - A)^{-1} B + D`` for all ``f`` (Hz).
 
     Parameters
@@ -86,6 +86,8 @@ def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
         ``eig``: one eigendecomposition; ``schur``: complex Schur form and a vectorised
         back-substitution; ``auto``: ``eig`` unless the eigenvectors are ill-conditioned
         (:class:`acoustics_casadi.core.freqresp.FreqResp`).
+    eig : (lam, V), optional
+        The eigendecomposition of ``A`` if already known (e.g. ``ClosedLoop.eigen``).
 
     Returns
     -------
@@ -96,7 +98,7 @@ def transfer_response(A, B, C, D, f_hz, method: str = "auto") -> np.ndarray:
     C = np.atleast_2d(np.asarray(C, dtype=float))
     D = np.atleast_2d(np.asarray(D, dtype=float))
     w = 2 * np.pi * np.asarray(f_hz, dtype=float).ravel()
-    return np.moveaxis(FreqResp(A, B, C, D, method=method)(w), 0, -1)
+    return np.moveaxis(FreqResp(A, B, C, D, eig=eig, method=method)(w), 0, -1)
 
 
 def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> np.ndarray:
@@ -112,7 +114,8 @@ def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> n
         Which disturbance input (column of ``loop.B``).
     """
     B = loop.B[:, [input_index]]
-    G = transfer_response(loop.A, B, loop.Ce, np.zeros((loop.Ce.shape[0], 1)), f_hz, method=method)
+    G = transfer_response(loop.A, B, loop.Ce, np.zeros((loop.Ce.shape[0], 1)), f_hz, method=method,
+                          eig=_eigen(loop))
     return np.sum(np.abs(G[:, 0, :]) ** 2, axis=0)
 
 
@@ -145,8 +148,14 @@ def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
     rows = [names.index(m) for m in sensors]
     B = loop.B[:, [input_index]]
     C = loop.C[rows]
-    G = transfer_response(loop.A, B, C, np.zeros((C.shape[0], 1)), f_hz, method=method)
+    G = transfer_response(loop.A, B, C, np.zeros((C.shape[0], 1)), f_hz, method=method,
+                          eig=_eigen(loop))
     return np.abs(G[:, 0, :]) ** 2
+
+
+def _eigen(loop):
+    """The loop's cached eigendecomposition (``ClosedLoop.eigen``), if it has one."""
+    return getattr(loop, "eigen", None)
 
 
 def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,
