@@ -12,6 +12,14 @@ from acoustics_casadi.implement import discretise as dis
 from acoustics_casadi.implement.sos import check_sos, sos_filter, sos_response, ss_to_sos, zeros_poles
 
 
+
+def _sorted_roots(r):
+    """Roots in a rounding-proof order: by real part rounded to 1e-6, then imaginary part
+    (``np.sort_complex`` orders a conjugate pair by real parts equal to the last digit)."""
+    r = np.asarray(r, dtype=complex)
+    return r[np.lexsort((r.imag, np.round(r.real, 6)))]
+
+
 @pytest.mark.parametrize("rel_degree", [0, 1, 2])
 def test_cascade_of_a_known_zpk(rel_degree):
     """A discrete system built from known zeros and poles (with ``rel_degree`` zeros at infinity):
@@ -25,8 +33,8 @@ def test_cascade_of_a_known_zpk(rel_degree):
     s = control.ss(control.tf(b, a, 1.0))
     K = dis.DiscreteSystem(s.A, s.B, s.C, s.D, 1 / FS)
     z, p = zeros_poles(K)
-    np.testing.assert_allclose(np.sort_complex(z), np.sort_complex(zeros), atol=1e-8)
-    np.testing.assert_allclose(np.sort_complex(p), np.sort_complex(poles), atol=1e-10)
+    np.testing.assert_allclose(_sorted_roots(z), _sorted_roots(zeros), atol=1e-8)
+    np.testing.assert_allclose(_sorted_roots(p), _sorted_roots(poles), atol=1e-10)
     sos = ss_to_sos(K)
     f = np.linspace(0, FS / 2, 301)
     H = np.polyval(b, np.exp(2j * np.pi * f / FS)) / np.polyval(a, np.exp(2j * np.pi * f / FS))
