@@ -13,10 +13,10 @@ from __future__ import annotations
 import argparse
 
 from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.run.figures import impulse_figure
+from acoustics_casadi.presentation.figures import impulse_figure
 from acoustics_casadi.run.pipeline import blas_threads, compute_run
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.run.files import write_csv
+from acoustics_casadi.persistence.files import write_csv
 
 
 def main(argv=None):

@@ -21,7 +21,7 @@ from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.core.threads import blas_threads
-from acoustics_casadi.run.robustness import design, truth_factory
+from acoustics_casadi.studies.robustness import design, truth_factory
 
 ROOT = Path(__file__).resolve().parents[1]
 

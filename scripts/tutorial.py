@@ -111,8 +111,8 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.modal.modes import room_modes
-    from acoustics_casadi.run import figures_extra as fx
-    from acoustics_casadi.run.style import save_figure
+    from acoustics_casadi.presentation import figures_extra as fx
+    from acoustics_casadi.presentation.style import save_figure
 
     cfg = load_model(model)
     res = json.loads((results / "results.json").read_text())
@@ -139,7 +139,7 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
         fig = fx.controller_figure(r, c["alpha"], res["truth_frequencies_hz"], res["nominal_frequencies_hz"],
                                    fig=fig)
         written += save_figure(fig, results / f"controller_{c['name']}", formats, close=False)
-    from acoustics_casadi.run.style import pyplot
+    from acoustics_casadi.presentation.style import pyplot
 
     pyplot().close(fig)                                           # the one reused figure
     return written
@@ -224,7 +224,7 @@ def main(argv=None) -> dict:
     results = work / "results"
     cli("run", model, "--out", results, "--force", *(["--quiet"] if args.quick else []))
 
-    from acoustics_casadi.run.html import write_html_report
+    from acoustics_casadi.presentation.html import write_html_report
 
     figures = setup_figures(model, results)
     page = write_html_report(results)

@@ -5,7 +5,7 @@ from pathlib import Path
 
 
 from acoustics_casadi.cli.main import main
-from acoustics_casadi.run.files import MARKER
+from acoustics_casadi.persistence.files import MARKER
 
 PAPER = (Path(__file__).resolve().parents[1] / "models" / "paper2d.toml").read_text()
 

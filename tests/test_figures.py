@@ -12,7 +12,7 @@ import pytest
 from PIL import Image
 
 from acoustics_casadi.run.pipeline import run_model
-from acoustics_casadi.run.style import controller_colors
+from acoustics_casadi.presentation.style import controller_colors
 from helpers import load_edited
 
 

@@ -1,4 +1,4 @@
-"""The set-up and design figures (run/figures_extra.py) and the figure conventions (run/style.py).
+"""The set-up and design figures (presentation/figures_extra.py) and the figure conventions (presentation/style.py).
 
 The figures are inspected as matplotlib objects, not as pixels: the plotted data against values
 computed independently (the analytic nodal line of a rectangle's first mode, the sensitivity of a
@@ -20,8 +20,8 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 
 from acoustics_casadi.fem.mesh import Mesh  # noqa: E402
 from acoustics_casadi.modal.truth import rectangle_modal_model  # noqa: E402
-from acoustics_casadi.run import figures_extra as fx  # noqa: E402
-from acoustics_casadi.run import style  # noqa: E402
+from acoustics_casadi.presentation import figures_extra as fx  # noqa: E402
+from acoustics_casadi.presentation import style  # noqa: E402
 from acoustics_casadi.synthesis import weights  # noqa: E402
 
 LX, LY = 1.40, 1.17

@@ -1,4 +1,4 @@
-"""report.html: a results folder as one self-contained page (acoustics_casadi.run.html).
+"""report.html: a results folder as one self-contained page (acoustics_casadi.presentation.html).
 
 The page is built from a real run of the paper's model and checked for structure: every figure
 of the folder embedded as a PNG data URI that decodes to the figure's own bytes, no reference to
@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.run.html import (HtmlReportError, markdown_to_html, render_html_report,
+from acoustics_casadi.presentation.html import (HtmlReportError, markdown_to_html, render_html_report,
                                        write_html_report)
 
 ROOT = Path(__file__).resolve().parents[1]

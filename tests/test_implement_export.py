@@ -132,7 +132,7 @@ def test_export_and_run_never_replace_each_others_folders(tmp_path):
     """One writer, two policies: an export is refused on a run's results folder (it has no
     export.json of this kind), and a run's --force on an export folder (it has no run marker);
     both leave the other's files as they were. An earlier export is replaced."""
-    from acoustics_casadi.run.files import NotAResultsFolderError, atomic_output
+    from acoustics_casadi.persistence.files import NotAResultsFolderError, atomic_output
 
     impl = paper_implementation(16, 1)
     run_out = tmp_path / "run"

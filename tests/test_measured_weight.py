@@ -111,7 +111,7 @@ def test_measured_weight_beats_the_paper_weight_at_the_same_reduction(run):
 def test_robustness_study_with_the_measured_weight_is_covered():
     """The robustness study designs with the same measured W_a: its small-gain check finds W_a
     covering Delta (the paper's Chebyshev weight does not, tests/test_robustness_run.py)."""
-    from acoustics_casadi.run import robustness as rr
+    from acoustics_casadi.studies import robustness as rr
 
     opts = rr.RobustnessOptions(n_values=2, n_points=300, temperature_search_degC=(10.0, 30.0),
                                 temperature_tol_degC=10.0, damping_search=(0.5, 2.0),
@@ -123,7 +123,7 @@ def test_robustness_study_with_the_measured_weight_is_covered():
 
 
 def test_report_describes_the_fit(run):
-    from acoustics_casadi.run.report import render_report
+    from acoustics_casadi.presentation.report import render_report
 
     text = render_report(run.results.to_json(), [])
     assert "W_a measured: order 4, |W_a| ≥ 1.25 |Δ| on 2000 points" in text

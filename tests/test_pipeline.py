@@ -18,7 +18,7 @@ import pytest
 from scipy.linalg import expm
 
 from acoustics_casadi.config.schema import load_model
-from acoustics_casadi.run.files import MARKER
+from acoustics_casadi.persistence.files import MARKER
 from acoustics_casadi.run.pipeline import run_model
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -235,7 +235,7 @@ def test_files_report_and_modes(paper_run):
 
 def test_energy_unit_follows_the_room_dimension():
     """J in a 3-D room, J/m (per metre of depth) in a 2-D one, FEM truth or not."""
-    from acoustics_casadi.run.results import energy_unit
+    from acoustics_casadi.persistence.results import energy_unit
     from acoustics_casadi.run.summary import room_dimension
 
     dims = {name: room_dimension(load_model(ROOT / "models" / f"{name}.toml"))
@@ -255,7 +255,7 @@ def test_interrupted_run_leaves_nothing(tmp_path):
 
 
 def test_failure_while_writing_leaves_nothing(tmp_path, monkeypatch):
-    import acoustics_casadi.run.report as report
+    import acoustics_casadi.presentation.report as report
 
     def broken(*a, **k):
         raise OSError("disk full")

@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.run.files import (MARKER, NotAResultsFolderError, OutputExistsError,
+from acoustics_casadi.persistence.files import (MARKER, NotAResultsFolderError, OutputExistsError,
                                         atomic_output, check_output, is_results_folder, json_clean,
                                         load_system, save_system, write_csv, write_json)
 

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.run import robustness as rr
+from acoustics_casadi.studies import robustness as rr
 
 from helpers import load, model_path
 
@@ -51,7 +51,7 @@ def test_files_and_keys(study):
 
 
 def test_interrupted_study_leaves_no_folder_and_resumes(tmp_path, monkeypatch):
-    from acoustics_casadi.run import robustness_figures
+    from acoustics_casadi.presentation import robustness_figures
 
     out = tmp_path / "r"
     opts = QUICK.replace(samples=3)

@@ -174,7 +174,7 @@ def test_lqg_with_transducers_obeys_the_separation_principle(run):
 
 
 def test_systems_files_hold_the_coupled_plants(run, tmp_path):
-    from acoustics_casadi.run.files import load_system
+    from acoustics_casadi.persistence.files import load_system
     from acoustics_casadi.run.outputs import write_systems
 
     write_systems(run, tmp_path)
@@ -186,7 +186,7 @@ def test_systems_files_hold_the_coupled_plants(run, tmp_path):
 
 
 def test_report_names_the_transducers(run):
-    from acoustics_casadi.run.report import render_report
+    from acoustics_casadi.presentation.report import render_report
 
     text = render_report(run.results.to_json(), [])
     assert "generic 6.5-inch woofer" in text and "fs 41.1 Hz" in text

@@ -15,7 +15,7 @@ import pytest
 
 from acoustics_casadi.analysis.metrics import increase_metrics
 from acoustics_casadi.cli.main import main
-from acoustics_casadi.run.results import ControllerResult, OpenRoomResult, RunResult
+from acoustics_casadi.persistence.results import ControllerResult, OpenRoomResult, RunResult
 from acoustics_casadi.run.warn import STRICT_EXIT_CODE, run_warnings
 from helpers import compute, default_run, edited, load, model_data, model_truth, write_model
 

@@ -39,7 +39,7 @@ def run(args) -> int:
     """Carry out ``robustness``; returns the exit code (0 on success)."""
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.core.progress import Progress
-    from acoustics_casadi.run.robustness import RobustnessOptions, RobustnessRunError, run_robustness
+    from acoustics_casadi.studies.robustness import RobustnessOptions, RobustnessRunError, run_robustness
 
     cfg = load_model(args.model)
     opts = RobustnessOptions.from_mapping(getattr(cfg, "robustness", None))

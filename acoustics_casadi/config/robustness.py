@@ -2,7 +2,7 @@
 
 Ranges are ``[lo, hi]``; a ``*_search`` range is the wider one the robust-stability margin is
 bisected in and must hold the design point (20 degC, factor 1, radius 0). The same class is the
-options object of :func:`acoustics_casadi.run.robustness.compute_robustness`
+options object of :func:`acoustics_casadi.studies.robustness.compute_robustness`
 (``RobustnessOptions``); :meth:`RobustnessConfig.replace` changes keys and validates again.
 """
 

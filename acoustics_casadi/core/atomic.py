@@ -9,7 +9,7 @@ created are removed. Folders get mode ``0777 & ~umask``.
 
 What may be replaced is the caller's policy, given as ``check(out)`` (raise to refuse): a run
 replaces only a results folder with its marker file and only with ``--force``
-(:func:`acoustics_casadi.run.files.atomic_output`), a DSP export only an earlier export
+(:func:`acoustics_casadi.persistence.files.atomic_output`), a DSP export only an earlier export
 (:func:`acoustics_casadi.implement.export.write_export`).
 """
 

@@ -26,7 +26,7 @@ from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, 
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.run.designs import PipelineError, Transducers, design_hinf
-from acoustics_casadi.run.results import BandMetrics, ComparisonResult, ComparisonRow
+from acoustics_casadi.persistence.results import BandMetrics, ComparisonResult, ComparisonRow
 from acoustics_casadi.run.rooms import Room
 
 __all__ = ["Simulation", "Spectra", "simulate", "spectra", "truth_zeta", "evaluate_controller",

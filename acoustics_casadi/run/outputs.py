@@ -1,9 +1,9 @@
 """The ``figures`` and ``writing`` stages: the results folder of a run.
 
-The folder (written completely or not at all, :func:`acoustics_casadi.run.files.atomic_output`):
+The folder (written completely or not at all, :func:`acoustics_casadi.persistence.files.atomic_output`):
 
 ``results.json``
-    :class:`~acoustics_casadi.run.results.RunResult`.
+    :class:`~acoustics_casadi.persistence.results.RunResult`.
 ``model.toml``, ``resolved.json``
     The model file as given and the fully resolved configuration (every default filled in), so
     the run can be repeated from its folder: ``acoustics-casadi run DIR/model.toml --out NEW``.
@@ -15,11 +15,11 @@ The folder (written completely or not at all, :func:`acoustics_casadi.run.files.
     The spectra (dB) and ``E(t)`` of every loop (columns in ``results.json["files"]["columns"]``).
 ``systems/*.npz``
     The nominal and truth plants, every controller and every generalized plant
-    (:mod:`acoustics_casadi.run.files`).
+    (:mod:`acoustics_casadi.persistence.files`).
 ``*.png`` (and ``*.pdf``, ``*.svg``), ``report.md``, ``report.html``
-    The figures (:mod:`acoustics_casadi.run.figureset`, PNG at 200 dpi plus the other
+    The figures (:mod:`acoustics_casadi.presentation.figureset`, PNG at 200 dpi plus the other
     ``[report] formats``), the report and the same as one self-contained web page
-    (:func:`acoustics_casadi.run.html.write_html_report`).
+    (:func:`acoustics_casadi.presentation.html.write_html_report`).
 ``implementation/``
     With an ``[implementation]`` table: the DSP export of one controller
     (:mod:`acoustics_casadi.run.implementation`).
@@ -34,9 +34,9 @@ from pathlib import Path
 import numpy as np
 
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.run.figureset import FigureEntry, make_figures
-from acoustics_casadi.run.files import atomic_output, save_system, write_csv, write_json, write_text
-from acoustics_casadi.run.results import OutputFiles
+from acoustics_casadi.presentation.figureset import FigureEntry, make_figures
+from acoustics_casadi.persistence.files import atomic_output, save_system, write_csv, write_json, write_text
+from acoustics_casadi.persistence.results import OutputFiles
 
 __all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "write_tables",
            "write_model_files"]
@@ -181,7 +181,7 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     run : RunData
         From :func:`acoustics_casadi.run.pipeline.compute_run`.
     out_dir : str or Path
-        The folder; see :func:`acoustics_casadi.run.files.check_output` for when an existing one
+        The folder; see :func:`acoustics_casadi.persistence.files.check_output` for when an existing one
         is used or replaced.
     force : bool
         Replace an existing results folder.
@@ -189,9 +189,9 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     figures : bool
         Make the figures.
     """
-    from acoustics_casadi.run.html import write_html_report
-    from acoustics_casadi.run.report import write_report
-    from acoustics_casadi.run.results import Timings
+    from acoustics_casadi.presentation.html import write_html_report
+    from acoustics_casadi.presentation.report import write_report
+    from acoustics_casadi.persistence.results import Timings
 
     progress = progress or Progress(quiet=True)
     res = run.results

@@ -35,7 +35,7 @@ Python API::
 MIMO: every source with role "control" is a controller output and every microphone an input
 (``K`` is ``n_u x n_y``, ``u = K y``). A controller whose loop with the truth model is unstable
 is reported with ``stable_with_truth: false`` and ``null`` metrics (its energy grows without
-bound). The results are typed (:mod:`acoustics_casadi.run.results`).
+bound). The results are typed (:mod:`acoustics_casadi.persistence.results`).
 """
 
 from __future__ import annotations
@@ -51,10 +51,10 @@ from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_l
                                            evaluate_controller, simulate, spectra)
 from acoustics_casadi.run.build import (build_fem, build_room, build_transducers, build_truth,
                                         build_weight, build_weights, measured_actuator_weight)
-from acoustics_casadi.run.files import check_output
+from acoustics_casadi.persistence.files import check_output
 from acoustics_casadi.run.implementation import check_implementation
 from acoustics_casadi.run.outputs import write_outputs
-from acoustics_casadi.run.results import RunResult
+from acoustics_casadi.persistence.results import RunResult
 from acoustics_casadi.run.summary import room_dimension, summarize
 
 __all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
@@ -240,7 +240,7 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
         A parsed model file or its path.
     out_dir : str or Path
         The results folder: new, empty, or (with ``force``) a results folder of an earlier run
-        that does not hold the model file (see :func:`acoustics_casadi.run.files.check_output`).
+        that does not hold the model file (see :func:`acoustics_casadi.persistence.files.check_output`).
     force : bool
         Replace an existing results folder (only once the new one is complete).
     quiet : bool

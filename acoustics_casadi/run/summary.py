@@ -1,4 +1,4 @@
-"""From the stage outputs of a run to its typed :class:`~acoustics_casadi.run.results.RunResult`."""
+"""From the stage outputs of a run to its typed :class:`~acoustics_casadi.persistence.results.RunResult`."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ from acoustics_casadi.core.errors import AcousticsError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.run.designs import Transducers
 from acoustics_casadi.run.warn import run_warnings
-from acoustics_casadi.run.results import (BandMetrics, ControllerResult, NominalSummary,
+from acoustics_casadi.persistence.results import (BandMetrics, ControllerResult, NominalSummary,
                                           OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
                                           Signals, Timings, TruthSummary, Units, energy_unit)
 

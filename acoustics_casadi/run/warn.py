@@ -1,7 +1,7 @@
 """The warnings of a run: what a person must not miss in the results.
 
 :func:`run_warnings` turns the typed results into a list of
-:class:`~acoustics_casadi.run.results.RunWarning`:
+:class:`~acoustics_casadi.persistence.results.RunWarning`:
 
 ``unstable_with_truth``
     The controller closed with the truth model has a pole with ``Re p >= 0``: its energy grows
@@ -20,7 +20,7 @@ The run prints each one on the terminal, lists them in ``results.json["warnings"
 
 from __future__ import annotations
 
-from acoustics_casadi.run.results import RunWarning
+from acoustics_casadi.persistence.results import RunWarning
 
 __all__ = ["run_warnings", "STRICT_EXIT_CODE"]
 

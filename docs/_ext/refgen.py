@@ -6,7 +6,7 @@ At ``builder-inited`` it writes two MyST pages that the toctree of ``index.md`` 
     ``acoustics_casadi.config.reference_markdown()`` (every key of every table: its type, unit,
     default and allowed range, from the schema).
 ``reference/results-file.md``
-    The typed results of a run (``acoustics_casadi.run.results``: ``RunResult``,
+    The typed results of a run (``acoustics_casadi.persistence.results``: ``RunResult``,
     ``ControllerResult`` and the dataclasses they hold), one table of fields per dataclass
     (:func:`dataclass_reference_markdown`). Until that module exists, a page that says so and
     points to the outputs section of the README.
@@ -166,10 +166,10 @@ run used: `A, B, C, D, input_names, output_names, description`; controllers foll
 
 
 def results_file_markdown() -> str:
-    """The results-file reference from ``acoustics_casadi.run.results`` (``RunResult`` and what it
+    """The results-file reference from ``acoustics_casadi.persistence.results`` (``RunResult`` and what it
     holds), or a placeholder page until that module exists."""
     try:
-        mod = importlib.import_module("acoustics_casadi.run.results")
+        mod = importlib.import_module("acoustics_casadi.persistence.results")
     except ImportError:
         mod = None
     roots = [getattr(mod, n) for n in ("RunResult", "ControllerResult") if mod is not None and hasattr(mod, n)]
@@ -177,7 +177,7 @@ def results_file_markdown() -> str:
     if roots:
         return dataclass_reference_markdown(roots, "Results-file reference", _RESULTS_INTRO)
     return (_HEADER + "# Results-file reference\n\n" + _RESULTS_INTRO + "\n"
-            "The typed results (`acoustics_casadi.run.results`) are not part of this build; the keys of "
+            "The typed results (`acoustics_casadi.persistence.results`) are not part of this build; the keys of "
             "`results.json` are described in the README, section *Outputs of `run`*.\n")
 
 
@@ -204,8 +204,8 @@ def tutorial_figures(out_dir, model=None, alpha: float = 0.5) -> list:
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.modal.modes import modal_model, room_modes
-    from acoustics_casadi.run import figures_extra as fx
-    from acoustics_casadi.run.style import save_figure
+    from acoustics_casadi.presentation import figures_extra as fx
+    from acoustics_casadi.presentation.style import save_figure
     from acoustics_casadi.synthesis import hinf
     from acoustics_casadi.synthesis.generalized import generalized_plant
 

@@ -15,9 +15,9 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.analysis.spectra import transfer_response
-from acoustics_casadi.run.style import ALPHA, HINF, db_label, figure_style, mode_axis
-from acoustics_casadi.run.style import fixed_margins as _fixed_margins
-from acoustics_casadi.run.style import reuse_figure as _figure
+from acoustics_casadi.presentation.style import ALPHA, HINF, db_label, figure_style, mode_axis
+from acoustics_casadi.presentation.style import fixed_margins as _fixed_margins
+from acoustics_casadi.presentation.style import reuse_figure as _figure
 
 __all__ = ["loop_responses", "controller_figure", "controllers_figure"]
 
@@ -158,7 +158,7 @@ def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", f
     ----------
     items : list of (dict, float, str)
         ``(responses, alpha, colour)``: :func:`loop_responses` of each design on one frequency
-        grid, its α and its colour (:func:`acoustics_casadi.run.style.controller_colors`).
+        grid, its α and its colour (:func:`acoustics_casadi.presentation.style.controller_colors`).
     truth_hz, nominal_hz : array_like, optional
         Truth and nominal natural frequencies, Hz (mode ticks, shading).
     title : str

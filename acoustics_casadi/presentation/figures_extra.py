@@ -2,7 +2,7 @@
 
 Each function takes plain objects (a :class:`~acoustics_casadi.fem.mesh.Mesh`, arrays, a
 controller state space), draws into one figure (a ``fig`` passed in is cleared and reused) and
-returns it; :func:`acoustics_casadi.run.style.save_figure` writes it (PNG at 200 dpi, PDF, SVG).
+returns it; :func:`acoustics_casadi.presentation.style.save_figure` writes it (PNG at 200 dpi, PDF, SVG).
 
 * :func:`geometry_figure`: the room with its walls, source regions, loudspeakers and microphones
   (2-D: the mesh and its outline; 3-D: three orthogonal views).
@@ -13,7 +13,7 @@ returns it; :func:`acoustics_casadi.run.style.save_figure` writes it (PNG at 200
 * :func:`controller_figure`: the Bode magnitude of an H∞ controller with ``1/|W_a|`` and the
   sensitivity of its loop with the truth model; :func:`controllers_figure` the same for every
   H∞ design of a run on one figure; :func:`loop_responses` computes the curves (these three
-  live in :mod:`acoustics_casadi.run.figures_loop`).
+  live in :mod:`acoustics_casadi.presentation.figures_loop`).
 
 Sign convention (as :mod:`acoustics_casadi.analysis.loops`): ``u = K y`` with ``y = G u + d``, so
 the output sensitivity of the loop is ``S = (I - G K)^{-1}`` (``1/(1 - G K)`` for one loudspeaker
@@ -24,9 +24,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.run.figures_loop import controller_figure, controllers_figure, loop_responses
-from acoustics_casadi.run.style import figure_style, fixed_margins as _fixed_margins
-from acoustics_casadi.run.style import reuse_figure as _figure
+from acoustics_casadi.presentation.figures_loop import controller_figure, controllers_figure, loop_responses
+from acoustics_casadi.presentation.style import figure_style, fixed_margins as _fixed_margins
+from acoustics_casadi.presentation.style import reuse_figure as _figure
 
 __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
            "controllers_figure",

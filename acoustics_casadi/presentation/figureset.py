@@ -1,6 +1,6 @@
 """The ``figures`` stage: every figure of a run, with its caption (for ``report.md``).
 
-The paper's figures (:mod:`acoustics_casadi.run.figures`, one reused Agg figure):
+The paper's figures (:mod:`acoustics_casadi.presentation.figures`, one reused Agg figure):
 
 * ``impulse_hinf``: ``E(t)``, the open room and every α (Fig. 10); ``impulse_all`` with LQG;
 * ``spectra_hinf``: the energy spectra of every α on one plot;
@@ -8,7 +8,7 @@ The paper's figures (:mod:`acoustics_casadi.run.figures`, one reused Agg figure)
 * ``pressure_<controller>``: the pressure spectrum at each microphone.
 
 With ``[report] figures = "all"`` (the default) also the set-up and design figures
-(:mod:`acoustics_casadi.run.figures_extra`): ``geometry``, ``mode_shapes`` (the first six nominal
+(:mod:`acoustics_casadi.presentation.figures_extra`): ``geometry``, ``mode_shapes`` (the first six nominal
 modes), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
 magnitude against ``1/|W_a|`` and the sensitivity of its loop with the truth model, one colour
 per controller as in the other figures).
@@ -25,8 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.parallel import fork_split
-from acoustics_casadi.run.figures import Curve, FigureWriter, metrics_text
-from acoustics_casadi.run.style import (OPEN_COLOR, controller_colors, controller_label,
+from acoustics_casadi.presentation.figures import Curve, FigureWriter, metrics_text
+from acoustics_casadi.presentation.style import (OPEN_COLOR, controller_colors, controller_label,
                                         spectrum_unit)
 
 __all__ = ["FigureEntry", "make_figures"]
@@ -147,8 +147,8 @@ def _controller(F: _Figures, c):
 
 def _setup(F: _Figures):
     """Geometry, mode shapes, frequencies, each H∞ controller against its weights."""
-    from acoustics_casadi.run import figures_extra as fx
-    from acoustics_casadi.run.style import pyplot, save_figure
+    from acoustics_casadi.presentation import figures_extra as fx
+    from acoustics_casadi.presentation.style import pyplot, save_figure
 
     run, cfg, res = F.run, F.run.cfg, F.run.results
     fig = None

@@ -1,4 +1,4 @@
-"""Figures of a run after the paper's Figs. 10-14, in the look of :mod:`acoustics_casadi.run.style`.
+"""Figures of a run after the paper's Figs. 10-14, in the look of :mod:`acoustics_casadi.presentation.style`.
 
 * :meth:`FigureWriter.impulse`: ``E(t)`` after a unit impulse of the primary source, the open room
   and any number of controllers, in dB re the open room's peak (Fig. 10);
@@ -8,9 +8,9 @@
   1 (Pa·s)².
 
 Symbols α, γ, H∞; the truth-model modes as ticks of a secondary axis at the top
-(:func:`~acoustics_casadi.run.style.mode_axis`); a controller unstable with the truth model
+(:func:`~acoustics_casadi.presentation.style.mode_axis`); a controller unstable with the truth model
 appears as a note on the figure (``dropped``), never silently. Each curve is a
-:class:`Curve` (label, data, colour: :func:`~acoustics_casadi.run.style.controller_colors` gives
+:class:`Curve` (label, data, colour: :func:`~acoustics_casadi.presentation.style.controller_colors` gives
 the same colour to a controller in every figure).
 
 :class:`FigureWriter` draws every figure on one reused matplotlib ``Figure`` with the Agg canvas
@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.run.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
+from acoustics_casadi.presentation.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
                                         save_figure)
 
 __all__ = ["Curve", "FigureWriter", "impulse_figure", "spectrum_figure", "pressure_figure"]

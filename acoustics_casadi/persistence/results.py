@@ -33,7 +33,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from acoustics_casadi.run.files import json_clean
+from acoustics_casadi.persistence.files import json_clean
 
 __all__ = ["BandMetrics", "PrimaryResult", "OpenRoomResult", "ControllerResult", "ComparisonRow",
            "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",

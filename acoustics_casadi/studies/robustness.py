@@ -14,7 +14,7 @@ closes it with perturbed analytic truth models (:mod:`acoustics_casadi.analysis.
 * the small-gain check of the paper's Eqs. 5-6 (``Delta`` against ``W_a``).
 
 :func:`write_robustness` writes ``robustness.json``, ``samples.csv``, figures and ``report.md``
-into a folder, completely or not at all (:func:`acoustics_casadi.run.files.atomic_output`).
+into a folder, completely or not at all (:func:`acoustics_casadi.persistence.files.atomic_output`).
 
 Options (:data:`RobustnessOptions`, the ``[robustness]`` table of a model file) have defaults;
 ``RobustnessOptions.from_mapping`` reads a mapping, ``options.replace(...)`` changes keys.
@@ -33,7 +33,7 @@ from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.run.files import atomic_output, json_clean, write_csv, write_json
+from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
 
 __all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
            "run_robustness", "obstacle_study", "SWEEP_UNITS"]
@@ -387,7 +387,7 @@ def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = Tr
     with atomic_output(out_dir, force) as tmp:
         names = []
         if figures:
-            from acoustics_casadi.run import robustness_figures as rf
+            from acoustics_casadi.presentation import robustness_figures as rf
 
             names = rf.write_figures(tmp, res)
         data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
@@ -403,7 +403,7 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     """:func:`compute_robustness` then :func:`write_robustness`; the per-sample cache lives next
     to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
     study resumes where it stopped."""
-    from acoustics_casadi.run.files import check_output
+    from acoustics_casadi.persistence.files import check_output
 
     out = Path(out_dir).absolute()
     check_output(out, force)
