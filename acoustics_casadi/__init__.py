@@ -29,10 +29,9 @@ A reduced model, the paper's generalized plant (Eq. 20) and an H-infinity contro
 ...                      sources={"primary": {"point": [0.0, 0.0]},
 ...                               "control": {"point": [1.40, 1.17]}},
 ...                      sensors={"mic": [1.34, 1.11]})
->>> nominal = ac.modal_model(fem, 7, zeta=0.01)
->>> W_a = ac.chebyshev1_highpass(3, 380.0, 0.5)
->>> W_s = ac.butterworth_lowpass(2, 500.0)
->>> gp = ac.generalized_plant(nominal, "control", "mic", W_a, W_s, alpha=0.5)
+>>> nominal = ac.modal_plant(ac.modal_model(fem, 7, zeta=0.01), "primary", "control", "mic")
+>>> weights = ac.Weights(ac.chebyshev1_highpass(3, 380.0, 0.5), ac.butterworth_lowpass(2, 500.0))
+>>> gp = ac.generalized_plant(nominal, weights, alpha=0.5)
 >>> design = ac.hinf_synthesis(gp)
 >>> bool(np.all(ac.close_loop(nominal, design.controller).poles().real < 0))
 True
@@ -65,18 +64,29 @@ _PUBLIC = {
     "modal_model": "acoustics_casadi.modal.modes",
     "rectangle_modal_model": "acoustics_casadi.modal.truth",
     "box_modal_model": "acoustics_casadi.modal.truth",
+    # the plant
+    "Plant": "acoustics_casadi.plant.plant",
+    "Signal": "acoustics_casadi.plant.signals",
+    "modal_plant": "acoustics_casadi.plant.modal",
+    "Loudspeaker": "acoustics_casadi.plant.transducers",
+    "Microphone": "acoustics_casadi.plant.transducers",
+    "transducer_plant": "acoustics_casadi.plant.transducers",
     # control
     "chebyshev1_highpass": "acoustics_casadi.synthesis.weights",
     "butterworth_lowpass": "acoustics_casadi.synthesis.weights",
+    "Weights": "acoustics_casadi.synthesis.generalized",
+    "GeneralizedPlant": "acoustics_casadi.synthesis.generalized",
     "generalized_plant": "acoustics_casadi.synthesis.generalized",
+    "check_assumptions": "acoustics_casadi.synthesis.assumptions",
     "hinf_synthesis": "acoustics_casadi.synthesis.hinf",
     "hinf_norm": "acoustics_casadi.synthesis.norms",
     "lqg_design": "acoustics_casadi.synthesis.lqg",
-    "Loudspeaker": "acoustics_casadi.synthesis.transducers",
-    "Microphone": "acoustics_casadi.synthesis.transducers",
-    "transducer_plant": "acoustics_casadi.synthesis.transducers",
-    "transducer_generalized_plant": "acoustics_casadi.synthesis.transducer_design",
+    "DesignKind": "acoustics_casadi.synthesis.designs",
+    "Design": "acoustics_casadi.synthesis.designs",
+    "design_kinds": "acoustics_casadi.synthesis.designs",
+    "rate_feedback_controller": "acoustics_casadi.synthesis.designs.rate_feedback",
     # analysis
+    "ClosedLoop": "acoustics_casadi.analysis.loops",
     "open_loop": "acoustics_casadi.analysis.loops",
     "close_loop": "acoustics_casadi.analysis.loops",
     "energy_spectrum": "acoustics_casadi.analysis.spectra",
@@ -84,10 +94,15 @@ _PUBLIC = {
     "shaped_actuator_weight": "acoustics_casadi.analysis.small_gain",
     "small_gain_check": "acoustics_casadi.analysis.small_gain",
     # model files and the run job
+    "ModelConfig": "acoustics_casadi.config",
     "load_model": "acoustics_casadi.config",
+    "RunResult": "acoustics_casadi.persistence.results",
     "run_model": "acoustics_casadi.run.pipeline",
     "compute_run": "acoustics_casadi.run.pipeline",
 }
+
+#: public names whose object has another name where it is defined
+_ALIASES = {"design_kinds": "kinds"}
 
 __all__ = sorted(_PUBLIC) + ["__version__"]
 
@@ -96,10 +111,10 @@ def __getattr__(name: str):
     module = _PUBLIC.get(name)
     if module is None:
         raise AttributeError(f"module 'acoustics_casadi' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), name)
+    value = getattr(importlib.import_module(module), _ALIASES.get(name, name))
     globals()[name] = value
     return value
 
 
 def __dir__():
-    return sorted(set(globals()) | set(_PUBLIC))
+    return sorted(set(_PUBLIC) | {"__version__"})

@@ -1,18 +1,19 @@
-"""Closed loops: a feedback controller ``u = K y`` connected to a modal plant (the truth model).
+"""Closed loops: a feedback controller ``u = K y`` connected to a plant (the truth model).
 
-The plant is a :class:`~acoustics_casadi.modal.model.ModalModel` in the state
-``x = [Omega xi; xi']``::
+The plant is any :class:`~acoustics_casadi.plant.plant.Plant` (a bare room, a room with
+transducers), asked for its channels by role::
 
-    x'  = A x + B_p w + B_u u          (w: primary source strength, u: control source strength)
-    y   = C_p x                        (microphone pressure, Pa)
-    y_e = C_e x,  |y_e|^2 = E(x)       (energy channels, C_e = sqrt(rho/2) I)
+    x'  = A x + B_w w + B_u u          (w: the disturbances, u: the controls)
+    y   = C_y x                        (the sensors: microphone pressure in Pa, or volts)
+    y_e = C_e x,  |y_e|^2 = E(x)       (energy channels)
 
 and the controller ``K`` (``control.StateSpace`` or anything with ``A, B, C, D``; input the
-measured pressure, output the control source strength, sign convention ``u = K y``)::
+sensors, output the controls, sign convention ``u = K y``)::
 
     x_c' = A_c x_c + B_c y,   u = C_c x_c + D_c y
 
-The closed loop has the state ``[x; x_c]``, the input ``w`` and the outputs ``[y_e; y; u]``::
+The closed loop has the state ``[x; x_c]``, the input ``w`` and the outputs ``[y_e; pressures;
+sensors that are not pressures; u]``::
 
     A_cl = [[A + B_u D_c C_p, B_u C_c], [B_c C_p, A_c]],   B_cl = [B_p; 0]
 
@@ -27,8 +28,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.plant.plant import Plant
 
 __all__ = ["ClosedLoop", "ClosedLoopError", "PoleSummary", "close_loop", "open_loop",
            "pole_summary", "controller_matrices"]
@@ -177,77 +178,102 @@ class ClosedLoop:
                           outputs=list(self.output_names), name=self.label or None)
 
 
-def _plant_parts(plant: ModalModel, primary, control, sensor):
-    if not isinstance(plant, ModalModel):
-        raise ClosedLoopError(f"the plant must be a ModalModel, got {type(plant).__name__}")
-    A, B, Cp, Ce = plant.state_matrices()
-    primary = [primary] if isinstance(primary, str) else list(primary)
-    iw = [plant.source_index(n) for n in primary]
-    iu = None
-    if control is not None:
-        control = [control] if isinstance(control, str) else list(control)
-        iu = [plant.source_index(n) for n in control]
-    sensor = [sensor] if isinstance(sensor, str) else list(sensor)
-    iy = [plant.sensor_index(n) for n in sensor]
-    return A, B, Cp, Ce, iw, iu, iy, primary, control, sensor
+def _as_plant(plant, what):
+    if not isinstance(plant, Plant):
+        raise ClosedLoopError(
+            f"{what} needs a Plant, got {type(plant).__name__}; make one with "
+            f"modal_plant(model, disturbances, controls, sensors) (a bare room) or "
+            f"transducer_plant(...) (a room with a loudspeaker and a microphone)")
+    if not plant.disturbances:
+        raise ClosedLoopError(f"{what}: the plant has no disturbance input (give "
+                              f"modal_plant(..., disturbances=...))")
+    return plant
 
 
-def open_loop(plant: ModalModel, primary="primary", sensor="mic", label="open room") -> ClosedLoop:
-    """The room without control: from the primary source(s) to ``[y_e; microphones]``.
+def _observed_rows(plant):
+    """Rows of the loop's outputs from the plant: energy, pressures, then sensors that are not
+    pressures; with their names."""
+    idx = plant.output_index("energy") + plant.output_index("pressure")
+    idx += [i for i in plant.output_index("sensor") if i not in idx]
+    return idx, tuple(plant.outputs[i].name for i in idx)
+
+
+def open_loop(plant: Plant, label="open room") -> ClosedLoop:
+    """The room without control: from the disturbance(s) to ``[y_e; pressures; other sensors]``.
 
     Parameters
     ----------
-    plant : ModalModel
-    primary, sensor : str or list of str
-        Disturbance source(s) and microphone(s) of ``plant``.
+    plant : Plant
     label : str
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]})
+    >>> ol = ac.open_loop(ac.modal_plant(room, disturbances="primary"))
+    >>> ol.summary().stable, ol.output_names[-1]
+    (True, 'mic')
     """
-    A, B, Cp, Ce, iw, _, iy, primary, _, sensor = _plant_parts(plant, primary, None, sensor)
-    C = np.vstack([Ce, Cp[iy]])
-    n_e = Ce.shape[0]
-    names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor)
-    return ClosedLoop(A=A, B=B[:, iw], C=C, D=np.zeros((C.shape[0], len(iw))), n_plant=A.shape[0],
-                      input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label)
+    plant = _as_plant(plant, "open_loop")
+    rows, names = _observed_rows(plant)
+    n_e = len(plant.output_index("energy"))
+    iw = plant.input_index("disturbance")
+    return ClosedLoop(A=plant.A, B=plant.B[:, iw], C=plant.C[rows], D=plant.D[np.ix_(rows, iw)],
+                      n_plant=plant.n_states, input_names=plant.disturbances, output_names=names,
+                      energy_rows=slice(0, n_e), label=label)
 
 
-def close_loop(plant: ModalModel, K, primary="primary", control="control", sensor="mic",
-               label="closed loop") -> ClosedLoop:
+def close_loop(plant: Plant, K, label="closed loop") -> ClosedLoop:
     """Connect the controller ``K`` (``u = K y``) to ``plant``.
 
     Parameters
     ----------
-    plant : ModalModel
-        The plant (e.g. the 51-mode truth model).
+    plant : Plant
+        The plant (e.g. the 51-mode truth model), with its disturbance, control and sensor
+        channels.
     K : control.StateSpace or (A, B, C, D) or array_like
-        Controller: input the measured pressure(s) (Pa), output the control source strength(s),
-        ``u = K y`` (no extra minus sign), physical time (s).
-    primary, control, sensor : str or list of str
-        Names of the disturbance source(s), the control source(s) and the microphone(s) in
-        ``plant``.
+        Controller: input the plant's sensors, output its controls, ``u = K y`` (no extra minus
+        sign), physical time (s).
+    label : str
 
     Returns
     -------
     ClosedLoop
-        State ``[x; x_c]``, input the primary source, outputs ``[y_e; y; u]``.
+        State ``[x; x_c]``, input the disturbance(s), outputs ``[y_e; pressures; other sensors;
+        u]``.
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}},
+    ...                                 {"mic": [1.34, 1.11]})
+    >>> plant = ac.modal_plant(room, "primary", "control", "mic")
+    >>> cl = ac.close_loop(plant, -1e-4)          # a static gain u = -1e-4 y
+    >>> cl.n_states, cl.output_names[-2:]
+    (14, ('mic', 'control'))
     """
-    A, B, Cp, Ce, iw, iu, iy, primary, control, sensor = _plant_parts(plant, primary, control, sensor)
+    plant = _as_plant(plant, "close_loop")
     Ac, Bc, Cc, Dc = controller_matrices(K)
-    ny, nu = len(iy), len(iu)
+    ny, nu = len(plant.sensors), len(plant.controls)
     if Dc.shape != (nu, ny):
         raise ClosedLoopError(
             f"the controller maps {Dc.shape[1]} input(s) to {Dc.shape[0]} output(s), but the loop "
-            f"has {ny} sensor(s) {sensor} and {nu} control source(s) {control}: give a controller "
-            f"with {ny} input(s) and {nu} output(s)")
-    Bu, Cy, Bw = B[:, iu], Cp[iy], B[:, iw]
-    n, nc = A.shape[0], Ac.shape[0]
+            f"has {ny} sensor(s) {list(plant.sensors)} and {nu} control(s) "
+            f"{list(plant.controls)}: give a controller with {ny} input(s) and {nu} output(s)")
+    if np.any(plant.feedthrough("sensor", "control")):
+        raise ClosedLoopError("the plant has a direct feed-through from its controls to its "
+                              "sensors; close_loop needs a strictly proper plant")
+    Bu, Cy, Bw = plant.columns("control"), plant.rows("sensor"), plant.columns("disturbance")
+    A, n, nc = plant.A, plant.n_states, Ac.shape[0]
     Acl = np.block([[A + Bu @ Dc @ Cy, Bu @ Cc], [Bc @ Cy, Ac]])
     Bcl = np.vstack([Bw, np.zeros((nc, Bw.shape[1]))])
-    n_e = Ce.shape[0]
-    Ccl = np.vstack([np.hstack([Ce, np.zeros((n_e, nc))]),
-                     np.hstack([Cy, np.zeros((ny, nc))]),
-                     np.hstack([Dc @ Cy, Cc])])
-    names = tuple(f"e{k}" for k in range(n_e)) + tuple(sensor) + tuple(control)
+    rows, names = _observed_rows(plant)
+    Co = plant.C[rows]
+    Ccl = np.vstack([np.hstack([Co, np.zeros((Co.shape[0], nc))]), np.hstack([Dc @ Cy, Cc])])
+    n_e = len(plant.output_index("energy"))
     return ClosedLoop(A=Acl, B=Bcl, C=Ccl, D=np.zeros((Ccl.shape[0], Bw.shape[1])), n_plant=n,
-                      input_names=tuple(primary), output_names=names, energy_rows=slice(0, n_e),
-                      label=label)
+                      input_names=plant.disturbances, output_names=names + plant.controls,
+                      energy_rows=slice(0, n_e), label=label)

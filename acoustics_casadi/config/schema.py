@@ -18,12 +18,13 @@ from pathlib import Path
 from typing import Annotated, Any, Literal, Union
 
 from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainValidator, PrivateAttr,
-                      Tag, model_validator)
+                      Tag, create_model, model_validator)
 
 from acoustics_casadi.config import checks
 from acoustics_casadi.config.base import (ConfigError, Interval, Number, Table, Vector,  # noqa: F401
                                           _f, _tupled)
 from acoustics_casadi.config.checks import FieldError
+from acoustics_casadi.config.designs import HinfConfig, LQGConfig, RateFeedbackConfig, design_fields
 from acoustics_casadi.config.output import ImplementationConfig, ReportConfig
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.config.transducers import (LoudspeakerConfig, MicrophoneConfig,
@@ -35,7 +36,7 @@ __all__ = [
     "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
     "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
     "SensorConfig", "NominalConfig", "FilterConfig", "MeasuredWeightConfig", "WeightsConfig",
-    "HinfConfig", "LQGConfig",
+    "HinfConfig", "LQGConfig", "RateFeedbackConfig",
     "TruthConfig", "SimulationConfig", "SpectraConfig", "ReportConfig", "ImplementationConfig",
     "TransducersConfig", "LoudspeakerConfig", "MicrophoneConfig", "RobustnessConfig",
     "GEOMETRY_KINDS", "GEOMETRY_KEYS",
@@ -230,37 +231,6 @@ class NominalConfig(Table):
     n_modes: int = _f(7, doc="retained non-rigid FEM modes of the design model", ge=1)
 
 
-class HinfConfig(Table):
-    alphas: Annotated[tuple[Annotated[Number, Field(gt=0)], ...],
-                      BeforeValidator(_tupled)] = _f((), doc="weighting factors alpha, one "
-                                                             "H-infinity design each")
-    suboptimal: Number = _f(1.05, doc="design gamma / optimal gamma", ge=1)
-    gamma_rtol: Number = _f(1e-3, doc="relative tolerance of the gamma search", gt=0, lt=1)
-    default_alpha: Number | None = _f(None, doc="the design the model is judged by, one of "
-                                                "alphas (default: the largest)", gt=0)
-
-    @model_validator(mode="before")
-    @classmethod
-    def _fill_default_alpha(cls, data: Any):
-        if isinstance(data, dict) and data.get("default_alpha") is None:
-            a = data.get("alphas")
-            if isinstance(a, (list, tuple)) and a and all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in a):
-                data = dict(data, default_alpha=float(max(a)))
-        return data
-
-    @model_validator(mode="after")
-    def _default_in_alphas(self):
-        checks.default_alpha(self)
-        return self
-
-
-class LQGConfig(Table):
-    control_weight: Number = _f(1.0, doc="r in J = int (E + r u^2) dt", gt=0)
-    process_noise: Number = _f(1.0, doc="intensity of w2 on every state", gt=0)
-    sensor_noise: Number = _f(1.0, doc="intensity of w1 on each microphone", gt=0)
-
-
 EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy", "pardiso", "slepc")
 FEM_TRUTH_KEYS = ("refine", "mesher", "eigensolver", "mesh_file", "mpi_ranks", "hostfile",
                   "slepc_solver")
@@ -314,10 +284,13 @@ _Items = BeforeValidator(_tupled)
 
 
 # ----------------------------------------------------------------------------- the model file
-class ModelConfig(Table):
+class _ModelConfigBase(Table):
     """A validated model file: one attribute per TOML table, plus the file it came from.
 
-    Frozen: change it with :meth:`replace`, which validates the changed file again.
+    The tables of the design kinds (``[hinf]``, ``[lqg]``, ``[rate_feedback]``, ...) are those
+    registered in :mod:`acoustics_casadi.config.designs`; :class:`ModelConfig` is assembled from
+    this base and them. Frozen: change it with :meth:`replace`, which validates the changed file
+    again.
     """
 
     model: ModelSection = _f(doc="[model]: name and description")
@@ -329,8 +302,6 @@ class ModelConfig(Table):
     sensors: Annotated[tuple[SensorConfig, ...], _Items] = _f((), doc="[[sensors]]: microphones")
     nominal: NominalConfig = _f(NominalConfig(), doc="[nominal]: the design model")
     weights: WeightsConfig = _f(WeightsConfig(), doc="[weights.actuator], [weights.performance]")
-    hinf: HinfConfig = _f(HinfConfig(), doc="[hinf]: H-infinity designs")
-    lqg: LQGConfig = _f(LQGConfig(), doc="[lqg]: the LQG design")
     truth: TruthConfig = _f(TruthConfig(), doc="[truth]: the model playing the real room")
     simulation: SimulationConfig = _f(SimulationConfig(), doc="[simulation]: impulse responses")
     spectra: SpectraConfig = _f(SpectraConfig(), doc="[spectra]: energy spectra")
@@ -458,3 +429,9 @@ class ModelConfig(Table):
         out = clean(out)
         out["geometry"] = {k: out["geometry"].get(k) for k in GEOMETRY_KEYS}
         return out
+
+
+#: The model file's schema: the tables above and every registered design table.
+ModelConfig = create_model("ModelConfig", __base__=_ModelConfigBase, __module__=__name__,
+                           **design_fields())
+ModelConfig.__doc__ = _ModelConfigBase.__doc__

@@ -7,7 +7,8 @@ reports SLICOT's gamma estimate rather than the achieved norm. Here:
 1. the plant is scaled: time by ``omega0`` (:func:`default_omega0`: ``A~ = A / omega0``,
    ``B~ = B / omega0``), states
    balanced (SLICOT TB01ID on the whole system matrix), control and measurement channels
-   normalised; the assumptions are checked (:meth:`GeneralizedPlant.check_assumptions`, itself
+   normalised; the assumptions are checked
+   (:func:`~acoustics_casadi.synthesis.assumptions.check_assumptions`, itself
    on a balanced copy);
 2. gamma_opt is bracketed by cheap bounds: below by Parrott's frequency-wise bound
    (:func:`acoustics_casadi.synthesis.norms.parrott_lower_bound`, sampled off the imaginary-axis
@@ -41,7 +42,6 @@ from dataclasses import dataclass, field
 
 import control
 import numpy as np
-import slycot
 
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
@@ -50,6 +50,8 @@ from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.synthesis.central import (HinfError, HinfInfeasibleError, HinfSolverError,
                                                 SlicotDesign, Solver, lower_lft)
 from acoustics_casadi.synthesis.gamma_search import search
+from acoustics_casadi.synthesis import assumptions
+from acoustics_casadi.synthesis.assumptions import balanced_blocks
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.norms import certified_norm, hinf_norm, parrott_lower_bound
 from acoustics_casadi.synthesis.riccati import riccati_solutions
@@ -174,28 +176,18 @@ class _Scaled:
 def default_omega0(gp: GeneralizedPlant) -> float:
     """The synthesis time scale (rad/s): :data:`OMEGA0` for a plant built from a room model,
     else the spectral radius of A (1 when it is 0)."""
-    if getattr(gp, "origin", None) == "room":
+    if gp.plant is not None:
         return OMEGA0
     r = float(np.max(np.abs(np.linalg.eigvals(gp.A)))) if gp.nx else 0.0
     return r if np.isfinite(r) and r > 0 else 1.0
 
 
 def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
-    nw, nz = gp.nw, gp.nz
-    A, B, C, D = gp.A / omega0, gp.B / omega0, gp.C.copy(), gp.D.copy()
-    n = A.shape[0]
-    if n:
-        _, A, B, C, _ = slycot.tb01id(n, B.shape[1], C.shape[0], 0.0, A.copy(), B.copy(),
-                                       C.copy(), job="A")
-    # normalise control columns [B2; D12] and measurement rows [C2, D21]
-    su = 1.0 / np.maximum(np.linalg.norm(np.vstack([B[:, nw:], D[:nz, nw:]]), axis=0), 1e-300)
-    sy = 1.0 / np.maximum(np.linalg.norm(np.hstack([C[nz:], D[nz:, :nw]]), axis=1), 1e-300)
-    B, C, D = B.copy(), C.copy(), D.copy()
-    B[:, nw:] *= su
-    D[:, nw:] *= su
-    C[nz:] *= sy[:, None]
-    D[nz:] *= sy[:, None]
-    return _Scaled(A, B, C, D, omega0, su, sy, nw, nz)
+    """The plant on the one balanced, scaled copy of :func:`balanced_blocks`."""
+    (A, B1, B2, C1, C2, D11, D12, D21), su, sy = balanced_blocks(gp, omega0)
+    D22 = gp.D22 * su[None, :] * sy[:, None]
+    return _Scaled(A, np.hstack([B1, B2]), np.vstack([C1, C2]), np.block([[D11, D12], [D21, D22]]),
+                   omega0, su, sy, gp.nw, gp.nz)
 
 
 def _parrott_lower_bound(sc: _Scaled) -> float:
@@ -227,9 +219,7 @@ def _unscale_controller(out: SlicotDesign, sc: _Scaled, gp: GeneralizedPlant):
     Bk = w0 * out.Bk * sc.sy[None, :]
     Ck = sc.su[:, None] * out.Ck
     Dk = sc.su[:, None] * out.Dk * sc.sy[None, :]
-    inputs = gp.info.get("sensors") or [f"y{k}" for k in range(gp.ny)]
-    outputs = gp.info.get("controls") or [f"u{k}" for k in range(gp.nu)]
-    return control.ss(Ak, Bk, Ck, Dk, inputs=list(inputs), outputs=list(outputs),
+    return control.ss(Ak, Bk, Ck, Dk, inputs=list(gp.sensors), outputs=list(gp.controls),
                       states=[f"xk{k}" for k in range(Ak.shape[0])], name="K_hinf")
 
 
@@ -299,7 +289,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     max_iter : int
         Bisection steps at most.
     check_assumptions : bool
-        Run :meth:`GeneralizedPlant.check_assumptions` first.
+        Run :func:`~acoustics_casadi.synthesis.assumptions.check_assumptions` first.
     norm_rtol : float
         Relative tolerance of the certified achieved norm.
     verify : {"certify", "sweep"}
@@ -372,7 +362,7 @@ def _run(gp, rtol, suboptimal, gamma, gamma_range, gamma_hint, omega0, max_iter,
         gamma_hint = positive(gamma_hint, "gamma_hint")
     sc = _scale(gp, omega0)
     if check_assumptions:
-        gp.check_assumptions(eigenvalues=omega0 * sc.eig()[0], balanced=(sc.blocks(), omega0))
+        assumptions.check_assumptions(gp, eigenvalues=omega0 * sc.eig()[0], balanced=(sc.blocks(), omega0))
     solver = Solver(sc, gp.ny, gp.nu)
     if gamma is not None:
         lo, hi = 0.0, positive(gamma, "gamma")

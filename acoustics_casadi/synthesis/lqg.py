@@ -1,7 +1,8 @@
 """LQG controller for comparison with the H-infinity design (the paper's reference [9]).
 
 State feedback ``u = -K_lqr x^`` minimising ``int (E(x) + u^T R_u u) dt`` with the energy weight
-``Q = R_energy`` (half the CasADi Hessian of E, :mod:`acoustics_casadi.synthesis.energy`), and a
+``Q = C_e^T C_e`` (the plant's energy channels, from the CasADi Hessian of E,
+:mod:`acoustics_casadi.plant.energy`), and a
 Kalman filter with the noise model of the H-infinity design: process noise ``w2`` on every state
 (``B_w = I``, intensity ``process_noise``) and sensor noise ``w1`` on each microphone (intensity
 ``sensor_noise``). The controller, with ``u = K y`` (the project's sign convention)::
@@ -17,10 +18,8 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, type_error
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.modal.model import ModalModel
-from acoustics_casadi.synthesis import energy
-from acoustics_casadi.synthesis.plants import select
+from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.plant.plant import Plant
 
 __all__ = ["LQGDesign", "LQGError", "lqg_design"]
 
@@ -69,79 +68,77 @@ def _weight_matrix(value, n, what):
     return W
 
 
-def _transducer_parts(plant, control_name, sensor):
-    """``(A, B, C, Q, Bw, inputs, outputs)`` of a room with transducers: volts in and out,
-    ``Q = Ce^T Ce`` (the room's energy), process noise on the room's states only."""
-    for given, own, what in ((control_name, plant.control, "control source"),
-                             (sensor, plant.sensor, "microphone")):
-        names = [given] if isinstance(given, str) else list(given)
-        if names != [own]:
-            raise LQGError(f"the transducer plant has the {what} {own!r}, got {given!r}")
-    Bw = np.zeros((plant.A.shape[0], plant.room.stop - plant.room.start))
-    Bw[plant.room] = np.eye(Bw.shape[1])
-    return (plant.A, plant.Bu, plant.Cy, plant.Ce.T @ plant.Ce, Bw, ["voltage"],
-            [f"{plant.sensor}_V"])
+def _riccati(fn, what, *args):
+    """``control.lqr`` / ``control.lqe`` with a solver failure as a :class:`NumericalError`."""
+    try:
+        return fn(*args)
+    except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+        raise NumericalError(f"the LQG {what} Riccati equation could not be solved ({exc}); "
+                             f"change [lqg] control_weight, process_noise or sensor_noise by a "
+                             f"few orders of magnitude") from exc
 
 
-def lqg_design(nominal: ModalModel, control_name, sensor, control_weight=1.0,
-               process_noise=1.0, sensor_noise=1.0, Bw=None) -> LQGDesign:
-    """LQG controller on the nominal modal model.
+def lqg_design(plant: Plant, control_weight=1.0, process_noise=1.0, sensor_noise=1.0,
+               Bw=None) -> LQGDesign:
+    """LQG controller on a nominal plant (bare room or with transducers).
 
     Parameters
     ----------
-    nominal : ModalModel or TransducerPlant
-        Nominal model (state ``[Omega xi; xi']``), or the nominal model coupled with a
-        loudspeaker and a microphone (then the controller maps volts to volts, ``R_u`` is per
-        V^2, the sensor noise in V^2 s and the process noise enters the room's states only).
-    control_name : str or list of str
-        Control source name(s).
-    sensor : str or list of str
-        Microphone name(s).
+    plant : Plant
+        The design model; its controls are ``u``, its sensors ``y``, its energy channels give
+        ``Q = C_e^T C_e`` (the CasADi energy weight). With transducers the controller maps volts
+        to volts and ``R_u`` is per V^2.
     control_weight : float or (nu, nu) array_like
-        ``R_u`` in ``int (E(x) + u^T R_u u) dt``, > 0 (units J s^2 per (1/s)^2 ... i.e. J per
-        squared source strength).
+        ``R_u`` in ``int (E(x) + u^T R_u u) dt``, > 0 (J per squared control unit).
     process_noise : float or (nw, nw) array_like
-        Intensity of w2 (entering through ``B_w``, default I), > 0.
+        Intensity of w2 (entering through ``B_w``, default the identity on the room's states), > 0.
     sensor_noise : float or (ny, ny) array_like
-        Intensity of the microphone noise w1 (Pa^2 s), > 0.
+        Intensity of the sensor noise w1 (Pa^2 s, or V^2 s), > 0.
     Bw : array_like, optional
-        Process-noise input matrix (default identity, as the H-infinity design).
+        Process-noise input matrix (default :meth:`Plant.noise_input`, as the H-infinity design).
 
     Raises
     ------
     LQGError
         A weight that is not a number > 0 or a positive definite matrix of the right size
-        (a string or bool is an error of the TypeError kind too); a nominal that is not a
-        ModalModel.
-    """
-    from acoustics_casadi.synthesis.transducers import TransducerPlant
+        (a string or bool is an error of the TypeError kind too); a plant that is not a Plant.
+    NumericalError
+        A Riccati equation the solver cannot solve.
 
-    if isinstance(nominal, TransducerPlant):
-        A, B, C, Q, Bw0, unames, ynames = _transducer_parts(nominal, control_name, sensor)
-    elif isinstance(nominal, ModalModel):
-        iu, unames = select(control_name, nominal.source_names, "source")
-        iy, ynames = select(sensor, nominal.sensor_names, "sensor")
-        A, Bfull, Cpfull, _ = nominal.state_matrices()
-        B, C = Bfull[:, iu], Cpfull[iy]
-        E, x = energy.energy_expression(nominal)
-        Q = energy.energy_weight(E, x, sparse=False)
-        Bw0 = np.eye(A.shape[0])
-    else:
-        raise type_error(LQGError)(f"lqg_design needs a ModalModel or a TransducerPlant, got "
-                                   f"{type(nominal).__name__}")
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}},
+    ...                                 {"mic": [1.34, 1.11]})
+    >>> d = ac.lqg_design(ac.modal_plant(room, "primary", "control", "mic"), 2e-3)
+    >>> d.controller.nstates, bool(np.all(d.closed_loop_poles.real < 0))
+    (14, True)
+    """
+    if not isinstance(plant, Plant):
+        raise type_error(LQGError)(f"lqg_design needs a Plant, got {type(plant).__name__}; make "
+                                   f"one with modal_plant(model, disturbances, controls, sensors)")
+    A, B, C, Ce = plant.A, plant.columns("control"), plant.rows("sensor"), plant.Ce
+    unames, ynames = list(plant.controls), list(plant.sensors)
+    if not unames or not ynames:
+        raise LQGError(f"the plant needs controls and sensors for a design; it has controls "
+                       f"{unames}, sensors {ynames}")
+    Q = Ce.T @ Ce
     n = A.shape[0]
     Ru = _weight_matrix(control_weight, len(unames), "control_weight")
-    Bw = Bw0 if Bw is None else finite_array(Bw, "Bw", ndim=2, error=LQGError)
+    Bw = plant.noise_input() if Bw is None else finite_array(Bw, "Bw", ndim=2, error=LQGError)
     if Bw.shape[0] != n:
         raise LQGError(f"Bw must have {n} rows, got shape {Bw.shape}")
     Qn = _weight_matrix(process_noise, Bw.shape[1], "process_noise")
     Rn = _weight_matrix(sensor_noise, len(ynames), "sensor_noise")
-    K, S, _ = control.lqr(A, B, Q, Ru)
-    L, P, _ = control.lqe(A, Bw, C, Qn, Rn)
+    K, S, _ = _riccati(control.lqr, "regulator", A, B, Q, Ru)
+    L, P, _ = _riccati(control.lqe, "filter", A, Bw, C, Qn, Rn)
     K, L = np.asarray(K), np.asarray(L)
     Ak = A - B @ K - L @ C
-    ctrl = control.ss(Ak, L, -K, np.zeros((len(unames), len(ynames))), inputs=list(ynames),
-                      outputs=list(unames), states=[f"xk{k}" for k in range(n)], name="K_lqg")
+    ctrl = control.ss(Ak, L, -K, np.zeros((len(unames), len(ynames))), inputs=ynames,
+                      outputs=unames, states=[f"xk{k}" for k in range(n)], name="K_lqg")
     poles = np.concatenate([np.linalg.eigvals(A - B @ K), np.linalg.eigvals(A - L @ C)])
     return LQGDesign(controller=ctrl, K_lqr=K, L_kalman=L, closed_loop_poles=poles,
                      S_lqr=np.asarray(S), P_kalman=np.asarray(P))

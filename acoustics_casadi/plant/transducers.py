@@ -2,9 +2,10 @@
 
 The paper (section 3.1, its reference [17]) couples the FEM sound field with the loudspeaker's
 equation of motion and leaves the transducers out for simplicity. Here they are put back, so a
-controller designed on
-:func:`~acoustics_casadi.synthesis.transducer_design.transducer_generalized_plant` maps
-microphone volts to loudspeaker volts.
+controller designed on the
+generalized plant of the coupled :class:`~acoustics_casadi.plant.plant.Plant`
+(:func:`acoustics_casadi.synthesis.generalized.generalized_plant`) maps microphone volts to
+loudspeaker volts.
 
 Loudspeaker (lumped Thiele-Small model, SI units)
 -------------------------------------------------
@@ -33,34 +34,26 @@ Pressure (Pa) to volts: a sensitivity ``S`` (V/Pa) times a high-pass of order 1
 
 The coupled plant (:func:`transducer_plant`) has the state ``[x_room; x_d, v(, i); x_mic]`` with
 ``x_room = [Omega xi; xi']`` of the :class:`~acoustics_casadi.modal.model.ModalModel`, the inputs
-``[primary source strength(s) (1/s); voltage (V)]`` and the outputs ``[mic voltage (V); y_e]``
-with ``|y_e|^2 = E`` the room's acoustic energy (J, J/m in 2-D).
+``[primary source strength(s) (1/s); voltage (V)]`` and the outputs ``[mic voltage (V); pressure
+at the microphone (Pa); cone displacement (m); y_e]`` with ``|y_e|^2 = E`` the room's acoustic energy (J, J/m in 2-D).
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel
-from acoustics_casadi.synthesis.plants import modal_energy_output, select
+from acoustics_casadi.plant.modal import energy_signals, modal_energy_output
+from acoustics_casadi.plant.plant import Plant
+from acoustics_casadi.plant.signals import Signal, select
 
 __all__ = ["TransducerError", "Loudspeaker", "Microphone", "DEFAULT_WOOFER", "DEFAULT_MICROPHONE",
-           "TransducerPlant", "transducer_plant"]
-
-
-def __getattr__(name):
-    """``transducer_generalized_plant`` lives in :mod:`.transducer_design` (imported on use)."""
-    if name == "transducer_generalized_plant":
-        from acoustics_casadi.synthesis.transducer_design import transducer_generalized_plant
-
-        return transducer_generalized_plant
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+           "TransducerSet", "transducer_plant"]
 
 
 class TransducerError(InputError):
@@ -252,111 +245,44 @@ DEFAULT_MICROPHONE = Microphone()
 
 
 @dataclass(frozen=True)
-class TransducerPlant:
-    """The room coupled with a loudspeaker and a microphone.
+class TransducerSet:
+    """The loudspeaker and the microphone in a coupled plant, and where they are.
 
     Attributes
     ----------
-    A : (n, n) ndarray
-        State ``[x_room (2m); x_d, v(, i); x_mic]``.
-    Bw : (n, n_primary) ndarray
-        Primary source strength(s), 1/s.
-    Bu : (n, 1) ndarray
-        Loudspeaker voltage, V.
-    Cy : (1, n) ndarray
-        Microphone voltage, V (``D = 0``: the room's pressure is a state output).
-    Ce : (r, n) ndarray
-        Room energy, ``|Ce x|^2 = E`` (J, J/m in 2-D).
-    Cp : (1, n) ndarray
-        Pressure at the microphone, Pa.
-    Cv : (1, n) ndarray
-        Cone velocity, m/s.
-    Cx : (1, n) ndarray
-        Cone displacement, m.
-    room : slice
-        The room's states.
-    primary, control, sensor : names
-    model : ModalModel
     speaker : Loudspeaker
     microphone : Microphone
-    """
-
-    A: np.ndarray
-    Bw: np.ndarray
-    Bu: np.ndarray
-    Cy: np.ndarray
-    Ce: np.ndarray
-    Cp: np.ndarray
-    Cv: np.ndarray
-    Cx: np.ndarray
-    room: slice
-    primary: tuple
-    control: str
-    sensor: str
-    model: ModalModel
-    speaker: Loudspeaker
-    microphone: Microphone
-    info: dict = field(default_factory=dict, compare=False)
-
-    @property
-    def n_states(self) -> int:
-        return self.A.shape[0]
-
-    def to_statespace(self) -> control.StateSpace:
-        """Inputs ``[primary..., "voltage"]``, outputs ``[f"{sensor}_V", e0, ...]``."""
-        B = np.hstack([self.Bw, self.Bu])
-        C = np.vstack([self.Cy, self.Ce])
-        return control.ss(self.A, B, C, np.zeros((C.shape[0], B.shape[1])),
-                          inputs=list(self.primary) + ["voltage"],
-                          outputs=[f"{self.sensor}_V"] + [f"e{k}" for k in range(self.Ce.shape[0])],
-                          name="transducer_plant")
-
-
-def transducer_plant(model: ModalModel, primary, control: str, sensor: str,
-                     source_volume: float, speaker: Loudspeaker = DEFAULT_WOOFER,
-                     microphone: Microphone = DEFAULT_MICROPHONE,
-                     depth: float = 1.0) -> TransducerPlant:
-    """Couple a modal room model with a loudspeaker at ``control`` and a microphone at ``sensor``.
-
-    Parameters
-    ----------
-    model : ModalModel
-        Nominal or truth model (its ``source_coupling`` column ``control`` is the coupling of a
-        unit source density over the loudspeaker's region).
-    primary : str or list of str
-        The disturbance source(s) (inputs in source strength, 1/s).
     control : str
-        The source the loudspeaker's cone replaces.
+        The source region the loudspeaker's cone replaces.
     sensor : str
         The microphone position.
     source_volume : float
-        Size of the control-source region: m^2 in 2-D, m^3 in 3-D (for a point source, give 1
-        with the point coupling ``Psi(r_s)`` of the model: then ``b = Psi(r_s)``).
-    speaker : Loudspeaker
-        Default :data:`DEFAULT_WOOFER`.
-    microphone : Microphone
-        Default :data:`DEFAULT_MICROPHONE`.
+        Size of the control-source region, m^2 (2-D) or m^3 (3-D).
     depth : float
-        Thickness of a 2-D room, m (the cone's volume velocity is spread over it); 1 in 3-D.
-
-    Returns
-    -------
-    TransducerPlant
+        Thickness of a 2-D room, m (1 in 3-D).
+    excursion_weight : float
+        Weight of the cone displacement in the H-infinity output ``z3``, 1/m.
     """
-    if not isinstance(model, ModalModel):
-        raise TransducerError(f"transducer_plant needs a ModalModel, got {type(model).__name__}")
-    if not isinstance(speaker, Loudspeaker) or not isinstance(microphone, Microphone):
-        raise TransducerError("speaker must be a Loudspeaker and microphone a Microphone")
-    if not isinstance(control, str) or not isinstance(sensor, str):
-        raise TransducerError("one loudspeaker (control: a source name) and one microphone "
-                              "(sensor: a sensor name) per transducer plant")
-    V_src = _param("source_volume", source_volume, "m^2 (2-D) or m^3 (3-D)")
-    depth = _param("depth", depth, "m")
-    iw, pnames = select(primary, model.source_names, "source")
-    (iu,), _ = select(control, model.source_names, "source")
-    (iy,), _ = select(sensor, model.sensor_names, "sensor")
-    if iu in iw:
-        raise TransducerError(f"the source {control!r} cannot be both primary and the loudspeaker")
+
+    speaker: Loudspeaker
+    microphone: Microphone
+    control: str
+    sensor: str
+    source_volume: float
+    depth: float
+    excursion_weight: float = 1.0
+
+    def describe(self) -> str:
+        """One line: the drivers and what the state holds."""
+        spk = self.speaker
+        return (f"coupled with {spk.name} (fs {spk.fs_hz:.1f} Hz, Qts {spk.Qts:.2f}) and "
+                f"{self.microphone.name}; state [Omega xi; xi'; x_d, v(, i); x_mic], inputs primary "
+                f"source strengths (1/s) and loudspeaker voltage (V), outputs microphone voltage "
+                f"(V) and y_e (|y_e|^2 = E)")
+
+
+def _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker, microphone):
+    """``(A, Bw, Bu, Cy, Cp, Ce, Cx, parts)`` of the room coupled with the transducers."""
     Ar, Br, Cpr, _ = model.state_matrices()
     Cer = modal_energy_output(model)
     m2 = Ar.shape[0]
@@ -392,11 +318,89 @@ def transducer_plant(model: ModalModel, primary, control: str, sensor: str,
     Cy[0, ms] = Cm[0]
     Ce = np.zeros((Cer.shape[0], N))
     Ce[:, rs] = Cer
-    Cv = np.zeros((1, N))
-    Cv[0, ds] = Cd[0]
     Cx = np.zeros((1, N))
     Cx[0, m2] = 1.0                                          # x_d is the driver's first state
-    info = {"driver": ds, "mic": ms, "b": b, "depth": depth, "source_volume": V_src}
-    return TransducerPlant(A=A, Bw=Bw, Bu=Bu, Cy=Cy, Ce=Ce, Cp=Cp, Cv=Cv, Cx=Cx, room=rs,
-                           primary=tuple(pnames), control=control, sensor=sensor, model=model,
-                           speaker=speaker, microphone=microphone, info=info)
+    parts = {"room": rs, "loudspeaker": ds, "microphone": ms}
+    return A, Bw, Bu, Cy, Cp, Ce, Cx, parts
+
+
+def transducer_plant(model: ModalModel, primary, control: str, sensor: str,
+                     source_volume: float, speaker: Loudspeaker = DEFAULT_WOOFER,
+                     microphone: Microphone = DEFAULT_MICROPHONE,
+                     depth: float = 1.0, excursion_weight: float = 1.0) -> Plant:
+    """Couple a modal room model with a loudspeaker at ``control`` and a microphone at ``sensor``.
+
+    Parameters
+    ----------
+    model : ModalModel
+        Nominal or truth model (its ``source_coupling`` column ``control`` is the coupling of a
+        unit source density over the loudspeaker's region).
+    primary : str or list of str
+        The disturbance source(s) (inputs in source strength, 1/s).
+    control : str
+        The source the loudspeaker's cone replaces.
+    sensor : str
+        The microphone position.
+    source_volume : float
+        Size of the control-source region: m^2 in 2-D, m^3 in 3-D (for a point source, give 1
+        with the point coupling ``Psi(r_s)`` of the model: then ``b = Psi(r_s)``).
+    speaker : Loudspeaker
+        Default :data:`DEFAULT_WOOFER`.
+    microphone : Microphone
+        Default :data:`DEFAULT_MICROPHONE`.
+    depth : float
+        Thickness of a 2-D room, m (the cone's volume velocity is spread over it); 1 in 3-D.
+    excursion_weight : float
+        Weight of the cone displacement in the H-infinity output ``z3`` (1/m), > 0.
+
+    Returns
+    -------
+    Plant
+        Inputs ``[primary... (1/s), "voltage" (V)]``; outputs ``[f"{sensor}_V"`` (the
+        microphone voltage, the sensor), ``sensor`` (the pressure there, Pa), ``"excursion"``
+        (the cone displacement, m, a penalty output), ``e0 ..]``; parts ``room``,
+        ``loudspeaker``, ``microphone``; :attr:`Plant.transducers` a :class:`TransducerSet`.
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01,
+    ...                                 {"primary": {"box": [[0.0, 0.1], [0.0, 0.1]]},
+    ...                                  "control": {"box": [[1.3, 1.4], [1.07, 1.17]]}},
+    ...                                 {"mic": [1.34, 1.11]})
+    >>> plant = ac.transducer_plant(room, "primary", "control", "mic", source_volume=0.01)
+    >>> plant.n_states, plant.controls, plant.sensors, plant.pressures
+    (18, ('voltage',), ('mic_V',), ('mic',))
+    """
+    if not isinstance(model, ModalModel):
+        raise TransducerError(f"transducer_plant needs a ModalModel, got {type(model).__name__}")
+    if not isinstance(speaker, Loudspeaker) or not isinstance(microphone, Microphone):
+        raise TransducerError("speaker must be a Loudspeaker and microphone a Microphone")
+    if not isinstance(control, str) or not isinstance(sensor, str):
+        raise TransducerError("one loudspeaker (control: a source name) and one microphone "
+                              "(sensor: a sensor name) per transducer plant")
+    V_src = _param("source_volume", source_volume, "m^2 (2-D) or m^3 (3-D)")
+    depth = _param("depth", depth, "m")
+    wx = _param("excursion_weight", excursion_weight, "1/m")
+    iw, pnames = select(primary, model.source_names, "source")
+    (iu,), _ = select(control, model.source_names, "source")
+    (iy,), _ = select(sensor, model.sensor_names, "sensor")
+    if iu in iw:
+        raise TransducerError(f"the source {control!r} cannot be both primary and the loudspeaker")
+    A, Bw, Bu, Cy, Cp, Ce, Cx, parts = _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker,
+                                                         microphone)
+    inputs = (tuple(Signal(n, ("disturbance",), "1/s", "primary source strength") for n in pnames)
+              + (Signal("voltage", ("control",), "V", "loudspeaker voltage"),))
+    outputs = ((Signal(f"{sensor}_V", ("sensor",), "V", "microphone voltage",
+                       noise_per_pa=microphone.sensitivity, position=sensor),
+                Signal(sensor, ("pressure",), "Pa", "pressure at the microphone"),
+                Signal("excursion", ("penalty",), "m", "cone displacement", weight=wx))
+               + energy_signals(Ce.shape[0]))
+    C = np.vstack([Cy, Cp, Cx, Ce])
+    tset = TransducerSet(speaker=speaker, microphone=microphone, control=control, sensor=sensor,
+                         source_volume=V_src, depth=depth, excursion_weight=wx)
+    return Plant(A=A, B=np.hstack([Bw, Bu]), C=C, D=np.zeros((C.shape[0], len(inputs))),
+                 inputs=inputs, outputs=outputs, modal_frequencies_hz=model.frequencies_hz,
+                 noise_states=parts["room"], label=model.label,
+                 description=f"{model.label} {tset.describe()}", parts=parts, transducers=tset,
+                 model=model)

@@ -1,8 +1,6 @@
-"""State-space models of the sound field: the full FEM model (Eq. 13) and the modal model (Eq. 21).
+"""The full FEM state-space model of the sound field (Eq. 13), for checks of the modal reduction.
 
-Modal model (the project's convention, :mod:`acoustics_casadi.modal_model`): state
-``x = [Omega xi; xi']``, ``A = [[0, Omega], [-Omega, -Xi]]``, ``B = [0; G]``, microphone pressure
-``p = [0, rho Psi(r)] x`` and energy output ``y_e = C_e x`` with ``|y_e|^2 = E(x)``.
+(The modal model of Eq. 21 is :func:`acoustics_casadi.plant.modal.modal_plant`.)
 
 Full model (Eq. 13): state ``x = [phi; phi']`` at the FEM nodes,
 ``A_p = [[0, I], [-M^-1 K, -M^-1 D]]``, ``B_p = [0; M^-1 F]``, ``C_p = [0, rho C_s]``, ``B_w = I``,
@@ -20,99 +18,15 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi.core.checks import ArgumentTypeError
 from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.modal.model import ModalModel
-from acoustics_casadi.synthesis import energy
+from acoustics_casadi.plant import energy
+from acoustics_casadi.plant.signals import select
 
-__all__ = ["SignalError", "PlantSizeError", "modal_plant", "modal_energy_output", "full_plant",
-           "FullPlant", "select"]
-
-
-class SignalError(InputError):
-    """A source or sensor name that the model does not have."""
+__all__ = ["PlantSizeError", "full_plant", "FullPlant"]
 
 
 class PlantSizeError(InputError):
     """A plant too large for the dense form asked for."""
-
-
-def select(names, available, kind):
-    """Indices of ``names`` (a name, a list of names or None = all) in ``available``.
-
-    Parameters
-    ----------
-    names : str, list of str or None
-        The names asked for (None: all of ``available``).
-    available : sequence of str
-        The names the model has.
-    kind : str
-        ``"source"`` or ``"sensor"`` (for the message).
-
-    Returns
-    -------
-    idx : list of int
-    names : list of str
-    """
-    available = tuple(available)
-    if names is None:
-        return list(range(len(available))), list(available)
-    if isinstance(names, str):
-        names = [names]
-    names = list(names)
-    if not names:
-        raise SignalError(f"no {kind} given; the model has {list(available)}")
-    idx = []
-    for nm in names:
-        if nm not in available:
-            raise SignalError(f"unknown {kind} {nm!r}; the model has {list(available)}. "
-                              f"Name one of these (see the [[{kind}s]] entries of the model file).")
-        idx.append(available.index(nm))
-    if len(set(idx)) != len(idx):
-        raise SignalError(f"{kind} names repeated: {names}")
-    return idx, names
-
-
-def modal_energy_output(model: ModalModel) -> np.ndarray:
-    """``C_e`` of a modal model, derived from the CasADi energy expression.
-
-    ``E(x)`` from :func:`energy.energy_expression`, ``R`` = half its CasADi Hessian, ``C_e`` from
-    :func:`energy.energy_factor` (here ``sqrt(rho/2) I``).
-    """
-    E, x = energy.energy_expression(model)
-    R = energy.energy_weight(E, x, sparse=False)
-    return energy.energy_factor(R)
-
-
-def modal_plant(model: ModalModel, inputs=None, outputs=None) -> control.StateSpace:
-    """The modal-reduced plant (Eq. 21 in the project's state) as a named ``control.StateSpace``.
-
-    Parameters
-    ----------
-    model : ModalModel
-        Nominal or truth modal model.
-    inputs : str or list of str, optional
-        Source names (columns of B), default all sources.
-    outputs : str or list of str, optional
-        Sensor names (pressure outputs, Pa), default all sensors. The energy channels
-        ``e0 .. e{r-1}`` (``|y_e|^2 = E`` in J) always follow.
-
-    Returns
-    -------
-    control.StateSpace
-        States ``x0..x{2n-1}`` = ``[Omega xi; xi']``, inputs = source names (strength q, 1/s),
-        outputs = sensor names then ``e0..``; ``D = 0``.
-    """
-    if not isinstance(model, ModalModel):
-        raise ArgumentTypeError(f"modal_plant needs a ModalModel, got {type(model).__name__}")
-    iu, unames = select(inputs, model.source_names, "source")
-    iy, ynames = select(outputs, model.sensor_names, "sensor")
-    A, B, Cp, _ = model.state_matrices()
-    Ce = modal_energy_output(model)
-    C = np.vstack([Cp[iy], Ce])
-    return control.ss(A, B[:, iu], C, np.zeros((C.shape[0], len(iu))),
-                      inputs=unames, outputs=ynames + [f"e{k}" for k in range(Ce.shape[0])],
-                      states=[f"x{k}" for k in range(A.shape[0])], name="modal_plant")
 
 
 @dataclass

@@ -1,0 +1,26 @@
+"""plant: the one plant type and its implementations.
+
+A :class:`Plant` is a room as a linear system with named, typed channels (disturbances,
+controls, sensors, pressures, energy, penalties) and ``freqresp``; :func:`modal_plant` makes one
+of a modal model (the bare room), :func:`transducer_plant` of a room with a loudspeaker and a
+microphone in it. The total acoustic energy as a CasADi expression lives here too
+(:mod:`.energy`), and the full FEM state space of Eq. 13 (:mod:`.full`).
+
+>>> import acoustics_casadi as ac
+>>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01,
+...                                 {"primary": {"point": [0.0, 0.0]},
+...                                  "control": {"point": [1.40, 1.17]}},
+...                                 {"mic": [1.34, 1.11]})
+>>> plant = ac.modal_plant(room, disturbances="primary", controls="control", sensors="mic")
+>>> plant.freqresp([121.4]).shape
+(1, 1, 1)
+"""
+
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.plant import FrequencyResponse, Plant, PlantError
+from acoustics_casadi.plant.signals import Signal, SignalError
+from acoustics_casadi.plant.transducers import (Loudspeaker, Microphone, TransducerError,
+                                                TransducerSet, transducer_plant)
+
+__all__ = ["Plant", "PlantError", "FrequencyResponse", "Signal", "SignalError", "modal_plant",
+           "transducer_plant", "Loudspeaker", "Microphone", "TransducerSet", "TransducerError"]
