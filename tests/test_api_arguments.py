@@ -17,7 +17,8 @@ from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.modal.modes import modal_model, room_modes
 from acoustics_casadi.modal.truth import box_modal_model, cuboid_modes, rectangle_modal_model
 from acoustics_casadi.synthesis import weights
-from acoustics_casadi.synthesis.energy import energy_expression
+from acoustics_casadi.plant.energy import energy_expression
+from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.synthesis.lqg import lqg_design
 
 SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
@@ -38,6 +39,11 @@ def _fem():
 @functools.lru_cache(maxsize=None)
 def _nominal():
     return rectangle_modal_model(1.0, 1.0, 340.0, 1.21, 4, 0.01, SOURCES, SENSORS)
+
+
+@functools.lru_cache(maxsize=None)
+def _nominal_plant():
+    return modal_plant(_nominal(), controls="control", sensors="mic")
 
 
 def _modal_model(**kw):
@@ -128,11 +134,11 @@ ENTRY_POINTS = [
      "order", INT),
     ("butterworth_lowpass", _call(weights.butterworth_lowpass, dict(order=2, cutoff_hz=300.0)),
      "cutoff_hz", REAL),
-    ("lqg_design", _call(lambda **kw: lqg_design(_nominal(), "control", "mic", **kw), {}),
+    ("lqg_design", _call(lambda **kw: lqg_design(_nominal_plant(), **kw), {}),
      "control_weight", REAL),
-    ("lqg_design", _call(lambda **kw: lqg_design(_nominal(), "control", "mic", **kw), {}),
+    ("lqg_design", _call(lambda **kw: lqg_design(_nominal_plant(), **kw), {}),
      "process_noise", REAL),
-    ("lqg_design", _call(lambda **kw: lqg_design(_nominal(), "control", "mic", **kw), {}),
+    ("lqg_design", _call(lambda **kw: lqg_design(_nominal_plant(), **kw), {}),
      "sensor_noise", REAL),
     ("energy_expression", _call(energy_expression, dict(K=_fem().K, M=_fem().M, rho=1.21)), "rho",
      REAL),

@@ -7,12 +7,13 @@ import pytest
 from acoustics_casadi.analysis.loops import (ClosedLoopError, close_loop, controller_matrices,
                                          open_loop, pole_summary)
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant.modal import modal_plant
 
 C, RHO = 340.0, 1.21
 
 
 @pytest.fixture(scope="module")
-def collocated():
+def room():
     """Point control source at the microphone: pressure feedback u = -g p only removes energy,
     since the control source's power is u p (Nelson & Elliott, Active Control of Sound, ch. 4)."""
     r = [1.30, 1.05]
@@ -21,10 +22,16 @@ def collocated():
                                  {"mic": r})
 
 
-def test_open_loop_poles_are_modal(collocated):
+@pytest.fixture(scope="module")
+def collocated(room):
+    """The room as a plant: disturbance "primary", control "control", sensor "mic"."""
+    return modal_plant(room, "primary", "control", "mic")
+
+
+def test_open_loop_poles_are_modal(room, collocated):
     """Open-room poles are -zeta w +- j w sqrt(1 - zeta^2) (single-degree-of-freedom modes)."""
     p = open_loop(collocated).poles()
-    w, z = collocated.omega, 0.01
+    w, z = room.omega, 0.01
     expect = np.concatenate([-z * w + 1j * w * np.sqrt(1 - z * z), -z * w - 1j * w * np.sqrt(1 - z * z)])
     np.testing.assert_allclose(np.sort_complex(p), np.sort_complex(expect), rtol=1e-10)
     s = pole_summary(p)
@@ -41,9 +48,9 @@ def test_collocated_negative_feedback_adds_damping(collocated):
     assert pos.least_damped_zeta < 0.01 - 1e-4
 
 
-def test_matches_python_control_feedback(collocated):
+def test_matches_python_control_feedback(room, collocated):
     """Poles of close_loop equal those of control.feedback(P, K, sign=+1) (positive feedback, u = K y)."""
-    A, B, Cp, _ = collocated.state_matrices()
+    A, B, Cp, _ = room.state_matrices()
     P = control.ss(A, B[:, [1]], Cp, 0)
     K = control.ss([[-800.0, 0], [0, -50.0]], [[1.0], [0.5]], [[-3e-3, 1e-3]], [[-1e-4]])
     ref = control.feedback(P, K, sign=+1)
@@ -71,10 +78,10 @@ def test_pole_summary_known_values():
     assert s.least_damped_hz == pytest.approx(2 / (2 * np.pi))
 
 
-def test_errors(collocated):
+def test_errors(room, collocated):
     with pytest.raises(ClosedLoopError, match="2 input"):
         close_loop(collocated, np.ones((1, 2)))
     with pytest.raises(KeyError, match="unknown source"):
-        close_loop(collocated, 1.0, control="speaker")
+        close_loop(modal_plant(room, "primary", "speaker", "mic"), 1.0)
     with pytest.raises(ClosedLoopError, match="NaN"):
         controller_matrices((np.array([[np.nan]]), [[1.0]], [[1.0]], [[0.0]]))

@@ -7,8 +7,8 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from acoustics_casadi.synthesis import energy
-from acoustics_casadi.synthesis.energy import EnergyError
+from acoustics_casadi.plant import energy
+from acoustics_casadi.plant.energy import EnergyError
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
 

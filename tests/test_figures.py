@@ -12,7 +12,6 @@ import pytest
 from PIL import Image
 
 from acoustics_casadi.run.pipeline import run_model
-from acoustics_casadi.presentation.style import controller_colors
 from helpers import load_edited
 
 
@@ -66,7 +65,7 @@ def test_symbols_units_and_references_are_written_out(fig_run):
 
 def test_a_controller_has_one_colour_in_every_figure(fig_run):
     out, res = fig_run
-    colors = controller_colors(res["controllers"])
+    colors = {c["name"]: c["color"] for c in res["controllers"]}
     assert len(set(colors.values())) == len(colors)
     for name in ("hinf_alpha0.25", "hinf_alpha0.5"):
         hexcol = colors[name].lower()

@@ -47,8 +47,10 @@ def _labels(fig):
 
 # ----------------------------------------------------------------------------- style
 def test_symbols_and_units():
-    assert style.controller_label("hinf", 0.5) == "H∞, α = 0.5"
-    assert style.controller_label("lqg") == "LQG"
+    from acoustics_casadi.synthesis.designs import kind
+
+    assert kind("hinf").label(0.5) == "H∞, α = 0.5"
+    assert kind("lqg").label(None) == "LQG"
     assert style.energy_unit(2) == "J/m" and style.energy_unit(3) == "J"
     assert style.db_label("E(t)", "1 J/m") == "E(t) (dB re 1 J/m)"
     with pytest.raises(ValueError):
@@ -56,13 +58,22 @@ def test_symbols_and_units():
 
 
 def test_controller_colours_distinct_and_stable():
-    ctrl = [{"name": f"hinf_alpha{a:g}", "kind": "hinf", "alpha": a} for a in (0.5, 0.1, 0.25)]
-    ctrl.append({"name": "lqg", "kind": "lqg", "alpha": None})
-    c1 = style.controller_colors(ctrl)
-    c2 = style.controller_colors(list(reversed(ctrl)))
+    """A family's colours are distinct, ordered by the design point whatever the order of the
+    designs, and none is the open room's black."""
+    from matplotlib.colors import to_rgb
+
+    from acoustics_casadi.run.summary import _colors
+    from acoustics_casadi.synthesis.designs import Design, kind
+
+    hinf, lqg = kind("hinf"), kind("lqg")
+    ds = [Design(hinf.design_name(a), hinf, a, None) for a in (0.5, 0.1, 0.25)]
+    ds.append(Design("lqg", lqg, None, None))
+    c1, c2 = _colors(ds), _colors(list(reversed(ds)))
     assert c1 == c2                                         # independent of the order given
-    assert len(set(c1.values())) == len(c1) == 5            # open + 3 H-inf + LQG
-    assert c1["open"] == "black" and c1["lqg"] == style.LQG_COLOR
+    assert len(set(c1.values())) == len(c1) == 4            # 3 H-inf + LQG
+    assert c1["lqg"] == lqg.color
+    dark = [sum(to_rgb(c)) for c in c1.values()]
+    assert min(dark) > 3 * 0.15                             # none close to black
 
 
 def test_save_figure_formats_and_dpi(tmp_path):

@@ -18,6 +18,8 @@ from acoustics_casadi.synthesis.hinf import HinfInfeasibleError, HinfSolverError
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.synthesis.assumptions import AssumptionError
 
 RHO, C = 1.21, 340.0
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -36,7 +38,8 @@ def _paper_nominal():
 
 @functools.lru_cache(maxsize=None)
 def _paper_design(alpha):
-    gp = plant.generalized_plant(_paper_nominal(), "control", "mic", WA, WS, alpha)
+    nominal = modal_plant(_paper_nominal(), controls="control", sensors="mic")
+    gp = plant.generalized_plant(nominal, (WA, WS), alpha)
     return gp, hinf.hinf_synthesis(gp)
 
 
@@ -141,8 +144,9 @@ def test_controller_sign_convention_u_equals_K_y():
     """u = K y: positive feedback of the nominal plant (control -> mic) with K is stable and
     its poles are those of the generalized-plant closed loop minus the weight states."""
     gp, d = _paper_design(0.5)
-    from acoustics_casadi.synthesis.plants import modal_plant
-    P = modal_plant(_paper_nominal(), inputs="control", outputs="mic")[0, 0]
+    P = modal_plant(_paper_nominal(), controls="control", sensors="mic").to_statespace(
+        inputs=("control",), outputs=("sensor",))
+    assert (P.ninputs, P.noutputs) == (1, 1)
     cl = control.feedback(P, d.controller, sign=+1)
     p = np.sort_complex(np.linalg.eigvals(cl.A))
     assert np.all(p.real < 0)
@@ -178,7 +182,7 @@ def test_slicot_info_is_translated():
     gp.D21[:] = 0.0
     with pytest.raises(HinfSolverError, match=r"INFO = 2: P21 has a zero on the imaginary axis"):
         hinf.hinf_synthesis(gp, check_assumptions=False, gamma=2.0, omega0=1.0)
-    with pytest.raises(plant.AssumptionError, match=r"\(A2\) D21"):
+    with pytest.raises(AssumptionError, match=r"\(A2\) D21"):
         hinf.hinf_synthesis(gp, gamma=2.0, omega0=1.0)
 
 

@@ -25,6 +25,7 @@ import slycot
 
 from acoustics_casadi.reference import textbook
 from acoustics_casadi.synthesis import hinf, norms
+from acoustics_casadi.synthesis.assumptions import check_assumptions
 from acoustics_casadi.synthesis.generalized import AssumptionError, GeneralizedPlant
 
 
@@ -167,7 +168,7 @@ def test_badly_scaled_copy_same_gamma(name):
     the gamma of the well-scaled original (1e-3)."""
     gp = textbook.all_problems()[name]
     bad = textbook.badly_scaled(gp)
-    assert bad.check_assumptions()
+    assert check_assumptions(bad)
     d0, d1 = hinf.hinf_synthesis(gp), hinf.hinf_synthesis(bad)
     assert d1.gamma_opt == pytest.approx(d0.gamma_opt, rel=1e-3)
     assert d1.gamma == pytest.approx(d0.gamma, rel=1e-3)
@@ -204,10 +205,10 @@ def test_advice_follows_the_plant():
     gp = textbook.sp_2_11()
     gp.D21[:] = 0.0
     with pytest.raises(AssumptionError) as e:
-        gp.check_assumptions()
+        check_assumptions(gp)
     msg = str(e.value)
     assert "(A2) D21" in msg and "microphone" not in msg and "w1" not in msg
-    assert gp.origin == "statespace"
+    assert gp.plant is None  # a plant from a state space, not from a room
 
 
 def test_lightly_damped_mode_not_excited_is_not_an_axis_zero():
@@ -226,9 +227,9 @@ def test_lightly_damped_mode_not_excited_is_not_an_axis_zero():
                        np.block([[np.zeros((2, 2)), D12], [D21, np.zeros((1, 1))]]))
         return GeneralizedPlant.from_statespace(P, 1, 1)
 
-    assert plant(1e-9).check_assumptions()
+    assert check_assumptions(plant(1e-9))
     with pytest.raises(AssumptionError, match=r"\(A4\)"):
-        plant(0.0).check_assumptions()
+        check_assumptions(plant(0.0))
 
 
 def test_mixed_sensitivity_with_an_integrator_is_refused_clearly():

@@ -8,14 +8,20 @@ import pytest
 import scipy.linalg as sla
 
 from acoustics_casadi.synthesis import lqg
-from acoustics_casadi.synthesis.plants import SignalError
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.signals import SignalError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 
 
 @functools.lru_cache(maxsize=None)
+def _nominal_plant():
+    return modal_plant(_paper_nominal(), controls="control", sensors="mic")
+
+
+@functools.lru_cache(maxsize=None)
 def _design(r=1e-3, qn=1.0, rn=1.0):
-    return lqg.lqg_design(_paper_nominal(), "control", "mic", r, qn, rn)
+    return lqg.lqg_design(_nominal_plant(), r, qn, rn)
 
 
 def _plant():
@@ -80,9 +86,9 @@ def test_more_control_effort_damps_more():
 ])
 def test_bad_weights(kw, err, match):
     with pytest.raises(err, match=match):
-        lqg.lqg_design(_paper_nominal(), "control", "mic", **kw)
+        lqg.lqg_design(_nominal_plant(), **kw)
 
 
 def test_unknown_names():
     with pytest.raises(SignalError):
-        lqg.lqg_design(_paper_nominal(), "control", "ear")
+        lqg.lqg_design(modal_plant(_paper_nominal(), controls="control", sensors="ear"))

@@ -25,8 +25,10 @@ processes) with any of the keys
     :class:`acoustics_casadi.analysis.robustness_fem.FEMTruth`).
 
 A *truth factory* is a callable ``truth(perturbation) -> ModalModel``
-(:class:`CuboidTruth` for the analytic rectangle and box). :class:`LoopEvaluator` closes a fixed
-controller with the factory's truth and returns the sample's metrics (a dict). The sweeps
+(:class:`CuboidTruth` for the analytic rectangle and box). :class:`LoopEvaluator` makes the
+factory's truth a :class:`~acoustics_casadi.plant.plant.Plant` (the bare room, or coupled with
+the design's transducers), closes a fixed controller with it and returns the sample's metrics
+(a dict). The sweeps
 (:mod:`acoustics_casadi.analysis.sweeps`: ``sweep``, ``stability_margin``,
 ``monte_carlo_perturbations``, ``monte_carlo_statistics``, re-exported here) take any ``evaluate(list_of_perturbations) -> list_of_dicts``,
 serial or distributed (:mod:`acoustics_casadi.analysis.sweep_engine`).
@@ -49,6 +51,8 @@ from acoustics_casadi.analysis.sweeps import (RobustnessError, direction_offsets
                                               stability_margin, sweep)
 from acoustics_casadi.core import air
 from acoustics_casadi.modal.truth import box_modal_model, rectangle_modal_model
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.transducers import transducer_plant
 
 __all__ = ["RobustnessError", "T_DESIGN_DEGC", "RH_DESIGN_PCT", "speed_of_sound", "truth_c",
            "CuboidTruth", "LoopEvaluator", "sweep", "stability_margin", "monte_carlo_perturbations",
@@ -207,9 +211,9 @@ class LoopEvaluator:
         it the controller's frequency response does (see :meth:`fingerprint`).
     transducers : dict, optional
         ``{"source_volume": ..., "speaker": Loudspeaker, "microphone": Microphone, "depth": ...}``
-        (keywords of :func:`~acoustics_casadi.synthesis.transducers.transducer_plant`): every
+        (keywords of :func:`~acoustics_casadi.plant.transducers.transducer_plant`): every
         truth is coupled with the loudspeaker and the microphone, and the controller maps volts
-        to volts (designed on :func:`~acoustics_casadi.synthesis.transducer_design.transducer_generalized_plant`).
+        to volts (designed on the generalized plant of the coupled nominal plant).
     """
 
     controller: tuple
@@ -251,30 +255,28 @@ class LoopEvaluator:
                             "transducers": repr(sorted((self.transducers or {}).items())),
                             "f_max_hz": self.f_max_hz, "n_points": self.n_points})
 
-    def __call__(self, perturbation: dict) -> dict:
-        truth = self.truth(perturbation)
+    def plant(self, truth):
+        """The truth model as the :class:`~acoustics_casadi.plant.plant.Plant` the controller is
+        closed with: the bare room, or the room coupled with :attr:`transducers`."""
         if self.transducers is not None:
-            from acoustics_casadi.analysis.transducer_loops import (close_transducer_loop,
-                                                                    open_transducer_loop)
-            from acoustics_casadi.synthesis.transducers import transducer_plant
+            return transducer_plant(truth, self.primary, self.control, self.sensor,
+                                    **self.transducers)
+        return modal_plant(truth, self.primary, self.control, self.sensor)
 
-            plant = transducer_plant(truth, self.primary, self.control, self.sensor,
-                                     **self.transducers)
-            ol, cl = open_transducer_loop(plant), close_transducer_loop(plant, self.controller)
-        else:
-            ol = open_loop(truth, self.primary, self.sensor)
-            cl = close_loop(truth, self.controller, self.primary, self.control, self.sensor)
+    def __call__(self, perturbation: dict) -> dict:
+        plant = self.plant(self.truth(perturbation))
+        ol, cl = open_loop(plant), close_loop(plant, self.controller)
         s = cl.summary()
+        fr = plant.modal_frequencies_hz
         out = {"stable": bool(s.stable), "max_real_pole": s.max_real,
                "least_damped_hz": s.least_damped_hz, "least_damped_zeta": s.least_damped_zeta,
-               "truth_mode1_hz": float(truth.frequencies_hz[0])}
+               "truth_mode1_hz": float(fr[0])}
         keys = ("reduction_db_at_mode1", "max_increase_db", "max_increase_hz", "below_mode1_db",
                 "above_mode8_db")
         if not s.stable:
             return out | {k: None for k in keys}
         f = sp.frequency_grid(self.f_max_hz, self.n_points, [ol.poles(), cl.poles()])
         od, cd = sp.to_db(sp.energy_spectrum(ol, f)), sp.to_db(sp.energy_spectrum(cl, f))
-        fr = truth.frequencies_hz
         f1 = sp.open_loop_peak_hz(ol, fr[0], fr[1] if fr.size > 1 else None)
         red1 = float(sp.to_db(sp.energy_spectrum(ol, [f1]))[0]
                      - sp.to_db(sp.energy_spectrum(cl, [f1]))[0])

@@ -1,7 +1,9 @@
 """The small-gain check of the paper's Eqs. 5-6: the additive uncertainty against ``W_a``.
 
-``Delta(jw) = P_truth(jw) - P_nom(jw)`` from the control source to the microphone (or, for rooms
-coupled with transducers, from the loudspeaker's voltage to the microphone's). Eq. 6 asks
+``Delta(jw) = P_truth(jw) - P_nom(jw)`` from the control input to the sensor of two
+:class:`~acoustics_casadi.plant.plant.Plant` s (:meth:`~acoustics_casadi.plant.plant.Plant.freqresp`):
+from the control source to the microphone of a bare room, from the loudspeaker's voltage to the
+microphone's for rooms coupled with transducers. Eq. 6 asks
 ``|Delta| <= |W_a|`` at every frequency (``W_a`` covers ``Delta``); the loop with the truth is
 then stable when the design meets Eq. 5. The condition of the actual loop is ``|Delta T| < 1``
 with ``T`` the transfer from sensor noise to the control signal.
@@ -19,62 +21,60 @@ from acoustics_casadi.analysis import spectra as sp
 from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.synthesis.transducers import TransducerPlant
 from acoustics_casadi.synthesis.weight_fit import covering_weight
 
 __all__ = ["measured_delta", "shaped_actuator_weight", "small_gain_check"]
 
 
-def _siso_response(model, source, sensor, f_hz):
-    """``P(j 2 pi f)`` from the control input to the measured output: source strength to Pa for
-    a ModalModel, loudspeaker volts to microphone volts for a TransducerPlant."""
-    if isinstance(model, TransducerPlant):
-        if (source, sensor) != (model.control, model.sensor):
-            raise InputError(f"the transducer plant drives {model.control!r} and measures at "
-                             f"{model.sensor!r}, not {source!r} / {sensor!r}")
-        return sp.transfer_response(model.A, model.Bu, model.Cy, np.zeros((1, 1)), f_hz)[0, 0]
-    A, B, Cp, _ = model.state_matrices()
-    G = sp.transfer_response(A, B[:, [model.source_index(source)]],
-                             Cp[[model.sensor_index(sensor)]], np.zeros((1, 1)), f_hz)
-    return G[0, 0]
+def _control_channel(plant, name):
+    """The control input of ``plant`` called ``name``: a control channel's name, or the source
+    region its loudspeaker replaces (``plant.transducers.control``); None: the plant's one."""
+    have = plant.controls
+    if name is None or name in have:
+        return _one(have if name is None else [name], "control", plant)
+    tset = plant.transducers
+    if tset is not None and name == getattr(tset, "control", None):
+        return _one(have, "control", plant)
+    raise InputError(f"the plant has no control {name!r}; its controls are {list(have)}")
 
 
-def measured_delta(nominal, truth, f_hz, control="control", sensor="mic") -> np.ndarray:
-    """The additive uncertainty ``Delta(jw) = P_truth(jw) - P_nom(jw)`` on a frequency grid.
+def _sensor_channel(plant, name):
+    """The sensor output of ``plant`` called ``name``: a sensor channel's name or the microphone
+    position it measures at; None: the plant's one."""
+    sens = [s for s in plant.outputs if s.has("sensor")]
+    if name is None:
+        return _one([s.name for s in sens], "sensor", plant)
+    hits = [s.name for s in sens if name in (s.name, s.position)]
+    if not hits:
+        raise InputError(f"the plant has no sensor {name!r}; its sensors are "
+                         f"{[s.name for s in sens]}")
+    return hits[0]
 
-    Parameters
-    ----------
-    nominal, truth : ModalModel or TransducerPlant
-        The design's model and the model standing for the real room; both must have the
-        control source and the microphone (by name). Two TransducerPlants (the rooms coupled
-        with the same loudspeaker and microphone) give ``Delta`` in V/V.
-    f_hz : array_like
-        Frequencies, Hz.
-    control, sensor : str
-        The control source (input, source strength in 1/s) and the microphone (output, Pa).
 
-    Returns
-    -------
-    (K,) complex ndarray
-        ``Delta`` at each frequency, Pa per unit source strength (Pa s).
-    """
-    for label, name in (("control", control), ("sensor", sensor)):
-        if not isinstance(name, str):
-            raise InputError(f"{label} must be one name (the uncertainty here is SISO: one control "
-                             f"source to one microphone), got {name!r}")
-    f = np.asarray(f_hz, dtype=float).ravel()
-    return _siso_response(truth, control, sensor, f) - _siso_response(nominal, control, sensor, f)
+def _one(names, what, plant):
+    names = list(names)
+    if len(names) != 1:
+        raise InputError(f"the uncertainty here is SISO: name one {what} of the plant "
+                         f"({plant.label or 'plant'} has {names})")
+    return names[0]
+
+
+def _siso_response(plant, control, sensor, f_hz):
+    """``P(j 2 pi f)`` from the control input to the sensor of a :class:`Plant`: source strength
+    to Pa for a bare room, loudspeaker volts to microphone volts with transducers."""
+    u, y = _control_channel(plant, control), _sensor_channel(plant, sensor)
+    return plant.freqresp(f_hz, inputs=[u], outputs=[y])[0, 0]
 
 
 def _mode_frequencies(models, f):
     """The natural frequencies (Hz) of the models inside the grid's range."""
-    fn = np.concatenate([np.asarray(getattr(m, "model", m).frequencies_hz, dtype=float).ravel()
+    fn = np.concatenate([np.asarray(m.modal_frequencies_hz, dtype=float).ravel()
                          for m in models])
     return fn[(fn > f.min()) & (fn < f.max())]
 
 
-def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control="control",
-                           sensor="mic", floor=0.01, include_modes=True, full_output=False,
+def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control=None,
+                           sensor=None, floor=0.01, include_modes=True, full_output=False,
                            **fit_options):
     """An actuator weight ``W_a`` fitted over the measured ``|Delta|`` (the paper's Eq. 6).
 
@@ -94,8 +94,8 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control="
 
     Parameters
     ----------
-    nominal, truth : ModalModel or TransducerPlant
-        The design's nominal model and the truth model.
+    nominal, truth : Plant
+        The design's nominal plant and the truth plant.
     f_hz : array_like
         Frequencies, Hz, > 0. A log-spaced grid (e.g. ``np.geomspace(1, f_max, 2000)``)
         resolves the resonances of ``Delta`` (half-power width ``2 zeta f``) equally at every
@@ -105,8 +105,8 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control="
     margin : float
         Cover factor, > 0 (``1.25``: W_a at least 1.9 dB above ``|Delta|``, room for the peaks
         between grid points).
-    control, sensor : str
-        Control source and microphone (names in both models).
+    control, sensor : str, optional
+        Control input and sensor (as in :func:`measured_delta`; default the plants' own).
     floor : float
         Smallest ``|W_a|`` as a fraction of ``max |Delta|``, in ``[0, 1)``.
     include_modes : bool
@@ -143,7 +143,7 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control="
     return W, info | {"f_hz": f, "abs_delta": mag, "floor_fraction": rel}
 
 
-def small_gain_check(nominal, truth, K, W_a, f_hz, control="control", sensor="mic") -> dict:
+def small_gain_check(nominal, truth, K, W_a, f_hz, control=None, sensor=None) -> dict:
     """The paper's Eqs. 5-6 on a frequency grid: the additive uncertainty against ``W_a``.
 
     ``Delta(jw) = P_truth(jw) - P_nom(jw)`` (control source -> microphone, Pa per unit source
@@ -153,14 +153,15 @@ def small_gain_check(nominal, truth, K, W_a, f_hz, control="control", sensor="mi
 
     Parameters
     ----------
-    nominal, truth : ModalModel or TransducerPlant
+    nominal, truth : Plant
     K : control.StateSpace or (A, B, C, D)
         SISO controller.
     W_a : control.StateSpace or TransferFunction
         SISO actuator weight.
     f_hz : array_like
         Frequencies, Hz.
-    control, sensor : str
+    control, sensor : str, optional
+        As in :func:`measured_delta` (default the plants' own).
 
     Returns
     -------

@@ -1,10 +1,12 @@
-"""From a generalized plant to a DSP controller checked on the truth model (plain objects only).
+"""From a design to a DSP controller checked on the truth model (plain objects only).
 
 :func:`implement_controller` checks the sample rate and latency, designs by one of the two routes
-of :mod:`acoustics_casadi.implement.discretise`, reduces the order (a given order, or the lowest
-one keeping the full design's performance), forms the cascade of sections and verifies the
-sampled loop with the truth model. Nothing here reads files: the command line (and a run) pass
-the generalized plant, the truth room and the numbers.
+of :mod:`acoustics_casadi.implement.discretise` (an H-infinity design: from its generalized plant)
+or takes the controller of a design without a generalized plant (direct collocated feedback),
+reduces the order (a given order, or the lowest one keeping the full design's performance),
+discretises, forms the cascade of sections and verifies the sampled loop with the truth plant.
+Nothing here reads files: the command line (and a run) pass the generalized plant or the
+controller, the truth plant and the numbers.
 """
 
 from __future__ import annotations
@@ -12,8 +14,10 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field
 
+import control
 import numpy as np
 
+from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement import discretise as dis
@@ -27,12 +31,16 @@ from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 __all__ = ["Implementation", "implement_controller", "check_sample_rate", "ws_cutoff_hz"]
 
 
-def ws_cutoff_hz(gp: GeneralizedPlant) -> float | None:
-    """W_s's corner frequency estimated from its poles (largest ``|p| / 2 pi``, Hz)."""
-    ws = gp.info.get("W_s")
-    if ws is None or np.size(ws[0]) == 0:
+def ws_cutoff_hz(gp: GeneralizedPlant | None) -> float | None:
+    """W_s's corner frequency estimated from its poles (largest ``|p| / 2 pi``, Hz); None
+    without a generalized plant or without its weights."""
+    ws = None if gp is None or gp.weights is None else gp.weights.W_s
+    if ws is None:
         return None
-    return float(np.max(np.abs(np.linalg.eigvals(np.atleast_2d(ws[0])))) / (2 * np.pi))
+    A = np.atleast_2d(np.asarray(control.ss(ws).A, dtype=float))
+    if A.size == 0:
+        return None
+    return float(np.max(np.abs(np.linalg.eigvals(A))) / (2 * np.pi))
 
 
 def check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff=None) -> float:
@@ -71,7 +79,8 @@ class Implementation:
     full_discrete : DiscreteSystem
         The full-order discrete controller of the route.
     full_continuous : object or None
-        Route ``"discretise"``: the continuous design (with the Pade states).
+        Route ``"discretise"``: the continuous design (with the Pade states), or the controller
+        taken as given.
     reduced : Reduced or None
         The reduction (continuous for ``"discretise"``, discrete for ``"design-discrete"``).
     sos : ndarray
@@ -81,10 +90,15 @@ class Implementation:
         Sampled loop with the truth model, final controller.
     metrics_full : SampledMetrics
         The same with the full-order discrete controller.
-    fs_hz, latency, route, method, pade_order, prewarp_hz, gamma : as used
+    fs_hz, latency, route, method, pade_order, prewarp_hz : as used
+    gamma : float or None
+        The H-infinity norm of the design for the sample rate (None for a controller taken as
+        given, without a generalized plant).
     orders_tried : list of (int, dict)
     timings : dict
         Seconds per step.
+    inputs, outputs : tuple of str
+        The controller's input (the truth plant's sensor) and output (its control).
     """
 
     controller: dis.DiscreteSystem
@@ -101,44 +115,65 @@ class Implementation:
     method: str
     pade_order: int | None
     prewarp_hz: float | None
-    gamma: float
+    gamma: float | None
     orders_tried: list = field(default_factory=list)
     timings: dict = field(default_factory=dict)
     spectra: tuple | None = None
+    inputs: tuple = ("mic",)
+    outputs: tuple = ("control",)
 
 
-def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="discretise",
-                         order=None, auto_order=False, primary="primary", control="control",
-                         sensor="mic", nominal_freqs_hz=None, ws_cutoff=None, pade_order=3,
-                         method="tustin", prewarp_hz=None, f_max_hz=1000.0, zeta=0.01,
-                         duration_s=1.5, n_points=4000, hinf_kwargs=None) -> Implementation:
-    """Design, reduce, discretise and verify a controller for a DSP.
+def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
+                         controller=None, nominal=None, route="discretise", order=None,
+                         auto_order=False, primary=None, nominal_freqs_hz=None, ws_cutoff=None,
+                         pade_order=3, method="tustin", prewarp_hz=None, f_max_hz=1000.0,
+                         zeta=0.01, duration_s=1.5, n_points=4000,
+                         hinf_kwargs=None) -> Implementation:
+    """Design (or take), reduce, discretise and verify a controller for a DSP.
+
+    Two ways in:
+
+    * a generalized plant ``gp`` (an H-infinity design): the controller is designed again for
+      the sample rate and the loop delay by ``route``;
+    * ``gp=None`` with a ``controller`` designed without one (direct collocated feedback): the
+      continuous ``controller`` is reduced by plain balanced truncation (``order`` /
+      ``auto_order``) and discretised (``method``, ``prewarp_hz``); the latency enters only the
+      sampled loop with the truth. ``nominal`` is the plant it was designed on (its modes for
+      the sample-rate check).
 
     Parameters
     ----------
-    gp : GeneralizedPlant
-        The continuous generalized plant of Eq. 20 (its ``info`` holds the state partition).
-    truth : ModalModel or RoomSystem
-        The truth model for the verification.
+    gp : GeneralizedPlant or None
+        The continuous generalized plant of Eq. 20 (its :attr:`~GeneralizedPlant.partition`
+        says where the control enters the sound field), or None (give ``controller``).
+    truth : Plant
+        The truth plant for the verification (its disturbance, control, sensor and energy
+        channels).
     fs_hz : float
         Sample rate, Hz (>= twice the highest nominal mode and twice W_s's cut-off).
     latency : int
         Loop delay in samples (>= 0).
+    controller : control.StateSpace or (A, B, C, D), optional
+        Without ``gp``: the continuous controller ``u = K y`` (sensor in, control out).
+    nominal : Plant, optional
+        Without ``gp``: the plant the controller was designed on (default ``gp.plant``).
     route : {"discretise", "design-discrete"}
-        See :mod:`acoustics_casadi.implement.discretise`.
+        See :mod:`acoustics_casadi.implement.discretise`; without ``gp`` only ``"discretise"``.
     order : int, optional
         Controller order after balanced truncation (default: the full order).
     auto_order : bool
         Choose the lowest order keeping the mode-1 reduction within 0.5 dB and the largest
         increase above mode 8 within +0.5 dB of the full-order sampled loop.
-    primary, control, sensor : str
-        Signal names in ``truth``.
+    primary : str, optional
+        The disturbance input of ``truth`` the verification's impulse enters (default its
+        first).
     nominal_freqs_hz : array_like, optional
-        Nominal modes (Hz) for the sample-rate check (default: from ``gp.info["nominal"]``).
+        Nominal modes (Hz) for the sample-rate check (default: the nominal plant's
+        ``modal_frequencies_hz``).
     ws_cutoff : float, optional
-        W_s's cut-off, Hz (default: estimated from its poles).
+        W_s's cut-off, Hz (default: estimated from the poles of ``gp.weights.W_s``).
     pade_order : int
-        Route ``"discretise"``: order of the Pade delay.
+        Route ``"discretise"`` with ``gp``: order of the Pade delay.
     method : {"tustin", "zoh"}
         Route ``"discretise"``: discretisation of the controller.
     prewarp_hz : float, optional
@@ -146,7 +181,7 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
     f_max_hz, zeta, duration_s, n_points
         As in :func:`acoustics_casadi.implement.sampled.sampled_metrics`.
     hinf_kwargs : dict, optional
-        Passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`.
+        With ``gp``: passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`.
     """
     t0 = time.perf_counter()
     timings = {}
@@ -155,20 +190,45 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         raise InputError(f"route must be one of {dis.ROUTES}, got {route!r}")
     if order is not None and auto_order:
         raise InputError("give either order or auto_order, not both")
+    if gp is None:
+        if controller is None:
+            raise InputError("give the generalized plant of an H-infinity design, or the "
+                             "controller (and the nominal plant) of a design without one")
+        if route != "discretise":
+            raise InputError(f"route {route!r} designs the controller again on the generalized "
+                             f"plant; a design without one takes route 'discretise' (the "
+                             f"controller reduced and discretised)")
+    elif controller is not None:
+        raise InputError("give either the generalized plant (the controller is designed again "
+                         "for the sample rate) or the controller, not both")
+    if nominal is None and gp is not None:
+        nominal = gp.plant
     if nominal_freqs_hz is None:
-        nominal_freqs_hz = gp.info["nominal"].frequencies_hz
+        if nominal is None:
+            raise InputError("the sample-rate check needs the nominal modes: give "
+                             "nominal_freqs_hz or the nominal plant")
+        nominal_freqs_hz = nominal.modal_frequencies_hz
     fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff if ws_cutoff is not None
                            else ws_cutoff_hz(gp))
     dt = 1.0 / fs
-    truth_f = np.asarray(truth.frequencies_hz, dtype=float)
+    truth_f = np.asarray(truth.modal_frequencies_hz, dtype=float)
     prewarp_hz = float(truth_f[0]) if prewarp_hz is None and method == "tustin" else prewarp_hz
     hk = dict(hinf_kwargs or {})
 
-    if route == "discretise":
+    gamma = None
+    if gp is None:
+        Kc_full = control.ss(*controller_matrices(controller))
+        Kd_full = dis.discretise_controller(Kc_full, dt, method, prewarp_hz)
+        full_order = Kc_full.nstates
+
+        def to_discrete(red):
+            return dis.discretise_controller(red, dt, method, prewarp_hz)
+    elif route == "discretise":
         Kd_full, design = dis.design_discretise(gp, fs, latency, pade_order, method, prewarp_hz,
                                                 **hk)
         Kc_full = design.controller
         full_order = Kc_full.nstates
+        gamma = float(design.gamma)
 
         def to_discrete(red):
             return dis.discretise_controller(red, dt, method, prewarp_hz)
@@ -176,6 +236,7 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         Kd_full, design = dis.design_discrete(gp, fs, latency, **hk)
         Kc_full = None
         full_order = Kd_full.order
+        gamma = float(design.gamma)
 
         def to_discrete(red):
             return red.discrete()
@@ -183,10 +244,10 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
     if order is not None:
         order = check_order(order, full_order)
 
-    ol = sampled_open_loop(truth, fs, primary, sensor)
+    ol = sampled_open_loop(truth, fs, primary)
 
     def evaluate(Kd):
-        lp = sampled_loop(truth, Kd, latency, primary, control, sensor)
+        lp = sampled_loop(truth, Kd, latency, primary)
         return sampled_metrics(truth, lp, ol, f_max_hz=f_max_hz, n_points=n_points, zeta=zeta,
                                duration_s=duration_s)
 
@@ -199,8 +260,8 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
     if auto_order:
         if not m_full.stable_with_truth:
             raise UnstableReductionError("the full-order discrete controller already "
-                                         "destabilises the truth model: lower alpha, the latency "
-                                         "or raise fs")
+                                         "destabilises the truth model: lower alpha (the gain), "
+                                         "the latency or raise fs")
         cache = {}
 
         def ev_red(red):
@@ -235,17 +296,19 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         raise UnstableReductionError(
             f"the discrete controller (order {Kd.order}, route {route}) destabilises the truth "
             f"model in the sampled loop at fs = {fs:g} Hz with latency {latency} (spectral radius "
-            f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha, or try the other "
-            "route")
+            f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha (the gain), or try "
+            "the other route")
     t = time.perf_counter()
     sos = ss_to_sos(Kd)
     chk = check_sos(Kd, sos)
     timings["sos"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
+    designed = gp is not None and route == "discretise"
     return Implementation(controller=Kd, full_discrete=Kd_full, full_continuous=Kc_full,
                           reduced=reduced, sos=sos, sos_check=chk, metrics=m, metrics_full=m_full,
                           fs_hz=fs, latency=latency, route=route,
                           method=method if route == "discretise" else "bilinear",
-                          pade_order=pade_order if route == "discretise" else None,
+                          pade_order=pade_order if designed else None,
                           prewarp_hz=prewarp_hz if route == "discretise" else None,
-                          gamma=float(design.gamma), orders_tried=tried, timings=timings)
+                          gamma=gamma, orders_tried=tried, timings=timings,
+                          inputs=tuple(truth.sensors), outputs=tuple(truth.controls))

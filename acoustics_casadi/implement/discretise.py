@@ -225,7 +225,7 @@ def pade_system(tau, order) -> control.StateSpace:
 
 def _split_control(gp: GeneralizedPlant):
     """``B2`` split into its actuator-weight part (rows of ``x_a``) and its sound-field part."""
-    sa = gp.info.get("x_a")
+    sa = None if gp.partition is None else gp.partition.x_a
     if sa is None:
         raise DiscreteError("the loop delay needs a generalized plant from generalized_plant() "
                             "(its state partition says where the control enters the sound field)")
@@ -262,7 +262,8 @@ def delayed_generalized_plant(gp: GeneralizedPlant, tau, pade_order=3) -> Genera
     D = gp.D
     sys = control.ss(A, np.hstack([B1, B2]), C, D)
     out = GeneralizedPlant.from_statespace(sys, gp.ny, gp.nu, alpha=gp.alpha)
-    out.info = dict(gp.info) | {"delay_s": float(tau), "pade_order": int(pade_order)}
+    out.plant, out.weights, out.Bw = gp.plant, gp.weights, gp.Bw
+    out.partition = gp.partition          # the delay's states come after x_p: the slices hold
     return out
 
 

@@ -31,8 +31,8 @@ from acoustics_casadi.core.version import __version__
 from acoustics_casadi.implement.codegen import c_signatures, generate_c
 from acoustics_casadi.implement.design import Implementation, implement_controller
 
-__all__ = ["ExportExistsError", "export_design", "write_export", "EXPORT_KIND", "BARE_UNITS",
-           "VOLT_UNITS"]
+__all__ = ["ExportExistsError", "export_design", "write_export", "plant_units", "EXPORT_KIND",
+           "BARE_UNITS", "VOLT_UNITS"]
 
 EXPORT_KIND = "acoustics_casadi DSP controller export"
 
@@ -45,6 +45,29 @@ VOLT_UNITS = {"input": "microphone voltage, V", "output": "loudspeaker voltage, 
 
 class ExportExistsError(InputError):
     """The output folder exists and is not an earlier export."""
+
+
+def plant_units(plant) -> dict:
+    """``input``, ``output``, ``gain`` of a controller ``u = K y`` of ``plant``, from its sensor and
+    control channels (:data:`BARE_UNITS` for a bare room, :data:`VOLT_UNITS` with transducers).
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.implement.export import plant_units
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}},
+    ...                                 {"mic": [1.34, 1.11]})
+    >>> plant_units(ac.modal_plant(room, "primary", "control", "mic")) == BARE_UNITS
+    True
+    """
+    y = next(s for s in plant.outputs if s.has("sensor"))
+    u = next(s for s in plant.inputs if s.has("control"))
+    gain = f"{u.unit}/{y.unit}" if u.unit.startswith("(") or "/" not in u.unit else \
+        f"({u.unit})/{y.unit}"
+    return {"input": f"{y.quantity or 'sensor'}, {y.unit}",
+            "output": f"{u.quantity or 'control'}, {u.unit}", "gain": gain}
 
 
 def _clean(obj):
@@ -175,7 +198,8 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
         More entries for export.json (e.g. the run folder).
     units : dict, optional
         ``input``, ``output``, ``gain`` of the controller (default :data:`BARE_UNITS`;
-        :data:`VOLT_UNITS` for a design with the transducers in the plant).
+        :data:`VOLT_UNITS` for a design with the transducers in the plant;
+        :func:`export_design` gives :func:`plant_units` of the truth plant).
 
     Returns
     -------
@@ -188,7 +212,8 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
     with atomic_folder(out, _check_destination) as tmp:
         K = impl.controller
         np.savez(tmp / "controller_discrete.npz", A=K.A, B=K.B, C=K.C, D=K.D, dt=np.array(K.dt),
-                 input_names=np.array(["mic"]), output_names=np.array(["control"]),
+                 input_names=np.array(list(impl.inputs)),
+                 output_names=np.array(list(impl.outputs)),
                  description=np.array(f"discrete controller u = K y: x[k+1] = A x[k] + B y[k], "
                                       f"u[k] = C x[k] + D y[k]; y {units['input']}, u "
                                       f"{units['output']}, dt sample period (s)"))
@@ -236,14 +261,15 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
 
 def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="controller",
                   continuous_reference=None, extra=None, units=None, **kwargs) -> tuple:
-    """Design, verify and export a DSP controller (plain objects; no model file needed).
+    """Design (or take), verify and export a DSP controller (plain objects; no model file needed).
 
     Parameters
     ----------
-    gp : GeneralizedPlant
-        The continuous generalized plant of the design (Eq. 20).
-    truth : ModalModel or RoomSystem
-        The truth model.
+    gp : GeneralizedPlant or None
+        The continuous generalized plant of an H-infinity design (Eq. 20), or None for a design
+        without one: then give ``controller=`` (and ``nominal=``) in ``kwargs``.
+    truth : Plant
+        The truth plant.
     out_dir : path-like
         Export folder.
     fs_hz : float
@@ -257,10 +283,10 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
     extra : dict, optional
         More entries for export.json.
     units : dict, optional
-        See :func:`write_export`.
+        See :func:`write_export` (default :func:`plant_units` of ``truth``).
     **kwargs
-        Passed to :func:`acoustics_casadi.implement.design.implement_controller` (``route``,
-        ``order``, ``auto_order``, ``pade_order``, ``method``, signal names, ...).
+        Passed to :func:`acoustics_casadi.implement.design.implement_controller` (``controller``,
+        ``nominal``, ``route``, ``order``, ``auto_order``, ``pade_order``, ``method``, ...).
 
     Returns
     -------
@@ -271,6 +297,6 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
     _check_destination(Path(out_dir).absolute())        # refuse before the work, again at the end
     impl = implement_controller(gp, truth, fs_hz, latency, **kwargs)
     info = write_export(impl, out_dir, controller_name, continuous_reference, extra=extra,
-                        units=units)
+                        units=plant_units(truth) if units is None else units)
     info["timings_s"]["export_total"] = time.perf_counter() - t
     return impl, info

@@ -1,8 +1,9 @@
 """Sampled-data verification: the truth model sampled exactly, the loop delay, a discrete controller.
 
-The room (a :class:`~acoustics_casadi.modal.model.ModalModel`, state ``x = [Omega xi; xi']``)
-between samples is driven by the loudspeaker's hold; sampled exactly at ``T = 1/fs`` (ZOH, one
-matrix exponential) it is ``x[k+1] = Phi x[k] + Gamma_u u_k``, ``y_k = C_p x[k]``. With the
+The room (a :class:`~acoustics_casadi.plant.plant.Plant`: the bare modal room or the room with
+its transducers, asked for its disturbance, control, sensor and energy channels) between samples
+is driven by the loudspeaker's hold; sampled exactly at ``T = 1/fs`` (ZOH, one matrix
+exponential) it is ``x[k+1] = Phi x[k] + Gamma_u u_k``, ``y_k = C_y x[k]``. With the
 discrete controller ``K = (A_k, B_k, C_k, D_k)`` (``v_k = C_k x_k + D_k y_k``) and the latency
 ``d`` (``u_k = v_{k-d}``), the closed loop has the state ``[x; x_k; q_1 .. q_d]``.
 
@@ -28,9 +29,9 @@ from acoustics_casadi.analysis.timeresponse import decay_time
 from acoustics_casadi.core.checks import positive, positive_int
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement.discretise import DiscreteSystem, check_latency, zoh
-from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.plant.plant import Plant
 
-__all__ = ["RoomSystem", "SampledLoop", "SampledMetrics", "sampled_loop", "sampled_open_loop",
+__all__ = ["SampledLoop", "SampledMetrics", "sampled_loop", "sampled_open_loop",
            "sampled_spectrum",
            "sampled_energy", "sampled_metrics", "simulate_continuous"]
 
@@ -80,95 +81,62 @@ class SampledLoop:
         return self.spectral_radius < 1.0
 
 
-@dataclass
-class RoomSystem:
-    """A room given by matrices (e.g. a run's ``systems/truth_plant.npz``), usable in place of a
-    :class:`~acoustics_casadi.modal.model.ModalModel` here.
-
-    Attributes
-    ----------
-    A : (n, n) ndarray
-        1/s.
-    B : (n, n_sources) ndarray
-        Source strengths (1/s) to the state.
-    Cp : (n_sensors, n) ndarray
-        Pressures (Pa).
-    Ce : (n_e, n) ndarray
-        Energy channels, ``|Ce x|^2 = E``.
-    source_names, sensor_names : list of str
-    frequencies_hz : ndarray
-        The room's natural frequencies, Hz, ascending.
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    Cp: np.ndarray
-    Ce: np.ndarray
-    source_names: list
-    sensor_names: list
-    frequencies_hz: np.ndarray
-
-    def state_matrices(self):
-        return self.A, self.B, self.Cp, self.Ce
-
-    def source_index(self, name):
-        return _index(self.source_names, name, "source")
-
-    def sensor_index(self, name):
-        return _index(self.sensor_names, name, "microphone")
+def _disturbance(plant: Plant, disturbance):
+    """The column of ``B`` of one disturbance input (default the plant's first)."""
+    if not isinstance(plant, Plant):
+        raise InputError(f"the sampled loop needs a Plant (modal_plant(...), transducer_plant(...)), "
+                         f"got {type(plant).__name__}")
+    if not plant.disturbances:
+        raise InputError("the plant has no disturbance input: the sampled impulse response starts "
+                         "from one (give modal_plant(..., disturbances=...))")
+    name = plant.disturbances[0] if disturbance is None else disturbance
+    return plant.columns("disturbance", name)[:, 0]
 
 
-def _index(names, name, what):
-    try:
-        return list(names).index(name)
-    except ValueError:
-        raise InputError(f"no {what} named {name!r}; the room has {list(names)}") from None
-
-
-def _room(plant, primary, control, sensor):
-    if not isinstance(plant, (ModalModel, RoomSystem)):
-        raise InputError(f"the plant must be a ModalModel or a RoomSystem, got "
-                         f"{type(plant).__name__}")
-    A, B, Cp, Ce = plant.state_matrices()
-    return (A, B[:, plant.source_index(primary)], B[:, [plant.source_index(control)]],
-            Cp[[plant.sensor_index(sensor)]], Ce)
-
-
-def sampled_open_loop(plant: ModalModel, fs_hz, primary="primary", sensor="mic") -> SampledLoop:
+def sampled_open_loop(plant: Plant, fs_hz, disturbance=None) -> SampledLoop:
     """The open room sampled at ``fs_hz`` (same excitation and outputs as :func:`sampled_loop`).
 
     Parameters
     ----------
-    plant : ModalModel
+    plant : Plant
+        The room (e.g. the truth plant), with a disturbance input and energy outputs.
     fs_hz : float
         Sample rate, Hz.
-    primary, sensor : str
-        Source and microphone names.
+    disturbance : str, optional
+        The disturbance input the impulse enters (default the plant's first).
     """
     dt = 1.0 / positive(fs_hz, "fs", "Hz")
-    A, Bw, _, _, Ce = _room(plant, primary, plant.source_names[0], sensor)
+    Bw = _disturbance(plant, disturbance)
+    A = plant.A
     Phi, _ = zoh(A, np.zeros((A.shape[0], 1)), dt)
-    return SampledLoop(A=Phi, x0=Bw.copy(), Ce=Ce, dt=dt, n_plant=A.shape[0])
+    return SampledLoop(A=Phi, x0=Bw.copy(), Ce=plant.Ce, dt=dt, n_plant=A.shape[0])
 
 
-def sampled_loop(plant: ModalModel, K: DiscreteSystem, latency, primary="primary",
-                 control="control", sensor="mic") -> SampledLoop:
+def sampled_loop(plant: Plant, K: DiscreteSystem, latency, disturbance=None) -> SampledLoop:
     """Close the discrete controller ``K`` (``u = K y``) around the exactly sampled room.
 
     Parameters
     ----------
-    plant : ModalModel
-        The room (e.g. the 51-mode truth model).
+    plant : Plant
+        The room (e.g. the 51-mode truth plant): its control input is held by the zero-order
+        hold, its sensor sampled, its energy channels ``plant.Ce`` measured.
     K : DiscreteSystem
         SISO discrete controller, sample period ``K.dt``.
     latency : int
         Samples from the microphone sample to the loudspeaker's hold.
-    primary, control, sensor : str
-        Names in ``plant``.
+    disturbance : str, optional
+        The disturbance input the impulse enters (default the plant's first).
     """
     d = check_latency(latency)
     dt = float(K.dt)
-    A, Bw, Bu, Cy, Ce = _room(plant, primary, control, sensor)
+    Bw = _disturbance(plant, disturbance)
+    A, Bu, Cy, Ce = plant.A, plant.columns("control"), plant.rows("sensor"), plant.Ce
+    if Bu.shape[1] != 1 or Cy.shape[0] != 1:
+        raise InputError(f"the sampled loop is for one control and one sensor; the plant has "
+                         f"controls {list(plant.controls)} and sensors {list(plant.sensors)}")
+    if np.any(plant.feedthrough("sensor", "control")):
+        raise InputError("the plant has a direct feed-through from its control to its sensor; "
+                         "the sampled loop needs a strictly proper plant")
     Ak, Bk, Ck, Dk = K.A, K.B, K.C, K.D
     if Dk.shape != (1, 1):
         raise InputError(f"the sampled loop needs a SISO controller, got {Dk.shape[0]} x "
@@ -292,15 +260,15 @@ def _grid(loop_open, loop, fs, n_points):
     return np.unique(np.concatenate([f] + extra))
 
 
-def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop | None = None,
+def sampled_metrics(truth: Plant, loop: SampledLoop, open_loop: SampledLoop | None = None,
                     f_max_hz=1000.0, n_points=4000, zeta=0.01, duration_s=1.5,
                     with_spectra=False):
     """Stability and the energy metrics of a sampled loop (see :class:`SampledMetrics`).
 
     Parameters
     ----------
-    truth : ModalModel
-        The room the loop was built on (its natural frequencies set the bands).
+    truth : Plant
+        The room the loop was built on (its modal frequencies set the bands).
     loop : SampledLoop
     open_loop : SampledLoop, optional
         The sampled open room (default: built from ``truth``).
@@ -321,7 +289,7 @@ def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop
     if rho >= 1.0:
         m = SampledMetrics(stable_with_truth=False, spectral_radius=rho)
         return (m, None) if with_spectra else m
-    fr = truth.frequencies_hz
+    fr = truth.modal_frequencies_hz
     f = _grid(ol, loop, fs, n_points)
     od, cd = to_db(sampled_spectrum(ol, f)), to_db(sampled_spectrum(loop, f))
     hi = (f >= fr[7]) & (f <= f_max_hz)

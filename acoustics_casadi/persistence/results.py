@@ -192,6 +192,13 @@ class ControllerResult(_Keyed):
         Where ``max_increase_db_above_mode8`` occurs, Hz.
     microphones : dict
         microphone -> :class:`BandMetrics` of the pressure there (first primary source).
+    label : str
+        The legend text of the design ("H∞, α = 0.5"), from its design kind.
+    color : str
+        Its colour in the figures (hex), its kind's family spread over the kind's colour map.
+    parameters : dict
+        The design point, ``{parameter: value}`` (``{"alpha": 0.5}``, ``{"gain": 0.01}``;
+        empty for a single design such as LQG).
     """
 
     name: str
@@ -218,6 +225,9 @@ class ControllerResult(_Keyed):
     max_increase_hz_below_mode1: float | None = None
     microphones: dict = field(default_factory=dict)
     per_primary: dict | None = optional()
+    label: str = ""
+    color: str = ""
+    parameters: dict = field(default_factory=dict)
 
 
 @dataclass

@@ -15,6 +15,7 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.analysis.spectra import transfer_response
+from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.presentation.style import ALPHA, HINF, db_label, figure_style, mode_axis
 from acoustics_casadi.presentation.style import fixed_margins as _fixed_margins
 from acoustics_casadi.presentation.style import reuse_figure as _figure
@@ -29,51 +30,40 @@ def _sigma_max(G):
     return np.linalg.svd(np.moveaxis(G, -1, 0), compute_uv=False)[:, 0]
 
 
-def loop_responses(truth, controller, W_a, f_hz, control="control", sensor="mic",
-                   plant=None) -> dict:
+def loop_responses(truth, controller, W_a, f_hz, plant=None) -> dict:
     """Frequency responses for :func:`controller_figure`.
 
     Parameters
     ----------
-    truth : ModalModel
-        The truth model (the plant ``G`` from the control source(s) to the microphone(s)).
+    truth : Plant or None
+        The truth plant (``G`` from its controls to its sensors); None when ``plant`` is given.
     controller : control.StateSpace or tuple
-        ``K`` with ``u = K y`` (input: pressure, Pa; output: source strength, 1/s), or its
-        matrices ``(A, B, C, D)``.
+        ``K`` with ``u = K y`` (input: the sensors, output: the controls), or its matrices
+        ``(A, B, C, D)``.
     W_a : control.StateSpace or tuple
         The actuator weight (SISO, on every control channel), or its matrices.
     f_hz : (k,) array_like
         Frequencies, Hz (> 0).
-    control, sensor : str or list of str
-        The control source(s) and microphone(s) of ``truth``.
     plant : (n_y, n_u, k) complex ndarray, optional
-        ``G(j2πf)`` on ``f_hz`` if already computed (the ``"G_complex"`` entry of an earlier
-        call with the same truth model, transducers and grid).
+        ``G(j2πf)`` on ``f_hz`` if already computed (``truth.freqresp(f_hz)``).
 
     Returns
     -------
     dict
-        ``"f_hz"``; ``"K"``: ``|K|`` (largest singular value), 1/(Pa·s); ``"inv_Wa"``:
-        ``1/|W_a|``; ``"S"``: ``|(I - G K)^{-1}|`` (largest singular value), dimensionless;
-        ``"G"``: ``|G|``, Pa·s. All linear (not dB), shape ``(k,)``; ``"G_complex"``: ``G`` itself,
-        ``(n_y, n_u, k)`` (for ``plant`` of the next call).
+        ``"f_hz"``; ``"K"``: ``|K|`` (largest singular value); ``"inv_Wa"``: ``1/|W_a|``;
+        ``"S"``: ``|(I - G K)^{-1}|`` (largest singular value), dimensionless; ``"G"``: ``|G|``.
+        All linear (not dB), shape ``(k,)``; ``"G_complex"``: ``G`` itself, ``(n_y, n_u, k)``.
     """
     f = np.asarray(f_hz, dtype=float).ravel()
-    control = [control] if isinstance(control, str) else list(control)
-    sensor = [sensor] if isinstance(sensor, str) else list(sensor)
-    A, B, Cp, _ = truth.state_matrices()
-    Bu = B[:, [truth.source_index(c) for c in control]]
-    Cy = Cp[[truth.sensor_index(s) for s in sensor]]
-    if plant is None:
-        plant = transfer_response(A, Bu, Cy, np.zeros((Cy.shape[0], Bu.shape[1])), f)
-    G = plant                                                                        # (ny, nu, k)
+    G = truth.freqresp(f) if plant is None else plant                               # (ny, nu, k)
+    ny, nu = G.shape[:2]
     K = transfer_response(*controller_matrices(controller), f)                      # (nu, ny, k)
-    if K.shape[:2] != (len(control), len(sensor)):
-        raise ValueError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
-                         f"{len(control)} x {len(sensor)} (controls x microphones)")
+    if K.shape[:2] != (nu, ny):
+        raise InputError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
+                         f"{nu} x {ny} (controls x sensors)")
     W = transfer_response(*controller_matrices(W_a), f)[0, 0]
     GK = np.einsum("ijk,jlk->kil", G, K)                                            # (k, ny, ny)
-    S = np.linalg.inv(np.eye(len(sensor))[None] - GK)
+    S = np.linalg.inv(np.eye(ny)[None] - GK)
     return {"f_hz": f, "K": _sigma_max(K), "inv_Wa": 1.0 / np.abs(W),
             "S": _sigma_max(np.moveaxis(S, 0, -1)), "G": _sigma_max(G), "G_complex": G}
 

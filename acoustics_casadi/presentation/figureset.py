@@ -26,7 +26,8 @@ import numpy as np
 
 from acoustics_casadi.core.parallel import fork_split
 from acoustics_casadi.presentation.figures import Curve, FigureWriter, metrics_text
-from acoustics_casadi.presentation.style import (OPEN_COLOR, controller_colors, controller_label,
+from acoustics_casadi.synthesis.designs import kind, kinds
+from acoustics_casadi.presentation.style import (OPEN_COLOR,
                                         spectrum_unit)
 
 __all__ = ["FigureEntry", "make_figures"]
@@ -51,7 +52,7 @@ class _Figures:
         self.formats = tuple(run.cfg.report.formats)
         self.writer = FigureWriter(self.formats)
         res = run.results
-        self.colors = controller_colors(res.controllers)
+        self.colors = {c.name: c.color for c in res.controllers}
         self.unit = res.units.energy_symbol
         self.spec_unit = spectrum_unit(2 if self.unit == "J/m" else 3)
         self.truth_hz = np.asarray(res.truth_frequencies_hz)
@@ -65,7 +66,18 @@ class _Figures:
         self.entries.append(FigureEntry(f"{stem}.png", caption, paper, names))
 
     def label(self, c) -> str:
-        return controller_label(c.kind, c.alpha)
+        return c.label
+
+    def families(self) -> list:
+        """``(DesignKind, [ControllerResult])`` per design kind with a design parameter (a family
+        of designs), in registry order."""
+        ctrls = self.run.results.controllers
+        out = []
+        for k in kinds():
+            fam = [c for c in ctrls if c.kind == k.name]
+            if fam and k.parameter is not None:
+                out.append((k, fam))
+        return out
 
     def dropped(self, controllers) -> list:
         return [f"{self.label(c)}: UNSTABLE with the truth model (max Re p = "
@@ -80,49 +92,51 @@ def _suffix(run, p) -> str:
 def _impulse(F: _Figures):
     run, tr = F.run, F.run.transducers
     ctrls = run.results.controllers
-    hinf = [c for c in ctrls if c.kind == "hinf"]
     for p in tr.primaries:
         resp, sx = run.simulation.responses[p], _suffix(run, p)
         src = f" of {p}" if len(tr.primaries) > 1 else ""
         t = resp["open"].t
-        curves = [Curve("open room", resp["open"].energy, OPEN_COLOR)]
-        curves += [Curve(F.label(c), resp[c.name].energy, F.colors[c.name]) for c in hinf
-                   if c.name in resp]
-        if hinf:
-            files = F.writer.impulse(F.folder / f"impulse_hinf{sx}", t, curves, unit=F.unit,
-                                     title=f"Energy after a unit impulse{src}, H∞ control, every α",
-                                     dropped=F.dropped(hinf))
-            F.add(f"impulse_hinf{sx}", f"E(t) after a unit impulse{src}, open room and every α",
-                  "Fig. 10", files)
-        others = [c for c in ctrls if c.kind != "hinf"]
-        if others:
-            curves += [Curve(F.label(c), resp[c.name].energy, F.colors[c.name]) for c in others
-                       if c.name in resp]
+        open_curve = Curve("open room", resp["open"].energy, OPEN_COLOR)
+        shown = []
+        for k, fam in F.families():
+            curves = [open_curve] + [Curve(F.label(c), resp[c.name].energy, F.colors[c.name])
+                                     for c in fam if c.name in resp]
+            files = F.writer.impulse(F.folder / f"impulse_{k.name}{sx}", t, curves, unit=F.unit,
+                                     title=f"Energy after a unit impulse{src}, {k.title} control, "
+                                           f"every {k.symbol}", dropped=F.dropped(fam))
+            F.add(f"impulse_{k.name}{sx}", f"E(t) after a unit impulse{src}, open room and every "
+                  f"{k.symbol} ({k.title})", k.paper_impulse, files)
+            shown += fam
+        if len({c.kind for c in ctrls}) > 1:
+            curves = [open_curve] + [Curve(F.label(c), resp[c.name].energy, F.colors[c.name])
+                                     for c in ctrls if c.name in resp]
+            titles = " and ".join(dict.fromkeys(kind(c.kind).title for c in ctrls))
             files = F.writer.impulse(F.folder / f"impulse_all{sx}", t, curves, unit=F.unit,
-                                     title=f"Energy after a unit impulse{src}, H∞ and LQG",
+                                     title=f"Energy after a unit impulse{src}, {titles}",
                                      dropped=F.dropped(ctrls))
-            F.add(f"impulse_all{sx}", f"E(t) after a unit impulse{src}, H∞ and LQG", "", files)
+            F.add(f"impulse_all{sx}", f"E(t) after a unit impulse{src}, {titles}", "", files)
 
 
 def _all_alpha(F: _Figures):
     run, sp, tr = F.run, F.run.spectra, F.run.transducers
-    hinf = [c for c in run.results.controllers if c.kind == "hinf"]
-    if len(hinf) < 2:
-        return
     db = sp.energy_db[tr.primary]
-    curves = [Curve("open room", db["open"], OPEN_COLOR)]
-    curves += [Curve(F.label(c), db[c.name], F.colors[c.name]) for c in hinf if c.name in db]
-    files = F.writer.spectrum(F.folder / "spectra_hinf", sp.f_hz, curves,
-                              "Energy spectra, H∞ control, every α", F.spec_unit, F.truth_hz,
-                              dropped=F.dropped(hinf), f_lines=F.f_lines)
-    F.add("spectra_hinf", "energy spectra of the open room and of every α on one plot",
-          "Figs. 11-13", files)
+    for k, fam in F.families():
+        if len(fam) < 2:
+            continue
+        curves = [Curve("open room", db["open"], OPEN_COLOR)]
+        curves += [Curve(F.label(c), db[c.name], F.colors[c.name]) for c in fam if c.name in db]
+        files = F.writer.spectrum(F.folder / f"spectra_{k.name}", sp.f_hz, curves,
+                                  f"Energy spectra, {k.title} control, every {k.symbol}",
+                                  F.spec_unit, F.truth_hz, dropped=F.dropped(fam),
+                                  f_lines=F.f_lines)
+        F.add(f"spectra_{k.name}", f"energy spectra of the open room and of every {k.symbol} "
+              f"({k.title}) on one plot", k.paper_spectra, files)
 
 
 def _controller(F: _Figures, c):
     run, sp, tr = F.run, F.run.spectra, F.run.transducers
     label = F.label(c)
-    paper = "Figs. 11-13" if c.kind == "hinf" else "Fig. 14"
+    paper = kind(c.kind).paper_spectra
     for p in tr.primaries:
         src = f" (primary source {p})" if len(tr.primaries) > 1 else ""
         mets = c if p == tr.primary else (c.per_primary or {}).get(p)
@@ -166,21 +180,18 @@ def _setup(F: _Figures):
     fig = fx.frequencies_figure(res.nominal_frequencies_hz, res.truth_frequencies_hz, fig=fig)
     F.add("frequencies", "natural frequencies: nominal against truth model", "",
           save_figure(fig, F.folder / "frequencies", F.formats, close=False, tight=False))
-    hinf = [d for d in run.designs if d.kind == "hinf"]
-    if run.weights is not None and hinf:
-        W_a, tr = run.weights[0], run.transducers
+    weighted = [d for d in run.designs if d.generalized_plant is not None]
+    if run.weights is not None and weighted:
+        W_a, truth = run.weights.W_a, run.plants[1]
         f = np.geomspace(cfg.spectra.f_max_hz / 100, cfg.spectra.f_max_hz, 600)
-        items, G = [], None
-        coupled = run.rooms is not None and run.rooms[1].coupled
-        if coupled:                                            # volts to volts
-            G = run.rooms[1].control_response(f, list(tr.controls), list(tr.sensors))
-        for d in hinf:
-            r = fx.loop_responses(run.truth, d.controller, W_a, f, list(tr.controls),
-                                  list(tr.sensors), plant=G)
-            G = r["G_complex"]
-            items.append((r, d.alpha, F.colors[d.name]))
+        G = truth.freqresp(f)                        # controls -> sensors of the truth plant
+        items = []
+        for d in weighted:
+            r = fx.loop_responses(None, d.controller, W_a, f, plant=G)
+            items.append((r, d.value, F.colors[d.name]))
         fig = fx.controllers_figure(items, res.truth_frequencies_hz, res.nominal_frequencies_hz,
-                                    fig=fig, k_unit="1 V/V" if coupled else "1 1/(Pa·s)")
+                                    fig=fig, k_unit=f"1 ({truth.unit(truth.controls[0])})/"
+                                                    f"({truth.unit(truth.sensors[0])})")
         F.add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "
               "of each loop with the truth model", "",
               save_figure(fig, F.folder / "controllers", F.formats, close=False, tight=False))

@@ -4,12 +4,12 @@ One place decides how a figure reads, so that every figure of a run (and of a pa
 agrees:
 
 * symbols as Unicode, which matplotlib's default font (DejaVu Sans) draws: ``α``, ``γ``, ``H∞``
-  (:data:`ALPHA`, :data:`GAMMA`, :data:`HINF`), and labels built from them
-  (:func:`controller_label`);
+  (:data:`ALPHA`, :data:`GAMMA`, :data:`HINF`); each design's label and colour come with its
+  results (``ControllerResult.label`` / ``.color``, from its design kind's registration);
 * units written out, with the reference of every dB value stated: :func:`energy_unit` (``J/m``
   in 2-D, per metre of depth; ``J`` in 3-D), :func:`spectrum_unit`, :func:`db_label`
   (``"E(t) (dB re 1 J/m)"``);
-* one colour per controller, the same in every figure of a run (:func:`controller_colors`);
+* one colour per controller, the same in every figure of a run (its ``color`` in the results);
 * PNG at 200 dpi plus any of PDF and SVG (:func:`save_figure`, the ``formats`` list);
 * mode frequencies as ticks on a secondary x-axis at the top, labelled only where the labels
   have room, so they never overlap each other or the curves (:func:`mode_axis`).
@@ -21,8 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "LQG_COLOR", "controller_label",
-           "controller_colors", "energy_unit", "spectrum_unit", "db_label", "save_figure",
+__all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "energy_unit", "spectrum_unit", "db_label", "save_figure",
            "mode_axis", "figure_style", "pyplot", "reuse_figure", "fixed_margins"]
 
 ALPHA = "α"
@@ -31,8 +30,6 @@ HINF = "H∞"
 DPI = 200
 FORMATS = ("png", "pdf", "svg")
 OPEN_COLOR = "black"
-LQG_COLOR = "#d62728"             # red: the comparison design
-_HINF_CMAP = "viridis"            # H-infinity designs: dark (small alpha) to light (large alpha)
 
 _RC = {
     "font.size": 9,
@@ -70,57 +67,6 @@ def figure_style():
     import matplotlib
 
     return matplotlib.rc_context(_RC)
-
-
-def controller_label(kind: str, alpha: float | None = None) -> str:
-    """Legend text of a controller: ``"H∞, α = 0.5"``, ``"LQG"`` or ``"open room"``.
-
-    Parameters
-    ----------
-    kind : str
-        ``"hinf"``, ``"lqg"`` or ``"open"``.
-    alpha : float, optional
-        The H∞ weighting factor (only with ``kind = "hinf"``).
-    """
-    if kind == "hinf":
-        return f"{HINF}, {ALPHA} = {alpha:g}" if alpha is not None else HINF
-    if kind == "lqg":
-        return "LQG"
-    if kind == "open":
-        return "open room"
-    raise ValueError(f"unknown controller kind {kind!r}; use 'hinf', 'lqg' or 'open'")
-
-
-def controller_colors(controllers) -> dict:
-    """One colour per controller of a run, the same in every figure.
-
-    Parameters
-    ----------
-    controllers : iterable of dict
-        ``results["controllers"]`` (each with ``name``, ``kind`` and ``alpha``) or any dicts with
-        those keys.
-
-    Returns
-    -------
-    dict
-        ``name -> colour`` for every controller and ``"open"`` (black). H∞ designs take colours of
-        the ``viridis`` map ordered by α (dark: small α), LQG is red; any other kind gets a
-        colour of the ``tab10`` cycle.
-    """
-    from matplotlib import colormaps, colors
-
-    controllers = list(controllers)
-    out = {"open": OPEN_COLOR}
-    hinf = sorted((c for c in controllers if c.get("kind") == "hinf"),
-                  key=lambda c: (c.get("alpha") is None, c.get("alpha") or 0.0))
-    cmap = colormaps[_HINF_CMAP]
-    pos = np.linspace(0.0, 0.85, len(hinf)) if len(hinf) > 1 else np.array([0.35])
-    out.update({c["name"]: colors.to_hex(cmap(p)) for c, p in zip(hinf, pos)})
-    others = [c for c in controllers if c.get("kind") != "hinf"]
-    cycle = colormaps["tab10"].colors
-    for k, c in enumerate(others):
-        out[c["name"]] = LQG_COLOR if c.get("kind") == "lqg" else colors.to_hex(cycle[(k + 4) % 10])
-    return out
 
 
 def energy_unit(dim: int) -> str:

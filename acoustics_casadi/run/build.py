@@ -8,8 +8,8 @@ The physics and control modules take plain parameters; these functions read a va
 * :func:`truth_mesh` / :func:`build_truth`: the model playing the real room (``[truth]``):
   analytic for a rigid rectangle or box, else a finer FEM of the same room;
 * :func:`source_specs` / :func:`sensor_positions`: the transducers as those functions take them;
-* :func:`build_transducers` / :func:`build_room`: ``[transducers]`` (loudspeaker and microphone
-  models) and the room a run works with, coupled with them or not.
+* :func:`build_transducers` / :func:`build_plants`: ``[transducers]`` (loudspeaker and
+  microphone models) and the plants a run works with, coupled with them or not.
 """
 
 from __future__ import annotations
@@ -22,7 +22,7 @@ from acoustics_casadi.core.errors import InputError
 
 __all__ = ["BuildError", "source_specs", "sensor_positions", "build_mesh", "build_fem",
            "build_weight", "build_weights", "truth_mesh", "build_truth", "control_source_volume",
-           "build_transducers", "build_room", "measured_actuator_weight"]
+           "build_transducers", "build_plant", "build_plants", "measured_actuator_weight"]
 
 
 class BuildError(InputError):
@@ -110,7 +110,7 @@ def measured_actuator_weight(cfg, nominal, truth):
     Parameters
     ----------
     cfg : ModelConfig
-    nominal, truth : ModalModel or TransducerPlant
+    nominal, truth : Plant
         The design model and the truth model (coupled with ``[transducers]``: ``Delta`` in V/V).
 
     Returns
@@ -356,9 +356,10 @@ def build_transducers(cfg, fem=None) -> dict | None:
             "depth": float(t.depth) if t.depth is not None else 1.0}
 
 
-def build_room(cfg, model, coupling: dict | None):
-    """The :class:`~acoustics_casadi.run.rooms.Room` of a modal model: coupled with the
-    transducers when ``coupling`` (from :func:`build_transducers`) is given.
+def build_plant(cfg, model, coupling: dict | None):
+    """The :class:`~acoustics_casadi.plant.plant.Plant` a run works with, of a modal model: the
+    bare room, or the room coupled with the ``[transducers]`` when ``coupling`` (from
+    :func:`build_transducers`) is given.
 
     Parameters
     ----------
@@ -367,13 +368,26 @@ def build_room(cfg, model, coupling: dict | None):
         Nominal or truth model.
     coupling : dict or None
     """
-    from acoustics_casadi.run.rooms import Room
+    from acoustics_casadi.plant.modal import modal_plant
+    from acoustics_casadi.plant.transducers import transducer_plant
 
+    primaries, controls = cfg.primary_sources, cfg.control_sources
     if coupling is None:
-        return Room(model)
-    from acoustics_casadi.synthesis.transducers import transducer_plant
+        return modal_plant(model, primaries, controls, cfg.sensor_names)
+    return transducer_plant(model, primaries, controls[0], cfg.sensors[0].name, **coupling,
+                            excursion_weight=float(cfg.transducers.excursion_weight))
 
-    primaries = [s.name for s in cfg.sources if s.role == "primary"]
-    control = next(s.name for s in cfg.sources if s.role == "control")
-    plant = transducer_plant(model, primaries, control, cfg.sensors[0].name, **coupling)
-    return Room(model, plant, float(cfg.transducers.excursion_weight))
+
+def build_plants(cfg, nominal, truth, fem=None) -> tuple:
+    """``(nominal_plant, truth_plant)``: both modal models as the plants of a run (see
+    :func:`build_plant`), with the same transducers.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    nominal, truth : ModalModel
+    fem : AcousticFEM, optional
+        The nominal FEM (for a loudspeaker given as a mesh region).
+    """
+    coupling = build_transducers(cfg, fem)
+    return build_plant(cfg, nominal, coupling), build_plant(cfg, truth, coupling)

@@ -25,16 +25,14 @@ from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, 
                                                pressure_spectrum, spectrum_metrics, to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.run.designs import PipelineError, Transducers, design_hinf
 from acoustics_casadi.persistence.results import BandMetrics, ComparisonResult, ComparisonRow
-from acoustics_casadi.run.rooms import Room
 
 __all__ = ["Simulation", "Spectra", "simulate", "spectra", "truth_zeta", "evaluate_controller",
            "compare_single_loudspeakers"]
 
 
 def truth_zeta(cfg) -> float:
-    """The modal damping ratio of the truth model (sets the mode-7 band edge of the metrics)."""
+    """The modal damping ratio of the truth model (sets the allowance at the band edges)."""
     if cfg.truth.modal_ratio is not None:
         return cfg.truth.modal_ratio
     return cfg.damping.modal_ratio or 0.01
@@ -97,24 +95,24 @@ class Spectra:
     microphone_increases: dict
 
 
-def simulate(cfg, truth, designs, progress: Progress | None = None) -> Simulation:
-    """Close every design with the truth model and integrate ``E(t)`` of the stable loops.
+def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = None) -> Simulation:
+    """Close every design with the truth plant and integrate ``E(t)`` of the stable loops.
 
     Parameters
     ----------
-    cfg : ModelConfig
-        ``[simulation] duration_s, n_samples``.
-    truth : ModalModel or Room
-        The truth model (a :class:`~acoustics_casadi.run.rooms.Room` coupled with
-        ``[transducers]`` closes volts-to-volts controllers).
+    truth : Plant
+        The truth plant (bare, or with the transducers: volts-to-volts controllers).
     designs : list of Design
+    duration_s : float
+        Impulse-response horizon, s.
+    n_samples : int
+        Points of the output time grid.
     progress : Progress, optional
         A note per unstable loop.
     """
     progress = progress or Progress(quiet=True)
-    tr, sim, room = Transducers.of(cfg), cfg.simulation, Room.of(truth)
-    ol = room.open_loop(tr)
-    loops = {d.name: room.close_loop(d.controller, tr, label=d.name) for d in designs}
+    ol = open_loop(truth)
+    loops = {d.name: close_loop(truth, d.controller, label=d.name) for d in designs}
     poles = {"open": ol.summary()} | {n: cl.summary() for n, cl in loops.items()}
     jobs = []
     for name, loop in ({"open": ol} | loops).items():
@@ -122,73 +120,78 @@ def simulate(cfg, truth, designs, progress: Progress | None = None) -> Simulatio
             progress.note(f"{name}: UNSTABLE with the truth model (max Re p = "
                           f"{poles[name].max_real:.3g} 1/s)")
             continue
-        jobs += [(p, name, loop, i) for i, p in enumerate(tr.primaries)]
+        jobs += [(p, name, loop, i) for i, p in enumerate(truth.disturbances)]
 
     def integrate(part):
-        return [impulse_energy(loop, sim.duration_s, sim.n_samples, input_index=i)
+        return [impulse_energy(loop, duration_s, n_samples, input_index=i)
                 for _, _, loop, i in part]
 
     k = (len(jobs) + 1) // 2  # two halves at once (core.parallel), the same numbers either way
     first, second = fork_split(lambda: integrate(jobs[:k]), lambda: integrate(jobs[k:]))
-    responses = {p: {} for p in tr.primaries}
+    responses = {p: {} for p in truth.disturbances}
     for (p, name, _, _), resp in zip(jobs, first + second):
         responses[p][name] = resp
     return Simulation(open_loop=ol, loops=loops, poles=poles, responses=responses)
 
 
-def spectra(cfg, truth, simulation: Simulation) -> Spectra:
+def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta) -> Spectra:
     """Energy and pressure spectra of every stable loop and their metrics.
 
     Parameters
     ----------
-    cfg : ModelConfig
-        ``[spectra] f_max_hz, n_points``.
-    truth : ModalModel or Room
+    truth : Plant
         Its natural frequencies set the bands of the metrics.
     simulation : Simulation
+    f_max_hz : float
+        Top of the spectra, Hz.
+    n_points : int
+        Points of the uniform grid (the loops' pole frequencies are added).
+    zeta : float
+        Modal damping ratio of the truth model (sets the allowance at the band edge).
     """
-    tr, sp, sim = Transducers.of(cfg), cfg.spectra, simulation
-    truth = Room.of(truth).model
+    sim, primaries, mics = simulation, list(truth.disturbances), list(truth.pressures)
     ol = sim.open_loop
     stable = {n: cl for n, cl in sim.loops.items() if sim.stable(n)}
-    f = frequency_grid(sp.f_max_hz, sp.n_points, [ol.poles()] + [cl.poles() for cl in stable.values()])
-    zeta, fr = truth_zeta(cfg), truth.frequencies_hz
-    energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(tr.primaries)}
-    pressure = {"open": to_db(pressure_spectrum(ol, f, list(tr.sensors), 0))}
-    metrics, mics = {p: {} for p in tr.primaries}, {}
-    incs, mic_incs = {p: {} for p in tr.primaries}, {}
+    f = frequency_grid(f_max_hz, n_points, [ol.poles()] + [cl.poles() for cl in stable.values()])
+    fr = truth.modal_frequencies_hz
+    energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(primaries)}
+    pressure = {"open": to_db(pressure_spectrum(ol, f, mics, 0))}
+    metrics, mic_metrics = {p: {} for p in primaries}, {}
+    incs, mic_incs = {p: {} for p in primaries}, {}
     for name, cl in stable.items():
-        for i, p in enumerate(tr.primaries):
+        for i, p in enumerate(primaries):
             energy[p][name] = to_db(energy_spectrum(cl, f, i))
             metrics[p][name] = spectrum_metrics(f, energy[p]["open"], energy[p][name], fr, ol, cl,
-                                                zeta=zeta, f_max_hz=sp.f_max_hz, input_index=i)
-            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, sp.f_max_hz)
-        pressure[name] = to_db(pressure_spectrum(cl, f, list(tr.sensors), 0))
-        mics[name] = pressure_metrics(f, pressure["open"], pressure[name], fr, ol, cl,
-                                      list(tr.sensors), metrics[tr.primary][name].mode1_peak_hz, 0,
-                                      zeta=zeta, f_max_hz=sp.f_max_hz)
+                                                zeta=zeta, f_max_hz=f_max_hz, input_index=i)
+            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, f_max_hz)
+        pressure[name] = to_db(pressure_spectrum(cl, f, mics, 0))
+        mic_metrics[name] = pressure_metrics(f, pressure["open"], pressure[name], fr, ol, cl, mics,
+                                             metrics[primaries[0]][name].mode1_peak_hz, 0,
+                                             zeta=zeta, f_max_hz=f_max_hz)
         rows = increase_metrics(f, np.atleast_2d(pressure["open"]), np.atleast_2d(pressure[name]),
-                                fr, sp.f_max_hz)
-        mic_incs[name] = dict(zip(tr.sensors, rows))
-    return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics, microphones=mics,
-                   increases=incs, microphone_increases=mic_incs)
+                                fr, f_max_hz)
+        mic_incs[name] = dict(zip(mics, rows))
+    return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics,
+                   microphones=mic_metrics, increases=incs, microphone_increases=mic_incs)
 
 
-def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_loop_,
-                        open_db=None, label="closed loop"):
-    """Close ``K`` with the truth model and give stability and the energy metrics per primary.
+def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, open_db=None,
+                        label="closed loop"):
+    """Close ``K`` with the truth plant and give stability and the energy metrics per primary.
 
     Parameters
     ----------
-    cfg : ModelConfig
-    truth : ModalModel
+    truth : Plant
     K : control.StateSpace
         ``u = K y``.
-    primaries, controls, sensors : list of str
     f_hz : (K,) ndarray
         Frequency grid, Hz.
     open_loop_ : ClosedLoop
-        The open room with the same primaries.
+        The open room with the same disturbances.
+    zeta : float
+        Modal damping ratio of the truth model.
+    f_max_hz : float
+        Top of the spectra, Hz.
     open_db : dict, optional
         primary -> open-loop energy spectrum (dB) on ``f_hz``.
     label : str
@@ -198,65 +201,55 @@ def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_
     (ClosedLoop, PoleSummary, dict)
         The loop, its pole summary and, when stable, ``{primary: SpectrumMetrics}``.
     """
-    cl = close_loop(truth, K, primaries, controls, sensors, label=label)
+    cl = close_loop(truth, K, label=label)
     summ = cl.summary()
     metrics = {}
     if summ.stable:
-        for i, p in enumerate(primaries):
+        for i, p in enumerate(truth.disturbances):
             od = open_db[p] if open_db is not None else to_db(energy_spectrum(open_loop_, f_hz, i))
             cd = to_db(energy_spectrum(cl, f_hz, i))
-            metrics[p] = spectrum_metrics(f_hz, od, cd, truth.frequencies_hz, open_loop_, cl,
-                                          zeta=truth_zeta(cfg), f_max_hz=cfg.spectra.f_max_hz,
-                                          input_index=i)
+            metrics[p] = spectrum_metrics(f_hz, od, cd, truth.modal_frequencies_hz, open_loop_, cl,
+                                          zeta=zeta, f_max_hz=f_max_hz, input_index=i)
     return cl, summ, metrics
 
 
-def compare_single_loudspeakers(cfg, nominal, truth, weights, alpha=None, mimo=None, f_hz=None,
-                                progress: Progress | None = None,
-                                hinf_design=None) -> ComparisonResult:
-    """The MIMO H-infinity design against one design per single loudspeaker (same alpha, weights,
-    microphones and nominal model), each closed with the truth model.
+def compare_single_loudspeakers(request, nominal, truth, weights, mimo, f_hz, zeta, f_max_hz,
+                                progress: Progress | None = None) -> ComparisonResult:
+    """A MIMO design against one design per single loudspeaker (same kind, design point,
+    weights, microphones and nominal model), each closed with the truth plant.
 
-    Every single-loudspeaker design uses one control source and *all* microphones, so the only
+    Every single-loudspeaker design uses one control channel and *all* microphones, so the only
     difference from the MIMO design is the number of loudspeakers. Energy metrics are for the
     first primary source.
 
     Parameters
     ----------
-    cfg : ModelConfig
-    nominal, truth : ModalModel
-    weights : (StateSpace, StateSpace)
-        ``(W_a, W_s)``.
-    alpha : float, optional
-        Default: the largest of ``[hinf] alphas``.
-    mimo : Design, optional
-        The MIMO design at this alpha if already computed.
-    f_hz : array_like, optional
-        Frequency grid (default: ``[spectra]`` uniform grid plus the open-loop pole frequencies).
+    request : DesignRequest
+        The design to compare (the largest alpha of the H-infinity designs in a run).
+    nominal, truth : Plant
+    weights : Weights
+    mimo : Design or None
+        The MIMO design of ``request`` if already computed.
+    f_hz : array_like
+        Frequency grid, Hz.
+    zeta : float
+        Modal damping ratio of the truth model.
+    f_max_hz : float
     progress : Progress, optional
-    hinf_design : callable, optional
-        See :func:`acoustics_casadi.run.designs.design_hinf`.
     """
     progress = progress or Progress(quiet=True)
-    tr = Transducers.of(cfg)
-    primaries, sensors = list(tr.primaries), list(tr.sensors)
-    if alpha is None:
-        if not cfg.hinf.alphas:
-            raise PipelineError("the comparison needs an alpha ([hinf] alphas is empty)")
-        alpha = max(cfg.hinf.alphas)
-    ol = open_loop(truth, primaries, sensors)
-    if f_hz is None:
-        f_hz = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol.poles()])
+    primaries, sensors = list(truth.disturbances), list(truth.sensors)
+    ol = open_loop(truth)
     open_db = {p: to_db(energy_spectrum(ol, f_hz, i)) for i, p in enumerate(primaries)}
     rows = []
-    for ctrl in [list(tr.controls)] + [[c] for c in tr.controls]:
-        if mimo is not None and ctrl == list(tr.controls):
+    for ctrl in [list(nominal.controls)] + [[c] for c in nominal.controls]:
+        if mimo is not None and ctrl == list(nominal.controls):
             d = mimo
         else:
-            d = design_hinf(cfg, nominal, alpha, ctrl[0] if len(ctrl) == 1 else ctrl, tr.sensor,
-                            weights, hinf_design)
-        _, summ, met = evaluate_controller(cfg, truth, d.controller, primaries, ctrl, sensors, f_hz,
-                                           ol, open_db, label=f"H-inf {'+'.join(ctrl)}")
+            d = request.kind.design(nominal.with_controls(ctrl), weights, request.table,
+                                    request.value)
+        _, summ, met = evaluate_controller(truth.with_controls(ctrl), d.controller, f_hz, ol, zeta,
+                                           f_max_hz, open_db, label=f"H-inf {'+'.join(ctrl)}")
         m = BandMetrics.of(met.get(primaries[0]))
         rows.append(ComparisonRow(controls=ctrl, sensors=sensors, gamma=d.gamma,
                                   stable_with_truth=bool(summ.stable), synthesis_s=d.seconds,
@@ -267,6 +260,6 @@ def compare_single_loudspeakers(cfg, nominal, truth, weights, alpha=None, mimo=N
     best = max(singles, key=lambda r: r.reduction_db_at_mode1) if singles else None
     diff = (rows[0].reduction_db_at_mode1 - best.reduction_db_at_mode1
             if best is not None and rows[0].reduction_db_at_mode1 is not None else None)
-    return ComparisonResult(alpha=float(alpha), primary=primaries[0], designs=rows,
+    return ComparisonResult(alpha=float(request.value), primary=primaries[0], designs=rows,
                             best_single=best.controls if best else None,
                             mimo_minus_best_single_db=diff)

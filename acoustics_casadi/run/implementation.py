@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.run.designs import PipelineError, controller_name
+from acoustics_casadi.run.designs import PipelineError
+from acoustics_casadi.synthesis.designs import kind
 
 __all__ = ["check_implementation", "implementation_controller", "export_implementation"]
 
@@ -31,7 +32,7 @@ def implementation_controller(cfg) -> str:
     imp = cfg.implementation
     if imp.controller is not None:
         return imp.controller
-    return controller_name("hinf", cfg.hinf.default_alpha)
+    return kind("hinf").design_name(cfg.hinf.default_alpha)
 
 
 def check_implementation(cfg, nominal):
@@ -64,14 +65,14 @@ def export_implementation(run, folder, progress=None) -> dict:
         The (temporary) results folder.
     progress : Progress, optional
     """
-    from acoustics_casadi.implement.export import BARE_UNITS, VOLT_UNITS, export_design
+    from acoustics_casadi.implement.export import export_design
 
     cfg, imp, tr = run.cfg, run.cfg.implementation, run.transducers
     name = implementation_controller(cfg)
     design = next((d for d in run.designs if d.name == name), None)
-    if design is None or design.generalized_plant is None:
-        raise PipelineError(f"[implementation] controller {name!r} is not an H-infinity design "
-                            f"of the run ({[d.name for d in run.designs]})")
+    if design is None or not design.kind.exportable:
+        raise PipelineError(f"[implementation] controller {name!r} is not an exportable design "
+                            f"of the run ({[d.name for d in run.designs if d.kind.exportable]})")
     entry = run.results.controller(name)
     ref = {k: entry.get(k) for k in _REFERENCE_KEYS}
     ref["stable_with_truth"] = bool(entry.stable_with_truth)
@@ -79,17 +80,14 @@ def export_implementation(run, folder, progress=None) -> dict:
     if imp.route == "discretise":
         hk["suboptimal"] = cfg.hinf.suboptimal
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else 0.01
-    truth, units = run.truth, BARE_UNITS
-    if run.rooms is not None and run.rooms[1].coupled:         # volts to volts
-        truth, units = run.rooms[1].room_system(tr), VOLT_UNITS
     _, info = export_design(
-        design.generalized_plant, truth, folder / "implementation", imp.fs_hz,
+        design, run.plants[1], folder / "implementation", imp.fs_hz,
         imp.latency_samples, controller_name=name, continuous_reference=ref,
         order=imp.order, auto_order=imp.auto_order, route=imp.route, primary=tr.primary,
         control=tr.controls[0], sensor=tr.sensors[0],
         nominal_freqs_hz=run.nominal.frequencies_hz,
         ws_cutoff=cfg.weights.performance.cutoff_hz, f_max_hz=cfg.spectra.f_max_hz, zeta=zeta,
-        duration_s=cfg.simulation.duration_s, hinf_kwargs=hk, units=units)
+        duration_s=cfg.simulation.duration_s, hinf_kwargs=hk)
     keep = ("controller", "route", "method", "fs_hz", "latency_samples", "latency_s", "order",
             "full_order", "sos_sections", "gamma_design", "metrics", "metrics_full_order",
             "metrics_note", "continuous_reference", "sos_check", "timings_s")

@@ -47,15 +47,6 @@ def _suffix(run, p) -> str:
     return "" if p == run.transducers.primary else f"@{p}"
 
 
-def _plant_system(model, tr):
-    """Inputs ``[primaries..., controls...]``, outputs ``[microphones..., e0, e1, ...]``."""
-    A, B, Cp, Ce = model.state_matrices()
-    ins = list(tr.primaries) + list(tr.controls)
-    C = np.vstack([Cp[[model.sensor_index(n) for n in tr.sensors]], Ce])
-    outs = list(tr.sensors) + [f"e{k}" for k in range(Ce.shape[0])]
-    return A, B[:, [model.source_index(n) for n in ins]], C, np.zeros((C.shape[0], len(ins))), ins, outs
-
-
 def _labels(sys, attr, n, prefix):
     names = getattr(sys, attr, None)
     if names is None or len(names) != n:
@@ -69,17 +60,12 @@ def _save_statespace(path, sys, description, state_names=()):
                 state_names=state_names)
 
 
-def _partition_names(gp) -> list:
-    """State names ``x_a0, ..., x_s0, ..., x_p0, ...`` of a generalized plant (the partition the
-    DSP export needs to put the loop delay between the controller and the sound field)."""
-    names = [""] * gp.A.shape[0]
-    for part in ("x_a", "x_s", "x_p"):
-        sl = gp.info.get(part)
-        if sl is None:
-            return []
-        for k, i in enumerate(range(*sl.indices(len(names)))):
-            names[i] = f"{part}{k}"
-    return names if all(names) else []
+def _io(plant) -> str:
+    """What a controller of ``plant`` takes and gives, with the channel names."""
+    sens = [o for o in plant.outputs if o.has("sensor")]
+    ctrl = [i for i in plant.inputs if i.has("control")]
+    return (f"inputs {sens[0].quantity} ({sens[0].unit}) {[o.name for o in sens]}, outputs "
+            f"{ctrl[0].quantity} ({ctrl[0].unit}) {[i.name for i in ctrl]}")
 
 
 def write_systems(run, folder) -> list:
@@ -91,33 +77,21 @@ def write_systems(run, folder) -> list:
     folder : Path
         The results folder (``systems/`` is made in it).
     """
-    tr = run.transducers
     sysdir = folder / "systems"
     sysdir.mkdir()
-    rooms = run.rooms or (None, None)
-    for key, model, room in (("nominal_plant", run.nominal, rooms[0]),
-                             ("truth_plant", run.truth, rooms[1])):
-        if room is not None and room.coupled:
-            A, B, C, D, ins, outs, desc = room.statespace()
-            save_system(sysdir / f"{key}.npz", A, B, C, D, ins, outs, description=f"{key}: {desc}")
-            continue
-        A, B, C, D, ins, outs = _plant_system(model, tr)
-        save_system(sysdir / f"{key}.npz", A, B, C, D, ins, outs,
-                    description=f"{key}: {model.label}; state [Omega xi; xi'], inputs source "
-                                f"strengths (1/s), outputs pressure (Pa) and y_e (|y_e|^2 = E)")
-    coupled = rooms[0] is not None and rooms[0].coupled
+    for key, plant in zip(("nominal_plant", "truth_plant"), run.plants):
+        _save_statespace(sysdir / f"{key}.npz", plant.to_statespace(),
+                         f"{key}: {plant.description}")
+    io = _io(run.plants[0])
     for d in run.designs:
-        io = (f"inputs microphone voltage (V) {list(tr.sensors)}, output loudspeaker voltage (V) "
-              f"at {list(tr.controls)}" if coupled else
-              f"inputs microphone pressures (Pa) {list(tr.sensors)}, outputs control source "
-              f"strengths (1/s) {list(tr.controls)}")
         _save_statespace(sysdir / f"{d.name}.npz", d.controller,
-                         f"controller {d.name} ({d.kind}): {io}, u = K y")
-        if d.generalized_plant is not None:
-            _save_statespace(sysdir / f"generalized_plant_{d.name}.npz", d.generalized_plant.sys,
-                             f"generalized plant (Eq. 20) of {d.name}, alpha = {d.alpha:g}: "
-                             f"inputs [w, u], outputs [z, y]; states x_a (W_a), x_s (W_s), x_p "
-                             f"(the plant)", _partition_names(d.generalized_plant))
+                         f"controller {d.name} ({d.kind.name}): {io}, u = K y")
+        gp = d.generalized_plant
+        if gp is not None:
+            _save_statespace(sysdir / f"generalized_plant_{d.name}.npz", gp.sys,
+                             f"generalized plant (Eq. 20) of {d.name}, {d.label}: inputs [w, u], "
+                             f"outputs [z, y]; states x_a (W_a), x_s (W_s), x_p (the plant)",
+                             gp.partition.state_names() if gp.partition is not None else ())
     return sorted(q.name for q in sysdir.iterdir())
 
 

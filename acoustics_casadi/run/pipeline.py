@@ -7,10 +7,11 @@ Stages (each timed, see ``results.json["timings_s"]``):
 ``modes``
     The nominal modal model (``[nominal] n_modes`` FEM modes) and the truth model.
 ``synthesis``
-    One H-infinity controller per ``[hinf] alphas`` (generalized plant of Eq. 20 on the nominal
-    model) and the LQG controller (:mod:`acoustics_casadi.run.designs`). With ``[transducers]``
-    the nominal and the truth model are both coupled with the loudspeaker and the microphone
-    (:mod:`acoustics_casadi.run.rooms`) and the controllers map volts to volts.
+    One design per design point of every registered design kind whose table the model file has
+    (``[hinf] alphas``: the generalized plant of Eq. 20; ``[lqg]``; ``[rate_feedback] gains``;
+    :mod:`acoustics_casadi.run.designs`), on the nominal plant. With ``[transducers]`` the
+    nominal and the truth plant are both coupled with the loudspeaker and the microphone
+    (:func:`acoustics_casadi.run.build.build_plants`) and the controllers map volts to volts.
 ``simulation``
     Each controller closed with the truth model, stability from the closed-loop poles, and
     ``E(t)`` after a unit impulse of every primary source by the CasADi CVODES integrator, open
@@ -45,12 +46,13 @@ from pathlib import Path
 
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
-from acoustics_casadi.run.designs import (Design, PipelineError, Transducers, controller_name,
-                                          design_controllers, design_hinf)
+from acoustics_casadi.run.designs import (Design, PipelineError, Transducers, design_controllers,
+                                          design_requests, needs_weights)
 from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
-                                           evaluate_controller, simulate, spectra)
-from acoustics_casadi.run.build import (build_fem, build_room, build_transducers, build_truth,
-                                        build_weight, build_weights, measured_actuator_weight)
+                                           evaluate_controller, simulate, spectra, truth_zeta)
+from acoustics_casadi.run.build import (build_fem, build_plants, build_truth, build_weight,
+                                        build_weights, measured_actuator_weight)
+from acoustics_casadi.synthesis.generalized import Weights
 from acoustics_casadi.persistence.files import check_output
 from acoustics_casadi.run.implementation import check_implementation
 from acoustics_casadi.run.outputs import write_outputs
@@ -58,8 +60,7 @@ from acoustics_casadi.persistence.results import RunResult
 from acoustics_casadi.run.summary import room_dimension, summarize
 
 __all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
-           "design_controllers", "design_hinf", "evaluate_controller", "compare_single_loudspeakers",
-           "controller_name", "blas_threads"]
+           "design_controllers", "evaluate_controller", "compare_single_loudspeakers"]
 
 
 @dataclass
@@ -70,9 +71,9 @@ class RunData:
     ----------
     cfg : ModelConfig
     nominal, truth : ModalModel
-    rooms : (Room, Room)
+    plants : (Plant, Plant)
         The nominal and the truth model as the designs and loops use them: coupled with the
-        ``[transducers]`` (volts to volts) or bare (:class:`~acoustics_casadi.run.rooms.Room`).
+        ``[transducers]`` (volts to volts) or bare.
     fem : AcousticFEM or None
         The FEM of the room (``None`` when a nominal model was given).
     modes : ModeSet or None
@@ -99,8 +100,8 @@ class RunData:
     results: RunResult
     fem: object = None
     modes: object = None
-    weights: tuple | None = None
-    rooms: tuple | None = None
+    weights: Weights | None = None
+    plants: tuple | None = None
 
     @property
     def open_loop(self):
@@ -136,19 +137,33 @@ def _truth(cfg):
     return build_truth(cfg)
 
 
-def _hinf_weights(cfg, rooms):
-    """``((W_a, W_s), info)``: the weights (``None`` when no H-infinity design is asked for) and,
-    for a measured ``W_a``, what its fit did (else ``None``; fitted over ``Delta`` of the rooms as
-    the designs see them: in V/V with ``[transducers]``)."""
-    if not cfg.hinf.alphas:
+def _weights(cfg, requests, plants):
+    """``(Weights, info)``: the weights (``None`` when no requested design needs them) and, for a
+    measured ``W_a``, what its fit did (else ``None``; fitted over ``Delta`` of the plants as the
+    designs see them: in V/V with ``[transducers]``)."""
+    if not needs_weights(requests):
         return None, None
     if cfg.weights.actuator is None or cfg.weights.performance is None:
         raise PipelineError("H-infinity designs need [weights.actuator] and [weights.performance]")
     if cfg.weights.actuator.kind == "measured":
-        W_a, info = measured_actuator_weight(cfg, *(r.plant if r.coupled else r.model
-                                                    for r in rooms))
-        return (W_a, build_weight(cfg.weights.performance)), info
-    return build_weights(cfg), None
+        W_a, info = measured_actuator_weight(cfg, *plants)
+        return Weights(W_a, build_weight(cfg.weights.performance)), info
+    return Weights(*build_weights(cfg)), None
+
+
+def _comparison_request(requests):
+    """The design a MIMO run compares with single loudspeakers: the weighted design (H-infinity)
+    at its largest design point, or None."""
+    weighted = [r for r in requests if r.kind.needs_weights and r.value is not None]
+    return max(weighted, key=lambda r: r.value) if weighted else None
+
+
+def _note_weight_fit(progress, fit):
+    if fit is not None:
+        progress.note(f"W_a measured: order {fit['order']}, covers margin {fit['margin']:g} x "
+                      f"|Delta| on {fit['n_points']} points ({fit['f_min_hz']:g}-"
+                      f"{fit['f_max_hz']:g} Hz), over-bound median "
+                      f"{fit['overbound_db_median']:.1f} dB")
 
 
 # ----------------------------------------------------------------------------- the run
@@ -171,18 +186,19 @@ def _models(cfg, progress, nominal):
     return nominal, truth, room_dimension(cfg, fem), fem, modes
 
 
-def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_design=None,
-                nominal=None, compare: bool | None = None) -> RunData:
+def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nominal=None,
+                compare: bool | None = None) -> RunData:
     """Carry out every stage except writing files (figures are made by :func:`write_outputs`).
 
     Parameters
     ----------
     cfg : ModelConfig
-        From :func:`acoustics_casadi.config.schema.load_model`.
+        From :func:`acoustics_casadi.config.load_model`.
     progress : Progress, optional
         Progress display and stage timer (default: silent).
-    hinf_design, lqg_design : callable, optional
-        Replace the synthesis functions (see :func:`design_controllers`).
+    design_kinds : list of DesignKind, optional
+        The design kinds to run (default: every registered kind whose table the file has;
+        tests replace or drop some).
     nominal : ModalModel, optional
         Use this nominal model instead of the FEM one (skips ``assembly``).
     compare : bool, optional
@@ -193,44 +209,42 @@ def compute_run(cfg, progress: Progress | None = None, hinf_design=None, lqg_des
     tr = Transducers.of(cfg)
     nominal, truth, dim, fem, modes = _models(cfg, progress, nominal)
     check_implementation(cfg, nominal)
-    coupling = build_transducers(cfg, fem)
-    rooms = (build_room(cfg, nominal, coupling), build_room(cfg, truth, coupling))
+    plants = build_plants(cfg, nominal, truth, fem)
+    t = plants[0].transducers
     progress.note(f"nominal: {nominal.label}; truth: {truth.label}; {len(tr.controls)} "
                   f"loudspeaker(s), {len(tr.sensors)} microphone(s), {len(tr.primaries)} primary "
-                  f"source(s)" + (f"; transducers in the plant: {coupling['speaker'].name}, "
-                                  f"{coupling['microphone'].name} (controller volts to volts)"
-                                  if coupling else ""))
-    with progress.stage("synthesis", f"{len(cfg.hinf.alphas or [])} H-infinity designs and LQG"):
-        weights, weight_fit = _hinf_weights(cfg, rooms)
-        if weight_fit is not None:
-            progress.note(f"W_a measured: order {weight_fit['order']}, covers margin "
-                          f"{weight_fit['margin']:g} x |Delta| on {weight_fit['n_points']} points "
-                          f"({weight_fit['f_min_hz']:g}-{weight_fit['f_max_hz']:g} Hz), over-bound "
-                          f"median {weight_fit['overbound_db_median']:.1f} dB")
-        designs = design_controllers(cfg, rooms[0], weights, progress, hinf_design, lqg_design)
+                  f"source(s)" + (f"; transducers in the plant: {t.speaker.name}, "
+                                  f"{t.microphone.name} (controller volts to volts)" if t else ""))
+    requests = design_requests(cfg, design_kinds)
+    with progress.stage("synthesis", f"{len(requests)} designs"):
+        weights, weight_fit = _weights(cfg, requests, plants)
+        _note_weight_fit(progress, weight_fit)
+        designs = design_controllers(requests, plants[0], weights, progress)
+    zeta = truth_zeta(cfg)
     with progress.stage("simulation", "closed loops with the truth model, E(t) by CasADi CVODES"):
-        sim = simulate(cfg, rooms[1], designs, progress)
+        sim = simulate(plants[1], designs, cfg.simulation.duration_s, cfg.simulation.n_samples,
+                       progress)
     with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
-        spec = spectra(cfg, rooms[1], sim)
-    comparison = None
-    if compare if compare is not None else (len(tr.controls) > 1 and bool(cfg.hinf.alphas)):
+        spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta)
+    comparison, req = None, _comparison_request(requests)
+    if req is not None and (compare if compare is not None else len(tr.controls) > 1):
         with progress.stage("comparison", "MIMO against every single loudspeaker (largest alpha)"):
-            alpha = max(cfg.hinf.alphas)
-            mimo = next((d for d in designs if d.kind == "hinf" and d.alpha == alpha), None)
-            comparison = compare_single_loudspeakers(cfg, nominal, truth, weights, alpha, mimo,
-                                                     spec.f_hz, progress, hinf_design)
-    results = summarize(cfg, rooms[0], rooms[1], designs, sim, spec, comparison, progress.timings,
-                        dim)
+            mimo = next((d for d in designs if d.kind is req.kind and d.value == req.value), None)
+            comparison = compare_single_loudspeakers(req, plants[0], plants[1], weights, mimo,
+                                                     spec.f_hz, zeta, cfg.spectra.f_max_hz,
+                                                     progress)
+    results = summarize(cfg, plants[0], plants[1], designs, sim, spec, comparison,
+                        progress.timings, dim)
     results.actuator_weight = weight_fit
     for w in results.warnings:
         progress.note(f"WARNING ({w.category}) {w.message}")
     return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,
                    simulation=sim, spectra=spec, results=results, fem=fem, modes=modes,
-                   weights=weights, rooms=rooms)
+                   weights=weights, plants=plants)
 
 
 def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: Progress | None = None,
-              figures: bool = True, hinf_design=None, lqg_design=None, nominal=None,
+              figures: bool = True, design_kinds=None, nominal=None,
               blas_thread_limit: int | None = 1) -> RunResult:
     """Run the whole method on a model and write the results folder (completely or not at all).
 
@@ -248,7 +262,7 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
     progress : Progress, optional
     figures : bool
         Make the PNG figures.
-    hinf_design, lqg_design, nominal
+    design_kinds, nominal
         See :func:`compute_run` (replacements for tests and experiments).
     blas_thread_limit : int or None
         BLAS threads during the run (see :func:`blas_threads`); ``None`` leaves them alone.
@@ -265,6 +279,5 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
     check_output(out_dir, force, protect=[cfg.path])    # refuse early, before minutes of work
     progress = progress or Progress(quiet=quiet)
     with blas_threads(blas_thread_limit):
-        run = compute_run(cfg, progress, hinf_design=hinf_design, lqg_design=lqg_design,
-                          nominal=nominal)
+        run = compute_run(cfg, progress, design_kinds=design_kinds, nominal=nominal)
         return write_outputs(run, out_dir, force=force, progress=progress, figures=figures)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from acoustics_casadi.analysis.loops import close_loop
 from acoustics_casadi.core.errors import AcousticsError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.run.designs import Transducers
@@ -31,10 +32,10 @@ def room_dimension(cfg, fem=None) -> int:
     return len(cfg.sensors[0].position)
 
 
-def _nominal_stable(d, nominal, tr: Transducers):
-    """The design closed with its own nominal model is stable (``None`` if it cannot be closed)."""
+def _nominal_stable(d):
+    """The design closed with its own nominal plant is stable (``None`` if it cannot be closed)."""
     try:
-        return bool(nominal.close_loop(d.controller, tr).summary().stable)
+        return bool(close_loop(d.plant, d.controller).summary().stable)
     except (AcousticsError, KeyError, np.linalg.LinAlgError):
         return None
 
@@ -58,7 +59,7 @@ def _decay(sim, p, name):
     return r.decay_time_60db_s if r is not None else None
 
 
-def _controller(d, tr, nominal, sim, spectra) -> ControllerResult:
+def _controller(d, tr, sim, spectra, color) -> ControllerResult:
     s = sim.poles[d.name]
     m = BandMetrics.of(spectra.metrics[tr.primary].get(d.name),
                        spectra.increases[tr.primary].get(d.name))
@@ -69,31 +70,42 @@ def _controller(d, tr, nominal, sim, spectra) -> ControllerResult:
                                 decay_time_60db_s=_decay(sim, p, d.name)) for p in tr.primaries}
     mic_inc = spectra.microphone_increases.get(d.name, {})
     return ControllerResult(
-        name=d.name, kind=d.kind, alpha=d.alpha, gamma=d.gamma, order=d.order,
+        name=d.name, kind=d.kind.name, alpha=d.parameters.get("alpha"), gamma=d.gamma,
+        order=d.order,
         n_controls=len(tr.controls), n_sensors=len(tr.sensors), stable_with_truth=bool(s.stable),
         **vars(m), decay_time_60db_s=_decay(sim, tr.primary, d.name),
         least_damped_hz=s.least_damped_hz, least_damped_zeta=s.least_damped_zeta,
-        max_real_pole=s.max_real, nominal_closed_loop_stable=_nominal_stable(d, nominal, tr),
-        synthesis_s=d.seconds,
+        max_real_pole=s.max_real, nominal_closed_loop_stable=_nominal_stable(d),
+        synthesis_s=d.seconds, label=d.label, color=color, parameters=d.parameters,
         microphones={mic: BandMetrics.of(v, mic_inc.get(mic))
                      for mic, v in spectra.microphones.get(d.name, {}).items()},
         per_primary=per)
 
 
-def _transducers(room):
-    """The ``transducers`` entry of ``results.json`` (None without ``[transducers]``)."""
-    if not room.coupled:
+def _transducers(plant):
+    """The ``transducers`` entry of ``results.json`` (None for a bare room)."""
+    t = plant.transducers
+    if t is None:
         return None
-    p = room.plant
-    spk, mic = p.speaker, p.microphone
+    spk, mic = t.speaker, t.microphone
     return {"loudspeaker": {"name": spk.name, "Re_ohm": spk.Re, "Le_H": spk.Le, "Bl_Tm": spk.Bl,
                             "Mms_kg": spk.Mms, "Cms_m_per_N": spk.Cms, "Rms_kg_per_s": spk.Rms,
                             "Sd_m2": spk.Sd, "fs_hz": spk.fs_hz, "Qts": spk.Qts},
             "microphone": {"name": mic.name, "sensitivity_V_per_Pa": mic.sensitivity,
                            "cutoff_hz": mic.cutoff_hz, "order": mic.order},
-            "control_source": p.control, "microphone_position": p.sensor,
-            "source_volume": p.info["source_volume"], "depth_m": p.info["depth"],
-            "excursion_weight": room.excursion_weight}
+            "control_source": t.control, "microphone_position": t.sensor,
+            "source_volume": t.source_volume, "depth_m": t.depth,
+            "excursion_weight": t.excursion_weight}
+
+
+def _colors(designs) -> dict:
+    """name -> colour: each kind's family spread over its colour map in design-point order."""
+    out = {}
+    for k in dict.fromkeys(d.kind for d in designs):
+        fam = sorted((d for d in designs if d.kind is k),
+                     key=lambda d: (d.value is None, d.value or 0.0))
+        out.update({d.name: c for d, c in zip(fam, k.colors(len(fam)))})
+    return out
 
 
 def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: dict,
@@ -104,8 +116,8 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
     Parameters
     ----------
     cfg : ModelConfig
-    nominal, truth : ModalModel or Room
-        The rooms the designs were made on and closed with.
+    nominal, truth : Plant
+        The plants the designs were made on and closed with.
     designs : list of Design
     sim : Simulation
     spectra : Spectra
@@ -115,12 +127,11 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
     dim : int
         Room dimension (sets the energy unit).
     """
-    from acoustics_casadi.run.rooms import Room
-
     tr = Transducers.of(cfg)
-    nominal_room, truth_room = Room.of(nominal), Room.of(truth)
-    nominal, truth = nominal_room.model, truth_room.model
-    hinf_s = [d.seconds for d in designs if d.kind == "hinf"]
+    nominal_plant, truth_plant = nominal, truth
+    nominal, truth = nominal_plant.model, truth_plant.model
+    weighted_s = [d.seconds for d in designs if d.generalized_plant is not None]
+    colors = _colors(designs)
     res = RunResult(
         model=cfg.name, description=cfg.description, acoustics_casadi_version=__version__,
         model_file=str(cfg.path) if cfg.path else None,
@@ -128,15 +139,15 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
                         primaries=list(tr.primaries), controls=list(tr.controls),
                         sensors=list(tr.sensors), metrics_primary=tr.primary),
         open=_open(tr, sim, spectra),
-        controllers=[_controller(d, tr, nominal_room, sim, spectra) for d in designs],
+        controllers=[_controller(d, tr, sim, spectra, colors[d.name]) for d in designs],
         nominal_frequencies_hz=nominal.frequencies_hz.tolist(),
         truth_frequencies_hz=truth.frequencies_hz.tolist(),
         nominal=NominalSummary(label=nominal.label, n_modes=nominal.n_modes),
         truth=TruthSummary(label=truth.label, n_modes=truth.n_modes, kind=cfg.truth.kind,
                            **{k: truth.extra[k] for k in _TRUTH_FACTS if k in truth.extra}),
-        units=Units(energy=energy_unit(dim), controller=nominal_room.controller_units),
-        transducers=_transducers(nominal_room),
+        units=Units(energy=energy_unit(dim), controller=nominal_plant.controller_units),
+        transducers=_transducers(nominal_plant),
         single_loudspeaker_comparison=comparison,
-        timings_s=Timings.of(timings, float(np.mean(hinf_s)) if hinf_s else None))
+        timings_s=Timings.of(timings, float(np.mean(weighted_s)) if weighted_s else None))
     res.warnings = run_warnings(res, cfg.report.max_increase_db)
     return res

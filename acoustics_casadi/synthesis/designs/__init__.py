@@ -70,6 +70,8 @@ class DesignKind:
         The synthesis needs the weights ``W_a``, ``W_s`` of ``[weights]``.
     exportable : bool
         ``export`` can put it on a DSP (reduction, discretisation, SOS, C code).
+    paper_impulse, paper_spectra : str
+        The paper's figures its impulse responses and spectra correspond to (captions).
     """
 
     name: str
@@ -83,6 +85,8 @@ class DesignKind:
     discrete: bool = False
     needs_weights: bool = False
     exportable: bool = True
+    paper_impulse: str = ""
+    paper_spectra: str = ""
 
     def design_name(self, value) -> str:
         """``<name>_<parameter><value>`` (``hinf_alpha0.5``) or ``<name>`` for a single design."""

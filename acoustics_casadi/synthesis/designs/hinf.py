@@ -23,4 +23,5 @@ def _points(table) -> list:
 #: H-infinity, one design per alpha (a family drawn in the viridis map, dark: small alpha).
 KIND = register(DesignKind(name="hinf", title="H∞", synthesize=_synthesize, points=_points,
                            parameter="alpha", symbol="α", colormap="viridis",
-                           needs_weights=True))
+                           needs_weights=True, paper_impulse="Fig. 10",
+                           paper_spectra="Figs. 11-13"))

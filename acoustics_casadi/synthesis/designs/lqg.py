@@ -16,4 +16,5 @@ def _synthesize(plant, weights, table, value):
 
 #: LQG, one design.
 KIND = register(DesignKind(name="lqg", title="LQG", synthesize=_synthesize,
-                           points=lambda table: [None], color="#d62728"))
+                           points=lambda table: [None], color="#d62728",
+                           paper_spectra="Fig. 14"))
