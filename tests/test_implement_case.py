@@ -11,6 +11,7 @@ import numpy as np
 
 from paper_case import paper_nominal, paper_truth
 
+from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.synthesis import generalized, hinf, weights
 
 ALPHA = 0.5
@@ -18,10 +19,22 @@ FS = 4000.0
 
 
 @functools.lru_cache(maxsize=None)
+def paper_nominal_plant():
+    """The nominal model as the plant of the design: primary, control source and microphone."""
+    return modal_plant(paper_nominal(), "primary", "control", "mic")
+
+
+@functools.lru_cache(maxsize=None)
+def paper_truth_plant():
+    """The 51-mode truth model as the plant the controllers are verified with."""
+    return modal_plant(paper_truth(), "primary", "control", "mic")
+
+
+@functools.lru_cache(maxsize=None)
 def paper_gp(alpha=ALPHA):
     W_a = weights.chebyshev1_highpass(3, 380.0, 0.5)
     W_s = weights.butterworth_lowpass(2, 500.0)
-    return generalized.generalized_plant(paper_nominal(), "control", "mic", W_a, W_s, alpha)
+    return generalized.generalized_plant(paper_nominal_plant(), (W_a, W_s), alpha)
 
 
 @functools.lru_cache(maxsize=None)
@@ -50,7 +63,7 @@ def paper_implementation(order=16, latency=1, fs=FS):
     """The implemented controller of issue 9's target (route discretise)."""
     from acoustics_casadi.implement.design import implement_controller
 
-    return implement_controller(paper_gp(), paper_truth(), fs, latency, order=order)
+    return implement_controller(paper_gp(), paper_truth_plant(), fs, latency, order=order)
 
 
 @functools.lru_cache(maxsize=None)

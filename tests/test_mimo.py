@@ -21,6 +21,7 @@ from acoustics_casadi.synthesis import weights
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import pressure_spectrum
 from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.plant.modal import modal_plant
 from helpers import model_fem, model_truth
 
 MODEL = "mimo2d"
@@ -31,6 +32,12 @@ WS = weights.butterworth_lowpass(2, 500.0)
 @functools.lru_cache(maxsize=None)
 def _nominal():
     return modal_model(model_fem(MODEL), 7, 0.01)
+
+
+def _gp(model, controls, sensors, alpha=0.5):
+    """The generalized plant of Eq. 20 for ``controls`` and ``sensors`` of ``model``."""
+    return plant.generalized_plant(modal_plant(model, controls=controls, sensors=sensors),
+                                   (WA, WS), alpha)
 
 
 @pytest.fixture(scope="module")
@@ -85,7 +92,7 @@ def test_pressure_spectrum_is_the_modal_sum():
     p(jw)/q(jw) = rho jw sum_n psi_n(r_k) g_n / (w_n^2 - w^2 + 2 j zeta_n w_n w)
     (Kinsler et al., Fundamentals of Acoustics, modal expansion of the Green's function)."""
     truth = model_truth(MODEL)
-    ol = open_loop(truth, "primary", ["mic1", "mic2"])
+    ol = open_loop(modal_plant(truth, "primary", sensors=["mic1", "mic2"]))
     f = np.array([50.0, 121.0, 200.0, 333.3, 800.0])
     w = 2 * np.pi * f
     g = truth.source_coupling[:, truth.source_names.index("primary")]
@@ -102,7 +109,7 @@ def test_pressure_spectrum_is_the_modal_sum():
 
 def test_weights_are_diagonal_per_channel():
     """W_a on every control channel: z1_k depends only on u_k, through W_a itself (Eq. 18)."""
-    gp = plant.generalized_plant(_nominal(), ["control1", "control2"], ["mic1", "mic2"], WA, WS, 0.5)
+    gp = _gp(_nominal(), ["control1", "control2"], ["mic1", "mic2"])
     assert (gp.nu, gp.ny, gp.nw) == (2, 2, 2 + 14)
     P = control.ss(gp.A, gp.B2, gp.C1[:2], gp.D12[:2])
     s = 2j * np.pi * np.array([100.0, 400.0, 2000.0])
@@ -116,13 +123,13 @@ def test_weights_are_diagonal_per_channel():
 def test_siso_as_one_element_lists_is_unchanged():
     """A one-element list of names gives the same plant, design and loop as the plain name."""
     nom = _nominal()
-    a = plant.generalized_plant(nom, "control1", "mic1", WA, WS, 0.5)
-    b = plant.generalized_plant(nom, ["control1"], ["mic1"], WA, WS, 0.5)
+    a = _gp(nom, "control1", "mic1")
+    b = _gp(nom, ["control1"], ["mic1"])
     for k in ("A", "B", "C", "D"):
         np.testing.assert_array_equal(getattr(a, k), getattr(b, k))
-    K = lqg.lqg_design(nom, ["control1"], ["mic1"], 2e-3).controller
-    l1 = close_loop(nom, K, "primary", "control1", "mic1")
-    l2 = close_loop(nom, K, ["primary"], ["control1"], ["mic1"])
+    K = lqg.lqg_design(modal_plant(nom, controls=["control1"], sensors=["mic1"]), 2e-3).controller
+    l1 = close_loop(modal_plant(nom, "primary", "control1", "mic1"), K)
+    l2 = close_loop(modal_plant(nom, ["primary"], ["control1"], ["mic1"]), K)
     np.testing.assert_array_equal(l1.A, l2.A)
 
 
@@ -132,24 +139,25 @@ def test_mimo_hinf_norm_and_lqg_shapes():
     gamma_opt within 0.2 % above the frequency-wise Parrott lower bound (valid for every
     controller) and 0.9 gamma_opt is rejected as infeasible."""
     nom = _nominal()
-    gp = plant.generalized_plant(nom, ["control1", "control2"], ["mic1", "mic2"], WA, WS, 0.5)
+    gp = _gp(nom, ["control1", "control2"], ["mic1", "mic2"])
     d = hinf.hinf_synthesis(gp)
     assert (d.controller.noutputs, d.controller.ninputs) == (2, 2)
     cl = d.closed_loop
     ham = hinf.hinf_norm(cl.A / hinf.OMEGA0, cl.B / hinf.OMEGA0, cl.C, cl.D, rtol=1e-7,
                          method="hamiltonian")
     assert d.gamma == pytest.approx(ham, rel=1e-4) and d.gamma <= d.gamma_design
-    loop = close_loop(nom, d.controller, "primary", ["control1", "control2"], ["mic1", "mic2"])
+    mimo = modal_plant(nom, "primary", ["control1", "control2"], ["mic1", "mic2"])
+    loop = close_loop(mimo, d.controller)
     assert loop.summary().stable
-    K = lqg.lqg_design(nom, ["control1", "control2"], ["mic1", "mic2"], 2e-3).controller
+    K = lqg.lqg_design(mimo, 2e-3).controller
     assert (K.noutputs, K.ninputs) == (2, 2)
-    assert close_loop(nom, K, "primary", ["control1", "control2"], ["mic1", "mic2"]).summary().stable
-    gp1 = plant.generalized_plant(nom, ["control1"], ["mic1", "mic2"], WA, WS, 0.5)
+    assert close_loop(mimo, K).summary().stable
+    gp1 = _gp(nom, ["control1"], ["mic1", "mic2"])
     d1 = hinf.hinf_synthesis(gp1)
     lower = hinf._parrott_lower_bound(hinf._scale(gp1, hinf.OMEGA0))
     assert lower <= d1.gamma_opt <= lower * (1 + 2e-3) and d1.gamma <= d1.gamma_design
     with pytest.raises(hinf.HinfInfeasibleError):        # 10 % below the optimum: rejected
         hinf.hinf_synthesis(gp1, gamma=0.9 * d1.gamma_opt)
     # more microphones cannot make the optimum worse than the collocated SISO design
-    d_siso = hinf.hinf_synthesis(plant.generalized_plant(nom, "control1", "mic1", WA, WS, 0.5))
+    d_siso = hinf.hinf_synthesis(_gp(nom, "control1", "mic1"))
     assert d1.gamma_opt <= d_siso.gamma_opt * (1 + 2e-3)

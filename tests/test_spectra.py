@@ -8,12 +8,14 @@ from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, open_loop_peak_hz,
                                       spectrum_metrics, to_db, transfer_response)
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant.modal import modal_plant
 from paper_case import paper_truth
 
 
 @pytest.fixture(scope="module")
 def truth():
-    return paper_truth()
+    """The paper's 51-mode truth model as a plant: primary -> mic, control source "control"."""
+    return modal_plant(paper_truth(), "primary", "control", "mic")
 
 
 @pytest.mark.parametrize("method", ["eig", "schur"])
@@ -35,7 +37,8 @@ def test_single_mode_analytic():
     f = np.linspace(0, 400, 801)
     w, wn, g = 2 * np.pi * f, m.omega[0], m.source_coupling[0, 0]
     expect = 1.21 / 2 * g ** 2 * (wn ** 2 + w ** 2) / np.abs(wn ** 2 - w ** 2 + 2j * 0.02 * wn * w) ** 2
-    np.testing.assert_allclose(energy_spectrum(open_loop(m), f), expect, rtol=1e-10)
+    np.testing.assert_allclose(energy_spectrum(open_loop(modal_plant(m, "primary", sensors="mic")), f),
+                               expect, rtol=1e-10)
 
 
 def test_transfer_response_mimo_matches_python_control():
@@ -53,7 +56,7 @@ def test_parseval_energy_integral():
     from scipy.linalg import solve_continuous_lyapunov
     m = rectangle_modal_model(1.0, 0.8, 340.0, 1.21, 3, 0.05, {"primary": {"point": [0.1, 0.0]}},
                               {"mic": [1.0, 0.8]})
-    loop = open_loop(m)
+    loop = open_loop(modal_plant(m, "primary", sensors="mic"))
     W = solve_continuous_lyapunov(loop.A.T, -loop.Ce.T @ loop.Ce)
     total = loop.B[:, 0] @ W @ loop.B[:, 0]
     f = np.linspace(0, 2e5, 2_000_001)
@@ -76,11 +79,11 @@ def test_metrics_zero_for_no_control(truth):
     cl = close_loop(truth, 0.0)
     f = frequency_grid(1000.0, 500, [ol.poles()])
     od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
-    mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
+    mt = spectrum_metrics(f, od, cd, truth.modal_frequencies_hz, ol, cl)
     assert abs(mt.reduction_db_at_mode1) < 1e-9 and abs(mt.max_increase_db_above_mode8) < 1e-9
     # the mode-1 peak of |G|^2 for a 0.01-damped mode lies within zeta of the natural frequency
-    assert abs(mt.mode1_peak_hz / truth.frequencies_hz[0] - 1) < 0.01
-    assert open_loop_peak_hz(ol, truth.frequencies_hz[0]) == pytest.approx(mt.mode1_peak_hz)
+    assert abs(mt.mode1_peak_hz / truth.modal_frequencies_hz[0] - 1) < 0.01
+    assert open_loop_peak_hz(ol, truth.modal_frequencies_hz[0]) == pytest.approx(mt.mode1_peak_hz)
 
 
 def test_metrics_detect_added_damping(truth):
@@ -90,7 +93,7 @@ def test_metrics_detect_added_damping(truth):
     assert cl.summary().stable
     f = frequency_grid(1000.0, 500, [ol.poles(), cl.poles()])
     od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
-    mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
+    mt = spectrum_metrics(f, od, cd, truth.modal_frequencies_hz, ol, cl)
     assert mt.reduction_db_at_mode1 > 0.5 and mt.max_reduction_db_below_mode7 > 0.5
 
 

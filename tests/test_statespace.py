@@ -6,22 +6,26 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi.synthesis import plants as statespace
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.synthesis.plants import SignalError
+from acoustics_casadi.plant.full import full_plant
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.signals import SignalError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 
 
 def test_modal_plant_names_and_sizes():
     m = _paper_nominal()
-    P = statespace.modal_plant(m, inputs="control", outputs="mic")
+    P = modal_plant(m, controls="control", sensors="mic").to_statespace()
     assert P.nstates == 14 and P.ninputs == 1 and P.noutputs == 1 + 14
     assert P.input_labels == ["control"]
     assert P.output_labels == ["mic"] + [f"e{k}" for k in range(14)]
-    P2 = statespace.modal_plant(m)
+    P2 = modal_plant(m, disturbances="primary", controls="control").to_statespace()
     assert P2.input_labels == ["primary", "control"]
+    # no roles given: no inputs (an open room), every microphone of the model a sensor
+    P3 = modal_plant(m)
+    assert P3.inputs == () and P3.sensors == ("mic",)
 
 
 def test_modal_plant_pressure_equals_modal_sum():
@@ -29,7 +33,7 @@ def test_modal_plant_pressure_equals_modal_sum():
     (modal expansion of the damped wave equation; Nelson & Elliott, Active Control of Sound,
     Sec. 10.2; the paper's Eq. A.6-A.7 with c_r = rho Psi)."""
     m = _paper_nominal()
-    P = statespace.modal_plant(m, inputs="primary", outputs="mic")
+    P = modal_plant(m, disturbances="primary", sensors="mic").to_statespace()
     w = 2 * np.pi * np.array([50.0, 121.0, 200.0, 313.0, 600.0])
     H = np.asarray(P(1j * w))[0, 0]
     om, zeta = m.omega, 0.01
@@ -43,7 +47,7 @@ def test_modal_plant_pressure_equals_modal_sum():
 def test_energy_channels_square_to_energy():
     """|y_e|^2 = E(x) = rho/2 (xi^T Om^2 xi + xi'^T xi') for any state (Eq. 14-15)."""
     m = _paper_nominal()
-    P = statespace.modal_plant(m, inputs="control", outputs="mic")
+    P = modal_plant(m, controls="control", sensors="mic").to_statespace()
     rng = np.random.default_rng(2)
     xi, xid = rng.standard_normal(7), rng.standard_normal(7)
     x = m.state_from_potential(xi, xid)
@@ -52,12 +56,13 @@ def test_energy_channels_square_to_energy():
     assert ye @ ye == pytest.approx(E, rel=1e-13)
 
 
-@pytest.mark.parametrize("kw,match", [({"inputs": "loudspeaker"}, "unknown source"),
-                                      ({"outputs": ["mic", "mic2"]}, "unknown sensor"),
-                                      ({"inputs": []}, "no source")])
+@pytest.mark.parametrize("kw,match", [({"controls": "loudspeaker"}, "unknown source"),
+                                      ({"disturbances": "loudspeaker"}, "unknown source"),
+                                      ({"sensors": ["mic", "mic2"]}, "unknown sensor"),
+                                      ({"controls": []}, "no source")])
 def test_unknown_signal_names(kw, match):
     with pytest.raises(SignalError, match=match):
-        statespace.modal_plant(_paper_nominal(), **kw)
+        modal_plant(_paper_nominal(), **kw)
 
 
 def test_full_plant_matches_direct_harmonic_solve():
@@ -66,7 +71,7 @@ def test_full_plant_matches_direct_harmonic_solve():
     mesh = Mesh.rectangle(1.0, 0.8, 10, 8)
     fem = AcousticFEM(mesh, c=C, rho=RHO, walls={"xmax": 5 * RHO * C},
                       sources={"q": [[0.0, 0.2], [0.0, 0.2]]}, sensors={"mic": [0.83, 0.61]})
-    full = statespace.full_plant(fem)
+    full = full_plant(fem)
     P = full.to_statespace()
     for f in (40.0, 173.0, 260.0):
         w = 2 * np.pi * f

@@ -7,6 +7,7 @@ from acoustics_casadi.analysis.loops import ClosedLoop, close_loop, open_loop
 from acoustics_casadi.analysis.timeresponse import (decay_time, energy_matrix_exponential,
                                                     impulse_energy, modal_form, simulate_linear)
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant.modal import modal_plant
 from paper_case import paper_truth
 
 
@@ -20,7 +21,8 @@ def _one_blas_thread():
 
 @pytest.fixture(scope="module")
 def truth():
-    return paper_truth()
+    """The paper's 51-mode truth model as a plant: primary -> mic, control source "control"."""
+    return modal_plant(paper_truth(), "primary", "control", "mic")
 
 
 def test_integrator_equals_matrix_exponential(truth):
@@ -61,7 +63,7 @@ def test_single_mode_decay_time_is_reverberation_time():
     to within ln(1 + 2 zeta) / (2 zeta w)."""
     m = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 1, 0.01, {"primary": {"point": [0.0, 0.0]}},
                               {"mic": [1.4, 1.17]})
-    r = impulse_energy(open_loop(m), duration_s=1.5, n_samples=6000)
+    r = impulse_energy(open_loop(modal_plant(m, "primary", sensors="mic")), duration_s=1.5, n_samples=6000)
     w, z = m.omega[0], 0.01
     t60 = np.log(1e6) / (2 * z * w)
     assert abs(r.decay_time_60db_s - t60) <= np.log(1 + 2 * z) / (2 * z * w)

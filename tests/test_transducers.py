@@ -10,7 +10,7 @@ import pytest
 
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
-from acoustics_casadi.synthesis import transducers as td
+from acoustics_casadi.plant import transducers as td
 
 from paper_case import SOURCES, paper_nominal, paper_truth
 
@@ -159,16 +159,16 @@ def test_transducer_design_is_stable_on_the_truth_with_transducers():
     modes) and the truth (51 analytic modes): the volts-to-volts H-infinity design damps mode 1
     (> 5 dB) on the truth, stays stable and leaves the residual modes above mode 8 (< 1 dB)."""
     from acoustics_casadi.analysis import spectra as sp
-    from acoustics_casadi.analysis.transducer_loops import (close_transducer_loop,
-                                                            open_transducer_loop)
+    from acoustics_casadi.analysis.loops import close_loop, open_loop
     from acoustics_casadi.synthesis import hinf, weights
+    from acoustics_casadi.synthesis.generalized import generalized_plant
 
     W_a = weights.chebyshev1_highpass(3, 380.0, 0.5)
     W_s = weights.butterworth_lowpass(2, 500.0)
     pn = td.transducer_plant(paper_nominal(), "primary", "control", "mic", CONTROL_AREA)
     pt = td.transducer_plant(paper_truth(), "primary", "control", "mic", CONTROL_AREA)
-    design = hinf.hinf_synthesis(td.transducer_generalized_plant(pn, W_a, W_s, alpha=5.0))
-    cl, ol = close_transducer_loop(pt, design.controller), open_transducer_loop(pt)
+    design = hinf.hinf_synthesis(generalized_plant(pn, (W_a, W_s), alpha=5.0))
+    cl, ol = close_loop(pt, design.controller), open_loop(pt)
     assert cl.summary().stable
     f = sp.frequency_grid(1000.0, 2000, [ol.poles(), cl.poles()])
     m = sp.spectrum_metrics(f, sp.to_db(sp.energy_spectrum(ol, f)), sp.to_db(sp.energy_spectrum(cl, f)),
@@ -196,11 +196,12 @@ def test_robustness_evaluator_with_transducers_sees_the_coupled_truth():
     (mode 1 moves by -4 % and +2.5 % with c)."""
     from acoustics_casadi.analysis import robustness as rb
     from acoustics_casadi.synthesis import hinf, weights
+    from acoustics_casadi.synthesis.generalized import generalized_plant
     from paper_case import C, LX, LY, RHO, SENSORS
 
     pn = td.transducer_plant(paper_nominal(), "primary", "control", "mic", CONTROL_AREA)
-    gp = td.transducer_generalized_plant(pn, weights.chebyshev1_highpass(3, 380.0, 0.5),
-                                         weights.butterworth_lowpass(2, 500.0), alpha=5.0)
+    gp = generalized_plant(pn, (weights.chebyshev1_highpass(3, 380.0, 0.5),
+                                weights.butterworth_lowpass(2, 500.0)), alpha=5.0)
     K = hinf.hinf_synthesis(gp).controller
     truth = rb.CuboidTruth((LX, LY), C, RHO, 51, 0.01,
                            {k: {"box": v} for k, v in SOURCES.items()}, SENSORS)

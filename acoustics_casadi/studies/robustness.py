@@ -66,35 +66,50 @@ def _one(names):
 
 
 def design(cfg, alpha, truth_model=None):
-    """``(nominal, design, coupling)``: the nominal model, the H-infinity design of ``cfg`` at
-    ``alpha`` (the run's steps) and the ``[transducers]`` keywords of
-    :func:`~acoustics_casadi.synthesis.transducers.transducer_plant` (None without the table).
+    """``(nominal, design, truth)``: the nominal plant, the H-infinity design of ``cfg`` at
+    ``alpha`` (the run's steps: :func:`~acoustics_casadi.run.build.build_plants`, then the
+    registry's ``hinf`` kind) and the truth plant (None when no truth model was given and the
+    design needs none).
+
+    The plants are bare rooms, or coupled with the ``[transducers]`` of the model file (then
+    ``nominal.transducers`` says with which loudspeaker and microphone).
 
     Parameters
     ----------
     cfg : ModelConfig
     alpha : float
     truth_model : ModalModel, optional
-        The unperturbed truth, for a measured ``W_a`` (built from ``cfg`` when not given).
+        The unperturbed truth, for a measured ``W_a`` and the small-gain check (built from
+        ``cfg`` when not given and the ``W_a`` is measured).
     """
     from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.run.build import build_fem, build_room, build_transducers, build_weights
-    from acoustics_casadi.run.designs import design_hinf
+    from acoustics_casadi.run.build import (build_fem, build_plant, build_plants,
+                                            build_transducers, build_truth, build_weights)
+    from acoustics_casadi.synthesis.designs import kind
 
-    _, ctrl, sens = _signals(cfg)
+    _signals(cfg)
     fem = build_fem(cfg)
     nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
-    coupling = build_transducers(cfg, fem)
-    room = build_room(cfg, nominal, coupling)
-    truth = None
-    if cfg.weights.actuator is not None and cfg.weights.actuator.kind == "measured":
-        from acoustics_casadi.run.build import build_truth
+    measured = cfg.weights.actuator is not None and cfg.weights.actuator.kind == "measured"
+    if truth_model is None and measured:                 # W_a is fitted over |truth - nominal|
+        truth_model = build_truth(cfg)
+    if truth_model is not None:
+        nominal_plant, truth_plant = build_plants(cfg, nominal, truth_model, fem)
+    else:
+        nominal_plant, truth_plant = build_plant(cfg, nominal, build_transducers(cfg, fem)), None
+    weights = build_weights(cfg, nominal_plant, truth_plant)
+    return nominal_plant, kind("hinf").design(nominal_plant, weights, cfg.hinf, alpha), truth_plant
 
-        t = build_room(cfg, truth_model if truth_model is not None else build_truth(cfg),
-                       coupling)                         # W_a is fitted over |truth - nominal|
-        truth = t.plant if t.coupled else t.model
-    weights = build_weights(cfg, room.plant if room.coupled else nominal, truth)
-    return nominal, design_hinf(cfg, room, alpha, _one(ctrl), _one(sens), weights), coupling
+
+def _coupling(plant):
+    """The keywords of :func:`~acoustics_casadi.plant.transducers.transducer_plant` of the
+    plant's loudspeaker and microphone (None for a bare room): every perturbed truth is coupled
+    with them."""
+    t = plant.transducers
+    if t is None:
+        return None
+    return {"speaker": t.speaker, "microphone": t.microphone, "source_volume": t.source_volume,
+            "depth": t.depth}
 
 
 def _design_id(cfg, alpha) -> str:
@@ -204,7 +219,8 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                                  "obstacles")
     with progress.stage("design", f"H-infinity at alpha = {alpha:g}"):
         truth0 = truth({})                   # the unperturbed truth: W_a fit, small-gain check
-        nominal, d, coupling = design(cfg, alpha, truth0)
+        nominal, d, truth_plant = design(cfg, alpha, truth0)
+    coupling = _coupling(nominal)
     ev = rb.LoopEvaluator.for_design(d.controller, truth, primary=_one(prim), control=_one(ctrl),
                                      sensor=_one(sens), f_max_hz=float(cfg.spectra.f_max_hz),
                                      n_points=int(opt.n_points), design_id=_design_id(cfg, alpha),
@@ -269,14 +285,8 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     out["_samples"] = (samples, results)
     W_a = _actuator_weight(d.generalized_plant)                # the design's actuator weight
     f = np.linspace(1.0, float(cfg.spectra.f_max_hz), 2000)
-    pair = (nominal, truth0)
-    if coupling is not None:                                   # Delta in V/V
-        from acoustics_casadi.synthesis.transducers import transducer_plant
-
-        pair = tuple(transducer_plant(m, _one(prim), _one(ctrl), _one(sens), **coupling)
-                     for m in pair)
-    if len(ctrl) == 1 and len(sens) == 1:
-        sg = rb.small_gain_check(*pair, d.controller, W_a, f, ctrl[0], sens[0])
+    if len(ctrl) == 1 and len(sens) == 1:    # the plants' control and sensor (V/V when coupled)
+        sg = rb.small_gain_check(nominal, truth_plant, d.controller, W_a, f)
         out["small_gain"] = {k: v for k, v in sg.items() if not isinstance(v, np.ndarray)}
     else:                      # Eq. 5's scalar check; a MIMO Delta needs structured singular values
         sg = None
@@ -290,7 +300,7 @@ def _actuator_weight(gp):
     """The SISO ``W_a`` of a design's generalized plant (bare or with transducers)."""
     import control
 
-    return control.ss(*gp.info["W_a"])
+    return control.ss(gp.weights.W_a)
 
 
 def obstacle_study(runner, obstacles) -> list:
