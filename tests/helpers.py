@@ -81,6 +81,23 @@ def compute(cfg, truth=None, **kwargs):
         return pipeline.compute_run(cfg, **kwargs)
 
 
+def kinds_without(*names) -> list:
+    """The registered design kinds except ``names`` (``compute_run(design_kinds=...)``)."""
+    from acoustics_casadi.synthesis.designs import kinds
+
+    return [k for k in kinds() if k.name not in names]
+
+
+def kinds_replacing(name, synthesize) -> list:
+    """The registered design kinds with kind ``name``'s synthesis function replaced."""
+    import dataclasses
+
+    from acoustics_casadi.synthesis.designs import kinds
+
+    return [dataclasses.replace(k, synthesize=synthesize) if k.name == name else k
+            for k in kinds()]
+
+
 def run_controllers(run) -> list[dict]:
     """The per-controller metrics (as in results.json) of a :func:`compute` result."""
     return run.results["controllers"]
@@ -241,7 +258,8 @@ def default_run(name: str):
     per session (do not modify it)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return compute(short_run_config(name), truth=model_truth(name), lqg_design=False)
+        return compute(short_run_config(name), truth=model_truth(name),
+                       design_kinds=kinds_without("lqg"))
 
 
 # ----------------------------------------------------------------------------- independent references

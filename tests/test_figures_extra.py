@@ -20,6 +20,7 @@ from matplotlib.collections import PolyCollection  # noqa: E402
 
 from acoustics_casadi.fem.mesh import Mesh  # noqa: E402
 from acoustics_casadi.modal.truth import rectangle_modal_model  # noqa: E402
+from acoustics_casadi.plant.modal import modal_plant  # noqa: E402
 from acoustics_casadi.presentation import figures_extra as fx  # noqa: E402
 from acoustics_casadi.presentation import style  # noqa: E402
 from acoustics_casadi.synthesis import weights  # noqa: E402
@@ -185,7 +186,7 @@ def loop():
 def test_loop_responses_against_python_control(loop):
     truth, K, W_a = loop
     f = np.geomspace(20, 1000, 400)
-    r = fx.loop_responses(truth, K, W_a, f)
+    r = fx.loop_responses(modal_plant(truth, "primary", "control", "mic"), K, W_a, f)
     A, B, Cp, _ = truth.state_matrices()
     G = control.ss(A, B[:, [1]], Cp, 0)
     S_ref = control.feedback(control.ss([], [], [], [[1.0]]), G * K, sign=1)  # 1 / (1 - G K)
@@ -199,7 +200,7 @@ def test_loop_responses_against_python_control(loop):
 def test_controller_figure_labels(loop):
     truth, K, W_a = loop
     f = np.geomspace(20, 1000, 400)
-    r = fx.loop_responses(truth, K, W_a, f)
+    r = fx.loop_responses(modal_plant(truth, "primary", "control", "mic"), K, W_a, f)
     fig = fx.controller_figure(r, 0.5, truth_hz=truth.frequencies_hz, nominal_hz=truth.frequencies_hz[:7])
     ax1, ax2 = fig.axes[:2]
     assert ax1.get_ylabel() == "|K(j2πf)| (dB re 1 1/(Pa·s))"

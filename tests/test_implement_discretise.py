@@ -82,7 +82,7 @@ def test_latency_is_a_delay_of_d_samples(d):
     np.testing.assert_allclose(hd[:d], 0.0, atol=0)
     np.testing.assert_allclose(hd[d:], h0[:60 - d], rtol=1e-12, atol=1e-12 * np.abs(h0).max())
     # the actuator weight sees v undelayed
-    nz1 = gp.info["z1"]
+    nz1 = gp.partition.z1
     z0 = _impulse(A0, B0[:, -nu:], C0[nz1], D0[nz1, -nu:], 30)
     zd = _impulse(Ad, Bd[:, -nu:], Cd[nz1], Dd[nz1, -nu:], 30)
     np.testing.assert_allclose(zd, z0, rtol=1e-12, atol=1e-15)

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from paper_case import paper_truth
-from test_implement_case import ALPHA, paper_continuous, paper_gp, paper_implementation
+from test_implement_case import (ALPHA, paper_continuous, paper_gp, paper_implementation,
+                                 paper_nominal_plant, paper_truth_plant)
 
 from acoustics_casadi.cli.main import main
 from acoustics_casadi.implement import export as ex
@@ -19,33 +19,55 @@ from acoustics_casadi.implement.sos import sos_response
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
 NAME = f"hinf_alpha{ALPHA:g}"
+RATE = "rate_feedback_gain0.01"
+
+
+def _rate_controller():
+    """Direct collocated feedback u = -g L(s) p at g = 0.01 (1/s)/Pa, L 2nd order at 1 kHz
+    (models/paper2d_rate.toml): a design without a generalized plant."""
+    from acoustics_casadi.synthesis.designs.rate_feedback import rate_feedback_controller
+
+    return rate_feedback_controller(0.01, 1, 1000.0, 2, inputs=["mic"], outputs=["control"])
+
+
+def _save_plant(path, plant):
+    from acoustics_casadi.persistence.files import save_system
+
+    sys = plant.to_statespace()
+    save_system(path, sys.A, sys.B, sys.C, sys.D, list(sys.input_labels), list(sys.output_labels),
+                description=plant.description)
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    """A run folder with what `export` reads (results.json, the generalized plant, the truth
-    plant), written from the paper-case objects."""
+    """A run folder with what `export` reads (results.json, the generalized plant, the nominal
+    and truth plants, the controller of a design without a generalized plant), written from the
+    paper-case objects."""
+    from acoustics_casadi.persistence.files import save_system
+
     run = tmp_path_factory.mktemp("run")
     (run / "systems").mkdir()
-    gp, tr = paper_gp(), paper_truth()
+    gp, tr = paper_gp(), paper_truth_plant()
     np.savez(run / "systems" / f"generalized_plant_{NAME}.npz", A=gp.A, B=gp.B, C=gp.C, D=gp.D)
-    A, B, Cp, Ce = tr.state_matrices()
-    ins = ["primary", "control"]
-    np.savez(run / "systems" / "truth_plant.npz", A=A,
-             B=B[:, [tr.source_index(n) for n in ins]], C=np.vstack([Cp, Ce]),
-             D=np.zeros((1 + Ce.shape[0], 2)), input_names=np.array(ins),
-             output_names=np.array(["mic"] + [f"e{k}" for k in range(Ce.shape[0])]))
+    _save_plant(run / "systems" / "truth_plant.npz", tr)
+    _save_plant(run / "systems" / "nominal_plant.npz", paper_nominal_plant())
+    K = _rate_controller()
+    save_system(run / "systems" / f"{RATE}.npz", K.A, K.B, K.C, K.D, ["mic"], ["control"])
     results = {
         "model_file": str(MODEL),
         "signals": {"primary": "primary", "controls": ["control"], "sensors": ["mic"],
                     "primaries": ["primary"]},
-        "nominal": {"n_modes": 7}, "nominal_frequencies_hz": list(gp.info["nominal"].frequencies_hz),
-        "truth_frequencies_hz": list(tr.frequencies_hz),
+        "nominal": {"n_modes": 7},
+        "nominal_frequencies_hz": list(gp.plant.modal_frequencies_hz),
+        "truth_frequencies_hz": list(tr.modal_frequencies_hz),
         "controllers": [{"name": NAME, "kind": "hinf", "alpha": ALPHA, "order": 45,
                          "gamma": paper_continuous().gamma, "stable_with_truth": True,
                          "reduction_db_at_mode1": 14.1, "max_increase_db_above_mode8": 0.21,
                          "decay_time_60db_s": 0.327},
-                        {"name": "lqg", "kind": "lqg", "alpha": None}]}
+                        {"name": "lqg", "kind": "lqg", "alpha": None},
+                        {"name": RATE, "kind": "rate_feedback", "alpha": None, "order": 2,
+                         "gamma": None, "stable_with_truth": True,
+                         "reduction_db_at_mode1": 7.4, "max_increase_db_above_mode8": 2.5}]}
     (run / "results.json").write_text(json.dumps(results))
     return run
 
@@ -70,7 +92,7 @@ def test_export_files_agree(run_dir, tmp_path):
     d = np.load(out / "controller_discrete.npz")
     K = DiscreteSystem(d["A"], d["B"], d["C"], d["D"], float(d["dt"]))
     assert K.order == 12 and np.isclose(K.dt, 2.5e-4)
-    m = S.sampled_metrics(paper_truth(), S.sampled_loop(paper_truth(), K, 1))
+    m = S.sampled_metrics(paper_truth_plant(), S.sampled_loop(paper_truth_plant(), K, 1))
     assert m.stable_with_truth == info["metrics"]["stable_with_truth"] is True
     assert abs(m.reduction_db_at_mode1 - info["metrics"]["reduction_db_at_mode1"]) < 1e-9
     # sos.csv: the header says where the gain is; its cascade is the state space's response
@@ -113,7 +135,8 @@ def test_written_completely_or_not_at_all(run_dir, tmp_path, monkeypatch):
     (["--order", "0"], "order must be >= 1"),
     (["--order", "99"], "between 1 and the full order 48"),
     (["--controller", "nope"], "no controller named 'nope'"),
-    (["--controller", "lqg"], "lqg controller"),
+    (["--controller", "lqg"], "lqg.npz' is missing"),            # exportable, but not written
+    (["--controller", RATE, "--route", "design-discrete"], "a design without one takes route"),
 ])
 def test_bad_input(run_dir, tmp_path, capsys, args, message):
     base = {"--controller": NAME, "--fs": "4000", "--latency": "1"}
@@ -126,6 +149,52 @@ def test_bad_input(run_dir, tmp_path, capsys, args, message):
     err = capsys.readouterr().err
     assert message in err
     assert not (tmp_path / "o").exists()
+
+
+def test_refuses_a_kind_the_registry_says_is_not_exportable(run_dir, tmp_path, capsys,
+                                                            monkeypatch):
+    """Which designs the export takes is the design registry's word (DesignKind.exportable)."""
+    import dataclasses
+
+    from acoustics_casadi.synthesis import designs
+
+    monkeypatch.setitem(designs._KINDS, "lqg",
+                        dataclasses.replace(designs.kind("lqg"), exportable=False))
+    out = tmp_path / "o"
+    assert main(["export", str(run_dir), "--controller", "lqg", "--fs", "4000", "--latency", "1",
+                 "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "lqg controller" in err and "cannot put on a DSP" in err and NAME in err
+    assert not out.exists()
+
+
+def test_export_of_a_design_without_a_generalized_plant(run_dir, tmp_path):
+    """Direct collocated feedback (no generalized plant): the run's controller reduced by
+    balanced truncation and discretised (Tustin at the truth's mode 1), its SOS and C code, and
+    the sampled loop with the truth plant as recorded."""
+    from acoustics_casadi.implement import discretise as dis
+
+    out = tmp_path / "rate"
+    assert main(["export", str(run_dir), "--controller", RATE, "--fs", "4000", "--latency", "1",
+                 "--out", str(out), "--quiet"]) == 0
+    info = json.loads((out / "export.json").read_text())
+    assert sorted(p.name for p in out.iterdir()) == info["files"]
+    assert info["route"] == "discretise" and info["gamma_design"] is None
+    assert info["pade_order"] is None and info["order"] == info["full_order"] == 2
+    assert info["units"]["input"] == "microphone pressure, Pa"
+    d = np.load(out / "controller_discrete.npz")
+    K = DiscreteSystem(d["A"], d["B"], d["C"], d["D"], float(d["dt"]))
+    f1 = float(paper_truth_plant().modal_frequencies_hz[0])
+    ref = dis.c2d_tustin(_rate_controller(), 1 / 4000.0, f1)
+    f = np.linspace(1, 1999, 500)
+    np.testing.assert_allclose(K.response(f), ref.response(f), rtol=1e-10)
+    m = S.sampled_metrics(paper_truth_plant(), S.sampled_loop(paper_truth_plant(), K, 1))
+    assert m.stable_with_truth == info["metrics"]["stable_with_truth"] is True
+    assert abs(m.reduction_db_at_mode1 - info["metrics"]["reduction_db_at_mode1"]) < 1e-9
+    assert m.reduction_db_at_mode1 > 6.0
+    assert main(["export", str(run_dir), "--controller", RATE, "--fs", "4000", "--latency", "1",
+                 "--order", "1", "--out", str(out), "--quiet"]) == 0
+    assert json.loads((out / "export.json").read_text())["order"] == 1
 
 
 def test_export_and_run_never_replace_each_others_folders(tmp_path):

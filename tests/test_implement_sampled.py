@@ -8,7 +8,7 @@ import pytest
 
 from paper_case import paper_truth
 from test_implement_case import (FS, paper_continuous, paper_gp, paper_implementation,
-                                 paper_route_a)
+                                 paper_route_a, paper_truth_plant)
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, spectrum_metrics,
@@ -18,10 +18,12 @@ from acoustics_casadi.implement import discretise as dis
 from acoustics_casadi.implement import sampled as S
 from acoustics_casadi.implement.design import implement_controller
 from acoustics_casadi.implement.reduce import UnstableReductionError, balanced_truncation
+from acoustics_casadi.plant.plant import Plant
+from acoustics_casadi.plant.signals import Signal
 
 
 def test_open_room_samples_are_the_continuous_energy():
-    tr = paper_truth()
+    tr = paper_truth_plant()
     ol = S.sampled_open_loop(tr, FS)
     t, E = S.sampled_energy(ol, 801)
     ref = impulse_energy(open_loop(tr), duration_s=t[-1], n_samples=801, reltol=1e-12)
@@ -32,7 +34,7 @@ def test_open_room_samples_are_the_continuous_energy():
 def test_open_room_spectrum_approaches_the_continuous_one():
     """The impulse-invariant spectrum T X(e^{jwT}) equals G(jw) up to aliasing: at fs = 16 kHz
     the aliases of the modes below 1 kHz are far away."""
-    tr = paper_truth()
+    tr = paper_truth_plant()
     f = np.linspace(20, 900, 500)
     cont = to_db(energy_spectrum(open_loop(tr), f))
     samp = to_db(S.sampled_spectrum(S.sampled_open_loop(tr, 16000.0), f))
@@ -45,9 +47,11 @@ def test_latency_wiring_gain_controller():
     w, zeta = 2 * np.pi * 120, 0.01
     A = np.array([[0.0, w], [-w, -2 * zeta * w]])
     B = np.array([[0.0, 0.0], [1.0, 0.8]])
-    room = S.RoomSystem(A=A, B=B, Cp=np.array([[0.0, 1.2]]), Ce=np.eye(2),
-                        source_names=["primary", "control"], sensor_names=["mic"],
-                        frequencies_hz=np.array([120.0] * 8))
+    room = Plant(A=A, B=B, C=np.vstack([[0.0, 1.2], np.eye(2)]), D=np.zeros((3, 2)),
+                 inputs=(Signal("primary", "disturbance", "1/s"), Signal("control", "control", "1/s")),
+                 outputs=(Signal("mic", ("sensor", "pressure"), "Pa"),
+                          Signal("e0", "energy", "sqrt(J)"), Signal("e1", "energy", "sqrt(J)")),
+                 modal_frequencies_hz=np.array([120.0] * 8), noise_states=slice(0, 2))
     g = -150.0
     for d in (0, 1, 3):
         K = dis.DiscreteSystem(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
@@ -77,7 +81,7 @@ def _order16_discrete():
 def test_sampled_loop_against_continuous_room(d):
     """The matrix-exponential loop against CVODES integrating the room between samples with the
     discrete controller's held output: 80 samples (20 ms) of the impulse response."""
-    lp = S.sampled_loop(paper_truth(), _order16_discrete(), d)
+    lp = S.sampled_loop(paper_truth_plant(), _order16_discrete(), d)
     xs = S.simulate_continuous(lp, 80)
     X = np.empty_like(xs)
     x = lp.x0.copy()
@@ -88,11 +92,11 @@ def test_sampled_loop_against_continuous_room(d):
 
 
 def _continuous_metrics():
-    tr = paper_truth()
+    tr = paper_truth_plant()
     ol, cl = open_loop(tr), close_loop(tr, paper_continuous().controller)
     f = frequency_grid(1000.0, 4000, [ol.poles(), cl.poles()])
     return spectrum_metrics(f, to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f)),
-                            tr.frequencies_hz, ol, cl)
+                            tr.modal_frequencies_hz, ol, cl)
 
 
 def test_paper_target_4khz_latency1_order16():
@@ -114,12 +118,12 @@ def test_paper_target_4khz_latency1_order16():
 
 def test_unstable_order_names_the_lowest_stable_order():
     with pytest.raises(UnstableReductionError, match="lowest stable order found is") as exc:
-        implement_controller(paper_gp(), paper_truth(), FS, 1, order=2)
+        implement_controller(paper_gp(), paper_truth_plant(), FS, 1, order=2)
     low = int(re.search(r"lowest stable order found is (\d+)", str(exc.value)).group(1))
     _, design = paper_route_a(1)
     f1 = float(paper_truth().frequencies_hz[0])
 
     def stable(r):
         Kd = dis.c2d_tustin(balanced_truncation(design.controller, r), 1 / FS, f1)
-        return S.sampled_loop(paper_truth(), Kd, 1).stable
+        return S.sampled_loop(paper_truth_plant(), Kd, 1).stable
     assert stable(low) and not stable(2) and all(not stable(r) for r in range(1, low))

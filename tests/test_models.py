@@ -140,8 +140,9 @@ def test_absorbing_room_damped_by_its_wall(nominal):
 
 
 def _default_run(name):
-    """The pipeline on the default alpha only (no LQG, a short impulse response): its controller."""
-    (c,) = run_controllers(default_run(name))
+    """The pipeline on the default alpha only (no LQG, a short impulse response): its H-infinity
+    controller (a model with more design kinds, e.g. paper2d_rate, has more controllers)."""
+    (c,) = [c for c in run_controllers(default_run(name)) if c["kind"] == "hinf"]
     return c
 
 

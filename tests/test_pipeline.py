@@ -20,6 +20,7 @@ from scipy.linalg import expm
 from acoustics_casadi.config.schema import load_model
 from acoustics_casadi.persistence.files import MARKER
 from acoustics_casadi.run.pipeline import run_model
+from helpers import kinds_replacing, kinds_without
 
 ROOT = Path(__file__).resolve().parents[1]
 MODEL = ROOT / "models" / "paper2d.toml"
@@ -246,11 +247,11 @@ def test_energy_unit_follows_the_room_dimension():
 
 
 def test_interrupted_run_leaves_nothing(tmp_path):
-    def boom(gp, cfg):
+    def boom(plant, weights, table, value):
         raise KeyboardInterrupt
     out = tmp_path / "x"
     with pytest.raises(KeyboardInterrupt):
-        run_model(load_model(MODEL), out, hinf_design=boom)
+        run_model(load_model(MODEL), out, design_kinds=kinds_replacing("hinf", boom))
     assert list(tmp_path.iterdir()) == []
 
 
@@ -261,15 +262,16 @@ def test_failure_while_writing_leaves_nothing(tmp_path, monkeypatch):
         raise OSError("disk full")
     monkeypatch.setattr(report, "write_report", broken)
     with pytest.raises(OSError, match="disk full"):
-        run_model(load_model(MODEL), tmp_path / "new" / "x", figures=False, lqg_design=False,
-                  hinf_design=lambda gp, c: _static())
+        run_model(load_model(MODEL), tmp_path / "new" / "x", figures=False,
+                  design_kinds=[k for k in kinds_replacing("hinf", lambda *a: _static())
+                                if k.name != "lqg"])
     assert list(tmp_path.iterdir()) == []
 
 
 def _static():
+    """A design kind's synthesis output: a first-order controller, no generalized plant."""
     import control
-    from types import SimpleNamespace
-    return SimpleNamespace(controller=control.ss([[-1000.0]], [[1.0]], [[-1e-3]], [[0.0]]), gamma=1.0)
+    return control.ss([[-1000.0]], [[1.0]], [[-1e-3]], [[0.0]]), None, 1.0
 
 
 # ----------------------------------------------------------------------------- [implementation]
@@ -279,7 +281,7 @@ def dsp_run(tmp_path_factory):
     cfg = load_model(ROOT / "models" / "paper2d_dsp.toml")
     cfg = cfg.replace(hinf={"alphas": [0.5], "default_alpha": None})
     out = tmp_path_factory.mktemp("dsp") / "paper2d_dsp"
-    run_model(cfg, out, quiet=True, figures=False, lqg_design=False)
+    run_model(cfg, out, quiet=True, figures=False, design_kinds=kinds_without("lqg"))
     return out, json.loads((out / "results.json").read_text())
 
 

@@ -10,6 +10,7 @@ from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.metrics import increase_metrics, largest_increase
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant.modal import modal_plant
 
 from paper_case import C, LX, LY, RHO, SENSORS, SOURCES, paper_nominal, paper_truth
 
@@ -17,12 +18,22 @@ BOXES = {k: {"box": v} for k, v in SOURCES.items()}
 
 
 @functools.cache
+def nominal_plant():
+    return modal_plant(paper_nominal(), "primary", "control", "mic")
+
+
+@functools.cache
+def truth_plant():
+    return modal_plant(paper_truth(), "primary", "control", "mic")
+
+
+@functools.cache
 def paper_design(alpha=0.5):
     from acoustics_casadi.synthesis import hinf, weights
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
-    gp = generalized_plant(paper_nominal(), "control", "mic", weights.chebyshev1_highpass(3, 380.0, 0.5),
-                           weights.butterworth_lowpass(2, 500.0), alpha)
+    gp = generalized_plant(nominal_plant(), (weights.chebyshev1_highpass(3, 380.0, 0.5),
+                                             weights.butterworth_lowpass(2, 500.0)), alpha)
     return hinf.hinf_synthesis(gp).controller
 
 
@@ -138,11 +149,11 @@ def test_evaluator_reproduces_the_run_metrics_of_the_paper_design():
     from acoustics_casadi.analysis.loops import close_loop, open_loop
 
     r = paper_evaluator(4000)({})
-    tr = paper_truth()
+    tr = truth_plant()
     ol, cl = open_loop(tr), close_loop(tr, paper_design())
     f = sp.frequency_grid(1000.0, 4000, [ol.poles(), cl.poles()])
     m = sp.spectrum_metrics(f, sp.to_db(sp.energy_spectrum(ol, f)), sp.to_db(sp.energy_spectrum(cl, f)),
-                            tr.frequencies_hz, ol, cl)
+                            tr.modal_frequencies_hz, ol, cl)
     assert r["stable"]
     assert r["reduction_db_at_mode1"] == pytest.approx(m.reduction_db_at_mode1, abs=1e-9)
     assert r["above_mode8_db"] == pytest.approx(m.max_increase_db_above_mode8, abs=1e-6)
@@ -230,9 +241,9 @@ def test_small_gain_check_of_the_paper_case():
     W_a = weights.chebyshev1_highpass(3, 380.0, 0.5)
     K = paper_design()
     f = np.linspace(1.0, 1000.0, 500)
-    same = rb.small_gain_check(paper_nominal(), paper_nominal(), K, W_a, f)
+    same = rb.small_gain_check(nominal_plant(), nominal_plant(), K, W_a, f)
     assert same["covered"] and same["small_gain_peak"] == 0.0
-    sg = rb.small_gain_check(paper_nominal(), paper_truth(), K, W_a, f)
+    sg = rb.small_gain_check(nominal_plant(), truth_plant(), K, W_a, f)
 
     def direct(model, fk):
         A, B, Cp, _ = model.state_matrices()
@@ -242,7 +253,7 @@ def test_small_gain_check_of_the_paper_case():
     assert sg["abs_delta"][k] == pytest.approx(abs(direct(paper_truth(), f[k])
                                                    - direct(paper_nominal(), f[k])), rel=1e-8)
     if sg["small_gain_holds"]:
-        assert close_loop(paper_truth(), K).summary().stable
+        assert close_loop(truth_plant(), K).summary().stable
     assert sg["worst_cover_hz"] > 0
 
 

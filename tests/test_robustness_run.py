@@ -124,24 +124,27 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     mode-1 reduction of the run's alpha = 5 design, 12.0 dB, to the grid's resolution)."""
     from helpers import compute, direct_siso_response, load, model_truth
 
+    from acoustics_casadi.synthesis.designs import kind
+
     cfg = load("paper2d_transducers")
     res = rr.compute_robustness(cfg, QUICK.replace(alpha=5.0))
     assert res["nominal_sample"]["stable"]
     # the small-gain check in V/V: max |Delta T| recomputed from the coupled plants
-    from acoustics_casadi.synthesis.transducers import transducer_plant
+    from acoustics_casadi.plant.transducers import transducer_plant
 
     run_nominal = rr.design(cfg, 5.0)[0]
+    assert run_nominal.transducers is not None and run_nominal.controls == ("voltage",)
     area = (1.40 - 1.2833) * (1.17 - 1.053)
     p0, p1 = (transducer_plant(m, "primary", "control", "mic", area)
-              for m in (run_nominal, model_truth("paper2d_transducers")))
+              for m in (run_nominal.model, model_truth("paper2d_transducers")))
     sg = res["_small_gain"]
     f = sg["f_hz"][::50]
-    P0 = direct_siso_response(p0.A, p0.Bu, p0.Cy, 0.0, f)
-    P1 = direct_siso_response(p1.A, p1.Bu, p1.Cy, 0.0, f)
+    P0 = direct_siso_response(p0.A, p0.columns("control"), p0.rows("sensor"), 0.0, f)
+    P1 = direct_siso_response(p1.A, p1.columns("control"), p1.rows("sensor"), 0.0, f)
     np.testing.assert_allclose(sg["abs_delta"][::50], np.abs(P1 - P0), rtol=1e-6)
     run = compute(cfg.replace(hinf={"alphas": [5.0]}, simulation={"duration_s": 0.05,
                                                                   "n_samples": 50}),
-                  truth=model_truth("paper2d_transducers"), lqg_design=False)
+                  truth=model_truth("paper2d_transducers"), design_kinds=[kind("hinf")])
     red = run.results.controller("hinf_alpha5").reduction_db_at_mode1
     assert res["nominal_sample"]["reduction_db_at_mode1"] == pytest.approx(red, abs=0.05)
     assert res["monte_carlo"]["n"] == QUICK.samples

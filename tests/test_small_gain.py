@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 from paper_case import paper_nominal, paper_truth
 
+from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.analysis.small_gain import (
     measured_delta,
     shaped_actuator_weight,
@@ -25,6 +26,18 @@ from acoustics_casadi.synthesis.weight_fit import (
 )
 
 F_PAPER = np.geomspace(1.0, 1000.0, 2000)
+
+
+@functools.cache
+def nominal_plant():
+    """The paper's nominal model as a plant (primary, control source, microphone)."""
+    return modal_plant(paper_nominal(), "primary", "control", "mic")
+
+
+@functools.cache
+def truth_plant():
+    """The paper's 51-mode truth model as a plant."""
+    return modal_plant(paper_truth(), "primary", "control", "mic")
 
 
 def _python_control_gain(W, f_hz):
@@ -162,23 +175,25 @@ def test_bad_input_is_an_input_error(kwargs, match):
 def test_measured_delta_is_the_difference_of_the_two_transfers():
     """Delta(jw) = P_truth - P_nom, one point solved directly; zero for the truth = nominal and
     antisymmetric in the two models."""
-    nom, tr = paper_nominal(), paper_truth()
+    nom, tr = nominal_plant(), truth_plant()
     f = np.array([37.0, 121.0, 512.0])
     d = measured_delta(nom, tr, f)
+    np.testing.assert_allclose(measured_delta(nom, tr, f, "control", "mic"), d, rtol=0)
 
     def direct(model, fk):
         A, B, Cp, _ = model.state_matrices()
         return Cp[0] @ np.linalg.solve(2j * np.pi * fk * np.eye(A.shape[0]) - A,
                                        B[:, model.source_index("control")])
 
-    np.testing.assert_allclose(d, [direct(tr, fk) - direct(nom, fk) for fk in f], rtol=1e-9)
+    np.testing.assert_allclose(d, [direct(paper_truth(), fk) - direct(paper_nominal(), fk)
+                                   for fk in f], rtol=1e-9)
     np.testing.assert_allclose(measured_delta(tr, nom, f), -d, rtol=1e-14)
     assert np.all(measured_delta(nom, nom, f) == 0)
 
 
 @functools.cache
 def _paper_shaped(order=4, margin=1.25):
-    return shaped_actuator_weight(paper_nominal(), paper_truth(), F_PAPER, order=order,
+    return shaped_actuator_weight(nominal_plant(), truth_plant(), F_PAPER, order=order,
                                   margin=margin, full_output=True)
 
 
@@ -193,11 +208,11 @@ def test_shaped_weight_covers_the_paper_case_delta():
     W, info = _paper_shaped()
     _assert_stable_minimum_phase_biproper(W, 4)
     K = control.ss([], [], [], [[0.0]])
-    sg = small_gain_check(paper_nominal(), paper_truth(), K, W, F_PAPER)
+    sg = small_gain_check(nominal_plant(), truth_plant(), K, W, F_PAPER)
     assert sg["covered"] and sg["worst_cover_ratio"] <= 1 / 1.25 + 1e-9
     dense = np.geomspace(1.0, 1000.0, 20000)
-    assert small_gain_check(paper_nominal(), paper_truth(), K, W, dense)["covered"]
-    cheb = small_gain_check(paper_nominal(), paper_truth(), K,
+    assert small_gain_check(nominal_plant(), truth_plant(), K, W, dense)["covered"]
+    cheb = small_gain_check(nominal_plant(), truth_plant(), K,
                             weights.chebyshev1_highpass(3, 380.0, 0.5), F_PAPER)
     assert not cheb["covered"]
     assert 80.0 < info["abs_delta"].max() < 120.0
@@ -217,10 +232,9 @@ def test_hinf_design_with_the_shaped_weight_is_robustly_stable_on_the_truth():
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     W, _ = _paper_shaped()
-    nom, tr = paper_nominal(), paper_truth()
+    nom, tr = nominal_plant(), truth_plant()
     for alpha in (5.0, 200.0):
-        gp = generalized_plant(nom, "control", "mic", W, weights.butterworth_lowpass(2, 500.0),
-                               alpha)
+        gp = generalized_plant(nom, (W, weights.butterworth_lowpass(2, 500.0)), alpha)
         d = hinf.hinf_synthesis(gp)
         sg = small_gain_check(nom, tr, d.controller, W, F_PAPER)
         cl, ol = close_loop(tr, d.controller), open_loop(tr)
@@ -231,7 +245,7 @@ def test_hinf_design_with_the_shaped_weight_is_robustly_stable_on_the_truth():
         else:
             f = sp.frequency_grid(1000.0, 2000, [ol.poles(), cl.poles()])
             m = sp.spectrum_metrics(f, sp.to_db(sp.energy_spectrum(ol, f)),
-                                    sp.to_db(sp.energy_spectrum(cl, f)), tr.frequencies_hz,
+                                    sp.to_db(sp.energy_spectrum(cl, f)), tr.modal_frequencies_hz,
                                     ol, cl)
             assert m.reduction_db_at_mode1 > 10.0
 
@@ -239,12 +253,14 @@ def test_hinf_design_with_the_shaped_weight_is_robustly_stable_on_the_truth():
 def test_shaped_weight_bad_input():
     from acoustics_casadi.core.errors import InputError
 
-    nom = paper_nominal()
+    nom = nominal_plant()
     with pytest.raises(InputError, match="zero on the whole grid"):
         shaped_actuator_weight(nom, nom, F_PAPER)
     with pytest.raises(InputError, match="> 0 Hz"):
-        shaped_actuator_weight(nom, paper_truth(), np.linspace(0.0, 1000.0, 100))
+        shaped_actuator_weight(nom, truth_plant(), np.linspace(0.0, 1000.0, 100))
     with pytest.raises(InputError, match="< 1"):
-        shaped_actuator_weight(nom, paper_truth(), F_PAPER, floor=1.5)
+        shaped_actuator_weight(nom, truth_plant(), F_PAPER, floor=1.5)
     with pytest.raises(InputError, match="one name"):
-        shaped_actuator_weight(nom, paper_truth(), F_PAPER, control=["control", "primary"])
+        shaped_actuator_weight(nom, truth_plant(), F_PAPER, control=["control", "primary"])
+    with pytest.raises(InputError, match="no control 'primary'"):
+        shaped_actuator_weight(nom, truth_plant(), F_PAPER, control="primary")

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.config.base import ConfigError
-from acoustics_casadi.synthesis import transducers as td
+from acoustics_casadi.plant import transducers as td
 
 from helpers import compute, load, load_edited, model_data, model_truth, parse, toml_text
 
@@ -88,8 +88,8 @@ def test_controllers_map_volts_to_volts_and_results_say_so(run):
     assert t["source_volume"] == pytest.approx(CONTROL_AREA, rel=1e-12)
     for d in run.designs:
         assert d.controller.ninputs == 1 and d.controller.noutputs == 1
-    gp = next(d for d in run.designs if d.kind == "hinf").generalized_plant
-    assert gp.info["controls"] == ["voltage"] and gp.info["sensors"] == ["mic_V"]
+    gp = next(d for d in run.designs if d.kind.name == "hinf").generalized_plant
+    assert gp.controls == ["voltage"] and gp.sensors == ["mic_V"]
     # w1 is 1 Pa at the microphone: D21 = the sensitivity (V/Pa)
     assert gp.D21[0, 0] == pytest.approx(load(MODEL).transducers.microphone.sensitivity)
 
@@ -99,20 +99,21 @@ def test_loops_recomputed_from_the_truth_and_the_saved_controller(run):
     parameters, closed by hand with each controller: the same poles and the same stability as
     the run, and the metrics of results.json from spectra computed here."""
     from acoustics_casadi.analysis import spectra as sp
-    from acoustics_casadi.analysis.transducer_loops import close_transducer_loop, open_transducer_loop
+    from acoustics_casadi.analysis.loops import close_loop, open_loop
 
     truth = model_truth(MODEL)
     plant = td.transducer_plant(truth, "primary", "control", "mic", CONTROL_AREA)
-    ol = open_transducer_loop(plant)
+    ol = open_loop(plant)
+    Bu, Cy = plant.columns("control"), plant.rows("sensor")
     for d in run.designs:
         Ac, Bc, Cc, Dc = (np.asarray(M) for M in (d.controller.A, d.controller.B, d.controller.C,
                                                    d.controller.D))
-        A = np.block([[plant.A + plant.Bu @ Dc @ plant.Cy, plant.Bu @ Cc], [Bc @ plant.Cy, Ac]])
+        A = np.block([[plant.A + Bu @ Dc @ Cy, Bu @ Cc], [Bc @ Cy, Ac]])
         poles = np.linalg.eigvals(A)
         c = run.results.controller(d.name)
         assert c.stable_with_truth == bool(poles.real.max() < 0)
         assert c.max_real_pole == pytest.approx(poles.real.max(), rel=1e-6)
-        cl = close_transducer_loop(plant, d.controller)
+        cl = close_loop(plant, d.controller)
         f = sp.frequency_grid(1000.0, 4000, [ol.poles(), cl.poles()])
         m = sp.spectrum_metrics(f, sp.to_db(sp.energy_spectrum(ol, f)),
                                 sp.to_db(sp.energy_spectrum(cl, f)), truth.frequencies_hz, ol, cl)
@@ -141,6 +142,7 @@ def test_idle_loudspeaker_absorbs_sound(run):
     import scipy.linalg as sla
 
     from acoustics_casadi.analysis.loops import open_loop
+    from acoustics_casadi.plant.modal import modal_plant
 
     def mode1_zeta_and_energy_integral(ol):
         ev = np.linalg.eigvals(ol.A)
@@ -150,7 +152,8 @@ def test_idle_loudspeaker_absorbs_sound(run):
         P = sla.solve_continuous_lyapunov(ol.A, -ol.B @ ol.B.T)
         return -p1.real / abs(p1), float(np.trace(Ce @ P @ Ce.T))
 
-    z_bare, e_bare = mode1_zeta_and_energy_integral(open_loop(model_truth(MODEL), "primary", "mic"))
+    z_bare, e_bare = mode1_zeta_and_energy_integral(open_loop(modal_plant(model_truth(MODEL), "primary",
+                                                                   sensors="mic")))
     z_cpl, e_cpl = mode1_zeta_and_energy_integral(run.simulation.open_loop)
     assert z_bare == pytest.approx(0.01, rel=1e-9)
     assert z_cpl > 1.05 * z_bare
@@ -160,13 +163,14 @@ def test_idle_loudspeaker_absorbs_sound(run):
 def test_lqg_with_transducers_obeys_the_separation_principle(run):
     """Poles of the nominal loop = eig(A - B K_lqr) and eig(A - L C) (the LQG design with the
     coupled nominal plant)."""
-    from acoustics_casadi.analysis.transducer_loops import close_transducer_loop
+    from acoustics_casadi.analysis.loops import close_loop
+    from acoustics_casadi.synthesis.lqg import lqg_design
 
-    room = run.rooms[0]
+    nominal = run.plants[0]
+    assert nominal.transducers is not None and nominal.controls == ("voltage",)
     cfg = run.cfg
-    d = room.lqg("control", "mic", cfg.lqg.control_weight, cfg.lqg.process_noise,
-                 cfg.lqg.sensor_noise)
-    cl = close_transducer_loop(room.plant, d.controller)
+    d = lqg_design(nominal, cfg.lqg.control_weight, cfg.lqg.process_noise, cfg.lqg.sensor_noise)
+    cl = close_loop(nominal, d.controller)
     got = np.sort_complex(np.linalg.eigvals(cl.A))
     want = np.sort_complex(d.closed_loop_poles)
     np.testing.assert_allclose(got, want, rtol=1e-6, atol=1e-6 * np.abs(want).max())
@@ -180,7 +184,7 @@ def test_systems_files_hold_the_coupled_plants(run, tmp_path):
     write_systems(run, tmp_path)
     s = load_system(tmp_path / "systems" / "truth_plant.npz")
     assert s.input_labels[-1] == "voltage" and s.output_labels[0] == "mic_V"
-    np.testing.assert_array_equal(s.A, run.rooms[1].plant.A)
+    np.testing.assert_array_equal(s.A, run.plants[1].A)
     raw = np.load(tmp_path / "systems" / "hinf_alpha5.npz")
     assert "loudspeaker voltage (V)" in str(raw["description"])
 
@@ -217,7 +221,8 @@ def test_dsp_export_of_a_transducer_design_verified_as_a_sampled_loop(tmp_path):
     assert exp["units"]["output"] == "loudspeaker voltage, V"
     K = np.load(tmp_path / "r" / "implementation" / "controller_discrete.npz")
     plant = td.transducer_plant(model_truth(MODEL), "primary", "control", "mic", CONTROL_AREA)
-    Ap, Bp, Cp, _, _ = ss.cont2discrete((plant.A, plant.Bu, plant.Cy, np.zeros((1, 1))),
+    Ap, Bp, Cp, _, _ = ss.cont2discrete((plant.A, plant.columns("control"), plant.rows("sensor"),
+                                         np.zeros((1, 1))),
                                         float(K["dt"]), method="zoh")
     Ac, Bc, Cc, Dc = K["A"], K["B"], K["C"], K["D"]
     n, nc = Ap.shape[0], Ac.shape[0]

@@ -66,6 +66,35 @@ def _siso_response(plant, control, sensor, f_hz):
     return plant.freqresp(f_hz, inputs=[u], outputs=[y])[0, 0]
 
 
+def measured_delta(nominal, truth, f_hz, control=None, sensor=None) -> np.ndarray:
+    """The additive uncertainty ``Delta(jw) = P_truth(jw) - P_nom(jw)`` on a frequency grid.
+
+    Parameters
+    ----------
+    nominal, truth : Plant
+        The design's plant and the plant standing for the real room, with the same control
+        and sensor channels (:meth:`Plant.freqresp` from one to the other). Two rooms coupled
+        with the same loudspeaker and microphone give ``Delta`` in V/V.
+    f_hz : array_like
+        Frequencies, Hz.
+    control, sensor : str, optional
+        The control input and the sensor, by channel name (a sensor also by its microphone
+        position, a loudspeaker's control also by the source region it replaces); default each
+        plant's one control and one sensor.
+
+    Returns
+    -------
+    (K,) complex ndarray
+        ``Delta`` at each frequency: Pa per unit source strength (Pa s) for a bare room.
+    """
+    for label, name in (("control", control), ("sensor", sensor)):
+        if name is not None and not isinstance(name, str):
+            raise InputError(f"{label} must be one name (the uncertainty here is SISO: one control "
+                             f"source to one microphone), got {name!r}")
+    f = np.asarray(f_hz, dtype=float).ravel()
+    return _siso_response(truth, control, sensor, f) - _siso_response(nominal, control, sensor, f)
+
+
 def _mode_frequencies(models, f):
     """The natural frequencies (Hz) of the models inside the grid's range."""
     fn = np.concatenate([np.asarray(m.modal_frequencies_hz, dtype=float).ravel()

@@ -2,9 +2,9 @@
 
 With the table, ``run`` and ``robustness`` couple the room (nominal and truth) with a moving-coil
 loudspeaker at the control source and a microphone at the sensor
-(:func:`acoustics_casadi.synthesis.transducers.transducer_plant`), so the controller maps
+(:func:`acoustics_casadi.plant.transducers.transducer_plant`), so the controller maps
 microphone volts to loudspeaker volts. Every key has a default: ``[transducers]`` alone gives the
-documented generic 6.5-inch woofer (:data:`~acoustics_casadi.synthesis.transducers.DEFAULT_WOOFER`)
+documented generic 6.5-inch woofer (:data:`~acoustics_casadi.plant.transducers.DEFAULT_WOOFER`)
 and a 0.05 V/Pa microphone with a 10 Hz first-order high-pass.
 
 ::
@@ -31,7 +31,7 @@ from acoustics_casadi.config.base import Number, Table, _f
 
 __all__ = ["LoudspeakerConfig", "MicrophoneConfig", "TransducersConfig"]
 
-# The generic 6.5-inch woofer of acoustics_casadi.synthesis.transducers.DEFAULT_WOOFER (config sits
+# The generic 6.5-inch woofer of acoustics_casadi.plant.transducers.DEFAULT_WOOFER (config sits
 # below synthesis in the layering, so the values are repeated here; a test checks they agree).
 _WOOFER = dict(Re=5.6, Le=0.5e-3, Bl=6.5, Mms=0.015, Cms=1.0e-3, Rms=1.0, Sd=0.0132)
 

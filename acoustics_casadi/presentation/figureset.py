@@ -190,13 +190,19 @@ def _setup(F: _Figures):
             r = fx.loop_responses(None, d.controller, W_a, f, plant=G)
             items.append((r, d.value, F.colors[d.name]))
         fig = fx.controllers_figure(items, res.truth_frequencies_hz, res.nominal_frequencies_hz,
-                                    fig=fig, k_unit=f"1 ({truth.unit(truth.controls[0])})/"
-                                                    f"({truth.unit(truth.sensors[0])})")
+                                    fig=fig, k_unit=_gain_unit(truth.unit(truth.controls[0]),
+                                                               truth.unit(truth.sensors[0])))
         F.add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "
               "of each loop with the truth model", "",
               save_figure(fig, F.folder / "controllers", F.formats, close=False, tight=False))
     if fig is not None:
         pyplot().close(fig)
+
+
+def _gain_unit(out_unit: str, in_unit: str) -> str:
+    """The dB reference of a controller's gain: ``"1 V/V"``, ``"1 (1/s)/Pa"``."""
+    wrap = lambda u: f"({u})" if "/" in u else u          # noqa: E731
+    return f"1 {wrap(out_unit)}/{wrap(in_unit)}" if out_unit != in_unit else f"1 {out_unit}/{in_unit}"
 
 
 def _tasks(run) -> list:

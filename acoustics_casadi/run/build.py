@@ -328,7 +328,7 @@ def control_source_volume(cfg, fem=None) -> float:
 
 
 def build_transducers(cfg, fem=None) -> dict | None:
-    """The keywords of :func:`~acoustics_casadi.synthesis.transducers.transducer_plant` that
+    """The keywords of :func:`~acoustics_casadi.plant.transducers.transducer_plant` that
     ``[transducers]`` gives (``speaker``, ``microphone``, ``source_volume``, ``depth``), or None
     without the table.
 
@@ -341,7 +341,7 @@ def build_transducers(cfg, fem=None) -> dict | None:
     t = cfg.transducers
     if t is None:
         return None
-    from acoustics_casadi.synthesis.transducers import Loudspeaker, Microphone
+    from acoustics_casadi.plant.transducers import Loudspeaker, Microphone
 
     ls, mic = t.loudspeaker, t.microphone
     dim = fem.mesh.dim if fem is not None else len(cfg.sensors[0].position)

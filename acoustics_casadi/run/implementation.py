@@ -81,12 +81,14 @@ def export_implementation(run, folder, progress=None) -> dict:
         hk["suboptimal"] = cfg.hinf.suboptimal
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else 0.01
     _, info = export_design(
-        design, run.plants[1], folder / "implementation", imp.fs_hz,
+        design.generalized_plant, run.plants[1], folder / "implementation", imp.fs_hz,
         imp.latency_samples, controller_name=name, continuous_reference=ref,
+        **({} if design.generalized_plant is not None else
+           {"controller": design.controller, "nominal": design.plant}),
         order=imp.order, auto_order=imp.auto_order, route=imp.route, primary=tr.primary,
-        control=tr.controls[0], sensor=tr.sensors[0],
         nominal_freqs_hz=run.nominal.frequencies_hz,
-        ws_cutoff=cfg.weights.performance.cutoff_hz, f_max_hz=cfg.spectra.f_max_hz, zeta=zeta,
+        ws_cutoff=(cfg.weights.performance.cutoff_hz if cfg.weights.performance is not None
+                   else None), f_max_hz=cfg.spectra.f_max_hz, zeta=zeta,
         duration_s=cfg.simulation.duration_s, hinf_kwargs=hk)
     keep = ("controller", "route", "method", "fs_hz", "latency_samples", "latency_s", "order",
             "full_order", "sos_sections", "gamma_design", "metrics", "metrics_full_order",
