@@ -221,3 +221,27 @@ def test_export_and_run_never_replace_each_others_folders(tmp_path):
     again = ex.write_export(impl, exp_out)                      # an earlier export: replaced
     assert sorted(p.name for p in exp_out.iterdir()) == again["files"]
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
+
+
+def test_implement_controller_takes_a_generalized_plant_or_a_controller():
+    """Either the generalized plant (designed again for the sample rate) or the controller of a
+    design without one (with the nominal plant, or its modes), never both or neither; route
+    design-discrete needs the generalized plant."""
+    from acoustics_casadi.core.errors import InputError
+    from acoustics_casadi.implement.design import implement_controller
+
+    K, tr, nom = _rate_controller(), paper_truth_plant(), paper_nominal_plant()
+    with pytest.raises(InputError, match="or the controller"):
+        implement_controller(None, tr, 4000.0, 1)
+    with pytest.raises(InputError, match="not both"):
+        implement_controller(paper_gp(), tr, 4000.0, 1, controller=K)
+    with pytest.raises(InputError, match="takes route 'discretise'"):
+        implement_controller(None, tr, 4000.0, 1, controller=K, nominal=nom,
+                             route="design-discrete")
+    with pytest.raises(InputError, match="nominal modes"):
+        implement_controller(None, tr, 4000.0, 1, controller=K)
+    with pytest.raises(InputError, match="twice the highest nominal mode"):
+        implement_controller(None, tr, 500.0, 1, controller=K, nominal=nom)
+    impl = implement_controller(None, tr, 4000.0, 0, controller=K, nominal=nom, ws_cutoff=1e4)
+    assert impl.gamma is None and impl.full_continuous.nstates == 2          # W_s: no part here
+    assert impl.inputs == ("mic",) and impl.outputs == ("control",)

@@ -167,13 +167,13 @@ def test_export_command_takes_a_measured_weight_run(tmp_path):
     import json
 
     from acoustics_casadi.cli.main import main
-    from helpers import run_folder
+    from helpers import kinds_without, run_folder
 
     cfg = load_edited(MODEL, set={"hinf.alphas": [200.0], "simulation.duration_s": 0.05,
                                   "simulation.n_samples": 50})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        rf = run_folder(cfg, tmp_path / "r", figures=False, lqg_design=False)
+        rf = run_folder(cfg, tmp_path / "r", figures=False, design_kinds=kinds_without("lqg"))
     names = np.load(tmp_path / "r" / "systems" / "generalized_plant_hinf_alpha200.npz")["state_names"]
     assert [str(n)[:3] for n in names[:4]] == ["x_a"] * 4            # W_a of order 4 first
     assert main(["export", str(tmp_path / "r"), "--controller", "hinf_alpha200", "--fs", "4000",

@@ -122,9 +122,7 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     """With ``[transducers]`` the study designs volts to volts and couples each perturbed truth
     with the same loudspeaker and microphone: its unperturbed sample is the run's loop (the
     mode-1 reduction of the run's alpha = 5 design, 12.0 dB, to the grid's resolution)."""
-    from helpers import compute, direct_siso_response, load, model_truth
-
-    from acoustics_casadi.synthesis.designs import kind
+    from helpers import compute, direct_siso_response, kinds_without, load, model_truth
 
     cfg = load("paper2d_transducers")
     res = rr.compute_robustness(cfg, QUICK.replace(alpha=5.0))
@@ -144,7 +142,7 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     np.testing.assert_allclose(sg["abs_delta"][::50], np.abs(P1 - P0), rtol=1e-6)
     run = compute(cfg.replace(hinf={"alphas": [5.0]}, simulation={"duration_s": 0.05,
                                                                   "n_samples": 50}),
-                  truth=model_truth("paper2d_transducers"), design_kinds=[kind("hinf")])
+                  truth=model_truth("paper2d_transducers"), design_kinds=kinds_without("lqg"))
     red = run.results.controller("hinf_alpha5").reduction_db_at_mode1
     assert res["nominal_sample"]["reduction_db_at_mode1"] == pytest.approx(red, abs=0.05)
     assert res["monte_carlo"]["n"] == QUICK.samples

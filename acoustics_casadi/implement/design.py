@@ -208,8 +208,11 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
             raise InputError("the sample-rate check needs the nominal modes: give "
                              "nominal_freqs_hz or the nominal plant")
         nominal_freqs_hz = nominal.modal_frequencies_hz
-    fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff if ws_cutoff is not None
-                           else ws_cutoff_hz(gp))
+    if gp is None:
+        ws_cutoff = None                       # no performance weight in a design without gp
+    elif ws_cutoff is None:
+        ws_cutoff = ws_cutoff_hz(gp)
+    fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff)
     dt = 1.0 / fs
     truth_f = np.asarray(truth.modal_frequencies_hz, dtype=float)
     prewarp_hz = float(truth_f[0]) if prewarp_hz is None and method == "tustin" else prewarp_hz

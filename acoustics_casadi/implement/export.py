@@ -64,8 +64,7 @@ def plant_units(plant) -> dict:
     """
     y = next(s for s in plant.outputs if s.has("sensor"))
     u = next(s for s in plant.inputs if s.has("control"))
-    gain = f"{u.unit}/{y.unit}" if u.unit.startswith("(") or "/" not in u.unit else \
-        f"({u.unit})/{y.unit}"
+    gain = f"({u.unit})/{y.unit}" if "/" in u.unit else f"{u.unit}/{y.unit}"
     return {"input": f"{y.quantity or 'sensor'}, {y.unit}",
             "output": f"{u.quantity or 'control'}, {u.unit}", "gain": gain}
 
