@@ -44,7 +44,8 @@ def test_rigid_room_energy_conserved_over_one_second(which):
     else:
         m = modal_model(_fem(), 7)
         assert np.all(m.damping == 0)
-    r = impulse_energy(open_loop(modal_plant(m, disturbances="primary", sensors="mic")), duration_s=1.0, n_samples=1001, reltol=1e-13)
+    ol = open_loop(modal_plant(m, disturbances="primary", sensors="mic"))
+    r = impulse_energy(ol, duration_s=1.0, n_samples=1001, reltol=1e-13)
     assert np.abs(r.energy / r.energy[0] - 1).max() < 1e-8
 
 
@@ -102,6 +103,7 @@ def test_energy_decays_on_absorbing_models(name):
     A = m.state_matrices()[0]
     assert np.linalg.eigvalsh(A + A.T).max() < 1e-9 * np.abs(A).max()
     assert np.linalg.eigvals(A).real.max() < 0
-    r = impulse_energy(open_loop(modal_plant(m, disturbances="primary", sensors="mic")), duration_s=0.3, n_samples=601, reltol=1e-10)
+    ol = open_loop(modal_plant(m, disturbances="primary", sensors="mic"))
+    r = impulse_energy(ol, duration_s=0.3, n_samples=601, reltol=1e-10)
     assert np.all(np.diff(r.energy) <= 1e-8 * r.energy[0])
     assert r.energy[-1] < 0.1 * r.energy[0]

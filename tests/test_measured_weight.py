@@ -13,7 +13,7 @@ import pytest
 
 from acoustics_casadi.config.base import ConfigError
 
-from helpers import (compute, direct_siso_response, load, load_edited, model_data, model_truth,
+from helpers import (compute, kinds_without, direct_siso_response, load, load_edited, model_data, model_truth,
                      parse, toml_text)
 
 MODEL = "paper2d_robust"
@@ -35,7 +35,7 @@ def run():
     cfg = load_edited(MODEL, set={"simulation.duration_s": 0.05, "simulation.n_samples": 50})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return compute(cfg, truth=model_truth(MODEL), lqg_design=False)
+        return compute(cfg, truth=model_truth(MODEL), design_kinds=kinds_without("lqg"))
 
 
 @pytest.mark.parametrize("change, match", [
@@ -71,7 +71,7 @@ def test_weight_covers_delta_between_the_fit_points(run):
     for the peaks between fit points). W_a is stable, minimum phase, biproper."""
     import control
 
-    W_a = run.weights[0]
+    W_a = run.weights.W_a
     info = run.results.actuator_weight
     assert info["kind"] == "measured" and info["margin"] == 1.25
     assert info["cover_ratio"] >= 1.0 - 1e-9
@@ -133,7 +133,7 @@ def test_measured_weight_with_transducers_covers_delta_in_volts():
     """With ``[transducers]`` W_a is fitted over Delta of the coupled plants (loudspeaker volts
     to microphone volts, computed here by direct solves): it covers it, and the alpha = 10 design
     is stable with the coupled truth, meets |Delta T| < 1 (Eq. 5) and damps mode 1 by > 10 dB."""
-    from acoustics_casadi.synthesis.transducers import transducer_plant
+    from acoustics_casadi.plant.transducers import transducer_plant
 
     cfg = load_edited("paper2d_transducers",
                       set={"weights.actuator": {"kind": "measured", "order": 4},
@@ -141,17 +141,17 @@ def test_measured_weight_with_transducers_covers_delta_in_volts():
                            "simulation.n_samples": 50})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        run = compute(cfg, truth=model_truth("paper2d_transducers"), lqg_design=False)
+        run = compute(cfg, truth=model_truth("paper2d_transducers"), design_kinds=kinds_without("lqg"))
     area = (1.40 - 1.2833) * (1.17 - 1.053)
     p0, p1 = (transducer_plant(m, "primary", "control", "mic", area)
               for m in (run.nominal, model_truth("paper2d_transducers")))
 
     def volts(p, f):
-        return direct_siso_response(p.A, p.Bu, p.Cy, 0.0, f)
+        return direct_siso_response(p.A, p.columns("control"), p.rows("sensor"), 0.0, f)
 
     f = np.geomspace(1.0 * 1.0007, 1000.0 / 1.0003, 7000)
     P0, P1 = volts(p0, f), volts(p1, f)
-    W_a = run.weights[0]
+    W_a = run.weights.W_a
     assert np.all(np.abs(_tf(W_a, f)) >= np.abs(P1 - P0))
     d = run.designs[0]
     K = _tf(d.controller, f)

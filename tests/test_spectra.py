@@ -37,8 +37,8 @@ def test_single_mode_analytic():
     f = np.linspace(0, 400, 801)
     w, wn, g = 2 * np.pi * f, m.omega[0], m.source_coupling[0, 0]
     expect = 1.21 / 2 * g ** 2 * (wn ** 2 + w ** 2) / np.abs(wn ** 2 - w ** 2 + 2j * 0.02 * wn * w) ** 2
-    np.testing.assert_allclose(energy_spectrum(open_loop(modal_plant(m, "primary", sensors="mic")), f),
-                               expect, rtol=1e-10)
+    ol = open_loop(modal_plant(m, "primary", sensors="mic"))
+    np.testing.assert_allclose(energy_spectrum(ol, f), expect, rtol=1e-10)
 
 
 def test_transfer_response_mimo_matches_python_control():

@@ -63,7 +63,8 @@ def test_single_mode_decay_time_is_reverberation_time():
     to within ln(1 + 2 zeta) / (2 zeta w)."""
     m = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 1, 0.01, {"primary": {"point": [0.0, 0.0]}},
                               {"mic": [1.4, 1.17]})
-    r = impulse_energy(open_loop(modal_plant(m, "primary", sensors="mic")), duration_s=1.5, n_samples=6000)
+    r = impulse_energy(open_loop(modal_plant(m, "primary", sensors="mic")), duration_s=1.5,
+                       n_samples=6000)
     w, z = m.omega[0], 0.01
     t60 = np.log(1e6) / (2 * z * w)
     assert abs(r.decay_time_60db_s - t60) <= np.log(1 + 2 * z) / (2 * z * w)

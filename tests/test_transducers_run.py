@@ -152,8 +152,8 @@ def test_idle_loudspeaker_absorbs_sound(run):
         P = sla.solve_continuous_lyapunov(ol.A, -ol.B @ ol.B.T)
         return -p1.real / abs(p1), float(np.trace(Ce @ P @ Ce.T))
 
-    z_bare, e_bare = mode1_zeta_and_energy_integral(open_loop(modal_plant(model_truth(MODEL), "primary",
-                                                                   sensors="mic")))
+    bare = modal_plant(model_truth(MODEL), "primary", sensors="mic")
+    z_bare, e_bare = mode1_zeta_and_energy_integral(open_loop(bare))
     z_cpl, e_cpl = mode1_zeta_and_energy_integral(run.simulation.open_loop)
     assert z_bare == pytest.approx(0.01, rel=1e-9)
     assert z_cpl > 1.05 * z_bare
