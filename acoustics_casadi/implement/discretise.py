@@ -323,7 +323,7 @@ def design_discrete(gp: GeneralizedPlant, fs_hz, latency, **hinf_kwargs):
         Passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`; ``suboptimal`` defaults
         to 1 here (the central controller at the lowest feasible gamma of the bisection): the
         sampled problem's central controllers lose mode-1 reduction quickly above the optimum
-        (paper case, fs = 4 kHz, latency 1: 10.7 dB at 1.0, 9.4 dB at 1.05, 8.1 dB at 1.2).
+        (``scripts/dsp_tables.py`` prints it for the paper case).
 
     Returns
     -------
