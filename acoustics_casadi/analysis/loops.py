@@ -111,7 +111,7 @@ def controller_matrices(K):
     return Ac, Bc, Cc, Dc
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class ClosedLoop:
     """A plant with (or without) a feedback controller, as dense state-space matrices.
 
@@ -146,6 +146,12 @@ class ClosedLoop:
     @property
     def n_states(self) -> int:
         return self.A.shape[0]
+
+    def __repr__(self):
+        return (f"ClosedLoop({self.label or 'loop'}: {self.n_states} states ({self.n_plant} of "
+                f"the plant); in {list(self.input_names)}; out "
+                f"{self.energy_rows.stop - self.energy_rows.start} energy channels + "
+                f"{list(self.output_names[self.energy_rows.stop:])})")
 
     @property
     def Ce(self) -> np.ndarray:

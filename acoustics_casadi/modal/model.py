@@ -67,7 +67,7 @@ def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
     return np.diag(2.0 * zeta * omega)
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class ModalModel:
     """Modal model of a sound field in an enclosure.
 
@@ -91,6 +91,13 @@ class ModalModel:
         Speed of sound, m/s.
     label : str
         Human-readable origin ("FEM P1, 525 dofs", "analytic rectangle", ...).
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 7, 0.01, {"s": {"point": [0.0, 0.0]}},
+    ...                          {"mic": [1.34, 1.11]})
+    ModalModel(analytic rectangle 1.4 m x 1.17 m, 7 modes: 7 modes 121.4-314.9 Hz, c = 340 m/s, rho = 1.21 kg/m^3, sources ['s'], sensors ['mic'])
     """
 
     omega: np.ndarray
@@ -140,6 +147,12 @@ class ModalModel:
                 raise ModalModelError(f"{name} holds NaN or inf")
         object.__setattr__(self, "rho", positive(self.rho, "rho", "kg/m^3", error=ModalModelError))
         object.__setattr__(self, "c", positive(self.c, "c", "m/s", error=ModalModelError))
+
+    def __repr__(self):
+        f = self.frequencies_hz
+        return (f"ModalModel({self.label or 'modal model'}: {self.n_modes} modes {f[0]:.1f}-"
+                f"{f[-1]:.1f} Hz, c = {self.c:g} m/s, rho = {self.rho:g} kg/m^3, sources "
+                f"{list(self.source_names)}, sensors {list(self.sensor_names)})")
 
     # ------------------------------------------------------------------ views
     @property

@@ -39,7 +39,7 @@ class DesignError(InputError):
     """A design kind that is unknown or registered twice, or a table it cannot use."""
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class DesignKind:
     """One kind of controller design.
 
@@ -88,6 +88,11 @@ class DesignKind:
     paper_impulse: str = ""
     paper_spectra: str = ""
 
+    def __repr__(self):
+        pts = f", one design per {self.parameter}" if self.parameter else ""
+        return (f"DesignKind({self.name!r}: {self.title}, table [{self.name}]{pts}, "
+                f"{'discrete' if self.discrete else 'continuous'})")
+
     def design_name(self, value) -> str:
         """``<name>_<parameter><value>`` (``hinf_alpha0.5``) or ``<name>`` for a single design."""
         if self.parameter is None or value is None:
@@ -119,7 +124,7 @@ class DesignKind:
                       plant=plant)
 
 
-@dataclass
+@dataclass(repr=False)
 class Design:
     """One designed controller (``u = K y``, physical time, SI units).
 
@@ -148,6 +153,12 @@ class Design:
     gamma: float | None = None
     seconds: float = 0.0
     plant: object = field(default=None, repr=False)
+
+    def __repr__(self):
+        g = "" if self.gamma is None else f", gamma = {self.gamma:.4g}"
+        K = self.controller
+        return (f"Design({self.name}: {self.label}, order {self.order}, {K.ninputs} in x "
+                f"{K.noutputs} out{g})")
 
     @property
     def order(self) -> int:
