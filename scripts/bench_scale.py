@@ -14,10 +14,12 @@ assembly   ``fem.model.AcousticFEM`` (CasADi P1 kernels, M, K, source loads, sen
 modes      ``modal.modes.room_modes(fem, 100)``: shift-invert Lanczos on the default
            factorisation (MKL PARDISO when installed), progress lines while it iterates
 reduction  ``modal.modes.modal_model``: the 7-mode nominal model and the 100-mode FEM model
-synthesis  ``synthesis.weights`` (the studio's W_a, W_s), ``synthesis.generalized.generalized_plant``
-           (Eq. 20), ``synthesis.hinf.hinf_synthesis`` at alpha = 0.5
+synthesis  ``synthesis.weights`` (the studio's W_a, W_s), ``plant.modal_plant`` of the nominal
+           model, ``synthesis.generalized.generalized_plant`` (Eq. 20),
+           ``synthesis.hinf.hinf_synthesis`` at alpha = 0.5
 truth      ``modal.truth.box_modal_model``: the analytic room with 200 modes
 loops      ``analysis.loops.open_loop`` / ``close_loop`` of the controller with both truths
+           (each as a ``plant.modal_plant``)
 report     ``analysis.spectra.energy_spectrum``: energy reduction at the first mode, the worst
            increase above it, FEM vs analytic frequencies of the 100 modes
 
@@ -103,6 +105,7 @@ def main(argv=None):
     from acoustics_casadi.fem.model import AcousticFEM
     from acoustics_casadi.modal.modes import modal_model, room_modes
     from acoustics_casadi.modal.truth import box_modal_model, cuboid_modes
+    from acoustics_casadi.plant import modal_plant
     from acoustics_casadi.synthesis.generalized import generalized_plant
     from acoustics_casadi.synthesis.hinf import hinf_synthesis
     from acoustics_casadi.synthesis.weights import butterworth_lowpass, chebyshev1_highpass
@@ -134,7 +137,8 @@ def main(argv=None):
     def synth():
         W_a = chebyshev1_highpass(3, 100.0, 0.5)
         W_s = butterworth_lowpass(2, 130.0)
-        gp = generalized_plant(nominal, "control", "mic", W_a, W_s, args.alpha)
+        gp = generalized_plant(modal_plant(nominal, "primary", "control", "mic"), (W_a, W_s),
+                               args.alpha)
         return hinf_synthesis(gp)
 
     design = st.run("synthesis", f"H-infinity, alpha = {args.alpha}", synth)
@@ -145,7 +149,8 @@ def main(argv=None):
 
     def loops():
         out = {}
-        for name, plant in (("analytic", truth), ("fem", fem_full)):
+        for name, model in (("analytic", truth), ("fem", fem_full)):
+            plant = modal_plant(model, "primary", "control", "mic")
             out[name] = (open_loop(plant), close_loop(plant, design.controller))
         return out
 

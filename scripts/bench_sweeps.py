@@ -25,6 +25,7 @@ from paper_case import C, LX, LY, RHO, SENSORS, SOURCES, paper_nominal  # noqa: 
 from acoustics_casadi.analysis import robustness as rb  # noqa: E402
 from acoustics_casadi.analysis.sweep_engine import SampleRunner  # noqa: E402
 from acoustics_casadi.core.threads import blas_threads  # noqa: E402
+from acoustics_casadi.plant import modal_plant  # noqa: E402
 from acoustics_casadi.synthesis import hinf, weights  # noqa: E402
 from acoustics_casadi.synthesis.generalized import generalized_plant  # noqa: E402
 
@@ -36,8 +37,9 @@ def main():
     ap.add_argument("--n-points", type=int, default=1000, help="uniform spectrum points per sample")
     args = ap.parse_args()
     with blas_threads(1):
-        gp = generalized_plant(paper_nominal(), "control", "mic", weights.chebyshev1_highpass(3, 380.0, 0.5),
-                               weights.butterworth_lowpass(2, 500.0), 0.5)
+        nominal = modal_plant(paper_nominal(), "primary", "control", "mic")
+        gp = generalized_plant(nominal, (weights.chebyshev1_highpass(3, 380.0, 0.5),
+                                         weights.butterworth_lowpass(2, 500.0)), 0.5)
         K = hinf.hinf_synthesis(gp).controller
     truth = rb.CuboidTruth((LX, LY), C, RHO, 51, 0.01, {k: {"box": v} for k, v in SOURCES.items()},
                            SENSORS)

@@ -99,8 +99,9 @@ def acoustic(alpha, modes, ref_max_modes, repeat):
     from acoustics_casadi.fem.mesh import Mesh
     from acoustics_casadi.fem.model import AcousticFEM
     from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.synthesis import generalized as plant
+    from acoustics_casadi.plant import modal_plant
     from acoustics_casadi.synthesis import weights
+    from acoustics_casadi.synthesis.generalized import generalized_plant
 
     fem = AcousticFEM(Mesh.rectangle(1.40, 1.17, 24, 20), c=340.0, rho=1.21, sources=SOURCES,
                       sensors=SENSORS)
@@ -114,7 +115,7 @@ def acoustic(alpha, modes, ref_max_modes, repeat):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             nominal = modal_model(fem, n, zeta=0.01)
-        gp = plant.generalized_plant(nominal, "control", "mic", Wa, Ws, alpha)
+        gp = generalized_plant(modal_plant(nominal, "primary", "control", "mic"), (Wa, Ws), alpha)
         with blas_threads(1):
             t_ours, d = _best(lambda: hinf.hinf_synthesis(gp), repeat)
             tm = d.timings

@@ -31,19 +31,22 @@ ROUTES = ("discretise", "design-discrete")
 
 def paper2d(model=ROOT / "models" / "paper2d.toml"):
     """``(cfg, gp, truth)`` of the model's default H-infinity design, built as a run builds them
-    (FEM, nominal modes, the generalized plant of ``default_alpha`` or the largest alpha, the
-    truth model); also used by ``bench_export.py``."""
+    (FEM, nominal modes, the nominal and truth plants of
+    :func:`~acoustics_casadi.run.build.build_plants`, the generalized plant of ``default_alpha``
+    or the largest alpha); ``truth`` is the truth :class:`~acoustics_casadi.plant.plant.Plant`.
+    Also used by ``bench_export.py``."""
     from acoustics_casadi.config import load_model
     from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
+    from acoustics_casadi.run.build import build_fem, build_plants, build_truth, build_weights
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
-    nominal = modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    fem = build_fem(cfg)
+    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    nominal_plant, truth_plant = build_plants(cfg, nominal, build_truth(cfg), fem)
     alpha = getattr(cfg.hinf, "default_alpha", None) or max(cfg.hinf.alphas)
-    W_a, W_s = build_weights(cfg)
-    gp = generalized_plant(nominal, cfg.control_sources[0], cfg.sensor_names[0], W_a, W_s, alpha)
-    return cfg, gp, build_truth(cfg)
+    gp = generalized_plant(nominal_plant, build_weights(cfg), alpha)
+    return cfg, gp, truth_plant
 
 
 def main():
@@ -66,7 +69,7 @@ def main():
 
     t_start = time.perf_counter()
     cfg, gp, truth = paper2d()
-    f1 = float(truth.frequencies_hz[0])
+    f1 = float(truth.modal_frequencies_hz[0])
     hk = {"rtol": cfg.hinf.gamma_rtol}
     opens = {}
 
@@ -105,7 +108,7 @@ def main():
                                             suboptimal=cfg.hinf.suboptimal).controller)
     f = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol_c.poles(), cl_c.poles()])
     mc = spectrum_metrics(f, to_db(energy_spectrum(ol_c, f)), to_db(energy_spectrum(cl_c, f)),
-                          truth.frequencies_hz, ol_c, cl_c)
+                          truth.modal_frequencies_hz, ol_c, cl_c)
     print(f"paper2d, alpha = {gp.alpha:g}; continuous design (no delay, order {gp.nx}): mode 1 "
           f"{mc.reduction_db_at_mode1:.2f} dB, increase above mode 8 "
           f"{mc.max_increase_db_above_mode8:+.2f} dB")

@@ -19,13 +19,9 @@ import warnings
 
 import numpy as np
 
-from acoustics_casadi.synthesis import hinf
-
-from acoustics_casadi.synthesis import lqg
-
-from acoustics_casadi.synthesis import generalized as plant
-
-from acoustics_casadi.synthesis import weights
+from acoustics_casadi.plant import modal_plant
+from acoustics_casadi.synthesis import hinf, lqg, weights
+from acoustics_casadi.synthesis.generalized import generalized_plant
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.synthesis.hinf import _FreqResp
 from acoustics_casadi.fem.mesh import Mesh
@@ -106,7 +102,7 @@ def main():
     args = ap.parse_args()
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C, rho=RHO, sources=SOURCES,
                       sensors=SENSORS)
-    nominal = modal_model(fem, 7, zeta=0.01)
+    nominal = modal_plant(modal_model(fem, 7, zeta=0.01), "primary", "control", "mic")
     truth = rectangle_modal_model(LX, LY, C, RHO, 51, 0.01,
                                   {k: {"box": v} for k, v in SOURCES.items()}, SENSORS)
     fm = truth.frequencies_hz
@@ -119,7 +115,7 @@ def main():
     print(f"{'alpha':>8} {'gamma_opt':>10} {'gamma':>10} {'stable':>6} {'mode-1 red. dB':>14} "
           f"{'max incr. > mode 8 dB':>21}")
     for a in args.alphas:
-        gp = plant.generalized_plant(nominal, "control", "mic", Wa, Ws, a)
+        gp = generalized_plant(nominal, (Wa, Ws), a)
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
@@ -133,7 +129,7 @@ def main():
     print("LQG (Q = energy weight, process noise 1 on every state, sensor noise 1):")
     print(f"{'r':>8} {'stable':>6} {'mode-1 red. dB':>14} {'max incr. > mode 8 dB':>21}")
     for r in args.lqg_weights:
-        d = lqg.lqg_design(nominal, "control", "mic", r, 1.0, 1.0)
+        d = lqg.lqg_design(nominal, r, 1.0, 1.0)
         st, r1, i8 = metrics(truth, d.controller, f, fm)
         print(f"{r:>8g} {str(st):>6} {r1:>14.2f} {i8:>21.2f}", flush=True)
 

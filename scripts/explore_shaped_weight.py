@@ -31,6 +31,7 @@ from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.modes import modal_model
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant import modal_plant
 from acoustics_casadi.synthesis import hinf, weights
 from acoustics_casadi.synthesis.generalized import generalized_plant
 from acoustics_casadi.synthesis.weight_fit import frequency_magnitude
@@ -50,9 +51,10 @@ def main():
 
     fem = AcousticFEM(Mesh.rectangle(LX, LY, 24, 20), c=C, rho=RHO, sources=SOURCES,
                       sensors=SENSORS)
-    nom = modal_model(fem, 7, zeta=0.01)
-    tr = rectangle_modal_model(LX, LY, C, RHO, 51, 0.01, {k: {"box": v} for k, v in SOURCES.items()},
-                               SENSORS)
+    nom = modal_plant(modal_model(fem, 7, zeta=0.01), "primary", "control", "mic")
+    tr = modal_plant(rectangle_modal_model(LX, LY, C, RHO, 51, 0.01,
+                                           {k: {"box": v} for k, v in SOURCES.items()}, SENSORS),
+                     "primary", "control", "mic")
     f = np.geomspace(1.0, 1000.0, 2000)
     W_s = weights.butterworth_lowpass(2, 500.0)
     cands = {"chebyshev": weights.chebyshev1_highpass(3, 380.0, 0.5)}
@@ -69,11 +71,12 @@ def main():
           f"{'covered':>7} {'|dT|max':>8}")
     for name, W in cands.items():
         for alpha in args.alphas:
-            d = hinf.hinf_synthesis(generalized_plant(nom, "control", "mic", W, W_s, alpha))
+            d = hinf.hinf_synthesis(generalized_plant(nom, (W, W_s), alpha))
             cl = close_loop(tr, d.controller)
             fg = sp.frequency_grid(1000.0, 4000, [ol.poles(), cl.poles()])
             m = sp.spectrum_metrics(fg, sp.to_db(sp.energy_spectrum(ol, fg)),
-                                    sp.to_db(sp.energy_spectrum(cl, fg)), tr.frequencies_hz, ol, cl)
+                                    sp.to_db(sp.energy_spectrum(cl, fg)),
+                                    tr.modal_frequencies_hz, ol, cl)
             sg = small_gain_check(nom, tr, d.controller, W, f)
             print(f"{name:>10} {alpha:7.3g} {d.gamma:8.4g} {cl.summary().stable!s:>6} "
                   f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_above_mode8:7.2f} "

@@ -278,16 +278,17 @@ def test_unknown_channels_are_signal_errors_naming_the_known_ones():
     assert str(e.value).startswith("no channel 'volts'")
 
 
-@pytest.mark.xfail(strict=True, reason="suspected core bug: an unknown role (or a role of the "
-                   "other side) selects no channel silently instead of raising SignalError")
 @pytest.mark.parametrize("call", [lambda p: p.rows("bogus"), lambda p: p.columns("bogus"),
                                   lambda p: p.columns("sensor"), lambda p: p.rows("control"),
                                   lambda p: p.to_statespace(inputs=("bogus",))],
                          ids=["rows-bogus", "columns-bogus", "columns-sensor", "rows-control",
                               "to_statespace-bogus"])
 def test_unknown_roles_are_signal_errors(call):
+    """An unknown role, or a role of the other side, is an error naming the roles (it used to
+    select no channel silently); a known role with no channel stays empty."""
     with pytest.raises(SignalError, match="role"):
         call(_bare())
+    assert _bare().rows("penalty").shape[0] == 0
 
 
 def test_plant_refuses_matrices_that_do_not_fit():

@@ -70,7 +70,10 @@ class FrequencyResponse:
         """Names of the outputs that are the pressure (Pa) at a microphone position."""
         return tuple(self.output_names("pressure"))
 
-    def _index(self, signals, role, names):
+    def _index(self, signals, role, names, roles):
+        if role is not None and role not in roles:
+            raise SignalError(f"unknown role {role!r} for this side of the plant; the roles are "
+                              f"{list(roles)}")
         have = [s.name for s in signals if role is None or s.has(role)]
         idx, _ = select(names, have, role or "channel")
         pos = [s.name for s in signals]
@@ -78,11 +81,11 @@ class FrequencyResponse:
 
     def input_index(self, role: str | None = None, names=None) -> list:
         """Columns of the inputs playing ``role`` (``names``: those, in that order)."""
-        return self._index(self.inputs, role, names)
+        return self._index(self.inputs, role, names, INPUT_ROLES)
 
     def output_index(self, role: str | None = None, names=None) -> list:
         """Rows of the outputs playing ``role`` (``names``: those, in that order)."""
-        return self._index(self.outputs, role, names)
+        return self._index(self.outputs, role, names, OUTPUT_ROLES)
 
     def unit(self, name: str) -> str:
         """The unit of the channel ``name`` (an input or an output)."""
