@@ -81,24 +81,24 @@ def test_bisection_brackets_the_riccati_optimum():
     gp = _skogestad_plant()
     d = hinf.hinf_synthesis(gp, omega0=1.0, rtol=1e-4, suboptimal=1.0)
     blocks = [getattr(gp, k) for k in BLOCKS]
-    assert hinf.riccati_solutions(*blocks, 1.01 * d.gamma_opt)["feasible"]
-    assert not hinf.riccati_solutions(*blocks, 0.99 * d.gamma_opt)["feasible"]
+    assert hinf.riccati_solutions(*blocks, 1.01 * d.gamma_opt).feasible
+    assert not hinf.riccati_solutions(*blocks, 0.99 * d.gamma_opt).feasible
 
 
 def test_riccati_residuals_small_paper_plant():
     gp, d = _paper_design(0.5)
     sc = hinf._scale(gp, hinf.OMEGA0)
     r = hinf.riccati_solutions(*sc.blocks(), d.gamma_design)
-    assert r["feasible"]
-    assert r["res_X"] < 1e-12 and r["res_Y"] < 1e-12
-    assert np.linalg.eigvalsh(r["X"])[0] > -1e-9 * np.linalg.norm(r["X"])
-    assert r["rho"] < 1.0
+    assert r.feasible
+    assert r.res_X < 1e-12 and r.res_Y < 1e-12
+    assert np.linalg.eigvalsh(r.X)[0] > -1e-9 * np.linalg.norm(r.X)
+    assert r.rho < 1.0
 
 
 def test_riccati_residual_small_skogestad():
     gp = _skogestad_plant()
     r = hinf.riccati_solutions(*[getattr(gp, k) for k in BLOCKS], 1.5)
-    assert r["feasible"] and r["res_X"] < 1e-12
+    assert r.feasible and r.res_X < 1e-12
 
 
 def test_hinf_norm_of_oscillator_is_analytic():

@@ -190,11 +190,6 @@ def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
                    omega0, su, sy, gp.nw, gp.nz)
 
 
-def _parrott_lower_bound(sc: _Scaled) -> float:
-    """Parrott's bound on the scaled plant (kept for callers of the earlier private name)."""
-    return parrott_lower_bound(sc.blocks(), eig=sc.eig())
-
-
 def closed_loop(gp: GeneralizedPlant, K) -> control.StateSpace:
     """Closed loop w -> z of the generalized plant with ``u = K y`` (lower LFT), physical units.
 

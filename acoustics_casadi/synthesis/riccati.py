@@ -77,10 +77,6 @@ class RiccatiResult:
     margin: dict | None = None
     failed: str | None = None
 
-    def __getitem__(self, key):
-        # dict-style access kept for callers written against the earlier dict result
-        return getattr(self, key)
-
 
 _TINY, _EPS = np.finfo(float).tiny, np.finfo(float).eps
 _dgees, _dgesv, _dgesdd, _dsyevd, _dgeev = sla.get_lapack_funcs(
