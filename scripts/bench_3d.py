@@ -87,7 +87,7 @@ def main():
     for c in res["controllers"]:
         print(f"  {c['name']:<16} stable with truth {c['stable_with_truth']!s:<5}  mode 1 "
               f"{c['reduction_db_at_mode1'] if c['reduction_db_at_mode1'] is None else round(c['reduction_db_at_mode1'], 2)} dB"
-              f"  above mode 8 {c['max_increase_db_above_mode8'] if c['max_increase_db_above_mode8'] is None else round(c['max_increase_db_above_mode8'], 2)} dB")
+              f"  residual band {c['max_increase_db_residual'] if c['max_increase_db_residual'] is None else round(c['max_increase_db_residual'], 2)} dB")
     return res
 
 

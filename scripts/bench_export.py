@@ -51,7 +51,7 @@ def main():
         steps = ", ".join(f"{k} {v:.2f}" for k, v in info["timings_s"].items() if k != "total")
         print(f"export ({label}): {dt:.2f} s (target < 5 s) -- order {info['order']}, "
               f"{info['sos_sections']} sections, mode 1 {m['reduction_db_at_mode1']:.2f} dB, "
-              f"above mode 8 {m['max_increase_db_above_mode8']:+.2f} dB, stable "
+              f"residual band {m['max_increase_db_residual']:+.2f} dB, stable "
               f"{m['stable_with_truth']}; steps (s): {steps}")
     print("uptime:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
 

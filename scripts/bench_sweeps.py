@@ -41,7 +41,8 @@ def main():
         K = hinf.hinf_synthesis(gp).controller
     truth = rb.CuboidTruth((LX, LY), C, RHO, 51, 0.01, {k: {"box": v} for k, v in SOURCES.items()},
                            SENSORS)
-    ev = rb.LoopEvaluator.for_design(K, truth, n_points=args.n_points)
+    ev = rb.LoopEvaluator.for_design(K, truth, n_points=args.n_points,
+                                     n_controlled=gp.info["nominal"].n_modes)
     samples = rb.monte_carlo_perturbations(args.samples, 1, temperature_degC=(10.0, 30.0),
                                            damping_factor=(0.7, 1.4), position_radius_m=0.05,
                                            moved=("control", "mic"))

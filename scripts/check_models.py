@@ -102,15 +102,15 @@ def main(argv=None):
             tl = f"{kind}, {truth.n_modes} modes to {truth.frequencies_hz[-1]:.0f} Hz"
             print(f"{name:<12} {nl:<34} {tl:<40} {c['alpha']:>6g} {str(c['stable_with_truth']):>6} "
                   f"{_fmt(c['reduction_db_at_mode1'], '8.2f')} "
-                  f"{_fmt(c['max_increase_db_above_mode8'], '7.2f')} "
+                  f"{_fmt(c['max_increase_db_residual'], '7.2f')} "
                   f"{_at(c.get('max_increase_db_below_mode1'), c.get('max_increase_hz_below_mode1'))} "
                   f"{_at(*_worst_mic(c))} {dt:6.1f}  "
                   f"{'yes' if ok else 'NO'}")
             bad += not ok
         if lqg is not None:
             print(f"{'':<12} LQG: stable {lqg['stable_with_truth']}, mode 1 "
-                  f"{_fmt(lqg['reduction_db_at_mode1'], '.2f')} dB, above mode 8 "
-                  f"{_fmt(lqg['max_increase_db_above_mode8'], '.2f')} dB")
+                  f"{_fmt(lqg['reduction_db_at_mode1'], '.2f')} dB, above mode "
+                  f"{rows[0][1].n_modes + 1} {_fmt(lqg['max_increase_db_residual'], '.2f')} dB")
         print(f"{'':<12} stages (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()
                                                    if isinstance(v, float)))
         for w in sorted(set(warns)):

@@ -66,6 +66,7 @@ def main():
 
     t_start = time.perf_counter()
     cfg, gp, truth = paper2d()
+    n_nom = gp.info["nominal"].n_modes          # the bands: controlled to mode n, residual above
     f1 = float(truth.frequencies_hz[0])
     hk = {"rtol": cfg.hinf.gamma_rtol}
     opens = {}
@@ -82,7 +83,7 @@ def main():
     def metrics(Kd, fs, d):
         ol = opens.setdefault(fs, sampled_open_loop(truth, fs))
         return sampled_metrics(truth, sampled_loop(truth, Kd, d), ol,
-                               f_max_hz=cfg.spectra.f_max_hz)
+                               f_max_hz=cfg.spectra.f_max_hz, n_controlled=n_nom)
 
     def entry(route, fs, d, order):
         base, to_d, Kd_full = design(route, fs, d)
@@ -93,7 +94,7 @@ def main():
     def fmt(m):
         if not m.stable_with_truth:
             return f"{'unstable':>8} {'':>7} {'':>7}"
-        return (f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_above_mode8:+7.2f} "
+        return (f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_residual:+7.2f} "
                 f"{m.max_increase_db_any:+7.2f}")
 
     head = "".join(f" | {r:^24}" for r in ROUTES)
@@ -105,10 +106,10 @@ def main():
                                             suboptimal=cfg.hinf.suboptimal).controller)
     f = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol_c.poles(), cl_c.poles()])
     mc = spectrum_metrics(f, to_db(energy_spectrum(ol_c, f)), to_db(energy_spectrum(cl_c, f)),
-                          truth.frequencies_hz, ol_c, cl_c)
+                          truth.frequencies_hz, ol_c, cl_c, n_controlled=n_nom)
     print(f"paper2d, alpha = {gp.alpha:g}; continuous design (no delay, order {gp.nx}): mode 1 "
           f"{mc.reduction_db_at_mode1:.2f} dB, increase above mode 8 "
-          f"{mc.max_increase_db_above_mode8:+.2f} dB")
+          f"{mc.max_increase_db_residual:+.2f} dB")
     print("columns: mode-1 reduction (dB), largest increase above mode 8 to 1 kHz (dB), largest "
           "increase 0..fs/2 (dB)\n")
     where = {}

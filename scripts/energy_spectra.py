@@ -59,9 +59,9 @@ def main(argv=None):
         if c["reduction_db_at_mode1"] is None:
             print(f"{c['name']:>16}: unstable with the truth model")
             continue
-        print(f"{c['name']:>16}: mode 1 {c['reduction_db_at_mode1']:.2f} dB less, above mode 8 "
-              f"max {c['max_increase_db_above_mode8']:+.2f} dB, below mode 7 max "
-              f"{c['max_reduction_db_below_mode7']:.2f} dB less")
+        print(f"{c['name']:>16}: mode 1 {c['reduction_db_at_mode1']:.2f} dB less, residual band "
+              f"max {c['max_increase_db_residual']:+.2f} dB, controlled band max "
+              f"{c['max_reduction_db_controlled']:.2f} dB less")
     print(f"wrote {args.out}.csv and {args.out}.png")
 
 

@@ -73,10 +73,11 @@ def main():
             cl = close_loop(tr, d.controller)
             fg = sp.frequency_grid(1000.0, 4000, [ol.poles(), cl.poles()])
             m = sp.spectrum_metrics(fg, sp.to_db(sp.energy_spectrum(ol, fg)),
-                                    sp.to_db(sp.energy_spectrum(cl, fg)), tr.frequencies_hz, ol, cl)
+                                    sp.to_db(sp.energy_spectrum(cl, fg)), tr.frequencies_hz, ol, cl,
+                                    n_controlled=nom.n_modes)
             sg = small_gain_check(nom, tr, d.controller, W, f)
             print(f"{name:>10} {alpha:7.3g} {d.gamma:8.4g} {cl.summary().stable!s:>6} "
-                  f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_above_mode8:7.2f} "
+                  f"{m.reduction_db_at_mode1:8.2f} {m.max_increase_db_residual:7.2f} "
                   f"{sg['covered']!s:>7} {sg['small_gain_peak']:8.3g}")
     if args.figure:
         import matplotlib

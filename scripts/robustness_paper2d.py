@@ -45,9 +45,10 @@ def main():
     args = ap.parse_args()
     cfg = load_model(ROOT / "models" / "paper2d.toml")
     with blas_threads(1):
-        _, d = design(cfg, 0.5)
+        nominal, d, _ = design(cfg, 0.5)
     truth = truth_factory(cfg)
-    ev = rb.LoopEvaluator.for_design(d.controller, truth, f_max_hz=1000.0, n_points=1000)
+    ev = rb.LoopEvaluator.for_design(d.controller, truth, f_max_hz=1000.0, n_points=1000,
+                                     n_controlled=nominal.n_modes)
     print(f"paper2d, alpha = 0.5: gamma = {d.gamma:.4g}, order {d.order}; load {os.getloadavg()}")
     with SampleRunner(ev, n_workers=0) as run:
         nom = run([{}])[0]

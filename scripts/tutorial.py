@@ -158,7 +158,7 @@ def alpha_sweep(model: Path, alphas) -> list:
     Returns
     -------
     list of dict
-        ``alpha, gamma, stable, max_real_pole, reduction_db_at_mode1, max_increase_db_above_mode8``.
+        ``alpha, gamma, stable, max_real_pole, reduction_db_at_mode1, max_increase_db_residual``.
     """
     from acoustics_casadi.analysis.loops import close_loop, open_loop
     from acoustics_casadi.analysis.spectra import energy_spectrum, frequency_grid, spectrum_metrics, to_db
@@ -186,12 +186,12 @@ def alpha_sweep(model: Path, alphas) -> list:
         s = cl.summary()
         row = {"alpha": float(alpha), "gamma": float(d.gamma), "stable": bool(s.stable),
                "max_real_pole": float(s.max_real), "reduction_db_at_mode1": None,
-               "max_increase_db_above_mode8": None}
+               "max_increase_db_residual": None}
         if s.stable:
             m = spectrum_metrics(f, open_db, to_db(energy_spectrum(cl, f, 0)), truth.frequencies_hz, ol, cl,
-                                 zeta=zeta, f_max_hz=cfg.spectra.f_max_hz)
+                                 zeta=zeta, f_max_hz=cfg.spectra.f_max_hz, n_controlled=nominal.n_modes)
             row["reduction_db_at_mode1"] = float(m.reduction_db_at_mode1)
-            row["max_increase_db_above_mode8"] = float(m.max_increase_db_above_mode8)
+            row["max_increase_db_residual"] = float(m.max_increase_db_residual)
         rows.append(row)
         print(_sweep_line(row), flush=True)
     return rows
@@ -200,7 +200,7 @@ def alpha_sweep(model: Path, alphas) -> list:
 def _sweep_line(r):
     if r["stable"]:
         return (f"  α = {r['alpha']:<6g} γ = {r['gamma']:<9.4g} stable   mode 1 {r['reduction_db_at_mode1']:5.1f} dB"
-                f"   above mode 8 {r['max_increase_db_above_mode8']:+.2f} dB")
+                f"   residual band {r['max_increase_db_residual']:+.2f} dB")
     return f"  α = {r['alpha']:<6g} γ = {r['gamma']:<9.4g} UNSTABLE with the truth model (max Re p = {r['max_real_pole']:.3g} 1/s)"
 
 

@@ -42,7 +42,8 @@ import numpy as np
 
 from acoustics_casadi.analysis import spectra as sp
 from acoustics_casadi.analysis.loops import close_loop, controller_matrices, open_loop
-from acoustics_casadi.analysis.metrics import increase_metrics, largest_increase
+from acoustics_casadi.analysis.metrics import (PAPER_N_CONTROLLED, frequency_bands,
+                                               increase_metrics, largest_increase)
 from acoustics_casadi.analysis.small_gain import small_gain_check
 from acoustics_casadi.analysis.sweeps import (RobustnessError, direction_offsets,  # noqa: F401
                                               monte_carlo_perturbations, monte_carlo_statistics,
@@ -210,6 +211,11 @@ class LoopEvaluator:
         (keywords of :func:`~acoustics_casadi.synthesis.transducers.transducer_plant`): every
         truth is coupled with the loudspeaker and the microphone, and the controller maps volts
         to volts (designed on :func:`~acoustics_casadi.synthesis.transducer_design.transducer_generalized_plant`).
+    n_controlled : int
+        The design's nominal mode count ``n``: ``max_increase_db_residual`` and
+        ``max_increase_hz_residual`` of a sample are taken from the perturbed truth's mode
+        ``n + 1`` to ``f_max_hz``. The default, the paper's 7, only for callers without a
+        nominal model.
     """
 
     controller: tuple
@@ -221,6 +227,7 @@ class LoopEvaluator:
     n_points: int = 2000
     design_id: str | None = None
     transducers: dict | None = None
+    n_controlled: int = PAPER_N_CONTROLLED
     meta: dict = field(default_factory=dict, compare=False)
 
     @classmethod
@@ -249,7 +256,8 @@ class LoopEvaluator:
         return fingerprint({"controller": resp, "truth": desc,
                             "signals": [self.primary, self.control, self.sensor],
                             "transducers": repr(sorted((self.transducers or {}).items())),
-                            "f_max_hz": self.f_max_hz, "n_points": self.n_points})
+                            "f_max_hz": self.f_max_hz, "n_points": self.n_points,
+                            "n_controlled": int(self.n_controlled)})
 
     def __call__(self, perturbation: dict) -> dict:
         truth = self.truth(perturbation)
@@ -269,7 +277,7 @@ class LoopEvaluator:
                "least_damped_hz": s.least_damped_hz, "least_damped_zeta": s.least_damped_zeta,
                "truth_mode1_hz": float(truth.frequencies_hz[0])}
         keys = ("reduction_db_at_mode1", "max_increase_db", "max_increase_hz", "below_mode1_db",
-                "above_mode8_db")
+                "max_increase_db_residual", "max_increase_hz_residual")
         if not s.stable:
             return out | {k: None for k in keys}
         f = sp.frequency_grid(self.f_max_hz, self.n_points, [ol.poles(), cl.poles()])
@@ -278,10 +286,11 @@ class LoopEvaluator:
         f1 = sp.open_loop_peak_hz(ol, fr[0], fr[1] if fr.size > 1 else None)
         red1 = float(sp.to_db(sp.energy_spectrum(ol, [f1]))[0]
                      - sp.to_db(sp.energy_spectrum(cl, [f1]))[0])
-        inc = increase_metrics(f, od, cd, fr, self.f_max_hz)
-        above = (f >= fr[7]) & (f <= self.f_max_hz) if fr.size >= 8 else np.zeros(f.size, bool)
-        d8, _ = largest_increase(f, od, cd, above)
+        inc = increase_metrics(f, od, cd, fr, self.f_max_hz, self.n_controlled)
+        residual = frequency_bands(fr, self.n_controlled, f_max_hz=self.f_max_hz).residual(f)
+        d_res, _ = largest_increase(f, od, cd, residual)
         return out | {"reduction_db_at_mode1": red1, "max_increase_db": inc.max_increase_db_any,
                       "max_increase_hz": inc.max_increase_hz_any,
                       "below_mode1_db": inc.max_increase_db_below_mode1,
-                      "above_mode8_db": float(d8) if np.isfinite(d8) else None}
+                      "max_increase_db_residual": float(d_res) if np.isfinite(d_res) else None,
+                      "max_increase_hz_residual": inc.max_increase_hz_residual}

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.analysis.metrics import PAPER_N_CONTROLLED, frequency_bands
 from acoustics_casadi.core.freqresp import FreqResp
 
 __all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "pressure_spectrum", "to_db",
@@ -159,31 +160,50 @@ def _eigen(loop):
 
 
 def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,
-                 f_max_hz: float | None = None) -> tuple:
-    """``(max increase above mode 8, max reduction below mode 7)`` of two spectra (dB).
+                 f_max_hz: float | None = None, n_controlled: int = PAPER_N_CONTROLLED) -> tuple:
+    """``(max increase in the residual band, max reduction in the controlled band)`` (dB).
 
-    The bands are those of :class:`SpectrumMetrics`; ``open_db`` and ``closed_db`` may be
-    ``(K,)`` or ``(n, K)`` (one pair of numbers per row).
+    The bands are those of :func:`acoustics_casadi.analysis.metrics.frequency_bands` (the
+    residual band from truth mode ``n + 1`` to ``f_max``, the controlled band from 0 Hz to truth
+    mode ``n`` times ``1 + 3 zeta``); ``open_db`` and ``closed_db`` may be ``(K,)`` or ``(m, K)``
+    (one pair of numbers per row).
+
+    Parameters
+    ----------
+    f_hz : (K,) array_like
+        Grid, Hz.
+    open_db, closed_db : (K,) or (m, K) array_like
+        Levels, dB.
+    truth_freqs_hz : array_like
+        Natural frequencies of the truth model, Hz, ascending (needs ``n + 1`` of them).
+    zeta : float
+        Modal damping ratio (the controlled band's allowance).
+    f_max_hz : float, optional
+        Top of the residual band, Hz (default: the grid's end).
+    n_controlled : int
+        ``n``, the nominal model's mode count; the default, the paper's 7, only for callers
+        without a nominal model.
     """
     f = np.asarray(f_hz, dtype=float)
     od = np.asarray(open_db, dtype=float)
     cd = np.asarray(closed_db, dtype=float)
     fr = np.asarray(truth_freqs_hz, dtype=float)
-    if fr.size < 8:
-        raise ValueError(f"the metrics need the truth model's 8th mode; it has {fr.size} modes")
-    f_top = f[-1] if f_max_hz is None else f_max_hz
-    hi = (f >= fr[7]) & (f <= f_top)
-    lo = f <= fr[6] * (1 + 3 * zeta)
+    if fr.size < n_controlled + 1:
+        raise ValueError(f"the metrics of a {n_controlled}-mode nominal model need the truth "
+                         f"model's mode {n_controlled + 1}; it has {fr.size} modes")
+    bands = frequency_bands(fr, n_controlled, zeta, f[-1] if f_max_hz is None else f_max_hz)
+    hi, lo = bands.residual(f), bands.controlled(f)
     inc = np.max(cd[..., hi] - od[..., hi], axis=-1) if np.any(hi) else np.full(od.shape[:-1], np.nan)
-    red7 = np.max(od[..., lo] - cd[..., lo], axis=-1)
+    red = np.max(od[..., lo] - cd[..., lo], axis=-1)
     if od.ndim == 1:
-        return float(inc), float(red7)
-    return np.asarray(inc, dtype=float), np.asarray(red7, dtype=float)
+        return float(inc), float(red)
+    return np.asarray(inc, dtype=float), np.asarray(red, dtype=float)
 
 
 def pressure_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed_loop, sensors,
                      f_mode1_hz: float, input_index: int = 0, zeta: float = 0.01,
-                     f_max_hz: float | None = None) -> dict:
+                     f_max_hz: float | None = None,
+                     n_controlled: int = PAPER_N_CONTROLLED) -> dict:
     """Per-microphone :class:`SpectrumMetrics` from the pressure spectra.
 
     Parameters
@@ -195,6 +215,9 @@ def pressure_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed
     f_mode1_hz : float
         Frequency of the mode-1 comparison (the open-loop energy peak of mode 1, Hz); the
         pressures are evaluated exactly there.
+    n_controlled : int
+        ``n``, the nominal model's mode count (sets the bands); the default, the paper's 7,
+        only for callers without a nominal model.
 
     Returns
     -------
@@ -202,13 +225,13 @@ def pressure_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed
         microphone -> :class:`SpectrumMetrics`.
     """
     sensors = [sensors] if isinstance(sensors, str) else list(sensors)
-    inc, red7 = band_metrics(f_hz, np.atleast_2d(open_db), np.atleast_2d(closed_db),
-                             truth_freqs_hz, zeta, f_max_hz)
+    inc, red = band_metrics(f_hz, np.atleast_2d(open_db), np.atleast_2d(closed_db),
+                            truth_freqs_hz, zeta, f_max_hz, n_controlled)
     po = to_db(pressure_spectrum(open_loop, [f_mode1_hz], sensors, input_index))[:, 0]
     pc = to_db(pressure_spectrum(closed_loop, [f_mode1_hz], sensors, input_index))[:, 0]
     return {m: SpectrumMetrics(reduction_db_at_mode1=float(po[k] - pc[k]),
-                               max_increase_db_above_mode8=float(inc[k]),
-                               max_reduction_db_below_mode7=float(red7[k]),
+                               max_increase_db_residual=float(inc[k]),
+                               max_reduction_db_controlled=float(red[k]),
                                mode1_peak_hz=float(f_mode1_hz))
             for k, m in enumerate(sensors)}
 
@@ -235,23 +258,25 @@ class SpectrumMetrics:
     ----------
     reduction_db_at_mode1 : float
         Open minus closed level at the open-loop peak of mode 1 (positive: less energy).
-    max_increase_db_above_mode8 : float
-        Largest (closed minus open) level from the 8th truth mode's frequency to ``f_max``.
-    max_reduction_db_below_mode7 : float
-        Largest (open minus closed) level from 0 Hz to the 7th truth mode's frequency times
-        ``1 + 3 zeta`` (so that the mode-7 peak is inside).
+    max_increase_db_residual : float
+        Largest (closed minus open) level in the residual band, from truth mode ``n + 1``'s
+        frequency to ``f_max`` (``n`` the nominal model's mode count).
+    max_reduction_db_controlled : float
+        Largest (open minus closed) level in the controlled band, from 0 Hz to truth mode
+        ``n``'s frequency times ``1 + 3 zeta`` (so that the mode-``n`` peak is inside).
     mode1_peak_hz : float
     """
 
     reduction_db_at_mode1: float
-    max_increase_db_above_mode8: float
-    max_reduction_db_below_mode7: float
+    max_increase_db_residual: float
+    max_reduction_db_controlled: float
     mode1_peak_hz: float
 
 
 def spectrum_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed_loop,
                      zeta: float = 0.01, f_max_hz: float | None = None,
-                     input_index: int = 0) -> SpectrumMetrics:
+                     input_index: int = 0,
+                     n_controlled: int = PAPER_N_CONTROLLED) -> SpectrumMetrics:
     """Compute the :class:`SpectrumMetrics` of one controller.
 
     Parameters
@@ -259,26 +284,28 @@ def spectrum_metrics(f_hz, open_db, closed_db, truth_freqs_hz, open_loop, closed
     f_hz, open_db, closed_db : (K,) array_like
         Grid (Hz) and the open and closed-loop levels (dB) on it.
     truth_freqs_hz : array_like
-        Natural frequencies of the truth model, Hz, ascending (needs >= 8).
+        Natural frequencies of the truth model, Hz, ascending (needs ``n + 1``).
     open_loop, closed_loop : ClosedLoop
         For the level at the exact mode-1 peak.
     zeta : float
-        Modal damping ratio (sets the mode-7 band edge).
+        Modal damping ratio (sets the controlled band's top).
     f_max_hz : float, optional
-        Upper end of the mode-8 band (default: the grid's end).
+        Upper end of the residual band (default: the grid's end).
     input_index : int
         The primary source (column of the loops' ``B``) the spectra belong to.
+    n_controlled : int
+        ``n``, the nominal model's mode count: the controlled band ends at truth mode ``n``, the
+        residual band starts at mode ``n + 1``. The default, the paper's 7, only for callers
+        without a nominal model.
     """
     fr = np.asarray(truth_freqs_hz, dtype=float)
-    if fr.size < 8:
-        raise ValueError(f"the metrics need the truth model's 8th mode; it has {fr.size} modes")
-    inc, red7 = band_metrics(f_hz, open_db, closed_db, fr, zeta, f_max_hz)
+    inc, red = band_metrics(f_hz, open_db, closed_db, fr, zeta, f_max_hz, n_controlled)
     ol = _single_input(open_loop, input_index)
     f1 = open_loop_peak_hz(ol, fr[0], fr[1])
     red1 = float(to_db(energy_spectrum(ol, [f1]))[0]
                  - to_db(energy_spectrum(closed_loop, [f1], input_index=input_index))[0])
-    return SpectrumMetrics(reduction_db_at_mode1=red1, max_increase_db_above_mode8=inc,
-                           max_reduction_db_below_mode7=red7, mode1_peak_hz=f1)
+    return SpectrumMetrics(reduction_db_at_mode1=red1, max_increase_db_residual=inc,
+                           max_reduction_db_controlled=red, mode1_peak_hz=f1)
 
 
 def _single_input(loop, input_index):

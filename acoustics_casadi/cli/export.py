@@ -46,8 +46,8 @@ def add_parser(subparsers):
     g = p.add_mutually_exclusive_group()
     g.add_argument("--order", type=int, metavar="N", help="controller order (balanced truncation)")
     g.add_argument("--auto-order", action="store_true",
-                   help="lowest order within 0.5 dB (mode 1) and +0.5 dB (above mode 8) of the "
-                        "full order")
+                   help="lowest order within 0.5 dB (mode 1) and +0.5 dB (residual band, from "
+                        "truth mode n + 1 of an n-mode nominal model) of the full order")
     p.add_argument("--route", choices=["discretise", "design-discrete"], default="discretise",
                    help="discretise: continuous design with a Pade delay, then Tustin (default); "
                         "design-discrete: design for the sampled plant")
@@ -171,7 +171,7 @@ def run_export(args) -> int:
                              f"has {len(sig['controls'])} and {len(sig['sensors'])}")
     entry = r["entry"]
     ref = {k: entry.get(k) for k in ("stable_with_truth", "reduction_db_at_mode1",
-                                     "max_increase_db_above_mode8", "max_reduction_db_below_mode7",
+                                     "max_increase_db_residual", "max_reduction_db_controlled",
                                      "decay_time_60db_s", "order", "gamma")}
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else 0.01
     impl, info = export_design(
@@ -181,7 +181,8 @@ def run_export(args) -> int:
         route=args.route, order=args.order, auto_order=args.auto_order,
         primary=sig["primary"], control=r["control"], sensor=r["sensor"],
         units=VOLT_UNITS if r["coupled"] else BARE_UNITS,
-        nominal_freqs_hz=res["nominal_frequencies_hz"], ws_cutoff=r["W_s_cutoff_hz"],
+        nominal_freqs_hz=res["nominal_frequencies_hz"], n_controlled=res["nominal"]["n_modes"],
+        ws_cutoff=r["W_s_cutoff_hz"],
         pade_order=args.pade_order, method=args.method, f_max_hz=cfg.spectra.f_max_hz,
         zeta=zeta, duration_s=cfg.simulation.duration_s,
         hinf_kwargs={"rtol": cfg.hinf.gamma_rtol} | (
@@ -192,7 +193,7 @@ def run_export(args) -> int:
               f"fs {info['fs_hz']:g} Hz, latency {info['latency_samples']}, route {info['route']}; "
               f"sampled loop with the truth model: stable {m['stable_with_truth']}, mode 1 "
               f"{m['reduction_db_at_mode1']:.2f} dB (continuous "
-              f"{ref['reduction_db_at_mode1']:.2f} dB), above mode 8 "
-              f"{m['max_increase_db_above_mode8']:+.2f} dB "
+              f"{ref['reduction_db_at_mode1']:.2f} dB), residual band "
+              f"{m['max_increase_db_residual']:+.2f} dB "
               f"({info['timings_s']['export_total']:.1f} s)", file=sys.stderr)
     return 0

@@ -56,8 +56,8 @@ def run(args) -> int:
               f"({res.timings_s.total:.1f} s)", file=sys.stderr)
         for c in res.controllers:
             print(f"  {c.name:>16}: stable {c.stable_with_truth}, mode 1 "
-                  f"{_fmt(c.reduction_db_at_mode1, '.1f')} dB, above mode 8 "
-                  f"{_fmt(c.max_increase_db_above_mode8, '+.2f')} dB, T60 "
+                  f"{_fmt(c.reduction_db_at_mode1, '.1f')} dB, residual band "
+                  f"{_fmt(c.max_increase_db_residual, '+.2f')} dB, T60 "
                   f"{_fmt(c.decay_time_60db_s, '.3f')} s, anywhere "
                   f"{_fmt(c.max_increase_db_any, '+.2f')} dB", file=sys.stderr)
     if res.warnings and not args.quiet:

@@ -111,7 +111,8 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
                          order=None, auto_order=False, primary="primary", control="control",
                          sensor="mic", nominal_freqs_hz=None, ws_cutoff=None, pade_order=3,
                          method="tustin", prewarp_hz=None, f_max_hz=1000.0, zeta=0.01,
-                         duration_s=1.5, n_points=4000, hinf_kwargs=None) -> Implementation:
+                         duration_s=1.5, n_points=4000, hinf_kwargs=None,
+                         n_controlled=None) -> Implementation:
     """Design, reduce, discretise and verify a controller for a DSP.
 
     Parameters
@@ -130,7 +131,7 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         Controller order after balanced truncation (default: the full order).
     auto_order : bool
         Choose the lowest order keeping the mode-1 reduction within 0.5 dB and the largest
-        increase above mode 8 within +0.5 dB of the full-order sampled loop.
+        increase in the residual band within +0.5 dB of the full-order sampled loop.
     primary, control, sensor : str
         Signal names in ``truth``.
     nominal_freqs_hz : array_like, optional
@@ -147,6 +148,9 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         As in :func:`acoustics_casadi.implement.sampled.sampled_metrics`.
     hinf_kwargs : dict, optional
         Passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`.
+    n_controlled : int, optional
+        The nominal model's mode count ``n`` (the controlled band ends at truth mode ``n``, the
+        residual band starts at ``n + 1``); default: the number of ``nominal_freqs_hz``.
     """
     t0 = time.perf_counter()
     timings = {}
@@ -157,6 +161,8 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         raise InputError("give either order or auto_order, not both")
     if nominal_freqs_hz is None:
         nominal_freqs_hz = gp.info["nominal"].frequencies_hz
+    if n_controlled is None:
+        n_controlled = int(np.size(nominal_freqs_hz))
     fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff if ws_cutoff is not None
                            else ws_cutoff_hz(gp))
     dt = 1.0 / fs
@@ -188,7 +194,7 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
     def evaluate(Kd):
         lp = sampled_loop(truth, Kd, latency, primary, control, sensor)
         return sampled_metrics(truth, lp, ol, f_max_hz=f_max_hz, n_points=n_points, zeta=zeta,
-                               duration_s=duration_s)
+                               duration_s=duration_s, n_controlled=n_controlled)
 
     t = time.perf_counter()
     m_full = evaluate(Kd_full)

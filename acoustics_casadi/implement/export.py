@@ -15,6 +15,11 @@ The folder is built next to the destination and renamed at the end
 existing destination is replaced only when it is an earlier export (an ``export.json`` of this
 kind and nothing but the files it lists), checked before the work and again before the swap;
 anything else (a run's results folder included) is refused and never deleted.
+
+The metrics in ``export.json`` carry results.json's keys, the band-named ones
+(``max_increase_db_residual``, ``max_increase_hz_residual``, ``max_reduction_db_controlled``)
+and, for one release, their deprecated aliases (``max_increase_db_above_mode8``, ...,
+:data:`acoustics_casadi.analysis.metrics.DEPRECATED_ALIASES`), in the file only.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from acoustics_casadi.analysis.metrics import with_deprecated_aliases
 from acoustics_casadi.core.atomic import atomic_folder
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.version import __version__
@@ -139,13 +145,13 @@ def _report(info):
              f"{info['latency_samples']} sample(s) ({1e3 * info['latency_s']:.3f} ms), order "
              f"{info['order']} ({info['sos_sections']} second-order sections). Metrics with the "
              f"truth model (energy spectra of the sampled impulse response; dB).", "",
-             "| loop | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) | "
+             "| loop | stable | mode-1 reduction (dB) | max increase, residual band (dB) | "
              "max increase 0-fs/2 (dB) | decay time 60 dB (s) |",
              "|---|---|---|---|---|---|"]
     for name, m in rows:
         lines.append(f"| {name} | {m.get('stable_with_truth', '-')} | "
                      f"{_fmt(m.get('reduction_db_at_mode1'))} | "
-                     f"{_fmt(m.get('max_increase_db_above_mode8'))} | "
+                     f"{_fmt(m.get('max_increase_db_residual'))} | "
                      f"{_fmt(m.get('max_increase_db_any'))} | "
                      f"{_fmt(m.get('decay_time_60db_s'), '.3f')} |")
     s = info["sos_check"]
@@ -230,7 +236,8 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
         info["files"] = sorted(set(files))
         info["timings_s"]["writing"] = time.perf_counter() - t0
         info = _clean(info)
-        (tmp / "export.json").write_text(json.dumps(info, indent=2) + "\n")
+        (tmp / "export.json").write_text(json.dumps(with_deprecated_aliases(info), indent=2)
+                                         + "\n")
     return info
 
 

@@ -155,13 +155,13 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
     K : controller (see :func:`balanced_truncation`)
     evaluate : callable ``Reduced -> dict``
         Metrics of the reduced controller in its loop with the truth model: keys
-        ``stable_with_truth``, ``reduction_db_at_mode1``, ``max_increase_db_above_mode8``.
+        ``stable_with_truth``, ``reduction_db_at_mode1``, ``max_increase_db_residual``.
     reference : dict
         The same metrics of the full design.
     tol_mode1_db : float
         Allowed loss of mode-1 reduction, dB.
     tol_increase_db : float
-        Allowed rise of the largest increase above mode 8, dB.
+        Allowed rise of the largest increase in the residual band, dB.
     orders : iterable of int, optional
         Orders to try, ascending (default ``1 .. full order``).
 
@@ -186,8 +186,8 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
         tried.append((red.order, m))
         if (m["stable_with_truth"]
                 and m["reduction_db_at_mode1"] >= reference["reduction_db_at_mode1"] - tol_mode1_db
-                and m["max_increase_db_above_mode8"]
-                <= reference["max_increase_db_above_mode8"] + tol_increase_db):
+                and m["max_increase_db_residual"]
+                <= reference["max_increase_db_residual"] + tol_increase_db):
             return red, m, tried
     stable = [o for o, m in tried if m["stable_with_truth"]]
     raise UnstableReductionError(

@@ -22,7 +22,8 @@ import casadi as ca
 import numpy as np
 import scipy.linalg as sla
 
-from acoustics_casadi.analysis.metrics import increase_metrics
+from acoustics_casadi.analysis.metrics import (PAPER_N_CONTROLLED, frequency_bands,
+                                               increase_metrics, largest_increase)
 from acoustics_casadi.analysis.spectra import to_db
 from acoustics_casadi.analysis.timeresponse import decay_time
 from acoustics_casadi.core.checks import positive, positive_int
@@ -255,13 +256,18 @@ class SampledMetrics:
         Largest ``|z|`` of the closed-loop poles.
     reduction_db_at_mode1 : float or None
         Open minus closed level at the open room's mode-1 peak, dB.
-    max_increase_db_above_mode8 : float or None
-        Largest closed minus open level from the 8th truth mode to ``f_max_hz``, dB.
+    max_increase_db_residual : float or None
+        Largest closed minus open level in the residual band, from truth mode ``n + 1`` to
+        ``f_max_hz`` (``n`` the nominal model's mode count), dB.
+    max_increase_hz_residual : float or None
+        Where it occurs, Hz.
     max_increase_db_any, max_increase_hz_any : float or None
         The largest increase over 0 < f <= fs/2, dB, and where, Hz (results.json's names).
     max_increase_db_below_mode1, max_increase_hz_below_mode1 : float or None
         The same below the truth model's first natural frequency.
-    max_reduction_db_below_mode7 : float or None
+    max_reduction_db_controlled : float or None
+        Largest open minus closed level in the controlled band, 0 Hz to truth mode ``n`` times
+        ``1 + 3 zeta``, dB.
     decay_time_60db_s : float or None
     mode1_peak_hz : float or None
     """
@@ -269,12 +275,13 @@ class SampledMetrics:
     stable_with_truth: bool
     spectral_radius: float
     reduction_db_at_mode1: float | None = None
-    max_increase_db_above_mode8: float | None = None
+    max_increase_db_residual: float | None = None
+    max_increase_hz_residual: float | None = None
     max_increase_db_any: float | None = None
     max_increase_hz_any: float | None = None
     max_increase_db_below_mode1: float | None = None
     max_increase_hz_below_mode1: float | None = None
-    max_reduction_db_below_mode7: float | None = None
+    max_reduction_db_controlled: float | None = None
     decay_time_60db_s: float | None = None
     mode1_peak_hz: float | None = None
 
@@ -294,7 +301,7 @@ def _grid(loop_open, loop, fs, n_points):
 
 def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop | None = None,
                     f_max_hz=1000.0, n_points=4000, zeta=0.01, duration_s=1.5,
-                    with_spectra=False):
+                    with_spectra=False, n_controlled: int = PAPER_N_CONTROLLED):
     """Stability and the energy metrics of a sampled loop (see :class:`SampledMetrics`).
 
     Parameters
@@ -305,15 +312,18 @@ def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop
     open_loop : SampledLoop, optional
         The sampled open room (default: built from ``truth``).
     f_max_hz : float
-        Upper end of the mode-8 band, Hz (the continuous run's ``f_max``).
+        Upper end of the residual band, Hz (the continuous run's ``f_max``).
     n_points : int
         Uniform points of the 0 .. fs/2 grid (plus the poles' frequencies).
     zeta : float
-        Modal damping ratio (mode-7 band edge).
+        Modal damping ratio (the controlled band's top, ``f_n (1 + 3 zeta)``).
     duration_s : float
         Horizon of ``E(t_k)`` for the decay time, s.
     with_spectra : bool
         Also return ``(f_hz, open_db, closed_db, t, E)``.
+    n_controlled : int
+        The nominal model's mode count ``n`` (sets the bands); default: the paper's 7, only for
+        callers without a nominal model.
     """
     fs = 1.0 / loop.dt
     ol = open_loop or sampled_open_loop(truth, fs)
@@ -324,20 +334,22 @@ def sampled_metrics(truth: ModalModel, loop: SampledLoop, open_loop: SampledLoop
     fr = truth.frequencies_hz
     f = _grid(ol, loop, fs, n_points)
     od, cd = to_db(sampled_spectrum(ol, f)), to_db(sampled_spectrum(loop, f))
-    hi = (f >= fr[7]) & (f <= f_max_hz)
-    lo = f <= fr[6] * (1 + 3 * zeta)
+    bands = frequency_bands(fr, n_controlled, zeta, f_max_hz)
+    res = [float(v) if np.isfinite(v) else None          # NaN: an empty residual band
+           for v in largest_increase(f, od, cd, bands.residual(f))]
+    lo = bands.controlled(f)
     f_loc = np.linspace(0.95 * fr[0], min(1.05 * fr[0], 0.5 * (fr[0] + fr[1])), 801)
     f1 = float(f_loc[np.argmax(sampled_spectrum(ol, f_loc))])
     red1 = float(to_db(sampled_spectrum(ol, [f1]))[0] - to_db(sampled_spectrum(loop, [f1]))[0])
     t, E = sampled_energy(loop, max(2, int(round(duration_s * fs))))
-    inc = increase_metrics(f, od, cd, fr, fs / 2)
+    inc = increase_metrics(f, od, cd, fr, fs / 2, n_controlled)
     m = SampledMetrics(
         stable_with_truth=True, spectral_radius=rho, reduction_db_at_mode1=red1,
-        max_increase_db_above_mode8=float(np.max(cd[hi] - od[hi])) if np.any(hi) else None,
+        max_increase_db_residual=res[0], max_increase_hz_residual=res[1],
         max_increase_db_any=inc.max_increase_db_any, max_increase_hz_any=inc.max_increase_hz_any,
         max_increase_db_below_mode1=inc.max_increase_db_below_mode1,
         max_increase_hz_below_mode1=inc.max_increase_hz_below_mode1,
-        max_reduction_db_below_mode7=float(np.max(od[lo] - cd[lo])),
+        max_reduction_db_controlled=float(np.max(od[lo] - cd[lo])),
         decay_time_60db_s=decay_time(t, E), mode1_peak_hz=f1)
     return (m, (f, od, cd, t, E)) if with_spectra else m
 

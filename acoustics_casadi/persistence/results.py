@@ -11,6 +11,9 @@ keep working.
 
 Keys (SI units; frequencies in Hz, times in s, levels in dB):
 
+* ``bands`` (first): :class:`Bands`, the model's controlled band (0 Hz to truth mode ``n``, ``n``
+  the nominal model's mode count, with the ``1 + 3 zeta`` allowance at the top) and residual band
+  (truth mode ``n + 1`` to ``[spectra] f_max_hz``) the band metrics are taken in.
 * ``open``: :class:`OpenRoomResult`, the room without control.
 * ``controllers``: one :class:`ControllerResult` per design, the metrics of the first primary
   source; ``microphones`` the pressure metrics at each microphone (:class:`BandMetrics`),
@@ -26,6 +29,20 @@ Keys (SI units; frequencies in Hz, times in s, levels in dB):
 * ``units``: :class:`Units`; ``energy`` is ``J`` for a 3-D room and ``J/m`` (per metre of
   depth) for a 2-D one.
 * ``timings_s``: :class:`Timings`; ``files``: :class:`OutputFiles`.
+
+Deprecated aliases (kept for one release, in the JSON only, next to the key they copy; see
+:data:`acoustics_casadi.analysis.metrics.DEPRECATED_ALIASES`): wherever a band metric is written
+(controllers, ``microphones``, ``per_primary``, the comparison, ``implementation``)
+
+* ``max_increase_db_above_mode8``: deprecated alias of ``max_increase_db_residual``, kept for
+  one release;
+* ``max_increase_hz_above_mode8``: deprecated alias of ``max_increase_hz_residual``, kept for
+  one release;
+* ``max_reduction_db_below_mode7``: deprecated alias of ``max_reduction_db_controlled``, kept
+  for one release.
+
+The former names hold for the paper's 7 nominal modes only; with ``n`` nominal modes the
+residual band starts at truth mode ``n + 1`` whatever the alias says.
 """
 
 from __future__ import annotations
@@ -33,124 +50,18 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from acoustics_casadi.persistence.files import json_clean
+from acoustics_casadi.persistence.bands import (BandEdges, BandMetrics, ControlledBand,
+                                                PrimaryResult, ResidualBand)
+from acoustics_casadi.persistence.keyed import _Keyed, optional
 
-__all__ = ["BandMetrics", "PrimaryResult", "OpenRoomResult", "ControllerResult", "ComparisonRow",
-           "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
+__all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "PrimaryResult",
+           "OpenRoomResult", "ControllerResult", "ComparisonRow", "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
            "Timings", "OutputFiles", "RunResult", "energy_unit", "optional"]
-
-
-def optional(default=None):
-    """A dataclass field left out of the JSON when it is ``None``."""
-    return field(default=default, metadata={"optional": True})
-
-
-class _Keyed:
-    """Read access by JSON key (``r["name"]``, ``r.get("name")``) for scripts written against
-    the former dictionaries."""
-
-    def __getitem__(self, key):
-        if key not in {f.name for f in dataclasses.fields(self)}:
-            raise KeyError(key)
-        return getattr(self, key)
-
-    def get(self, key, default=None):
-        try:
-            v = self[key]
-        except KeyError:
-            return default
-        return default if v is None else v
-
-    def __contains__(self, key):
-        return self.get(key) is not None
-
-    def keys(self):
-        return self.to_json().keys()
-
-    def items(self):
-        """``(key, JSON value)`` pairs, as in ``results.json``."""
-        return self.to_json().items()
-
-    def to_json(self) -> dict:
-        """JSON-ready data (``asdict``, cleaned, optional ``None`` fields left out)."""
-        return json_clean(_prune(self, dataclasses.asdict(self)))
-
-
-def _prune(obj, data):
-    """Drop the optional ``None`` fields of ``obj`` (and of nested results) from ``data``."""
-    if dataclasses.is_dataclass(obj):
-        out = {}
-        for f in dataclasses.fields(obj):
-            v = getattr(obj, f.name)
-            if v is None and f.metadata.get("optional"):
-                continue
-            out[f.name] = _prune(v, data[f.name])
-        return out
-    if isinstance(obj, dict):
-        return {k: _prune(v, data[k]) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_prune(v, d) for v, d in zip(obj, data)]
-    return data
 
 
 def energy_unit(dim: int) -> str:
     """The unit of the energy ``E`` of a room of dimension ``dim`` (2 or 3)."""
     return "J/m (2-D, per metre of depth)" if dim == 2 else "J"
-
-
-@dataclass
-class BandMetrics(_Keyed):
-    """Spectrum metrics of one controller, dB and Hz (every value ``null`` for a loop unstable
-    with the truth model).
-
-    Attributes
-    ----------
-    reduction_db_at_mode1 : float
-        Open minus closed level at the open-loop peak of mode 1, dB (positive: less).
-    max_increase_db_above_mode8 : float
-        Largest closed minus open level from the 8th truth mode's frequency to ``f_max``, dB.
-    max_reduction_db_below_mode7 : float
-        Largest open minus closed level from 0 Hz to the 7th truth mode (times 1 + 3 zeta), dB.
-    max_increase_hz_above_mode8 : float
-        Where the largest increase above mode 8 occurs, Hz.
-    max_increase_db_any, max_increase_hz_any : float
-        Largest closed minus open level anywhere in ``0 < f <= f_max``, dB, and where, Hz
-        (:class:`~acoustics_casadi.analysis.metrics.IncreaseMetrics`).
-    max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
-        The same below the truth model's first natural frequency.
-    """
-
-    reduction_db_at_mode1: float | None = None
-    max_increase_db_above_mode8: float | None = None
-    max_reduction_db_below_mode7: float | None = None
-    max_increase_hz_above_mode8: float | None = None
-    max_increase_db_any: float | None = None
-    max_increase_hz_any: float | None = None
-    max_increase_db_below_mode1: float | None = None
-    max_increase_hz_below_mode1: float | None = None
-
-    @classmethod
-    def of(cls, m, inc=None) -> "BandMetrics":
-        """From a ``SpectrumMetrics`` and an ``IncreaseMetrics`` (``None``: an unstable loop,
-        every metric ``None``).
-
-        Parameters
-        ----------
-        m : SpectrumMetrics or None
-        inc : IncreaseMetrics, optional
-        """
-        if m is None:
-            return cls()
-        extra = {} if inc is None else vars(inc)
-        return cls(m.reduction_db_at_mode1, m.max_increase_db_above_mode8,
-                   m.max_reduction_db_below_mode7, **extra)
-
-
-@dataclass
-class PrimaryResult(BandMetrics):
-    """Energy metrics and decay time for one primary source."""
-
-    decay_time_60db_s: float | None = None
 
 
 @dataclass
@@ -178,7 +89,7 @@ class ControllerResult(_Keyed):
     """One controller closed with the truth model (``None`` metrics when that loop is unstable).
 
     The energy metrics of the first primary source are those of :class:`BandMetrics` (the
-    largest increase anywhere, below mode 1 and above mode 8 with their frequencies);
+    largest increase anywhere, below mode 1 and in the residual band with their frequencies);
     ``microphones`` holds the same for the pressure at each microphone.
 
     Attributes
@@ -188,8 +99,10 @@ class ControllerResult(_Keyed):
         and its frequency, Hz.
     max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
         The same below the truth model's first mode.
-    max_increase_hz_above_mode8 : float
-        Where ``max_increase_db_above_mode8`` occurs, Hz.
+    max_increase_db_residual, max_reduction_db_controlled, max_increase_hz_residual : float
+        The band metrics of :class:`BandMetrics` (``bands`` of :class:`RunResult`); their JSON
+        aliases ``max_increase_db_above_mode8``, ``max_reduction_db_below_mode7`` and
+        ``max_increase_hz_above_mode8`` are deprecated aliases of them, kept for one release.
     microphones : dict
         microphone -> :class:`BandMetrics` of the pressure there (first primary source).
     """
@@ -203,15 +116,15 @@ class ControllerResult(_Keyed):
     n_sensors: int
     stable_with_truth: bool
     reduction_db_at_mode1: float | None
-    max_increase_db_above_mode8: float | None
-    max_reduction_db_below_mode7: float | None
+    max_increase_db_residual: float | None
+    max_reduction_db_controlled: float | None
     decay_time_60db_s: float | None
     least_damped_hz: float
     least_damped_zeta: float
     max_real_pole: float
     nominal_closed_loop_stable: bool | None
     synthesis_s: float
-    max_increase_hz_above_mode8: float | None = None
+    max_increase_hz_residual: float | None = None
     max_increase_db_any: float | None = None
     max_increase_hz_any: float | None = None
     max_increase_db_below_mode1: float | None = None
@@ -229,10 +142,10 @@ class ComparisonRow(_Keyed):
     gamma: float | None
     stable_with_truth: bool
     reduction_db_at_mode1: float | None
-    max_increase_db_above_mode8: float | None
-    max_reduction_db_below_mode7: float | None
+    max_increase_db_residual: float | None
+    max_reduction_db_controlled: float | None
     synthesis_s: float
-    max_increase_hz_above_mode8: float | None = None
+    max_increase_hz_residual: float | None = None
     max_increase_db_any: float | None = None
     max_increase_hz_any: float | None = None
     max_increase_db_below_mode1: float | None = None
@@ -382,6 +295,9 @@ class RunResult(_Keyed):
 
     Attributes
     ----------
+    bands : BandEdges
+        The controlled and the residual band of the metrics (written first; left out when not
+        given).
     warnings : list of RunWarning
         Loops unstable with the truth model, decays slower than the open room's, increases
         above ``[report] max_increase_db`` (``run --strict`` exits with 3 when not empty).
@@ -400,6 +316,7 @@ class RunResult(_Keyed):
         the controllers then map volts to volts (``units.controller``).
     """
 
+    bands: BandEdges | None = field(default=None, kw_only=True, metadata={"optional": True})
     model: str
     description: str
     acoustics_casadi_version: str

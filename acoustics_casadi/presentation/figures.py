@@ -28,7 +28,8 @@ import numpy as np
 from acoustics_casadi.presentation.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
                                         save_figure)
 
-__all__ = ["Curve", "FigureWriter", "impulse_figure", "spectrum_figure", "pressure_figure"]
+__all__ = ["band_lines", "Curve", "FigureWriter", "impulse_figure", "spectrum_figure",
+           "pressure_figure"]
 
 _WIDTH = 8.0
 _LEFT, _RIGHT = 0.95, 0.2          # inches
@@ -74,17 +75,38 @@ def metrics_text(m) -> str:
     Parameters
     ----------
     m : mapping or None
-        With ``reduction_db_at_mode1``, ``max_increase_db_above_mode8`` and, when present,
+        With ``reduction_db_at_mode1``, ``max_increase_db_residual`` and, when present,
         ``max_increase_db_any`` / ``max_increase_hz_any``.
     """
     if not m or m.get("reduction_db_at_mode1") is None:
         return ""
+    res = m.get("max_increase_db_residual")
     lines = [f"mode 1: {m['reduction_db_at_mode1']:.1f} dB less",
-             f"above mode 8: max {m['max_increase_db_above_mode8']:+.2f} dB"]
+             "residual band: " + ("empty" if res is None else f"max {res:+.2f} dB")]
     if m.get("max_increase_db_any") is not None:
         lines.append(f"anywhere: max {m['max_increase_db_any']:+.2f} dB at "
                      f"{m['max_increase_hz_any']:.0f} Hz")
     return "\n".join(lines)
+
+
+def band_lines(truth_hz, n_controlled: int) -> list:
+    """The band edges marked in the spectra, ``[(f_n, label), (f_{n+1}, label)]`` (Hz).
+
+    Parameters
+    ----------
+    truth_hz : array_like
+        Truth-model natural frequencies, Hz, ascending.
+    n_controlled : int
+        ``n``, the nominal model's mode count: the controlled band ends at truth mode ``n``,
+        the residual band starts at truth mode ``n + 1`` (a line only for a mode the truth has).
+    """
+    fr, n = np.asarray(truth_hz, dtype=float).ravel(), int(n_controlled)
+    out = []
+    if 1 <= n <= fr.size:
+        out.append((float(fr[n - 1]), f"controlled band ends (mode {n})"))
+    if n < fr.size:
+        out.append((float(fr[n]), f"residual band starts (mode {n + 1})"))
+    return out
 
 
 class FigureWriter:
@@ -161,8 +183,9 @@ class FigureWriter:
         data = np.concatenate([np.ravel(c.data) for c in curves])
         data = data[np.isfinite(data) & (data > -250)]
         hi, lo = float(np.max(data)), float(np.min(data))
-        for fm in f_lines:
-            ax.axvline(fm, color="0.55", ls="--", lw=0.7)
+        for k, fm in enumerate(f_lines):             # band edges: dashed, then dash-dotted
+            fm, label = fm if isinstance(fm, tuple) else (fm, None)
+            ax.axvline(fm, color="0.55", ls=("--", "-.")[k % 2], lw=0.7, label=label)
         ax.set_xlim(f[0], f[-1])
         ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
         if truth_hz is not None and len(truth_hz):
@@ -188,8 +211,9 @@ class FigureWriter:
             Text in the lower right corner (:func:`metrics_text`).
         dropped : list of str
             Notes on controllers left out.
-        f_lines : sequence of float
-            Frequencies marked by thin dashed lines (the 7th and 8th truth modes), Hz.
+        f_lines : sequence of float or of (float, str)
+            Frequencies marked by thin dashed lines, Hz, with their legend entries (the band
+            edges of :func:`band_lines`: truth modes ``n`` and ``n + 1``).
         """
         with figure_style():
             (ax,) = self._axes()
@@ -220,7 +244,8 @@ class FigureWriter:
         boxes : dict, optional
             microphone -> corner text.
         dropped : list of str
-        f_lines : sequence of float
+        f_lines : sequence of float or of (float, str)
+            As in :meth:`spectrum` (the legend is in the first panel).
         """
         n = len(sensors)
         with figure_style():

@@ -7,6 +7,10 @@ The paper's figures (:mod:`acoustics_casadi.presentation.figures`, one reused Ag
 * ``spectrum_<controller>``: the energy spectrum with and without each controller (Figs. 11-14);
 * ``pressure_<controller>``: the pressure spectrum at each microphone.
 
+The spectra mark the bands of the metrics with two thin lines and their legend entries:
+"controlled band ends (mode n)" (dashed, truth mode ``n``, ``n`` the nominal model's mode count)
+and "residual band starts (mode n+1)" (dash-dotted, truth mode ``n + 1``).
+
 With ``[report] figures = "all"`` (the default) also the set-up and design figures
 (:mod:`acoustics_casadi.presentation.figures_extra`): ``geometry``, ``mode_shapes`` (the first six nominal
 modes), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
@@ -25,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.parallel import fork_split
-from acoustics_casadi.presentation.figures import Curve, FigureWriter, metrics_text
+from acoustics_casadi.presentation.figures import Curve, FigureWriter, band_lines, metrics_text
 from acoustics_casadi.presentation.style import (OPEN_COLOR, controller_colors, controller_label,
                                         spectrum_unit)
 
@@ -55,9 +59,8 @@ class _Figures:
         self.unit = res.units.energy_symbol
         self.spec_unit = spectrum_unit(2 if self.unit == "J/m" else 3)
         self.truth_hz = np.asarray(res.truth_frequencies_hz)
-        fr = self.truth_hz
-        self.f_lines = [x for x in (fr[6] if fr.size > 6 else None, fr[7] if fr.size > 7 else None)
-                        if x is not None]
+        n = res.bands.controlled.n_modes if res.bands is not None else res.nominal.n_modes
+        self.f_lines = band_lines(self.truth_hz, n)     # truth modes n and n + 1
         self.entries = []
 
     def add(self, stem, caption, paper, files):

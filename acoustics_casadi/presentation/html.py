@@ -201,7 +201,7 @@ def _summary_table(results: dict) -> str:
     cols = (("name", "name", None), ("kind", "kind", None), ("α", "alpha", "g"), ("γ", "gamma", ".4g"),
             ("stable with truth", "stable_with_truth", None),
             ("mode-1 reduction (dB)", "reduction_db_at_mode1", ".2f"),
-            ("max increase above mode 8 (dB)", "max_increase_db_above_mode8", "+.2f"),
+            ("max increase, residual band (dB)", "max_increase_db_residual", "+.2f"),
             ("decay time 60 dB (s)", "decay_time_60db_s", ".3f"))
 
     def fmt(v, spec):

@@ -40,10 +40,23 @@ def render_report(results: dict, figures: list) -> str:
         f"(ζ = {_fmt(r['open']['least_damped_zeta'], '.4f')}).",
         "",
     ]
-    lines += _plant(r)
+    lines += _bands(r) + _plant(r)
     lines += (_warnings(r) + _controllers(r) + _increases(r) + _implementation(r) + _comparison(r)
               + _timings(r) + _figures(figures) + _DEFINITIONS)
     return "\n".join(lines)
+
+
+def _bands(r) -> list:
+    """The controlled and the residual band of the metrics (``results.json["bands"]``)."""
+    b = r.get("bands")
+    if not b:
+        return []
+    c, s = b["controlled"], b["residual"]
+    low = "–" if s["f_low_hz"] is None else f"{s['f_low_hz']:.1f}"
+    return [f"Bands of the metrics: controlled band {c['f_low_hz']:.0f} – "
+            f"{_fmt(c['f_high_hz'], '.1f')} Hz (truth modes 1 – {c['n_modes']}, the "
+            f"{c['n_modes']} nominal modes); residual band {low} – {s['f_high_hz']:.0f} Hz "
+            f"(truth mode {s['first_mode']} and above).", ""]
 
 
 def _plant(r) -> list:
@@ -84,7 +97,7 @@ def _hz(db, hz):
 def _increases(r) -> list:
     """The largest increase in every band, energy and each microphone's pressure."""
     lines = ["", "### Largest increase over the open room (dB, at the frequency)", "",
-             "| controller | quantity | anywhere | below mode 1 | above mode 8 |",
+             "| controller | quantity | anywhere | below mode 1 | residual band |",
              "|---|---|---|---|---|"]
     for c in r["controllers"]:
         rows = [("energy", c)] + [(f"pressure at {mic}", v)
@@ -93,7 +106,7 @@ def _increases(r) -> list:
             lines.append(f"| {c['name']} | {what} | "
                          f"{_hz(m.get('max_increase_db_any'), m.get('max_increase_hz_any'))} | "
                          f"{_hz(m.get('max_increase_db_below_mode1'), m.get('max_increase_hz_below_mode1'))} | "
-                         f"{_hz(m.get('max_increase_db_above_mode8'), m.get('max_increase_hz_above_mode8'))} |")
+                         f"{_hz(m.get('max_increase_db_residual'), m.get('max_increase_hz_residual'))} |")
     return lines
 
 
@@ -107,8 +120,8 @@ def _implementation(r) -> list:
             f"sample(s), order {imp['order']} of {imp['full_order']}; sampled loop with the truth "
             f"model: stable {_fmt(m.get('stable_with_truth'))}, mode-1 reduction "
             f"{_fmt(m.get('reduction_db_at_mode1'))} dB (continuous "
-            f"{_fmt(ref.get('reduction_db_at_mode1'))} dB), max increase above mode 8 "
-            f"{_fmt(m.get('max_increase_db_above_mode8'))} dB. Details: "
+            f"{_fmt(ref.get('reduction_db_at_mode1'))} dB), max increase in the residual band "
+            f"{_fmt(m.get('max_increase_db_residual'))} dB. Details: "
             f"[implementation/report.md](implementation/report.md).", ""]
 
 
@@ -117,36 +130,36 @@ def _controllers(r) -> list:
     lines = [
         "## Controllers closed with the truth model",
         "",
-        "| name | kind | α | γ | order | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) "
-        "| max reduction below mode 7 (dB) | decay time 60 dB (s) | least-damped pole (Hz, ζ) |",
+        "| name | kind | α | γ | order | stable | mode-1 reduction (dB) | max increase, residual band "
+        "(dB) | max reduction, controlled band (dB) | decay time 60 dB (s) | least-damped pole (Hz, ζ) |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in r["controllers"]:
         lines.append(
             f"| {c['name']} | {c['kind']} | {_fmt(c['alpha'], 'g')} | {_fmt(c['gamma'], '.4g')} | "
             f"{c['order']} | {_fmt(c['stable_with_truth'])} | {_fmt(c['reduction_db_at_mode1'])} | "
-            f"{_fmt(c['max_increase_db_above_mode8'])} | {_fmt(c['max_reduction_db_below_mode7'])} | "
+            f"{_fmt(c['max_increase_db_residual'])} | {_fmt(c['max_reduction_db_controlled'])} | "
             f"{_fmt(c['decay_time_60db_s'], '.3f')} | {_fmt(c['least_damped_hz'], '.1f')}, "
             f"{_fmt(c['least_damped_zeta'], '.4f')} |")
     mics = [(c, c.get("microphones") or {}) for c in r["controllers"]]
     if any(m for _, m in mics):
         lines += ["", "### Pressure at each microphone (first primary source)", "",
-                  "| controller | microphone | mode-1 reduction (dB) | max increase above mode 8 (dB) "
-                  "| max reduction below mode 7 (dB) |", "|---|---|---|---|---|"]
+                  "| controller | microphone | mode-1 reduction (dB) | max increase, residual band (dB) "
+                  "| max reduction, controlled band (dB) |", "|---|---|---|---|---|"]
         for c, m in mics:
             for mic, v in m.items():
                 lines.append(f"| {c['name']} | {mic} | {_fmt(v['reduction_db_at_mode1'])} | "
-                             f"{_fmt(v['max_increase_db_above_mode8'])} | "
-                             f"{_fmt(v['max_reduction_db_below_mode7'])} |")
+                             f"{_fmt(v['max_increase_db_residual'])} | "
+                             f"{_fmt(v['max_reduction_db_controlled'])} |")
     pp = [(c, c["per_primary"]) for c in r["controllers"] if c.get("per_primary")]
     if pp:
         lines += ["", "### Energy for each primary source", "",
-                  "| controller | primary source | mode-1 reduction (dB) | max increase above mode 8 "
-                  "(dB) | decay time 60 dB (s) |", "|---|---|---|---|---|"]
+                  "| controller | primary source | mode-1 reduction (dB) | max increase, residual "
+                  "band (dB) | decay time 60 dB (s) |", "|---|---|---|---|---|"]
         for c, m in pp:
             for p, v in m.items():
                 lines.append(f"| {c['name']} | {p} | {_fmt(v['reduction_db_at_mode1'])} | "
-                             f"{_fmt(v['max_increase_db_above_mode8'])} | "
+                             f"{_fmt(v['max_increase_db_residual'])} | "
                              f"{_fmt(v.get('decay_time_60db_s'), '.3f')} |")
     return lines
 
@@ -157,12 +170,12 @@ def _comparison(r) -> list:
     if cmp_:
         lines += ["", f"### All loudspeakers against each single loudspeaker (H-inf, α = "
                       f"{cmp_['alpha']:g}, same weights, all microphones)", "",
-                  "| loudspeakers | γ | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) |",
+                  "| loudspeakers | γ | stable | mode-1 reduction (dB) | max increase, residual band (dB) |",
                   "|---|---|---|---|---|"]
         for d in cmp_["designs"]:
             lines.append(f"| {' + '.join(d['controls'])} | {_fmt(d['gamma'], '.4g')} | "
                          f"{_fmt(d['stable_with_truth'])} | {_fmt(d['reduction_db_at_mode1'])} | "
-                         f"{_fmt(d['max_increase_db_above_mode8'])} |")
+                         f"{_fmt(d['max_increase_db_residual'])} |")
         lines += ["", f"All loudspeakers minus the best single one ({_fmt(cmp_['best_single'])}) "
                       f"at mode 1: {_fmt(cmp_['mimo_minus_best_single_db'], '+.2f')} dB."]
     return lines
@@ -192,12 +205,16 @@ _DEFINITIONS = ["## Definitions", "",
                 "* Pressure spectrum: |G_{p_mic,primary}(j2πf)|² at one microphone, dB re 1 (Pa s)²; "
                 "its mode-1 reduction is taken at the energy's mode-1 peak frequency.",
                 "* mode-1 reduction: open minus closed level at the open-loop peak of mode 1.",
-                "* max increase above mode 8: largest closed minus open level from the 8th truth "
-                "mode's frequency to f_max.",
+                "* controlled band: 0 Hz to the n-th truth mode's frequency (1 + 3ζ), n the "
+                "nominal model's mode count; residual band: the (n+1)-th truth mode's frequency to "
+                "f_max (see Bands of the metrics above).",
+                "* max increase, residual band: largest closed minus open level in the residual "
+                "band (results.json: max_increase_db_residual; max_increase_db_above_mode8 is its "
+                "deprecated alias, kept for one release).",
                 "* largest increase anywhere / below mode 1: largest closed minus open level from "
                 "0 Hz to f_max / below the 1st truth mode's frequency, with its frequency.",
-                "* max reduction below mode 7: largest open minus closed level from 0 Hz to the 7th "
-                "truth mode's frequency (1 + 3ζ).",
+                "* max reduction, controlled band: largest open minus closed level in the "
+                "controlled band (max_reduction_db_controlled; alias max_reduction_db_below_mode7).",
                 "* decay time 60 dB: last time E(t) is at or above its peak − 60 dB (E from a CasADi "
                 "CVODES integrator after a unit impulse of the primary source).",
                 "* Systems: `systems/<name>.npz` with A, B, C, D, input_names, output_names (SI, "

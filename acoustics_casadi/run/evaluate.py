@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
-from acoustics_casadi.analysis.metrics import increase_metrics
+from acoustics_casadi.analysis.metrics import Bands, frequency_bands, increase_metrics
 from acoustics_casadi.core.parallel import fork_split
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics,
                                                pressure_spectrum, spectrum_metrics, to_db)
@@ -34,7 +34,7 @@ __all__ = ["Simulation", "Spectra", "simulate", "spectra", "truth_zeta", "evalua
 
 
 def truth_zeta(cfg) -> float:
-    """The modal damping ratio of the truth model (sets the mode-7 band edge of the metrics)."""
+    """The modal damping ratio of the truth model (sets the controlled band's top edge)."""
     if cfg.truth.modal_ratio is not None:
         return cfg.truth.modal_ratio
     return cfg.damping.modal_ratio or 0.01
@@ -86,6 +86,9 @@ class Spectra:
         primary -> {controller name -> IncreaseMetrics} of the energy spectra.
     microphone_increases : dict
         controller name -> {microphone -> IncreaseMetrics} of the pressure spectra.
+    bands : Bands
+        The controlled and residual bands of the metrics
+        (:func:`~acoustics_casadi.analysis.metrics.frequency_bands`, ``n = [nominal] n_modes``).
     """
 
     f_hz: np.ndarray
@@ -95,6 +98,7 @@ class Spectra:
     microphones: dict
     increases: dict
     microphone_increases: dict
+    bands: Bands | None = None
 
 
 def simulate(cfg, truth, designs, progress: Progress | None = None) -> Simulation:
@@ -142,7 +146,8 @@ def spectra(cfg, truth, simulation: Simulation) -> Spectra:
     Parameters
     ----------
     cfg : ModelConfig
-        ``[spectra] f_max_hz, n_points``.
+        ``[spectra] f_max_hz, n_points``; ``[nominal] n_modes`` is the ``n`` of the bands (the
+        controlled band ends at truth mode ``n``, the residual band starts at ``n + 1``).
     truth : ModalModel or Room
         Its natural frequencies set the bands of the metrics.
     simulation : Simulation
@@ -152,7 +157,7 @@ def spectra(cfg, truth, simulation: Simulation) -> Spectra:
     ol = sim.open_loop
     stable = {n: cl for n, cl in sim.loops.items() if sim.stable(n)}
     f = frequency_grid(sp.f_max_hz, sp.n_points, [ol.poles()] + [cl.poles() for cl in stable.values()])
-    zeta, fr = truth_zeta(cfg), truth.frequencies_hz
+    zeta, fr, n = truth_zeta(cfg), truth.frequencies_hz, cfg.nominal.n_modes
     energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(tr.primaries)}
     pressure = {"open": to_db(pressure_spectrum(ol, f, list(tr.sensors), 0))}
     metrics, mics = {p: {} for p in tr.primaries}, {}
@@ -161,21 +166,24 @@ def spectra(cfg, truth, simulation: Simulation) -> Spectra:
         for i, p in enumerate(tr.primaries):
             energy[p][name] = to_db(energy_spectrum(cl, f, i))
             metrics[p][name] = spectrum_metrics(f, energy[p]["open"], energy[p][name], fr, ol, cl,
-                                                zeta=zeta, f_max_hz=sp.f_max_hz, input_index=i)
-            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, sp.f_max_hz)
+                                                zeta=zeta, f_max_hz=sp.f_max_hz, input_index=i,
+                                                n_controlled=n)
+            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, sp.f_max_hz,
+                                             n)
         pressure[name] = to_db(pressure_spectrum(cl, f, list(tr.sensors), 0))
         mics[name] = pressure_metrics(f, pressure["open"], pressure[name], fr, ol, cl,
                                       list(tr.sensors), metrics[tr.primary][name].mode1_peak_hz, 0,
-                                      zeta=zeta, f_max_hz=sp.f_max_hz)
+                                      zeta=zeta, f_max_hz=sp.f_max_hz, n_controlled=n)
         rows = increase_metrics(f, np.atleast_2d(pressure["open"]), np.atleast_2d(pressure[name]),
-                                fr, sp.f_max_hz)
+                                fr, sp.f_max_hz, n)
         mic_incs[name] = dict(zip(tr.sensors, rows))
     return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics, microphones=mics,
-                   increases=incs, microphone_increases=mic_incs)
+                   increases=incs, microphone_increases=mic_incs,
+                   bands=frequency_bands(fr, n, zeta, sp.f_max_hz))
 
 
 def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_loop_,
-                        open_db=None, label="closed loop"):
+                        open_db=None, label="closed loop", n_controlled=None):
     """Close ``K`` with the truth model and give stability and the energy metrics per primary.
 
     Parameters
@@ -192,6 +200,8 @@ def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_
     open_db : dict, optional
         primary -> open-loop energy spectrum (dB) on ``f_hz``.
     label : str
+    n_controlled : int, optional
+        The nominal model's mode count (the bands); default ``[nominal] n_modes``.
 
     Returns
     -------
@@ -207,7 +217,8 @@ def evaluate_controller(cfg, truth, K, primaries, controls, sensors, f_hz, open_
             cd = to_db(energy_spectrum(cl, f_hz, i))
             metrics[p] = spectrum_metrics(f_hz, od, cd, truth.frequencies_hz, open_loop_, cl,
                                           zeta=truth_zeta(cfg), f_max_hz=cfg.spectra.f_max_hz,
-                                          input_index=i)
+                                          input_index=i, n_controlled=n_controlled
+                                          or cfg.nominal.n_modes)
     return cl, summ, metrics
 
 
@@ -256,7 +267,8 @@ def compare_single_loudspeakers(cfg, nominal, truth, weights, alpha=None, mimo=N
             d = design_hinf(cfg, nominal, alpha, ctrl[0] if len(ctrl) == 1 else ctrl, tr.sensor,
                             weights, hinf_design)
         _, summ, met = evaluate_controller(cfg, truth, d.controller, primaries, ctrl, sensors, f_hz,
-                                           ol, open_db, label=f"H-inf {'+'.join(ctrl)}")
+                                           ol, open_db, label=f"H-inf {'+'.join(ctrl)}",
+                                           n_controlled=Room.of(nominal).model.n_modes)
         m = BandMetrics.of(met.get(primaries[0]))
         rows.append(ComparisonRow(controls=ctrl, sensors=sensors, gamma=d.gamma,
                                   stable_with_truth=bool(summ.stable), synthesis_s=d.seconds,

@@ -16,8 +16,8 @@ from acoustics_casadi.run.designs import PipelineError, controller_name
 
 __all__ = ["check_implementation", "implementation_controller", "export_implementation"]
 
-_REFERENCE_KEYS = ("stable_with_truth", "reduction_db_at_mode1", "max_increase_db_above_mode8",
-                   "max_reduction_db_below_mode7", "max_increase_db_any", "decay_time_60db_s",
+_REFERENCE_KEYS = ("stable_with_truth", "reduction_db_at_mode1", "max_increase_db_residual",
+                   "max_reduction_db_controlled", "max_increase_db_any", "decay_time_60db_s",
                    "order", "gamma")
 
 
@@ -87,7 +87,7 @@ def export_implementation(run, folder, progress=None) -> dict:
         imp.latency_samples, controller_name=name, continuous_reference=ref,
         order=imp.order, auto_order=imp.auto_order, route=imp.route, primary=tr.primary,
         control=tr.controls[0], sensor=tr.sensors[0],
-        nominal_freqs_hz=run.nominal.frequencies_hz,
+        nominal_freqs_hz=run.nominal.frequencies_hz, n_controlled=run.nominal.n_modes,
         ws_cutoff=cfg.weights.performance.cutoff_hz, f_max_hz=cfg.spectra.f_max_hz, zeta=zeta,
         duration_s=cfg.simulation.duration_s, hinf_kwargs=hk, units=units)
     keep = ("controller", "route", "method", "fs_hz", "latency_samples", "latency_s", "order",

@@ -8,6 +8,7 @@ from acoustics_casadi.core.errors import AcousticsError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.run.designs import Transducers
 from acoustics_casadi.run.warn import run_warnings
+from acoustics_casadi.persistence.bands import BandEdges
 from acoustics_casadi.persistence.results import (BandMetrics, ControllerResult, NominalSummary,
                                           OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
                                           Signals, Timings, TruthSummary, Units, energy_unit)
@@ -122,6 +123,7 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
     nominal, truth = nominal_room.model, truth_room.model
     hinf_s = [d.seconds for d in designs if d.kind == "hinf"]
     res = RunResult(
+        bands=BandEdges.of(spectra.bands, cfg.spectra.f_max_hz) if spectra.bands else None,
         model=cfg.name, description=cfg.description, acoustics_casadi_version=__version__,
         model_file=str(cfg.path) if cfg.path else None,
         signals=Signals(primary=tr.primary, control=tr.control, sensor=tr.sensor,

@@ -12,7 +12,7 @@
 ``increase``
     The energy, or the pressure at a microphone, rises more than ``[report] max_increase_db``
     above the open room at some frequency of the band (below mode 1, between the modes or
-    above mode 8: ``max_increase_db_any``).
+    in the residual band, from truth mode ``n + 1`` on: ``max_increase_db_any``).
 
 The run prints each one on the terminal, lists them in ``results.json["warnings"]`` and in
 ``report.md``; ``acoustics-casadi run --strict`` exits with 3 when there is any.
@@ -28,23 +28,25 @@ __all__ = ["run_warnings", "STRICT_EXIT_CODE"]
 STRICT_EXIT_CODE = 3
 
 
-def _band(hz, truth_hz) -> str:
+def _band(hz, truth_hz, residual) -> str:
+    """Where ``hz`` lies: below mode 1, in the residual band (``residual``: its
+    ``ResidualBand`` entry, or ``None``) or neither (no note)."""
     if hz is None or not truth_hz:
         return ""
     if hz < truth_hz[0]:
         return " (below mode 1)"
-    if len(truth_hz) >= 8 and hz >= truth_hz[7]:
-        return " (above mode 8)"
+    if residual is not None and residual.f_low_hz is not None and hz >= residual.f_low_hz:
+        return f" (residual band, truth mode {residual.first_mode} and above)"
     return ""
 
 
-def _increase(c, what, m, threshold, truth_hz):
+def _increase(c, what, m, threshold, truth_hz, residual=None):
     db, hz = m.max_increase_db_any, m.max_increase_hz_any
     if db is None or db <= threshold:
         return None
     return RunWarning("increase", c.name,
                       f"{c.name}: {what} rises {db:+.2f} dB over the open room at {hz:.1f} Hz"
-                      f"{_band(hz, truth_hz)}, more than the {threshold:g} dB of [report] "
+                      f"{_band(hz, truth_hz, residual)}, more than the {threshold:g} dB of [report] "
                       f"max_increase_db")
 
 
@@ -65,6 +67,7 @@ def run_warnings(results, threshold_db: float) -> list:
     out = []
     t_open = results.open.decay_time_60db_s
     fr = list(results.truth_frequencies_hz)
+    residual = results.bands.residual if results.bands is not None else None
     for c in results.controllers:
         if not c.stable_with_truth:
             out.append(RunWarning("unstable_with_truth", c.name,
@@ -78,11 +81,11 @@ def run_warnings(results, threshold_db: float) -> list:
                                   f"{c.name}: decays slower than the open room (60 dB in "
                                   f"{t:.3f} s against {t_open:.3f} s; least-damped pole "
                                   f"{c.least_damped_hz:.1f} Hz, zeta = {c.least_damped_zeta:.4f})"))
-        w = _increase(c, "the energy", c, threshold_db, fr)
+        w = _increase(c, "the energy", c, threshold_db, fr, residual)
         if w is not None:
             out.append(w)
         for mic, m in (c.microphones or {}).items():
-            w = _increase(c, f"the pressure at microphone {mic}", m, threshold_db, fr)
+            w = _increase(c, f"the pressure at microphone {mic}", m, threshold_db, fr, residual)
             if w is not None:
                 out.append(w)
     return out

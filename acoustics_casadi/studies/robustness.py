@@ -208,7 +208,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     ev = rb.LoopEvaluator.for_design(d.controller, truth, primary=_one(prim), control=_one(ctrl),
                                      sensor=_one(sens), f_max_hz=float(cfg.spectra.f_max_hz),
                                      n_points=int(opt.n_points), design_id=_design_id(cfg, alpha),
-                                     transducers=coupling)
+                                     transducers=coupling, n_controlled=int(nominal.n_modes))
     moved = list(opt.moved) if opt.moved is not None else ctrl + sens
     dim = len(truth.lengths) if hasattr(truth, "lengths") else truth.mesh.dim
     out = {"model": cfg.name, "alpha": float(alpha), "gamma": d.gamma, "controller_order": d.order,
@@ -320,7 +320,7 @@ def _samples_csv(path, samples, results, moved):
                 cols[f"d{ax}_{name}_m"] = [v[a] for v in vals]
     cols["stable"] = [1.0 if r["stable"] else 0.0 for r in results]
     for key in ("reduction_db_at_mode1", "max_increase_db", "max_increase_hz", "below_mode1_db",
-                "above_mode8_db", "max_real_pole"):
+                "max_increase_db_residual", "max_increase_hz_residual", "max_real_pole"):
         cols[key] = [np.nan if r.get(key) is None else r[key] for r in results]
     write_csv(path, list(cols), list(cols.values()))
 
