@@ -43,7 +43,7 @@ def run_dir(tmp_path_factory):
         "truth_frequencies_hz": list(tr.frequencies_hz),
         "controllers": [{"name": NAME, "kind": "hinf", "alpha": ALPHA, "order": 45,
                          "gamma": paper_continuous().gamma, "stable_with_truth": True,
-                         "reduction_db_at_mode1": 14.1, "max_increase_db_above_mode8": 0.21,
+                         "reduction_db_at_mode1": 14.1, "max_increase_db_residual": 0.21,
                          "decay_time_60db_s": 0.327},
                         {"name": "lqg", "kind": "lqg", "alpha": None}]}
     (run / "results.json").write_text(json.dumps(results))

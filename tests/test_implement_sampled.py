@@ -108,7 +108,7 @@ def test_paper_target_4khz_latency1_order16():
     assert np.max(np.abs(np.linalg.eigvals(impl.controller.A))) < 1
     assert m.reduction_db_at_mode1 >= 13.0
     assert m.reduction_db_at_mode1 >= cont.reduction_db_at_mode1 - 1.0
-    assert m.max_increase_db_above_mode8 <= cont.max_increase_db_above_mode8 + 1.0
+    assert m.max_increase_db_residual <= cont.max_increase_db_residual + 1.0
     assert impl.sos_check.max_dev_float32_db < 0.1 and impl.sos_check.max_dev_ss_db < 0.1
 
 

@@ -104,7 +104,7 @@ def test_measured_weight_beats_the_paper_weight_at_the_same_reduction(run):
     ours = run.results.controller("hinf_alpha200")
     paper = default_run("paper2d").results.controller("hinf_alpha0.5")
     assert ours.reduction_db_at_mode1 == pytest.approx(paper.reduction_db_at_mode1, abs=0.3)
-    assert ours.max_increase_db_above_mode8 < paper.max_increase_db_above_mode8
+    assert ours.max_increase_db_residual < paper.max_increase_db_residual
     assert ours.max_increase_db_any < paper.max_increase_db_any
 
 

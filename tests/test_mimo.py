@@ -49,7 +49,7 @@ def test_mimo_beats_best_single_loudspeaker(mimo_run):
     assert all(d["stable_with_truth"] for d in cmp_["designs"])
     best = max(d["reduction_db_at_mode1"] for d in singles)
     assert mimo["reduction_db_at_mode1"] > best + 0.5
-    assert mimo["max_increase_db_above_mode8"] <= 1.0
+    assert mimo["max_increase_db_residual"] <= 1.0
     assert cmp_["mimo_minus_best_single_db"] == pytest.approx(mimo["reduction_db_at_mode1"] - best)
     # the run's own MIMO controller at that alpha is the comparison's first row
     c = [c for c in res["controllers"] if c["name"] == "hinf_alpha0.5"][0]

@@ -148,7 +148,7 @@ def _default_run(name):
 def _check_targets(c):
     assert c["stable_with_truth"], c
     assert c["reduction_db_at_mode1"] >= 6.0, c
-    assert c["max_increase_db_above_mode8"] <= 1.0, c
+    assert c["max_increase_db_residual"] <= 1.0, c
 
 
 @pytest.mark.parametrize("name", ["lshape2d", "cabin2d", "absorbing2d"])

@@ -90,11 +90,11 @@ def test_paper_targets(paper_run):
     decay = [res["open"]["decay_time_60db_s"]] + [c["decay_time_60db_s"] for c in hinf]
     assert all(a > b for a, b in zip(decay, decay[1:])), decay
     assert hinf[-1]["reduction_db_at_mode1"] >= 13.0
-    assert all(c["max_increase_db_above_mode8"] <= 1.0 for c in hinf)
+    assert all(c["max_increase_db_residual"] <= 1.0 for c in hinf)
     assert lqg["stable_with_truth"]
     assert lqg["reduction_db_at_mode1"] >= hinf[-1]["reduction_db_at_mode1"]
-    assert lqg["max_increase_db_above_mode8"] > 1.5
-    assert lqg["max_increase_db_above_mode8"] >= 3 * hinf[-1]["max_increase_db_above_mode8"]
+    assert lqg["max_increase_db_residual"] > 1.5
+    assert lqg["max_increase_db_residual"] >= 3 * hinf[-1]["max_increase_db_residual"]
 
 
 def test_truth_plant_file_is_the_analytic_rectangle(paper_run):
@@ -169,8 +169,8 @@ def test_metrics_by_hand(paper_run):
                               (f"{c['name']}_p_mic_db", c["microphones"]["mic"], Cy, Cy0)):
             o = data[:, head.index("open_db" if C is Ce else "open_p_mic_db")]
             cl = data[:, head.index(col)]
-            assert m["max_increase_db_above_mode8"] == pytest.approx(np.max(cl[hi] - o[hi]), abs=1e-12)
-            assert m["max_reduction_db_below_mode7"] == pytest.approx(np.max(o[lo] - cl[lo]), abs=1e-12)
+            assert m["max_increase_db_residual"] == pytest.approx(np.max(cl[hi] - o[hi]), abs=1e-12)
+            assert m["max_reduction_db_controlled"] == pytest.approx(np.max(o[lo] - cl[lo]), abs=1e-12)
             red1 = _direct_db(A0, B0, C0, [f1])[0] - _direct_db(A, Bw, C, [f1])[0]
             assert m["reduction_db_at_mode1"] == pytest.approx(red1, abs=1e-7)
 
@@ -300,7 +300,7 @@ def test_run_writes_the_dsp_export_of_the_default_design(dsp_run):
     assert m["stable_with_truth"] is True
     # issue 9: within 1 dB of the continuous design at mode 1, within +1 dB above mode 8
     assert abs(m["reduction_db_at_mode1"] - ref["reduction_db_at_mode1"]) <= 1.0
-    assert m["max_increase_db_above_mode8"] <= ref["max_increase_db_above_mode8"] + 1.0
+    assert m["max_increase_db_residual"] <= ref["max_increase_db_residual"] + 1.0
     assert "implementation/report.md" in (out / "report.md").read_text()
 
 

@@ -125,8 +125,8 @@ def test_increase_metrics_find_the_bumps_in_each_band():
         pytest.approx(3.0, abs=1e-9), 50.0)
     d8, f8 = largest_increase(f, od, cd, f >= fr[7])
     assert (float(d8), float(f8)) == (pytest.approx(1.0, abs=1e-9), 900.0)
-    assert m.max_increase_hz_above_mode8 == 900.0
-    assert increase_metrics(f, od, cd, fr[:5]).max_increase_hz_above_mode8 is None
+    assert m.max_increase_hz_residual == 900.0
+    assert increase_metrics(f, od, cd, fr[:5]).max_increase_hz_residual is None
     assert increase_metrics(f, od, cd, fr, f_max_hz=600.0).max_increase_hz_any == 50.0
 
 
@@ -145,10 +145,10 @@ def test_evaluator_reproduces_the_run_metrics_of_the_paper_design():
                             tr.frequencies_hz, ol, cl)
     assert r["stable"]
     assert r["reduction_db_at_mode1"] == pytest.approx(m.reduction_db_at_mode1, abs=1e-9)
-    assert r["above_mode8_db"] == pytest.approx(m.max_increase_db_above_mode8, abs=1e-6)
+    assert r["max_increase_db_residual"] == pytest.approx(m.max_increase_db_residual, abs=1e-6)
     assert r["below_mode1_db"] == pytest.approx(1.66, abs=0.02)
     assert 80.0 < r["max_increase_hz"] < 95.0
-    assert r["max_increase_db"] > r["above_mode8_db"] + 1.0
+    assert r["max_increase_db"] > r["max_increase_db_residual"] + 1.0
 
 
 # ----------------------------------------------------------------------------- margins

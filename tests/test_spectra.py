@@ -77,7 +77,7 @@ def test_metrics_zero_for_no_control(truth):
     f = frequency_grid(1000.0, 500, [ol.poles()])
     od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
     mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
-    assert abs(mt.reduction_db_at_mode1) < 1e-9 and abs(mt.max_increase_db_above_mode8) < 1e-9
+    assert abs(mt.reduction_db_at_mode1) < 1e-9 and abs(mt.max_increase_db_residual) < 1e-9
     # the mode-1 peak of |G|^2 for a 0.01-damped mode lies within zeta of the natural frequency
     assert abs(mt.mode1_peak_hz / truth.frequencies_hz[0] - 1) < 0.01
     assert open_loop_peak_hz(ol, truth.frequencies_hz[0]) == pytest.approx(mt.mode1_peak_hz)
@@ -91,7 +91,7 @@ def test_metrics_detect_added_damping(truth):
     f = frequency_grid(1000.0, 500, [ol.poles(), cl.poles()])
     od, cd = to_db(energy_spectrum(ol, f)), to_db(energy_spectrum(cl, f))
     mt = spectrum_metrics(f, od, cd, truth.frequencies_hz, ol, cl)
-    assert mt.reduction_db_at_mode1 > 0.5 and mt.max_reduction_db_below_mode7 > 0.5
+    assert mt.reduction_db_at_mode1 > 0.5 and mt.max_reduction_db_controlled > 0.5
 
 
 def test_engine_schur_fallback_on_a_defective_matrix():

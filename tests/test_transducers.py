@@ -174,7 +174,7 @@ def test_transducer_design_is_stable_on_the_truth_with_transducers():
     m = sp.spectrum_metrics(f, sp.to_db(sp.energy_spectrum(ol, f)), sp.to_db(sp.energy_spectrum(cl, f)),
                             paper_truth().frequencies_hz, ol, cl)
     assert m.reduction_db_at_mode1 > 5.0
-    assert m.max_increase_db_above_mode8 < 1.0
+    assert m.max_increase_db_residual < 1.0
 
 
 @pytest.mark.parametrize("kwargs", [dict(Re=-1.0), dict(Mms=0.0), dict(Sd=float("nan")),

@@ -128,10 +128,10 @@ def test_transducer_design_is_stable_on_the_truth_with_transducers(run):
     assert all(c.stable_with_truth and c.nominal_closed_loop_stable for c in hinf)
     red = [c.reduction_db_at_mode1 for c in hinf]
     assert red == sorted(red) and red[-1] > 10.0          # more alpha, more reduction
-    assert max(c.max_increase_db_above_mode8 for c in hinf) < 0.5
+    assert max(c.max_increase_db_residual for c in hinf) < 0.5
     lqg = res.controller("lqg")
     assert lqg.stable_with_truth and lqg.reduction_db_at_mode1 > 10.0
-    assert lqg.max_increase_db_above_mode8 > 4 * max(c.max_increase_db_above_mode8 for c in hinf)
+    assert lqg.max_increase_db_residual > 4 * max(c.max_increase_db_residual for c in hinf)
 
 
 def test_idle_loudspeaker_absorbs_sound(run):

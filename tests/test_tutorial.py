@@ -62,7 +62,7 @@ def test_design_stable_with_truth_and_reduces_mode1(tutorial):
     for c in hinf:
         assert c["stable_with_truth"] is True
         assert c["reduction_db_at_mode1"] > 3.0
-        assert c["max_increase_db_above_mode8"] < 0.5
+        assert c["max_increase_db_residual"] < 0.5
     assert all(r["stable"] and r["reduction_db_at_mode1"] > 0 for r in tutorial["sweep"])
     # a larger alpha buys more reduction at mode 1 (the sweep's message)
     red = [r["reduction_db_at_mode1"] for r in sorted(tutorial["sweep"], key=lambda r: r["alpha"])]

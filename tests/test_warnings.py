@@ -24,7 +24,7 @@ def test_paper2d_alpha05_rises_below_mode1_energy_and_pressure():
     run = default_run("paper2d")
     c = run.results.controller("hinf_alpha0.5")
     f1 = run.results.truth_frequencies_hz[0]
-    assert c.max_increase_db_above_mode8 == pytest.approx(0.21, abs=0.02)
+    assert c.max_increase_db_residual == pytest.approx(0.21, abs=0.02)
     assert c.max_increase_db_below_mode1 == pytest.approx(1.66, abs=0.05)
     assert c.max_increase_hz_below_mode1 == pytest.approx(87.5, abs=1.0) and c.max_increase_hz_below_mode1 < f1
     assert c.max_increase_db_any == c.max_increase_db_below_mode1       # the worst place of the band
@@ -53,15 +53,15 @@ def test_threshold_decides_and_results_json_lists_the_warnings():
                                  "message": w.message} for w in res.warnings]
     # the former keys stay
     c = data["controllers"][0]
-    for key in ("reduction_db_at_mode1", "max_increase_db_above_mode8",
-                "max_reduction_db_below_mode7", "decay_time_60db_s", "microphones"):
+    for key in ("reduction_db_at_mode1", "max_increase_db_residual",
+                "max_reduction_db_controlled", "decay_time_60db_s", "microphones"):
         assert key in c
 
 
 def _result(open_t, ctrl_t, stable=True, max_real=-1.0):
     c = ControllerResult(name="k", kind="lqg", alpha=None, gamma=None, order=2, n_controls=1,
                          n_sensors=1, stable_with_truth=stable, reduction_db_at_mode1=1.0,
-                         max_increase_db_above_mode8=0.0, max_reduction_db_below_mode7=1.0,
+                         max_increase_db_residual=0.0, max_reduction_db_controlled=1.0,
                          decay_time_60db_s=ctrl_t, least_damped_hz=30.0, least_damped_zeta=0.005,
                          max_real_pole=max_real, nominal_closed_loop_stable=True, synthesis_s=0.0,
                          max_increase_db_any=0.5, max_increase_hz_any=40.0)
@@ -96,8 +96,8 @@ def test_increase_metric_on_the_runs_energy_agrees_with_the_module():
     m = increase_metrics(sp.f_hz, sp.energy_db[p]["open"], sp.energy_db[p]["hinf_alpha0.5"], fr,
                          1000.0)
     c = run.results.controller("hinf_alpha0.5")
-    assert c.max_increase_hz_above_mode8 == m.max_increase_hz_above_mode8
-    assert c.max_increase_hz_above_mode8 >= fr[7]
+    assert c.max_increase_hz_residual == m.max_increase_hz_residual
+    assert c.max_increase_hz_residual >= fr[7]
 
 
 @pytest.fixture(scope="module")
