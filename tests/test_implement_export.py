@@ -73,6 +73,12 @@ def test_export_files_agree(run_dir, tmp_path):
     m = S.sampled_metrics(paper_truth(), S.sampled_loop(paper_truth(), K, 1))
     assert m.stable_with_truth == info["metrics"]["stable_with_truth"] is True
     assert abs(m.reduction_db_at_mode1 - info["metrics"]["reduction_db_at_mode1"]) < 1e-9
+    assert abs(m.max_increase_db_residual - info["metrics"]["max_increase_db_residual"]) < 1e-9
+    # export.json keeps the deprecated aliases of the band metrics, equal to the band keys
+    for part in (info["metrics"], info["metrics_full_order"], info["continuous_reference"]):
+        assert part["max_increase_db_above_mode8"] == part["max_increase_db_residual"]
+        assert part["max_reduction_db_below_mode7"] == part["max_reduction_db_controlled"]
+    assert info["metrics"]["max_increase_hz_above_mode8"] == info["metrics"]["max_increase_hz_residual"]
     # sos.csv: the header says where the gain is; its cascade is the state space's response
     head = (out / "sos.csv").read_text().splitlines()[0]
     assert "gain folded into the first section" in head

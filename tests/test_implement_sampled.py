@@ -123,3 +123,19 @@ def test_unstable_order_names_the_lowest_stable_order():
         Kd = dis.c2d_tustin(balanced_truncation(design.controller, r), 1 / FS, f1)
         return S.sampled_loop(paper_truth(), Kd, 1).stable
     assert stable(low) and not stable(2) and all(not stable(r) for r in range(1, low))
+
+
+@pytest.mark.parametrize("n", [7, 12])
+def test_sampled_band_metrics_follow_the_nominal_mode_count(n):
+    """The sampled loop's residual band starts at truth mode n + 1 and ends at f_max, its
+    controlled band ends at truth mode n times 1 + 3 zeta: recomputed from its own spectra."""
+    tr = paper_truth()
+    lp = S.sampled_loop(tr, paper_implementation(16, 1).controller, 1)
+    m, (f, od, cd, _, _) = S.sampled_metrics(tr, lp, f_max_hz=1000.0, n_points=2000, zeta=0.01,
+                                             with_spectra=True, n_controlled=n)
+    fr = tr.frequencies_hz
+    hi = (f >= fr[n]) & (f <= 1000.0)
+    lo = f <= fr[n - 1] * 1.03
+    assert m.max_increase_db_residual == pytest.approx(np.max(cd[hi] - od[hi]), abs=1e-12)
+    assert m.max_increase_hz_residual == f[hi][np.argmax(cd[hi] - od[hi])]
+    assert m.max_reduction_db_controlled == pytest.approx(np.max(od[lo] - cd[lo]), abs=1e-12)

@@ -175,6 +175,23 @@ def test_metrics_by_hand(paper_run):
             assert m["reduction_db_at_mode1"] == pytest.approx(red1, abs=1e-7)
 
 
+def test_bands_and_the_deprecated_aliases_of_a_seven_mode_model(paper_run):
+    """7 nominal modes: the residual band starts at the 8th truth mode (the paper's "above mode
+    8"), the controlled band ends at the 7th times 1 + 3 zeta; the former keys are in
+    results.json as copies of the band-named ones."""
+    _, _, res = paper_run
+    fr = np.array(res["truth_frequencies_hz"])
+    b = res["bands"]
+    assert b["controlled"]["n_modes"] == 7 and b["residual"]["first_mode"] == 8
+    assert b["controlled"]["f_high_hz"] == pytest.approx(fr[6] * 1.03, rel=1e-12)
+    assert b["residual"]["f_low_hz"] == fr[7] and b["residual"]["f_high_hz"] == 1000.0
+    for c in res["controllers"]:
+        for m in [c] + list(c["microphones"].values()):
+            assert m["max_increase_db_above_mode8"] == m["max_increase_db_residual"]
+            assert m["max_increase_hz_above_mode8"] == m["max_increase_hz_residual"]
+            assert m["max_reduction_db_below_mode7"] == m["max_reduction_db_controlled"]
+
+
 def test_impulse_csv_by_expm(paper_run):
     """E(t) = |C_e expm(A t) B_w|^2 to 1e-6 relative (down to 60 dB below the peak)."""
     out, _, res = paper_run

@@ -151,6 +151,26 @@ def test_evaluator_reproduces_the_run_metrics_of_the_paper_design():
     assert r["max_increase_db"] > r["max_increase_db_residual"] + 1.0
 
 
+def test_evaluator_residual_band_starts_at_mode_n_plus_1():
+    """With n_controlled = 12 the sample's residual metrics are taken from the 13th truth mode
+    on: recomputed on the evaluator's grid with the package's spectra, plain numpy masks."""
+    from dataclasses import replace
+
+    from acoustics_casadi.analysis import spectra as sp
+    from acoustics_casadi.analysis.loops import close_loop, open_loop
+
+    ev = replace(paper_evaluator(1000), n_controlled=12)
+    assert ev.fingerprint() != paper_evaluator(1000).fingerprint()      # a different cache entry
+    r = ev({})
+    tr = paper_truth()
+    ol, cl = open_loop(tr), close_loop(tr, paper_design())
+    f = sp.frequency_grid(1000.0, 1000, [ol.poles(), cl.poles()])
+    d = sp.to_db(sp.energy_spectrum(cl, f)) - sp.to_db(sp.energy_spectrum(ol, f))
+    hi = (f >= tr.frequencies_hz[12]) & (f <= 1000.0)
+    assert r["max_increase_db_residual"] == pytest.approx(np.max(d[hi]), abs=1e-6)
+    assert r["max_increase_hz_residual"] == pytest.approx(f[hi][np.argmax(d[hi])], abs=1e-9)
+
+
 # ----------------------------------------------------------------------------- margins
 def test_bisection_margin_on_a_known_stability_interval():
     """Stable iff -3.3 < v < 7.7: the margins are 3.3 below and 7.7 above (within tol), the
