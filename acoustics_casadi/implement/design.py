@@ -161,8 +161,7 @@ def implement_controller(gp: GeneralizedPlant, truth, fs_hz, latency, *, route="
         raise InputError("give either order or auto_order, not both")
     if nominal_freqs_hz is None:
         nominal_freqs_hz = gp.info["nominal"].frequencies_hz
-    if n_controlled is None:
-        n_controlled = int(np.size(nominal_freqs_hz))
+    n_controlled = int(np.size(nominal_freqs_hz)) if n_controlled is None else n_controlled
     fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff if ws_cutoff is not None
                            else ws_cutoff_hz(gp))
     dt = 1.0 / fs

@@ -236,8 +236,7 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
         info["files"] = sorted(set(files))
         info["timings_s"]["writing"] = time.perf_counter() - t0
         info = _clean(info)
-        (tmp / "export.json").write_text(json.dumps(with_deprecated_aliases(info), indent=2)
-                                         + "\n")
+        (tmp / "export.json").write_text(json.dumps(with_deprecated_aliases(info), indent=2) + "\n")
     return info
 
 

@@ -267,8 +267,7 @@ def compare_single_loudspeakers(cfg, nominal, truth, weights, alpha=None, mimo=N
             d = design_hinf(cfg, nominal, alpha, ctrl[0] if len(ctrl) == 1 else ctrl, tr.sensor,
                             weights, hinf_design)
         _, summ, met = evaluate_controller(cfg, truth, d.controller, primaries, ctrl, sensors, f_hz,
-                                           ol, open_db, label=f"H-inf {'+'.join(ctrl)}",
-                                           n_controlled=Room.of(nominal).model.n_modes)
+                                           ol, open_db, label=f"H-inf {'+'.join(ctrl)}")
         m = BandMetrics.of(met.get(primaries[0]))
         rows.append(ComparisonRow(controls=ctrl, sensors=sensors, gamma=d.gamma,
                                   stable_with_truth=bool(summ.stable), synthesis_s=d.seconds,
