@@ -136,8 +136,8 @@ def test_increase_metrics_find_the_bumps_in_each_band():
         pytest.approx(3.0, abs=1e-9), 50.0)
     d8, f8 = largest_increase(f, od, cd, f >= fr[7])
     assert (float(d8), float(f8)) == (pytest.approx(1.0, abs=1e-9), 900.0)
-    assert m.max_increase_hz_above_mode8 == 900.0
-    assert increase_metrics(f, od, cd, fr[:5]).max_increase_hz_above_mode8 is None
+    assert m.max_increase_hz_residual == 900.0
+    assert increase_metrics(f, od, cd, fr[:5]).max_increase_hz_residual is None
     assert increase_metrics(f, od, cd, fr, f_max_hz=600.0).max_increase_hz_any == 50.0
 
 
@@ -156,10 +156,31 @@ def test_evaluator_reproduces_the_run_metrics_of_the_paper_design():
                             tr.modal_frequencies_hz, ol, cl)
     assert r["stable"]
     assert r["reduction_db_at_mode1"] == pytest.approx(m.reduction_db_at_mode1, abs=1e-9)
-    assert r["above_mode8_db"] == pytest.approx(m.max_increase_db_above_mode8, abs=1e-6)
+    assert r["max_increase_db_residual"] == pytest.approx(m.max_increase_db_residual, abs=1e-6)
     assert r["below_mode1_db"] == pytest.approx(1.66, abs=0.02)
     assert 80.0 < r["max_increase_hz"] < 95.0
-    assert r["max_increase_db"] > r["above_mode8_db"] + 1.0
+    assert r["max_increase_db"] > r["max_increase_db_residual"] + 1.0
+
+
+def test_evaluator_residual_band_starts_at_mode_n_plus_1():
+    """With n_controlled = 12 the sample's residual metrics are taken from the 13th truth mode
+    on: recomputed on the evaluator's grid with the package's spectra, plain numpy masks."""
+    from dataclasses import replace
+
+    from acoustics_casadi.analysis import spectra as sp
+    from acoustics_casadi.analysis.loops import close_loop, open_loop
+    from acoustics_casadi.plant.modal import modal_plant
+
+    ev = replace(paper_evaluator(1000), n_controlled=12)
+    assert ev.fingerprint() != paper_evaluator(1000).fingerprint()      # a different cache entry
+    r = ev({})
+    tr = modal_plant(paper_truth(), "primary", "control", "mic")
+    ol, cl = open_loop(tr), close_loop(tr, paper_design())
+    f = sp.frequency_grid(1000.0, 1000, [ol.poles(), cl.poles()])
+    d = sp.to_db(sp.energy_spectrum(cl, f)) - sp.to_db(sp.energy_spectrum(ol, f))
+    hi = (f >= tr.modal_frequencies_hz[12]) & (f <= 1000.0)
+    assert r["max_increase_db_residual"] == pytest.approx(np.max(d[hi]), abs=1e-6)
+    assert r["max_increase_hz_residual"] == pytest.approx(f[hi][np.argmax(d[hi])], abs=1e-9)
 
 
 # ----------------------------------------------------------------------------- margins

@@ -128,7 +128,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
                          auto_order=False, primary=None, nominal_freqs_hz=None, ws_cutoff=None,
                          pade_order=3, method="tustin", prewarp_hz=None, f_max_hz=1000.0,
                          zeta=0.01, duration_s=1.5, n_points=4000,
-                         hinf_kwargs=None) -> Implementation:
+                         hinf_kwargs=None, n_controlled=None) -> Implementation:
     """Design (or take), reduce, discretise and verify a controller for a DSP.
 
     Two ways in:
@@ -163,7 +163,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
         Controller order after balanced truncation (default: the full order).
     auto_order : bool
         Choose the lowest order keeping the mode-1 reduction within 0.5 dB and the largest
-        increase above mode 8 within +0.5 dB of the full-order sampled loop.
+        increase in the residual band within +0.5 dB of the full-order sampled loop.
     primary : str, optional
         The disturbance input of ``truth`` the verification's impulse enters (default its
         first).
@@ -182,6 +182,9 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
         As in :func:`acoustics_casadi.implement.sampled.sampled_metrics`.
     hinf_kwargs : dict, optional
         With ``gp``: passed to :func:`acoustics_casadi.synthesis.hinf.hinf_synthesis`.
+    n_controlled : int, optional
+        The nominal model's mode count ``n`` (the controlled band ends at truth mode ``n``, the
+        residual band starts at ``n + 1``); default: the number of ``nominal_freqs_hz``.
     """
     t0 = time.perf_counter()
     timings = {}
@@ -212,6 +215,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
         ws_cutoff = None                       # no performance weight in a design without gp
     elif ws_cutoff is None:
         ws_cutoff = ws_cutoff_hz(gp)
+    n_controlled = int(np.size(nominal_freqs_hz)) if n_controlled is None else n_controlled
     fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff)
     dt = 1.0 / fs
     truth_f = np.asarray(truth.modal_frequencies_hz, dtype=float)
@@ -252,7 +256,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     def evaluate(Kd):
         lp = sampled_loop(truth, Kd, latency, primary)
         return sampled_metrics(truth, lp, ol, f_max_hz=f_max_hz, n_points=n_points, zeta=zeta,
-                               duration_s=duration_s)
+                               duration_s=duration_s, n_controlled=n_controlled)
 
     t = time.perf_counter()
     m_full = evaluate(Kd_full)

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
-from acoustics_casadi.analysis.metrics import increase_metrics
+from acoustics_casadi.analysis.metrics import Bands, frequency_bands, increase_metrics
 from acoustics_casadi.core.parallel import fork_split
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics,
                                                pressure_spectrum, spectrum_metrics, to_db)
@@ -32,7 +32,7 @@ __all__ = ["Simulation", "Spectra", "simulate", "spectra", "truth_zeta", "evalua
 
 
 def truth_zeta(cfg) -> float:
-    """The modal damping ratio of the truth model (sets the allowance at the band edges)."""
+    """The modal damping ratio of the truth model (sets the controlled band's top edge)."""
     if cfg.truth.modal_ratio is not None:
         return cfg.truth.modal_ratio
     return cfg.damping.modal_ratio or 0.01
@@ -84,6 +84,9 @@ class Spectra:
         primary -> {controller name -> IncreaseMetrics} of the energy spectra.
     microphone_increases : dict
         controller name -> {microphone -> IncreaseMetrics} of the pressure spectra.
+    bands : Bands
+        The controlled and residual bands of the metrics
+        (:func:`~acoustics_casadi.analysis.metrics.frequency_bands`, ``n = [nominal] n_modes``).
     """
 
     f_hz: np.ndarray
@@ -93,6 +96,7 @@ class Spectra:
     microphones: dict
     increases: dict
     microphone_increases: dict
+    bands: Bands | None = None
 
 
 def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = None) -> Simulation:
@@ -134,7 +138,7 @@ def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = 
     return Simulation(open_loop=ol, loops=loops, poles=poles, responses=responses)
 
 
-def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta) -> Spectra:
+def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta, n_controlled) -> Spectra:
     """Energy and pressure spectra of every stable loop and their metrics.
 
     Parameters
@@ -148,12 +152,15 @@ def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta) -> Spectra:
         Points of the uniform grid (the loops' pole frequencies are added).
     zeta : float
         Modal damping ratio of the truth model (sets the allowance at the band edge).
+    n_controlled : int
+        The nominal model's mode count ``n``: the controlled band ends at truth mode ``n``, the
+        residual band starts at ``n + 1``.
     """
     sim, primaries, mics = simulation, list(truth.disturbances), list(truth.pressures)
     ol = sim.open_loop
     stable = {n: cl for n, cl in sim.loops.items() if sim.stable(n)}
     f = frequency_grid(f_max_hz, n_points, [ol.poles()] + [cl.poles() for cl in stable.values()])
-    fr = truth.modal_frequencies_hz
+    fr, n = truth.modal_frequencies_hz, n_controlled
     energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(primaries)}
     pressure = {"open": to_db(pressure_spectrum(ol, f, mics, 0))}
     metrics, mic_metrics = {p: {} for p in primaries}, {}
@@ -162,20 +169,23 @@ def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta) -> Spectra:
         for i, p in enumerate(primaries):
             energy[p][name] = to_db(energy_spectrum(cl, f, i))
             metrics[p][name] = spectrum_metrics(f, energy[p]["open"], energy[p][name], fr, ol, cl,
-                                                zeta=zeta, f_max_hz=f_max_hz, input_index=i)
-            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, f_max_hz)
+                                                zeta=zeta, f_max_hz=f_max_hz, input_index=i,
+                                                n_controlled=n)
+            incs[p][name] = increase_metrics(f, energy[p]["open"], energy[p][name], fr, f_max_hz,
+                                             n)
         pressure[name] = to_db(pressure_spectrum(cl, f, mics, 0))
         mic_metrics[name] = pressure_metrics(f, pressure["open"], pressure[name], fr, ol, cl, mics,
                                              metrics[primaries[0]][name].mode1_peak_hz, 0,
-                                             zeta=zeta, f_max_hz=f_max_hz)
+                                             zeta=zeta, f_max_hz=f_max_hz, n_controlled=n)
         rows = increase_metrics(f, np.atleast_2d(pressure["open"]), np.atleast_2d(pressure[name]),
-                                fr, f_max_hz)
+                                fr, f_max_hz, n)
         mic_incs[name] = dict(zip(mics, rows))
     return Spectra(f_hz=f, energy_db=energy, pressure_db=pressure, metrics=metrics,
-                   microphones=mic_metrics, increases=incs, microphone_increases=mic_incs)
+                   microphones=mic_metrics, increases=incs, microphone_increases=mic_incs,
+                   bands=frequency_bands(fr, n, zeta, f_max_hz))
 
 
-def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, open_db=None,
+def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, n_controlled, open_db=None,
                         label="closed loop"):
     """Close ``K`` with the truth plant and give stability and the energy metrics per primary.
 
@@ -192,6 +202,8 @@ def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, open_db=None
         Modal damping ratio of the truth model.
     f_max_hz : float
         Top of the spectra, Hz.
+    n_controlled : int
+        The nominal model's mode count (the bands).
     open_db : dict, optional
         primary -> open-loop energy spectrum (dB) on ``f_hz``.
     label : str
@@ -209,7 +221,8 @@ def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, open_db=None
             od = open_db[p] if open_db is not None else to_db(energy_spectrum(open_loop_, f_hz, i))
             cd = to_db(energy_spectrum(cl, f_hz, i))
             metrics[p] = spectrum_metrics(f_hz, od, cd, truth.modal_frequencies_hz, open_loop_, cl,
-                                          zeta=zeta, f_max_hz=f_max_hz, input_index=i)
+                                          zeta=zeta, f_max_hz=f_max_hz, input_index=i,
+                                          n_controlled=n_controlled)
     return cl, summ, metrics
 
 
@@ -249,7 +262,8 @@ def compare_single_loudspeakers(request, nominal, truth, weights, mimo, f_hz, ze
             d = request.kind.design(nominal.with_controls(ctrl), weights, request.table,
                                     request.value)
         _, summ, met = evaluate_controller(truth.with_controls(ctrl), d.controller, f_hz, ol, zeta,
-                                           f_max_hz, open_db, label=f"H-inf {'+'.join(ctrl)}")
+                                           f_max_hz, nominal.n_modes, open_db,
+                                           label=f"{d.kind.title} {'+'.join(ctrl)}")
         m = BandMetrics.of(met.get(primaries[0]))
         rows.append(ComparisonRow(controls=ctrl, sensors=sensors, gamma=d.gamma,
                                   stable_with_truth=bool(summ.stable), synthesis_s=d.seconds,

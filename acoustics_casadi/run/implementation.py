@@ -17,8 +17,8 @@ from acoustics_casadi.synthesis.designs import kind
 
 __all__ = ["check_implementation", "implementation_controller", "export_implementation"]
 
-_REFERENCE_KEYS = ("stable_with_truth", "reduction_db_at_mode1", "max_increase_db_above_mode8",
-                   "max_reduction_db_below_mode7", "max_increase_db_any", "decay_time_60db_s",
+_REFERENCE_KEYS = ("stable_with_truth", "reduction_db_at_mode1", "max_increase_db_residual",
+                   "max_reduction_db_controlled", "max_increase_db_any", "decay_time_60db_s",
                    "order", "gamma")
 
 
@@ -86,7 +86,7 @@ def export_implementation(run, folder, progress=None) -> dict:
         **({} if design.generalized_plant is not None else
            {"controller": design.controller, "nominal": design.plant}),
         order=imp.order, auto_order=imp.auto_order, route=imp.route, primary=tr.primary,
-        nominal_freqs_hz=run.nominal.frequencies_hz,
+        nominal_freqs_hz=run.nominal.frequencies_hz, n_controlled=run.nominal.n_modes,
         ws_cutoff=(cfg.weights.performance.cutoff_hz if cfg.weights.performance is not None
                    else None), f_max_hz=cfg.spectra.f_max_hz, zeta=zeta,
         duration_s=cfg.simulation.duration_s, hinf_kwargs=hk)

@@ -225,7 +225,8 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
         sim = simulate(plants[1], designs, cfg.simulation.duration_s, cfg.simulation.n_samples,
                        progress)
     with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
-        spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta)
+        spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta,
+                       plants[0].n_modes)
     comparison, req = None, _comparison_request(requests)
     if req is not None and (compare if compare is not None else len(tr.controls) > 1):
         with progress.stage("comparison", "MIMO against every single loudspeaker (largest alpha)"):
