@@ -544,8 +544,8 @@ def test_reference_lists_every_key_of_every_model_and_of_the_schema():
     assert md.splitlines()[0] == "| table | key | type | unit | default | allowed | description |"
     assert len(md.splitlines()) == len(rows) + 2
     assert all(r[6] for r in rows)  # every key described
-    assert "| [weights.performance] | cutoff_hz | number | Hz | required | > 0 |" in md
-    assert "| [medium] | c | number | m/s | 343 | > 0 | speed of sound |" in md
+    assert "| [weights.performance] | cutoff_hz | number | Hz | required | > 0; 0.01 ... 1e+06 |" in md
+    assert "| [medium] | c | number | m/s | 343 | > 0; 50 ... 5000 | speed of sound |" in md
 
 
 # ----------------------------------------------------------------------------- the command line

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 __all__ = ["FieldError", "dimension", "bounds", "polygon", "source_placement", "default_alpha",
            "rigid_mode_hz", "implementation", "transducers", "measured_weight", "model"]
 
@@ -225,12 +227,17 @@ def rigid_mode_hz(geo, c: float, n: int) -> float | None:
     if geo.kind not in ("rectangle", "box"):
         return None
     dims = [geo.lx, geo.ly] + ([geo.lz] if geo.kind == "box" else [])
-    k = n + 1
-    grids = [[(i / L) ** 2 for i in range(k + 1)] for L in dims]
-    sums = [0.0]
-    for g in grids:
-        sums = [a + b for a in sums for b in g]
-    return 0.5 * c * math.sqrt(sorted(sums)[n])
+    step = 0.5 * c / np.asarray(dims, dtype=float)      # Hz per mode index along each axis
+    # a frequency F whose box of indices i_j <= F / step_j holds n + 1 index triples: every one
+    # lies below sqrt(d) F, so the n-th mode does too, and all modes below are enumerated
+    f = float(step.min())
+    while np.prod(np.floor(f / step) + 1.0) < n + 1:
+        f *= 2.0
+    top = f * math.sqrt(len(dims))
+    axes = np.meshgrid(*[(np.arange(int(top // s) + 1) * s) ** 2 for s in step], indexing="ij")
+    sq = np.sum(axes, axis=0).ravel()
+    return float(math.sqrt(np.partition(sq, n)[n]))
+
 
 
 def _hinf_name(alpha) -> str:
@@ -312,6 +319,14 @@ def model(cfg):
                 raise FieldError(("weights",), f"H-infinity designs ([hinf] alphas) need "
                                                f"[weights.{key}]")
     _truth(cfg)
+    f1 = rigid_mode_hz(geo, cfg.medium.c, 1)
+    if f1 is not None and cfg.spectra.f_max_hz <= f1:
+        raise FieldError(("spectra", "f_max_hz"),
+                         f"f_max_hz = {cfg.spectra.f_max_hz:g} Hz is not above the room's first "
+                         f"mode (about {f1:.1f} Hz): the spectra would hold no mode and no metric "
+                         f"at mode 1; use f_max_hz >= {10 * f1:.0f} (the modes the controller "
+                         f"acts on and above)")
     implementation(cfg)
+
     transducers(cfg)
     measured_weight(cfg)

@@ -17,8 +17,11 @@ from pathlib import Path
 from pydantic import BaseModel, ValidationError
 
 from acoustics_casadi.config import schema
+from acoustics_casadi.config.base import fmt_number, range_message
+
 from acoustics_casadi.config.checks import FieldError
 from acoustics_casadi.config.schema import ConfigError, ModelConfig
+from acoustics_casadi.config.textfile import check_nesting, decode
 
 __all__ = ["load_model", "parse_model", "replace"]
 
@@ -105,8 +108,17 @@ def _table_type(annotation):
     return None
 
 
+def _short(value, limit: int = 60) -> str:
+    """``repr(value)``, a huge integer as ``1.23e+29``, cut to ``limit`` characters."""
+    if isinstance(value, int) and not isinstance(value, bool) and abs(value) >= 10**15:
+        return fmt_number(value)
+    text = repr(value)
+    return text if len(text) <= limit else text[:limit - 3] + "..."
+
+
 def _got(value) -> str:
-    return f"got {type(value).__name__} {value!r}" if not isinstance(value, dict) else "got a table"
+    return f"got {type(value).__name__} {_short(value)}" if not isinstance(value, dict) \
+        else "got a table"
 
 
 _TYPES = {"float_type": "a number", "int_type": "an integer", "string_type": "a string",
@@ -148,20 +160,31 @@ def _describe(err: dict, loc: tuple, cls_at, tag: str | None) -> tuple[tuple, st
                                  f"{', '.join(schema.GEOMETRY_KINDS)}")
     if kind == "union_tag_not_found":
         return loc, (f"[geometry] needs the key 'kind' ({' | '.join(schema.GEOMETRY_KINDS)})")
+    if kind == "float_type" and isinstance(value, int) and not isinstance(value, bool):
+        cls = cls_at(loc[:-1]) if isinstance(key, str) else None
+        field = cls.model_fields.get(key) if cls is not None else None
+        extra = field.json_schema_extra if field is not None else None
+        if isinstance(extra, dict) and "range" in extra:
+            return loc, range_message(key, value, extra.get("unit", ""), *extra["range"],
+                                      extra.get("hint", ""))
+        return loc, (f"{fmt_number(value)} is too large for a number (an integer of "
+                     f"{len(str(abs(value)))} digits)")
+
     if kind in _TYPES:
         return loc, f"must be {_TYPES[kind]}, {_got(value)}"
     if kind in _OPS:
         op, name = _OPS[kind]
-        return loc, f"must be {op} {ctx.get(name):g}, got {value!r}"
+        return loc, f"must be {op} {ctx.get(name):g}, got {_short(value)}"
     if kind == "string_too_short":
         return loc, "must not be empty"
     if kind == "finite_number":
-        return loc, f"must be a finite number, got {value!r}"
+        return loc, f"must be a finite number, got {_short(value)}"
     if kind == "literal_error":
         expected = ctx.get("expected")
         if loc == ("weights", "actuator", "kind"):                # the union's other member
             expected = expected.replace(" or ", ", ") + " or 'measured'"
-        return loc, f"must be {expected}, got {value!r}"
+        return loc, f"must be {expected}, got {_short(value)}"
+
     if kind in ("too_short", "too_long"):
         n = ctx.get("actual_length")
         want = (f"at most {ctx.get('max_length')}" if kind == "too_long" else
@@ -244,10 +267,16 @@ def parse_model(text: str, source: str = "<model>", path: Path | None = None) ->
     ConfigError
         One line ``source, line N: key.path: message`` for the first problem in the file.
     """
+    if text.startswith("\ufeff"):                 # a UTF-8 byte-order mark: accepted
+        text = text[1:]
+    check_nesting(text, source)
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{source}: not valid TOML: {exc}") from None
+    except RecursionError:                        # pragma: no cover (check_nesting comes first)
+        raise ConfigError(f"{source}: arrays or inline tables nested too deep: remove the extra "
+                          f"brackets") from None
     return _validate(data, text, source, path)
 
 
@@ -267,11 +296,15 @@ def load_model(path) -> ModelConfig:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        data = path.read_bytes()
     except FileNotFoundError:
         raise ConfigError(f"model file {str(path)!r} not found") from None
+    except IsADirectoryError:
+        raise ConfigError(f"model file {str(path)!r} is a folder: give the .toml file in "
+                          f"it") from None
     except OSError as exc:
         raise ConfigError(f"cannot read model file {str(path)!r}: {exc}") from None
+    text = decode(data, str(path))
     return parse_model(text, source=str(path), path=path.resolve())
 
 

@@ -24,7 +24,7 @@ class ReportConfig(Table):
     max_increase_db: Number = _f(3.0, doc="a warning when a controller raises the energy, or the "
                                           "pressure at a microphone, by more than this over the "
                                           "open room at any frequency of the band", unit="dB",
-                                 gt=0)
+                                 gt=0, range=(0.01, 100.0))
     formats: Annotated[tuple[Literal[FIGURE_FORMATS], ...],
                        BeforeValidator(_tupled), Field(min_length=1)] = _f(
         ("png",), doc="figure files: PNG (200 dpi, always written) plus any of pdf, svg")
@@ -44,12 +44,13 @@ class ReportConfig(Table):
 
 class ImplementationConfig(Table):
     fs_hz: Number = _f(doc="sample rate of the DSP (at least twice the highest nominal mode and "
-                           "twice W_s's cut-off)", unit="Hz", gt=0)
+                           "twice W_s's cut-off)", unit="Hz", gt=0, range=(10.0, 1e7))
     latency_samples: int = _f(1, doc="loop delay: the output computed from microphone sample k "
                                      "reaches the loudspeaker's hold at sample k + latency",
-                              unit="samples", ge=0)
+                              unit="samples", ge=0, range=(0, 1000))
     order: int | None = _f(None, doc="controller order after balanced truncation (default: the "
-                                     "full order; not with auto_order)", ge=1)
+                                     "full order; not with auto_order)", ge=1, range=(1, 1000))
+
     auto_order: bool = _f(False, doc="the lowest order keeping mode 1 within 0.5 dB and the "
                                      "increase above mode 8 within +0.5 dB of the full order")
     route: Literal[ROUTES] = _f("discretise", doc="discretise: continuous design with a Pade "

@@ -17,6 +17,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 from acoustics_casadi.config import schema
+from acoustics_casadi.config.base import fmt_number
 
 __all__ = ["reference_rows", "reference_markdown"]
 
@@ -92,6 +93,11 @@ def _allowed(field) -> str:
     annotation, meta = _unwrap(field.annotation)
     text = _type(field.annotation) == "string"
     parts = _constraints(list(field.metadata) + meta, text=text)
+    extra = field.json_schema_extra if isinstance(field.json_schema_extra, dict) else {}
+    if "range" in extra:                      # the physical range (Table._in_range checks it)
+        lo, hi = extra["range"]
+        parts.append(f"{fmt_number(lo)} ... {fmt_number(hi)}")
+
     for a in _args(annotation) if _is_optional(annotation) else [annotation]:
         a, m = _unwrap(a)
         parts += _constraints(m, text=text)

@@ -12,12 +12,17 @@ from typing import Annotated
 
 from pydantic import BeforeValidator, Field, model_validator
 
-from acoustics_casadi.config.base import ConfigError, Interval, Number, Table, _f, _tupled
+from acoustics_casadi.config.base import (COORD_RANGE_M, ConfigError, Interval, Number, Table, _f,
+                                          _tupled)
 from acoustics_casadi.config.checks import FieldError
 from acoustics_casadi.core.air import T_DESIGN_DEGC
 
 __all__ = ["RobustnessConfig", "T_DESIGN_DEGC"]
 
+
+#: Temperatures above absolute zero, degC; factors (of damping, dimensions, walls) up to 1000.
+_TEMP = (-273.0, 1000.0)
+_FACTOR = (0.0, 1000.0)
 
 _Names = Annotated[tuple[Annotated[str, Field(min_length=1)], ...], BeforeValidator(_tupled),
                    Field(min_length=1)]
@@ -26,45 +31,63 @@ _Boxes = Annotated[tuple[_Box, ...], BeforeValidator(_tupled), Field(min_length=
 
 
 class RobustnessConfig(Table):
-    alpha: Number | None = _f(None, doc="the design studied (default: [hinf] default_alpha)", gt=0)
-    n_values: int = _f(11, doc="points of every one-parameter sweep", ge=2)
+    alpha: Number | None = _f(None, doc="the design studied (default: [hinf] default_alpha)", gt=0,
+                    range=(1e-8, 1e8))
+    n_values: int = _f(11, doc="points of every one-parameter sweep", ge=2, range=(2, 1000))
     n_points: int = _f(1000, doc="uniform spectrum points per sample (pole frequencies added)",
-                       ge=10)
-    temperature_degC: Interval = _f((-10.0, 40.0), doc="temperature sweep", unit="degC")
+                       ge=10, range=(10, 10**6))
+    temperature_degC: Interval = _f((-10.0, 40.0), doc="temperature sweep", unit="degC",
+                    range=_TEMP)
     temperature_search_degC: Interval = _f((-200.0, 200.0), doc="temperature margin search range",
-                                           unit="degC")
-    temperature_tol_degC: Number = _f(0.25, doc="temperature margin tolerance", unit="degC", gt=0)
+                                           unit="degC", range=_TEMP)
+    temperature_tol_degC: Number = _f(0.25, doc="temperature margin tolerance", unit="degC", gt=0,
+                    range=(1e-6, 100.0))
     humidity_pct: Interval | None = _f(None, doc="relative humidity sweep at the design "
                                                  "temperature, within [0, 100] (the design in dry "
-                                                 "air); none: no humidity sweep", unit="%")
-    humidity_tol_pct: Number = _f(1.0, doc="humidity margin tolerance", unit="%", gt=0)
-    damping_factor: Interval = _f((0.5, 2.0), doc="modal damping factor sweep (geometric)", unit="-")
-    damping_search: Interval = _f((0.05, 20.0), doc="damping margin search range", unit="-")
-    damping_tol: Number = _f(0.01, doc="damping margin tolerance", unit="-", gt=0)
-    dimension_factor: Interval = _f((0.98, 1.02), doc="room dimension factor sweep", unit="-")
-    dimension_search: Interval = _f((0.8, 1.2), doc="dimension margin search range", unit="-")
-    dimension_tol: Number = _f(0.001, doc="dimension margin tolerance", unit="-", gt=0)
+                                                 "air); none: no humidity sweep", unit="%",
+                    range=(0.0, 100.0))
+    humidity_tol_pct: Number = _f(1.0, doc="humidity margin tolerance", unit="%", gt=0,
+                    range=(1e-6, 100.0))
+    damping_factor: Interval = _f((0.5, 2.0), doc="modal damping factor sweep (geometric)", unit="-",
+                    range=_FACTOR)
+    damping_search: Interval = _f((0.05, 20.0), doc="damping margin search range", unit="-",
+                    range=_FACTOR)
+    damping_tol: Number = _f(0.01, doc="damping margin tolerance", unit="-", gt=0,
+                    range=(1e-9, 10.0))
+    dimension_factor: Interval = _f((0.98, 1.02), doc="room dimension factor sweep", unit="-",
+                    range=_FACTOR)
+    dimension_search: Interval = _f((0.8, 1.2), doc="dimension margin search range", unit="-",
+                    range=_FACTOR)
+    dimension_tol: Number = _f(0.001, doc="dimension margin tolerance", unit="-", gt=0,
+                    range=(1e-9, 10.0))
     wall_factor: Interval = _f((0.5, 1.5), doc="wall impedance factor sweep (FEM truths with "
-                                               "impedance walls only)", unit="-")
-    wall_search: Interval = _f((0.05, 20.0), doc="wall margin search range", unit="-")
-    wall_tol: Number = _f(0.01, doc="wall margin tolerance", unit="-", gt=0)
+                                               "impedance walls only)", unit="-", range=_FACTOR)
+    wall_search: Interval = _f((0.05, 20.0), doc="wall margin search range", unit="-",
+                    range=_FACTOR)
+    wall_tol: Number = _f(0.01, doc="wall margin tolerance", unit="-", gt=0, range=(1e-9, 10.0))
     position_radius_m: Number = _f(0.05, doc="largest transducer displacement of the position "
-                                             "sweep", unit="m", gt=0)
+                                             "sweep", unit="m", gt=0, range=(1e-6, 1000.0))
     position_search_m: Number = _f(1.0, doc="position margin search range (0 to this)", unit="m",
-                                   gt=0)
-    position_tol_m: Number = _f(0.002, doc="position margin tolerance", unit="m", gt=0)
-    n_directions: int = _f(8, doc="random directions per displacement (the worst counts)", ge=1)
+                                   gt=0, range=(1e-6, 1000.0))
+    position_tol_m: Number = _f(0.002, doc="position margin tolerance", unit="m", gt=0,
+                    range=(1e-9, 1000.0))
+    n_directions: int = _f(8, doc="random directions per displacement (the worst counts)", ge=1,
+                    range=(1, 10000))
     moved: _Names | None = _f(None, doc="the transducers that move (default: the control sources "
                                         "and the microphones)")
     obstacles: _Boxes | None = _f(None, doc="FEM truths: boxes of furniture [[xmin, xmax], [ymin, "
                                             "ymax](, [zmin, zmax])], each put into the room alone "
-                                            "(its cells removed, rigid surfaces)", unit="m")
-    samples: int = _f(200, doc="Monte Carlo samples", ge=1)
-    seed: int = _f(20240611, doc="seed of the random directions and the Monte Carlo", ge=0)
+                                            "(its cells removed, rigid surfaces)", unit="m",
+                    range=COORD_RANGE_M)
+    samples: int = _f(200, doc="Monte Carlo samples", ge=1, range=(1, 10**6))
+    seed: int = _f(20240611, doc="seed of the random directions and the Monte Carlo", ge=0,
+                    range=(0, 2**63 - 1))
     mc_temperature_degC: Interval = _f((10.0, 30.0), doc="Monte Carlo temperature range",
-                                       unit="degC")
-    mc_position_radius_m: Number = _f(0.05, doc="Monte Carlo displacement radius", unit="m", ge=0)
-    mc_damping_factor: Interval = _f((0.7, 1.4), doc="Monte Carlo damping factor range", unit="-")
+                                       unit="degC", range=_TEMP)
+    mc_position_radius_m: Number = _f(0.05, doc="Monte Carlo displacement radius", unit="m", ge=0,
+                    range=(0.0, 1000.0))
+    mc_damping_factor: Interval = _f((0.7, 1.4), doc="Monte Carlo damping factor range", unit="-",
+                    range=_FACTOR)
 
     @model_validator(mode="after")
     def _ranges(self):

@@ -21,9 +21,14 @@ from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainVal
                       Tag, model_validator)
 
 from acoustics_casadi.config import checks
-from acoustics_casadi.config.base import (ConfigError, Interval, Number, Table, Vector,  # noqa: F401
-                                          _f, _tupled)
+from acoustics_casadi.config.base import (COORD_RANGE_M, LENGTH_HINT,  # noqa: F401
+                                          ConfigError, Interval, Number, Table, Vector, _f,
+                                          _tupled)
 from acoustics_casadi.config.checks import FieldError
+from acoustics_casadi.config.geometry import (_GEOMETRIES, GEOMETRY_KEYS,  # noqa: F401
+                                              GEOMETRY_KINDS, BoxGeometry,
+                                              ExtrudedPolygonGeometry, GeometryConfig,
+                                              MeshGeometry, PolygonGeometry, RectangleGeometry)
 from acoustics_casadi.config.output import ImplementationConfig, ReportConfig
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.config.transducers import (LoudspeakerConfig, MicrophoneConfig,
@@ -76,6 +81,10 @@ def _impedance(value) -> complex:
 Impedance = Annotated[complex, PlainValidator(_impedance),
                       Field(json_schema_extra={"toml_type": "number or [re, im]"})]
 
+#: A modal damping ratio: 0 (undamped) ... 0.5, a loss a room never exceeds.
+_ZETA = dict(ge=0, lt=1, range=(0.0, 0.5))
+_COORD = dict(unit="m", range=COORD_RANGE_M, hint=LENGTH_HINT)
+
 
 
 # ----------------------------------------------------------------------------- tables
@@ -84,113 +93,17 @@ class ModelSection(Table):
     description: str = _f("", doc="one line for people")
 
 
-_L = dict(unit="m", gt=0)
-_N = dict(unit="", ge=1)
-
-
-class RectangleGeometry(Table):
-    """A 2-D rectangle ``[0, lx] x [0, ly]`` on a structured grid (walls xmin, xmax, ymin, ymax)."""
-
-    kind: Literal["rectangle"] = _f(doc="geometry kind")
-    lx: Number = _f(doc="side length along x", **_L)
-    ly: Number = _f(doc="side length along y", **_L)
-    nx: int = _f(doc="elements along x", **_N)
-    ny: int = _f(doc="elements along y", **_N)
-
-
-class BoxGeometry(Table):
-    """A 3-D box ``[0, lx] x [0, ly] x [0, lz]`` (walls xmin ... zmax)."""
-
-    kind: Literal["box"] = _f(doc="geometry kind")
-    lx: Number = _f(doc="side length along x", **_L)
-    ly: Number = _f(doc="side length along y", **_L)
-    lz: Number = _f(doc="side length along z", **_L)
-    nx: int = _f(doc="elements along x", **_N)
-    ny: int = _f(doc="elements along y", **_N)
-    nz: int = _f(doc="elements along z", **_N)
-
-
-_Vertices = Annotated[tuple[Interval, ...], BeforeValidator(_tupled)]
-_WallNames = (Annotated[tuple[str, ...], BeforeValidator(_tupled)]
-              | dict[str, Annotated[tuple[int, ...], BeforeValidator(_tupled)]] | None)
-
-
-class _Outline(Table):
-    """The checks of a polygon outline (shared by the 2-D and the extruded polygon)."""
-
-    @model_validator(mode="after")
-    def _outline(self):
-        checks.polygon(self)
-        return self
-
-
-class PolygonGeometry(_Outline):
-    """A 2-D polygon outline meshed by gmsh (walls: ``wall_names``, default wall0, wall1, ...)."""
-
-    kind: Literal["polygon"] = _f(doc="geometry kind")
-    vertices: _Vertices = _f(doc="outline [[x, y], ...] (edge i from vertex i to i+1)",
-                             unit="m", min_length=3)
-    h: Number | None = _f(None, doc="element size (default: from f_max_hz)", **_L)
-    f_max_hz: Number | None = _f(None, doc="highest frequency the mesh must resolve", unit="Hz",
-                                 gt=0)
-    elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
-                                                gt=0)
-    wall_names: _WallNames = _f(None, doc="one name per edge, or wall name -> list of edge "
-                                          "indices")
-
-
-class ExtrudedPolygonGeometry(_Outline):
-    """A 3-D room: the polygon (x, y) extruded along z (walls: the edges' names, floor, ceiling)."""
-
-    kind: Literal["extruded_polygon"] = _f(doc="geometry kind")
-    vertices: _Vertices = _f(doc="outline [[x, y], ...] in the x-y plane (edge i from vertex i "
-                                 "to i+1)", unit="m", min_length=3)
-    height: Number = _f(doc="extrusion height (along z)", **_L)
-    h: Number | None = _f(None, doc="element size (default: from f_max_hz)", **_L)
-    f_max_hz: Number | None = _f(None, doc="highest frequency the mesh must resolve", unit="Hz",
-                                 gt=0)
-    elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
-                                                gt=0)
-    wall_names: _WallNames = _f(None, doc="one name per profile edge, or wall name -> list of "
-                                          "edge indices")
-
-
-class MeshGeometry(Table):
-    """A mesh file (any format meshio reads); walls and regions are its tagged groups."""
-
-    kind: Literal["mesh"] = _f(doc="geometry kind")
-    file: str = _f(doc="mesh file, relative to the model file", min_length=1)
-
-
-_GEOMETRIES = {"rectangle": RectangleGeometry, "box": BoxGeometry, "polygon": PolygonGeometry,
-               "extruded_polygon": ExtrudedPolygonGeometry, "mesh": MeshGeometry}
-GEOMETRY_KINDS = tuple(_GEOMETRIES)
-GEOMETRY_KEYS = ("kind", "lx", "ly", "lz", "nx", "ny", "nz", "vertices", "height", "h", "f_max_hz",
-                 "elements_per_wavelength", "wall_names", "file")
-# the keys of the other kinds read as None (one attribute API for every geometry)
-for _cls in _GEOMETRIES.values():
-    for _key in GEOMETRY_KEYS:
-        if _key not in _cls.model_fields:
-            setattr(_cls, _key, property(lambda self: None))
-
-
-def _geometry_kind(value):
-    return value.get("kind") if isinstance(value, dict) else getattr(value, "kind", None)
-
-
-GeometryConfig = Annotated[Union[tuple(Annotated[cls, Tag(k)] for k, cls in _GEOMETRIES.items())],
-                           Discriminator(_geometry_kind)]
-
-
 class MediumConfig(Table):
-    c: Number = _f(343.0, doc="speed of sound", unit="m/s", gt=0)
-    rho: Number = _f(1.21, doc="density", unit="kg/m^3", gt=0)
+    c: Number = _f(343.0, doc="speed of sound", unit="m/s", gt=0, range=(50.0, 5000.0))
+    rho: Number = _f(1.21, doc="density", unit="kg/m^3", gt=0, range=(0.01, 5000.0))
 
 
 class DampingConfig(Table):
-    modal_ratio: Number | None = _f(None, doc="modal damping ratio of every mode", ge=0, lt=1)
+    modal_ratio: Number | None = _f(None, doc="modal damping ratio of every mode", **_ZETA)
     walls: dict[str, Impedance] = _f({}, doc="wall tag -> normal impedance z, a number or "
-                                             "[re, im]; unlisted walls are rigid", unit="Pa*s/m")
+                                             "[re, im]; unlisted walls are rigid; |z| within "
+                                             "1 ... 1e9 Pa*s/m (air: rho c = 415)",
+                                     unit="Pa*s/m", range=(1.0, 1e9))
 
 
 class SourceConfig(Table):
@@ -199,9 +112,9 @@ class SourceConfig(Table):
     box: (Annotated[tuple[Interval, ...], BeforeValidator(_tupled), Field(min_length=1)]
           | None) = _f(None, doc="uniform source over the cells whose centroid lies in "
                                  "[[xmin, xmax], [ymin, ymax](, [zmin, zmax])]: one [min, max] "
-                                 "with min < max per room dimension, inside the room", unit="m")
+                                 "with min < max per room dimension, inside the room", **_COORD)
     point: Vector | None = _f(None, doc="point source at [x, y(, z)] (the room's dimension), "
-                                        "inside the room", unit="m")
+                                        "inside the room", **_COORD)
     region: str | None = _f(None, doc="a named cell region of the mesh file", min_length=1)
 
     @model_validator(mode="after")
@@ -223,21 +136,25 @@ class SourceConfig(Table):
 class SensorConfig(Table):
     name: str = _f(doc="unique name of the microphone", min_length=1)
     position: Vector = _f(doc="microphone position [x, y(, z)] (the room's dimension), inside "
-                              "the room", unit="m")
+                              "the room", **_COORD)
 
 
 class NominalConfig(Table):
-    n_modes: int = _f(7, doc="retained non-rigid FEM modes of the design model", ge=1)
+    n_modes: int = _f(7, doc="retained non-rigid FEM modes of the design model", ge=1,
+                      range=(1, 500))
 
 
 class HinfConfig(Table):
     alphas: Annotated[tuple[Annotated[Number, Field(gt=0)], ...],
-                      BeforeValidator(_tupled)] = _f((), doc="weighting factors alpha, one "
-                                                             "H-infinity design each")
-    suboptimal: Number = _f(1.05, doc="design gamma / optimal gamma", ge=1)
-    gamma_rtol: Number = _f(1e-3, doc="relative tolerance of the gamma search", gt=0, lt=1)
+                      BeforeValidator(_tupled), Field(max_length=50)] = _f(
+        (), doc="weighting factors alpha, one H-infinity design each (at most 50)",
+        range=(1e-8, 1e8))
+    suboptimal: Number = _f(1.05, doc="design gamma / optimal gamma", ge=1, range=(1.0, 100.0))
+    gamma_rtol: Number = _f(1e-3, doc="relative tolerance of the gamma search", gt=0, lt=1,
+                            range=(1e-9, 0.5))
     default_alpha: Number | None = _f(None, doc="the design the model is judged by, one of "
-                                                "alphas (default: the largest)", gt=0)
+                                                "alphas (default: the largest)", gt=0,
+                                      range=(1e-8, 1e8))
 
     @model_validator(mode="before")
     @classmethod
@@ -256,9 +173,11 @@ class HinfConfig(Table):
 
 
 class LQGConfig(Table):
-    control_weight: Number = _f(1.0, doc="r in J = int (E + r u^2) dt", gt=0)
-    process_noise: Number = _f(1.0, doc="intensity of w2 on every state", gt=0)
-    sensor_noise: Number = _f(1.0, doc="intensity of w1 on each microphone", gt=0)
+    control_weight: Number = _f(1.0, doc="r in J = int (E + r u^2) dt", gt=0, range=(1e-10, 1e10))
+    process_noise: Number = _f(1.0, doc="intensity of w2 on every state", gt=0,
+                               range=(1e-10, 1e10))
+    sensor_noise: Number = _f(1.0, doc="intensity of w1 on each microphone", gt=0,
+                              range=(1e-10, 1e10))
 
 
 EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy", "pardiso", "slepc")
@@ -269,11 +188,12 @@ FEM_TRUTH_KEYS = ("refine", "mesher", "eigensolver", "mesh_file", "mpi_ranks", "
 class TruthConfig(Table):
     kind: Literal["analytic", "fem"] = _f("analytic", doc="analytic (rigid rectangle or box) or "
                                                          "fem (a finer FEM of the same room)")
-    n_modes: int = _f(51, doc="non-rigid modes of the truth model", ge=1)
+    n_modes: int = _f(51, doc="non-rigid modes of the truth model", ge=1, range=(1, 100000))
     modal_ratio: Number | None = _f(None, doc="modal damping ratio (default: [damping] "
-                                              "modal_ratio)", ge=0, lt=1)
+                                              "modal_ratio)", **_ZETA)
     refine: int = _f(2, doc="fem: resolution factor; structured grids get refine x the cells per "
-                            "direction, gmsh geometries are re-meshed at h / refine", ge=2)
+                            "direction, gmsh geometries are re-meshed at h / refine", ge=2,
+                     range=(2, 16))
     mesher: Literal["delaunay", "hxt"] = _f("delaunay", doc="fem of an extruded polygon: gmsh "
                                                             "3-D algorithm (hxt: faster on large "
                                                             "meshes)")
@@ -282,7 +202,8 @@ class TruthConfig(Table):
     mesh_file: str | None = _f(None, doc="fem of a [geometry] kind = \"mesh\" room: a finer mesh "
                                          "of the same room, relative to the model file",
                                min_length=1)
-    mpi_ranks: int = _f(1, doc="fem with eigensolver = \"slepc\": MPI ranks (mpiexec -n)", ge=1)
+    mpi_ranks: int = _f(1, doc="fem with eigensolver = \"slepc\": MPI ranks (mpiexec -n)", ge=1,
+                        range=(1, 100000))
     hostfile: str | None = _f(None, doc="fem with eigensolver = \"slepc\": MPI host file for a "
                                         "run across nodes, relative to the model file",
                               min_length=1)
@@ -301,13 +222,17 @@ class TruthConfig(Table):
 
 
 class SimulationConfig(Table):
-    duration_s: Number = _f(1.5, doc="impulse response horizon", unit="s", gt=0)
-    n_samples: int = _f(3000, doc="points of the output time grid", ge=2)
+    duration_s: Number = _f(1.5, doc="impulse response horizon", unit="s", gt=0,
+                            range=(0.001, 3600.0))
+    n_samples: int = _f(3000, doc="points of the output time grid", ge=2, range=(10, 10**7))
 
 
 class SpectraConfig(Table):
-    f_max_hz: Number = _f(1000.0, doc="highest frequency of the spectra", unit="Hz", gt=0)
-    n_points: int = _f(4000, doc="uniform grid points (pole frequencies are added)", ge=2)
+    f_max_hz: Number = _f(1000.0, doc="highest frequency of the spectra (above the first room "
+                                      "mode)", unit="Hz", gt=0, range=(1.0, 100000.0))
+    n_points: int = _f(4000, doc="uniform grid points (pole frequencies are added)", ge=2,
+                       range=(10, 10**7))
+
 
 
 _Items = BeforeValidator(_tupled)

@@ -37,21 +37,26 @@ _WOOFER = dict(Re=5.6, Le=0.5e-3, Bl=6.5, Mms=0.015, Cms=1.0e-3, Rms=1.0, Sd=0.0
 
 
 class LoudspeakerConfig(Table):
-    Re: Number = _f(_WOOFER["Re"], doc="voice-coil DC resistance", unit="ohm", gt=0)
+    Re: Number = _f(_WOOFER["Re"], doc="voice-coil DC resistance", unit="ohm", gt=0,
+                    range=(0.01, 1000.0))
     Le: Number = _f(_WOOFER["Le"], doc="voice-coil inductance (0: the current is algebraic)",
-                    unit="H", ge=0)
-    Bl: Number = _f(_WOOFER["Bl"], doc="force factor", unit="T m", gt=0)
-    Mms: Number = _f(_WOOFER["Mms"], doc="moving mass including the air load", unit="kg", gt=0)
-    Cms: Number = _f(_WOOFER["Cms"], doc="suspension compliance", unit="m/N", gt=0)
+                    unit="H", ge=0, range=(0.0, 1.0))
+    Bl: Number = _f(_WOOFER["Bl"], doc="force factor", unit="T m", gt=0, range=(0.01, 1000.0))
+    Mms: Number = _f(_WOOFER["Mms"], doc="moving mass including the air load", unit="kg", gt=0,
+                     range=(1e-6, 100.0))
+    Cms: Number = _f(_WOOFER["Cms"], doc="suspension compliance", unit="m/N", gt=0,
+                     range=(1e-8, 1.0))
     Rms: Number = _f(_WOOFER["Rms"], doc="mechanical resistance of the suspension", unit="kg/s",
-                     ge=0)
-    Sd: Number = _f(_WOOFER["Sd"], doc="effective piston area", unit="m^2", gt=0)
+                     ge=0, range=(0.0, 1e4))
+    Sd: Number = _f(_WOOFER["Sd"], doc="effective piston area", unit="m^2", gt=0,
+                    range=(1e-6, 10.0))
     name: str = _f("generic 6.5-inch woofer", doc="a label for the report", min_length=1)
 
 
 class MicrophoneConfig(Table):
-    sensitivity: Number = _f(0.05, doc="pass-band sensitivity", unit="V/Pa", gt=0)
-    cutoff_hz: Number = _f(10.0, doc="high-pass corner", unit="Hz", gt=0)
+    sensitivity: Number = _f(0.05, doc="pass-band sensitivity", unit="V/Pa", gt=0,
+                             range=(1e-6, 1000.0))
+    cutoff_hz: Number = _f(10.0, doc="high-pass corner", unit="Hz", gt=0, range=(0.001, 1e4))
     order: Literal[1, 2] = _f(1, doc="high-pass order: 1 (s / (s + wc)) or 2 (Butterworth)")
     name: str = _f("microphone", doc="a label for the report", min_length=1)
 
@@ -64,7 +69,9 @@ class TransducersConfig(Table):
                                       "microphone at the sensor")
     depth: Number | None = _f(None, doc="2-D rooms: thickness of the slab the cone's volume "
                                         "velocity spreads over (default 1 m, the unit depth of a "
-                                        "2-D model); not in 3-D", unit="m", gt=0)
+                                        "2-D model); not in 3-D", unit="m", gt=0,
+                        range=(0.001, 1000.0))
     excursion_weight: Number = _f(1.0, doc="H-infinity output z3 = excursion_weight x_d on the "
                                            "cone displacement (keeps the plant free of a zero at "
-                                           "s = 0)", unit="1/m", gt=0)
+                                           "s = 0)", unit="1/m", gt=0, range=(1e-6, 1e6))
+

@@ -21,11 +21,12 @@ __all__ = ["FilterConfig", "MeasuredWeightConfig", "WeightsConfig", "ActuatorWei
 
 class FilterConfig(Table):
     kind: Literal["chebyshev1_highpass", "butterworth_lowpass"] = _f(doc="filter prototype")
-    order: int = _f(doc="filter order (number of states)", ge=1)
+    order: int = _f(doc="filter order (number of states)", ge=1, range=(1, 12))
     cutoff_hz: Number = _f(doc="cut-off: pass-band edge (Chebyshev), -3 dB (Butterworth)",
-                           unit="Hz", gt=0)
+                           unit="Hz", gt=0, range=(0.01, 1e6), hint="cut-offs are in Hz "
+                                                                    "(0.38 kHz is 380 Hz)")
     ripple_db: Number | None = _f(None, doc="pass-band ripple (chebyshev1_highpass only)",
-                                  unit="dB", gt=0)
+                                  unit="dB", gt=0, range=(0.01, 3.0))
 
     @model_validator(mode="after")
     def _ripple(self):
@@ -42,12 +43,15 @@ class MeasuredWeightConfig(Table):
     kind: Literal["measured"] = _f(doc="W_a only: a stable minimum-phase biproper filter fitted "
                                        "over the additive uncertainty |Delta| = |P_truth - "
                                        "P_nominal| (paper Eqs. 5-6)")
-    order: int = _f(4, doc="filter order (number of states)", ge=1)
-    margin: Number = _f(1.25, doc="|W_a| >= margin |Delta| on the fit grid", gt=0)
-    floor: Number = _f(0.01, doc="smallest |W_a| as a fraction of max |Delta|", ge=0, lt=1)
+    order: int = _f(4, doc="filter order (number of states)", ge=1, range=(1, 12))
+    margin: Number = _f(1.25, doc="|W_a| >= margin |Delta| on the fit grid", gt=0,
+                        range=(0.01, 100.0))
+    floor: Number = _f(0.01, doc="smallest |W_a| as a fraction of max |Delta|", ge=0, lt=1,
+                       range=(0.0, 0.99))
     f_min_hz: Number = _f(1.0, doc="lowest frequency of the log-spaced fit grid (the highest is "
-                                   "[spectra] f_max_hz)", unit="Hz", gt=0)
-    n_points: int = _f(2000, doc="points of the fit grid", ge=20)
+                                   "[spectra] f_max_hz)", unit="Hz", gt=0, range=(0.001, 1e5))
+    n_points: int = _f(2000, doc="points of the fit grid", ge=20, range=(20, 10**6))
+
 
 
 def _weight_kind(value):
