@@ -33,7 +33,7 @@ import numpy as np
 import scipy.linalg as sla
 
 from acoustics_casadi.core.checks import positive, positive_int
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.errors import InputError, NumericalError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.hinf import hinf_synthesis
 
@@ -219,8 +219,22 @@ def pade_system(tau, order) -> control.StateSpace:
     tau = positive(tau, "tau", "s", allow_zero=True)
     if tau == 0:
         return control.ss([], [], [], [[1.0]])
-    num, den = control.pade(tau, positive_int(order, "pade_order"))
-    return control.ss(control.tf(num, den))
+    order = positive_int(order, "pade_order")
+    fix = ("the delay (latency_samples + 1/2) / fs_hz must lie within 1e-12 ... 1e6 s: change "
+           "[implementation] fs_hz or latency_samples")
+    try:
+        num, den = control.pade(tau, order)
+        sys = control.ss(control.tf(num, den))
+    except (ZeroDivisionError, ValueError, OverflowError, FloatingPointError,
+            np.linalg.LinAlgError) as exc:
+        raise NumericalError(f"the Pade approximation of a {tau:g} s delay (order {order}) "
+                             f"failed ({type(exc).__name__}: {exc}): {fix}") from None
+    if sys.nstates != order or not all(np.all(np.isfinite(m)) for m in (sys.A, sys.B, sys.C,
+                                                                         sys.D)):
+        raise NumericalError(f"the Pade approximation of a {tau:g} s delay (order {order}) is "
+                             f"not finite: {fix}")
+    return sys
+
 
 
 def _split_control(gp: GeneralizedPlant):

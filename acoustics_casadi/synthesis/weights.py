@@ -20,7 +20,7 @@ import numpy as np
 from scipy import signal
 
 from acoustics_casadi.core.checks import positive, positive_int, type_error
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.errors import InputError, NumericalError
 
 __all__ = [
     "WeightError",
@@ -36,9 +36,26 @@ class WeightError(InputError):
     """A weighting filter that cannot be used (improper, unstable, non-finite, bad parameters)."""
 
 
+def _design(design, what: str, fix: str):
+    """``design()`` (a scipy filter design); a failure of the library as a NumericalError."""
+    try:
+        with np.errstate(divide="raise", over="raise", invalid="raise"):
+            b, a = design()
+    except (ZeroDivisionError, FloatingPointError, ValueError, OverflowError,
+            np.linalg.LinAlgError) as exc:
+        raise NumericalError(f"the design of {what} failed ({type(exc).__name__}: {exc}): "
+                             f"{fix}") from None
+    if not (np.all(np.isfinite(b)) and np.all(np.isfinite(a))):
+        raise NumericalError(f"the design of {what} gave non-finite coefficients: {fix}")
+    return b, a
+
+
 def _scaled_prototype(b, a, wc, name):
     """State-space of the normalised prototype b/a (cut-off 1 rad/s) scaled to cut-off wc rad/s."""
     A1, B1, C1, D1 = signal.tf2ss(b, a)
+    if not np.isfinite(wc) or not all(np.all(np.isfinite(wc * m)) for m in (A1, B1)):
+        raise NumericalError(f"{name}: the cut-off {wc / (2 * np.pi):g} Hz makes the filter's "
+                             f"matrices non-finite: give a cut-off within 0.01 Hz ... 1 MHz")
     sys = control.ss(wc * A1, wc * B1, C1, D1, inputs=["in"], outputs=["out"], name=name)
     return check_weight(sys, name)
 
@@ -66,7 +83,9 @@ def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
     fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=WeightError)
     rp = positive(ripple_db, "ripple_db (pass-band ripple of the Chebyshev high-pass)", "dB",
                   error=WeightError)
-    b, a = signal.cheby1(order, rp, 1.0, btype="highpass", analog=True)
+    b, a = _design(lambda: signal.cheby1(order, rp, 1.0, btype="highpass", analog=True),
+                   f"a Chebyshev high-pass of order {order} with {rp:g} dB ripple",
+                   "give ripple_db within 0.01 ... 3 dB and an order within 1 ... 12")
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_a")
 
 
@@ -87,8 +106,10 @@ def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
     """
     order = positive_int(order, "order (of the Butterworth low-pass)", error=WeightError)
     fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=WeightError)
-    b, a = signal.butter(order, 1.0, btype="lowpass", analog=True)
+    b, a = _design(lambda: signal.butter(order, 1.0, btype="lowpass", analog=True),
+                   f"a Butterworth low-pass of order {order}", "give an order within 1 ... 12")
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_s")
+
 
 
 def check_weight(sys, name="weight") -> control.StateSpace:
