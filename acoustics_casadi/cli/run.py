@@ -1,6 +1,12 @@
 """The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet] [--strict]``.
 
-Exit codes: 0 done; 3 with ``--strict`` when the run gave warnings (``results.json["warnings"]``).
+Before any work the model file's cost is estimated (:func:`acoustics_casadi.config.cost.check_cost`):
+a model that would not fit this machine's memory is refused (exit code 2), a long one is announced;
+the suspicious settings of the file (:func:`acoustics_casadi.config.sanity.model_warnings`) are
+printed. ``--dry-run`` prints the estimate and those warnings and stops (no ``--out`` needed).
+
+Exit codes: 0 done; 2 a bad or too large model file; 3 with ``--strict`` when the run gave warnings
+(``results.json["warnings"]``).
 """
 
 from __future__ import annotations
@@ -19,7 +25,7 @@ def add_parser(subparsers):
                     "spectra, figures, results.json and report.md in DIR, written completely or "
                     "not at all.")
     p.add_argument("model", help="model file (TOML), e.g. models/paper2d.toml")
-    p.add_argument("--out", required=True, metavar="DIR",
+    p.add_argument("--out", metavar="DIR",
                    help="results folder: new or empty (it also gets model.toml and resolved.json, "
                         "to repeat the run)")
     p.add_argument("--force", action="store_true",
@@ -31,6 +37,9 @@ def add_parser(subparsers):
                    help="exit with 3 when the run gives a warning (a loop unstable with the truth "
                         "model, a decay slower than the open room's, an increase above [report] "
                         "max_increase_db); the results folder is written all the same")
+    p.add_argument("--dry-run", action="store_true",
+                   help="print the estimated size, memory and time of the run and the model "
+                        "file's warnings, then stop (exit 0) without running")
     p.set_defaults(func=run)
     return p
 
@@ -39,14 +48,51 @@ def _fmt(v, spec):
     return "n/a" if v is None else format(v, spec)
 
 
+def _before(cfg, args) -> bool:
+    """The cost check and the model file's warnings, before any work; True: stop (dry run).
+
+    Raises CostError when the run would not fit this machine's memory (after printing the
+    estimate with ``--dry-run``).
+    """
+    from acoustics_casadi.config.cost import check_cost, estimate, format_seconds
+    from acoustics_casadi.config.sanity import model_warnings
+
+    warns = model_warnings(cfg)
+    if getattr(args, "dry_run", False):
+        est = estimate(cfg)
+        print(f"{args.model}: estimate of the run (rough, from the model file alone)")
+        for line in est.lines():
+            print(f"  {line}")
+        for category, message in warns:
+            print(f"  warning ({category}): {message}")
+        if est.fits:
+            if est.long:
+                print(f"  a long run: about {format_seconds(est.seconds)}")
+            return True
+    est = check_cost(cfg)
+    if not args.quiet:
+        if est.long:
+            print(f"note: this run will take about {format_seconds(est.seconds)} (estimate; "
+                  f"acoustics-casadi run {args.model} --dry-run shows where)", file=sys.stderr)
+        for category, message in warns:
+            print(f"warning ({category}): {message}", file=sys.stderr)
+    return False
+
+
 def run(args) -> int:
     """Carry out ``run``; returns the exit code (0 on success)."""
     from acoustics_casadi.config.schema import load_model
+    from acoustics_casadi.core.errors import InputError
+
     from acoustics_casadi.core.progress import Progress
     from acoustics_casadi.run.pipeline import run_model
     from acoustics_casadi.run.warn import STRICT_EXIT_CODE
 
     cfg = load_model(args.model)
+    if _before(cfg, args):
+        return 0
+    if args.out is None:
+        raise InputError("run needs --out DIR (the results folder), or --dry-run")
     progress = Progress(quiet=args.quiet)
     res = run_model(cfg, args.out, force=args.force, progress=progress,
                     figures=not args.no_figures)
