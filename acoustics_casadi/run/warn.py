@@ -14,15 +14,27 @@
     above the open room at some frequency of the band (below mode 1, between the modes or
     above mode 8: ``max_increase_db_any``).
 
+With the model file (``run_warnings(results, threshold_db, cfg=cfg)``) also:
+
+``missing_metric``
+    A metric of a controller stable with the truth model (or the open room's decay time) that
+    came out ``null``/NaN, named with its likely cause (:func:`missing_metric_warnings`).
+the categories of :func:`acoustics_casadi.config.sanity.model_warnings`
+    Suspicious settings of the model file (``weight_cutoff``, ``room_size``,
+    ``physics_defaults``, ``humidity_range``, ``short_response``), controller ``""``
+    (:func:`config_warnings`).
+
 The run prints each one on the terminal, lists them in ``results.json["warnings"]`` and in
 ``report.md``; ``acoustics-casadi run --strict`` exits with 3 when there is any.
 """
 
 from __future__ import annotations
 
+import math
+
 from acoustics_casadi.run.results import RunWarning
 
-__all__ = ["run_warnings", "STRICT_EXIT_CODE"]
+__all__ = ["run_warnings", "config_warnings", "missing_metric_warnings", "STRICT_EXIT_CODE"]
 
 #: Exit code of ``run --strict`` when the run gave warnings.
 STRICT_EXIT_CODE = 3
@@ -48,7 +60,73 @@ def _increase(c, what, m, threshold, truth_hz):
                       f"max_increase_db")
 
 
-def run_warnings(results, threshold_db: float) -> list:
+#: The likely cause of each metric that comes out null for a stable loop.
+_CAUSES = {
+    "decay_time_60db_s": "the energy has not fallen 60 dB by the end of the impulse response: "
+                         "lengthen [simulation] duration_s",
+    "reduction_db_at_mode1": "the spectrum holds no open-loop peak of mode 1: raise [spectra] "
+                             "f_max_hz above the first mode or add [spectra] n_points",
+    "max_increase_db_above_mode8": "the truth model has fewer than 8 modes below [spectra] "
+                                   "f_max_hz: raise f_max_hz or [truth] n_modes",
+    "max_reduction_db_below_mode7": "the truth model has fewer than 7 modes below [spectra] "
+                                    "f_max_hz: raise f_max_hz or [truth] n_modes",
+    "max_increase_db_any": "the spectrum has no frequency point: raise [spectra] n_points",
+    "max_increase_db_below_mode1": "no frequency point lies below the first mode: raise "
+                                   "[spectra] n_points",
+}
+
+
+def _missing(value) -> bool:
+    return value is None or (isinstance(value, float) and math.isnan(value))
+
+
+def missing_metric_warnings(results) -> list:
+    """A ``missing_metric`` warning for every metric of a controller stable with the truth model
+    (and of its microphones), and for the open room's decay time, that is None or NaN.
+
+    Parameters
+    ----------
+    results : RunResult
+
+    Returns
+    -------
+    list of RunWarning
+        One per missing metric, naming it and its likely cause (:data:`_CAUSES`).
+    """
+    out = []
+    if _missing(getattr(results.open, "decay_time_60db_s", 0.0)):
+        out.append(RunWarning("missing_metric", "open",
+                              f"open room: decay_time_60db_s is null: "
+                              f"{_CAUSES['decay_time_60db_s']}"))
+    for c in results.controllers:
+        if not c.stable_with_truth:
+            continue                          # unstable_with_truth says why it has no metrics
+        for key, cause in _CAUSES.items():
+            if _missing(getattr(c, key, 0.0)):
+                out.append(RunWarning("missing_metric", c.name,
+                                      f"{c.name}: {key} is null: {cause}"))
+        for mic, m in (c.microphones or {}).items():
+            for key, cause in _CAUSES.items():
+                if key != "decay_time_60db_s" and _missing(getattr(m, key, 0.0)):
+                    out.append(RunWarning("missing_metric", c.name,
+                                          f"{c.name}: microphones.{mic}.{key} is null: {cause}"))
+    return out
+
+
+def config_warnings(cfg) -> list:
+    """The model file's suspicious settings (:func:`acoustics_casadi.config.sanity.model_warnings`)
+    as RunWarnings with controller ``""``.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+    """
+    from acoustics_casadi.config.sanity import model_warnings
+
+    return [RunWarning(category, "", message) for category, message in model_warnings(cfg)]
+
+
+def run_warnings(results, threshold_db: float, cfg=None) -> list:
     """The warnings of a run (see the module docstring), in controller order.
 
     Parameters
@@ -57,12 +135,16 @@ def run_warnings(results, threshold_db: float) -> list:
         The typed results (controllers, the open room, the truth frequencies).
     threshold_db : float
         ``[report] max_increase_db``, dB.
+    cfg : ModelConfig, optional
+        The model file of the run: its warnings (:func:`config_warnings`) come first and every
+        missing metric is named (:func:`missing_metric_warnings`). Without it, only the
+        warnings of the results' values (unstable, slow decay, increase).
 
     Returns
     -------
     list of RunWarning
     """
-    out = []
+    out = config_warnings(cfg) if cfg is not None else []
     t_open = results.open.decay_time_60db_s
     fr = list(results.truth_frequencies_hz)
     for c in results.controllers:
@@ -85,4 +167,7 @@ def run_warnings(results, threshold_db: float) -> list:
             w = _increase(c, f"the pressure at microphone {mic}", m, threshold_db, fr)
             if w is not None:
                 out.append(w)
+    if cfg is not None:
+        out += missing_metric_warnings(results)
     return out
+
