@@ -74,7 +74,7 @@ class PolygonGeometry(_Outline):
     elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
                                                 **_EPW)
     wall_names: _WallNames = _f(None, doc="one name per edge, or wall name -> list of edge "
-                                          "indices")
+                                          "indices", range=(0, 9999))
 
 
 class ExtrudedPolygonGeometry(_Outline):
@@ -90,7 +90,7 @@ class ExtrudedPolygonGeometry(_Outline):
     elements_per_wavelength: Number | None = _f(None, doc="mesh rule at f_max_hz (default 10)",
                                                 **_EPW)
     wall_names: _WallNames = _f(None, doc="one name per profile edge, or wall name -> list of "
-                                          "edge indices")
+                                          "edge indices", range=(0, 9999))
 
 
 class MeshGeometry(Table):
