@@ -202,7 +202,8 @@ def test_a_latin1_byte_in_a_comment_is_refused_with_offset_and_line(tmp_path):
 def test_a_stray_ff_byte_is_refused(tmp_path):
     data = PAPER.encode() + b"# \xff\n"
     msg = _load_bytes(tmp_path, data)
-    assert f"line {data.count(b'\n')}: byte 0xff at offset {len(data) - 2} is not UTF-8" in msg
+    lines = data.count(b"\n")
+    assert f"line {lines}: byte 0xff at offset {len(data) - 2} is not UTF-8" in msg
 
 
 def test_utf16_and_gzip_are_named(tmp_path):
