@@ -57,15 +57,21 @@ def __getattr__(name):  # load_model / parse_model live in .loading (which impor
 
 def _impedance(value) -> complex:
     """A wall impedance: a number or ``[re, im]`` (Pa*s/m), finite, non-zero, ``Re z >= 0``."""
-    if isinstance(value, complex):
-        z = value
-    elif isinstance(value, (int, float)) and not isinstance(value, bool):
-        z = complex(value)
-    elif (isinstance(value, (list, tuple)) and len(value) == 2
-          and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
-        z = complex(value[0], value[1])
-    else:
-        raise ValueError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got {value!r}")
+    try:
+        if isinstance(value, complex):
+            z = value
+        elif isinstance(value, (int, float)) and not isinstance(value, bool):
+            z = complex(value)
+        elif (isinstance(value, (list, tuple)) and len(value) == 2
+              and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+            z = complex(value[0], value[1])
+        else:
+            raise ValueError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got "
+                             f"{str(value)[:60]}")
+    except OverflowError:
+        raise ValueError("a wall impedance must lie within 1 ... 1e9 Pa*s/m (air: rho c = "
+                         "415), got an integer too large for a number") from None
+
     if not (math.isfinite(z.real) and math.isfinite(z.imag)):
         raise ValueError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
                          f"left out of walls)")
@@ -162,8 +168,10 @@ class HinfConfig(Table):
         if isinstance(data, dict) and data.get("default_alpha") is None:
             a = data.get("alphas")
             if isinstance(a, (list, tuple)) and a and all(
-                    isinstance(x, (int, float)) and not isinstance(x, bool) and x > 0 for x in a):
+                    isinstance(x, (int, float)) and not isinstance(x, bool) and 0 < x <= 1e300
+                    for x in a):                    # (a huge integer: the range refuses it)
                 data = dict(data, default_alpha=float(max(a)))
+
         return data
 
     @model_validator(mode="after")
