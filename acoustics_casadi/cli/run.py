@@ -1,9 +1,10 @@
 """The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet] [--strict]``.
 
-Before any work the model file's cost is estimated (:func:`acoustics_casadi.config.cost.check_cost`):
-a model that would not fit this machine's memory is refused (exit code 2), a long one is announced;
-the suspicious settings of the file (:func:`acoustics_casadi.config.sanity.model_warnings`) are
-printed. ``--dry-run`` prints the estimate and those warnings and stops (no ``--out`` needed).
+Before any work the model file's cost is estimated
+(:func:`acoustics_casadi.config.cost.check_cost`): a model that would not fit this machine's
+memory is refused (exit code 2), a long one is announced; the suspicious settings of the file
+(:func:`acoustics_casadi.config.sanity.model_warnings`) are printed. ``--dry-run`` prints the
+estimate and those warnings and stops (no ``--out`` needed).
 
 Exit codes: 0 done; 2 a bad or too large model file; 3 with ``--strict`` when the run gave warnings
 (``results.json["warnings"]``).

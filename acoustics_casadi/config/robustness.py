@@ -48,7 +48,8 @@ class RobustnessConfig(Table):
                     range=(0.0, 100.0))
     humidity_tol_pct: Number = _f(1.0, doc="humidity margin tolerance", unit="%", gt=0,
                     range=(1e-6, 100.0))
-    damping_factor: Interval = _f((0.5, 2.0), doc="modal damping factor sweep (geometric)", unit="-",
+    damping_factor: Interval = _f((0.5, 2.0), doc="modal damping factor sweep (geometric)",
+                                  unit="-",
                     range=_FACTOR)
     damping_search: Interval = _f((0.05, 20.0), doc="damping margin search range", unit="-",
                     range=_FACTOR)
