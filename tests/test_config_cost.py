@@ -265,3 +265,15 @@ def test_a_run_folder_names_every_null_metric(tmp_path):
     for name, key in nulls:
         assert f"{name}: {key} is null" in messages
     assert "short_response" in {w.category for w in warns}
+
+
+def test_a_too_fine_mesh_names_the_key_that_sets_it():
+    cabin = (ROOT / "models" / "cabin2d.toml").read_text()
+    text = _swap("h = 0.05 ", "h = 0.0002 ", cabin)
+    line = next(i for i, s in enumerate(text.splitlines(), 1) if s.startswith("h = 0.0002"))
+    with pytest.raises(CostError, match=rf"^c.toml, line {line}: geometry.h: .*a larger "
+                                        rf"\[geometry\] h"):
+        check_cost(parse_model(text, "c.toml"))
+    grid = _swap("nx = 24 ", "nx = 20000 ", _swap("ny = 20 ", "ny = 20000 "))
+    with pytest.raises(CostError, match=r"geometry.nx: .*nominal FEM \(400,040,001 DOF"):
+        check_cost(parse_model(grid, "p.toml"))      # 20001^2 nodes of a 20000 x 20000 grid

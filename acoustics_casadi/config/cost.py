@@ -285,7 +285,7 @@ def estimate(cfg) -> CostEstimate:
     items = []
     if nodes is not None:
         items.append(_fem_item(f"nominal FEM ({nodes:,} DOF, {n_nom} modes)",
-                               ("geometry",), nodes, n_nom + 1, d))
+                               _mesh_key(cfg.geometry), nodes, n_nom + 1, d))
     if nodes_tr is not None:
         items.append(_fem_item(f"truth FEM ({nodes_tr:,} DOF, {n_tr} modes)",
                                ("truth", "refine"), nodes_tr, n_tr + 1, d))
@@ -318,6 +318,15 @@ def estimate(cfg) -> CostEstimate:
                         seconds=seconds, machine_bytes=machine_memory())
 
 
+def _mesh_key(geo) -> tuple:
+    """The key that sets the nominal mesh's size (for the message of a refusal)."""
+    if geo.kind in ("rectangle", "box"):
+        return ("geometry", "nx")
+    if geo.kind in ("polygon", "extruded_polygon"):
+        return ("geometry", "h") if geo.h is not None else ("geometry", "f_max_hz")
+    return ("geometry", "file")
+
+
 def _top_frequency_hz(cfg) -> float:
     """About the highest truth mode, Hz (the modal density of the room's volume or area)."""
     from acoustics_casadi.config.sanity import room_extent
@@ -337,7 +346,12 @@ def _top_frequency_hz(cfg) -> float:
 _ADVICE = {
     ("truth", "n_modes"): "lower [truth] n_modes",
     ("truth", "refine"): "lower [truth] refine (or coarsen the nominal mesh)",
-    ("geometry",): "coarsen the mesh ([geometry] nx, ny, nz, or a larger h)",
+    ("geometry", "nx"): "coarsen the mesh (fewer [geometry] nx, ny, nz)",
+    ("geometry", "h"): "coarsen the mesh (a larger [geometry] h)",
+    ("geometry", "f_max_hz"): "coarsen the mesh (a lower [geometry] f_max_hz or "
+                              "elements_per_wavelength, or give h)",
+    ("geometry", "file"): "give a coarser mesh file",
+
     ("simulation", "n_samples"): "lower [simulation] n_samples",
     ("spectra", "n_points"): "lower [spectra] n_points",
     ("nominal", "n_modes"): "lower [nominal] n_modes",
@@ -368,8 +382,12 @@ def check_cost(cfg) -> CostEstimate:
         return est
     from acoustics_casadi.config.loading import _Lines, _dotted
 
-    worst = est.largest
+    # the first stage too large on its own (the nominal mesh before the truth mesh made from
+    # it), else the largest
+    budget = MEMORY_FRACTION * est.machine_bytes - _BASE_BYTES
+    worst = next((i for i in est.items if i.bytes > budget), est.largest)
     key = worst.key
+
     line = _Lines(cfg.source_text).line(key) if cfg.source_text else None
     where = cfg._source + (f", line {line}" if line is not None else "")
     advice = _ADVICE.get(key, "make the model smaller")
