@@ -232,6 +232,7 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path):
         sys.executable, "-c", "import sys; from acoustics_casadi.cli.main import main; "
                               "sys.exit(main())"]
     env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    codes = []
     for f, changed in mutants:
         out = tmp_path / f"out_{f.stem}"
         proc = subprocess.run(cmd + ["run", str(f), "--out", str(out), "--no-figures", "--force",
@@ -239,6 +240,7 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path):
                               cwd=tmp_path, timeout=600)
         assert proc.returncode in (0, 2, 3), (f.name, changed, proc.stderr[-2000:])
         assert "Traceback" not in proc.stderr, (f.name, changed, proc.stderr[-2000:])
+        codes.append(proc.returncode)
         if proc.returncode == 2:
             assert len(proc.stderr.strip().splitlines()) == 1, (f.name, proc.stderr)
             continue
@@ -252,6 +254,7 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path):
             for key, value in c.items():
                 if ("_db_" in key or key.startswith("decay_time")) and value is None:
                     assert f"{c['name']}: {key} is null" in named, (f.name, changed, key)
+    assert sum(rc in (0, 3) for rc in codes) >= len(codes) // 2, codes   # most of them ran
 
 
 @pytest.mark.parametrize("path", MODELS, ids=lambda p: p.stem)
