@@ -289,10 +289,11 @@ def estimate(cfg) -> CostEstimate:
     if nodes_tr is not None:
         items.append(_fem_item(f"truth FEM ({nodes_tr:,} DOF, {n_tr} modes)",
                                ("truth", "refine"), nodes_tr, n_tr + 1, d))
-    # the truth model's modal matrices (n_truth^2 dense) and, per controller, the closed loop:
+    # the truth model's damping matrix (n_truth^2, dense) and, per controller, the closed loop:
     # A (real), its complex eigenvectors and a working copy; three eigendecompositions each
-    items.append(CostItem(f"truth model ({n_tr} modes, dense modal matrices)", ("truth", "n_modes"),
-                          3 * 8.0 * n_tr ** 2, 10.0 * n_tr ** 2 / _SPARSE_FLOPS))
+    items.append(CostItem(f"truth model ({n_tr} modes, a dense n x n damping matrix)",
+                          ("truth", "n_modes"), 8.0 * n_tr ** 2, 10.0 * n_tr ** 2 / _SPARSE_FLOPS))
+
     items.append(CostItem(f"closed loops with the truth model ({big_n:,} states, {n_ctrl} "
                           f"controllers)", ("truth", "n_modes"), 40.0 * big_n ** 2,
                           n_ctrl * 3 * 25.0 * big_n ** 3 / _DENSE_FLOPS))
@@ -393,8 +394,10 @@ def check_cost(cfg) -> CostEstimate:
     advice = _ADVICE.get(key, "make the model smaller")
     if key == ("truth", "n_modes"):
         advice += f" (to about {_modes_that_fit(cfg, est):,})"
+    need = worst.bytes + _BASE_BYTES if worst.bytes > budget else est.peak_bytes
     raise CostError(f"{where}: {_dotted(key)}: the run needs about "
-                    f"{format_bytes(est.peak_bytes)} of memory for the {worst.what}; this "
+                    f"{format_bytes(need)} of memory for the {worst.what}; this "
+
                     f"machine has {format_bytes(est.machine_bytes)}: {advice}")
 
 
