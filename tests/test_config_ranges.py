@@ -92,10 +92,11 @@ def test_every_field_has_a_description_and_every_number_a_range(cls):
             lo, hi = extra.get("range", (None, None))
             assert lo is not None and math.isfinite(lo) and math.isfinite(hi) and lo < hi, \
                 f"{cls.__name__}.{key} has no finite range"
-            if field.default not in (None, ...) and not isinstance(field.default, (dict, tuple)):
-                if not isinstance(field.default, BaseModel) and field.default is not \
-                        typing.Any and isinstance(field.default, (int, float)):
-                    assert lo <= field.default <= hi, f"{cls.__name__}.{key}: default outside"
+            default = field.default
+            if isinstance(default, (int, float)) and not isinstance(default, bool):
+                assert lo <= default <= hi, f"{cls.__name__}.{key}: default outside its range"
+            if isinstance(default, tuple) and default and isinstance(default[0], (int, float)):
+                assert all(lo <= x <= hi for x in default), f"{cls.__name__}.{key}: default"
 
 
 def test_a_field_without_description_fails_the_check(monkeypatch):
