@@ -191,7 +191,10 @@ def test_strict_exit_code_follows_the_warning_threshold(tmp_path, capsys):
     assert main(["run", str(strict), "--out", str(tmp_path / "a"), "--no-figures", "--strict"]) == 3
     err = capsys.readouterr().err
     assert "warning (increase): hinf_alpha0.5: the pressure at microphone mic" in err
+    # a horizon long enough for the open room's decay (a 0.4 s one is itself a warning now)
     lenient = _small(tmp_path, PAPER + "\n[report]\nmax_increase_db = 10.0\n")
+    lenient.write_text(lenient.read_text().replace("duration_s = 0.4", "duration_s = 1.0")
+                       .replace("n_samples = 400", "n_samples = 1000"))
     assert main(["run", str(lenient), "--out", str(tmp_path / "b"), "--no-figures", "--strict",
                  "--quiet"]) == 0
     res = json.loads((tmp_path / "b" / "results.json").read_text())

@@ -37,8 +37,11 @@ def test_paper2d_alpha05_rises_below_mode1_energy_and_pressure():
     band = (f > 0) & (f <= 1000.0)
     assert mic.max_increase_db_any == pytest.approx(np.max(d[band]), abs=1e-12)
     warns = [w for w in run.results.warnings if w.controller == "hinf_alpha0.5"]
-    assert [w.category for w in warns] == ["increase"]                  # the pressure, not the energy
+    # the pressure, not the energy; and the short 0.05 s horizon of the quick run leaves the
+    # decay time undefined, which is named
+    assert [w.category for w in warns] == ["increase", "missing_metric"]
     assert "microphone mic" in warns[0].message and "below mode 1" in warns[0].message
+    assert "decay_time_60db_s" in warns[1].message
 
 
 def test_threshold_decides_and_results_json_lists_the_warnings():

@@ -44,6 +44,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from acoustics_casadi.config.cost import check_cost
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.run.designs import (Design, PipelineError, Transducers, design_controllers,
@@ -277,6 +278,7 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
         from acoustics_casadi.config.schema import load_model
 
         cfg = load_model(cfg)
+    check_cost(cfg)                  # refuse a model that would not fit this machine, before any work
     check_output(out_dir, force, protect=[cfg.path])    # refuse early, before minutes of work
     progress = progress or Progress(quiet=quiet)
     with blas_threads(blas_thread_limit):

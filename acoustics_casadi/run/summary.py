@@ -151,5 +151,5 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
         transducers=_transducers(nominal_plant),
         single_loudspeaker_comparison=comparison,
         timings_s=Timings.of(timings, float(np.mean(weighted_s)) if weighted_s else None))
-    res.warnings = run_warnings(res, cfg.report.max_increase_db)
+    res.warnings = run_warnings(res, cfg.report.max_increase_db, cfg=cfg)
     return res
