@@ -198,10 +198,11 @@ def alpha_sweep(model: Path, alphas) -> list:
 
 
 def _sweep_line(r):
+    # gamma to 3 digits: the bisection's tolerance ([hinf] gamma_rtol, 1e-3) leaves the 4th open
     if r["stable"]:
-        return (f"  α = {r['alpha']:<6g} γ = {r['gamma']:<9.4g} stable   mode 1 {r['reduction_db_at_mode1']:5.1f} dB"
+        return (f"  α = {r['alpha']:<6g} γ = {r['gamma']:<8.3g} stable   mode 1 {r['reduction_db_at_mode1']:5.1f} dB"
                 f"   above mode 8 {r['max_increase_db_above_mode8']:+.2f} dB")
-    return f"  α = {r['alpha']:<6g} γ = {r['gamma']:<9.4g} UNSTABLE with the truth model (max Re p = {r['max_real_pole']:.3g} 1/s)"
+    return f"  α = {r['alpha']:<6g} γ = {r['gamma']:<8.3g} UNSTABLE with the truth model (max Re p = {r['max_real_pole']:.3g} 1/s)"
 
 
 def main(argv=None) -> dict:

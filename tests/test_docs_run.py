@@ -1,0 +1,111 @@
+"""Documentation that runs: every shell and Python block of README.md and docs/*.md.
+
+Each block runs in a private copy of the repository (one per document, so nothing is written into
+the checkout), from the folder the text has reached by its ``cd`` lines, and must exit with 0.
+Where the text shows the output (a ````text`` block right after, or ``$``/``>>>`` prompts with
+output lines), the printed lines must be there, in order, with the same numbers to the printed
+digits (timings aside). Blocks tagged ``<!-- no-run: why -->`` are skipped with that reason
+(set-up, cluster and MPI commands), blocks tagged ``<!-- slow -->`` run under ``pytest -m slow``.
+The conventions are in ``tests/docblocks.py``.
+"""
+
+from __future__ import annotations
+
+import shutil
+from pathlib import Path
+
+import pytest
+
+from docblocks import blocks, compare_output, run_block
+
+ROOT = Path(__file__).resolve().parents[1]
+DOCS = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
+_IGNORE = shutil.ignore_patterns(".git", ".venv", "out", "results", "_build", "_generated",
+                                 "__pycache__", ".pytest_cache", "*.partial-*", "*.egg-info")
+
+
+def _params():
+    out = []
+    for doc in DOCS:
+        for b in blocks(doc):
+            if not b.runnable:
+                continue
+            marks = []
+            if "no-run" in b.tags:
+                marks.append(pytest.mark.skip(reason=f"no-run: {b.tags['no-run'] or 'no reason given'}"))
+            if "slow" in b.tags:
+                marks.append(pytest.mark.slow)
+            out.append(pytest.param(b, id=b.id, marks=marks))
+    return out
+
+
+@pytest.fixture(scope="session")
+def copies(tmp_path_factory):
+    """``document -> a copy of the repository`` (made on first use)."""
+    made = {}
+
+    def get(doc: Path) -> Path:
+        if doc not in made:
+            dst = tmp_path_factory.mktemp(f"docs_{doc.stem}") / "repo"
+            shutil.copytree(ROOT, dst, ignore=_IGNORE, symlinks=True)
+            made[doc] = dst
+        return made[doc]
+
+    return get
+
+
+@pytest.mark.parametrize("block", _params())
+def test_block_runs_and_prints_what_the_text_shows(block, copies):
+    root = copies(block.doc)
+    (root / block.cwd).mkdir(parents=True, exist_ok=True)
+    proc = run_block(block, root)
+    where = f"{block.doc.relative_to(ROOT)}, line {block.line} (run from {block.cwd})"
+    assert proc.returncode == 0, (f"{where}: exit code {proc.returncode}\n--- block\n{block.text}\n"
+                                  f"--- output (last 3000 characters)\n{proc.stdout[-3000:]}")
+    expected = block.expected()
+    if expected:
+        problems = compare_output(expected, proc.stdout)
+        assert not problems, (f"{where}: the output the text shows is not what the block prints "
+                              f"(run it, copy its output):\n" + "\n".join(problems)
+                              + f"\n--- printed\n{proc.stdout[-4000:]}")
+
+
+def test_every_document_has_its_blocks_classified():
+    """Every fenced block is runnable, tagged no-run, or not a command (toml, text, an image...)."""
+    seen = [b for doc in DOCS for b in blocks(doc)]
+    assert sum(b.runnable for b in seen) >= 10
+    for b in seen:
+        if b.lang == "":
+            assert not b.text.lstrip().startswith(("acoustics-casadi", "python", "pip", "$")), (
+                f"{b.id}: a command in a block without a language; fence it as ```bash")
+
+
+# ----------------------------------------------------------------------------- the comparison
+def test_compare_ignores_timings_and_other_lines():
+    printed = ("[   0.1 s] assembly\nwrote r: 15 figures (13.2 s)\n  factorised in 0.0 s\n"
+               "  a: mode 1 7.2 dB, T60 0.203 s, anywhere +0.52 dB\n")
+    assert compare_output("wrote r: 15 figures (35 s)\n  a: mode 1 7.2 dB, T60 0.203 s, "
+                          "anywhere +0.52 dB", printed) == []
+
+
+def test_compare_finds_changed_digits_missing_lines_and_order():
+    printed = "mode 1 116.818\nmode 2 146.627\nT60 0.203 s, done\n"
+    assert "numbers differ" in compare_output("mode 1 116.817", printed)[0]
+    assert "numbers differ" in compare_output("T60 0.204 s, done", printed)[0]   # not a timing
+    assert "not printed" in compare_output("wrote 10 figures", printed)[0]
+    assert compare_output("mode 2 146.627\nmode 1 116.818", printed)       # out of order
+
+
+def test_blocks_follow_cd_tags_and_output(tmp_path):
+    md = tmp_path / "t.md"
+    md.write_text("```bash\ncd examples/room\nls\n```\n\n```text\nroom.msh\n```\n\n"
+                  "<!-- no-run: needs MPI -->\n```bash\nmpiexec x\n```\n\nprose\n\n```text\nnot output\n```\n"
+                  "<!-- slow -->\n```pycon\n>>> 1 + 1\n2\n```\n")
+    bs = blocks(md)
+    assert [b.lang for b in bs] == ["bash", "text", "bash", "text", "pycon"]
+    assert bs[0].cwd == "." and bs[2].cwd == "examples/room" and bs[4].cwd == "examples/room"
+    assert bs[0].output is bs[1] and bs[2].output is None
+    assert bs[2].tags == {"no-run": "needs MPI"} and "slow" in bs[4].tags
+    assert bs[4].expected() == "2"
+    proc = run_block(bs[4], ROOT)
+    assert proc.returncode == 0 and compare_output(bs[4].expected(), proc.stdout) == []
