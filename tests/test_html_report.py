@@ -199,3 +199,29 @@ def test_headless_chromium_screenshot(folder, tmp_path):
     # not one colour with specks: the most common colour (background) covers < 97 % of the page
     _, counts = np.unique(rgb.view([("", np.uint8)] * 3), return_counts=True)
     assert counts.max() / rgb.shape[0] < 0.97
+
+
+def test_warnings_shown_once_and_the_final_folder_named(folder, tmp_path):
+    res = json.loads((folder / "results.json").read_text())
+    assert res.get("warnings"), "the paper run is expected to warn (pressure below mode 1)"
+    text = render_html_report(folder)
+    first = res["warnings"][0]["message"]
+    body = text.split('id="results-json"')[0]          # the folded results.json repeats them
+    assert body.count(html_escape(first)) == 1
+    # written inside the temporary folder of an atomic write: the footer names the final one
+    partial = tmp_path / ".paper2d.partial-abc123"
+    shutil.copytree(folder, partial)
+    foot = render_html_report(partial).rsplit('<p class="meta">', 1)[1]
+    assert "<code>paper2d</code>" in foot and "partial" not in foot
+
+
+def test_a_pipe_in_a_cell_stays_in_its_cell():
+    out = markdown_to_html("| figure | file |\n|---|---|\n| \\|K\\| of every H∞ controller | c.png |\n")
+    p = _parse(out)
+    assert p.rows == [["figure", "file"], ["|K| of every H∞ controller", "c.png"]]
+
+
+def html_escape(s):
+    import html
+
+    return html.escape(s)

@@ -6,8 +6,8 @@ tables, every figure embedded as a base64 ``data:`` URI (no other file is needed
 network), the warnings of the run in a section of their own, the model file's text and the full
 ``results.json`` (folded).
 
-``report.md`` is converted by :func:`markdown_to_html`, which knows the subset the report uses:
-ATX headings, paragraphs, pipe tables, bullet lists, images, links, inline code, bold and italics.
+``report.md`` is converted by :func:`markdown_to_html` (markdown-it-py: CommonMark and pipe tables);
+its own ``## Warnings`` section gives way to the page's warnings box under the title.
 """
 
 from __future__ import annotations
@@ -56,113 +56,50 @@ class HtmlReportError(InputError):
 
 
 # ----------------------------------------------------------------------------- markdown
-def _inline(text: str, images: dict) -> str:
-    """Inline markdown of one line (already unescaped text) to HTML."""
-    out, pos = [], 0
-    pattern = re.compile(r"(!?)\[([^\]]*)\]\(([^)\s]+)\)|`([^`]+)`")
-    for m in pattern.finditer(text):
-        out.append(_emphasis(html.escape(text[pos:m.start()])))
-        if m.group(4) is not None:
-            out.append(f"<code>{html.escape(m.group(4))}</code>")
-        elif m.group(1):
-            alt, src = m.group(2), m.group(3)
-            out.append(f'<img alt="{html.escape(alt)}" src="{images.get(src, html.escape(src))}">')
-        else:
-            out.append(f'<a href="{html.escape(m.group(3))}">{_emphasis(html.escape(m.group(2)))}</a>')
-        pos = m.end()
-    out.append(_emphasis(html.escape(text[pos:])))
-    return "".join(out)
-
-
-def _emphasis(s: str) -> str:
-    s = re.sub(r"\*\*(.+?)\*\*", r"<strong>\1</strong>", s)
-    return re.sub(r"(?<![\w*])\*(?!\s)(.+?)(?<!\s)\*(?![\w*])", r"<em>\1</em>", s)
-
-
-def _cells(line: str) -> list:
-    line = line.strip()
-    if line.startswith("|"):
-        line = line[1:]
-    if line.endswith("|"):
-        line = line[:-1]
-    return [c.strip() for c in line.split("|")]
+def _anchor(title: str) -> str:
+    return re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
 
 
 def markdown_to_html(text: str, images: dict | None = None) -> str:
-    """Convert the markdown subset of ``report.md`` to HTML.
+    """Convert Markdown (``report.md``) to HTML with markdown-it-py (CommonMark and tables).
 
     Parameters
     ----------
     text : str
-        Markdown: ATX headings (``#`` to ``######``), paragraphs, pipe tables (a header row and a
-        ``|---|`` row), bullet lists (``*`` or ``-``), fenced code blocks, images, links, inline
-        code, ``**bold**`` and ``*italics*``.
+        CommonMark with GitHub's pipe tables (a ``|`` inside a cell written ``\\|``); raw HTML
+        in the text is escaped, not passed through.
     images : dict, optional
         ``src -> URI`` replacing image sources (the embedded figures).
 
     Returns
     -------
     str
-        HTML (block elements, no ``<html>`` wrapper).
+        HTML (block elements, no ``<html>`` wrapper); every heading carries an ``id`` made from
+        its text (``"Largest increase"`` -> ``largest-increase``).
     """
+    from markdown_it import MarkdownIt
+
     images = images or {}
-    lines = text.splitlines()
-    out, para, i = [], [], 0
+    md = MarkdownIt("commonmark", {"html": False}).enable("table")
+    tokens = md.parse(text)
+    for k, tok in enumerate(tokens):
+        if tok.type == "heading_open" and k + 1 < len(tokens):
+            tok.attrSet("id", _anchor(tokens[k + 1].content))
+        for child in tok.children or ():
+            if child.type == "image" and child.attrGet("src") in images:
+                child.attrSet("src", images[child.attrGet("src")])
+    return md.renderer.render(tokens, md.options, {})
 
-    def flush():
-        if para:
-            out.append(f"<p>{_inline(' '.join(para), images)}</p>")
-            para.clear()
 
-    while i < len(lines):
-        line = lines[i]
-        s = line.strip()
-        if not s:
-            flush()
-            i += 1
-        elif s.startswith("```"):
-            flush()
-            j = i + 1
-            while j < len(lines) and not lines[j].strip().startswith("```"):
-                j += 1
-            out.append(f"<pre>{html.escape(chr(10).join(lines[i + 1:j]))}</pre>")
-            i = j + 1
-        elif (m := re.match(r"(#{1,6})\s+(.*)", s)):
-            flush()
-            level = len(m.group(1))
-            title = m.group(2).strip()
-            anchor = re.sub(r"[^a-z0-9]+", "-", title.lower()).strip("-")
-            out.append(f'<h{level} id="{anchor}">{_inline(title, images)}</h{level}>')
-            i += 1
-        elif s.startswith("|") and i + 1 < len(lines) and re.match(r"^\|?\s*:?-{3,}", lines[i + 1].strip()):
-            flush()
-            head = _cells(s)
-            rows = []
-            j = i + 2
-            while j < len(lines) and lines[j].strip().startswith("|"):
-                rows.append(_cells(lines[j]))
-                j += 1
-            th = "".join(f"<th>{_inline(c, images)}</th>" for c in head)
-            body = "".join("<tr>" + "".join(f"<td>{_inline(c, images)}</td>" for c in r) + "</tr>"
-                           for r in rows)
-            out.append(f"<table><thead><tr>{th}</tr></thead><tbody>{body}</tbody></table>")
-            i = j
-        elif re.match(r"[*-]\s+", s):
-            flush()
-            items = []
-            while i < len(lines) and re.match(r"[*-]\s+", lines[i].strip()):
-                items.append(re.sub(r"^[*-]\s+", "", lines[i].strip()))
-                i += 1
-                while i < len(lines) and lines[i].startswith("  ") and lines[i].strip() \
-                        and not re.match(r"[*-]\s+", lines[i].strip()):
-                    items[-1] += " " + lines[i].strip()      # continuation line of the item
-                    i += 1
-            out.append("<ul>" + "".join(f"<li>{_inline(t, images)}</li>" for t in items) + "</ul>")
-        else:
-            para.append(s)
-            i += 1
-    flush()
-    return "\n".join(out)
+def _without_section(text: str, title: str) -> str:
+    """``text`` without its level-2 section ``title`` (up to the next level-2 heading)."""
+    return re.sub(rf"(?ms)^## {re.escape(title)}[ \t]*\n.*?(?=^## |\Z)", "", text)
+
+
+def _final_name(folder: Path) -> str:
+    """The results folder's own name, also while it is written as ``.<name>.partial-XXXX``."""
+    m = re.fullmatch(r"\.(.+)\.partial-[^/]*", folder.name)
+    return m.group(1) if m else folder.name
 
 
 # ----------------------------------------------------------------------------- the page
@@ -241,7 +178,7 @@ def render_html_report(out_dir) -> str:
         raise HtmlReportError(f"cannot read {str(rpath)!r}: {exc}") from exc
     figures = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png",) and p.is_file())
     images = {p.name: _data_uri(p) for p in figures}
-    name = str(results.get("model") or folder.name)
+    name = str(results.get("model") or _final_name(folder))
 
     parts = []
     warnings = _warning_items(results.get("warnings"))
@@ -258,7 +195,7 @@ def render_html_report(out_dir) -> str:
     if md.is_file():
         text = md.read_text(encoding="utf-8")
         used = {m.group(1) for m in re.finditer(r"!\[[^\]]*\]\(([^)\s]+)\)", text)}
-        report = markdown_to_html(text, images)
+        report = markdown_to_html(_without_section(text, "Warnings"), images)
         head, sep, tail = report.partition("</h1>")        # the warnings right under the title
         parts.append(head + sep + "\n" + warn + tail if sep else warn + report)
     else:
@@ -287,7 +224,7 @@ def render_html_report(out_dir) -> str:
                  + html.escape(json.dumps(results, indent=2, ensure_ascii=False)) + "</pre></details>")
     version = results.get("acoustics_casadi_version")
     parts.append(f'<p class="meta">Written by acoustics_casadi{" " + html.escape(str(version)) if version else ""} '
-                 f"from <code>{html.escape(folder.name)}</code>; every figure is embedded in this file.</p>")
+                 f"from <code>{html.escape(_final_name(folder))}</code>; every figure is embedded in this file.</p>")
     body = "\n".join(parts)
     return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
             "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
