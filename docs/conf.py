@@ -1,6 +1,7 @@
 """Sphinx configuration: API reference from the numpydoc docstrings, the markdown pages by MyST,
-and the model-file and results-file references generated from the code at build time
-(``_ext/refgen.py``).
+and the model-file and results-file references generated from the code (``_ext/refgen.py``,
+committed as ``reference/*.md`` by ``python scripts/make_references.py``; the build warns, an
+error under ``-W``, when they are out of date).
 
 Build (warnings are errors)::
 

@@ -1,8 +1,10 @@
 """The generated references of the documentation (docs/_ext/refgen.py).
 
-Every key used in any shipped model file (models/*.toml, examples/*/*.toml) must appear in the
-model-file reference under its table, and the dataclass documenter must list every field of a
-dataclass with its type, default and the description from metadata or the docstring.
+The committed pages docs/reference/model-file.md and results-file.md are what the code generates
+now; every key used in any shipped model file (models/*.toml, examples/*/*.toml) appears in the
+model-file reference under its table; every field and key has a description; the dataclass
+documenter lists every field of a dataclass with its type as a reader writes it, its default and
+the description from metadata or the docstring.
 """
 
 from __future__ import annotations
@@ -111,3 +113,54 @@ def test_dataclass_reference_lists_every_field(refgen):
     assert "(a second line of text)" in rows["items"] and "`[]`" in rows["items"]
     assert "from metadata, s" in rows["flag"] and "`False`" in rows["flag"]
     assert "A frequency, Hz." in sec["`Inner`"]
+
+
+def test_committed_references_are_what_the_code_generates(refgen):
+    stale = refgen.stale_pages(ROOT / "docs")
+    assert not stale, (f"{', '.join('docs/' + s for s in stale)} out of date: regenerate with "
+                       f"`python scripts/make_references.py` and commit")
+
+
+def _empty_descriptions(md):
+    """``section: field`` of every table row of ``md`` whose last cell (the description) is empty."""
+    out, section = [], ""
+    for line in md.splitlines():
+        if line.startswith("## "):
+            section = line[3:].strip()
+        m = re.match(r"^\| `([\w.]+)` \|.*\|\s*\|$", line)
+        if m:
+            out.append(f"{section}: {m.group(1)}")
+    return out
+
+
+@pytest.mark.xfail(strict=False, reason="results-file descriptions: the dataclasses of "
+                   "persistence/results.py are being rewritten (issue 21); remove this mark then")
+def test_every_results_field_is_described(refgen):
+    empty = _empty_descriptions(refgen.results_file_markdown())
+    assert not empty, f"{len(empty)} fields without a description:\n" + "\n".join(empty)
+
+
+@pytest.mark.xfail(strict=False, reason="model-file descriptions are being written in config/ "
+                   "(issue 21); remove this mark then")
+def test_every_model_key_is_described():
+    from acoustics_casadi.config.reference import reference_rows     # the page adds "allowed: ..."
+
+    empty = [f"{r[0]}: {r[1]}" for r in reference_rows() if not str(r[6]).strip()]
+    assert not empty, f"{len(empty)} keys without a description:\n" + "\n".join(empty)
+
+
+def test_empty_description_found(refgen):
+    md = refgen.dataclass_reference_markdown([Outer], "Results")
+    assert _empty_descriptions(md) == []
+    assert _empty_descriptions("## `A`\n| `x` | float | |\n") == ["`A`: x"]
+
+
+def test_types_read_as_a_reader_writes_them(refgen):
+    import typing
+
+    assert refgen._type_name(float | None) == "float or None"
+    assert refgen._type_name(typing.Optional[int]) == "int or None"
+    assert refgen._type_name(list[Inner]) == "list of Inner"
+    assert refgen._type_name(dict[str, float]) == "dict of str to float"
+    assert refgen._type_name(Inner) == "Inner"
+    assert refgen._type_name("Signals | None") == "Signals or None"

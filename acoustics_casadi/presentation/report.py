@@ -5,6 +5,11 @@ from __future__ import annotations
 __all__ = ["render_report", "write_report"]
 
 
+def _e(text) -> str:
+    """Text for a table cell: ``|`` escaped (``|K|`` would split the row)."""
+    return str(text).replace("|", "\\|")
+
+
 def _fmt(v, spec=".2f"):
     if v is None:
         return "–"
@@ -90,7 +95,7 @@ def _increases(r) -> list:
         rows = [("energy", c)] + [(f"pressure at {mic}", v)
                                   for mic, v in (c.get("microphones") or {}).items()]
         for what, m in rows:
-            lines.append(f"| {c['name']} | {what} | "
+            lines.append(f"| {_e(c['name'])} | {_e(what)} | "
                          f"{_hz(m.get('max_increase_db_any'), m.get('max_increase_hz_any'))} | "
                          f"{_hz(m.get('max_increase_db_below_mode1'), m.get('max_increase_hz_below_mode1'))} | "
                          f"{_hz(m.get('max_increase_db_above_mode8'), m.get('max_increase_hz_above_mode8'))} |")
@@ -123,7 +128,7 @@ def _controllers(r) -> list:
     ]
     for c in r["controllers"]:
         lines.append(
-            f"| {c['name']} | {c['kind']} | {_fmt(c['alpha'], 'g')} | {_fmt(c['gamma'], '.4g')} | "
+            f"| {_e(c['name'])} | {c['kind']} | {_fmt(c['alpha'], 'g')} | {_fmt(c['gamma'], '.4g')} | "
             f"{c['order']} | {_fmt(c['stable_with_truth'])} | {_fmt(c['reduction_db_at_mode1'])} | "
             f"{_fmt(c['max_increase_db_above_mode8'])} | {_fmt(c['max_reduction_db_below_mode7'])} | "
             f"{_fmt(c['decay_time_60db_s'], '.3f')} | {_fmt(c['least_damped_hz'], '.1f')}, "
@@ -135,7 +140,7 @@ def _controllers(r) -> list:
                   "| max reduction below mode 7 (dB) |", "|---|---|---|---|---|"]
         for c, m in mics:
             for mic, v in m.items():
-                lines.append(f"| {c['name']} | {mic} | {_fmt(v['reduction_db_at_mode1'])} | "
+                lines.append(f"| {_e(c['name'])} | {_e(mic)} | {_fmt(v['reduction_db_at_mode1'])} | "
                              f"{_fmt(v['max_increase_db_above_mode8'])} | "
                              f"{_fmt(v['max_reduction_db_below_mode7'])} |")
     pp = [(c, c["per_primary"]) for c in r["controllers"] if c.get("per_primary")]
@@ -145,7 +150,7 @@ def _controllers(r) -> list:
                   "(dB) | decay time 60 dB (s) |", "|---|---|---|---|---|"]
         for c, m in pp:
             for p, v in m.items():
-                lines.append(f"| {c['name']} | {p} | {_fmt(v['reduction_db_at_mode1'])} | "
+                lines.append(f"| {_e(c['name'])} | {_e(p)} | {_fmt(v['reduction_db_at_mode1'])} | "
                              f"{_fmt(v['max_increase_db_above_mode8'])} | "
                              f"{_fmt(v.get('decay_time_60db_s'), '.3f')} |")
     return lines
@@ -160,7 +165,7 @@ def _comparison(r) -> list:
                   "| loudspeakers | γ | stable | mode-1 reduction (dB) | max increase above mode 8 (dB) |",
                   "|---|---|---|---|---|"]
         for d in cmp_["designs"]:
-            lines.append(f"| {' + '.join(d['controls'])} | {_fmt(d['gamma'], '.4g')} | "
+            lines.append(f"| {_e(' + '.join(d['controls']))} | {_fmt(d['gamma'], '.4g')} | "
                          f"{_fmt(d['stable_with_truth'])} | {_fmt(d['reduction_db_at_mode1'])} | "
                          f"{_fmt(d['max_increase_db_above_mode8'])} |")
         lines += ["", f"All loudspeakers minus the best single one ({_fmt(cmp_['best_single'])}) "
@@ -180,7 +185,7 @@ def _timings(r) -> list:
 def _figures(figures) -> list:
     lines = ["## Figures", "", "| figure | file | paper |", "|---|---|---|"]
     for k, fig in enumerate(figures, start=1):
-        lines.append(f"| {k}. {fig['caption']} | [{fig['file']}]({fig['file']}) | {fig.get('paper', '')} |")
+        lines.append(f"| {k}. {_e(fig['caption'])} | [{fig['file']}]({fig['file']}) | {_e(fig.get('paper', ''))} |")
     lines.append("")
     for k, fig in enumerate(figures, start=1):
         lines += [f"### {k}. {fig['caption']}", "", f"![{fig['caption']}]({fig['file']})", ""]

@@ -1,18 +1,19 @@
-"""Sphinx extension: the model-file and results-file references, generated from the code.
+"""The model-file and results-file references, generated from the code, and the tutorial's images.
 
-At ``builder-inited`` it writes two MyST pages that the toctree of ``index.md`` lists:
+``python scripts/make_references.py`` writes (both are committed, so they read on GitHub too):
 
-``reference/model-file.md``
-    ``acoustics_casadi.config.reference_markdown()`` (every key of every table: its type, unit,
-    default and allowed range, from the schema).
-``reference/results-file.md``
+``docs/reference/model-file.md``
+    Every key of every table of a model file: type and unit, default, description and allowed
+    values, one section per table (``acoustics_casadi.config.reference_rows()``).
+``docs/reference/results-file.md``
     The typed results of a run (``acoustics_casadi.persistence.results``: ``RunResult``,
     ``ControllerResult`` and the dataclasses they hold), one table of fields per dataclass
-    (:func:`dataclass_reference_markdown`). Until that module exists, a page that says so and
-    points to the outputs section of the README.
+    (:func:`dataclass_reference_markdown`).
 
-It also draws the tutorial's figures (:func:`tutorial_figures`) into ``_generated/tutorial/``
-once. These functions are plain Python (no Sphinx) so tests can call them.
+``python scripts/make_references.py --images`` also draws the tutorial's figures into
+``docs/images/`` (:func:`tutorial_images`). As a Sphinx extension it warns (an error under
+``-W``) when a committed page is not what the code generates now; tests/test_docs_reference.py
+fails then too. These functions are plain Python (no Sphinx) so tests can call them.
 """
 
 from __future__ import annotations
@@ -24,9 +25,10 @@ import typing
 from pathlib import Path
 
 __all__ = ["model_file_markdown", "results_file_markdown", "dataclass_reference_markdown",
-           "tutorial_figures", "setup"]
+           "PAGES", "stale_pages", "write_pages", "tutorial_images", "setup"]
 
-_HEADER = ("<!-- generated at build time by docs/_ext/refgen.py: do not edit, edit the code -->\n\n")
+_HEADER = ("<!-- generated from the code by `python scripts/make_references.py` (docs/_ext/refgen.py): "
+           "do not edit, edit the code and regenerate -->\n\n")
 
 
 # ----------------------------------------------------------------------------- dataclasses
@@ -56,9 +58,8 @@ def _docstring_fields(cls) -> dict:
             cur = [n.strip() for n in names.split(",")]
             for n in cur:
                 out.setdefault(n, "")
-            typ = s.split(":", 1)[1].strip() if ":" in s else ""
-            for n in cur:
-                out[n] = f"({typ})" if typ else ""
+            for n in cur:                          # the type after ":" is the table's type column
+                out[n] = ""
         elif s and cur:
             for n in cur:
                 out[n] = (out[n] + " " + s).strip()
@@ -66,11 +67,32 @@ def _docstring_fields(cls) -> dict:
 
 
 def _type_name(tp) -> str:
-    if isinstance(tp, str):
-        return tp
-    if getattr(tp, "__module__", "") == "builtins":
+    """A type as a reader writes it: ``float or None``, ``list of ControllerResult``,
+    ``dict of str to float``, ``Signals`` (not ``<class 'Signals'>`` or ``Optional[float]``)."""
+    if isinstance(tp, str):                                   # an unresolved annotation's text
+        text = re.sub(r"\b(typing|acoustics_casadi(\.\w+)*|numpy|np)\.", "", tp)
+        return re.sub(r"\s*\|\s*", " or ", text.replace("NoneType", "None"))
+    if tp is type(None):
+        return "None"
+    if tp is typing.Any:
+        return "any"
+    origin, args = typing.get_origin(tp), typing.get_args(tp)
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)):
+        rest = [a for a in args if a is not type(None)]
+        return " or ".join([_type_name(a) for a in rest] + (["None"] if len(rest) < len(args) else []))
+    if origin in (list, set, frozenset) and args:
+        return f"{origin.__name__} of {_type_name(args[0])}"
+    if origin is tuple and args:
+        if len(args) == 2 and args[1] is Ellipsis:
+            return f"tuple of {_type_name(args[0])}"
+        return "tuple of (" + ", ".join(_type_name(a) for a in args) + ")"
+    if origin is dict and args:
+        return f"dict of {_type_name(args[0])} to {_type_name(args[1])}"
+    if origin is not None:
+        return getattr(origin, "__name__", str(origin))
+    if isinstance(tp, type):
         return tp.__name__
-    return re.sub(r"\b(typing|acoustics_casadi(\.\w+)*|numpy)\.", "", str(tp)).replace("NoneType", "None")
+    return re.sub(r"\b(typing|acoustics_casadi(\.\w+)*|numpy)\.", "", str(tp))
 
 
 def _default(f) -> str:
@@ -78,10 +100,18 @@ def _default(f) -> str:
         return f"`{f.default!r}`"
     if f.default_factory is not dataclasses.MISSING:          # type: ignore[misc]
         try:
-            return f"`{f.default_factory()!r}`"                  # type: ignore[misc]
+            value = f.default_factory()                          # type: ignore[misc]
+            if dataclasses.is_dataclass(value):
+                return f"`{type(value).__name__}()`"             # not the repr of every field
+            return f"`{value!r}`"
         except Exception:  # noqa: BLE001 - shown as "factory" only
             return "(factory)"
     return "required"
+
+
+def _cell(text: str) -> str:
+    """Text for a table cell: one line, ``|`` escaped."""
+    return " ".join(str(text).split()).replace("|", "\\|")
 
 
 def _nested(tp, seen) -> list:
@@ -130,27 +160,43 @@ def dataclass_reference_markdown(classes, title: str = "", intro: str = "") -> s
         parts.append(f"## `{cls.__name__}`\n")
         if summary:
             parts.append(summary + "\n")
-        parts.append("| field | type | default | description |\n|---|---|---|---|")
+        parts.append("| field | type, default | description |\n|---|---|---|")
         for f in dataclasses.fields(cls):
             tp = hints.get(f.name, f.type)
             doc = f.metadata.get("doc") if f.metadata else None
             doc = doc or docs.get(f.name, "")
-            cell = doc.replace("|", "\\|").replace("\n", " ")
-            parts.append(f"| `{f.name}` | `{_type_name(tp)}` | {_default(f)} | {cell} |")
+            default = _default(f)
+            kind = f"{_type_name(tp)}, " + (default if default == "required" else f"default {default}")
+            parts.append(f"| `{f.name}` | {_cell(kind)} | {_cell(doc)} |")
             todo += [c for c in _nested(tp, seen) if c not in todo]
         parts.append("")
     return "\n".join(parts) + "\n"
 
 
 # ----------------------------------------------------------------------------- model file
-def model_file_markdown() -> str:
-    """The model-file reference: ``acoustics_casadi.config.reference_markdown()``."""
-    from acoustics_casadi.config import reference_markdown
+_MODEL_INTRO = """\
+A model file is TOML. Every key is checked when the file is loaded: an unknown key, a missing
+required key, a wrong type or a value out of range is an error naming the file, the line and the
+key. Units are SI; frequencies in Hz. One section per table; a table whose keys depend on its
+`kind` has one section per kind.
+"""
 
-    intro = ("# Model-file reference\n\nA model file is TOML. Every key is checked when the file is "
-             "loaded: an unknown key, a missing required key, a wrong type or a value out of range "
-             "is an error naming the file, the line and the key. Units are SI; frequencies in Hz.\n\n")
-    return _HEADER + intro + reference_markdown()
+
+def model_file_markdown() -> str:
+    """The model-file reference: one section per table, a row per key (key, type with its unit,
+    default, allowed values, description), from ``acoustics_casadi.config.reference_rows()``."""
+    from acoustics_casadi.config.reference import reference_rows
+
+    parts, table = [_HEADER, "# Model-file reference\n", _MODEL_INTRO], None
+    for tbl, key, typ, unit, default, allowed, desc in reference_rows():
+        if tbl != table:
+            table = tbl
+            parts.append(f"\n## `{tbl}`\n\n| key | type (unit) | default | description; allowed values |\n"
+                         "|---|---|---|---|")
+        typ = typ if unit in ("-", "", None) else f"{typ} ({unit})"
+        desc = "; ".join(x for x in (desc, f"allowed: {allowed}" if allowed else "") if x)
+        parts.append(f"| `{key}` | {_cell(typ)} | {_cell(default)} | {_cell(desc)} |")
+    return "\n".join(parts) + "\n"
 
 
 # ----------------------------------------------------------------------------- results file
@@ -181,78 +227,95 @@ def results_file_markdown() -> str:
             "`results.json` are described in the README, section *Outputs of `run`*.\n")
 
 
-# ----------------------------------------------------------------------------- tutorial figures
-def tutorial_figures(out_dir, model=None, alpha: float = 0.5) -> list:
-    """The figures ``docs/tutorial.md`` shows, made from ``examples/room/room.toml``.
+# ----------------------------------------------------------------------------- the committed files
+#: the generated pages, relative to docs/, and what makes each
+PAGES = {"reference/model-file.md": model_file_markdown,
+         "reference/results-file.md": results_file_markdown}
+#: figures of a run of examples/room/room.toml the tutorial shows: file in the run -> docs/images/
+TUTORIAL_IMAGES = {"geometry.png": "tutorial_geometry.png",
+                   "mode_shapes.png": "tutorial_mode_shapes.png",
+                   "controllers.png": "tutorial_controllers.png"}
+
+
+def stale_pages(docs_dir) -> list:
+    """The generated pages under ``docs_dir`` that differ from what the code generates now.
+
+    Parameters
+    ----------
+    docs_dir : str or Path
+        The ``docs/`` folder.
+
+    Returns
+    -------
+    list of str
+        Their paths relative to ``docs_dir`` (empty: every page is current).
+    """
+    docs = Path(docs_dir)
+    return [rel for rel, make in PAGES.items()
+            if not (docs / rel).is_file() or (docs / rel).read_text(encoding="utf-8") != make()]
+
+
+def write_pages(docs_dir) -> list:
+    """Write the generated pages into ``docs_dir``; returns those that changed."""
+    docs, changed = Path(docs_dir), []
+    for rel, make in PAGES.items():
+        path, text = docs / rel, make()
+        if not path.is_file() or path.read_text(encoding="utf-8") != text:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            path.write_text(text, encoding="utf-8")
+            changed.append(rel)
+    return changed
+
+
+def tutorial_images(out_dir, width_px: int = 1100, colors: int = 128) -> list:
+    """The figures ``docs/tutorial.md`` shows, from a run of ``examples/room/room.toml``, at a
+    size for a web page (``width_px`` wide, a palette of ``colors``: well under 150 KB each).
 
     Parameters
     ----------
     out_dir : str or Path
-        Folder for ``geometry.png``, ``mode_shapes.png`` and ``controller_hinf_alpha<α>.png``.
-    model : str or Path, optional
-        The model file (default: the tutorial room).
-    alpha : float
-        The H∞ design shown in the controller figure.
+        Where to write them (``docs/images``).
+    width_px : int
+        Width of each image, pixels (the run's figures are 200 dpi).
+    colors : int
+        Palette size of the PNG.
 
     Returns
     -------
     list of Path
         The files written.
     """
-    import numpy as np
+    import tempfile
+
+    from PIL import Image
 
     from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
-    from acoustics_casadi.modal.modes import modal_model, room_modes
-    from acoustics_casadi.presentation import figures_extra as fx
-    from acoustics_casadi.presentation.style import save_figure
-    from acoustics_casadi.synthesis import hinf
-    from acoustics_casadi.synthesis.generalized import generalized_plant
+    from acoustics_casadi.run.pipeline import run_model
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    model = Path(model) if model else Path(__file__).resolve().parents[2] / "examples" / "room" / "room.toml"
-    cfg = load_model(model)
-    fem = build_fem(cfg)
-    modes = room_modes(fem, max(6, cfg.nominal.n_modes))
-    sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
-    sensors = {s.name: s.position for s in cfg.sensors}
+    model = Path(__file__).resolve().parents[2] / "examples" / "room" / "room.toml"
     files = []
-    fig = fx.geometry_figure(fem.mesh, sources, sensors, walls=dict(cfg.damping.walls or {}))
-    files += save_figure(fig, out / "geometry", close=False)
-    fig = fx.mode_shapes_figure(fem.mesh, modes.shapes, modes.frequencies_hz, fig=fig)
-    files += save_figure(fig, out / "mode_shapes", close=False)
-    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes)
-    truth = build_truth(cfg)
-    W_a, W_s = build_weights(cfg)
-    ctrl, mics = cfg.control_sources[0], cfg.sensor_names[0]
-    d = hinf.hinf_synthesis(generalized_plant(nominal, ctrl, mics, W_a, W_s, alpha),
-                            rtol=cfg.hinf.gamma_rtol, suboptimal=cfg.hinf.suboptimal)
-    r = fx.loop_responses(truth, d.controller, W_a, np.geomspace(10.0, cfg.spectra.f_max_hz, 2000), ctrl, mics)
-    fig = fx.controller_figure(r, alpha, truth.frequencies_hz, nominal.frequencies_hz, fig=fig)
-    files += save_figure(fig, out / f"controller_hinf_alpha{alpha:g}", close=True)
+    with tempfile.TemporaryDirectory() as tmp:
+        run_model(load_model(model), Path(tmp) / "room", force=True)
+        for src, dst in TUTORIAL_IMAGES.items():
+            img = Image.open(Path(tmp) / "room" / src).convert("RGB")
+            h = round(img.height * width_px / img.width)
+            img = img.resize((width_px, h), Image.LANCZOS).quantize(colors=colors)
+            img.save(out / dst, optimize=True)
+            files.append(out / dst)
     return files
 
 
 # ----------------------------------------------------------------------------- Sphinx
-def _write(path: Path, text: str):
-    path.parent.mkdir(parents=True, exist_ok=True)
-    if not path.is_file() or path.read_text(encoding="utf-8") != text:   # no rebuild when unchanged
-        path.write_text(text, encoding="utf-8")
+def _check(app):
+    from sphinx.util import logging
 
-
-def _generate(app):
-    src = Path(app.srcdir)
-    _write(src / "reference" / "model-file.md", model_file_markdown())
-    _write(src / "reference" / "results-file.md", results_file_markdown())
-    figs = src / "_generated" / "tutorial"
-    if not (figs / "controller_hinf_alpha0.5.png").is_file():   # a few seconds, once per checkout
-        import matplotlib
-
-        matplotlib.use("Agg")
-        tutorial_figures(figs)
+    for rel in stale_pages(app.srcdir):
+        logging.getLogger(__name__).warning(
+            f"docs/{rel} is not what the code generates now: run `python scripts/make_references.py`")
 
 
 def setup(app):
-    app.connect("builder-inited", _generate)
-    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
+    app.connect("builder-inited", _check)
+    return {"version": "2", "parallel_read_safe": True, "parallel_write_safe": True}
