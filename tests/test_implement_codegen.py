@@ -81,3 +81,14 @@ def test_compiled_c_equals_python(tmp_path):
     assert np.abs(res[:, 2] - u_ss).max() <= 1e-4 * scale
     u32 = sos_filter(sos, y.astype(np.float32), np.float32).astype(float)
     assert np.abs(res[:, 2] - u32).max() <= 1e-6 * scale
+
+
+def test_header_states_the_work_sizes_the_code_defines(tmp_path):
+    import re
+
+    K = paper_order16_tustin()
+    _, h_file = generate_c(K, ss_to_sos(K), tmp_path, "controller", FS, 1)
+    head = h_file.read_text()
+    for name in ("controller_step_SZ_IW", "controller_step_SZ_W"):
+        defined = re.search(rf"^#define {name} (\d+)", head, re.M).group(1)
+        assert f"{name} ({defined})" in head, name          # the comment says what the code needs

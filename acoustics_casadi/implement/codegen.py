@@ -90,6 +90,16 @@ def _sos_c(sos, prefix):
            + "".join(body)
 
 
+def _generated_size(header: str, name: str, fallback: int) -> int:
+    """The work-array size the generated code defines (``#define NAME n``): the generated C keeps
+    its temporaries in local variables, so it can need less than the Function's virtual machine
+    (``Function.sz_w()``)."""
+    import re
+
+    m = re.search(rf"^#define {re.escape(name)} (\d+)\s*$", header, re.M)
+    return int(m.group(1)) if m else int(fallback)
+
+
 def _header_doc(K, sos, prefix, fs_hz, latency, sz_iw=0, sz_w=0):
     P = prefix.upper()
     return f"""/* {prefix}.h -- discrete feedback controller u = K y (acoustics_casadi export).
@@ -161,7 +171,8 @@ def generate_c(K: DiscreteSystem, sos, out_dir, prefix="controller", fs_hz=None,
     if tail not in head:
         raise RuntimeError("unexpected CasADi header layout")
     head = head.replace(tail, decl + tail)
-    doc = _header_doc(K, sos, prefix, fs_hz, latency, f.sz_iw(), f.sz_w())
+    doc = _header_doc(K, sos, prefix, fs_hz, latency, _generated_size(head, f"{prefix}_step_SZ_IW", f.sz_iw()),
+                      _generated_size(head, f"{prefix}_step_SZ_W", f.sz_w()))
     head = guard_open + doc + head + f"\n#endif /* {P}_H */\n"
     code = code.replace("#include <math.h>", f"#include <math.h>\n#define {P}_SOS_N {sos.shape[0]}", 1)
     code += _sos_c(sos, prefix)

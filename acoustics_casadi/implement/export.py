@@ -113,9 +113,9 @@ def _bode(path, impl: Implementation, f_hz, gain_unit="(1/s)/Pa"):
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for (label, H), ls in zip(curves, ["-", "--", ":"]):
         a1.semilogx(f_hz, 20 * np.log10(np.maximum(np.abs(H), 1e-300)), ls, label=label)
-        a2.semilogx(f_hz, np.degrees(np.angle(H)), ls, label=label)
+        a2.semilogx(f_hz, np.degrees(np.unwrap(np.angle(H))), ls, label=label)   # no 360° jumps
     a1.set_ylabel(f"|K| (dB re 1 {gain_unit})")
-    a2.set_ylabel("phase (deg)")
+    a2.set_ylabel("phase, unwrapped (deg)")
     a2.set_xlabel("frequency (Hz)")
     a1.set_title(f"Controller u = K y, route {impl.route}, latency {impl.latency} sample(s)")
     a1.legend(fontsize=8)
