@@ -65,6 +65,23 @@ def test_controller_colours_distinct_and_stable():
     assert c1["open"] == "black" and c1["lqg"] == style.LQG_COLOR
 
 
+def _luminance(colour):
+    from matplotlib.colors import to_rgb
+
+    c = np.array(to_rgb(colour))
+    c = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    return float(c @ [0.2126, 0.7152, 0.0722])
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 6])
+def test_no_controller_colour_looks_like_the_black_open_room(n):
+    ctrl = [{"name": f"h{k}", "kind": "hinf", "alpha": 0.1 * (k + 1)} for k in range(n)]
+    colours = style.controller_colors(ctrl)
+    for name in (c["name"] for c in ctrl):
+        # WCAG contrast ratio against black (1 = black itself); 3 tells lines apart at a glance
+        assert (_luminance(colours[name]) + 0.05) / 0.05 >= 3.0, (name, colours[name])
+
+
 def test_save_figure_formats_and_dpi(tmp_path):
     import matplotlib.image as mpimg
 
@@ -92,14 +109,22 @@ def test_mode_axis_labels_never_overlap(xscale):
     major = np.asarray(sec.get_xticks())
     minor = np.asarray(sec.xaxis.get_minorticklocs())
     assert np.allclose(np.sort(np.concatenate([major, minor])), modes)    # every mode a tick
-    x_pt = ax.transData.transform(np.column_stack([major, np.ones_like(major)]))[:, 0] * 72 / fig.dpi
-    assert np.all(np.diff(x_pt) >= 11.0 - 1e-9)
     labels = [t.get_text() for t in sec.get_xticklabels()]
     numbers = np.searchsorted(modes, major) + 1
-    assert labels == [str(n) for n in numbers]              # the mode numbers, not indices of ticks
-    # the rendered label boxes do not intersect
-    boxes = [t.get_window_extent() for t in sec.get_xticklabels() if t.get_text()]
-    assert all(b1.x1 <= b2.x0 + 0.5 for b1, b2 in zip(boxes, boxes[1:]))
+    assert [s.strip() for s in labels] == [str(n) for n in numbers]   # mode numbers, not tick indices
+    one_row = style.mode_axis(ax, modes, min_gap_pt=11.0, rows=1)
+    assert len(major) > len(one_row.get_xticks())           # the second row numbers more modes
+    # the rendered labels (their visible line) do not intersect, in either row
+    fig.canvas.draw()
+    r = fig.canvas.get_renderer()
+    boxes = []
+    for t in sec.get_xticklabels():
+        b = t.get_window_extent(r)
+        lines = t.get_text().count("\n") + 1
+        boxes.append((b.x0, b.x1, b.y1 - b.height / lines, b.y1))      # the top line holds the digits
+    for i, (a0, a1, ay0, ay1) in enumerate(boxes):
+        for b0, b1, by0, by1 in boxes[i + 1:]:
+            assert a1 <= b0 + 0.5 or b1 <= a0 + 0.5 or ay1 <= by0 + 0.5 or by1 <= ay0 + 0.5
 
 
 # ----------------------------------------------------------------------------- figures

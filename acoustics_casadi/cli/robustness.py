@@ -39,7 +39,8 @@ def run(args) -> int:
     """Carry out ``robustness``; returns the exit code (0 on success)."""
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.core.progress import Progress
-    from acoustics_casadi.studies.robustness import RobustnessOptions, RobustnessRunError, run_robustness
+    from acoustics_casadi.studies.robustness import (RobustnessOptions, RobustnessRunError, margin_text,
+                                                     monte_carlo_text, run_robustness)
 
     cfg = load_model(args.model)
     opts = RobustnessOptions.from_mapping(getattr(cfg, "robustness", None))
@@ -58,11 +59,7 @@ def run(args) -> int:
         print(f"wrote {args.out}: robustness.json, samples.csv, report.md, "
               f"{len(res['files']['figures'])} figures", file=sys.stderr)
         for name, m in res["margins"].items():
-            print(f"  {name:>12}: " + ", ".join(f"{k} {v:.4g}" for k, v in m.items()
-                                                 if k.startswith("margin_") and v is not None)
-                  + (" (bounded by the search range)" if m["bounded_by_range"] else ""),
-                  file=sys.stderr)
-        print(f"  monte carlo: {mc['n_unstable']}/{mc['n']} unstable, mode-1 reduction median "
-              f"{mc['reduction_db_at_mode1']['median']} dB, p5 {mc['reduction_db_at_mode1']['p5']} dB",
-              file=sys.stderr)
+            sides = [margin_text(name, s, m) for s in ("below", "above")]
+            print(f"  {name:>12}: " + ", ".join(s for s in sides if s != "n/a"), file=sys.stderr)
+        print(f"  monte carlo: {monte_carlo_text(mc)}", file=sys.stderr)
     return 0

@@ -32,7 +32,7 @@ __all__ = ["Curve", "FigureWriter", "impulse_figure", "spectrum_figure", "pressu
 
 _WIDTH = 8.0
 _LEFT, _RIGHT = 0.95, 0.2          # inches
-_BOTTOM, _TOP = 0.55, 0.85         # inches (the top holds the mode axis and the title)
+_BOTTOM, _TOP = 0.55, 0.95         # inches (the top holds the mode axis, two rows, and the title)
 
 
 @dataclass(frozen=True)
@@ -53,6 +53,18 @@ class Curve:
     label: str
     data: np.ndarray
     color: str = "C0"
+
+
+#: the legend entry of the dashed lines at the 7th and 8th truth modes
+_F_LINES_LABEL = "7th and 8th truth modes (metric band edges)"
+
+
+def _impulse_floor(ends_db) -> float:
+    """The bottom of an impulse plot: where the slowest curve ends (rounded down to 10 dB), so
+    that every curve crosses the whole axis; between −150 and −70 dB (the −60 dB line shown)."""
+    ends = [e for e in ends_db if np.isfinite(e)]
+    lowest_end = max(ends) if ends else -90.0
+    return float(np.clip(10.0 * np.floor(lowest_end / 10.0), -150.0, -70.0))
 
 
 def _note(ax, dropped, y=0.02):
@@ -138,14 +150,16 @@ class FigureWriter:
             (ax,) = self._axes(top=0.4)               # no mode axis: only the title above
             t = np.asarray(t)
             peak = float(np.max(curves[0].data))
+            ends = []
             for k, c in enumerate(curves):
                 db = 10 * np.log10(np.maximum(np.asarray(c.data) / peak, 1e-30))
                 ax.plot(t, db, lw=1.4 if k == 0 else 1.1, color=c.color, label=c.label)
+                ends.append(float(db[-1]))
             ax.axhline(-60, color="0.5", ls=":", lw=1)
             ax.text(t[0] + 0.01 * (t[-1] - t[0]), -58.5, "−60 dB", ha="left", va="bottom",
                     fontsize=8, color="0.35")
             ax.set_xlim(t[0], t[-1])
-            ax.set_ylim(-90, 5)
+            ax.set_ylim(_impulse_floor(ends), 5)
             ax.set_xlabel("time t (s)")
             ax.set_ylabel(db_label("total acoustic energy E(t)",
                                    f"the open-room peak, {peak:.3g} {unit}"))
@@ -161,8 +175,9 @@ class FigureWriter:
         data = np.concatenate([np.ravel(c.data) for c in curves])
         data = data[np.isfinite(data) & (data > -250)]
         hi, lo = float(np.max(data)), float(np.min(data))
-        for fm in f_lines:
-            ax.axvline(fm, color="0.55", ls="--", lw=0.7)
+        for k, fm in enumerate(f_lines):          # one legend entry for both lines
+            ax.axvline(fm, color="0.55", ls="--", lw=0.7,
+                       label=_F_LINES_LABEL if k == 0 and len(f_lines) == 2 else None)
         ax.set_xlim(f[0], f[-1])
         ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
         if truth_hz is not None and len(truth_hz):
@@ -189,14 +204,16 @@ class FigureWriter:
         dropped : list of str
             Notes on controllers left out.
         f_lines : sequence of float
-            Frequencies marked by thin dashed lines (the 7th and 8th truth modes), Hz.
+            Frequencies marked by thin dashed lines (the 7th and 8th truth modes: the band of
+            the reduction metrics ends at the first, the "above mode 8" band starts at the
+            second), Hz; the legend names them.
         """
         with figure_style():
             (ax,) = self._axes()
             self._spectrum_axes(ax, np.asarray(f), curves, truth_hz, 70, f_lines)
             ax.set_xlabel("frequency f (Hz)")
             ax.set_ylabel(db_label("energy spectrum Σ|G_e(j2πf)|²", f"1 {unit}"))
-            ax.set_title(title or "Energy spectrum", y=1.0, pad=24)
+            ax.set_title(title or "Energy spectrum", y=1.0, pad=32)
             ax.legend(loc="upper right")
             _box(ax, box)
             _note(ax, list(dropped))
@@ -230,7 +247,7 @@ class FigureWriter:
                 rows = [Curve(c.label, np.atleast_2d(c.data)[k], c.color) for c in curves]
                 self._spectrum_axes(ax, f, rows, truth_hz if k == 0 else None, 80, f_lines)
                 ax.set_ylabel(db_label("|p/q|²", "1 (Pa·s)²"))
-                ax.set_title(f"microphone {mic}", y=1.0, pad=24 if k == 0 else 4)
+                ax.set_title(f"microphone {mic}", y=1.0, pad=32 if k == 0 else 4)
                 _box(ax, (boxes or {}).get(mic, ""))
                 if k == 0:
                     ax.legend(loc="upper right")

@@ -6,8 +6,8 @@ returns it; :func:`acoustics_casadi.presentation.style.save_figure` writes it (P
 
 * :func:`geometry_figure`: the room with its walls, source regions, loudspeakers and microphones
   (2-D: the mesh and its outline; 3-D: three orthogonal views).
-* :func:`mode_shapes_figure`: the first six nominal mode shapes (2-D: filled contour maps on the
-  mesh with the nodal lines; 3-D: on the boundary facets).
+* :func:`mode_shapes_figure`: the nominal mode shapes, all of them by default (2-D: filled
+  contour maps on the mesh with the nodal lines; 3-D: on the boundary facets).
 * :func:`frequencies_figure`: nominal against truth-model natural frequencies, and their
   relative difference.
 * :func:`controller_figure`: the Bode magnitude of an H∞ controller with ``1/|W_a|`` and the
@@ -208,8 +208,8 @@ def _geometry_projection(ax, mesh, src, sensors, walls, axes_idx, legend):
         ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, frameon=False)
 
 
-def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = "", fig=None):
-    """The first ``n`` mode shapes (default six), normalised to a peak of 1.
+def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title: str = "", fig=None):
+    """The first ``n`` mode shapes (default: every shape given), normalised to a peak of 1.
 
     Parameters
     ----------
@@ -220,8 +220,8 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
         only their form is shown).
     frequencies_hz : (m,) array_like
         Natural frequencies, Hz (panel titles).
-    n : int
-        Number of modes shown (at most ``m``).
+    n : int, optional
+        Number of modes shown (at most ``m``; default all ``m``: the nominal model's modes).
     title : str
         Figure title.
     fig : matplotlib.figure.Figure, optional
@@ -235,11 +235,11 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
     if shapes.ndim != 2 or shapes.shape[0] != mesh.n_nodes:
         raise ValueError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
     f = np.asarray(frequencies_hz, dtype=float).ravel()
-    n = min(int(n), shapes.shape[1], f.size)
+    n = min(shapes.shape[1] if n is None else int(n), shapes.shape[1], f.size)
     if n < 1:
         raise ValueError("no mode shape to show")
     V = shapes[:, :n] / np.max(np.abs(shapes[:, :n]), axis=0)
-    cols = min(3, n)
+    cols = min(3 if n <= 6 or n == 9 else 4, n)      # 7 or 8 modes: two rows of four
     rows = -(-n // cols)
     levels = np.linspace(-1.0, 1.0, 21)
     with figure_style():

@@ -21,6 +21,9 @@ from acoustics_casadi.presentation.style import reuse_figure as _figure
 
 __all__ = ["loop_responses", "controller_figure", "controllers_figure"]
 
+#: figure size, inches; the legends sit in the right margin, off the curves
+_WIDTH, _HEIGHT, _RIGHT = 9.6, 6.0, 2.3
+
 
 def _sigma_max(G):
     """Largest singular value of every ``(p, m)`` slice of a ``(p, m, K)`` response."""
@@ -111,7 +114,7 @@ def controller_figure(responses: dict, alpha: float, truth_hz=None, nominal_hz=N
     f = np.asarray(responses["f_hz"], dtype=float)
     label = f"K, {HINF} {ALPHA} = {alpha:g}"
     with figure_style():
-        fig = _figure(fig, (7.5, 6.0))
+        fig = _figure(fig, (_WIDTH, _HEIGHT))
         ax1, ax2 = fig.subplots(2, 1, sharex=True)
         ax1.semilogx(f, _db(responses["K"]), color="#1f77b4", lw=1.2, label=f"|{label}|")
         ax2.semilogx(f, _db(responses["S"]), color="#d62728", lw=1.0,
@@ -138,10 +141,10 @@ def _finish(fig, ax1, ax2, f, inv_wa, s_label, truth_hz, nominal_hz, legend_size
         for ax in (ax1, ax2):
             ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
                        label=f"nominal band (modes 1–{len(nominal_hz)})")
-    ax1.legend(loc="lower left", fontsize=legend_size)
-    ax2.legend(loc="lower left", fontsize=legend_size)
+    for ax in (ax1, ax2):                       # in the right margin: never over a curve
+        ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=legend_size, frameon=False)
     fig.suptitle(title)
-    _fixed_margins(fig, 7.5, 6.0, top=0.8 if truth_hz is not None else 0.55)
+    _fixed_margins(fig, _WIDTH, _HEIGHT, top=0.95 if truth_hz is not None else 0.55, right=_RIGHT)
     if truth_hz is not None:
         mode_axis(ax1, truth_hz, label="truth mode number")
 
@@ -178,7 +181,7 @@ def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", f
         raise ValueError("no controller to show")
     f = np.asarray(items[0][0]["f_hz"], dtype=float)
     with figure_style():
-        fig = _figure(fig, (7.5, 6.0))
+        fig = _figure(fig, (_WIDTH, _HEIGHT))
         ax1, ax2 = fig.subplots(2, 1, sharex=True)
         for r, alpha, color in items:
             ax1.semilogx(f, _db(r["K"]), color=color, lw=1.1, label=f"|K|, {HINF} {ALPHA} = {alpha:g}")

@@ -8,8 +8,8 @@ The paper's figures (:mod:`acoustics_casadi.presentation.figures`, one reused Ag
 * ``pressure_<controller>``: the pressure spectrum at each microphone.
 
 With ``[report] figures = "all"`` (the default) also the set-up and design figures
-(:mod:`acoustics_casadi.presentation.figures_extra`): ``geometry``, ``mode_shapes`` (the first six nominal
-modes), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
+(:mod:`acoustics_casadi.presentation.figures_extra`): ``geometry``, ``mode_shapes`` (every nominal
+mode), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
 magnitude against ``1/|W_a|`` and the sensitivity of its loop with the truth model, one colour
 per controller as in the other figures).
 
@@ -161,7 +161,7 @@ def _setup(F: _Figures):
         if run.modes is not None:
             fig = fx.mode_shapes_figure(run.fem.mesh, run.modes.shapes, run.modes.frequencies_hz,
                                         fig=fig)
-            F.add("mode_shapes", "the first nominal mode shapes", "",
+            F.add("mode_shapes", "every nominal mode shape", "",
                   save_figure(fig, F.folder / "mode_shapes", F.formats, close=False, tight=False))
     fig = fx.frequencies_figure(res.nominal_frequencies_hz, res.truth_frequencies_hz, fig=fig)
     F.add("frequencies", "natural frequencies: nominal against truth model", "",

@@ -1,14 +1,23 @@
-"""Figures of a robustness study: performance versus perturbation, Monte Carlo, small gain."""
+"""Figures of a robustness study: performance versus perturbation, Monte Carlo, small gain.
+
+In the look of every other figure (:mod:`acoustics_casadi.presentation.style`: its fonts, PNG at
+200 dpi): each sweep's mode-1 reduction and largest increase against the perturbation, the Monte
+Carlo histogram of the mode-1 reduction, and the small-gain check of Eqs. 5-6 in two panels with
+one unit each (``|Δ|`` and ``|W_a|`` in the plant's units; ``|Δ T|``, dimensionless, against 1).
+"""
 
 from __future__ import annotations
 
 import numpy as np
 
+from acoustics_casadi.presentation.style import figure_style, pyplot, save_figure
+
 __all__ = ["write_figures"]
 
-_LABELS = {"temperature": "temperature (degC)", "damping": "modal damping factor",
+_LABELS = {"temperature": "temperature (°C)", "damping": "modal damping factor",
            "dimensions": "room dimension factor", "position": "position offset radius (m)",
-           "humidity": "relative humidity (%)"}
+           "humidity": "relative humidity (%)", "walls": "wall impedance factor"}
+_SIZE = (7.5, 4.2)                 # inches: 1500 x 840 pixels at 200 dpi
 
 
 def _sweep_figure(plt, path, name, sweep, margins):
@@ -18,63 +27,64 @@ def _sweep_figure(plt, path, name, sweep, margins):
                     for r in rows])
     inc = np.array([np.nan if r["max_increase_db"] is None else r["max_increase_db"] for r in rows])
     stable = np.array(sweep["stable"], dtype=bool)
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.plot(v, red, "o-", label="mode-1 reduction (dB)")
-    ax.plot(v, inc, "s--", label="largest increase, any frequency (dB)")
+    fig, ax = plt.subplots(figsize=_SIZE)
+    ax.plot(v, red, "o-", label="mode-1 reduction")
+    ax.plot(v, inc, "s--", label="largest increase, any frequency")
     if np.any(~stable):
-        ax.plot(v[~stable], np.zeros((~stable).sum()), "rx", ms=10, label="unstable")
-    ax.axvline(sweep["nominal"], color="0.5", lw=0.8, label="design")
+        ax.plot(v[~stable], np.zeros((~stable).sum()), "rx", ms=10, label="unstable with the truth")
+    ax.axvline(sweep["nominal"], color="0.5", lw=0.8, label="design point")
     ax.set_xlabel(_LABELS.get(name, name))
-    ax.set_ylabel("dB")
+    ax.set_ylabel("level change (dB)")
     bound = " (margins bounded by the search range)" if margins["bounded_by_range"] else ""
-    ax.set_title(f"{name}{bound}", fontsize=9)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    ax.set_title(f"Robustness to {name}{bound}")
+    ax.legend(loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    save_figure(fig, path)
+
+
+def _small_gain_figure(plt, path, sg):
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(_SIZE[0], 6.0), sharex=True)
+    a1.semilogy(sg["f_hz"], sg["abs_delta"], label="|Δ| = |P_truth − P_nominal|")
+    a1.semilogy(sg["f_hz"], np.maximum(sg["abs_wa"], 1e-300), label="|W_a| (actuator weight)")
+    a1.set_ylabel("|Δ|, |W_a| (Pa·s; V/V with transducers)")
+    a1.set_title("Eq. 6: does W_a cover the model error Δ?")
+    a1.legend(loc="best")
+    a2.semilogy(sg["f_hz"], sg["abs_delta_T"], color="C2", label="|Δ T|")
+    a2.axhline(1.0, color="k", lw=0.8, label="1 (the small-gain bound)")
+    a2.set_ylabel("|Δ T| (dimensionless)")
+    a2.set_xlabel("frequency f (Hz)")
+    a2.set_title("Eq. 5: the small-gain condition |Δ T| < 1")
+    a2.legend(loc="best")
+    for ax in (a1, a2):
+        ax.grid(True, which="both", alpha=0.3)
+    fig.tight_layout()
+    save_figure(fig, path)
 
 
 def write_figures(folder, res) -> list:
     """Write the PNG figures of ``res`` (:func:`compute_robustness`) into ``folder``; returns
     their file names."""
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     names = []
-    for name, sweep in res["sweeps"].items():
-        fn = f"sweep_{name}.png"
-        _sweep_figure(plt, folder / fn, name, sweep, res["margins"][name])
-        names.append(fn)
-    _, results = res["_samples"]
-    red = [r["reduction_db_at_mode1"] for r in results if r["stable"]]
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    if red:
-        ax.hist(red, bins=30)
-    mc = res["monte_carlo"]
-    ax.set_xlabel("mode-1 reduction (dB)")
-    ax.set_ylabel("samples")
-    ax.set_title(f"Monte Carlo: {mc['n']} samples, {mc['n_unstable']} unstable", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(folder / "monte_carlo.png", dpi=110)
-    plt.close(fig)
-    names.append("monte_carlo.png")
-    sg = res["_small_gain"]
-    if sg is None:                                   # not computed (a MIMO design)
-        return names
-    fig, ax = plt.subplots(figsize=(6.4, 4.0))
-    ax.semilogy(sg["f_hz"], sg["abs_delta"], label="|Delta| = |P_truth - P_nom|")
-    ax.semilogy(sg["f_hz"], np.maximum(sg["abs_wa"], 1e-300), label="|W_a|")
-    ax.semilogy(sg["f_hz"], sg["abs_delta_T"], label="|Delta T| (small gain: < 1)")
-    ax.axhline(1.0, color="k", lw=0.6)
-    ax.set_xlabel("frequency (Hz)")
-    ax.set_title("small-gain check (Eqs. 5-6)", fontsize=9)
-    ax.legend(fontsize=8)
-    ax.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(folder / "small_gain.png", dpi=110)
-    plt.close(fig)
-    names.append("small_gain.png")
+    with figure_style():
+        for name, sweep in res["sweeps"].items():
+            fn = f"sweep_{name}.png"
+            _sweep_figure(plt, folder / fn, name, sweep, res["margins"][name])
+            names.append(fn)
+        _, results = res["_samples"]
+        red = [r["reduction_db_at_mode1"] for r in results if r["stable"]]
+        fig, ax = plt.subplots(figsize=_SIZE)
+        if red:
+            ax.hist(red, bins=30)
+        mc = res["monte_carlo"]
+        ax.set_xlabel("mode-1 reduction (dB)")
+        ax.set_ylabel("samples")
+        ax.set_title(f"Monte Carlo: {mc['n']} samples, {mc['n_unstable']} unstable")
+        fig.tight_layout()
+        save_figure(fig, folder / "monte_carlo.png")
+        names.append("monte_carlo.png")
+        sg = res["_small_gain"]
+        if sg is not None:                               # None: not computed (a MIMO design)
+            _small_gain_figure(plt, folder / "small_gain.png", sg)
+            names.append("small_gain.png")
     return names

@@ -11,8 +11,8 @@ agrees:
   (``"E(t) (dB re 1 J/m)"``);
 * one colour per controller, the same in every figure of a run (:func:`controller_colors`);
 * PNG at 200 dpi plus any of PDF and SVG (:func:`save_figure`, the ``formats`` list);
-* mode frequencies as ticks on a secondary x-axis at the top, labelled only where the labels
-  have room, so they never overlap each other or the curves (:func:`mode_axis`).
+* mode frequencies as ticks on a secondary x-axis at the top, numbered in two staggered rows
+  where the labels have room, so they never overlap each other or the curves (:func:`mode_axis`).
 """
 
 from __future__ import annotations
@@ -32,7 +32,10 @@ DPI = 200
 FORMATS = ("png", "pdf", "svg")
 OPEN_COLOR = "black"
 LQG_COLOR = "#d62728"             # red: the comparison design
-_HINF_CMAP = "viridis"            # H-infinity designs: dark (small alpha) to light (large alpha)
+_HINF_CMAP = "viridis"            # H-infinity designs: blue (small alpha) to light green (large alpha)
+#: the part of the map the H-infinity designs use: not its dark violet end, which is hard to tell
+#: from the open room's black (contrast ratio against black >= 3 from 0.3 on)
+_HINF_RANGE = (0.3, 0.85)
 
 _RC = {
     "font.size": 9,
@@ -104,8 +107,9 @@ def controller_colors(controllers) -> dict:
     -------
     dict
         ``name -> colour`` for every controller and ``"open"`` (black). H∞ designs take colours of
-        the ``viridis`` map ordered by α (dark: small α), LQG is red; any other kind gets a
-        colour of the ``tab10`` cycle.
+        the ``viridis`` map from blue (small α) to light green (large α), leaving out its dark
+        violet end so that no design looks like the open room; LQG is red; any other kind gets
+        a colour of the ``tab10`` cycle.
     """
     from matplotlib import colormaps, colors
 
@@ -114,7 +118,7 @@ def controller_colors(controllers) -> dict:
     hinf = sorted((c for c in controllers if c.get("kind") == "hinf"),
                   key=lambda c: (c.get("alpha") is None, c.get("alpha") or 0.0))
     cmap = colormaps[_HINF_CMAP]
-    pos = np.linspace(0.0, 0.85, len(hinf)) if len(hinf) > 1 else np.array([0.35])
+    pos = np.linspace(*_HINF_RANGE, len(hinf)) if len(hinf) > 1 else np.array([0.45])
     out.update({c["name"]: colors.to_hex(cmap(p)) for c, p in zip(hinf, pos)})
     others = [c for c in controllers if c.get("kind") != "hinf"]
     cycle = colormaps["tab10"].colors
@@ -220,12 +224,14 @@ def _metadata(fmt):
     return None
 
 
-def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first: int = 1):
+def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first: int = 1,
+              rows: int = 2):
     """Mark mode frequencies as ticks of a secondary x-axis at the top of ``ax``.
 
-    Every mode inside the current x-limits gets a tick; a tick is labelled with its mode number
-    only if it is at least ``min_gap_pt`` points from the previous labelled one, so labels never
-    overlap (the other ticks stay unlabelled). Set the x-limits and the layout
+    Every mode inside the current x-limits gets a tick and, where there is room, its mode number.
+    The labels take up to ``rows`` staggered rows: a label goes into the first row whose last
+    label is at least ``min_gap_pt`` points to its left, so labels never overlap and crowded
+    modes are still numbered (the other ticks stay unlabelled). Set the x-limits and the layout
     (``tight_layout``) before calling.
 
     Parameters
@@ -237,9 +243,11 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
     label : str
         Label of the secondary axis.
     min_gap_pt : float
-        Smallest distance between labelled ticks, points (1/72 inch).
+        Smallest distance between labels in one row, points (1/72 inch).
     first : int
         Number of the first mode in ``freqs_hz``.
+    rows : int
+        Rows of labels (1: one row).
 
     Returns
     -------
@@ -257,17 +265,23 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
     # positions in points through the axes' own transform (linear or logarithmic x)
     y0 = ax.get_ylim()[0]
     x_pt = ax.transData.transform(np.column_stack([f, np.full_like(f, y0)]))[:, 0] * 72.0 / ax.figure.dpi
-    keep = np.zeros(f.size, dtype=bool)
-    last = -np.inf
+    row = np.full(f.size, -1)
+    last = np.full(max(int(rows), 1), -np.inf)
     for k, x in enumerate(x_pt):          # greedy over the (few) modes, not over data points
-        if x - last >= min_gap_pt:
-            keep[k], last = True, x
+        free = np.flatnonzero(x - last >= min_gap_pt)
+        if free.size:
+            row[k], last[free[0]] = free[0], x
+    keep = row >= 0
+    # a second row is the label with an empty line under it: one line higher on a top axis
+    texts = [str(n) + "\n" * int(r) for n, r in zip(numbers[keep], row[keep])]
     sec.xaxis.set_major_locator(FixedLocator(f[keep]))
-    sec.xaxis.set_major_formatter(FixedFormatter([str(n) for n in numbers[keep]]))
+    sec.xaxis.set_major_formatter(FixedFormatter(texts))
     sec.xaxis.set_minor_locator(FixedLocator(f[~keep]))
     sec.xaxis.set_minor_formatter(NullFormatter())
     sec.tick_params(axis="x", which="major", length=4, labelsize=7, pad=1)
     sec.tick_params(axis="x", which="minor", length=2.5)
+    for t in sec.xaxis.get_majorticklabels():
+        t.set_linespacing(1.0)
     sec.set_xlabel(label, fontsize=8, labelpad=2)
     return sec
 

@@ -34,13 +34,13 @@ from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
+from acoustics_casadi.studies.robustness_text import (SWEEP_UNITS, margin_text, monte_carlo_text,
+                                                    report_markdown)
 
 __all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
-           "run_robustness", "obstacle_study", "SWEEP_UNITS"]
+           "run_robustness", "obstacle_study", "SWEEP_UNITS", "margin_text", "monte_carlo_text"]
 
-SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping_factor", "factor"),
-               "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m"),
-               "walls": ("wall_factor", "factor"), "humidity": ("relative_humidity_pct", "percent")}
+
 
 
 class RobustnessRunError(InputError):
@@ -160,9 +160,8 @@ def _sweep_block(runner, name, make, values, nominal, search, tol, progress):
     margins["bounded_by_range"] = any(v["bounded_by_range"] for v in sides.values())
     margins["search_range"] = list(search)
     margins["tolerance"] = tol
-    for s, v in sides.items():
-        progress.note(f"{name}: margin {s} {v['margin']:.4g} {unit}"
-                      + (" (bounded by the search range)" if v["bounded_by_range"] else ""))
+    for s in sides:
+        progress.note(f"{name}: {margin_text(name, s, margins)}")
     return {"parameter": key, "unit": unit, "values": [r["value"] for r in rows],
             "stable": [r["stable"] for r in rows], "metrics": rows, "nominal": nominal} , margins
 
@@ -256,9 +255,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                 moved=moved, dim=dim)
             results = runner(samples)
             stats = rb.monte_carlo_statistics(results)
-            progress.note(f"unstable {stats['n_unstable']}/{stats['n']}; mode-1 reduction median "
-                          f"{stats['reduction_db_at_mode1']['median']} dB, 5th percentile "
-                          f"{stats['reduction_db_at_mode1']['p5']} dB")
+            progress.note(monte_carlo_text(stats))
         out["monte_carlo"] = stats | {
             "seed": opt.seed, "temperature_degC": list(opt.mc_temperature_degC),
             "position_radius_m": opt.mc_position_radius_m,
@@ -325,51 +322,6 @@ def _samples_csv(path, samples, results, moved):
     write_csv(path, list(cols), list(cols.values()))
 
 
-def _report(res) -> str:
-    lines = [f"# Robustness of {res['model']} (H-infinity, alpha = {res['alpha']:g})", "",
-             f"Design fixed (gamma = {res['gamma']:.4g}, order {res['controller_order']}); the "
-             f"{res['truth'].get('kind', 'analytic')} truth perturbed, design temperature "
-             f"{res['design_temperature_degC']:g} degC.",
-             "", "## Robust-stability margins (bisection)", "",
-             "| sweep | below | above | search range |", "|---|---|---|---|"]
-    for name, m in res["margins"].items():
-        unit = SWEEP_UNITS[name][1]
-
-        def fmt(side):
-            v = m.get(f"margin_{side}_{unit}")
-            if v is None:
-                return "n/a"
-            return f"{v:.4g} {unit}" + (" (or more: bounded by the range)"
-                                         if m.get(f"bounded_by_range_{side}") else "")
-        lines.append(f"| {name} | {fmt('below')} | {fmt('above')} | {m['search_range']} |")
-    if res.get("obstacles"):
-        lines += ["", "## Furniture (FEM truth, one box at a time)", "",
-                  "| box (m) | stable | mode-1 reduction | largest increase |", "|---|---|---|---|"]
-        for o in res["obstacles"]:
-            red, inc = o.get("reduction_db_at_mode1"), o.get("max_increase_db")
-            lines.append(f"| {o['box']} | {'yes' if o['stable'] else '**no**'} | "
-                         f"{'n/a' if red is None else format(red, '.2f') + ' dB'} | "
-                         f"{'n/a' if inc is None else format(inc, '+.2f') + ' dB'} |")
-    mc = res["monte_carlo"]
-    r1, inc = mc["reduction_db_at_mode1"], mc["max_increase_db"]
-    f = lambda v: "n/a" if v is None else f"{v:.2f}"
-    lines += ["", f"## Monte Carlo ({mc['n']} samples, seed {mc['seed']})", "",
-              f"T in {mc['temperature_degC']} degC, positions within {mc['position_radius_m']} m, "
-              f"damping x {mc['damping_factor']}.", "",
-              f"- unstable loops: {mc['n_unstable']} of {mc['n']} ({100 * mc['share_unstable']:.1f} %)",
-              f"- mode-1 reduction: median {f(r1['median'])} dB, 5th percentile {f(r1['p5'])} dB",
-              f"- largest increase (any frequency): median {f(inc['median'])} dB, 95th percentile "
-              f"{f(inc['p95'])} dB", "", "## Small-gain check (Eqs. 5-6)", ""]
-    sg = res["small_gain"]
-    if "skipped" in sg:
-        return "\n".join(lines + [f"- not computed: {sg['skipped']}", ""])
-    lines += [f"- W_a covers Delta = truth - nominal: {'yes' if sg['covered'] else 'no'} (worst "
-              f"|Delta|/|W_a| = {sg['worst_cover_ratio']:.3g} at {sg['worst_cover_hz']:.1f} Hz)",
-              f"- max |Delta T| = {sg['small_gain_peak']:.3g} at {sg['small_gain_peak_hz']:.1f} Hz: "
-              f"small-gain condition {'holds' if sg['small_gain_holds'] else 'does not hold'}", ""]
-    return "\n".join(lines)
-
-
 def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = True) -> dict:
     """Write ``robustness.json``, ``samples.csv``, figures and ``report.md`` atomically.
 
@@ -393,7 +345,7 @@ def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = Tr
         data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
         write_json(tmp / "robustness.json", json_clean(data))
         _samples_csv(tmp / "samples.csv", samples, results, res["moved"])
-        (tmp / "report.md").write_text(_report(res), encoding="utf-8")
+        (tmp / "report.md").write_text(report_markdown(res), encoding="utf-8")
     return data
 
 
