@@ -226,7 +226,7 @@ def sampled_spectrum(loop: SampledLoop, f_hz) -> np.ndarray:
 
 
 def sampled_energy(loop: SampledLoop, n_steps) -> tuple:
-    """``(t_k, E(t_k))`` of the sampled impulse response, ``k = 0 .. n_steps - 1``.
+    """``(t_k, E(t_k))`` of the sampled impulse response, ``0 <= k < n_steps``.
 
     Parameters
     ----------
