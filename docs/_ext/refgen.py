@@ -155,7 +155,10 @@ def dataclass_reference_markdown(classes, title: str = "", intro: str = "") -> s
             hints = typing.get_type_hints(cls)
         except Exception:  # noqa: BLE001 - unresolvable forward references: the annotation text
             hints = {}
-        docs = _docstring_fields(cls)
+        docs = {}
+        for base in reversed(cls.__mro__):           # inherited fields keep their base's text
+            if dataclasses.is_dataclass(base):
+                docs.update({k: v for k, v in _docstring_fields(base).items() if v or k not in docs})
         summary = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
         parts.append(f"## `{cls.__name__}`\n")
         if summary:
@@ -218,8 +221,9 @@ def results_file_markdown() -> str:
         mod = importlib.import_module("acoustics_casadi.persistence.results")
     except ImportError:
         mod = None
-    roots = [getattr(mod, n) for n in ("RunResult", "ControllerResult") if mod is not None and hasattr(mod, n)]
-    roots = [c for c in roots if dataclasses.is_dataclass(c)]
+    names = ["RunResult", "ControllerResult"] + list(getattr(mod, "__all__", []))   # every dataclass
+    roots = [getattr(mod, n) for n in dict.fromkeys(names) if mod is not None and hasattr(mod, n)]
+    roots = [c for c in roots if dataclasses.is_dataclass(c) and isinstance(c, type)]
     if roots:
         return dataclass_reference_markdown(roots, "Results-file reference", _RESULTS_INTRO)
     return (_HEADER + "# Results-file reference\n\n" + _RESULTS_INTRO + "\n"
