@@ -109,3 +109,30 @@ def test_blocks_follow_cd_tags_and_output(tmp_path):
     assert bs[4].expected() == "2"
     proc = run_block(bs[4], ROOT)
     assert proc.returncode == 0 and compare_output(bs[4].expected(), proc.stdout) == []
+
+
+def _contained(shown, actual, where=""):
+    """Where the TOML the text shows differs from the model file (a string ending in "..." is
+    a prefix; an array of tables is compared entry by entry)."""
+    if isinstance(shown, dict):
+        if not isinstance(actual, dict):
+            return [f"{where}: a table in the text, {actual!r} in the file"]
+        return [p for k, v in shown.items()
+                for p in (_contained(v, actual[k], f"{where}.{k}".lstrip(".")) if k in actual
+                          else [f"{where}.{k}: not in the file"])]
+    if isinstance(shown, list) and shown and isinstance(shown[0], dict):
+        return [p for k, (a, b) in enumerate(zip(shown, actual or [])) for p in _contained(a, b, f"{where}[{k}]")]
+    if isinstance(shown, str) and shown.endswith("...") and isinstance(actual, str):
+        return [] if actual.startswith(shown[:-3].rstrip(", ")) else [f"{where}: {shown!r} vs {actual!r}"]
+    return [] if shown == actual else [f"{where}: the text shows {shown!r}, the file has {actual!r}"]
+
+
+def test_the_tutorial_shows_its_model_file_as_it_is():
+    """Every ```toml block of the tutorial is part of examples/room/room.toml, key by key."""
+    import tomllib
+
+    model = tomllib.loads((ROOT / "examples" / "room" / "room.toml").read_text())
+    shown = [b for b in blocks(ROOT / "docs" / "tutorial.md") if b.lang == "toml"]
+    assert len(shown) >= 5
+    problems = [f"tutorial.md:{b.line}: {p}" for b in shown for p in _contained(tomllib.loads(b.text), model)]
+    assert not problems, "\n".join(problems)
