@@ -112,7 +112,9 @@ class DesignKind:
         from matplotlib import colormaps, colors
 
         cmap = colormaps[self.colormap]
-        pos = np.linspace(0.15, 0.85, n) if n > 1 else np.array([0.45])
+        # not the dark end of a map (viridis' violet reads as the open room's black): the part
+        # from 0.3 on has a contrast ratio against black of at least 3
+        pos = np.linspace(0.3, 0.85, n) if n > 1 else np.array([0.45])
         return [colors.to_hex(cmap(p)) for p in pos]
 
     def design(self, plant, weights, table, value) -> "Design":
