@@ -108,17 +108,19 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
     """Step 4b: geometry, mode shapes, nominal vs truth frequencies, each H∞ controller's Bode plot."""
     import control
 
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
+    from acoustics_casadi.config import load_model
     from acoustics_casadi.modal.modes import room_modes
+    from acoustics_casadi.plant.modal import modal_plant
     from acoustics_casadi.presentation import figures_extra as fx
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.presentation.style import save_figure
 
     cfg = load_model(model)
     res = json.loads((results / "results.json").read_text())
     fem = build_fem(cfg)
     modes = room_modes(fem, cfg.nominal.n_modes)             # every nominal mode
-    truth = build_truth(cfg)
+    truth = modal_plant(build_truth(cfg), cfg.primary_sources, cfg.control_sources,
+                        cfg.sensor_names)
     sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
     sensors = {s.name: s.position for s in cfg.sensors}
     written = []
@@ -131,11 +133,11 @@ def setup_figures(model: Path, results: Path, formats=("png",)) -> list:
     W_a, _ = build_weights(cfg)
     f = np.geomspace(10.0, cfg.spectra.f_max_hz, 2000)
     for c in res["controllers"]:
-        if c["kind"] != "hinf":
-            continue
+        if not (results / "systems" / f"generalized_plant_{c['name']}.npz").exists():
+            continue                                  # the H∞ designs: weighed against 1/|W_a|
         d = np.load(results / "systems" / f"{c['name']}.npz")
         K = control.ss(d["A"], d["B"], d["C"], d["D"])
-        r = fx.loop_responses(truth, K, W_a, f, res["signals"]["controls"], res["signals"]["sensors"])
+        r = fx.loop_responses(truth, K, W_a, f)
         fig = fx.controller_figure(r, c["alpha"], res["truth_frequencies_hz"], res["nominal_frequencies_hz"],
                                    fig=fig)
         written += save_figure(fig, results / f"controller_{c['name']}", formats, close=False)
@@ -162,33 +164,34 @@ def alpha_sweep(model: Path, alphas) -> list:
     """
     from acoustics_casadi.analysis.loops import close_loop, open_loop
     from acoustics_casadi.analysis.spectra import energy_spectrum, frequency_grid, spectrum_metrics, to_db
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
+    from acoustics_casadi.config import load_model
     from acoustics_casadi.modal.modes import modal_model
+    from acoustics_casadi.plant.modal import modal_plant
+    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
     from acoustics_casadi.synthesis import hinf
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
-    nominal = modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio)
-    truth = build_truth(cfg)
-    prim, ctrl, mics = list(cfg.primary_sources), list(cfg.control_sources), list(cfg.sensor_names)
-    W_a, W_s = build_weights(cfg)
-    ol = open_loop(truth, prim, mics)
+    roles = (cfg.primary_sources, cfg.control_sources, cfg.sensor_names)
+    nominal = modal_plant(modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio),
+                          *roles)
+    truth = modal_plant(build_truth(cfg), *roles)
+    weights = build_weights(cfg)
+    ol = open_loop(truth)
     f = frequency_grid(cfg.spectra.f_max_hz, cfg.spectra.n_points, [ol.poles()])
     open_db = to_db(energy_spectrum(ol, f, 0))
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else (cfg.damping.modal_ratio or 0.01)
     rows = []
     for alpha in alphas:
-        gp = generalized_plant(nominal, ctrl[0] if len(ctrl) == 1 else ctrl,
-                               mics[0] if len(mics) == 1 else mics, W_a, W_s, alpha)
+        gp = generalized_plant(nominal, weights, alpha)
         d = hinf.hinf_synthesis(gp, rtol=cfg.hinf.gamma_rtol, suboptimal=cfg.hinf.suboptimal)
-        cl = close_loop(truth, d.controller, prim, ctrl, mics)
+        cl = close_loop(truth, d.controller)
         s = cl.summary()
         row = {"alpha": float(alpha), "gamma": float(d.gamma), "stable": bool(s.stable),
                "max_real_pole": float(s.max_real), "reduction_db_at_mode1": None,
                "max_increase_db_residual": None}
         if s.stable:
-            m = spectrum_metrics(f, open_db, to_db(energy_spectrum(cl, f, 0)), truth.frequencies_hz, ol, cl,
+            m = spectrum_metrics(f, open_db, to_db(energy_spectrum(cl, f, 0)), truth.modal_frequencies_hz, ol, cl,
                                  zeta=zeta, f_max_hz=cfg.spectra.f_max_hz, n_controlled=nominal.n_modes)
             row["reduction_db_at_mode1"] = float(m.reduction_db_at_mode1)
             row["max_increase_db_residual"] = float(m.max_increase_db_residual)
