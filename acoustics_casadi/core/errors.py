@@ -11,7 +11,8 @@ Most subclasses also derive from the built-in exception a Python user would expe
 
 from __future__ import annotations
 
-__all__ = ["AcousticsError", "InputError", "NumericalError"]
+__all__ = ["AcousticsError", "InputError", "NumericalError", "OutputWriteError",
+           "OutputBusyError"]
 
 
 class AcousticsError(Exception):
@@ -24,3 +25,12 @@ class InputError(AcousticsError, ValueError):
 
 class NumericalError(AcousticsError, RuntimeError):
     """A numerical method that failed on well-formed input (with the fallback that was tried)."""
+
+
+class OutputWriteError(AcousticsError, OSError):
+    """A file or folder that cannot be written: full disk, read-only file system, no permission
+    (the message names the path, the cause and the fix; ``errno`` is the system's)."""
+
+
+class OutputBusyError(AcousticsError, RuntimeError):
+    """Another process holds the lock of an output folder (it is writing that folder)."""

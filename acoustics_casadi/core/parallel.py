@@ -7,6 +7,10 @@ itself; the child's results come back pickled through a pipe. Where fork is not 
 one core, or with ``ACOUSTICS_CASADI_PROCESSES=1``, everything runs here; if the child fails,
 its half is done again here, so the results never depend on the path taken. Ctrl-C ends the
 child and is raised here.
+
+The child leaves with ``os._exit`` whatever happens: it never runs its parent's clean-up
+(``finally`` blocks, ``atexit`` handlers, the removal of a partial folder or a lock) and has the
+default SIGINT/SIGTERM dispositions.
 """
 
 from __future__ import annotations
@@ -14,8 +18,9 @@ from __future__ import annotations
 import os
 import pickle
 import signal
-import sys
 import traceback
+
+from acoustics_casadi.core.signals import flush_std, reset_in_child
 
 __all__ = ["fork_split", "parallel_enabled"]
 
@@ -27,20 +32,27 @@ def parallel_enabled() -> bool:
 
 
 def _child(r, w, run_second):
-    os.close(r)
-    code = 0
+    """The forked child: compute, send the result, and leave with ``os._exit`` whatever happens,
+    so none of the parent's clean-up (``finally`` blocks of its frames, ``atexit`` handlers,
+    the removal of its partial folder or lock) ever runs here."""
+    code = 1
     try:
-        signal.signal(signal.SIGINT, signal.SIG_DFL)
-        payload = pickle.dumps(("ok", run_second()))
-    except BaseException:  # noqa: BLE001 - reported to the parent, which does the work again
-        payload, code = pickle.dumps(("failed", traceback.format_exc())), 1
-    with os.fdopen(w, "wb") as f:
-        f.write(payload)
-    os._exit(code)  # no cleanup of the parent's state (temporary folders, atexit handlers)
+        os.close(r)
+        reset_in_child()
+        try:
+            payload, code = pickle.dumps(("ok", run_second())), 0
+        except BaseException:  # noqa: BLE001 - reported to the parent, which does the work again
+            payload = pickle.dumps(("failed", traceback.format_exc()))
+        with os.fdopen(w, "wb") as f:
+            f.write(payload)
+    except BaseException:  # noqa: BLE001 - a broken pipe, an interrupt: the parent redoes it
+        code = 1
+    finally:
+        os._exit(code)
 
 
-def _collect(pid, r):
-    with os.fdopen(r, "rb") as f:
+def _collect(pid, f):
+    with f:
         data = f.read()
     os.waitpid(pid, 0)
     try:
@@ -61,18 +73,27 @@ def fork_split(run_first, run_second):
     """
     if not parallel_enabled():
         return run_first(), run_second()
-    sys.stdout.flush()
-    sys.stderr.flush()
+    flush_std()
     r, w = os.pipe()
     pid = os.fork()
     if pid == 0:  # pragma: no cover - runs in the child (its exit code is checked instead)
         _child(r, w, run_second)
     os.close(w)
+    f = os.fdopen(r, "rb")
     try:
         first = run_first()
+        ok, second = _collect(pid, f)
     except BaseException:
-        os.kill(pid, signal.SIGTERM)
-        _collect(pid, r)
+        _end_child(pid, f)
         raise
-    ok, second = _collect(pid, r)
     return first, (second if ok else run_second())
+
+
+def _end_child(pid, f):
+    """End the child (SIGTERM: the default action, it has no handler) and reap it."""
+    for step in (lambda: os.kill(pid, signal.SIGTERM), f.close,
+                 lambda: os.waitpid(pid, 0)):
+        try:
+            step()
+        except OSError:
+            pass                                     # already gone, closed or reaped

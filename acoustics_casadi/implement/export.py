@@ -25,7 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.core.atomic import atomic_folder
+from acoustics_casadi.core.atomic import atomic_folder, is_staging
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.implement.codegen import c_signatures, generate_c
@@ -74,7 +74,7 @@ def _earlier_export(out: Path):
     if not isinstance(info, dict) or info.get("kind") != EXPORT_KIND:
         return None
     listed = set(info.get("files", [])) | {"export.json"}
-    present = {p.name for p in out.iterdir()}
+    present = {p.name for p in out.iterdir() if not is_staging(p.name)}   # not the writer's own
     if not present <= listed or any((out / n).is_dir() for n in present):
         return None
     return present
@@ -83,7 +83,8 @@ def _earlier_export(out: Path):
 def _check_destination(out: Path):
     if out.exists() and not out.is_dir():
         raise ExportExistsError(f"{str(out)!r} exists and is not a folder: choose another --out")
-    if out.is_dir() and any(out.iterdir()) and _earlier_export(out) is None:
+    if (out.is_dir() and any(not is_staging(p.name) for p in out.iterdir())
+            and _earlier_export(out) is None):
         raise ExportExistsError(f"the folder {str(out)!r} exists, is not empty and is not an "
                                 f"earlier export: choose another --out (nothing was changed)")
 

@@ -30,16 +30,18 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.core.atomic import atomic_folder
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core import folderlock
+from acoustics_casadi.core.atomic import atomic_folder, is_staging, lock_output, probe_writable
+from acoustics_casadi.core.errors import InputError, OutputBusyError, OutputWriteError
 
-__all__ = ["OutputExistsError", "NotAResultsFolderError", "MARKER", "atomic_output", "check_output",
-           "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
+__all__ = ["OutputExistsError", "NotAResultsFolderError", "OutputBusyError", "OutputWriteError",
+           "MARKER", "atomic_output", "check_output", "manifest", "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
            "json_clean"]
 
 MARKER = ".acoustics-casadi-run"
@@ -168,8 +170,69 @@ def _inside(path: Path, folder: Path) -> bool:
     return True
 
 
+def _entries(folder: Path) -> list:
+    """Every file and folder below ``folder`` (relative, folders with a trailing ``/``),
+    without the marker and the staging entries of a writer."""
+    out = []
+    for root, dirs, files in os.walk(folder):
+        rel = Path(root).relative_to(folder)
+        if rel == Path("."):
+            dirs[:] = [d for d in dirs if not is_staging(d)]
+            files = [f for f in files if not is_staging(f) and f != MARKER]
+        out += [f"{(rel / d).as_posix()}/" for d in dirs]
+        out += [(rel / f).as_posix() for f in files]
+    return sorted(out)
+
+
+def manifest(folder):
+    """The entries an earlier run wrote into ``folder`` (from its marker), or None when the
+    marker lists none (a folder of an older version: everything in it counts as the run's)."""
+    try:
+        lines = (Path(folder) / MARKER).read_text(encoding="utf-8").splitlines()
+        info = json.loads(lines[1]) if len(lines) > 1 else {}
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    files = info.get("files") if isinstance(info, dict) else None
+    return set(files) if isinstance(files, list) else None
+
+
+def _foreign(folder: Path):
+    """The first entry of ``folder`` its run did not write (None: all are the run's)."""
+    listed = manifest(folder)
+    if listed is None:
+        return None
+    return next((e for e in _entries(folder) if e not in listed), None)
+
+
+def _verdict(out: Path, force: bool, protect):
+    """Raise unless the existing non-empty folder ``out`` may be replaced (with ``force``)."""
+    held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
+    if held:
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
+            f"choose another --out (a new folder)")
+    if not is_results_folder(out):
+        why = " and --force only replaces those" if force else ""
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
+            f"(no {MARKER} file){why}; choose another --out (a new or empty folder)")
+    other = _foreign(out)
+    if other is not None:
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it holds {other!r}, which the earlier run did "
+            f"not write; move that out of the folder (then --force replaces it), or choose "
+            f"another --out")
+    if not force:
+        raise OutputExistsError(f"the output folder {str(out)!r} exists: pass --force to replace "
+                                f"it, or choose another --out")
+
+
 def check_output(out_dir, force: bool = False, protect=()):
     """Refuse an output folder that may not be written (see the module docstring).
+
+    On success this thread holds the folder's lock (:mod:`acoustics_casadi.core.folderlock`)
+    until the folder is written by :func:`atomic_output` or the process ends, so a second run
+    on the same folder is refused at once.
 
     Parameters
     ----------
@@ -185,29 +248,28 @@ def check_output(out_dir, force: bool = False, protect=()):
     OutputExistsError
         ``out_dir`` exists, is not empty and ``force`` is false, or it is not a folder.
     NotAResultsFolderError
-        With ``force``: ``out_dir`` holds files but no marker, or holds a protected file.
+        ``out_dir`` holds files but no marker, a file its run did not write, or a protected
+        file.
+    OutputBusyError
+        Another run is writing ``out_dir``.
+    OutputWriteError
+        ``out_dir`` (or where it would be made) cannot be written.
     """
-    out = Path(out_dir)
-    if not out.exists():
-        return
-    if not out.is_dir():
+    out = Path(out_dir).absolute()
+    if out.exists() and not out.is_dir():
         raise OutputExistsError(f"the output path {str(out)!r} exists and is not a folder: "
                                 f"choose another --out")
-    if not any(out.iterdir()):
-        return                                      # an empty folder is used as it is
-    if not force:
-        raise OutputExistsError(f"the output folder {str(out)!r} exists: choose another --out, or "
-                                f"pass --force to replace it")
-    held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
-    if held:
-        raise NotAResultsFolderError(
-            f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
-            f"choose another --out (a new folder)")
-    if not is_results_folder(out):
-        raise NotAResultsFolderError(
-            f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
-            f"(no {MARKER} file) and --force only replaces those; choose another --out "
-            f"(a new or empty folder)")
+    if not out.parent.is_dir():
+        probe_writable(out)                      # nobody writes there yet: nothing to lock
+        return
+    lock_output(out)
+    try:
+        if out.is_dir() and _entries(out) + ([MARKER] if is_results_folder(out) else []):
+            _verdict(out, force, protect)
+        probe_writable(out)
+    except BaseException:
+        folderlock.release(out, full=True)
+        raise
 
 
 @contextmanager
@@ -232,6 +294,9 @@ def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None =
     """
     from acoustics_casadi.core.version import __version__
 
+    head = (marker or f"acoustics-casadi {__version__}").splitlines()[0]
     with atomic_folder(out_dir, lambda out: check_output(out, force, protect),
-                       (MARKER, (marker or f"acoustics-casadi {__version__}") + "\n")) as tmp:
+                       (MARKER, f"{head}\n{json.dumps({'pid': os.getpid()})}\n")) as tmp:
         yield tmp
+        (tmp / MARKER).write_text(f"{head}\n{json.dumps({'files': _entries(tmp)})}\n",
+                                  encoding="utf-8")

@@ -1,0 +1,98 @@
+"""Signals: SIGTERM handled like Ctrl-C, interrupts held back during a folder swap, forked children.
+
+* :func:`handle_sigterm` makes SIGTERM raise :class:`Terminated` (a ``KeyboardInterrupt``), so
+  every clean-up that runs for Ctrl-C also runs for ``kill PID``; the command line exits with
+  143 and one line ``terminated``.
+* :func:`interrupts_deferred` holds SIGINT and SIGTERM back while a block runs (the moves that
+  put a results folder in place) and delivers them once the block is done.
+* :func:`exit_on_early_interrupt` is the SIGINT handler of the command line's first
+  milliseconds (before :func:`acoustics_casadi.cli.main.main` takes over): it prints
+  ``interrupted`` and ends the process with 130, so no traceback of a half-done import is shown.
+* :func:`reset_in_child` gives a forked child the default dispositions (it never runs the
+  parent's handlers).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+import threading
+from contextlib import contextmanager
+
+__all__ = ["Terminated", "handle_sigterm", "interrupts_deferred", "exit_on_early_interrupt",
+           "reset_in_child", "INTERRUPT_EXIT", "TERMINATE_EXIT"]
+
+#: Exit code after Ctrl-C (128 + SIGINT) and after SIGTERM (128 + SIGTERM).
+INTERRUPT_EXIT = 130
+TERMINATE_EXIT = 143
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived (raised by the handler :func:`handle_sigterm` installs)."""
+
+
+def _raise_terminated(signum, frame):
+    raise Terminated()
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()
+
+
+def handle_sigterm() -> bool:
+    """Make SIGTERM raise :class:`Terminated` in the main thread; returns whether it was set."""
+    if not _main_thread():
+        return False
+    signal.signal(signal.SIGTERM, _raise_terminated)
+    return True
+
+
+def _early(signum, frame):  # pragma: no cover - runs in a process that ends here
+    try:
+        os.write(2, b"interrupted\n")
+    finally:
+        os._exit(INTERRUPT_EXIT)
+
+
+def exit_on_early_interrupt():
+    """SIGINT and SIGTERM end the process at once with one line (for the start-up of the CLI)."""
+    if _main_thread():
+        signal.signal(signal.SIGINT, _early)
+        signal.signal(signal.SIGTERM, _early)
+
+
+def reset_in_child():
+    """Default SIGINT/SIGTERM dispositions in a forked child (no parent handler runs there)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
+@contextmanager
+def interrupts_deferred():
+    """Hold SIGINT and SIGTERM back during the block; once it is done the previous handlers are
+    back and each held signal is delivered to them (Ctrl-C then raises ``KeyboardInterrupt``)."""
+    if not _main_thread():
+        yield
+        return
+    hit = []
+    sigs = (signal.SIGINT, signal.SIGTERM)
+    old = {s: signal.signal(s, lambda signum, frame: hit.append(signum)) for s in sigs}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h if h is not None else signal.SIG_DFL)
+    for s in dict.fromkeys(hit):
+        if old[s] is signal.default_int_handler or old[s] is _raise_terminated:
+            old[s](s, None)                              # raise here, in this frame
+        signal.raise_signal(s)
+
+
+def flush_std():
+    """Flush stdout and stderr (before a fork or an ``os._exit``)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
