@@ -25,7 +25,7 @@ def test_run_writes_folder_and_refuses_to_overwrite(tmp_path, capsys):
     out = tmp_path / "out"
     assert main(["run", str(model), "--out", str(out), "--quiet", "--no-figures"]) == 0
     cap = capsys.readouterr()
-    assert cap.err == ""                                   # --quiet: no progress display
+    assert all(" WARNING (" in line for line in cap.err.splitlines())   # --quiet: warnings only
     res = json.loads((out / "results.json").read_text())
     assert [c["name"] for c in res["controllers"]] == ["hinf_alpha0.5", "lqg"]
     stamp = (out / "results.json").stat().st_mtime_ns

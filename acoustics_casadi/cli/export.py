@@ -18,7 +18,6 @@ import json
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from acoustics_casadi.core.errors import InputError
 
@@ -66,6 +65,8 @@ def _npz(path):
     if not path.is_file():
         raise RunFolderError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
                              "`acoustics-casadi run`")
+    import numpy as np
+
     d = np.load(path)
     return {k: d[k] for k in d.files}
 
@@ -87,6 +88,7 @@ def load_run(run_dir, controller, model=None):
         ``gp``, ``truth``, ``entry`` (results.json's controller), ``results``, ``cfg``.
     """
     import control
+    import numpy as np
 
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.implement.sampled import RoomSystem

@@ -11,22 +11,42 @@ Subcommands:
 
 Errors: an error of this package (:class:`~acoustics_casadi.core.errors.AcousticsError`: a bad
 model file, mesh or argument) prints one line ``acoustics-casadi: error: ...`` and exits with code
-2; Ctrl-C prints ``interrupted`` and exits with 130. Any other exception is a bug: it is not
+2; Ctrl-C prints ``interrupted`` and exits with 130 (at any moment, start-up included), SIGTERM
+prints ``terminated`` and exits with 143 (both after the same clean-up: no partial folder, no
+lock is left). Any other exception is a bug: it is not
 caught, so its traceback is shown (exit code 1). ``--debug`` shows the traceback for every error.
 """
 
 from __future__ import annotations
 
-import argparse
+import os
 import sys
-import traceback
 
-from acoustics_casadi.core.errors import AcousticsError
-from acoustics_casadi.core.version import __version__
+from acoustics_casadi.core.signals import exit_on_early_interrupt
+
+
+def _launched_as_command() -> bool:
+    """Whether this process is the ``acoustics-casadi`` command (or ``python -m`` of it)."""
+    return os.path.basename(sys.argv[0]).startswith("acoustics-casadi") or sys.argv[:1] == ["-m"]
+
+
+if _launched_as_command():      # Ctrl-C before main() takes over: one line, exit 130
+    exit_on_early_interrupt()
+
+import argparse  # noqa: E402
+import signal  # noqa: E402
+import traceback  # noqa: E402
+
+from acoustics_casadi.core import folderlock  # noqa: E402
+from acoustics_casadi.core.errors import AcousticsError  # noqa: E402
+from acoustics_casadi.core.signals import (INTERRUPT_EXIT, TERMINATE_EXIT, Terminated,  # noqa: E402
+                                           handle_sigterm)
+from acoustics_casadi.core.version import __version__  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``acoustics-casadi`` with its subcommands."""
+    """The argument parser of ``acoustics-casadi`` with its subcommands (no scientific library
+    is imported: ``acoustics-casadi --help`` answers at once)."""
     parser = argparse.ArgumentParser(
         prog="acoustics-casadi",
         description="Model-based active feedback control of sound fields (FEM + H-infinity).")
@@ -35,13 +55,13 @@ def build_parser() -> argparse.ArgumentParser:
                         help="print the traceback of any error, not only of unexpected ones")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    from acoustics_casadi.cli import modes as cli_modes
-    from acoustics_casadi.cli import run as cli_run
     from acoustics_casadi.cli import export as cli_export
+    from acoustics_casadi.cli import modes as cli_modes
+    from acoustics_casadi.cli import robustness as cli_robustness
+    from acoustics_casadi.cli import run as cli_run
     cli_modes.add_parser(sub)
     cli_run.add_parser(sub)
     cli_export.add_parser(sub)
-    from acoustics_casadi.cli import robustness as cli_robustness
     cli_robustness.add_parser(sub)
     return parser
 
@@ -58,24 +78,38 @@ def main(argv=None) -> int:
     -------
     int
         0 on success, 2 for an error of this package (:class:`AcousticsError`, printed as one
-        line), 130 for an interrupt. Any other exception is a bug and propagates with its
-        traceback (the interpreter then exits with code 1).
+        line), 130 for an interrupt (Ctrl-C), 143 for SIGTERM. Any other exception is a bug and
+        propagates with its traceback (the interpreter then exits with code 1).
     """
-    parser = build_parser()
-    args = parser.parse_args(argv)
+    saved = (signal.getsignal(signal.SIGINT), signal.getsignal(signal.SIGTERM),
+             folderlock.keeping())
+    args = None
     try:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+        handle_sigterm()
+        folderlock.keep_locks(True)          # a second run on the same --out is refused at once
+        args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        if args.debug:
-            traceback.print_exc()
-        print("interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        _debug(args)
+        term = isinstance(exc, Terminated)
+        print("terminated" if term else "interrupted", file=sys.stderr)
+        return TERMINATE_EXIT if term else INTERRUPT_EXIT
     except AcousticsError as exc:
         # An error raised on purpose: its message says what is wrong and how to mend it.
-        if args.debug:
-            traceback.print_exc()
+        _debug(args)
         print(f"acoustics-casadi: error: {_one_line(exc)}", file=sys.stderr)
         return 2
+    finally:
+        folderlock.release_all()
+        folderlock.keep_locks(saved[2])
+        signal.signal(signal.SIGINT, saved[0] if saved[0] is not None else signal.SIG_DFL)
+        signal.signal(signal.SIGTERM, saved[1] if saved[1] is not None else signal.SIG_DFL)
+
+
+def _debug(args):
+    if getattr(args, "debug", False):
+        traceback.print_exc()
 
 
 def _one_line(exc: BaseException) -> str:

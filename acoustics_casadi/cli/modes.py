@@ -17,10 +17,13 @@ import json
 import sys
 
 from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.modal.eigensolvers import METHODS
-from acoustics_casadi.modal.modes import room_modes
 
-__all__ = ["add_parser", "run"]
+__all__ = ["add_parser", "run", "METHODS"]
+
+#: The eigensolver names ``--method`` offers, written out so that building the parser imports no
+#: scientific library; checked against :data:`acoustics_casadi.modal.eigensolvers.METHODS` (the
+#: registry) when the command runs and by the tests.
+METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg", "pardiso", "slepc")
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -74,6 +77,12 @@ def _build(args):
 
 def run(args) -> int:
     """Run the ``modes`` subcommand; returns the exit code (errors raise an AcousticsError)."""
+    from acoustics_casadi.modal import eigensolvers
+    from acoustics_casadi.modal.modes import room_modes
+
+    if args.method is not None and args.method not in eigensolvers.METHODS:
+        raise InputError(f"--eigensolver {args.method!r} is not available in this version; "
+                         f"choose one of {', '.join(eigensolvers.METHODS)}")
     fem, n, source = _build(args)
     opts = {}
     if args.method == "slepc":

@@ -1,6 +1,7 @@
 """The ``run`` subcommand: ``acoustics-casadi run MODEL.toml --out DIR [--force] [--quiet] [--strict]``.
 
-Exit codes: 0 done; 3 with ``--strict`` when the run gave warnings (``results.json["warnings"]``).
+Exit codes: 0 done; 3 with ``--strict`` when the run gave warnings (``results.json["warnings"]``),
+with a last line naming them. ``--quiet`` hides the progress lines, never a warning.
 """
 
 from __future__ import annotations
@@ -25,7 +26,8 @@ def add_parser(subparsers):
     p.add_argument("--force", action="store_true",
                    help="replace DIR if it is a results folder of an earlier run (never another "
                         "folder, nor one holding the model file)")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress display (warnings are printed all the same)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--strict", action="store_true",
                    help="exit with 3 when the run gives a warning (a loop unstable with the truth "
@@ -60,10 +62,24 @@ def run(args) -> int:
                   f"{_fmt(c.max_increase_db_above_mode8, '+.2f')} dB, T60 "
                   f"{_fmt(c.decay_time_60db_s, '.3f')} s, anywhere "
                   f"{_fmt(c.max_increase_db_any, '+.2f')} dB", file=sys.stderr)
-    if res.warnings and not args.quiet:
-        print(f"{len(res.warnings)} warning(s):", file=sys.stderr)
-        for w in res.warnings:
-            print(f"  warning ({w.category}): {w.message}", file=sys.stderr)
+    _print_warnings(res.warnings, progress, args.quiet)
     if args.strict and res.warnings:
+        which = "; ".join(f"{w.category} ({w.controller})" for w in res.warnings)
+        print(f"exit code {STRICT_EXIT_CODE} (--strict) for {len(res.warnings)} warning(s): "
+              f"{which}", file=sys.stderr)
         return STRICT_EXIT_CODE
     return 0
+
+
+def _print_warnings(warnings, progress, quiet: bool):
+    """The summary of the warnings; when ``quiet``, only those not printed during the run."""
+    if quiet:
+        shown = set(progress.warnings)
+        for w in warnings:
+            if (w.category, w.message) not in shown:
+                print(f"warning ({w.category}): {w.message}", file=sys.stderr)
+        return
+    if warnings:
+        print(f"{len(warnings)} warning(s):", file=sys.stderr)
+        for w in warnings:
+            print(f"  warning ({w.category}): {w.message}", file=sys.stderr)

@@ -4,8 +4,8 @@ The lock of ``DIR`` is the file ``.DIR.lock`` in the folder's parent, holding th
 process that writes ``DIR``. :func:`acquire` takes it without waiting: when another process
 holds it, :class:`~acoustics_casadi.core.errors.OutputBusyError` says "another run, pid N, is
 writing DIR" and nothing is touched. The lock is re-entrant within a thread (the early check of
-a run and its final write share it), held until :func:`release` (``full=True``) or the end of
-the process (the system drops a dead process's lock at once; the file it leaves is reused), and
+a run and its final write share it: :func:`keep_locks`, set by the command line), held until
+:func:`release` (``full=True``) or the end of the process (the system drops a dead process's lock at once; the file it leaves is reused), and
 its file is deleted when released. A lock file deleted by its holder while a second process
 waited on it is detected (the inode changed) and taken again, so two writers never both hold it.
 When the parent may not be written (a mount point in a read-only folder) the folder itself is
@@ -23,11 +23,24 @@ from pathlib import Path
 
 from acoustics_casadi.core.errors import OutputBusyError, OutputWriteError
 
-__all__ = ["acquire", "release", "release_all", "lock_path", "held"]
+__all__ = ["acquire", "release", "release_all", "lock_path", "held", "keep_locks", "keeping"]
 
 _REGISTRY: dict = {}                       # (folder, thread id) -> [fd, lock file or None, count]
 _GUARD = threading.Lock()
 _NO_FILE = (errno.EACCES, errno.EPERM, errno.EROFS)
+_KEEP = [False]
+
+
+def keep_locks(on: bool = True):
+    """Whether a check keeps the lock it took until the folder is written or the process ends
+    (the command line: a second run is refused from the first check of the first one on), or
+    gives it back at once (the default, for the Python API: no lock outlives a call)."""
+    _KEEP[0] = bool(on)
+
+
+def keeping() -> bool:
+    """See :func:`keep_locks`."""
+    return _KEEP[0]
 
 
 def lock_path(out) -> Path:

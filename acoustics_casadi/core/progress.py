@@ -1,4 +1,8 @@
-"""Progress lines on the terminal and wall-clock timings per stage of a run."""
+"""Progress lines on the terminal, the warnings of a run, and wall-clock timings per stage.
+
+``quiet`` hides the progress lines only: a warning (:meth:`Progress.warning`) is always printed
+and logged (logger ``"acoustics_casadi"``, :mod:`acoustics_casadi.core.log`).
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,11 @@ import sys
 import time
 from contextlib import contextmanager
 
+from acoustics_casadi.core.log import log_warning
+
 __all__ = ["Progress"]
+
+_LEGACY = "WARNING ("            # how run/pipeline.py noted a warning before Progress.warning
 
 
 class Progress:
@@ -15,7 +23,7 @@ class Progress:
     Parameters
     ----------
     quiet : bool
-        Print nothing (timings are still recorded).
+        No progress lines (timings are still recorded); warnings are printed all the same.
     stream : file-like, optional
         Where the lines go (default ``sys.stderr``).
 
@@ -39,6 +47,7 @@ class Progress:
         self.quiet = quiet
         self.stream = stream
         self.timings: dict[str, float] = {}
+        self.warnings: list[tuple[str, str]] = []      # (category, message) printed so far
         self._t0 = time.perf_counter()
 
     def _print(self, text: str):
@@ -46,8 +55,28 @@ class Progress:
             print(text, file=self.stream or sys.stderr, flush=True)
 
     def note(self, text: str):
-        """An indented detail line (e.g. one design done)."""
+        """An indented detail line (e.g. one design done).
+
+        A note of the form ``"WARNING (category) message"`` is a warning (:meth:`warning`).
+        """
+        if text.startswith(_LEGACY) and ") " in text:
+            category, message = text[len(_LEGACY):].split(") ", 1)
+            self.warning(category, message)
+            return
         self._print(f"      {text}")
+
+    def warning(self, category: str, message: str):
+        """A warning of the run: logged, and printed even when quiet.
+
+        Parameters
+        ----------
+        category : str
+            E.g. ``"increase"`` (see :mod:`acoustics_casadi.run.warn`).
+        message : str
+        """
+        log_warning(category, message)
+        self.warnings.append((category, message))
+        print(f"      WARNING ({category}) {message}", file=self.stream or sys.stderr, flush=True)
 
     @contextmanager
     def stage(self, key: str, text: str = ""):

@@ -49,10 +49,11 @@ def handle_sigterm() -> bool:
 
 
 def _early(signum, frame):  # pragma: no cover - runs in a process that ends here
+    term = signum == signal.SIGTERM
     try:
-        os.write(2, b"interrupted\n")
+        os.write(2, b"terminated\n" if term else b"interrupted\n")
     finally:
-        os._exit(INTERRUPT_EXIT)
+        os._exit(TERMINATE_EXIT if term else INTERRUPT_EXIT)
 
 
 def exit_on_early_interrupt():

@@ -230,9 +230,10 @@ def _verdict(out: Path, force: bool, protect):
 def check_output(out_dir, force: bool = False, protect=()):
     """Refuse an output folder that may not be written (see the module docstring).
 
-    On success this thread holds the folder's lock (:mod:`acoustics_casadi.core.folderlock`)
-    until the folder is written by :func:`atomic_output` or the process ends, so a second run
-    on the same folder is refused at once.
+    The folder's lock (:mod:`acoustics_casadi.core.folderlock`) is taken: a folder another run
+    writes is refused. With ``folderlock.keep_locks()`` (the command line) it stays held until
+    the folder is written by :func:`atomic_output` or the process ends, so a second run on the
+    same folder is refused from the first check of the first run on.
 
     Parameters
     ----------
@@ -270,6 +271,8 @@ def check_output(out_dir, force: bool = False, protect=()):
     except BaseException:
         folderlock.release(out, full=True)
         raise
+    if not folderlock.keeping():
+        folderlock.release(out)
 
 
 @contextmanager
