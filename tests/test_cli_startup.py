@@ -1,0 +1,106 @@
+"""Start-up of the command line: a parser without scientific imports, interrupts at any moment,
+SIGTERM, and --quiet / --strict with warnings."""
+
+import logging
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+
+
+def _command():
+    """The ``acoustics-casadi`` console script of this interpreter, or ``python -m``."""
+    script = Path(sys.executable).with_name("acoustics-casadi")
+    if script.is_file():
+        return [str(script)]
+    return [sys.executable, "-m", "acoustics_casadi.cli.main"]
+
+
+def test_parser_imports_no_scientific_library():
+    code = ("import sys; from acoustics_casadi.cli.main import build_parser; build_parser(); "
+            "print(sorted(m for m in ('numpy', 'scipy', 'casadi', 'control', 'matplotlib') "
+            "if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=ENV)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]"
+
+
+def test_help_answers_fast():
+    times = []
+    for _ in range(3):
+        t = time.perf_counter()
+        r = subprocess.run([*_command(), "--help"], capture_output=True, text=True, env=ENV)
+        times.append(time.perf_counter() - t)
+        assert r.returncode == 0 and "run" in r.stdout
+    assert sorted(times)[1] < 1.0          # 0.05 s on an idle machine; a loaded one is slower
+
+
+def test_eigensolver_names_match_the_registry():
+    from acoustics_casadi.cli.modes import METHODS
+    from acoustics_casadi.modal import eigensolvers
+
+    assert tuple(METHODS) == tuple(eigensolvers.METHODS)
+
+
+@pytest.mark.parametrize("delay", [0.2, 0.5, 1.0])
+def test_interrupt_at_any_moment_of_start_up(tmp_path, delay):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([*_command(), "run", str(ROOT / "models" / "paper2d.toml"), "--out",
+                             str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
+                            env=ENV, cwd=tmp_path)
+    time.sleep(delay)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=120)
+    lines = err.strip().splitlines()
+    assert proc.returncode == 130, err
+    assert lines[-1] == "interrupted" and len(lines) <= 2 and "Traceback" not in err, err
+    assert list(tmp_path.iterdir()) == []              # no folder, no partial, no lock
+
+
+def test_sigterm_is_one_line_and_143(tmp_path):
+    proc = subprocess.Popen([*_command(), "run", str(ROOT / "models" / "paper2d.toml"), "--out",
+                             str(tmp_path / "out")], stderr=subprocess.PIPE, text=True, env=ENV,
+                            cwd=tmp_path)
+    for line in proc.stderr:
+        if "assembly" in line:                         # past start-up, inside the run
+            break
+    proc.send_signal(signal.SIGTERM)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=120) == 143
+    assert rest.strip().splitlines()[-1:] == ["terminated"] and "Traceback" not in rest, rest
+    assert list(tmp_path.iterdir()) == []
+
+
+def _small_model(tmp_path):
+    text = (ROOT / "models" / "paper2d.toml").read_text()
+    for a, b in (("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"), ("duration_s = 1.5", "duration_s = 0.4"),
+                 ("n_samples = 3000", "n_samples = 400"), ("n_points = 4000", "n_points = 400")):
+        text = text.replace(a, b)
+    p = tmp_path / "small.toml"
+    p.write_text(text)
+    return p
+
+
+def test_quiet_strict_names_the_warnings_and_run_model_logs_them(tmp_path, capsys, caplog):
+    """paper2d at alpha = 0.5 rises above the 3 dB threshold below mode 1 (one warning)."""
+    from acoustics_casadi.cli.main import main
+
+    model = _small_model(tmp_path)
+    with caplog.at_level(logging.WARNING, logger="acoustics_casadi"):
+        assert main(["run", str(model), "--out", str(tmp_path / "a"), "--no-figures", "--quiet",
+                     "--strict"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err and "increase" in err[-1] and "--strict" in err[-1]
+    assert any("WARNING (increase)" in line for line in err[:-1])      # --quiet shows it
+    assert not any(line.lstrip().startswith("[") for line in err)       # but no progress
+    records = [r for r in caplog.records if r.name == "acoustics_casadi"]
+    assert records and records[0].category == "increase"
+    shutil.rmtree(tmp_path / "a")
