@@ -13,7 +13,13 @@ Every sample's result is a pure function of the evaluator and the sample (sample
 own random draws), so the results do not depend on the engine or the number of workers. With
 ``cache_dir`` each result is written to ``<cache_dir>/<key>.json``, ``key`` the SHA-256 of the
 evaluator's fingerprint and the sample; an interrupted sweep run again computes only the samples
-without a file. A progress bar (tqdm, on stderr) counts the samples unless ``quiet``.
+without a file. A progress bar (tqdm, on stderr) counts the samples unless ``quiet`` or stderr is
+not a terminal (a log file gets no bar).
+
+On Dask, workers may die: tasks are retried, the evaluator is sent again when every copy is
+gone, the workers lost are counted (:attr:`SampleRunner.workers_lost`), and when no worker can be
+had :class:`~acoustics_casadi.analysis.dask_engine.WorkersLostError` says the finished samples
+are cached and the same command resumes (:mod:`acoustics_casadi.analysis.dask_engine`).
 """
 
 from __future__ import annotations
@@ -25,10 +31,12 @@ import sys
 import tempfile
 from pathlib import Path
 
+from acoustics_casadi.analysis.dask_engine import WORKER_PRELOAD, WorkersLostError, run_samples
 from acoustics_casadi.analysis.robustness import RobustnessError, fingerprint
+from acoustics_casadi.core.atomic import write_error
 from acoustics_casadi.core.threads import blas_threads
 
-__all__ = ["SampleRunner", "sample_key", "dask_available"]
+__all__ = ["SampleRunner", "sample_key", "dask_available", "WorkersLostError"]
 
 
 def dask_available() -> bool:
@@ -52,10 +60,17 @@ def _run_one(evaluator, sample):
 
 
 def _write_atomic(path: Path, obj):
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    with os.fdopen(fd, "w", encoding="utf-8") as fh:
-        json.dump(obj, fh, allow_nan=True)
-    os.replace(tmp, path)
+    """Write one cache file (a full disk is one clear error; no half file is left)."""
+    tmp = None
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            json.dump(obj, fh, allow_nan=True)
+        os.replace(tmp, path)
+    except OSError as exc:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+        raise write_error(exc, path) from exc
 
 
 class SampleRunner:
@@ -73,10 +88,16 @@ class SampleRunner:
         Folder of the per-sample result files (created).
     quiet : bool
         No progress bar.
+    retries : int
+        Dask: how often a task that raised is run again (a task whose worker died is run again
+        by the scheduler in any case).
+    worker_timeout_s : float
+        Dask: how long to wait with no worker at all before :class:`WorkersLostError`.
     """
 
     def __init__(self, evaluator, scheduler: str | None = None, n_workers: int = 0,
-                 cache_dir=None, quiet: bool = True):
+                 cache_dir=None, quiet: bool = True, retries: int = 2,
+                 worker_timeout_s: float = 60.0):
         if int(n_workers) != n_workers or n_workers < 0:
             raise RobustnessError(f"n_workers must be an integer >= 0, got {n_workers!r}")
         if (scheduler or n_workers) and not dask_available():
@@ -87,8 +108,14 @@ class SampleRunner:
         self.n_workers = int(n_workers)
         self.cache_dir = Path(cache_dir) if cache_dir is not None else None
         if self.cache_dir is not None:
-            self.cache_dir.mkdir(parents=True, exist_ok=True)
+            try:
+                self.cache_dir.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise write_error(exc, self.cache_dir) from exc
         self.quiet = quiet
+        self.retries = int(retries)
+        self.worker_timeout_s = float(worker_timeout_s)
+        self.lost = set()                                  # addresses of workers that left
         self.bar_min = 5                                   # single bisection steps get no bar
         self.fp = evaluator.fingerprint()
         self.n_computed = 0
@@ -109,19 +136,29 @@ class SampleRunner:
                 self._cluster = LocalCluster(n_workers=self.n_workers, threads_per_worker=1,
                                              processes=True, host="127.0.0.1",
                                              dashboard_address=None,
-                                             silence_logs=logging.CRITICAL)
+                                             silence_logs=logging.CRITICAL,
+                                             preload=[WORKER_PRELOAD])
                 self._client = Client(self._cluster)
         return self._client
 
+    @property
+    def workers_lost(self) -> int:
+        """How many Dask workers left while samples were computed."""
+        return len(self.lost)
+
     def close(self):
-        """Shut down the local cluster (if one was started) and the client."""
+        """Shut down the local cluster (if one was started) and the client (Ctrl-C and SIGTERM
+        are held back until they are down)."""
+        from acoustics_casadi.core.signals import interrupts_deferred
+
         self._ev_future = None
-        if self._client is not None:
-            self._client.close()
-            self._client = None
-        if self._cluster is not None:
-            self._cluster.close()
-            self._cluster = None
+        with interrupts_deferred():
+            if self._client is not None:
+                self._client.close()
+                self._client = None
+            if self._cluster is not None:
+                self._cluster.close()
+                self._cluster = None
 
     def __enter__(self):
         return self
@@ -161,7 +198,7 @@ class SampleRunner:
                 results[i] = r
                 self.n_cached += 1
         bar = None
-        if not self.quiet and len(todo) >= self.bar_min:
+        if not self.quiet and len(todo) >= self.bar_min and _is_terminal(sys.stderr):
             from tqdm import tqdm
 
             bar = tqdm(total=len(samples), initial=len(samples) - len(todo), unit="sample",
@@ -182,17 +219,11 @@ class SampleRunner:
         return results
 
     def _run_dask(self, samples, keys, todo, results, bar):
-        from distributed import as_completed
+        run_samples(self, self._get_client(), samples, keys, todo, results, bar)
 
-        client = self._get_client()
-        if self._ev_future is None:                      # sent to the workers once, kept
-            self._ev_future = client.scatter(self.evaluator, broadcast=True, hash=False)
-        futures = {client.submit(_run_one, self._ev_future, samples[i], pure=False): i
-                   for i in todo}
-        for fut in as_completed(list(futures)):
-            i = futures[fut]
-            results[i] = fut.result()
-            self._store(keys[i], samples[i], results[i])
-            self.n_computed += 1
-            if bar is not None:
-                bar.update(1)
+
+def _is_terminal(stream) -> bool:
+    try:
+        return stream.isatty()
+    except (AttributeError, ValueError):
+        return False

@@ -265,6 +265,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
             "damping_factor": list(opt.mc_damping_factor)}
         out["engine"] = {"scheduler": scheduler, "n_workers": n_workers,
                          "computed": runner.n_computed, "cached": runner.n_cached,
+                         "workers_lost": runner.workers_lost,
                          "seconds": time.perf_counter() - t0}
     out["_samples"] = (samples, results)
     W_a = _actuator_weight(d.generalized_plant)                # the design's actuator weight
@@ -405,9 +406,12 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     study resumes where it stopped."""
     from acoustics_casadi.persistence.files import check_output
 
+    from acoustics_casadi.core.atomic import probe_writable
+
     out = Path(out_dir).absolute()
     check_output(out, force)
     cache = out.parent / f".{out.name}.robustness-cache"
+    probe_writable(cache, "the sample cache folder")      # before the design, not after it
     res = compute_robustness(cfg, options, scheduler=scheduler, n_workers=n_workers,
                              cache_dir=cache, progress=progress, quiet=quiet)
     data = write_robustness(res, out, force=force, figures=figures)
