@@ -303,3 +303,15 @@ def test_forked_child_never_runs_the_parents_clean_up(tmp_path):
     pid = int(proc.stdout.split()[-1])
     assert (tmp_path / "res" / "done.txt").read_text() == "12"
     assert sorted(p.name for p in tmp_path.iterdir()) == [f"atexit-{pid}", "res"]
+
+
+def test_cli_write_fault_outside_a_results_folder_is_one_line(tmpfs, tmp_path, capsys):
+    """``modes --vtu`` onto a read-only disk: rc 2 and one line, not a traceback."""
+    from acoustics_casadi.cli.main import main
+
+    disk = tmpfs(tmp_path / "ro", ro=True)
+    assert main(["modes", str(ROOT / "models" / "paper2d.toml"), "--n", "3", "--vtu",
+                 str(disk / "modes.vtu")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[-1].startswith("acoustics-casadi: error: cannot write") and "Traceback" not in err
+    assert "read-only" in err[-1] and "modes.vtu" in err[-1], err

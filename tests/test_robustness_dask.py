@@ -114,3 +114,48 @@ def test_the_study_notes_lost_workers_in_robustness_json(monkeypatch):
                                 n_directions=1, samples=2)
     res = rr.compute_robustness(load("paper2d"), opts)
     assert res["engine"]["workers_lost"] == 1
+
+
+ROBUST = """
+[robustness]
+alpha = 0.5
+n_values = 2
+n_points = 200
+n_directions = 1
+samples = 400
+temperature_search_degC = [-10.0, 40.0]
+temperature_tol_degC = 25.0
+damping_search = [0.5, 2.0]
+damping_tol = 0.75
+dimension_search = [0.98, 1.02]
+dimension_tol = 0.02
+position_search_m = 0.05
+position_tol_m = 0.05
+"""
+
+
+@pytest.mark.slow
+def test_ctrl_c_of_a_dask_study_is_one_line(tmp_path):
+    """Ctrl-C to the whole process group (as a terminal sends it) in a sweep: rc 130,
+    ``interrupted`` and no worker traceback; the cache stays for the rerun, no folder."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1]
+    model = tmp_path / "m.toml"
+    model.write_text((root / "models" / "paper2d.toml").read_text() + ROBUST)
+    env = dict(os.environ, PYTHONPATH=str(root))
+    proc = subprocess.Popen([sys.executable, "-m", "acoustics_casadi.cli.main", "robustness",
+                             str(model), "--out", str(tmp_path / "out"), "--workers", "2"],
+                            stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    for line in proc.stderr:
+        if "] sweep" in line:                       # the first samples on the workers
+            break
+    time.sleep(2.0)
+    os.killpg(proc.pid, signal.SIGINT)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=120) == 130
+    assert "Traceback" not in rest and rest.strip().splitlines()[-1] == "interrupted", rest
+    assert not (tmp_path / "out").exists()
+    assert list((tmp_path / ".out.robustness-cache").glob("*.json"))

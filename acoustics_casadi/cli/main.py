@@ -10,8 +10,9 @@ Subcommands:
     (``acoustics-casadi run models/paper2d.toml --out results/paper2d``).
 
 Errors: an error of this package (:class:`~acoustics_casadi.core.errors.AcousticsError`: a bad
-model file, mesh or argument) prints one line ``acoustics-casadi: error: ...`` and exits with code
-2; Ctrl-C prints ``interrupted`` and exits with 130 (at any moment, start-up included), SIGTERM
+model file, mesh or argument, a folder that cannot be written) prints one line
+``acoustics-casadi: error: ...`` and exits with code 2, and so does an ``OSError`` of the
+environment anywhere (a full disk, a read-only file system, no permission); Ctrl-C prints ``interrupted`` and exits with 130 (at any moment, start-up included), SIGTERM
 prints ``terminated`` and exits with 143 (both after the same clean-up: no partial folder, no
 lock is left). Any other exception is a bug: it is not
 caught, so its traceback is shown (exit code 1). ``--debug`` shows the traceback for every error.
@@ -38,6 +39,7 @@ import signal  # noqa: E402
 import traceback  # noqa: E402
 
 from acoustics_casadi.core import folderlock  # noqa: E402
+from acoustics_casadi.core.atomic import WRITE_ERRNOS, write_error  # noqa: E402
 from acoustics_casadi.core.errors import AcousticsError  # noqa: E402
 from acoustics_casadi.core.signals import (INTERRUPT_EXIT, TERMINATE_EXIT, Terminated,  # noqa: E402
                                            handle_sigterm)
@@ -99,6 +101,13 @@ def main(argv=None) -> int:
         # An error raised on purpose: its message says what is wrong and how to mend it.
         _debug(args)
         print(f"acoustics-casadi: error: {_one_line(exc)}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        if exc.errno not in WRITE_ERRNOS:       # not the environment's fault: a bug, shown
+            raise
+        _debug(args)                            # a full disk, a read-only --vtu target, ...
+        print(f"acoustics-casadi: error: {write_error(exc, exc.filename or '?')}",
+              file=sys.stderr)
         return 2
     finally:
         folderlock.release_all()
