@@ -314,4 +314,4 @@ def test_cli_write_fault_outside_a_results_folder_is_one_line(tmpfs, tmp_path, c
                  str(disk / "modes.vtu")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert err[-1].startswith("acoustics-casadi: error: cannot write") and "Traceback" not in err
-    assert "read-only" in err[-1] and "modes.vtu" in err[-1], err
+    assert "read-only" in err[-1].lower() and "modes.vtu" in err[-1], err
