@@ -71,6 +71,12 @@ def _npz(path):
     return {k: d[k] for k in d.files}
 
 
+def _floats(values):
+    import numpy as np
+
+    return np.asarray(values, dtype=float)
+
+
 def load_run(run_dir, controller, model=None):
     """What the export needs from a run folder.
 
@@ -88,7 +94,6 @@ def load_run(run_dir, controller, model=None):
         ``gp``, ``truth``, ``entry`` (results.json's controller), ``results``, ``cfg``.
     """
     import control
-    import numpy as np
 
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.implement.sampled import RoomSystem
@@ -127,7 +132,7 @@ def load_run(run_dir, controller, model=None):
     ns = len(sig["sensors"])
     truth = RoomSystem(A=t["A"], B=t["B"], Cp=t["C"][:ns], Ce=t["C"][ns:], source_names=ins,
                        sensor_names=outs[:ns],
-                       frequencies_hz=np.asarray(results["truth_frequencies_hz"], dtype=float))
+                       frequencies_hz=_floats(results["truth_frequencies_hz"]))
     coupled = bool(results.get("transducers"))          # volts to volts: the coupled plant's names
     return {"gp": gp, "truth": truth, "entry": entry, "results": results, "cfg": cfg,
             "W_s_cutoff_hz": float(cfg.weights.performance.cutoff_hz), "model_path": str(path),

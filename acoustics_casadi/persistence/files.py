@@ -6,12 +6,18 @@ half-written folder: the output folder either holds all files of one run or does
 
 Safe replacement
 ----------------
-A results folder holds the marker file ``.acoustics-casadi-run`` (the package version). An existing
-output folder is used only if it is empty, or, with ``force``, if it holds that marker (a results
-folder this program wrote) and not the model file being run (:func:`check_output`); anything else
-is refused before any work, with nothing touched. A replaced folder keeps its place: its old
-entries are moved aside, the new ones moved in, and the old ones deleted only then (a failure
-in between moves the old ones back; Ctrl-C is held back during these moves). Folders get mode ``0777 & ~umask`` (0755 with the usual
+A results folder holds the marker file ``.acoustics-casadi-run``: the package version on its first
+line, then (JSON) the list of every file and folder the run wrote (:func:`manifest`). An existing
+output folder is used only if it is empty, or, with ``force``, if it holds that marker, nothing
+the run did not write (a user's ``my_notes.md`` is named in the refusal) and not the model file
+being run (:func:`check_output`); anything else is refused before any work, with nothing
+touched, and each refusal names a remedy that works for that folder. A replaced folder keeps its
+place: its old entries are moved aside, the new ones moved in, and the old ones deleted only then
+(a failure in between moves the old ones back; Ctrl-C and SIGTERM are held back during these
+moves). The folder is locked while a run writes it (a second run is refused at once: "another
+run, pid N, is writing DIR"), a full disk or a read-only one is one clear error, and the partial
+folder is staged where the final rename never crosses a file system
+(:mod:`acoustics_casadi.core.atomic`). Folders get mode ``0777 & ~umask`` (0755 with the usual
 umask 022), files ``0666 & ~umask`` (0644).
 
 System files (``systems/<name>.npz``)

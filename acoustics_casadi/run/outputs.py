@@ -24,7 +24,8 @@ The folder (written completely or not at all, :func:`acoustics_casadi.persistenc
     With an ``[implementation]`` table: the DSP export of one controller
     (:mod:`acoustics_casadi.run.implementation`).
 ``.acoustics-casadi-run``
-    The marker of a results folder (the version), the only kind ``--force`` replaces.
+    The marker of a results folder (the version and the list of the files the run wrote), the
+    only kind ``--force`` replaces, and only when it holds nothing else.
 """
 
 from __future__ import annotations

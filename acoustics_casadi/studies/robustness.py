@@ -31,6 +31,7 @@ import numpy as np
 from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
+from acoustics_casadi.core.atomic import probe_writable
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
@@ -405,8 +406,6 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
     study resumes where it stopped."""
     from acoustics_casadi.persistence.files import check_output
-
-    from acoustics_casadi.core.atomic import probe_writable
 
     out = Path(out_dir).absolute()
     check_output(out, force)
