@@ -87,7 +87,8 @@ def test_cli_refuses_an_existing_folder_and_bad_counts(tmp_path, capsys):
     (tmp_path / "exists" / "notes.txt").write_text("mine")   # an empty folder would be used
     assert main(["robustness", str(model_path("paper2d")), "--out", str(tmp_path / "exists"),
                  "--quiet"]) == 2
-    assert "--force" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "another --out" in err and "--force to" not in err   # --force would be refused too
     assert (tmp_path / "exists" / "notes.txt").read_text() == "mine"
     assert main(["robustness", str(model_path("paper2d")), "--out", str(tmp_path / "new"),
                  "--samples", "0", "--quiet"]) == 2
