@@ -146,6 +146,10 @@ def remove_stale(out):
     gone = [p for p in found if p.is_dir() and not _alive(_pid_of(p.name))]
     for p in gone:
         shutil.rmtree(p, ignore_errors=True)
+    if out.is_dir():                                  # probe files of a killed check
+        for p in out.glob(f"{STAGING_PREFIX}probe-*"):
+            p.unlink(missing_ok=True)
+            gone.append(p)
     return gone
 
 
