@@ -27,7 +27,10 @@ from acoustics_casadi.core.signals import exit_on_early_interrupt
 
 
 def _launched_as_command() -> bool:
-    """Whether this process is the ``acoustics-casadi`` command (or ``python -m`` of it)."""
+    """Whether this process is the ``acoustics-casadi`` command (or ``python -m`` of it), not a
+    worker process that multiprocessing spawned from it (it gets the command's ``sys.argv``)."""
+    if "multiprocessing.spawn" in sys.modules:
+        return False
     return os.path.basename(sys.argv[0]).startswith("acoustics-casadi") or sys.argv[:1] == ["-m"]
 
 
