@@ -28,6 +28,9 @@ WORKER_PRELOAD = "acoustics_casadi.analysis.dask_worker"
 #: Seconds between two looks at the cluster while samples are pending.
 POLL_S = 0.1
 
+#: Seconds between two looks at the workers while results arrive.
+LOOK_S = 0.5
+
 #: How often one sample is submitted again after its worker or the evaluator was lost.
 MAX_RESUBMITS = 5
 
@@ -41,19 +44,25 @@ class _Cluster:
 
     def __init__(self, client):
         self.client = client
-        self.seen = set(self.workers())
+        self.seen = self.workers() or set()
         self.lost = set()
         self.idle_since = None
+        self.last = time.monotonic()
 
-    def workers(self) -> set:
+    def workers(self):
+        """The addresses of the workers now (None: the scheduler did not answer)."""
         try:
             return set(self.client.scheduler_info().get("workers", {}))
         except (OSError, TimeoutError):
-            return set()
+            return None
 
     def look(self) -> set:
+        self.last = time.monotonic()
         now = self.workers()
-        self.lost |= self.seen - now
+        if now is None:                               # no answer: nobody counted as lost
+            now = set()
+        else:
+            self.lost |= self.seen - now
         self.seen |= now
         self.idle_since = None if now else (self.idle_since or time.monotonic())
         return now
@@ -108,27 +117,33 @@ def run_samples(runner, client, samples, keys, todo, results, bar):
             retry = []
             for fut in batch:
                 i = futures.pop(fut)
-                if fut.status == "finished":
-                    results[i] = fut.result()
+                ok, value = _outcome(fut)
+                if ok:
+                    results[i] = value
                     runner._store(keys[i], samples[i], results[i])
                     runner.n_computed += 1
                     done += 1
                     if bar is not None:
                         bar.update(1)
-                elif _worker_fault(fut) and again[i] < MAX_RESUBMITS:
+                elif again[i] < MAX_RESUBMITS:
                     again[i] += 1
                     retry.append(i)
                 else:
-                    fut.result()                       # the evaluator's own error: raised here
+                    raise WorkersLostError(
+                        f"sample {i} was lost with its Dask worker {again[i] + 1} times (does it "
+                        f"kill the worker, e.g. out of memory?): the {done} finished samples are "
+                        f"cached: rerun the same command to resume")
             if retry:
                 ev = _evaluator(runner, client, cluster, done, total)
                 for i in retry:
                     fut = submit(i, ev)
                     futures[fut] = i
                     queue.add(fut)
+            if batch and time.monotonic() - cluster.last < LOOK_S:
+                continue
+            if not cluster.look() and cluster.idle_for() > runner.worker_timeout_s:
+                raise _lost_error(runner, done, total)
             if not batch:
-                if not cluster.look() and cluster.idle_for() > runner.worker_timeout_s:
-                    raise _lost_error(runner, done, total)
                 time.sleep(POLL_S)
     finally:
         runner.lost |= cluster.lost
@@ -136,14 +151,22 @@ def run_samples(runner, client, samples, keys, todo, results, bar):
             fut.cancel()
 
 
-def _worker_fault(fut) -> bool:
-    """The task failed because its worker (or the evaluator's last copy) was lost."""
-    if fut.status in ("cancelled", "lost"):
-        return True
+def _outcome(fut):
+    """``(True, result)``, or ``(False, None)`` when the task or its result was lost with a
+    worker (or with the evaluator's last copy); the evaluator's own error is raised."""
     from distributed.scheduler import KilledWorker
 
+    if fut.status == "finished":
+        try:
+            return True, fut.result()
+        except Exception:  # noqa: BLE001 - the result went with its worker: compute it again
+            return False, None
+    if fut.status in ("cancelled", "lost"):
+        return False, None
     try:
         exc = fut.exception()
-    except Exception:  # noqa: BLE001 - a cancelled future raises instead of returning
-        return True
-    return isinstance(exc, KilledWorker)
+    except Exception:  # noqa: BLE001 - cancelled meanwhile
+        return False, None
+    if isinstance(exc, KilledWorker):
+        return False, None
+    return True, fut.result()                        # raises the evaluator's error here
