@@ -24,7 +24,6 @@ import re
 import sys
 from pathlib import Path
 
-import numpy as np
 
 from acoustics_casadi.core.errors import InputError
 
@@ -73,6 +72,8 @@ def _npz(path):
     if not path.is_file():
         raise RunFolderError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
                              "`acoustics-casadi run`")
+    import numpy as np
+
     d = np.load(path)
     return {k: d[k] for k in d.files}
 
@@ -129,6 +130,8 @@ def _signals_of(d, results, coupled):
 
 def _plant_file(path, results, freqs, coupled, label):
     """A :class:`~acoustics_casadi.plant.plant.Plant` of a run's plant file."""
+    import numpy as np
+
     from acoustics_casadi.plant.plant import Plant
 
     d = _npz(path)

@@ -6,12 +6,18 @@ half-written folder: the output folder either holds all files of one run or does
 
 Safe replacement
 ----------------
-A results folder holds the marker file ``.acoustics-casadi-run`` (the package version). An existing
-output folder is used only if it is empty, or, with ``force``, if it holds that marker (a results
-folder this program wrote) and not the model file being run (:func:`check_output`); anything else
-is refused before any work, with nothing touched. A replaced folder keeps its place: its old
-entries are moved aside, the new ones moved in, and the old ones deleted only then (a failure
-in between moves the old ones back; Ctrl-C is held back during these moves). Folders get mode ``0777 & ~umask`` (0755 with the usual
+A results folder holds the marker file ``.acoustics-casadi-run``: the package version on its first
+line, then (JSON) the list of every file and folder the run wrote (:func:`manifest`). An existing
+output folder is used only if it is empty, or, with ``force``, if it holds that marker, nothing
+the run did not write (a user's ``my_notes.md`` is named in the refusal) and not the model file
+being run (:func:`check_output`); anything else is refused before any work, with nothing
+touched, and each refusal names a remedy that works for that folder. A replaced folder keeps its
+place: its old entries are moved aside, the new ones moved in, and the old ones deleted only then
+(a failure in between moves the old ones back; Ctrl-C and SIGTERM are held back during these
+moves). The folder is locked while a run writes it (a second run is refused at once: "another
+run, pid N, is writing DIR"), a full disk or a read-only one is one clear error, and the partial
+folder is staged where the final rename never crosses a file system
+(:mod:`acoustics_casadi.core.atomic`). Folders get mode ``0777 & ~umask`` (0755 with the usual
 umask 022), files ``0666 & ~umask`` (0644).
 
 System files (``systems/<name>.npz``)
@@ -30,16 +36,18 @@ from __future__ import annotations
 import csv
 import json
 import math
+import os
 from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.core.atomic import atomic_folder
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core import folderlock
+from acoustics_casadi.core.atomic import atomic_folder, is_staging, lock_output, probe_writable
+from acoustics_casadi.core.errors import InputError, OutputBusyError, OutputWriteError
 
-__all__ = ["OutputExistsError", "NotAResultsFolderError", "MARKER", "atomic_output", "check_output",
-           "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
+__all__ = ["OutputExistsError", "NotAResultsFolderError", "OutputBusyError", "OutputWriteError",
+           "MARKER", "atomic_output", "check_output", "manifest", "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
            "json_clean"]
 
 MARKER = ".acoustics-casadi-run"
@@ -168,8 +176,70 @@ def _inside(path: Path, folder: Path) -> bool:
     return True
 
 
+def _entries(folder: Path) -> list:
+    """Every file and folder below ``folder`` (relative, folders with a trailing ``/``),
+    without the marker and the staging entries of a writer."""
+    out = []
+    for root, dirs, files in os.walk(folder):
+        rel = Path(root).relative_to(folder)
+        if rel == Path("."):
+            dirs[:] = [d for d in dirs if not is_staging(d)]
+            files = [f for f in files if not is_staging(f) and f != MARKER]
+        out += [f"{(rel / d).as_posix()}/" for d in dirs]
+        out += [(rel / f).as_posix() for f in files]
+    return sorted(out)
+
+
+def manifest(folder):
+    """The entries an earlier run wrote into ``folder`` (from its marker), or None when the
+    marker lists none (a folder of an older version: everything in it counts as the run's)."""
+    try:
+        lines = (Path(folder) / MARKER).read_text(encoding="utf-8").splitlines()
+        info = json.loads(lines[1]) if len(lines) > 1 else {}
+    except (OSError, ValueError, UnicodeDecodeError):
+        return None
+    files = info.get("files") if isinstance(info, dict) else None
+    return set(files) if isinstance(files, list) else None
+
+
+def _foreign(folder: Path):
+    """The first entry of ``folder`` its run did not write (None: all are the run's)."""
+    listed = manifest(folder)
+    if listed is None:
+        return None
+    return next((e for e in _entries(folder) if e not in listed), None)
+
+
+def _verdict(out: Path, force: bool, protect):
+    """Raise unless the existing non-empty folder ``out`` may be replaced (with ``force``)."""
+    held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
+    if held:
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
+            f"choose another --out (a new folder)")
+    if not is_results_folder(out):
+        why = " and --force only replaces those" if force else ""
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
+            f"(no {MARKER} file){why}; choose another --out (a new or empty folder)")
+    other = _foreign(out)
+    if other is not None:
+        raise NotAResultsFolderError(
+            f"refusing to replace {str(out)!r}: it holds {other!r}, which the earlier run did "
+            f"not write; move that out of the folder (then --force replaces it), or choose "
+            f"another --out")
+    if not force:
+        raise OutputExistsError(f"the output folder {str(out)!r} exists: pass --force to replace "
+                                f"it, or choose another --out")
+
+
 def check_output(out_dir, force: bool = False, protect=()):
     """Refuse an output folder that may not be written (see the module docstring).
+
+    The folder's lock (:mod:`acoustics_casadi.core.folderlock`) is taken: a folder another run
+    writes is refused. With ``folderlock.keep_locks()`` (the command line) it stays held until
+    the folder is written by :func:`atomic_output` or the process ends, so a second run on the
+    same folder is refused from the first check of the first run on.
 
     Parameters
     ----------
@@ -185,29 +255,30 @@ def check_output(out_dir, force: bool = False, protect=()):
     OutputExistsError
         ``out_dir`` exists, is not empty and ``force`` is false, or it is not a folder.
     NotAResultsFolderError
-        With ``force``: ``out_dir`` holds files but no marker, or holds a protected file.
+        ``out_dir`` holds files but no marker, a file its run did not write, or a protected
+        file.
+    OutputBusyError
+        Another run is writing ``out_dir``.
+    OutputWriteError
+        ``out_dir`` (or where it would be made) cannot be written.
     """
-    out = Path(out_dir)
-    if not out.exists():
-        return
-    if not out.is_dir():
+    out = Path(out_dir).absolute()
+    if out.exists() and not out.is_dir():
         raise OutputExistsError(f"the output path {str(out)!r} exists and is not a folder: "
                                 f"choose another --out")
-    if not any(out.iterdir()):
-        return                                      # an empty folder is used as it is
-    if not force:
-        raise OutputExistsError(f"the output folder {str(out)!r} exists: choose another --out, or "
-                                f"pass --force to replace it")
-    held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
-    if held:
-        raise NotAResultsFolderError(
-            f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
-            f"choose another --out (a new folder)")
-    if not is_results_folder(out):
-        raise NotAResultsFolderError(
-            f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
-            f"(no {MARKER} file) and --force only replaces those; choose another --out "
-            f"(a new or empty folder)")
+    if not out.parent.is_dir():
+        probe_writable(out)                      # nobody writes there yet: nothing to lock
+        return
+    lock_output(out)
+    try:
+        if out.is_dir() and _entries(out) + ([MARKER] if is_results_folder(out) else []):
+            _verdict(out, force, protect)
+        probe_writable(out)
+    except BaseException:
+        folderlock.release(out, full=True)
+        raise
+    if not folderlock.keeping():
+        folderlock.release(out)
 
 
 @contextmanager
@@ -232,6 +303,9 @@ def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None =
     """
     from acoustics_casadi.core.version import __version__
 
+    head = (marker or f"acoustics-casadi {__version__}").splitlines()[0]
     with atomic_folder(out_dir, lambda out: check_output(out, force, protect),
-                       (MARKER, (marker or f"acoustics-casadi {__version__}") + "\n")) as tmp:
+                       (MARKER, f"{head}\n{json.dumps({'pid': os.getpid()})}\n")) as tmp:
         yield tmp
+        (tmp / MARKER).write_text(f"{head}\n{json.dumps({'files': _entries(tmp)})}\n",
+                                  encoding="utf-8")

@@ -239,7 +239,7 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
                         progress.timings, dim)
     results.actuator_weight = weight_fit
     for w in results.warnings:
-        progress.note(f"WARNING ({w.category}) {w.message}")
+        progress.warning(w.category, w.message)
     return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,
                    simulation=sim, spectra=spec, results=results, fem=fem, modes=modes,
                    weights=weights, plants=plants)

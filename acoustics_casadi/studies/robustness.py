@@ -31,6 +31,7 @@ import numpy as np
 from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
+from acoustics_casadi.core.atomic import probe_writable
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
@@ -278,6 +279,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
             "damping_factor": list(opt.mc_damping_factor)}
         out["engine"] = {"scheduler": scheduler, "n_workers": n_workers,
                          "computed": runner.n_computed, "cached": runner.n_cached,
+                         "workers_lost": runner.workers_lost,
                          "seconds": time.perf_counter() - t0}
     out["_samples"] = (samples, results)
     W_a = _actuator_weight(d.generalized_plant)                # the design's actuator weight
@@ -370,6 +372,7 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     out = Path(out_dir).absolute()
     check_output(out, force)
     cache = out.parent / f".{out.name}.robustness-cache"
+    probe_writable(cache, "the sample cache folder")      # before the design, not after it
     res = compute_robustness(cfg, options, scheduler=scheduler, n_workers=n_workers,
                              cache_dir=cache, progress=progress, quiet=quiet)
     data = write_robustness(res, out, force=force, figures=figures)
