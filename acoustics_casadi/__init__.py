@@ -8,7 +8,9 @@ The names a user needs are importable from the package itself (``import acoustic
 the subpackages hold the rest: ``fem`` (meshes, elements, assembly, the FEM model), ``modal``
 (eigensolvers, modes, modal models, truth models), ``synthesis`` (energy, plants, weights, the
 generalized plant, H-infinity, LQG), ``analysis`` (loops, spectra, time responses), ``config``
-(model files), ``run`` (the ``run`` job and its files), ``cli`` (the command line).
+(model files), ``run`` (the ``run`` job and its files), ``cli`` (the command line). Each name
+loads its module on first use (:func:`acoustics_casadi.core.lazy.lazy_exports`): ``import
+acoustics_casadi`` imports none of numpy, scipy, python-control or CasADi.
 
 Examples
 --------
@@ -43,15 +45,10 @@ A 6.5-inch woofer from its Thiele-Small parameters: free-air resonance ``1 / (2 
 41.1
 """
 
-from __future__ import annotations
+from acoustics_casadi.core.lazy import lazy_exports
 
-import importlib
-
-from acoustics_casadi.core.version import __version__
-
-#: public name -> module that defines it (imported on first use, so ``import acoustics_casadi``
-#: and the command line start fast)
-_PUBLIC = {
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "__version__": "acoustics_casadi.core.version",
     # errors
     "AcousticsError": "acoustics_casadi.core.errors",
     "InputError": "acoustics_casadi.core.errors",
@@ -83,7 +80,7 @@ _PUBLIC = {
     "lqg_design": "acoustics_casadi.synthesis.lqg",
     "DesignKind": "acoustics_casadi.synthesis.designs",
     "Design": "acoustics_casadi.synthesis.designs",
-    "design_kinds": "acoustics_casadi.synthesis.designs",
+    "design_kinds": "acoustics_casadi.synthesis.designs:kinds",
     "rate_feedback_controller": "acoustics_casadi.synthesis.designs.rate_feedback",
     # analysis
     "ClosedLoop": "acoustics_casadi.analysis.loops",
@@ -93,28 +90,14 @@ _PUBLIC = {
     "impulse_energy": "acoustics_casadi.analysis.timeresponse",
     "shaped_actuator_weight": "acoustics_casadi.analysis.small_gain",
     "small_gain_check": "acoustics_casadi.analysis.small_gain",
-    # model files and the run job
-    "ModelConfig": "acoustics_casadi.config",
-    "load_model": "acoustics_casadi.config",
+    # the DSP controller
+    "export_design": "acoustics_casadi.implement.export",
+    # model files, the run job and the robustness study
+    "ModelConfig": "acoustics_casadi.config.schema",
+    "load_model": "acoustics_casadi.config.loading",
     "RunResult": "acoustics_casadi.persistence.results",
     "run_model": "acoustics_casadi.run.pipeline",
     "compute_run": "acoustics_casadi.run.pipeline",
-}
-
-#: public names whose object has another name where it is defined
-_ALIASES = {"design_kinds": "kinds"}
-
-__all__ = sorted(_PUBLIC) + ["__version__"]
-
-
-def __getattr__(name: str):
-    module = _PUBLIC.get(name)
-    if module is None:
-        raise AttributeError(f"module 'acoustics_casadi' has no attribute {name!r}")
-    value = getattr(importlib.import_module(module), _ALIASES.get(name, name))
-    globals()[name] = value
-    return value
-
-
-def __dir__():
-    return sorted(set(_PUBLIC) | {"__version__"})
+    "run_robustness": "acoustics_casadi.studies.robustness",
+    "compute_robustness": "acoustics_casadi.studies.robustness",
+})

@@ -1,5 +1,11 @@
-"""The ``acoustics-casadi`` command line."""
+"""cli: the ``acoustics-casadi`` command line (:mod:`.main`: ``run``, ``modes``, ``export``,
+``robustness``). Each subcommand is a module with ``add_parser`` and its ``run``; importing
+:mod:`.main` for ``--help`` loads none of the physics.
+"""
 
-from acoustics_casadi.cli.main import main
+from acoustics_casadi.core.lazy import lazy_exports
 
-__all__ = ["main"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "load_run": "acoustics_casadi.cli.export",
+    "run_export": "acoustics_casadi.cli.export",
+})

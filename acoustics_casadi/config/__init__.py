@@ -3,10 +3,17 @@
 :func:`load_model` / :func:`parse_model` give a :class:`ModelConfig` or raise a one-line
 :class:`ConfigError` naming the file, the line and the key; :func:`reference_markdown` writes the
 reference of every key from the schema.
+
+>>> from acoustics_casadi import config
+>>> sorted(config.ModelConfig.model_fields)[:4]
+['damping', 'geometry', 'hinf', 'implementation']
 """
 
-from acoustics_casadi.config.loading import load_model, parse_model
-from acoustics_casadi.config.reference import reference_markdown
-from acoustics_casadi.config.schema import ConfigError, ModelConfig
+from acoustics_casadi.core.lazy import lazy_exports
 
-__all__ = ["ConfigError", "ModelConfig", "load_model", "parse_model", "reference_markdown"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "ModelConfig": "acoustics_casadi.config.schema",
+    "load_model": "acoustics_casadi.config.loading",
+    "parse_model": "acoustics_casadi.config.loading",
+    "reference_markdown": "acoustics_casadi.config.reference",
+}, unlisted={"ConfigError": "acoustics_casadi.config.base"})

@@ -16,11 +16,17 @@ microphone in it. The total acoustic energy as a CasADi expression lives here to
 (1, 1, 1)
 """
 
-from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.plant import FrequencyResponse, Plant, PlantError
-from acoustics_casadi.plant.signals import Signal, SignalError
-from acoustics_casadi.plant.transducers import (Loudspeaker, Microphone, TransducerError,
-                                                TransducerSet, transducer_plant)
+from acoustics_casadi.core.lazy import lazy_exports
 
-__all__ = ["Plant", "PlantError", "FrequencyResponse", "Signal", "SignalError", "modal_plant",
-           "transducer_plant", "Loudspeaker", "Microphone", "TransducerSet", "TransducerError"]
+__getattr__, __dir__, __all__ = lazy_exports(__name__, {
+    "Plant": "acoustics_casadi.plant.plant",
+    "FrequencyResponse": "acoustics_casadi.plant.plant",
+    "Signal": "acoustics_casadi.plant.signals",
+    "modal_plant": "acoustics_casadi.plant.modal",
+    "transducer_plant": "acoustics_casadi.plant.transducers",
+    "Loudspeaker": "acoustics_casadi.plant.transducers",
+    "Microphone": "acoustics_casadi.plant.transducers",
+    "TransducerSet": "acoustics_casadi.plant.transducers",
+}, unlisted={"PlantError": "acoustics_casadi.plant.plant",
+             "SignalError": "acoustics_casadi.plant.signals",
+             "TransducerError": "acoustics_casadi.plant.transducers"})
