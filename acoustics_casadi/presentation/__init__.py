@@ -4,8 +4,8 @@ results, none of them computes physics.
 
 >>> from acoustics_casadi import presentation
 >>> fig = presentation.frequencies_figure([121.4, 145.3], [121.4, 145.3, 189.9])
->>> len(fig.axes)
-1
+>>> len(fig.axes)                        # the frequencies, and their differences
+2
 """
 
 from acoustics_casadi.core.lazy import lazy_exports

@@ -9,7 +9,8 @@ of design kinds (:mod:`.designs`: every kind is a plug-in).
 ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
 >>> weights = synthesis.Weights(synthesis.chebyshev1_highpass(3, 380.0, 0.5),
 ...                             synthesis.butterworth_lowpass(2, 500.0))
->>> gp = synthesis.generalized_plant(ac.modal_plant(room, "primary", "control", "mic"), weights)
+>>> gp = synthesis.generalized_plant(ac.modal_plant(room, "primary", "control", "mic"), weights,
+...                                  alpha=0.5)
 >>> design = synthesis.hinf_synthesis(gp)
 >>> bool(design.gamma >= design.gamma_opt > 0)
 True
