@@ -148,6 +148,15 @@ def speed_of_sound(T_degC, rh_percent=0.0, pressure_pa=P_ATM_PA, error=InputErro
         Static pressure, Pa.
     error : type
         The InputError subclass raised for bad arguments.
+
+    Examples
+    --------
+    Dry air at 20 degC, about ``331.3 sqrt(1 + T / 273.15)`` m/s, and a little faster when humid:
+
+    >>> round(float(speed_of_sound(20.0)), 1)
+    343.2
+    >>> bool(speed_of_sound(20.0, rh_percent=50.0) > speed_of_sound(20.0))
+    True
     """
     T = _temperature(T_degC, error)
     h = _humidity(rh_percent, error)

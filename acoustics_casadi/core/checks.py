@@ -107,6 +107,13 @@ def positive(value, name: str, unit: str = "", allow_zero: bool = False,
         The error class to raise (a subclass of InputError).
     allow_inf : bool
         Accept ``+inf`` (e.g. an open circuit's resistance).
+
+    Examples
+    --------
+    >>> positive(1.40, "lx", "m")
+    1.4
+    >>> positive(0, "zeta", allow_zero=True)
+    0.0
     """
     v = _as_float(value, name, unit, error)
     if (math.isnan(v) or (math.isinf(v) and not allow_inf) or v < 0

@@ -55,6 +55,15 @@ class FreqResp:
         Eigenvalues of ``A`` (rad/s).
     CV, VB : ndarray
         ``C V`` and ``V^-1 B`` in the ``"eig"`` mode (modal residue factors).
+
+    Examples
+    --------
+    ``G(s) = 1 / (s + 1)``: ``|G(j 1)| = 1 / sqrt(2)`` at the corner frequency 1 rad/s:
+
+    >>> import numpy as np
+    >>> G = FreqResp([[-1.0]], [[1.0]], [[1.0]], [[0.0]])
+    >>> np.round(np.abs(G([0.0, 1.0])).ravel(), 4)
+    array([1.    , 0.7071])
     """
 
     def __init__(self, A, B, C, D, eig=None, method="auto"):

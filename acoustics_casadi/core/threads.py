@@ -21,6 +21,14 @@ def blas_threads(n: int | None = 1):
     ----------
     n : int or None
         Threads allowed inside the block; ``None`` leaves the pools as they are.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> with blas_threads(1):
+    ...     lam = np.linalg.eigvalsh(np.diag([1.0, 4.0, 9.0]))
+    >>> lam.tolist()
+    [1.0, 4.0, 9.0]
     """
     if n is None:
         yield

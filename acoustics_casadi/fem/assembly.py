@@ -295,6 +295,16 @@ def assemble_mass_stiffness(mesh, pattern: SparsityPattern | None = None,
         The mesh's CSR structure (built when not given).
     parallelization : {"serial", "thread"}
         How the mapped CasADi kernels run.
+
+    Examples
+    --------
+    The P1 mass matrix sums to the area, and the stiffness of a constant is zero:
+
+    >>> import numpy as np
+    >>> from acoustics_casadi.fem.mesh import Mesh
+    >>> M0, K, _ = assemble_mass_stiffness(Mesh.rectangle(1.40, 1.17, 6, 5))
+    >>> round(float(M0.sum()), 3), bool(np.allclose(K @ np.ones(42), 0.0))
+    (1.638, True)
     """
     if pattern is None:
         pattern = SparsityPattern(mesh.cells, mesh.n_nodes)

@@ -194,6 +194,12 @@ def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
         Wall tags ``"xmin", "xmax", "ymin", "ymax", "zmin", "zmax"`` and ``"walls"`` (the whole
         boundary) either way; the gmsh path also has ``"floor"`` (= zmin) and ``"ceiling"``
         (= zmax).
+
+    Examples
+    --------
+    >>> mesh = mesh_box(1.0, 0.8, 0.6, h=0.2)
+    >>> mesh.dim, round(float(mesh.cell_measures.sum()), 6)    # the volume, m^3
+    (3, 0.48)
     """
     lx, ly, lz = (positive(val, name, "m", error=GeometryError)
                   for val, name in ((lx, "lx"), (ly, "ly"), (lz, "lz")))

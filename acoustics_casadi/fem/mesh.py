@@ -86,6 +86,16 @@ class Mesh:
     -----
     UnusedNodesWarning
         Nodes used by no cell are dropped and the rest renumbered (facets follow).
+
+    Examples
+    --------
+    The paper's rectangle on a coarse grid: ``(6 + 1) (5 + 1)`` nodes, two triangles per cell:
+
+    >>> mesh = Mesh.rectangle(1.40, 1.17, 6, 5)
+    >>> mesh
+    Mesh(42 nodes, 60 triangles, walls ['walls', 'xmax', 'xmin', 'ymax', 'ymin'], regions [])
+    >>> round(float(mesh.cell_measures.sum()), 3)          # the area 1.40 x 1.17, m^2
+    1.638
     """
 
     def __init__(self, points, cells, facets=None, regions=None):

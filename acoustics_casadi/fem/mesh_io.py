@@ -95,6 +95,15 @@ def read_mesh(path) -> Mesh:
     MeshReadError
         An empty file, an extension meshio does not know, a file meshio cannot parse, or one
         without triangles or tetrahedra.
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> from acoustics_casadi.fem.mesh import Mesh
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "room.msh"
+    >>> Mesh.rectangle(1.40, 1.17, 6, 5).write(path)
+    >>> read_mesh(path).n_nodes
+    42
     """
     path = Path(path)
     if path.is_dir():

@@ -93,6 +93,19 @@ class AcousticFEM:
     source_names, sensor_names : tuple of str
     pattern : SparsityPattern
         CSR structure shared by M, K and D.
+
+    Examples
+    --------
+    The mass matrix integrates ``1 / c^2`` over the room (its entries sum to ``area / c^2``), and a
+    uniform pressure has no stiffness:
+
+    >>> import numpy as np
+    >>> from acoustics_casadi.fem.mesh import Mesh
+    >>> fem = AcousticFEM(Mesh.rectangle(1.40, 1.17, 6, 5), c=340.0, rho=1.21)
+    >>> bool(np.isclose(fem.M.sum(), 1.40 * 1.17 / 340.0**2))
+    True
+    >>> bool(np.allclose(fem.K @ np.ones(fem.ndof), 0.0))
+    True
     """
 
     def __init__(self, mesh: Mesh, c: float = 340.0, rho: float = 1.21, walls=None, sources=None,

@@ -89,6 +89,13 @@ def element_size(f_max_hz, c=343.0, elements_per_wavelength=DEFAULT_ELEMENTS_PER
         Speed of sound, m/s.
     elements_per_wavelength : float
         Linear elements per wavelength at ``f_max_hz`` (10: the usual P1 rule, see module doc).
+
+    Examples
+    --------
+    Ten elements per wavelength ``c / f`` at 1 kHz in air at 340 m/s:
+
+    >>> round(element_size(1000.0, c=340.0), 4)
+    0.034
     """
     f = _positive(f_max_hz, "f_max_hz", "Hz")
     c = _positive(c, "c", "m/s")

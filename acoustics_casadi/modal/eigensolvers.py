@@ -318,6 +318,15 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     EigenSolverError
         Bad shapes, asymmetric matrices, ``n`` out of range, an unknown method, a shift that
         does not make ``K - sigma M`` positive definite, a missing optional package.
+
+    Examples
+    --------
+    ``K = diag(0, 1, 4, 9, 16)``, ``M = I``: the three smallest eigenvalues, the rigid 0 first:
+
+    >>> import numpy as np, scipy.sparse as sp
+    >>> lam, V = lowest_eigenpairs(sp.diags([0.0, 1.0, 4.0, 9.0, 16.0]).tocsc(), sp.identity(5).tocsc(), 3)
+    >>> np.round(lam, 9).tolist(), V.shape
+    ([0.0, 1.0, 4.0], (5, 3))
     """
     n = _check_inputs(K, M, n)
     method = "auto" if method is None else method

@@ -56,6 +56,15 @@ class ModeSet:
         A 0 Hz mode was found (and excluded from ``omega``/``shapes``).
     rigid_shape : (ndof,) ndarray or None
         The mass-normalised constant mode.
+
+    Examples
+    --------
+    The lowest modes of the paper's rectangle, ``c / (2 lx)`` and ``c / (2 ly)`` first:
+
+    >>> import acoustics_casadi as ac
+    >>> modes = ac.room_modes(ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10)), 2)
+    >>> modes.n, [round(f / 5) * 5 for f in modes.frequencies_hz]     # 121.4, 145.3 Hz
+    (2, [120, 145])
     """
 
     omega: np.ndarray
@@ -211,6 +220,17 @@ def room_modes(fem, n: int, sigma: float | None = None, method: str | None = Non
         ``"pardiso"``, ``"cholmod"`` or ``"slepc"``.
     **options
         Passed to the eigensolver, e.g. ``mpi_ranks=4, hostfile="hosts"`` for ``"slepc"``.
+
+    Examples
+    --------
+    Against the analytic ``c / 2 sqrt((m / lx)^2 + (n / ly)^2)`` of a rigid rectangle:
+
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> modes = room_modes(ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10), c=340.0), 3)
+    >>> analytic = [340 / 2 / 1.40, 340 / 2 / 1.17, 340 / 2 * np.hypot(1 / 1.40, 1 / 1.17)]
+    >>> bool(np.allclose(modes.frequencies_hz, analytic, rtol=0.02))
+    True
     """
     return compute_modes(fem, n, sigma=sigma, method=method, **options)
 
@@ -231,6 +251,14 @@ def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalMo
         undamped. See :func:`reduce_to_modal_model`.
     modes : ModeSet, optional
         Reuse already computed modes (at least ``n`` of them).
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> fem = ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10), sources={"s": {"point": [0, 0]}})
+    >>> model = modal_model(fem, 3, zeta=0.01)
+    >>> model.n_modes, model.n_states                  # [Omega xi; xi'] per mode
+    (3, 6)
     """
     if modes is None:
         modes = compute_modes(fem, n)

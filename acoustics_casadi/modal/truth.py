@@ -64,6 +64,15 @@ def cuboid_modes(lengths, c: float, n_modes: int):
         Natural angular frequencies, rad/s, ascending (Eq. A.5).
     indices : (n_modes, d) ndarray of int
         The mode numbers ``(n_x, n_y(, n_z))`` of each mode.
+
+    Examples
+    --------
+    ``omega = c pi sqrt((m / lx)^2 + (n / ly)^2)``: (1, 0), (0, 1), (1, 1) of the paper's rectangle:
+
+    >>> import numpy as np
+    >>> omega, mn = cuboid_modes((1.40, 1.17), 340.0, 3)
+    >>> np.round(omega / (2 * np.pi), 1).tolist(), mn.tolist()
+    ([121.4, 145.3, 189.4], [[1, 0], [0, 1], [1, 1]])
     """
     lengths = finite_array(lengths, "lengths (side lengths)", error=TruthModelError)
     if lengths.ndim != 1 or lengths.size not in (2, 3) or np.any(~(lengths > 0)):
@@ -226,6 +235,15 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
     -------
     ModalModel
         With ``extra["mode_indices"]`` the ``(n_x, n_y)`` of each mode.
+
+    Examples
+    --------
+    The first mode is ``c / (2 lx)`` = 340 / 2.80 = 121.4 Hz:
+
+    >>> room = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                              {"primary": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]})
+    >>> [round(float(f), 1) for f in room.frequencies_hz]
+    [121.4, 145.3, 189.4]
     """
     lx, ly = (positive(v, k, "m", error=TruthModelError) for v, k in ((lx, "lx"), (ly, "ly")))
     c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
@@ -252,6 +270,15 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
     -------
     ModalModel
         With ``extra["mode_indices"]`` the ``(n_x, n_y, n_z)`` of each mode.
+
+    Examples
+    --------
+    A 1.40 m x 1.17 m x 1.00 m box: its lowest modes are ``c / (2 l)`` along x, y and z:
+
+    >>> room = box_modal_model(1.40, 1.17, 1.00, 340.0, 1.21, 3, 0.01,
+    ...                        {"primary": {"point": [0.0, 0.0, 0.0]}}, {"mic": [1.3, 1.1, 0.9]})
+    >>> [round(float(f), 1) for f in room.frequencies_hz]      # 340/2.80, 340/2.34, 340/2.00
+    [121.4, 145.3, 170.0]
     """
     lx, ly, lz = (positive(v, k, "m", error=TruthModelError)
                   for v, k in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
