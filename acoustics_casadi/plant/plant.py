@@ -34,6 +34,18 @@ class FrequencyResponse:
 
     A plant known only by measured responses implements this much; :class:`Plant` implements
     it from its state-space matrices.
+
+    Examples
+    --------
+    Every :class:`Plant` is one, with its responses from its state-space matrices:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> plant = ac.modal_plant(room, "primary", "control", "mic")
+    >>> isinstance(plant, FrequencyResponse), plant.freqresp([50.0, 121.4]).shape
+    (True, (1, 1, 2))
     """
 
     inputs: tuple

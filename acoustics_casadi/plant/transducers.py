@@ -87,6 +87,15 @@ class Loudspeaker:
         Effective piston area, m^2.
     name : str
         A label.
+
+    Examples
+    --------
+    A 6.5-inch woofer: free-air resonance ``fs = 1 / (2 pi sqrt(Mms Cms))``, mechanical
+    ``Qms = 2 pi fs Mms / Rms``:
+
+    >>> spk = Loudspeaker(Re=5.6, Le=0.5e-3, Bl=6.5, Mms=0.015, Cms=1.0e-3, Rms=1.0, Sd=0.0132)
+    >>> round(spk.fs_hz, 1), round(spk.Qms, 2)
+    (41.1, 3.87)
     """
 
     Re: float
@@ -207,6 +216,15 @@ class Microphone:
     order : int
         1 (``s / (s + wc)``) or 2 (Butterworth).
     name : str
+
+    Examples
+    --------
+    Its sensitivity in the pass band, ``1 / sqrt(2)`` of it at the first-order corner:
+
+    >>> import numpy as np
+    >>> mic = Microphone(sensitivity=0.05, cutoff_hz=10.0)
+    >>> np.round(np.abs(mic.response([10.0, 10000.0])), 4).tolist()       # V/Pa
+    [0.0354, 0.05]
     """
 
     sensitivity: float = 0.05
@@ -262,6 +280,18 @@ class TransducerSet:
         Thickness of a 2-D room, m (1 in 3-D).
     excursion_weight : float
         Weight of the cone displacement in the H-infinity output ``z3``, 1/m.
+
+    Examples
+    --------
+    What a coupled plant knows of its loudspeaker and microphone:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> t = ac.transducer_plant(room, "primary", "control", "mic", source_volume=0.01).transducers
+    >>> t.control, t.sensor, round(t.speaker.fs_hz, 1) > 0
+    ('control', 'mic', True)
     """
 
     speaker: Loudspeaker

@@ -56,6 +56,19 @@ def check_assumptions(gp, tol=1e-9, zero_tol=1e-12, eigenvalues=None, balanced=N
     AssumptionError
         Naming the first assumption that fails, the offending eigenvalue or rank, and what
         to change (in acoustic terms when the plant came from a room model).
+
+    Examples
+    --------
+    The paper's generalized plant satisfies them (a failure raises, naming the assumption):
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> w = ac.Weights(ac.chebyshev1_highpass(3, 380.0, 0.5), ac.butterworth_lowpass(2, 500.0))
+    >>> check_assumptions(ac.generalized_plant(ac.modal_plant(room, "primary", "control", "mic"),
+    ...                                        w, alpha=0.5))
+    True
     """
     n = gp.nx
     if eigenvalues is None:

@@ -132,6 +132,20 @@ class GeneralizedPlant:
         The process-noise input matrix on the plant's states.
     uncertainty : object
         Room for uncertainty channels (none yet).
+
+    Examples
+    --------
+    A room with 3 modes: its 6 states, 3 of ``W_a`` and 2 of ``W_s`` on each of the 6 energy
+    channels ``y_e``:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> w = ac.Weights(ac.chebyshev1_highpass(3, 380.0, 0.5), ac.butterworth_lowpass(2, 500.0))
+    >>> gp = ac.generalized_plant(ac.modal_plant(room, "primary", "control", "mic"), w, alpha=0.5)
+    >>> gp.nx, gp.nu, gp.ny, gp.controls, gp.sensors
+    (21, 1, 1, ['control'], ['mic'])
     """
 
     A: np.ndarray

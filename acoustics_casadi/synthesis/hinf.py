@@ -118,6 +118,18 @@ class HinfDesign:
         ``gamma_design / gamma_lower`` as used (above the requested factor after a back-off).
     backoff : str or None
         Why the design backed off from the requested ``suboptimal`` (None when it did not).
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> w = ac.Weights(ac.chebyshev1_highpass(3, 380.0, 0.5), ac.butterworth_lowpass(2, 500.0))
+    >>> d = ac.hinf_synthesis(ac.generalized_plant(ac.modal_plant(room, "primary", "control",
+    ...                                                           "mic"), w, alpha=0.5))
+    >>> isinstance(d, HinfDesign), d.controller.nstates == d.order, d.alpha
+    (True, True, 0.5)
     """
 
     controller: control.StateSpace
@@ -302,6 +314,22 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     Raises
     ------
     AssumptionError, HinfInfeasibleError, HinfSolverError
+
+    Examples
+    --------
+    The loop with the nominal plant is stable, the achieved norm at least the optimum, and the
+    central controller has the order of the generalized plant (6 + 3 + 6 x 2 states):
+
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> w = ac.Weights(ac.chebyshev1_highpass(3, 380.0, 0.5), ac.butterworth_lowpass(2, 500.0))
+    >>> d = hinf_synthesis(ac.generalized_plant(ac.modal_plant(room, "primary", "control", "mic"),
+    ...                                         w, alpha=0.5))
+    >>> bool(np.all(d.closed_loop_poles.real < 0)), bool(d.gamma >= d.gamma_opt), d.order
+    (True, True, 21)
     """
     t_start = time.perf_counter()
     rtol = positive(rtol, "rtol")

@@ -44,6 +44,17 @@ class LQGDesign:
         Poles of the nominal closed loop, ``eig(A - B K_lqr)`` and ``eig(A - L C)`` (rad/s).
     S_lqr, P_kalman : ndarray
         Riccati solutions of the regulator and the filter.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> d = ac.lqg_design(ac.modal_plant(room, "primary", "control", "mic"), 2e-3)
+    >>> isinstance(d, LQGDesign), d.K_lqr.shape, d.L_kalman.shape      # 1 control, 6 states, 1 mic
+    (True, (1, 6), (6, 1))
     """
 
     controller: control.StateSpace

@@ -244,6 +244,15 @@ def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=Fal
     -------
     float
         The norm (``inf`` if A is not stable); with ``return_peak``, also the peak frequency.
+
+    Examples
+    --------
+    ``G(s) = 1 / (s^2 + 2 zeta s + 1)`` peaks at ``1 / (2 zeta sqrt(1 - zeta^2))``:
+
+    >>> import control
+    >>> zeta = 0.05
+    >>> round(hinf_norm(control.ss(control.tf([1.0], [1.0, 2 * zeta, 1.0]))), 4)
+    10.0125
     """
     if method not in ("hamiltonian", "sweep", "ab13dd"):
         raise InputError(f"method must be 'hamiltonian', 'sweep' or 'ab13dd', got {method!r}")

@@ -78,6 +78,15 @@ def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
     -------
     control.StateSpace
         SISO, continuous time, proper and stable; ``D = 1`` for odd orders.
+
+    Examples
+    --------
+    A Chebyshev type-I high-pass is ``10^(-ripple / 20)`` at its cutoff and ~1 well above it:
+
+    >>> import numpy as np, control
+    >>> W = chebyshev1_highpass(3, 380.0, 0.5)
+    >>> W.nstates, np.round(np.abs(control.evalfr(W, 2j * np.pi * np.array([380.0, 1e5]))), 3)
+    (3, array([0.944, 1.   ]))
     """
     order = positive_int(order, "order (of the Chebyshev high-pass)", error=WeightError)
     fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=WeightError)
@@ -103,6 +112,15 @@ def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
     -------
     control.StateSpace
         SISO, continuous time, strictly proper (``D = 0``), stable, unit DC gain.
+
+    Examples
+    --------
+    A Butterworth low-pass is 1 at DC and ``1 / sqrt(2)`` at its cutoff:
+
+    >>> import numpy as np, control
+    >>> W = butterworth_lowpass(2, 500.0)
+    >>> W.nstates, np.round(np.abs(control.evalfr(W, 2j * np.pi * np.array([0.0, 500.0]))), 4)
+    (2, array([1.    , 0.7071]))
     """
     order = positive_int(order, "order (of the Butterworth low-pass)", error=WeightError)
     fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=WeightError)

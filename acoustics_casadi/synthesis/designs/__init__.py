@@ -72,6 +72,13 @@ class DesignKind:
         ``export`` can put it on a DSP (reduction, discretisation, SOS, C code).
     paper_impulse, paper_spectra : str
         The paper's figures its impulse responses and spectra correspond to (captions).
+
+    Examples
+    --------
+    >>> kind("rate_feedback")
+    DesignKind('rate_feedback': ...)
+    >>> kind("hinf").label(0.5), kind("hinf").design_name(0.5)
+    ('H∞, α = 0.5', 'hinf_alpha0.5')
     """
 
     name: str
@@ -143,6 +150,19 @@ class Design:
         Synthesis wall time, s.
     plant : Plant
         The nominal plant it was designed on.
+
+    Examples
+    --------
+    A design of direct collocated feedback (a static gain through a low-pass) on a 3-mode room:
+
+    >>> from types import SimpleNamespace
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> plant = ac.modal_plant(room, "primary", "control", "mic")
+    >>> kind("rate_feedback").design(plant, None, SimpleNamespace(cutoff_hz=500.0, order=1), 0.01)
+    Design(rate_feedback_gain0.01: ..., order 1, 1 in x 1 out)
     """
 
     name: str
@@ -183,7 +203,13 @@ def register(k: DesignKind) -> DesignKind:
 
 
 def kinds() -> list:
-    """Every registered design kind, in the order of :data:`PLUGINS`."""
+    """Every registered design kind, in the order of :data:`PLUGINS`.
+
+    Examples
+    --------
+    >>> [k.name for k in kinds()]
+    ['hinf', 'lqg', 'rate_feedback']
+    """
     for mod in PLUGINS:
         importlib.import_module(mod)
     order = {m.rsplit(".", 1)[1]: i for i, m in enumerate(PLUGINS)}
