@@ -131,6 +131,18 @@ class ClosedLoop:
     energy_rows : slice
         The rows of ``C`` that are the energy channels ``y_e`` (``|y_e|^2 = E``).
     label : str
+
+    Examples
+    --------
+    A room under a small static gain ``u = -1e-4 y``: 3 modes, 6 states, a stable loop:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]},
+    ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
+    >>> cl = ac.close_loop(ac.modal_plant(room, "primary", "control", "mic"), -1e-4)
+    >>> isinstance(cl, ClosedLoop), cl.n_states, cl.summary().stable
+    (True, 6, True)
     """
 
     A: np.ndarray

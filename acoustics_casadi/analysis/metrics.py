@@ -105,6 +105,15 @@ def frequency_bands(truth_freqs_hz, n_controlled: int = PAPER_N_CONTROLLED, zeta
         band's top).
     f_max_hz : float, optional
         Top of the residual band, Hz (default: the end of the grid the masks are taken on).
+
+    Examples
+    --------
+    Three controlled modes: the controlled band reaches the third mode (times ``1 + 3 zeta``),
+    the residual band starts at the fourth:
+
+    >>> bands = frequency_bands([121.4, 145.3, 189.4, 242.9, 269.2], n_controlled=3, zeta=0.01)
+    >>> round(bands.controlled_f_high_hz, 1), bands.residual_f_low_hz       # 189.4 x 1.03
+    (195.1, 242.9)
     """
     n = positive_int(n_controlled, "n_controlled")
     fr = np.asarray(truth_freqs_hz, dtype=float).ravel()

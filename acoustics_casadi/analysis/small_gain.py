@@ -151,6 +151,22 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control=N
     -------
     control.StateSpace
         SISO ``W_a`` (named ``"W_a"``), or ``(W_a, info)``.
+
+    Examples
+    --------
+    A weight that covers the model error of a 3-mode nominal plant against a 7-mode truth with the
+    margin 1.25 at every frequency of the grid:
+
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src, {"mic": [1.34, 1.11]})
+    ...         for n in (3, 7)]
+    >>> nominal, truth = (ac.modal_plant(r, "primary", "control", "mic") for r in room)
+    >>> f = np.geomspace(10.0, 400.0, 400)
+    >>> W_a = shaped_actuator_weight(nominal, truth, f, order=4)
+    >>> W_a.nstates, small_gain_check(nominal, truth, 0.0, W_a, f)["covered"]
+    (4, True)
     """
     f = np.asarray(f_hz, dtype=float).ravel()
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
@@ -198,6 +214,21 @@ def small_gain_check(nominal, truth, K, W_a, f_hz, control=None, sensor=None) ->
         ``f_hz``, ``abs_delta``, ``abs_wa``, ``abs_delta_T`` arrays; ``covered`` (bool),
         ``worst_cover_ratio`` (max ``|Delta| / |W_a|``) and its frequency, ``small_gain_peak``
         (max ``|Delta T|``) and its frequency, ``small_gain_holds``.
+
+    Examples
+    --------
+    Without a controller (``K = 0``) the small-gain condition ``|Delta T| < 1`` holds trivially:
+
+    >>> import numpy as np
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src, {"mic": [1.34, 1.11]})
+    ...         for n in (3, 7)]
+    >>> nominal, truth = (ac.modal_plant(r, "primary", "control", "mic") for r in room)
+    >>> f = np.geomspace(10.0, 400.0, 200)
+    >>> check = small_gain_check(nominal, truth, 0.0, ac.chebyshev1_highpass(3, 380.0, 0.5), f)
+    >>> check["small_gain_holds"], check["f_hz"].shape
+    (True, (200,))
     """
     f = np.asarray(f_hz, dtype=float).ravel()
     P0 = _siso_response(nominal, control, sensor, f)

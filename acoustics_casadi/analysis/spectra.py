@@ -113,6 +113,17 @@ def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> n
         Frequencies, Hz.
     input_index : int
         Which disturbance input (column of ``loop.B``).
+
+    Examples
+    --------
+    The energy spectrum of the bare room peaks at its first mode, ``c / (2 lx)`` = 121.4 Hz:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]})
+    >>> s = energy_spectrum(ac.open_loop(ac.modal_plant(room, "primary")), [100.0, 121.4, 135.0])
+    >>> int(s.argmax())
+    1
     """
     B = loop.B[:, [input_index]]
     G = transfer_response(loop.A, B, loop.Ce, np.zeros((loop.Ce.shape[0], 1)), f_hz, method=method,
@@ -139,6 +150,19 @@ def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
     -------
     (n_sensors, K) ndarray
         Pa^2 s^2 per unit source strength squared.
+
+    Examples
+    --------
+    At the microphone (one row per microphone, one column per frequency), again largest at the
+    first mode:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]})
+    >>> p = pressure_spectrum(ac.open_loop(ac.modal_plant(room, "primary", sensors="mic")),
+    ...                       [100.0, 121.4, 135.0], ["mic"])
+    >>> p.shape, int(p.argmax())
+    ((1, 3), 1)
     """
     sensors = [sensors] if isinstance(sensors, str) else list(sensors)
     names = list(loop.output_names)

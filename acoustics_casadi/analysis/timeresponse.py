@@ -324,6 +324,17 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
         (the loop's own coordinates when its eigenvectors are ill-conditioned).
     drop_db : float
         Level drop for the decay time (60 dB).
+
+    Examples
+    --------
+    With modal damping the energy after the impulse decays from its peak:
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"primary": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]})
+    >>> r = impulse_energy(ac.open_loop(ac.modal_plant(room, "primary")), 0.2, 21)
+    >>> r.t.shape, bool(r.energy[-1] < 0.5 * r.peak)
+    ((21,), True)
     """
     t = _grid(duration_s, n_samples)
     A, x0, t = _check(loop.A, loop.B[:, input_index], t, method)
