@@ -159,8 +159,9 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control=N
 
     >>> import numpy as np
     >>> import acoustics_casadi as ac
-    >>> src, mic = {"primary": {"point": [0, 0]}, "control": {"point": [1.4, 1.17]}}, {"mic": [1.34, 1.11]}
-    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src, mic) for n in (3, 7)]
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src,
+    ...                                  {"mic": [1.34, 1.11]}) for n in (3, 7)]
     >>> nominal, truth = (ac.modal_plant(r, "primary", "control", "mic") for r in room)
     >>> f = np.geomspace(10.0, 400.0, 400)
     >>> W_a = shaped_actuator_weight(nominal, truth, f, order=4)
@@ -220,8 +221,9 @@ def small_gain_check(nominal, truth, K, W_a, f_hz, control=None, sensor=None) ->
 
     >>> import numpy as np
     >>> import acoustics_casadi as ac
-    >>> src, mic = {"primary": {"point": [0, 0]}, "control": {"point": [1.4, 1.17]}}, {"mic": [1.34, 1.11]}
-    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src, mic) for n in (3, 7)]
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> room = [ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01, src,
+    ...                                  {"mic": [1.34, 1.11]}) for n in (3, 7)]
     >>> nominal, truth = (ac.modal_plant(r, "primary", "control", "mic") for r in room)
     >>> f = np.geomspace(10.0, 400.0, 200)
     >>> check = small_gain_check(nominal, truth, 0.0, ac.chebyshev1_highpass(3, 380.0, 0.5), f)
