@@ -99,6 +99,19 @@ class Implementation:
         Seconds per step.
     inputs, outputs : tuple of str
         The controller's input (the truth plant's sensor) and output (its control).
+
+    Examples
+    --------
+    Direct collocated feedback (a small gain) put on a DSP at 8 kHz with one sample of delay:
+
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> nominal, truth = (ac.modal_plant(ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01,
+    ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
+    >>> impl = implement_controller(None, truth, 8000.0, 1, nominal=nominal, duration_s=0.1,
+    ...                             controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
+    >>> isinstance(impl, Implementation), impl.controller.dt, impl.sos.shape      # dt = 1 / fs
+    (True, 0.000125, (1, 6))
     """
 
     controller: dis.DiscreteSystem
@@ -185,6 +198,20 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     n_controlled : int, optional
         The nominal model's mode count ``n`` (the controlled band ends at truth mode ``n``, the
         residual band starts at ``n + 1``); default: the number of ``nominal_freqs_hz``.
+
+    Examples
+    --------
+    The second-order controller becomes one second-order section at ``dt = 1 / 8000`` s, and its
+    sampled loop with the truth plant is stable:
+
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> nominal, truth = (ac.modal_plant(ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01,
+    ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
+    >>> impl = implement_controller(None, truth, 8000.0, 1, nominal=nominal, duration_s=0.1,
+    ...                             controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
+    >>> impl.controller.dt, impl.sos.shape, impl.route
+    (0.000125, (1, 6), 'discretise')
     """
     t0 = time.perf_counter()
     timings = {}

@@ -413,6 +413,15 @@ def discretise_controller(K, dt, method="tustin", prewarp_hz=None) -> DiscreteSy
     method : {"tustin", "zoh"}
     prewarp_hz : float, optional
         Tustin prewarp frequency, Hz.
+
+    Examples
+    --------
+    A first-order low-pass at 8 kHz by Tustin: one state, the same DC gain, ``dt = 1 / fs``:
+
+    >>> import control
+    >>> Kd = discretise_controller(control.ss(control.tf([1.0], [1e-3, 1.0])), 1 / 8000)
+    >>> Kd.A.shape, Kd.dt, round(float((Kd.D + Kd.C @ Kd.B / (1 - Kd.A)).item()), 6)
+    ((1, 1), 0.000125, 1.0)
     """
     if method == "tustin":
         return c2d_tustin(K, dt, prewarp_hz)

@@ -297,6 +297,21 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
     -------
     (Implementation, dict)
         The implementation and export.json's contents.
+
+    Examples
+    --------
+    The export folder of a DSP controller: the C code, its sections, the report:
+
+    >>> import pathlib, tempfile
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> nominal, truth = (ac.modal_plant(ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01,
+    ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "dsp"
+    >>> impl, info = export_design(None, truth, out, 8000.0, 1, nominal=nominal, duration_s=0.1,
+    ...                            controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
+    >>> sorted(p.name for p in out.glob("controller.*")), info["fs_hz"]
+    (['controller.c', 'controller.h'], 8000.0)
     """
     t = time.perf_counter()
     _check_destination(Path(out_dir).absolute())        # refuse before the work, again at the end

@@ -122,6 +122,17 @@ def balanced_truncation(K, order) -> Reduced:
     Returns
     -------
     Reduced
+
+    Examples
+    --------
+    ``(s + 1.001) / ((s + 1) (s + 2))`` is nearly ``1 / (s + 2)``: one state is enough, with the DC
+    gain ``1.001 / 2`` nearly kept:
+
+    >>> import numpy as np, control
+    >>> r = balanced_truncation(control.ss(control.tf([1.0, 1.001], [1.0, 3.0, 2.0])), 1)
+    >>> dc = (r.D - r.C @ np.linalg.solve(r.A, r.B)).item()
+    >>> r.order, round(dc, 3), len(r.hsv)
+    (1, 0.5, 2)
     """
     A, B, C, D = _abcd(K)
     n = A.shape[0]

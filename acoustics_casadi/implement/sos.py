@@ -121,6 +121,18 @@ def ss_to_sos(K: DiscreteSystem) -> np.ndarray:
     Returns
     -------
     (n_sections, 6) ndarray
+
+    Examples
+    --------
+    Rows ``[b0, b1, b2, 1, a1, a2]``; the Tustin low-pass ``1 / (1e-3 s + 1)`` at 8 kHz has its pole
+    at ``z = (2 fs - 1000) / (2 fs + 1000) = 15 / 17``:
+
+    >>> import numpy as np, control
+    >>> from acoustics_casadi.implement.discretise import discretise_controller
+    >>> K = discretise_controller(control.ss(control.tf([1.0], [1e-3, 1.0])), 1 / 8000)
+    >>> sos = ss_to_sos(K)
+    >>> sos.shape, bool(np.isclose(-sos[0, 4], 15 / 17))
+    ((1, 6), True)
     """
     z, p = zeros_poles(K)
     secs = _pair(z, p)
@@ -150,6 +162,16 @@ def sos_response(sos, f_hz, fs_hz) -> np.ndarray:
     sos : (n, 6) array_like
     f_hz : array_like
     fs_hz : float
+
+    Examples
+    --------
+    The same low-pass is 1 at DC and about ``1 / sqrt(2)`` at its corner ``1000 / (2 pi)`` Hz:
+
+    >>> import numpy as np, control
+    >>> from acoustics_casadi.implement.discretise import discretise_controller
+    >>> sos = ss_to_sos(discretise_controller(control.ss(control.tf([1.0], [1e-3, 1.0])), 1 / 8000))
+    >>> np.round(np.abs(sos_response(sos, [0.0, 1000 / (2 * np.pi)], 8000.0)), 2)
+    array([1.  , 0.71])
     """
     _, h = sig.sosfreqz(np.asarray(sos, dtype=float), worN=np.asarray(f_hz, dtype=float),
                         fs=fs_hz)
