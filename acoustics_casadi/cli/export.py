@@ -163,6 +163,26 @@ def load_run(run_dir, controller, model=None):
         None when the run has no ``systems/nominal_plant.npz``), ``kind`` (the design kind),
         ``entry`` (results.json's controller), ``results``, ``cfg``, ``W_s_cutoff_hz``,
         ``model_path``, ``coupled``.
+
+    Examples
+    --------
+    What ``export`` reads back from a results folder: the truth plant, the design's controller:
+
+    >>> import pathlib, tempfile
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.config import parse_model
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "tiny"
+    >>> _ = ac.run_model(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}'''), out, figures=False)
+    >>> run = load_run(out, "lqg")
+    >>> run["kind"].name, run["gp"] is None, run["controller"].nstates, run["truth"].n_modes
+    ('lqg', True, 6, 5)
     """
     import control
 

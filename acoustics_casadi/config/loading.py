@@ -266,6 +266,18 @@ def parse_model(text: str, source: str = "<model>", path: Path | None = None) ->
     ------
     ConfigError
         One line ``source, line N: key.path: message`` for the first problem in the file.
+
+    Examples
+    --------
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}''')
+    >>> [(s.name, s.role) for s in cfg.sources], cfg.geometry.lx
+    ([('primary', 'primary'), ('control', 'control')], 1.4)
     """
     if text.startswith("\ufeff"):                 # a UTF-8 byte-order mark: accepted
         text = text[1:]
@@ -293,6 +305,21 @@ def load_model(path) -> ModelConfig:
     ConfigError
         The file is missing, not TOML, or has an unknown key, a wrong type, a value out of range
         or keys that do not fit together (the message names the line and the key).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> path = pathlib.Path(tempfile.mkdtemp()) / "tiny.toml"
+    >>> _ = path.write_text('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}''')
+    >>> cfg = load_model(path)
+    >>> cfg.model.name, cfg.path == path
+    ('tiny', True)
     """
     path = Path(path)
     try:

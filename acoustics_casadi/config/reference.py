@@ -178,6 +178,16 @@ def reference_markdown() -> str:
     -------
     str
         A header row, the separator and one row per key; ``|`` inside cells is escaped.
+
+    Examples
+    --------
+    One row per key, with its unit and range:
+
+    >>> lines = reference_markdown().splitlines()
+    >>> lines[0]
+    '| table | key | type | unit | default | allowed | description |'
+    >>> any(line.startswith('| [geometry] kind = "rectangle" | lx | number | m |') for line in lines)
+    True
     """
     def cell(text):
         return str(text).replace("|", "\\|").replace("\\\\|", "\\|")

@@ -217,6 +217,21 @@ class _ModelConfigBase(Table):
     registered in :mod:`acoustics_casadi.config.designs`; :class:`ModelConfig` is assembled from
     this base and them. Frozen: change it with :meth:`replace`, which validates the changed file
     again.
+
+    Examples
+    --------
+    A model file in a few lines; what it leaves out takes its default (air at 343 m/s):
+
+    >>> from acoustics_casadi.config import parse_model
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}''')
+    >>> isinstance(cfg, ModelConfig), cfg.geometry.kind, cfg.medium.c, cfg.nominal.n_modes
+    (True, 'rectangle', 343.0, 3)
     """
 
     model: ModelSection = _f(doc="[model]: name and description")

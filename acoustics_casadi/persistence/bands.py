@@ -58,7 +58,18 @@ class ResidualBand(_Keyed):
 
 @dataclass
 class BandEdges(_Keyed):
-    """The ``bands`` entry of ``results.json``: where the band metrics are taken (Hz)."""
+    """The ``bands`` entry of ``results.json``: where the band metrics are taken (Hz).
+
+    Examples
+    --------
+    The bands of a model with 3 nominal modes: the controlled band ends above mode 3, the residual
+    band starts at mode 4:
+
+    >>> edges = BandEdges(ControlledBand(n_modes=3, f_low_hz=0.0, f_high_hz=196.8),
+    ...                   ResidualBand(first_mode=4, f_low_hz=245.0, f_high_hz=1000.0))
+    >>> edges.controlled.f_high_hz < edges.residual.f_low_hz, edges.residual.first_mode
+    (True, 4)
+    """
 
     controlled: ControlledBand
     residual: ResidualBand

@@ -112,6 +112,22 @@ class ControllerResult(_Keyed):
     parameters : dict
         The design point, ``{parameter: value}`` (``{"alpha": 0.5}``, ``{"gain": 0.01}``;
         empty for a single design such as LQG).
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.config import parse_model
+    >>> result = ac.compute_run(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}''')).results
+    >>> lqg = result.controller("lqg")
+    >>> isinstance(lqg, ControllerResult), lqg.stable_with_truth, lqg.reduction_db_at_mode1 > 0
+    (True, True, True)
     """
 
     name: str
@@ -324,6 +340,25 @@ class RunResult(_Keyed):
         the keys, ``fs_hz``, ``Qts``), the microphone, the control source it replaces, the
         source region's size (m^2 in 2-D, m^3 in 3-D), ``depth_m`` and ``excursion_weight``;
         the controllers then map volts to volts (``units.controller``).
+
+    Examples
+    --------
+    A run of a tiny model (3 nominal modes, an LQG design by default) in memory:
+
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.config import parse_model
+    >>> result = ac.compute_run(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}''')).results
+    >>> isinstance(result, RunResult), [c.name for c in result.controllers]
+    (True, ['lqg'])
+    >>> round(result.truth_frequencies_hz[0], 1), "controllers" in result.to_json()   # 343 / 2.80
+    (122.5, True)
     """
 
     bands: BandEdges | None = field(default=None, kw_only=True, metadata={"optional": True})

@@ -102,6 +102,14 @@ def geometry_figure(mesh, sources, sensors, walls=None, title: str = "", fig=Non
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    >>> from acoustics_casadi.fem.mesh import Mesh
+    >>> fig = geometry_figure(Mesh.rectangle(1.40, 1.17, 6, 5), {"primary": {"point": [0.0, 0.0]}},
+    ...                       {"mic": [1.34, 1.11]}, title="the room")
+    >>> len(fig.axes) >= 1, fig.get_suptitle()
+    (True, 'the room')
     """
     src = resolve_sources(mesh, sources)
     sensors = {k: np.asarray(v, dtype=float) for k, v in dict(sensors).items()}
@@ -323,6 +331,14 @@ def frequencies_figure(nominal_hz, truth_hz, title: str = "", fig=None):
     Returns
     -------
     matplotlib.figure.Figure
+
+    Examples
+    --------
+    The nominal modes against the truth's (here the same two, and a third only the truth has):
+
+    >>> fig = frequencies_figure([121.4, 145.3], [121.4, 145.3, 189.4], title="modes")
+    >>> len(fig.axes), fig.get_suptitle()
+    (2, 'modes')
     """
     fn = np.asarray(nominal_hz, dtype=float).ravel()
     ft = np.asarray(truth_hz, dtype=float).ravel()

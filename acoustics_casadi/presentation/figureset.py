@@ -246,6 +246,24 @@ def make_figures(run, folder) -> list:
     ----------
     run : RunData
     folder : Path
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.config import parse_model
+    >>> run = ac.compute_run(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}'''))
+    >>> folder = pathlib.Path(tempfile.mkdtemp())
+    >>> entries = make_figures(run, folder)
+    >>> all((folder / e.file).is_file() for e in entries), "spectrum_lqg.png" in [e.file for e in entries]
+    (True, True)
     """
     tasks = _tasks(run)
     k = _split(tasks)

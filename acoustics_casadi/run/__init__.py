@@ -11,5 +11,4 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "run_model": "acoustics_casadi.run.pipeline",
     "RunData": "acoustics_casadi.run.pipeline",
     "design_requests": "acoustics_casadi.run.designs",
-    "build_plants": "acoustics_casadi.run.build",
 })

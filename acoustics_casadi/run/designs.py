@@ -80,6 +80,22 @@ def design_requests(cfg, design_kinds=None) -> list:
     cfg : ModelConfig
     design_kinds : list of DesignKind, optional
         The kinds to design (default every registered kind; tests replace or drop some).
+
+    Examples
+    --------
+    One request per design point of every design kind in the model file (``[lqg]`` by default):
+
+    >>> from acoustics_casadi.config import parse_model
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... rate_feedback.gains = [0.005, 0.01]
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}''')
+    >>> [(r.kind.name, r.value) for r in design_requests(cfg)]
+    [('lqg', None), ('rate_feedback', 0.005), ('rate_feedback', 0.01)]
     """
     out = []
     for k in design_kinds if design_kinds is not None else kinds():

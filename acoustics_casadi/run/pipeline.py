@@ -89,6 +89,22 @@ class RunData:
         The spectra and their metrics.
     results : RunResult
         What ``results.json`` holds.
+
+    Examples
+    --------
+    >>> from acoustics_casadi.config import parse_model
+    >>> run = compute_run(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}'''))
+    >>> isinstance(run, RunData), run.fem.ndof, sorted(run.loops)             # 9 x 8 nodes
+    (True, 72, ['lqg'])
+    >>> run.impulse["lqg"].t.shape
+    (50,)
     """
 
     cfg: object
@@ -205,6 +221,24 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
     compare : bool, optional
         Also run :func:`compare_single_loudspeakers` at the largest alpha (default: when there
         are several control sources and H-infinity designs).
+
+    Examples
+    --------
+    Every stage but the files, on a tiny model (3 nominal modes, an analytic truth with 5):
+
+    >>> from acoustics_casadi.config import parse_model
+    >>> run = compute_run(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}'''))
+    >>> run.nominal.n_modes, run.truth.n_modes, [d.name for d in run.designs]
+    (3, 5, ['lqg'])
+    >>> run.results.controller("lqg").stable_with_truth
+    True
     """
     progress = progress or Progress(quiet=True)
     tr = Transducers.of(cfg)
@@ -273,6 +307,25 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
     -------
     RunResult
         The content of ``results.json`` (``result.to_json()``).
+
+    Examples
+    --------
+    The results folder of a tiny model (without figures):
+
+    >>> import pathlib, tempfile
+    >>> from acoustics_casadi.config import parse_model
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}''')
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "tiny"
+    >>> result = run_model(cfg, out, figures=False)
+    >>> sorted(p.name for p in out.glob("*.json")), [c.name for c in result.controllers]
+    (['resolved.json', 'results.json'], ['lqg'])
     """
     if isinstance(cfg, (str, Path)):
         from acoustics_casadi.config.schema import load_model
