@@ -106,6 +106,6 @@ def test_importing_a_package_imports_no_siblings_and_no_numerics():
     numerics, modules = out.stdout.strip().splitlines()
     assert numerics == "[]"
     allowed = {f"acoustics_casadi.{s}" for s in SUBPACKAGES} | {
-        "acoustics_casadi.core.lazy", "acoustics_casadi.core.errors", "acoustics_casadi.core.version",
-        "acoustics_casadi.cli.main"}
+        "acoustics_casadi.core.lazy", "acoustics_casadi.core.errors",
+        "acoustics_casadi.core.version", "acoustics_casadi.cli.main"}
     assert set(eval(modules)) <= allowed

@@ -186,7 +186,7 @@ def reference_markdown() -> str:
     >>> lines = reference_markdown().splitlines()
     >>> lines[0]
     '| table | key | type | unit | default | allowed | description |'
-    >>> any(line.startswith('| [geometry] kind = "rectangle" | lx | number | m |') for line in lines)
+    >>> '| [geometry] kind = "rectangle" | lx | number | m |' in "\n".join(lines)
     True
     """
     def cell(text):

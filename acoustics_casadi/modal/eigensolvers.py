@@ -324,7 +324,8 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     ``K = diag(0, 1, 4, 9, 16)``, ``M = I``: the three smallest eigenvalues, the rigid 0 first:
 
     >>> import numpy as np, scipy.sparse as sp
-    >>> lam, V = lowest_eigenpairs(sp.diags([0.0, 1.0, 4.0, 9.0, 16.0]).tocsc(), sp.identity(5).tocsc(), 3)
+    >>> K, M = sp.diags([0.0, 1.0, 4.0, 9.0, 16.0]).tocsc(), sp.identity(5).tocsc()
+    >>> lam, V = lowest_eigenpairs(K, M, 3)
     >>> np.round(lam, 9).tolist(), V.shape
     ([0.0, 1.0, 4.0], (5, 3))
     """

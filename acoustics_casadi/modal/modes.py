@@ -255,7 +255,8 @@ def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalMo
     Examples
     --------
     >>> import acoustics_casadi as ac
-    >>> fem = ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10), sources={"s": {"point": [0, 0]}})
+    >>> fem = ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10),
+    ...                      sources={"s": {"point": [0.0, 0.0]}})
     >>> model = modal_model(fem, 3, zeta=0.01)
     >>> model.n_modes, model.n_states                  # [Omega xi; xi'] per mode
     (3, 6)

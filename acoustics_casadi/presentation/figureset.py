@@ -262,7 +262,8 @@ def make_figures(run, folder) -> list:
     ... simulation = {duration_s = 0.05, n_samples = 50}'''))
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> entries = make_figures(run, folder)
-    >>> all((folder / e.file).is_file() for e in entries), "spectrum_lqg.png" in [e.file for e in entries]
+    >>> files = [e.file for e in entries]
+    >>> all((folder / f).is_file() for f in files), "spectrum_lqg.png" in files
     (True, True)
     """
     tasks = _tasks(run)
