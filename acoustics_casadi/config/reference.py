@@ -183,10 +183,10 @@ def reference_markdown() -> str:
     --------
     One row per key, with its unit and range:
 
-    >>> lines = reference_markdown().splitlines()
-    >>> lines[0]
+    >>> text = reference_markdown()
+    >>> text.splitlines()[0]
     '| table | key | type | unit | default | allowed | description |'
-    >>> '| [geometry] kind = "rectangle" | lx | number | m |' in "\n".join(lines)
+    >>> '| [geometry] kind = "rectangle" | lx | number | m |' in text
     True
     """
     def cell(text):
