@@ -301,7 +301,31 @@ def _state_partition(g, cfg, results, weights):
 
 
 def run_export(args) -> int:
-    """Carry out ``export``; returns the exit code (0 on success)."""
+    """Carry out ``export``; returns the exit code (0 on success).
+
+    Examples
+    --------
+    ``acoustics-casadi export`` on a results folder: the exit code 0 and the export folder:
+
+    >>> import argparse, pathlib, tempfile
+    >>> import acoustics_casadi as ac
+    >>> from acoustics_casadi.config import parse_model
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "tiny"
+    >>> _ = ac.run_model(parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... simulation = {duration_s = 0.05, n_samples = 50}'''), out, figures=False)
+    >>> parser = add_parser(argparse.ArgumentParser().add_subparsers())
+    >>> run_export(parser.parse_args([str(out), "--controller", "lqg", "--fs", "8000", "--latency",
+    ...                               "1", "--out", str(out.parent / "dsp"), "--quiet"]))
+    0
+    >>> (out.parent / "dsp" / "controller.c").is_file()
+    True
+    """
     from acoustics_casadi.implement.export import export_design
 
     if args.order is not None and args.order < 1:
