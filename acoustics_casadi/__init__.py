@@ -4,13 +4,17 @@ Finite-element models of the acoustic wave equation (CasADi element kernels, sci
 assembly), room modes, reduced state-space plants, the total acoustic energy as an output,
 H-infinity and LQG controllers, truth models, closed loops, impulse responses and energy spectra.
 
-The names a user needs are importable from the package itself (``import acoustics_casadi as ac``);
-the subpackages hold the rest: ``fem`` (meshes, elements, assembly, the FEM model), ``modal``
-(eigensolvers, modes, modal models, truth models), ``synthesis`` (energy, plants, weights, the
-generalized plant, H-infinity, LQG), ``analysis`` (loops, spectra, time responses), ``config``
-(model files), ``run`` (the ``run`` job and its files), ``cli`` (the command line). Each name
-loads its module on first use (:func:`acoustics_casadi.core.lazy.lazy_exports`): ``import
-acoustics_casadi`` imports none of numpy, scipy, python-control or CasADi.
+The names a user composes are importable from the package itself (``import acoustics_casadi as
+ac``); each subpackage is a face of its layer with its own ``__all__`` and a workflow in its
+docstring: ``core`` (errors, checks, the frequency-response engine), ``fem`` (meshes, assembly,
+the FEM model), ``modal`` (eigensolvers, modes, modal and truth models), ``plant`` (the plant
+type, transducers), ``synthesis`` (weights, the generalized plant, H-infinity, LQG, the design
+kinds), ``analysis`` (loops, spectra, time responses, the small-gain check), ``implement`` (the
+DSP controller), ``config`` (model files), ``persistence`` (typed results), ``presentation``
+(figures, reports), ``run`` (the ``run`` job), ``studies`` (the robustness study) and ``cli``
+(the command line). Every name loads its module on first use
+(:func:`acoustics_casadi.core.lazy.lazy_exports`): ``import acoustics_casadi`` imports none of
+numpy, scipy, python-control or CasADi.
 
 Examples
 --------

@@ -1,6 +1,11 @@
 """cli: the ``acoustics-casadi`` command line (:mod:`.main`: ``run``, ``modes``, ``export``,
 ``robustness``). Each subcommand is a module with ``add_parser`` and its ``run``; importing
 :mod:`.main` for ``--help`` loads none of the physics.
+
+>>> from acoustics_casadi.cli.main import build_parser
+>>> args = build_parser().parse_args(["modes", "models/paper2d.toml", "--json"])
+>>> args.command, args.model, args.json
+('modes', 'models/paper2d.toml', True)
 """
 
 from acoustics_casadi.core.lazy import lazy_exports
