@@ -249,6 +249,8 @@ def make_figures(run, folder) -> list:
 
     Examples
     --------
+    The paper's figures (``[report] figures = "paper"``) of a tiny run, among them its Fig. 14:
+
     >>> import pathlib, tempfile
     >>> import acoustics_casadi as ac
     >>> from acoustics_casadi.config import parse_model
@@ -259,7 +261,8 @@ def make_figures(run, folder) -> list:
     ... sensors = [{name = "mic", position = [1.34, 1.11]}]
     ... nominal.n_modes = 3
     ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
-    ... simulation = {duration_s = 0.05, n_samples = 50}'''))
+    ... simulation = {duration_s = 0.05, n_samples = 50}
+    ... report.figures = "paper"'''))
     >>> folder = pathlib.Path(tempfile.mkdtemp())
     >>> entries = make_figures(run, folder)
     >>> files = [e.file for e in entries]
