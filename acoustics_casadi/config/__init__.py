@@ -5,8 +5,12 @@
 reference of every key from the schema.
 
 >>> from acoustics_casadi import config
->>> sorted(config.ModelConfig.model_fields)[:4]
-['damping', 'geometry', 'hinf', 'implementation']
+>>> try:
+...     config.parse_model('''model.name = "tiny"
+... geometry = {kind = "rectangle", lx = -1.40, ly = 1.17, nx = 8, ny = 7}''')
+... except ValueError as exc:                      # a ConfigError: file, line, key
+...     print(exc)
+<model>, line 2: geometry.lx: must be > 0, got -1.4
 """
 
 from acoustics_casadi.core.lazy import lazy_exports

@@ -4,8 +4,9 @@ against (the analytic rectangle and box, a finer FEM).
 
 >>> from acoustics_casadi import fem, modal
 >>> room = fem.AcousticFEM(fem.Mesh.rectangle(1.40, 1.17, 24, 20), c=340.0, rho=1.21)
->>> modal.modal_model(room, 3, zeta=0.01)
-ModalModel(...3 modes...)
+>>> model = modal.modal_model(room, 3, zeta=0.01)
+>>> [round(float(f), 1) for f in model.frequencies_hz]      # analytic: 121.4, 145.3, 189.4 Hz
+[121.5, 145.4, 189.8]
 """
 
 from acoustics_casadi.core.lazy import lazy_exports
