@@ -290,8 +290,8 @@ class TransducerSet:
     ...                                 {"primary": {"point": [0.0, 0.0]},
     ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
     >>> t = ac.transducer_plant(room, "primary", "control", "mic", source_volume=0.01).transducers
-    >>> t.control, t.sensor, round(t.speaker.fs_hz, 1) > 0
-    ('control', 'mic', True)
+    >>> isinstance(t, TransducerSet), t.control, t.sensor, t.source_volume
+    (True, 'control', 'mic', 0.01)
     """
 
     speaker: Loudspeaker
