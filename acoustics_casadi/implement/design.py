@@ -110,8 +110,8 @@ class Implementation:
     ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
     >>> impl = implement_controller(None, truth, 8000.0, 1, nominal=nominal, duration_s=0.1,
     ...                             controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
-    >>> isinstance(impl, Implementation), impl.controller.dt, impl.sos.shape      # dt = 1 / fs
-    (True, 0.000125, (1, 6))
+    >>> isinstance(impl, Implementation), impl.controller.dt, impl.route          # dt = 1 / fs
+    (True, 0.000125, 'discretise')
     """
 
     controller: dis.DiscreteSystem
@@ -210,8 +210,10 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
     >>> impl = implement_controller(None, truth, 8000.0, 1, nominal=nominal, duration_s=0.1,
     ...                             controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
-    >>> impl.controller.dt, impl.sos.shape, impl.route
-    (0.000125, (1, 6), 'discretise')
+    >>> impl.controller.dt, impl.sos.shape, impl.metrics.stable_with_truth
+    (0.000125, (1, 6), True)
+    >>> bool(impl.metrics.spectral_radius < 1.0)                  # the sampled loop's poles
+    True
     """
     t0 = time.perf_counter()
     timings = {}
