@@ -326,8 +326,8 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     >>> import numpy as np, scipy.sparse as sp
     >>> K, M = sp.diags([0.0, 1.0, 4.0, 9.0, 16.0]).tocsc(), sp.identity(5).tocsc()
     >>> lam, V = lowest_eigenpairs(K, M, 3)
-    >>> np.round(lam, 9).tolist(), V.shape
-    ([0.0, 1.0, 4.0], (5, 3))
+    >>> bool(np.allclose(lam, [0.0, 1.0, 4.0], atol=1e-9)), V.shape
+    (True, (5, 3))
     """
     n = _check_inputs(K, M, n)
     method = "auto" if method is None else method
