@@ -61,10 +61,11 @@ class ModeSet:
     --------
     The lowest modes of the paper's rectangle, ``c / (2 lx)`` and ``c / (2 ly)`` first:
 
+    >>> import numpy as np
     >>> import acoustics_casadi as ac
     >>> modes = ac.room_modes(ac.AcousticFEM(ac.Mesh.rectangle(1.40, 1.17, 12, 10)), 2)
-    >>> modes.n, [round(f / 5) * 5 for f in modes.frequencies_hz]     # 121.4, 145.3 Hz
-    (2, [120, 145])
+    >>> modes.n, bool(np.allclose(modes.frequencies_hz, [340 / 2.80, 340 / 2.34], rtol=0.01))
+    (2, True)
     """
 
     omega: np.ndarray
