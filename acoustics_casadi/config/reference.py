@@ -178,6 +178,16 @@ def reference_markdown() -> str:
     -------
     str
         A header row, the separator and one row per key; ``|`` inside cells is escaped.
+
+    Examples
+    --------
+    One row per key, with its unit and range:
+
+    >>> text = reference_markdown()
+    >>> text.splitlines()[0]
+    '| table | key | type | unit | default | allowed | description |'
+    >>> '| [geometry] kind = "rectangle" | lx | number | m |' in text
+    True
     """
     def cell(text):
         return str(text).replace("|", "\\|").replace("\\\\|", "\\|")
