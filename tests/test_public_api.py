@@ -107,5 +107,9 @@ def test_importing_a_package_imports_no_siblings_and_no_numerics():
     assert numerics == "[]"
     allowed = {f"acoustics_casadi.{s}" for s in SUBPACKAGES} | {
         "acoustics_casadi.core.lazy", "acoustics_casadi.core.errors",
-        "acoustics_casadi.core.version", "acoustics_casadi.cli.main"}
+        "acoustics_casadi.core.version", "acoustics_casadi.cli.main",
+        # the command line's start-up: signal handling, the output folder's lock and staging
+        # (standard library only; numpy stays out, checked above)
+        "acoustics_casadi.core.signals", "acoustics_casadi.core.atomic",
+        "acoustics_casadi.core.folderlock"}
     assert set(eval(modules)) <= allowed
