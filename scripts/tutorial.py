@@ -52,7 +52,7 @@ def mesh_geo(geo, out, size_factor: float = 1.0, binary: bool = False) -> Path:
     """
     import gmsh
 
-    gmsh.initialize(["gmsh", "-v", "0"])   # no console output, and no signal handler of gmsh's own
+    gmsh.initialize(["gmsh", "-v", "0"], interruptible=False)   # quiet; Ctrl-C stays Python's
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.open(str(geo))

@@ -49,6 +49,24 @@ def _one_blas_thread():
 
 
 @pytest.fixture(autouse=True)
+def _signal_handlers_restored(request):
+    """Every test leaves SIGINT and SIGTERM as it found them: a test (or the code under test)
+    that leaves another handler behind fails, naming the handler, and the handlers are put back
+    so that the rest of the suite is not killed by the next Ctrl-C it simulates."""
+    import signal
+
+    before = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM)}
+    yield
+    after = {s: signal.getsignal(s) for s in before}
+    changed = {signal.Signals(s).name: (before[s], after[s]) for s in before
+               if after[s] is not before[s]}
+    for s, h in before.items():
+        signal.signal(s, h if h is not None else signal.SIG_DFL)
+    if changed:
+        pytest.fail(f"{request.node.nodeid} left signal handlers changed: {changed}")
+
+
+@pytest.fixture(autouse=True)
 def _seed_global_rngs():
     """Every test starts from the same state of numpy's global generator and of ``random``."""
     np.random.seed(SEED)

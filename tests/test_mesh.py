@@ -154,7 +154,7 @@ def test_read_errors(tmp_path):
 
 def _gmsh_rectangle(path, lx=1.2, ly=0.8, h=0.2):
     gmsh = pytest.importorskip("gmsh")
-    gmsh.initialize(["-noenv"], readConfigFiles=False)
+    gmsh.initialize(["-noenv"], readConfigFiles=False, interruptible=False)  # keeps SIGINT
     try:
         gmsh.option.setNumber("General.Terminal", 0)
         gmsh.model.add("room")
