@@ -222,27 +222,26 @@ def _ns(node):
 
 
 @pytest.mark.slow
-def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path):
+def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path, capsys, monkeypatch):
+    """30 loaded mutants through the command line (in this process: an exception that is not an
+    AcousticsError escapes ``main`` and fails the test, as a traceback would): each ends in rc
+    0, 2 or 3, a refusal is one line, and every null metric is named by a warning."""
+    from acoustics_casadi.cli.main import main
     from acoustics_casadi.run.warn import missing_metric_warnings
 
     mutants = _loaded_mutants(30, tmp_path)
     assert len(mutants) >= 30
-    script = Path(sys.executable).with_name("acoustics-casadi")
-    cmd = [str(script)] if script.exists() else [
-        sys.executable, "-c", "import sys; from acoustics_casadi.cli.main import main; "
-                              "sys.exit(main())"]
-    env = dict(os.environ, PYTHONPATH=str(ROOT), MPLBACKEND="Agg")
+    monkeypatch.chdir(tmp_path)
     codes = []
     for f, changed in mutants:
         out = tmp_path / f"out_{f.stem}"
-        proc = subprocess.run(cmd + ["run", str(f), "--out", str(out), "--no-figures", "--force",
-                                     "--quiet"], capture_output=True, text=True, env=env,
-                              cwd=tmp_path, timeout=600)
-        assert proc.returncode in (0, 2, 3), (f.name, changed, proc.stderr[-2000:])
-        assert "Traceback" not in proc.stderr, (f.name, changed, proc.stderr[-2000:])
-        codes.append(proc.returncode)
-        if proc.returncode == 2:
-            assert len(proc.stderr.strip().splitlines()) == 1, (f.name, proc.stderr)
+        rc = main(["run", str(f), "--out", str(out), "--no-figures", "--force", "--quiet"])
+        err = capsys.readouterr().err
+        assert rc in (0, 2, 3), (f.name, changed, err[-2000:])
+        assert "Traceback" not in err, (f.name, changed, err[-2000:])
+        codes.append(rc)
+        if rc == 2:
+            assert len(err.strip().splitlines()) == 1, (f.name, err)
             continue
         res = json.loads((out / "results.json").read_text())
         named = " ".join(w["message"] for w in res["warnings"])
