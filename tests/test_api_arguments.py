@@ -16,9 +16,9 @@ from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.modal.modes import modal_model, room_modes
 from acoustics_casadi.modal.truth import box_modal_model, cuboid_modes, rectangle_modal_model
-from acoustics_casadi.synthesis import weights
 from acoustics_casadi.plant.energy import energy_expression
 from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.synthesis import weights
 from acoustics_casadi.synthesis.lqg import lqg_design
 
 SQUARE = [[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]]
@@ -197,7 +197,7 @@ def test_a_string_for_a_number_is_not_converted():
 def test_module_errors_keep_their_class():
     """A wrong type is both the module's error class and a TypeError (``except FEMError`` and
     ``except TypeError`` both catch it)."""
-    from acoustics_casadi.fem.model import FEMError
+    from acoustics_casadi.fem.errors import FEMError
     from acoustics_casadi.synthesis.weights import WeightError
     with pytest.raises(FEMError) as info:
         AcousticFEM(_mesh(), rho="1.21")

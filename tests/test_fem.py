@@ -10,9 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.fem.model import AcousticFEM, FEMError
+from acoustics_casadi.fem.errors import FEMError
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.modal.modes import room_modes, modal_model
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal.modes import modal_model, room_modes
 
 ROOT = Path(__file__).resolve().parents[1]
 C, RHO, LX, LY = 340.0, 1.21, 1.40, 1.17

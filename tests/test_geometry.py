@@ -11,8 +11,8 @@ from hypothesis import strategies as st
 gmsh = pytest.importorskip("gmsh")
 
 from acoustics_casadi.fem import geometry as geo
-from acoustics_casadi.fem.geometry import (  # noqa: E402
-    CoarseMeshWarning, GeometryError, SelfIntersectionError)
+from acoustics_casadi.fem.errors import FEMError, SelfIntersectionError  # noqa: E402
+from acoustics_casadi.fem.geometry import CoarseMeshWarning  # noqa: E402
 from acoustics_casadi.modal.modes import room_modes
 
 C = 343.0
@@ -146,7 +146,7 @@ def test_hxt_mesher_gives_a_valid_room():
     assert mesh.cell_measures.sum() == pytest.approx(4.5, rel=1e-12)
     _check_partition(mesh, [f"wall{i}" for i in range(6)] + ["floor", "ceiling"])
     assert 0.85 * h <= unique_edge_lengths(mesh).mean() <= 1.1 * h
-    with pytest.raises(GeometryError, match="unknown 3-D mesher"):
+    with pytest.raises(FEMError, match="unknown 3-D mesher"):
         geo.mesh_extruded_polygon(L_SHAPE, 1.5, h=h, mesher="netgen")
 
 
@@ -174,9 +174,9 @@ def test_wall_names_list_and_groups():
     ("abc", "one name per edge"),
 ])
 def test_bad_wall_names(names, match):
-    with pytest.raises(GeometryError, match=match):
+    with pytest.raises(FEMError, match=match):
         geo.mesh_polygon(L_SHAPE, h=0.2, wall_names=names)
-    with pytest.raises(GeometryError, match="reserved"):
+    with pytest.raises(FEMError, match="reserved"):
         geo.mesh_extruded_polygon(L_SHAPE, 1.0, h=0.3, wall_names=["floor"] + list("abcde"))
 
 
@@ -186,7 +186,7 @@ def test_element_size_rule():
     assert geo.element_size(343.0, c=343.0) == pytest.approx(0.1)
     assert geo.element_size(500.0, c=340.0, elements_per_wavelength=6) == pytest.approx(
         340.0 / 3000.0)
-    with pytest.raises(GeometryError, match="f_max_hz"):
+    with pytest.raises(FEMError, match="f_max_hz"):
         geo.element_size(0.0)
 
 
@@ -307,22 +307,22 @@ def test_self_intersecting_polygon_names_the_edges(vertices, edges):
     ([[0, 0, 0], [1, 0, 0], [1, 1, 0]], r"\(k, 2\)"),
 ])
 def test_bad_polygons(vertices, match):
-    with pytest.raises(GeometryError, match=match):
+    with pytest.raises(FEMError, match=match):
         geo.mesh_polygon(vertices, h=0.1)
 
 
 @pytest.mark.parametrize("height", [0.0, -1.0, np.nan, np.inf, "high"])
 def test_bad_height(height):
-    with pytest.raises(GeometryError, match="height"):
+    with pytest.raises(FEMError, match="height"):
         geo.mesh_extruded_polygon(L_SHAPE, height, h=0.2)
 
 
 def test_bad_size_arguments():
-    with pytest.raises(GeometryError, match="give the element size h"):
+    with pytest.raises(FEMError, match="give the element size h"):
         geo.mesh_polygon(L_SHAPE)
-    with pytest.raises(GeometryError, match="h must be finite and > 0"):
+    with pytest.raises(FEMError, match="h must be finite and > 0"):
         geo.mesh_polygon(L_SHAPE, h=-0.1)
-    with pytest.raises(GeometryError, match="lz"):
+    with pytest.raises(FEMError, match="lz"):
         geo.mesh_box(4.0, 3.0, 0.0, h=0.5)
 
 
@@ -366,7 +366,7 @@ def test_mesh_file_round_trip_and_warning(tmp_path):
             tuple(x) for x in np.sort(f, axis=1)}
     with pytest.warns(CoarseMeshWarning):
         geo.mesh_file(path, f_max_hz=1000.0)
-    with pytest.raises(GeometryError, match="does not exist"):
+    with pytest.raises(FEMError, match="does not exist"):
         geo.mesh_file(tmp_path / "missing.msh")
 
 
@@ -452,6 +452,6 @@ def test_l_shape_exact_modes(l_shape_sweep):
 
 
 def test_write_to_a_missing_folder_is_refused_before_meshing(tmp_path):
-    with pytest.raises(GeometryError, match="does not exist; create it first"):
+    with pytest.raises(FEMError, match="does not exist; create it first"):
         geo.mesh_polygon(L_SHAPE, h=0.2, write=tmp_path / "no" / "room.msh")
     assert not (tmp_path / "no").exists()

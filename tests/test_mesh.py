@@ -4,7 +4,8 @@ import meshio
 import numpy as np
 import pytest
 
-from acoustics_casadi.fem.mesh import Mesh, MeshError, MeshReadError, UnusedNodesWarning
+from acoustics_casadi.fem.errors import MeshError
+from acoustics_casadi.fem.mesh import Mesh, UnusedNodesWarning
 
 
 def _facet_measure(mesh, facets):
@@ -140,15 +141,15 @@ def test_read_reorients_negative_cells(tmp_path):
 
 
 def test_read_errors(tmp_path):
-    with pytest.raises(MeshReadError, match="does not exist"):
+    with pytest.raises(MeshError, match="does not exist"):
         Mesh.read(tmp_path / "missing.msh")
     bad = tmp_path / "garbage.msh"
     bad.write_text("this is not a mesh\n")
-    with pytest.raises(MeshReadError, match="garbage.msh"):
+    with pytest.raises(MeshError, match="garbage.msh"):
         Mesh.read(bad)
     lines = tmp_path / "lines.vtu"
     meshio.write(lines, meshio.Mesh(np.eye(3), [("line", np.array([[0, 1], [1, 2]]))]))
-    with pytest.raises(MeshReadError, match="no triangles or tetrahedra"):
+    with pytest.raises(MeshError, match="no triangles or tetrahedra"):
         Mesh.read(lines)
 
 
@@ -200,14 +201,14 @@ _RANDOM_BYTES = bytes((37 * i + 11) % 256 for i in range(400))  # not UTF-8
     ("empty.msh", "", r"is empty"),
 ])
 def test_garbage_files_give_one_clean_line(tmp_path, capfd, name, content, expect):
-    """One MeshReadError naming the file and the fix; meshio prints nothing (it would print to
+    """One MeshError naming the file and the fix; meshio prints nothing (it would print to
     stdout and stderr and call sys.exit on its own)."""
     path = tmp_path / name
     if isinstance(content, bytes):
         path.write_bytes(content)
     else:
         path.write_text(content)
-    with pytest.raises(MeshReadError, match=expect) as err:
+    with pytest.raises(MeshError, match=expect) as err:
         Mesh.read(path)
     msg = str(err.value)
     assert "\n" not in msg and repr(str(path)) in msg
@@ -251,14 +252,14 @@ def test_boundary_facets_point_outward(mesh):
     ("no/such/folder/room.msh", "does not exist; create it first"),
 ])
 def test_write_errors_are_mesh_errors(tmp_path, name, match):
-    from acoustics_casadi.fem.mesh import MeshWriteError
-    with pytest.raises(MeshWriteError, match=match):
+    from acoustics_casadi.fem.errors import MeshError
+    with pytest.raises(MeshError, match=match):
         Mesh.rectangle(1.0, 1.0, 2, 2).write(tmp_path / name)
     assert not (tmp_path / name).exists()
 
 
 def test_a_folder_is_not_a_mesh_file(tmp_path):
-    with pytest.raises(MeshReadError, match="is a folder"):
+    with pytest.raises(MeshError, match="is a folder"):
         Mesh.read(tmp_path)
 
 

@@ -6,12 +6,12 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi.reference import duct
-
 from acoustics_casadi.fem import walls
-from acoustics_casadi.fem.model import AcousticFEM, FEMError
+from acoustics_casadi.fem.errors import FEMError
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.modal.modes import room_modes, modal_model
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal.modes import modal_model, room_modes
+from acoustics_casadi.reference import duct
 
 C, RHO = 340.0, 1.21
 Z0 = RHO * C
@@ -74,7 +74,7 @@ def test_too_strong_reactance_is_refused():
     """A very light mass-like wall (z = 0.02 j rho c) makes the interpolated modal mass
     indefinite: a clear error instead of an unstable model."""
     fem = AcousticFEM(Mesh.rectangle(1.0, 0.02, 40, 1), c=C, rho=RHO, walls={"xmax": 0.02j * Z0})
-    with pytest.raises(walls.WallModelError, match="too strong"):
+    with pytest.raises(walls.FEMError, match="too strong"):
         modal_model(fem, 20)
 
 

@@ -61,11 +61,12 @@ def _walls(geo) -> set[str] | None:
 def polygon(geo):
     """A simple outline (:func:`acoustics_casadi.fem.geometry.validate_polygon`) and wall names
     that name every edge once."""
-    from acoustics_casadi.fem.geometry import GeometryError, validate_polygon
+    from acoustics_casadi.fem.geometry import validate_polygon
+    from acoustics_casadi.fem.errors import FEMError
 
     try:
         validate_polygon(geo.vertices)
-    except GeometryError as exc:
+    except FEMError as exc:
         raise FieldError(("vertices",), str(exc)) from exc
     k = len(geo.vertices)
     names = geo.wall_names

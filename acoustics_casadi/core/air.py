@@ -9,7 +9,7 @@ therefore gives exactly the ideal-gas value, and humidity adds Cramer's relative
 +0.35 % from 0 to 100 % at 20 degC).
 
 Cramer's formula holds for 0 ... 30 degC, 75 ... 102 kPa and water-vapour mole fractions up to
-0.06; a humid state beyond that mole fraction is refused (:class:`AirError`).
+0.06; a humid state beyond that mole fraction is refused (:class:`InputError`).
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ __all__ = [
     "T_DESIGN_DEGC", "RH_DESIGN_PCT",
     "CO2_MOLE_FRACTION",
     "P_ATM_PA",
-    "AirError",
     "cramer_speed_of_sound",
     "speed_of_sound",
     "water_vapour_mole_fraction",
@@ -46,10 +45,6 @@ _A = (331.5024, 0.603055, -0.000528, 51.471935, 0.1495874, -0.000782, -1.82e-7, 
 
 #: Largest water-vapour mole fraction of the formula's range.
 X_W_MAX = 0.06
-
-
-class AirError(InputError):
-    """A state of the air the formulas cannot be used for."""
 
 
 def _temperature(T_degC, error):
@@ -89,9 +84,9 @@ def water_vapour_mole_fraction(T_degC, rh_percent, pressure_pa=P_ATM_PA) -> np.n
     pressure_pa : float or array_like
         Static pressure, Pa.
     """
-    t = _temperature(T_degC, AirError)
-    h = _humidity(rh_percent, AirError) / 100.0
-    p = _pressure(pressure_pa, AirError)
+    t = _temperature(T_degC, InputError)
+    h = _humidity(rh_percent, InputError) / 100.0
+    p = _pressure(pressure_pa, InputError)
     T = t + 273.15
     p_sv = np.exp(1.2811805e-5 * T**2 - 1.9509874e-2 * T + 34.04926034 - 6.3536311e3 / T)
     f = 1.00062 + 3.14e-8 * p + 5.6e-7 * t**2
@@ -115,17 +110,17 @@ def cramer_speed_of_sound(T_degC, rh_percent=0.0, pressure_pa=P_ATM_PA,
 
     Raises
     ------
-    AirError
+    InputError
         Out-of-range arguments, or a water-vapour mole fraction above 0.06 (hot and humid air
         beyond the formula's range).
     """
-    t = _temperature(T_degC, AirError)
-    p = _pressure(pressure_pa, AirError)
+    t = _temperature(T_degC, InputError)
+    p = _pressure(pressure_pa, InputError)
     xw = water_vapour_mole_fraction(t, rh_percent, p)
     if np.any(xw > X_W_MAX):
-        raise AirError(f"water-vapour mole fraction up to {np.max(xw):.3g} > {X_W_MAX}: beyond "
-                       "the humid-air formula's range (0 ... 30 degC); lower the humidity or the "
-                       "temperature")
+        raise InputError(f"water-vapour mole fraction up to {np.max(xw):.3g} > {X_W_MAX}: beyond "
+                         "the humid-air formula's range (0 ... 30 degC); lower the humidity or the "
+                         "temperature")
     a = _A
     return (a[0] + a[1] * t + a[2] * t**2 + (a[3] + a[4] * t + a[5] * t**2) * xw
             + (a[6] + a[7] * t + a[8] * t**2) * p + (a[9] + a[10] * t + a[11] * t**2) * x_c
@@ -157,6 +152,6 @@ def speed_of_sound(T_degC, rh_percent=0.0, pressure_pa=P_ATM_PA, error=InputErro
         return c_dry * np.ones_like(h) if h.ndim else c_dry
     try:
         ratio = cramer_speed_of_sound(T, h, p) / cramer_speed_of_sound(T, 0.0, p)
-    except AirError as exc:
+    except InputError as exc:
         raise error(str(exc)) from exc
     return c_dry * ratio

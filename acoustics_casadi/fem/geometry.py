@@ -35,22 +35,19 @@ import math
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
+from acoustics_casadi.fem.errors import FEMError
 from acoustics_casadi.fem.gmsh_mesher import (GMSH_3D_SIZE_FACTOR, KUHN_MEAN_EDGE, MESHERS_3D,
-                                              GmshMissingError, add_outline, assemble,
-                                              check_write_path, gmsh_model, make_mesh, read_gmsh)
+                                              add_outline, assemble, check_write_path, gmsh_model,
+                                              make_mesh, read_gmsh)
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.polygons import (DEFAULT_ELEMENTS_PER_WAVELENGTH, RESERVED_2D,
-                                           RESERVED_3D, CoarseMeshWarning, GeometryError,
-                                           SelfIntersectionError, check_resolution,
-                                           dispersion_error, element_size, polygon_area,
-                                           resolve_h, validate_polygon, wall_groups)
+                                           RESERVED_3D, CoarseMeshWarning, check_resolution,
+                                           dispersion_error, element_size, polygon_area, resolve_h,
+                                           validate_polygon, wall_groups)
 from acoustics_casadi.fem.simplices import boundary_facets, edge_lengths
 
 __all__ = [
     "DEFAULT_ELEMENTS_PER_WAVELENGTH",
-    "GeometryError",
-    "SelfIntersectionError",
-    "GmshMissingError",
     "CoarseMeshWarning",
     "element_size",
     "check_resolution",
@@ -147,10 +144,10 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
     v = validate_polygon(vertices)
     check_write_path(write)
     groups = wall_groups(wall_names, v.shape[0], RESERVED_3D)
-    height = positive(height, "height (room height)", "m", error=GeometryError)
+    height = positive(height, "height (room height)", "m", error=FEMError)
     if mesher not in MESHERS_3D:
-        raise GeometryError(f"unknown 3-D mesher {mesher!r}; use one of "
-                            f"{', '.join(map(repr, MESHERS_3D))}")
+        raise FEMError(f"unknown 3-D mesher {mesher!r}; use one of "
+                       f"{', '.join(map(repr, MESHERS_3D))}")
     h = resolve_h(h, f_max_hz, c, elements_per_wavelength)
     h_gmsh = h / GMSH_3D_SIZE_FACTOR
     with gmsh_model("room3d", h_gmsh, {"Mesh.Algorithm3D": MESHERS_3D[mesher]}) as gmsh:
@@ -160,7 +157,7 @@ def mesh_extruded_polygon(vertices, height, h=None, f_max_hz=None, c=343.0,
         ceiling, volume = out[0][1], out[1][1]
         sides = [t for d, t in out[2:] if d == 2]
         if len(sides) != len(lines):  # pragma: no cover - gmsh contract
-            raise GeometryError("gmsh extrusion returned an unexpected number of side walls")
+            raise FEMError("gmsh extrusion returned an unexpected number of side walls")
         ptags = {name: gmsh.model.addPhysicalGroup(2, [sides[i] for i in idx], name=name)
                  for name, idx in groups.items()}
         ptags["floor"] = gmsh.model.addPhysicalGroup(2, [floor], name="floor")
@@ -195,7 +192,7 @@ def mesh_box(lx, ly, lz, h=None, f_max_hz=None, c=343.0,
         boundary) either way; the gmsh path also has ``"floor"`` (= zmin) and ``"ceiling"``
         (= zmax).
     """
-    lx, ly, lz = (positive(val, name, "m", error=GeometryError)
+    lx, ly, lz = (positive(val, name, "m", error=FEMError)
                   for val, name in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
     h = resolve_h(h, f_max_hz, c, elements_per_wavelength)
     if structured:
@@ -231,9 +228,9 @@ def mesh_file(path, f_max_hz=None, c=343.0,
         With ``"walls"`` (the whole boundary) added when the file has no group of that name.
     """
     if f_max_hz is not None:
-        f_max_hz = positive(f_max_hz, "f_max_hz", "Hz", error=GeometryError)
-    c = positive(c, "c", "m/s", error=GeometryError)
-    positive(elements_per_wavelength, "elements_per_wavelength", error=GeometryError)
+        f_max_hz = positive(f_max_hz, "f_max_hz", "Hz", error=FEMError)
+    c = positive(c, "c", "m/s", error=FEMError)
+    positive(elements_per_wavelength, "elements_per_wavelength", error=FEMError)
     mesh = Mesh.read(path)
     if "walls" not in mesh.facets:
         facets = dict(mesh.facets)

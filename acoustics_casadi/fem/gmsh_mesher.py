@@ -13,16 +13,12 @@ import os
 
 import numpy as np
 
+from acoustics_casadi.fem.errors import FEMError, GmshMissingError
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.fem.polygons import GeometryError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
-__all__ = ["GmshMissingError", "check_write_path", "gmsh_model", "read_gmsh", "add_outline",
+__all__ = ["check_write_path", "gmsh_model", "read_gmsh", "add_outline",
            "assemble", "make_mesh", "MESHERS_3D", "GMSH_3D_SIZE_FACTOR", "KUHN_MEAN_EDGE"]
-
-
-class GmshMissingError(GeometryError, ImportError):
-    """The gmsh Python package is not installed."""
 
 
 def _orient(points, cells):
@@ -31,8 +27,8 @@ def _orient(points, cells):
     tiny = 1e-12 * float(np.max(np.abs(vol))) if vol.size else 0.0
     bad = np.flatnonzero(np.abs(vol) <= tiny)
     if bad.size:
-        raise GeometryError(f"gmsh produced {bad.size} degenerate cells (first: {bad[0]}); try "
-                            f"a smaller element size h")
+        raise FEMError(f"gmsh produced {bad.size} degenerate cells (first: {bad[0]}); try "
+                       f"a smaller element size h")
     neg = vol < 0
     cells = cells.copy()
     cells[neg, 0], cells[neg, 1] = cells[neg, 1], cells[neg, 0].copy()
@@ -66,10 +62,10 @@ def assemble(points, cells, facet_groups):
     for name, f in facet_groups.items():
         f = remap[f]
         if np.any(f < 0):
-            raise GeometryError(f"wall {name!r}: boundary facet nodes not in the volume mesh")
+            raise FEMError(f"wall {name!r}: boundary facet nodes not in the volume mesh")
         pos = facet_positions(f, bnd)
         if np.any(pos < 0):
-            raise GeometryError(f"wall {name!r}: facets that are not on the mesh boundary")
+            raise FEMError(f"wall {name!r}: facets that are not on the mesh boundary")
         facets[name] = bnd[pos]
     facets["walls"] = bnd
     return points, cells, facets
@@ -92,8 +88,8 @@ def check_write_path(write) -> None:
         return
     folder = os.path.dirname(os.path.abspath(os.fspath(write)))
     if not os.path.isdir(folder):
-        raise GeometryError(f"cannot write the mesh to {os.fspath(write)!r}: the folder "
-                            f"{folder!r} does not exist; create it first")
+        raise FEMError(f"cannot write the mesh to {os.fspath(write)!r}: the folder "
+                       f"{folder!r} does not exist; create it first")
 
 
 def _import_gmsh():
@@ -192,8 +188,8 @@ def read_gmsh(gmsh, dim, wall_groups, write=None):
         try:
             gmsh.write(os.fspath(write))
         except Exception as exc:  # gmsh raises a bare Exception
-            raise GeometryError(f"gmsh cannot write {os.fspath(write)!r}: {exc}; use a .msh "
-                                f"file in a folder you may write to") from exc
+            raise FEMError(f"gmsh cannot write {os.fspath(write)!r}: {exc}; use a .msh "
+                           f"file in a folder you may write to") from exc
     tags, coords, _ = gmsh.model.mesh.getNodes()
     tags = tags.astype(np.int64)
     lookup = np.full(int(tags.max()) + 1, -1, dtype=np.int64)

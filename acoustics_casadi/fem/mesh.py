@@ -21,28 +21,10 @@ from math import factorial
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int, type_error
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.fem.polygons import GeometryError
+from acoustics_casadi.fem.errors import MeshError
 from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
 
-__all__ = ["Mesh", "MeshError", "MeshReadError", "MeshWriteError", "MeshFileNotFoundError",
-           "UnusedNodesWarning", "boundary_facets"]
-
-
-class MeshError(InputError):
-    """An invalid mesh or a request the mesh cannot satisfy; the message names the culprit."""
-
-
-class MeshReadError(MeshError):
-    """A mesh file that cannot be read or holds no usable cells."""
-
-
-class MeshWriteError(MeshError):
-    """A mesh file that cannot be written (unknown extension, missing folder, no permission)."""
-
-
-class MeshFileNotFoundError(MeshReadError, GeometryError, FileNotFoundError):
-    """A mesh file that does not exist (a room geometry that cannot be read, and an OS error)."""
+__all__ = ["Mesh", "UnusedNodesWarning", "boundary_facets"]
 
 
 class UnusedNodesWarning(UserWarning):
@@ -446,7 +428,7 @@ class Mesh:
         ------
         MeshFileNotFoundError
             The file does not exist (a ``FileNotFoundError`` too).
-        MeshReadError
+        MeshError
             The file is empty, its extension is not a format meshio knows, meshio cannot parse
             it, or it holds no triangles or tetrahedra; one line naming the file and the fix.
         """
@@ -467,7 +449,7 @@ class Mesh:
 
         Raises
         ------
-        MeshWriteError
+        MeshError
             An extension meshio does not know, a folder that does not exist, an OS error.
 
         Notes

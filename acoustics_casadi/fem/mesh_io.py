@@ -2,7 +2,7 @@
 
 :meth:`acoustics_casadi.fem.mesh.Mesh.read` and :meth:`~acoustics_casadi.fem.mesh.Mesh.write`
 call :func:`read_mesh` and :func:`write_mesh`. A file that cannot be read gives one
-:class:`~acoustics_casadi.fem.mesh.MeshReadError` naming the file, the format it was parsed as,
+:class:`~acoustics_casadi.fem.errors.MeshError` naming the file, the format it was parsed as,
 meshio's reason and what to do; meshio's own output (it prints to stdout and stderr, and may
 call ``sys.exit``) is captured, so nothing else reaches the terminal or a JSON pipe.
 """
@@ -17,8 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.fem.mesh import (Mesh, MeshError, MeshFileNotFoundError, MeshReadError,
-                                       MeshWriteError)
+from acoustics_casadi.fem.errors import MeshError, MeshFileNotFoundError
+from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.simplices import signed_measure
 
 __all__ = ["read_mesh", "write_mesh"]
@@ -58,7 +58,7 @@ def _formats(path: Path) -> list[str]:
 
 
 def _parse(path: Path, formats: list[str]):
-    """Try each reader of ``formats``; return the meshio mesh or raise one MeshReadError."""
+    """Try each reader of ``formats``; return the meshio mesh or raise one MeshError."""
     import meshio
 
     try:
@@ -78,7 +78,7 @@ def _parse(path: Path, formats: list[str]):
     fmt, exc = preferred[-1]
     why = _brief(exc)
     kind = "/".join(dict.fromkeys([fmt] + [f for f, _ in reasons if f != fmt]))
-    raise MeshReadError(
+    raise MeshError(
         f"mesh file {str(path)!r} could not be parsed as {path.suffix or 'a mesh'} ({kind} "
         f"format): {'meshio: ' + why if why else 'meshio found no valid mesh in it'}; check that "
         f"it is a complete file in that format (export it again, e.g. from gmsh), or convert it "
@@ -92,21 +92,21 @@ def read_mesh(path) -> Mesh:
     ------
     MeshFileNotFoundError
         The file does not exist (also a ``FileNotFoundError``).
-    MeshReadError
+    MeshError
         An empty file, an extension meshio does not know, a file meshio cannot parse, or one
         without triangles or tetrahedra.
     """
     path = Path(path)
     if path.is_dir():
-        raise MeshReadError(f"mesh file {str(path)!r} is a folder; give the mesh file in it")
+        raise MeshError(f"mesh file {str(path)!r} is a folder; give the mesh file in it")
     if not path.is_file():
         raise MeshFileNotFoundError(f"mesh file {str(path)!r} does not exist; check the path")
     formats = _formats(path)
     if not formats:
-        raise MeshReadError(f"mesh file {str(path)!r}: the extension {path.suffix or '(none)'!r} "
-                            f"is not a mesh format meshio knows; use {_KNOWN}")
+        raise MeshError(f"mesh file {str(path)!r}: the extension {path.suffix or '(none)'!r} "
+                        f"is not a mesh format meshio knows; use {_KNOWN}")
     if path.stat().st_size == 0:
-        raise MeshReadError(f"mesh file {str(path)!r} is empty (0 bytes); export the mesh again")
+        raise MeshError(f"mesh file {str(path)!r} is empty (0 bytes); export the mesh again")
     m = _parse(path, formats)
     pts = np.asarray(m.points, dtype=float)
     types = {b.type for b in m.cells}
@@ -115,12 +115,12 @@ def read_mesh(path) -> Mesh:
     elif "triangle" in types:
         d = 2
     else:
-        raise MeshReadError(f"{str(path)!r} holds no triangles or tetrahedra (cell types: "
-                            f"{sorted(types) or 'none'}); only linear simplices are supported")
+        raise MeshError(f"{str(path)!r} holds no triangles or tetrahedra (cell types: "
+                        f"{sorted(types) or 'none'}); only linear simplices are supported")
     if pts.shape[1] == 3 and d == 2:
         if np.ptp(pts[:, 2]) > 1e-12 * max(np.ptp(pts[:, :2]), 1.0):
-            raise MeshReadError(f"{str(path)!r}: triangles that are not in a plane z = const "
-                                f"are not a 2-D domain (surface meshes are not supported)")
+            raise MeshError(f"{str(path)!r}: triangles that are not in a plane z = const "
+                            f"are not a 2-D domain (surface meshes are not supported)")
         pts = pts[:, :2]
     cells, facets, regions = _groups(m, d)
     neg = signed_measure(pts, cells) < 0
@@ -131,7 +131,7 @@ def read_mesh(path) -> Mesh:
         try:
             return Mesh(pts, cells, facets=facets, regions=regions)
         except MeshError as exc:
-            raise MeshReadError(f"mesh file {str(path)!r}: {exc}") from exc
+            raise MeshError(f"mesh file {str(path)!r}: {exc}") from exc
 
 
 def _groups(m, d: int):
@@ -188,12 +188,12 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
 
     path = Path(path)
     if path.suffix.lower() != ".msh" and not _formats(path):
-        raise MeshWriteError(f"cannot write {str(path)!r}: the extension "
-                             f"{path.suffix or '(none)'!r} is not a mesh format meshio knows; "
-                             f"use .vtu (ParaView) or .msh (gmsh)")
+        raise MeshError(f"cannot write {str(path)!r}: the extension "
+                        f"{path.suffix or '(none)'!r} is not a mesh format meshio knows; "
+                        f"use .vtu (ParaView) or .msh (gmsh)")
     if not path.parent.is_dir():
-        raise MeshWriteError(f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does "
-                             f"not exist; create it first")
+        raise MeshError(f"cannot write {str(path)!r}: the folder {str(path.parent)!r} does "
+                        f"not exist; create it first")
     d = mesh.dim
     cell_type, facet_type = ("triangle", "line") if d == 2 else ("tetra", "triangle")
     pts = mesh.points if d == 3 else np.column_stack([mesh.points, np.zeros(mesh.n_nodes)])
@@ -229,13 +229,13 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
 
 
 def _write(path: Path, out, **kwargs) -> None:
-    """``meshio.write``, an operating-system error (no permission, disk full) as MeshWriteError."""
+    """``meshio.write``, an operating-system error (no permission, disk full) as MeshError."""
     import meshio
 
     try:
         meshio.write(path, out, **kwargs)
     except OSError as exc:
-        raise MeshWriteError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
+        raise MeshError(f"cannot write {str(path)!r}: {exc.strerror or exc}") from exc
 
 
 def _physical_groups(mesh: Mesh, cell_type: str, facet_type: str):

@@ -43,15 +43,12 @@ import numpy as np
 import scipy.sparse as sp
 
 from acoustics_casadi.core.checks import finite_array, positive, type_error
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.fem.assembly import assemble_facet_mass, assemble_load, assemble_mass_stiffness
-from acoustics_casadi.fem.mesh import Mesh, MeshError
+from acoustics_casadi.fem.assembly import (assemble_facet_mass, assemble_load,
+                                           assemble_mass_stiffness)
+from acoustics_casadi.fem.errors import FEMError, MeshError
+from acoustics_casadi.fem.mesh import Mesh
 
-__all__ = ["AcousticFEM", "FEMError"]
-
-
-class FEMError(InputError):
-    """Invalid physical parameters, tags, sources or sensors of an acoustic FEM model."""
+__all__ = ["AcousticFEM"]
 
 
 class AcousticFEM:

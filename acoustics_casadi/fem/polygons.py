@@ -33,12 +33,10 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, type_error
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.errors import FEMError, SelfIntersectionError
 
 __all__ = [
     "DEFAULT_ELEMENTS_PER_WAVELENGTH",
-    "GeometryError",
-    "SelfIntersectionError",
     "CoarseMeshWarning",
     "element_size",
     "check_resolution",
@@ -57,25 +55,13 @@ RESERVED_3D = ("walls", "floor", "ceiling")
 """Wall names an extruded room may not use."""
 
 
-class GeometryError(InputError):
-    """A room geometry that cannot be meshed (bad outline, height, element size, names)."""
-
-
-class SelfIntersectionError(GeometryError):
-    """A polygon outline whose edges cross or touch. ``edges`` holds the offending edge pair."""
-
-    def __init__(self, message, edges):
-        super().__init__(message)
-        self.edges = tuple(int(e) for e in edges)
-
-
 class CoarseMeshWarning(UserWarning):
     """The mesh has fewer elements per wavelength than asked at the highest frequency."""
 
 
 # --------------------------------------------------------------------------- element size rule
 def _positive(value, name, unit):
-    return positive(value, name, unit, error=GeometryError)
+    return positive(value, name, unit, error=FEMError)
 
 
 def element_size(f_max_hz, c=343.0, elements_per_wavelength=DEFAULT_ELEMENTS_PER_WAVELENGTH):
@@ -118,9 +104,9 @@ def dispersion_error(h, f_hz, c=343.0):
     """
     h = _positive(h, "h", "m")
     c = _positive(c, "c", "m/s")
-    f = finite_array(f_hz, "f_hz", error=GeometryError)
+    f = finite_array(f_hz, "f_hz", error=FEMError)
     if np.any(f < 0):
-        raise GeometryError(f"f_hz must be >= 0 Hz, got {f_hz!r}")
+        raise FEMError(f"f_hz must be >= 0 Hz, got {f_hz!r}")
     kh = 2.0 * np.pi * f / c * h
     return kh**2 / 24.0
 
@@ -183,8 +169,8 @@ def resolve_h(h, f_max_hz, c, elements_per_wavelength):
     _positive(elements_per_wavelength, "elements_per_wavelength", "")
     if h is None:
         if f_max_hz is None:
-            raise GeometryError("give the element size h (m) or the highest frequency of "
-                                "interest f_max_hz (Hz) to choose it from")
+            raise FEMError("give the element size h (m) or the highest frequency of "
+                           "interest f_max_hz (Hz) to choose it from")
         return element_size(f_max_hz, c, elements_per_wavelength)
     h = _positive(h, "h", "m")
     if f_max_hz is not None:
@@ -195,7 +181,7 @@ def resolve_h(h, f_max_hz, c, elements_per_wavelength):
 # --------------------------------------------------------------------------- polygon validation
 def polygon_area(vertices):
     """Signed shoelace area of a polygon, m^2 (> 0 for a counter-clockwise outline)."""
-    v = finite_array(vertices, "vertices", ndim=2, error=GeometryError)
+    v = finite_array(vertices, "vertices", ndim=2, error=FEMError)
     x, y = v[:, 0], v[:, 1]
     return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
 
@@ -209,7 +195,7 @@ def validate_polygon(vertices):
 
     Raises
     ------
-    GeometryError
+    FEMError
         Wrong shape, NaN/inf, fewer than 3 vertices, repeated vertices, zero area.
     SelfIntersectionError
         Two edges cross, touch, or overlap; the message names them (edge ``i`` runs from vertex
@@ -218,20 +204,20 @@ def validate_polygon(vertices):
     try:
         v = np.asarray(vertices)
     except (TypeError, ValueError) as exc:
-        raise GeometryError("polygon vertices must be a (k, 2) array of numbers (m)") from exc
+        raise FEMError("polygon vertices must be a (k, 2) array of numbers (m)") from exc
     if v.dtype.kind not in "iuf":
-        raise type_error(GeometryError)(f"polygon vertices must be a (k, 2) array of numbers (m), "
+        raise type_error(FEMError)(f"polygon vertices must be a (k, 2) array of numbers (m), "
                                         f"got dtype {v.dtype}")
     v = v.astype(float)
     if v.ndim != 2 or v.shape[1] != 2:
-        raise GeometryError(f"polygon vertices must be a (k, 2) array of x, y in m, got shape "
-                            f"{v.shape}")
+        raise FEMError(f"polygon vertices must be a (k, 2) array of x, y in m, got shape "
+                       f"{v.shape}")
     k = v.shape[0]
     if k < 3:
-        raise GeometryError(f"a polygon needs at least 3 vertices, got {k}")
+        raise FEMError(f"a polygon needs at least 3 vertices, got {k}")
     bad = np.flatnonzero(~np.all(np.isfinite(v), axis=1))
     if bad.size:
-        raise GeometryError(f"polygon vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
+        raise FEMError(f"polygon vertex {bad[0]} is not finite: {v[bad[0]].tolist()}")
     scale = float(np.max(np.ptp(v, axis=0)))
     tol = 1e-9 * scale
     d = np.linalg.norm(v[:, None, :] - v[None, :, :], axis=2)
@@ -239,16 +225,16 @@ def validate_polygon(vertices):
     if i.size:
         hint = (" (do not repeat the first vertex at the end: the outline closes itself)"
                 if (i[0], j[0]) == (0, k - 1) else "")
-        raise GeometryError(f"polygon vertices {i[0]} and {j[0]} coincide at "
-                            f"{v[i[0]].tolist()}{hint}")
+        raise FEMError(f"polygon vertices {i[0]} and {j[0]} coincide at "
+                       f"{v[i[0]].tolist()}{hint}")
     sv = np.linalg.svd(v - v.mean(axis=0), compute_uv=False)
     if not sv[1] > 1e-9 * sv[0]:
-        raise GeometryError(f"polygon has zero area ({polygon_area(v):.3g} m^2): its vertices "
-                            f"are collinear")
+        raise FEMError(f"polygon has zero area ({polygon_area(v):.3g} m^2): its vertices "
+                       f"are collinear")
     _check_simple(v, tol)
     area = polygon_area(v)
     if not abs(area) > 1e-9 * scale**2:  # pragma: no cover - a simple polygon has an area
-        raise GeometryError(f"polygon has zero area ({area:.3g} m^2)")
+        raise FEMError(f"polygon has zero area ({area:.3g} m^2)")
     return v
 
 
@@ -325,33 +311,33 @@ def wall_groups(wall_names, k, reserved):
         for gi, (name, edges) in enumerate(wall_names.items()):
             idx = np.atleast_1d(np.asarray(edges))
             if idx.size == 0 or not np.issubdtype(idx.dtype, np.integer):
-                raise GeometryError(f"wall group {name!r} must list integer edge indices "
-                                    f"0..{k - 1}, got {edges!r}")
+                raise FEMError(f"wall group {name!r} must list integer edge indices "
+                               f"0..{k - 1}, got {edges!r}")
             if np.any((idx < 0) | (idx >= k)):
-                raise GeometryError(f"wall group {name!r}: edge indices must be in 0..{k - 1} "
-                                    f"(edge i runs from vertex i to i+1), got {idx.tolist()}")
+                raise FEMError(f"wall group {name!r}: edge indices must be in 0..{k - 1} "
+                               f"(edge i runs from vertex i to i+1), got {idx.tolist()}")
             dup = idx[owner[idx] >= 0]
             if dup.size or np.unique(idx).size != idx.size:
                 e = int(dup[0]) if dup.size else int(idx[np.argmax(np.bincount(idx))])
-                raise GeometryError(f"edge {e} is in more than one wall group; give each edge "
-                                    f"exactly one name")
+                raise FEMError(f"edge {e} is in more than one wall group; give each edge "
+                               f"exactly one name")
             owner[idx] = gi
             groups[str(name)] = np.sort(idx)
         missing = np.flatnonzero(owner < 0)
         if missing.size:
-            raise GeometryError(f"edges {missing.tolist()} have no wall name; every edge needs "
-                                f"exactly one group")
+            raise FEMError(f"edges {missing.tolist()} have no wall name; every edge needs "
+                           f"exactly one group")
     else:
         if isinstance(wall_names, str) or not isinstance(wall_names, Sequence):
-            raise GeometryError("wall_names must be one name per edge (a list of str) or a dict "
-                                "{name: [edge indices]}")
+            raise FEMError("wall_names must be one name per edge (a list of str) or a dict "
+                           "{name: [edge indices]}")
         if len(wall_names) != k:
-            raise GeometryError(f"wall_names has {len(wall_names)} names for {k} edges: give one "
-                                f"name per edge (edge i runs from vertex i to i+1)")
+            raise FEMError(f"wall_names has {len(wall_names)} names for {k} edges: give one "
+                           f"name per edge (edge i runs from vertex i to i+1)")
         names = [str(n) for n in wall_names]
         groups = {n: np.flatnonzero([m == n for m in names]) for n in dict.fromkeys(names)}
     clash = [n for n in groups if n in reserved or not n]
     if clash:
-        raise GeometryError(f"wall name {clash[0]!r} is reserved or empty (reserved: "
-                            f"{', '.join(reserved)}); choose another name")
+        raise FEMError(f"wall name {clash[0]!r} is reserved or empty (reserved: "
+                       f"{', '.join(reserved)}); choose another name")
     return groups

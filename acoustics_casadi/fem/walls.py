@@ -37,7 +37,7 @@ the couplings ``V^T Psi^T F`` and the sensor shapes ``Cs Psi V``. Its energy
 ``rho/2 |x|^2 = rho/2 (xi'^T M_r xi' + xi^T K_r xi)`` includes the energy stored by the wall
 reactance, is conserved when ``D = 0`` and decays when ``D`` is PSD. ``M_r`` and ``K_r`` must be
 positive definite (a mass-like wall, ``Im z > 0``, lowers ``M_r``; a spring-like one lowers
-``K_r``); otherwise :class:`WallModelError`.
+``K_r``); otherwise :class:`FEMError`.
 
 What is not captured: the 0 Hz mode of the rigid room is not in a :class:`~.modal_model.ModalModel`
 (by design). With absorbing walls it is a decaying state (the mean pressure), coupled to the modes
@@ -54,13 +54,10 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.errors import FEMError
 
-__all__ = ["WallModelError", "reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
+__all__ = ["reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
            "fem_state_matrix", "fem_energy", "fem_energy_rate", "modal_poles"]
-
-
-class WallModelError(InputError):
-    """The wall model cannot be reduced as asked (e.g. a reactance that makes a mode unstable)."""
 
 
 def reactive_modal_matrices(omega, s_imag) -> tuple[np.ndarray, np.ndarray]:
@@ -123,7 +120,7 @@ def rediagonalise(stiffness, mass=None) -> tuple[np.ndarray, np.ndarray]:
 
     Raises
     ------
-    WallModelError
+    FEMError
         ``mass`` or ``stiffness`` not positive definite: the wall reactance is too strong for the
         modal approximation.
     """
@@ -133,13 +130,13 @@ def rediagonalise(stiffness, mass=None) -> tuple[np.ndarray, np.ndarray]:
     M = np.eye(K.shape[0]) if mass is None else 0.5 * (mass + np.asarray(mass).T)
     mmin = np.linalg.eigvalsh(M)[0]
     if mmin <= 0:
-        raise WallModelError(
+        raise FEMError(
             f"the wall reactance makes the modal mass indefinite (eigenvalue {mmin:.3g}): the "
             f"mass-like part of the impedance (Im z > 0) is too strong for the modal "
             f"approximation; use a larger |z| or a smaller Im z")
     lam, V = la.eigh(K, M)
     if lam[0] <= 0:
-        raise WallModelError(
+        raise FEMError(
             f"the wall reactance makes a modal stiffness eigenvalue {lam[0]:.4g} rad^2/s^2 <= 0: "
             f"the spring-like part of the impedance (Im z < 0) is too strong for the modal "
             f"approximation; use a larger |z| or a smaller |Im z|")
