@@ -22,6 +22,7 @@ skfem = pytest.importorskip("skfem")
 from skfem.helpers import dot, grad  # noqa: E402
 
 from acoustics_casadi.modal import eigensolvers as es
+from acoustics_casadi.modal.errors import ModalError
 
 C = 343.0
 ROOM = (4.0, 3.0, 2.5)
@@ -152,19 +153,19 @@ def test_default_shift_is_below_spectrum(room):
 def test_shift_inside_spectrum_is_rejected(room, method):
     """sigma above the first room mode makes K - sigma M indefinite: a clear error."""
     K, M, lam_ref, _ = room
-    with pytest.raises(es.EigenSolverError, match="positive definite"):
+    with pytest.raises(ModalError, match="positive definite"):
         es.lowest_eigenpairs(K, M, 4, method=method, sigma=1.5 * lam_ref[1])
 
 
 def test_bad_input(room):
     K, M, _, _ = room
-    with pytest.raises(es.EigenSolverError, match="not symmetric"):
+    with pytest.raises(ModalError, match="not symmetric"):
         es.lowest_eigenpairs(K + sp.random(*K.shape, density=1e-3, random_state=1), M, 3)
-    with pytest.raises(es.EigenSolverError, match="1 <= n"):
+    with pytest.raises(ModalError, match="1 <= n"):
         es.lowest_eigenpairs(K, M, K.shape[0])
-    with pytest.raises(es.EigenSolverError, match="unknown eigensolver method"):
+    with pytest.raises(ModalError, match="unknown eigensolver method"):
         es.lowest_eigenpairs(K, M, 3, method="magic")
-    with pytest.raises(es.EigenSolverError, match="same shape"):
+    with pytest.raises(ModalError, match="same shape"):
         es.lowest_eigenpairs(K, M[:-1, :-1], 3)
-    with pytest.raises(es.EigenSolverError, match="scipy.sparse"):
+    with pytest.raises(ModalError, match="scipy.sparse"):
         es.lowest_eigenpairs(K.toarray(), M, 3)

@@ -10,10 +10,11 @@ refuse a shift above the lowest eigenvalue.
 import numpy as np
 import pytest
 
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
-from acoustics_casadi.modal import eigensolvers as es
-from acoustics_casadi.modal import factorize as fz
+from acoustics_casadi.modal import eigensolvers as es, factorize as fz
+from acoustics_casadi.modal.errors import ModalError
 
 HAVE = fz.available_backends()
 BOX = (1.3, 1.0, 0.7)
@@ -55,12 +56,12 @@ def test_not_positive_definite_refused(box, backend):
     """A shift above the first room mode makes K - sigma M indefinite: refused, not solved."""
     K, M = box
     lam1 = (2 * np.pi * C / 2 / BOX[0]) ** 2
-    with pytest.raises(fz.NotPositiveDefiniteError, match="positive definite"):
+    with pytest.raises(NumericalError, match="positive definite"):
         fz.factorize((K - 2.0 * lam1 * M).tocsr(), backend)
 
 
 def test_unknown_backend(box):
-    with pytest.raises(fz.FactorizationError, match="unknown factorisation"):
+    with pytest.raises(ModalError, match="unknown factorisation"):
         fz.factorize(box[0], "umfpack")
 
 

@@ -17,8 +17,8 @@ import scipy.sparse as sp
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
-from acoustics_casadi.modal import eigensolvers as es
-from acoustics_casadi.modal import slepc
+from acoustics_casadi.modal import eigensolvers as es, slepc
+from acoustics_casadi.modal.errors import SlepcUnavailableError
 from acoustics_casadi.modal.modes import room_modes
 
 BOX = (1.3, 1.0, 0.7)
@@ -66,7 +66,7 @@ def test_bad_arguments(fem):
         slepc.slepc_eigenpairs(fem.K, fem.M, 5, -1.0, hostfile="/nonexistent/hosts")
     with pytest.raises(InputError, match="unknown SLEPc solver"):
         slepc.slepc_eigenpairs(fem.K, fem.M, 5, -1.0, solver="magic")
-    with pytest.raises(slepc.SlepcUnavailableError, match="not found"):
+    with pytest.raises(SlepcUnavailableError, match="not found"):
         slepc.slepc_eigenpairs(fem.K, fem.M, 5, -1.0, mpiexec="no-such-mpiexec-here")
 
 

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.config import ConfigError, load_model
-from acoustics_casadi.modal.truth import (TruthModelError, box_modal_model, cuboid_modes,
-                                          rectangle_modal_model)
+from acoustics_casadi.modal.errors import ModalError
+from acoustics_casadi.modal.truth import box_modal_model, cuboid_modes, rectangle_modal_model
 from acoustics_casadi.run.build import build_fem, build_truth, truth_mesh
 
 PAPER = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
@@ -137,11 +137,11 @@ def test_truth_errors():
                               **_RECT_KEYS})
     with pytest.raises(ConfigError, match="analytic truth model exists only"):
         cfg.replace(geometry={"kind": "mesh", "file": "x.msh", **_RECT_KEYS})
-    with pytest.raises(TruthModelError, match="outside the room"):
+    with pytest.raises(ModalError, match="outside the room"):
         rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"point": [1.5, 0.5]}}, {"m": [0.5, 0.5]})
-    with pytest.raises(TruthModelError, match="min < max"):
+    with pytest.raises(ModalError, match="min < max"):
         rectangle_modal_model(1, 1, C, RHO, 5, 0.01, {"s": {"box": [[0.5, 0.2], [0, 1]]}}, {"m": [0.5, 0.5]})
-    with pytest.raises(TruthModelError, match="positive integer"):
+    with pytest.raises(ModalError, match="positive integer"):
         cuboid_modes((1, 1), C, 0)
 
 

@@ -81,8 +81,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from acoustics_casadi.core.checks import real_number
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.modal import factorize as _fz
+from acoustics_casadi.modal.errors import ModalError
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
@@ -105,7 +106,7 @@ except ImportError:  # pragma: no cover
     HAVE_PYAMG = False
 
 __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
-           "EigenSolverError", "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
+           "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
 METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg", "pardiso", "slepc")
@@ -116,10 +117,6 @@ _log = logging.getLogger(__name__)
 AUTO_EIGSH_MAX_DOF = 5000
 
 _EPS = np.finfo(float).eps
-
-
-class EigenSolverError(InputError):
-    """Bad input to an eigensolver, or a solver that could not do what was asked."""
 
 
 # --------------------------------------------------------------------------- helpers
@@ -190,34 +187,34 @@ def _converged(rel, back, tol):
 
 def _check_inputs(K, M, n):
     if not (sp.issparse(K) and sp.issparse(M)):
-        raise EigenSolverError("K and M must be scipy.sparse matrices (convert with "
-                               "scipy.sparse.csr_matrix)")
+        raise ModalError("K and M must be scipy.sparse matrices (convert with "
+                         "scipy.sparse.csr_matrix)")
     if K.ndim != 2 or K.shape[0] != K.shape[1] or M.shape != K.shape:
-        raise EigenSolverError(f"K and M must be square and of the same shape, got {K.shape} and "
-                               f"{M.shape}")
+        raise ModalError(f"K and M must be square and of the same shape, got {K.shape} and "
+                         f"{M.shape}")
     N = K.shape[0]
     if int(n) != n or not 1 <= n < N:
-        raise EigenSolverError(f"cannot compute n={n!r} eigenpairs of a {N}-dof problem: need an "
-                               f"integer 1 <= n < {N}")
+        raise ModalError(f"cannot compute n={n!r} eigenpairs of a {N}-dof problem: need an "
+                         f"integer 1 <= n < {N}")
     for name, A in (("K", K), ("M", M)):
         a = abs(A).max()
         if not np.isfinite(a):
-            raise EigenSolverError(f"{name} has non-finite entries")
+            raise ModalError(f"{name} has non-finite entries")
         if a > 0 and abs(A - A.T).max() > 1e-12 * a:
-            raise EigenSolverError(f"{name} is not symmetric (max |{name} - {name}^T| = "
-                                   f"{abs(A - A.T).max():.3g}); symmetrise it or fix the assembly")
+            raise ModalError(f"{name} is not symmetric (max |{name} - {name}^T| = "
+                             f"{abs(A - A.T).max():.3g}); symmetrise it or fix the assembly")
     if np.any(M.diagonal() <= 0):
-        raise EigenSolverError("M has a non-positive diagonal entry: the mass matrix must be "
-                               "positive definite")
+        raise ModalError("M has a non-positive diagonal entry: the mass matrix must be "
+                         "positive definite")
     return int(n)
 
 
 # --------------------------------------------------------------------------- factorisations
 def _cholmod_solver(A):
     if not HAVE_CHOLMOD:
-        raise EigenSolverError("method 'cholmod' needs scikit-sparse (CHOLMOD): apt-get install "
-                               "libsuitesparse-dev, then pip install 'scikit-sparse==0.4.16'; or "
-                               "use method='splu' or 'lobpcg'")
+        raise ModalError("method 'cholmod' needs scikit-sparse (CHOLMOD): apt-get install "
+                         "libsuitesparse-dev, then pip install 'scikit-sparse==0.4.16'; or "
+                         "use method='splu' or 'lobpcg'")
     try:
         try:
             F = _cholmod_cholesky(A, ordering_method="metis")
@@ -226,7 +223,7 @@ def _cholmod_solver(A):
                 raise
             F = _cholmod_cholesky(A)
     except CholmodNotPositiveDefiniteError as exc:
-        raise EigenSolverError(
+        raise ModalError(
             "K - sigma M is not positive definite: sigma must lie below the lowest eigenvalue "
             "(use sigma < 0 for a positive semidefinite K), and K must be positive semidefinite"
         ) from exc
@@ -238,7 +235,7 @@ def _splu_solver(A):
                   options={"SymmetricMode": True})
     d = lu.U.diagonal()
     if np.any(d <= 0):
-        raise EigenSolverError(
+        raise ModalError(
             "K - sigma M is not positive definite (a non-positive pivot): sigma must lie below the "
             "lowest eigenvalue (use sigma < 0 for a positive semidefinite K)")
     return lu.solve
@@ -315,23 +312,23 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
 
     Raises
     ------
-    EigenSolverError
+    ModalError
         Bad shapes, asymmetric matrices, ``n`` out of range, an unknown method, a shift that
         does not make ``K - sigma M`` positive definite, a missing optional package.
     """
     n = _check_inputs(K, M, n)
     method = "auto" if method is None else method
     if method not in METHODS:
-        raise EigenSolverError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
+        raise ModalError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
     K = sp.csr_matrix(K, dtype=float)
     M = sp.csr_matrix(M, dtype=float)
     N = K.shape[0]
     if sigma is None:
         sigma = default_shift(K, M)
-    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=EigenSolverError)
+    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=ModalError)
     if sigma >= 0:
-        raise EigenSolverError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
-                               f"got {sigma}")
+        raise ModalError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
+                         f"got {sigma}")
     if method == "auto":
         method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else _fz.default_backend()
     info = {"method": method, "sigma": sigma}
@@ -359,8 +356,8 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
                 factor = _fz.factorize(A, "pardiso")
                 solve = factor.solve
                 _log.info("  %s", factor.describe())
-            except (_fz.NotPositiveDefiniteError, _fz.FactorizationError) as exc:
-                raise EigenSolverError(str(exc)) from exc
+            except (NumericalError, ModalError) as exc:
+                raise ModalError(str(exc)) from exc
         else:
             solve = _cholmod_solver(A).solve_A
         t1 = time.perf_counter()
@@ -391,11 +388,11 @@ def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
     until the relative residual test of the module doc passes (SciPy's stopping test is on the
     absolute residual, so it is set from the current eigenvalue estimates)."""
     if not HAVE_PYAMG:
-        raise EigenSolverError("method 'lobpcg' needs pyamg (pip install pyamg)")
+        raise ModalError("method 'lobpcg' needs pyamg (pip install pyamg)")
     N = K.shape[0]
     p = min(block or n + max(8, n // 2), N // 3)
     if p < n:
-        raise EigenSolverError(f"lobpcg needs ndof >= 3 n (got ndof={N}, n={n}); use 'eigsh'")
+        raise ModalError(f"lobpcg needs ndof >= 3 n (got ndof={N}, n={n}); use 'eigsh'")
     s = -1e3 * sigma
     ml = pyamg.smoothed_aggregation_solver((K + s * M).tocsr(), symmetry="symmetric")
     P = ml.aspreconditioner(cycle="V")
@@ -418,7 +415,7 @@ def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
         kv = np.linalg.norm(K @ X[:, :n], axis=0)
         tol_abs = 0.3 * tol * float(np.min(kv[kv > 1e-8 * kv.max()]))
     else:
-        raise EigenSolverError(
+        raise ModalError(
             f"lobpcg did not reach the relative residual {tol:.1e} (worst "
             f"{np.max(np.minimum(rel, _rigid_rel(K, M, theta[:n], X[:, :n]))):.2e}); use "
             f"method='cholmod' or 'splu'")

@@ -29,11 +29,12 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.modal.errors import ModalError
 
 __all__ = ["Factor", "factorize", "shift_invert_operator", "available_backends",
            "default_backend", "BACKENDS",
-           "PREFERENCE", "FactorizationError", "NotPositiveDefiniteError"]
+           "PREFERENCE"]
 
 #: Every backend name :func:`factorize` knows.
 BACKENDS = ("pardiso", "cholmod", "splu")
@@ -46,14 +47,6 @@ _INSTALL = {
     "cholmod": "apt-get install libsuitesparse-dev, then pip install 'scikit-sparse==0.4.16'",
     "splu": "(part of SciPy)",
 }
-
-
-class FactorizationError(InputError):
-    """A factorisation backend that is unknown or not installed."""
-
-
-class NotPositiveDefiniteError(NumericalError):
-    """The matrix handed to a Cholesky-type factorisation is not positive definite."""
 
 
 _NOT_SPD = ("K - sigma M is not positive definite: sigma must lie below the lowest eigenvalue "
@@ -181,7 +174,7 @@ def _pardiso(A):
     code = call(12)
     if code == -4:
         call(-1)
-        raise NotPositiveDefiniteError(_NOT_SPD)
+        raise NumericalError(_NOT_SPD)
     if code != 0:
         call(-1)
         raise NumericalError(f"MKL PARDISO failed in the factorisation (error {code}); try "
@@ -209,7 +202,7 @@ def _cholmod(A):
         except Exception:  # CHOLMOD built without METIS
             F = cholesky(sp.csc_matrix(A))
     except CholmodNotPositiveDefiniteError as exc:
-        raise NotPositiveDefiniteError(_NOT_SPD) from exc
+        raise NumericalError(_NOT_SPD) from exc
     try:
         nnz = F.L().nnz
     except Exception:  # pragma: no cover - older scikit-sparse
@@ -221,7 +214,7 @@ def _splu(A):
     lu = sla.splu(sp.csc_matrix(A), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
                   options={"SymmetricMode": True})
     if np.any(lu.U.diagonal() <= 0):
-        raise NotPositiveDefiniteError(_NOT_SPD + " (a non-positive pivot)")
+        raise NumericalError(_NOT_SPD + " (a non-positive pivot)")
     return lu.solve, lu.L.nnz, None
 
 
@@ -244,20 +237,20 @@ def factorize(A, backend: str | None = None) -> Factor:
 
     Raises
     ------
-    FactorizationError
+    ModalError
         Unknown backend, or one that is not installed (the message names the install command).
-    NotPositiveDefiniteError
+    NumericalError
         ``A`` is not positive definite.
     """
     if backend is None:
         backend = default_backend()
     if backend not in _IMPL:
-        raise FactorizationError(f"unknown factorisation {backend!r}; choose one of {BACKENDS}")
+        raise ModalError(f"unknown factorisation {backend!r}; choose one of {BACKENDS}")
     if not _have(backend):
-        raise FactorizationError(f"factorisation {backend!r} is not installed here: "
-                                 f"{_INSTALL[backend]}; installed: {available_backends()}")
+        raise ModalError(f"factorisation {backend!r} is not installed here: "
+                         f"{_INSTALL[backend]}; installed: {available_backends()}")
     if not sp.issparse(A) or A.shape[0] != A.shape[1]:
-        raise FactorizationError("factorize needs a square scipy.sparse matrix")
+        raise ModalError("factorize needs a square scipy.sparse matrix")
     t0 = time.perf_counter()
     solve, nnz, release = _IMPL[backend](A)
     return Factor(backend, A.shape[0], solve, time.perf_counter() - t0, nnz, release)

@@ -27,20 +27,9 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.errors import ModalError, UnknownNameError
 
-__all__ = ["ModalModel", "ModalModelError", "UnknownNameError", "modal_damping_matrix"]
-
-
-class ModalModelError(InputError):
-    """Arrays of a modal model that do not fit together, or a request it cannot satisfy."""
-
-
-class UnknownNameError(ModalModelError, KeyError):
-    """A source or sensor name the model does not have (also a ``KeyError``)."""
-
-    def __str__(self):  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
+__all__ = ["ModalModel", "modal_damping_matrix"]
 
 
 def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
@@ -53,17 +42,17 @@ def modal_damping_matrix(omega: np.ndarray, zeta) -> np.ndarray:
     zeta : float or (n,) array_like
         Modal damping ratio(s), dimensionless, >= 0.
     """
-    omega = finite_array(omega, "omega", error=ModalModelError)
+    omega = finite_array(omega, "omega", error=ModalError)
     if np.ndim(zeta) == 0:
-        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=ModalModelError)
-    zeta = finite_array(zeta, "zeta (modal damping ratio)", error=ModalModelError)
+        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=ModalError)
+    zeta = finite_array(zeta, "zeta (modal damping ratio)", error=ModalError)
     try:
         zeta = np.broadcast_to(zeta, omega.shape)
     except ValueError as exc:
-        raise ModalModelError(f"zeta (modal damping ratio) must be a number or one per mode "
-                              f"({omega.size}), got shape {zeta.shape}") from exc
+        raise ModalError(f"zeta (modal damping ratio) must be a number or one per mode "
+                         f"({omega.size}), got shape {zeta.shape}") from exc
     if np.any(zeta < 0):
-        raise ModalModelError(f"zeta (modal damping ratio) must be >= 0, got {zeta!r}")
+        raise ModalError(f"zeta (modal damping ratio) must be >= 0, got {zeta!r}")
     return np.diag(2.0 * zeta * omega)
 
 
@@ -128,25 +117,25 @@ class ModalModel:
         object.__setattr__(self, "source_names", tuple(self.source_names))
         object.__setattr__(self, "sensor_names", tuple(self.sensor_names))
         if n == 0:
-            raise ModalModelError("a ModalModel needs at least one mode")
+            raise ModalError("a ModalModel needs at least one mode")
         if not np.all(np.isfinite(omega)) or np.any(omega <= 0):
-            raise ModalModelError("modal frequencies must be finite and > 0 (the rigid mode is "
-                                  "excluded)")
+            raise ModalError("modal frequencies must be finite and > 0 (the rigid mode is "
+                             "excluded)")
         if np.any(np.diff(omega) < 0):
-            raise ModalModelError("modal frequencies must be sorted ascending")
+            raise ModalError("modal frequencies must be sorted ascending")
         if damping.shape != (n, n):
-            raise ModalModelError(f"damping must be ({n}, {n}), got {damping.shape}")
+            raise ModalError(f"damping must be ({n}, {n}), got {damping.shape}")
         if g.shape[0] != n or g.shape[1] != len(self.source_names):
-            raise ModalModelError(
+            raise ModalError(
                 f"source_coupling must be ({n}, {len(self.source_names)}), got {g.shape}")
         if s.shape[1] != n or s.shape[0] != len(self.sensor_names):
-            raise ModalModelError(
+            raise ModalError(
                 f"sensor_shapes must be ({len(self.sensor_names)}, {n}), got {s.shape}")
         for name, arr in (("damping", damping), ("source_coupling", g), ("sensor_shapes", s)):
             if not np.all(np.isfinite(arr)):
-                raise ModalModelError(f"{name} holds NaN or inf")
-        object.__setattr__(self, "rho", positive(self.rho, "rho", "kg/m^3", error=ModalModelError))
-        object.__setattr__(self, "c", positive(self.c, "c", "m/s", error=ModalModelError))
+                raise ModalError(f"{name} holds NaN or inf")
+        object.__setattr__(self, "rho", positive(self.rho, "rho", "kg/m^3", error=ModalError))
+        object.__setattr__(self, "c", positive(self.c, "c", "m/s", error=ModalError))
 
     def __repr__(self):
         f = self.frequencies_hz
@@ -186,9 +175,9 @@ class ModalModel:
 
     def truncated(self, n: int) -> "ModalModel":
         """The model restricted to its ``n`` lowest modes."""
-        n = positive_int(n, "n", error=ModalModelError)
+        n = positive_int(n, "n", error=ModalError)
         if n > self.n_modes:
-            raise ModalModelError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
+            raise ModalError(f"cannot keep {n} modes of a {self.n_modes}-mode model")
         # per-mode entries of ``extra`` (arrays with one row per mode) are sliced with the modes
         extra = {k: (v[:n] if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == self.n_modes
                      else v) for k, v in self.extra.items()}

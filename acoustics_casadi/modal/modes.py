@@ -21,21 +21,17 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.checks import positive_int
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.eigensolvers import AUTO_EIGSH_MAX_DOF, lowest_eigenpairs
+from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
-__all__ = ["ModeSet", "ModesError", "UnderResolvedModesWarning", "compute_modes", "room_modes",
+__all__ = ["ModeSet", "UnderResolvedModesWarning", "compute_modes", "room_modes",
            "modal_model", "reduce_to_modal_model", "MIN_NODES_PER_WAVELENGTH"]
 
 #: Fewer P1 nodes per wavelength than this at the highest mode triggers a warning. Six linear
 #: elements per wavelength is the classical lower limit; the dispersion error of P1 grows fast
 #: below it (see :mod:`acoustics_casadi.fem.polygons`).
 MIN_NODES_PER_WAVELENGTH = 6.0
-
-
-class ModesError(InputError):
-    """A request for modes the model cannot give (too many, a disconnected mesh, ...)."""
 
 
 class UnderResolvedModesWarning(UserWarning):
@@ -91,7 +87,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
 
     Raises
     ------
-    ModesError
+    ModalError
         ``n`` < 1 or not below the number of dofs; several zero modes (a disconnected mesh).
 
     Warns
@@ -100,9 +96,9 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
         The highest mode has fewer than :data:`MIN_NODES_PER_WAVELENGTH` nodes per wavelength,
         measured with the longest edge of the mesh (``c / (f_n h_max)``).
     """
-    n = positive_int(n, "n (the number of modes)", error=ModesError)
+    n = positive_int(n, "n (the number of modes)", error=ModalError)
     if n + 1 >= fem.ndof:
-        raise ModesError(f"{n} modes asked of a {fem.ndof}-dof model; at most {fem.ndof - 2}: "
+        raise ModalError(f"{n} modes asked of a {fem.ndof}-dof model; at most {fem.ndof - 2}: "
                          f"ask for fewer modes or refine the mesh")
     if method is None:  # small models: SuperLU shift-invert; large (3-D) ones: CHOLMOD if installed
         method = "scipy" if fem.ndof <= AUTO_EIGSH_MAX_DOF else "auto"
@@ -110,7 +106,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
     scale = max(abs(lam[-1]), np.finfo(float).tiny)
     zero = np.abs(lam) <= 1e-8 * scale
     if zero.sum() > 1:
-        raise ModesError(f"{int(zero.sum())} zero-frequency modes: the mesh has disconnected "
+        raise ModalError(f"{int(zero.sum())} zero-frequency modes: the mesh has disconnected "
                          f"parts; mesh one connected room")
     rigid = bool(zero.any())
     if rigid:
@@ -121,7 +117,7 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
         keep = np.arange(lam.size) < n
     lam, vecs = lam[keep][:n], vecs[:, keep][:, :n]
     if np.any(lam <= 0):
-        raise ModesError("negative eigenvalue: K is not positive semidefinite (check the mesh)")
+        raise ModalError("negative eigenvalue: K is not positive semidefinite (check the mesh)")
     omega = np.sqrt(lam)
     f_top = omega[-1] / (2 * np.pi)
     per_wl = fem.c / (f_top * fem.mesh.h_max)
@@ -162,9 +158,9 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     """
     from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 
-    n = positive_int(n, "n (the number of modes)", error=ModesError)
+    n = positive_int(n, "n (the number of modes)", error=ModalError)
     if n > modes.n:
-        raise ModesError(f"{n} modes asked, only {modes.n} computed; compute more modes")
+        raise ModalError(f"{n} modes asked, only {modes.n} computed; compute more modes")
     psi = modes.shapes[:, :n]
     omega = modes.omega[:n]
     damping = np.asarray(psi.T @ (fem.D @ psi))

@@ -37,9 +37,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.modal.errors import SlepcUnavailableError
 
 __all__ = ["slepc_eigenpairs", "slepc_available", "write_petsc_binary", "read_petsc_binary",
-           "find_python", "SlepcUnavailableError", "SlepcRunError", "WORKER", "SOLVERS"]
+           "find_python", "WORKER", "SOLVERS"]
 
 #: The worker script run under ``mpiexec``.
 WORKER = Path(__file__).with_name("slepc_worker.py")
@@ -52,14 +53,6 @@ _MAT_FILE_CLASSID = 1211216
 #: Debian's PETSc/SLEPc locations, used when ``PETSC_DIR``/``SLEPC_DIR`` are not set and the
 #: ``/usr/lib/petsc`` links (from petsc-dev) are missing.
 _DEBIAN_DIRS = {"PETSC_DIR": "/usr/lib/petscdir", "SLEPC_DIR": "/usr/lib/slepcdir"}
-
-
-class SlepcUnavailableError(InputError):
-    """mpiexec or a Python with slepc4py is missing."""
-
-
-class SlepcRunError(NumericalError):
-    """The MPI job failed or did not converge."""
 
 
 def write_petsc_binary(path, A) -> None:
@@ -205,7 +198,7 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
     ------
     SlepcUnavailableError
         No ``mpiexec`` or no Python with slepc4py.
-    SlepcRunError
+    NumericalError
         The job failed, timed out or converged fewer than ``n`` pairs.
     """
     if int(mpi_ranks) != mpi_ranks or mpi_ranks < 1:
@@ -249,7 +242,7 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
                         log("  " + line.rstrip())
                     if timeout is not None and time.perf_counter() - t1 > timeout:
                         proc.kill()
-                        raise SlepcRunError(f"the SLEPc job exceeded {timeout} s and was killed")
+                        raise NumericalError(f"the SLEPc job exceeded {timeout} s and was killed")
                 code = proc.wait()
             except BaseException:
                 proc.kill()
@@ -257,13 +250,13 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
         t2 = time.perf_counter()
         if code != 0 or not (work / "result.json").is_file():
             tail = "\n".join(lines[-20:])
-            raise SlepcRunError(f"the SLEPc job failed (exit code {code}): {' '.join(cmd)}\n"
-                                f"{tail}")
+            raise NumericalError(f"the SLEPc job failed (exit code {code}): {' '.join(cmd)}\n"
+                                 f"{tail}")
         with open(work / "result.json") as fh:
             res = json.load(fh)
         if res["nconv"] < n:
-            raise SlepcRunError(f"SLEPc converged {res['nconv']} of {n} eigenpairs in "
-                                f"{res['iterations']} iterations; raise ncv or tol")
+            raise NumericalError(f"SLEPc converged {res['nconv']} of {n} eigenpairs in "
+                                 f"{res['iterations']} iterations; raise ncv or tol")
         lam = np.load(work / "eigenvalues.npy")
         vecs = np.array(np.load(work / "eigenvectors.npy", mmap_mode="r"))
     finally:

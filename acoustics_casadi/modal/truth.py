@@ -29,16 +29,12 @@ import time
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
-from acoustics_casadi.modal.modes import room_modes, modal_model
+from acoustics_casadi.modal.modes import modal_model, room_modes
 
-__all__ = ["TruthModelError", "TruthModelWarning", "rectangle_modal_model", "box_modal_model",
+__all__ = ["TruthModelWarning", "rectangle_modal_model", "box_modal_model",
            "cuboid_modes", "fem_truth_model"]
-
-
-class TruthModelError(InputError):
-    """A truth model that cannot be built for the given geometry or transducers."""
 
 
 class TruthModelWarning(UserWarning):
@@ -65,11 +61,11 @@ def cuboid_modes(lengths, c: float, n_modes: int):
     indices : (n_modes, d) ndarray of int
         The mode numbers ``(n_x, n_y(, n_z))`` of each mode.
     """
-    lengths = finite_array(lengths, "lengths (side lengths)", error=TruthModelError)
+    lengths = finite_array(lengths, "lengths (side lengths)", error=ModalError)
     if lengths.ndim != 1 or lengths.size not in (2, 3) or np.any(~(lengths > 0)):
-        raise TruthModelError(f"side lengths must be 2 or 3 positive numbers (m), got {lengths!r}")
-    c = positive(c, "c (speed of sound)", "m/s", error=TruthModelError)
-    n_modes = positive_int(n_modes, "n_modes", error=TruthModelError)
+        raise ModalError(f"side lengths must be 2 or 3 positive numbers (m), got {lengths!r}")
+    c = positive(c, "c (speed of sound)", "m/s", error=ModalError)
+    n_modes = positive_int(n_modes, "n_modes", error=ModalError)
     d = lengths.size
     kmax = 2
     while True:
@@ -120,7 +116,7 @@ def _box_integral(box: np.ndarray, idx: np.ndarray, lengths: np.ndarray) -> np.n
 def _check_inside(name: str, pts: np.ndarray, lengths: np.ndarray, what: str):
     tol = 1e-12 * lengths.max()
     if np.any(pts < -tol) or np.any(pts > lengths + tol):
-        raise TruthModelError(
+        raise ModalError(
             f"{what} {name!r} at {pts.tolist()} lies outside the room [0, L] with L = "
             f"{lengths.tolist()} m: move it inside")
 
@@ -133,25 +129,25 @@ def _parse_source(name, spec, d, lengths):
         elif "box" in spec:
             spec = ("box", spec["box"])
         else:
-            raise TruthModelError(f"source {name!r}: give {{'box': ...}} or {{'point': ...}}, "
-                                  f"got keys {sorted(spec)}")
+            raise ModalError(f"source {name!r}: give {{'box': ...}} or {{'point': ...}}, "
+                             f"got keys {sorted(spec)}")
     elif isinstance(spec, tuple) and len(spec) == 2 and spec[0] in ("box", "point"):
         pass
     else:
-        arr = finite_array(spec, f"source {name!r}", error=TruthModelError)
+        arr = finite_array(spec, f"source {name!r}", error=ModalError)
         spec = ("box", arr) if arr.ndim == 2 else ("point", arr)
     kind, value = spec
-    arr = finite_array(value, f"the {kind} of source {name!r}", error=TruthModelError)
+    arr = finite_array(value, f"the {kind} of source {name!r}", error=ModalError)
     if kind == "box":
         if arr.shape != (d, 2):
-            raise TruthModelError(f"source {name!r}: a box in {d}-D is [[xmin, xmax], ...] with "
-                                  f"{d} rows, got shape {arr.shape}")
+            raise ModalError(f"source {name!r}: a box in {d}-D is [[xmin, xmax], ...] with "
+                             f"{d} rows, got shape {arr.shape}")
         if np.any(arr[:, 1] <= arr[:, 0]):
-            raise TruthModelError(f"source {name!r}: every box row needs min < max, got {arr.tolist()}")
+            raise ModalError(f"source {name!r}: every box row needs min < max, got {arr.tolist()}")
         _check_inside(name, arr.T, lengths, "source box")
     else:
         if arr.shape != (d,):
-            raise TruthModelError(f"source {name!r}: a point in {d}-D has {d} coordinates, got {arr.tolist()}")
+            raise ModalError(f"source {name!r}: a point in {d}-D has {d} coordinates, got {arr.tolist()}")
         _check_inside(name, arr[None, :], lengths, "source point")
     return kind, arr
 
@@ -163,9 +159,9 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
     V = float(np.prod(lengths))
     scale = (c / np.sqrt(V)) * _normalisation(idx)     # Psi_n = scale_n * prod cos(...)
     if not sources:
-        raise TruthModelError("a truth model needs at least one source")
+        raise ModalError("a truth model needs at least one source")
     if not sensors:
-        raise TruthModelError("a truth model needs at least one sensor")
+        raise ModalError("a truth model needs at least one sensor")
     cols = []
     for name, spec in sources.items():
         kind, arr = _parse_source(name, spec, d, lengths)
@@ -176,9 +172,9 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
     G = np.stack(cols, axis=1)
     pts = []
     for name, pos in sensors.items():
-        p = finite_array(pos, f"the position of sensor {name!r}", error=TruthModelError)
+        p = finite_array(pos, f"the position of sensor {name!r}", error=ModalError)
         if p.shape != (d,):
-            raise TruthModelError(f"sensor {name!r}: a point in {d}-D has {d} coordinates, got {p.tolist()}")
+            raise ModalError(f"sensor {name!r}: a point in {d}-D has {d} coordinates, got {p.tolist()}")
         _check_inside(name, p[None, :], lengths, "sensor")
         pts.append(p)
     S = scale[None, :] * _psi_at(np.array(pts), idx, lengths)
@@ -191,13 +187,13 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
 def _medium(c, rho, n_modes, zeta):
     """The checked ``c`` (m/s), ``rho`` (kg/m^3), ``n_modes`` and ``zeta`` (a number >= 0 or an
     array of them) of the analytic models."""
-    c = positive(c, "c (speed of sound)", "m/s", error=TruthModelError)
-    rho = positive(rho, "rho (density)", "kg/m^3", error=TruthModelError)
-    n_modes = positive_int(n_modes, "n_modes", error=TruthModelError)
+    c = positive(c, "c (speed of sound)", "m/s", error=ModalError)
+    rho = positive(rho, "rho (density)", "kg/m^3", error=ModalError)
+    n_modes = positive_int(n_modes, "n_modes", error=ModalError)
     if np.ndim(zeta) == 0:
-        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=TruthModelError)
+        zeta = positive(zeta, "zeta (modal damping ratio)", allow_zero=True, error=ModalError)
     else:
-        zeta = finite_array(zeta, "zeta (modal damping ratio)", ndim=1, error=TruthModelError)
+        zeta = finite_array(zeta, "zeta (modal damping ratio)", ndim=1, error=ModalError)
     return c, rho, n_modes, zeta
 
 
@@ -227,7 +223,7 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
     ModalModel
         With ``extra["mode_indices"]`` the ``(n_x, n_y)`` of each mode.
     """
-    lx, ly = (positive(v, k, "m", error=TruthModelError) for v, k in ((lx, "lx"), (ly, "ly")))
+    lx, ly = (positive(v, k, "m", error=ModalError) for v, k in ((lx, "lx"), (ly, "ly")))
     c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly), c, rho, n_modes, zeta, sources, sensors,
                                f"analytic rectangle {lx} m x {ly} m, {n_modes} modes")
@@ -253,7 +249,7 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
     ModalModel
         With ``extra["mode_indices"]`` the ``(n_x, n_y, n_z)`` of each mode.
     """
-    lx, ly, lz = (positive(v, k, "m", error=TruthModelError)
+    lx, ly, lz = (positive(v, k, "m", error=ModalError)
                   for v, k in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
     c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly, lz), c, rho, n_modes, zeta, sources, sensors,

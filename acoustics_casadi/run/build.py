@@ -268,7 +268,7 @@ def build_truth(cfg, mesh=None, method=None):
 
     Raises
     ------
-    TruthModelError, BuildError
+    ModalError, BuildError
         Transducers or a geometry the truth model cannot take.
     """
     from acoustics_casadi.modal import truth
