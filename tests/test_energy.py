@@ -7,10 +7,10 @@ import pytest
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from acoustics_casadi.plant import energy
-from acoustics_casadi.plant.energy import EnergyError
-from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.plant import energy
+from acoustics_casadi.plant.errors import PlantError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_fem as _paper_fem, paper_nominal as _paper_nominal  # noqa: F401,E501
 
@@ -75,7 +75,7 @@ def test_factor_of_random_semidefinite_matrix():
     (np.zeros((3, 3)), "zero"),
 ])
 def test_bad_energy_weights(R, match):
-    with pytest.raises(EnergyError, match=match):
+    with pytest.raises(PlantError, match=match):
         energy.energy_factor(R)
 
 
@@ -103,5 +103,5 @@ def test_eq16_energy_identity_random_initial_state():
 
 
 def test_energy_expression_needs_inputs():
-    with pytest.raises(EnergyError):
+    with pytest.raises(PlantError):
         energy.energy_expression()

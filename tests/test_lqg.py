@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 import scipy.linalg as sla
 
-from acoustics_casadi.synthesis import lqg
+from acoustics_casadi.plant.errors import SignalError
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.signals import SignalError
+from acoustics_casadi.synthesis import lqg
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 

@@ -11,7 +11,7 @@ from acoustics_casadi.synthesis import generalized as plant
 from acoustics_casadi.synthesis import weights
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.signals import SignalError
+from acoustics_casadi.plant.errors import SignalError
 from acoustics_casadi.synthesis.assumptions import _axis_candidates, check_assumptions
 from acoustics_casadi.synthesis.generalized import AssumptionError, GeneralizedPlant
 from acoustics_casadi.synthesis.weights import WeightError

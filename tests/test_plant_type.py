@@ -14,9 +14,10 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.modal.truth import rectangle_modal_model
+from acoustics_casadi.plant.errors import PlantError, SignalError
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.plant import Plant, PlantError
-from acoustics_casadi.plant.signals import Signal, SignalError
+from acoustics_casadi.plant.plant import Plant
+from acoustics_casadi.plant.signals import Signal
 from acoustics_casadi.plant.transducers import DEFAULT_WOOFER, Microphone, transducer_plant
 from acoustics_casadi.synthesis import weights
 from acoustics_casadi.synthesis.generalized import generalized_plant

@@ -6,11 +6,11 @@ import pytest
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.plant.errors import SignalError
 from acoustics_casadi.plant.full import full_plant
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.signals import SignalError
 
 from paper_case import C, RHO, SENSORS, SOURCES, paper_nominal as _paper_nominal  # noqa: F401
 

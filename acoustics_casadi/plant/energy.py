@@ -21,11 +21,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel
+from acoustics_casadi.plant.errors import PlantError
 
 __all__ = [
-    "EnergyError",
     "energy_expression",
     "energy_weight",
     "energy_factor",
@@ -35,10 +34,6 @@ __all__ = [
 
 #: Eigenvalues of R below ``DEFAULT_RANK_RTOL * max eigenvalue`` are treated as zero.
 DEFAULT_RANK_RTOL = 1e-10
-
-
-class EnergyError(InputError):
-    """An energy weight that is not symmetric positive semidefinite, or bad input."""
 
 
 def _to_dm(mat):
@@ -83,12 +78,12 @@ def energy_expression(model=None, *, K=None, M=None, rho=None):
     if model is not None:
         K, M, rho = model.K, model.M, model.rho
     if K is None or M is None or rho is None:
-        raise EnergyError("energy_expression needs a ModalModel, an FEM with K, M, rho, "
-                          "or K=..., M=..., rho=...")
-    rho = positive(rho, "rho (density)", "kg/m^3", error=EnergyError)
+        raise PlantError("energy_expression needs a ModalModel, an FEM with K, M, rho, "
+                         "or K=..., M=..., rho=...")
+    rho = positive(rho, "rho (density)", "kg/m^3", error=PlantError)
     ndof = K.shape[0]
     if K.shape != (ndof, ndof) or M.shape != (ndof, ndof):
-        raise EnergyError(f"K and M must be square and of equal size, got {K.shape}, {M.shape}")
+        raise PlantError(f"K and M must be square and of equal size, got {K.shape}, {M.shape}")
     x = ca.SX.sym("x", 2 * ndof)
     phi, phi_dot = x[:ndof], x[ndof:]
     Kd, Md = _to_dm(K), _to_dm(M)
@@ -142,38 +137,38 @@ def energy_factor(R, rtol=DEFAULT_RANK_RTOL, max_dense=6000):
 
     Raises
     ------
-    EnergyError
+    PlantError
         If R is not square, not symmetric, has an eigenvalue below ``-sqrt(rtol) * max`` (not
         semidefinite), or is too large for a dense decomposition.
     """
     n = R.shape[0]
     if R.ndim != 2 or R.shape != (n, n):
-        raise EnergyError(f"R must be square, got shape {R.shape}")
+        raise PlantError(f"R must be square, got shape {R.shape}")
     if sp.issparse(R):
         if n > max_dense:
-            raise EnergyError(
+            raise PlantError(
                 f"R is {n}x{n}: too large for a dense eigendecomposition; use "
                 "energy.element_energy_factor(fem) for the exact sparse element factor")
         R = R.toarray()
     R = np.asarray(R, dtype=float)
     if not np.all(np.isfinite(R)):
-        raise EnergyError("R holds NaN or inf")
+        raise PlantError("R holds NaN or inf")
     scale = np.max(np.abs(R)) if R.size else 0.0
     if scale == 0.0:
-        raise EnergyError("R is zero: the energy does not depend on the state")
+        raise PlantError("R is zero: the energy does not depend on the state")
     if np.max(np.abs(R - R.T)) > 1e-12 * scale:
-        raise EnergyError("R is not symmetric; E(x) = x^T R x needs a symmetric R")
+        raise PlantError("R is not symmetric; E(x) = x^T R x needs a symmetric R")
     off = R - np.diag(np.diag(R))
     if not np.any(off):
         d = np.diag(R)
         if np.any(d < -np.sqrt(rtol) * scale):
-            raise EnergyError(f"R has a negative diagonal entry {d.min():.3g}: not semidefinite")
+            raise PlantError(f"R has a negative diagonal entry {d.min():.3g}: not semidefinite")
         keep = d > rtol * scale
         return np.diag(np.sqrt(np.where(keep, d, 0.0)))[keep]
     lam, V = np.linalg.eigh(0.5 * (R + R.T))
     if lam[0] < -np.sqrt(rtol) * lam[-1]:
-        raise EnergyError(f"R has eigenvalue {lam[0]:.3g} < 0 (largest {lam[-1]:.3g}): the "
-                          "energy weight must be positive semidefinite")
+        raise PlantError(f"R has eigenvalue {lam[0]:.3g} < 0 (largest {lam[-1]:.3g}): the "
+                         "energy weight must be positive semidefinite")
     keep = lam > rtol * lam[-1]
     return np.sqrt(lam[keep])[:, None] * V[:, keep].T
 
@@ -203,8 +198,8 @@ def element_energy_factor(fem):
     n, d = pts.shape
     m = cells.shape[0]
     if cells.shape[1] != d + 1:
-        raise EnergyError(f"element_energy_factor needs linear simplices ({d + 1} nodes per "
-                          f"cell in {d}-D), got {cells.shape[1]}")
+        raise PlantError(f"element_energy_factor needs linear simplices ({d + 1} nodes per "
+                         f"cell in {d}-D), got {cells.shape[1]}")
     X = pts[cells]                               # (m, d+1, d)
     J = np.transpose(X[:, 1:, :] - X[:, :1, :], (0, 2, 1))   # (m, d, d): columns x_i - x_0
     detJ = np.linalg.det(J)

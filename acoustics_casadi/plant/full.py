@@ -18,15 +18,11 @@ import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.plant import energy
+from acoustics_casadi.plant.errors import PlantError
 from acoustics_casadi.plant.signals import select
 
-__all__ = ["PlantSizeError", "full_plant", "FullPlant"]
-
-
-class PlantSizeError(InputError):
-    """A plant too large for the dense form asked for."""
+__all__ = ["full_plant", "FullPlant"]
 
 
 @dataclass
@@ -63,9 +59,9 @@ class FullPlant:
     def to_statespace(self, max_states=4000) -> control.StateSpace:
         """Dense ``control.StateSpace`` (inputs: sources; outputs: sensors then e0..)."""
         if self.n_states > max_states:
-            raise PlantSizeError(f"{self.n_states} states are too many for a dense StateSpace "
-                                 f"(max_states = {max_states}); use the sparse matrices or a "
-                                 f"modal model")
+            raise PlantError(f"{self.n_states} states are too many for a dense StateSpace "
+                             f"(max_states = {max_states}); use the sparse matrices or a "
+                             f"modal model")
         C = sp.vstack([self.Cp, self.Ce]).toarray()
         return control.ss(self.A.toarray(), self.B.toarray(), C,
                           np.zeros((C.shape[0], self.B.shape[1])),

@@ -14,8 +14,9 @@ import numpy as np
 from acoustics_casadi.core.checks import ArgumentTypeError
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant import energy
+from acoustics_casadi.plant.errors import SignalError
 from acoustics_casadi.plant.plant import Plant
-from acoustics_casadi.plant.signals import Signal, SignalError, select
+from acoustics_casadi.plant.signals import Signal, select
 
 __all__ = ["modal_plant", "modal_energy_output", "energy_signals"]
 

@@ -18,15 +18,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.freqresp import FreqResp
-from acoustics_casadi.plant.signals import INPUT_ROLES, OUTPUT_ROLES, SignalError, select
+from acoustics_casadi.plant.errors import PlantError, SignalError
+from acoustics_casadi.plant.signals import INPUT_ROLES, OUTPUT_ROLES, select
 
-__all__ = ["Plant", "PlantError", "FrequencyResponse"]
-
-
-class PlantError(InputError):
-    """Matrices and channels of a plant that do not fit together."""
+__all__ = ["Plant", "FrequencyResponse"]
 
 
 class FrequencyResponse:

@@ -20,21 +20,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.plant.errors import SignalError
 
-__all__ = ["Signal", "SignalError", "INPUT_ROLES", "OUTPUT_ROLES", "select"]
+__all__ = ["Signal", "INPUT_ROLES", "OUTPUT_ROLES", "select"]
 
 #: Roles of plant inputs.
 INPUT_ROLES = ("disturbance", "control")
 #: Roles of plant outputs.
 OUTPUT_ROLES = ("sensor", "pressure", "energy", "penalty")
-
-
-class SignalError(InputError, KeyError):
-    """A channel name or role that the plant does not have (also a ``KeyError``)."""
-
-    def __str__(self):  # KeyError would quote the message
-        return str(self.args[0]) if self.args else ""
 
 
 @dataclass(frozen=True)

@@ -46,9 +46,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant.modal import energy_signals, modal_energy_output
+from acoustics_casadi.plant.errors import PlantError
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.plant.signals import Signal, select
 
@@ -56,8 +56,11 @@ __all__ = ["TransducerError", "Loudspeaker", "Microphone", "DEFAULT_WOOFER", "DE
            "TransducerSet", "transducer_plant"]
 
 
-class TransducerError(InputError):
-    """Transducer parameters or a coupling that cannot be used."""
+class TransducerError(PlantError):
+    """Transducer parameters or a coupling that cannot be used.
+
+    It stays a class of its own only while ``acoustics_casadi/plant/__init__.py`` exports it; it
+    is to become :class:`~acoustics_casadi.plant.errors.PlantError` (issue 17)."""
 
 
 def _param(name, value, unit, allow_zero=False, allow_inf=False):
