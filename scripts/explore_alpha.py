@@ -19,14 +19,16 @@ import warnings
 
 import numpy as np
 
+from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.modal.truth import rectangle_modal_model
 from acoustics_casadi.plant import modal_plant
 from acoustics_casadi.synthesis import hinf, lqg, weights
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError
 from acoustics_casadi.synthesis.generalized import generalized_plant
-from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.synthesis.hinf import _FreqResp
-from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.modal.truth import rectangle_modal_model
-from acoustics_casadi.modal.modes import modal_model
 
 LX, LY, C, RHO = 1.40, 1.17, 340.0, 1.21
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -120,7 +122,7 @@ def main():
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)
                 d = hinf.hinf_synthesis(gp)
-        except hinf.HinfError as e:
+        except (HinfInfeasibleError, NumericalError) as e:
             print(f"{a:>8g} failed: {e}")
             continue
         st, r1, i8 = metrics(truth, d.controller, f, fm)

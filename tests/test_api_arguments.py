@@ -198,10 +198,10 @@ def test_module_errors_keep_their_class():
     """A wrong type is both the module's error class and a TypeError (``except FEMError`` and
     ``except TypeError`` both catch it)."""
     from acoustics_casadi.fem.errors import FEMError
-    from acoustics_casadi.synthesis.weights import WeightError
+    from acoustics_casadi.synthesis.errors import SynthesisError
     with pytest.raises(FEMError) as info:
         AcousticFEM(_mesh(), rho="1.21")
     assert isinstance(info.value, TypeError)
-    with pytest.raises(WeightError) as info:
+    with pytest.raises(SynthesisError) as info:
         weights.butterworth_lowpass(np.float64(2.0), 300.0)
     assert isinstance(info.value, TypeError)

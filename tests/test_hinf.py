@@ -8,18 +8,14 @@ import numpy as np
 import pytest
 import slycot
 
-from acoustics_casadi.synthesis import hinf
-
-from acoustics_casadi.synthesis import generalized as plant
-
-from acoustics_casadi.synthesis import weights
-from acoustics_casadi.fem.model import AcousticFEM
-from acoustics_casadi.synthesis.hinf import HinfInfeasibleError, HinfSolverError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.fem.mesh import Mesh
-from acoustics_casadi.synthesis.generalized import GeneralizedPlant
+from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.modes import modal_model
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.synthesis.assumptions import AssumptionError
+from acoustics_casadi.synthesis import generalized as plant, hinf, weights
+from acoustics_casadi.synthesis.errors import AssumptionError, HinfInfeasibleError
+from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
 RHO, C = 1.21, 340.0
 SOURCES = {"primary": [[0.0, 0.1167], [0.0, 0.117]], "control": [[1.2833, 1.40], [1.053, 1.17]]}
@@ -180,7 +176,7 @@ def test_slicot_info_is_translated():
     SLICOT INFO code comes back in plain words; with the checks, (A2) names the problem first."""
     gp = _skogestad_plant()
     gp.D21[:] = 0.0
-    with pytest.raises(HinfSolverError, match=r"INFO = 2: P21 has a zero on the imaginary axis"):
+    with pytest.raises(NumericalError, match=r"INFO = 2: P21 has a zero on the imaginary axis"):
         hinf.hinf_synthesis(gp, check_assumptions=False, gamma=2.0, omega0=1.0)
     with pytest.raises(AssumptionError, match=r"\(A2\) D21"):
         hinf.hinf_synthesis(gp, gamma=2.0, omega0=1.0)

@@ -23,10 +23,12 @@ import numpy as np
 import pytest
 import slycot
 
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.reference import textbook
 from acoustics_casadi.synthesis import hinf, norms
 from acoustics_casadi.synthesis.assumptions import check_assumptions
-from acoustics_casadi.synthesis.generalized import AssumptionError, GeneralizedPlant
+from acoustics_casadi.synthesis.errors import AssumptionError
+from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
 
 def _ab13dd(A, B, C, D):
@@ -244,5 +246,5 @@ def test_mixed_sensitivity_with_an_integrator_is_refused_clearly():
     gp = GeneralizedPlant.from_statespace(P, 1, 1)
     with pytest.raises(AssumptionError, match=r"\(A4\).*s = 0"):
         hinf.hinf_synthesis(gp)
-    with pytest.raises(hinf.HinfSolverError, match="INFO = 2"):
+    with pytest.raises(NumericalError, match="INFO = 2"):
         hinf.hinf_synthesis(gp, check_assumptions=False)

@@ -22,6 +22,7 @@ from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import pressure_spectrum
 from acoustics_casadi.modal.modes import modal_model
 from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError
 from helpers import model_fem, model_truth
 
 MODEL = "mimo2d"
@@ -157,7 +158,7 @@ def test_mimo_hinf_norm_and_lqg_shapes():
     sc = hinf._scale(gp1, hinf.OMEGA0)
     lower = norms.parrott_lower_bound(sc.blocks(), eig=sc.eig())
     assert lower <= d1.gamma_opt <= lower * (1 + 2e-3) and d1.gamma <= d1.gamma_design
-    with pytest.raises(hinf.HinfInfeasibleError):        # 10 % below the optimum: rejected
+    with pytest.raises(HinfInfeasibleError):        # 10 % below the optimum: rejected
         hinf.hinf_synthesis(gp1, gamma=0.9 * d1.gamma_opt)
     # more microphones cannot make the optimum worse than the collocated SISO design
     d_siso = hinf.hinf_synthesis(_gp(nom, "control1", "mic1"))

@@ -13,8 +13,9 @@ from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.plant.errors import SignalError
 from acoustics_casadi.synthesis.assumptions import _axis_candidates, check_assumptions
-from acoustics_casadi.synthesis.generalized import AssumptionError, GeneralizedPlant
-from acoustics_casadi.synthesis.weights import WeightError
+from acoustics_casadi.synthesis.generalized import GeneralizedPlant
+from acoustics_casadi.synthesis.errors import AssumptionError
+from acoustics_casadi.synthesis.errors import SynthesisError
 
 from paper_case import C, RHO, SOURCES, paper_fem  # noqa: F401
 from acoustics_casadi.modal.modes import modal_model
@@ -111,9 +112,9 @@ def test_unknown_names():
 
 def test_bad_weights():
     s = control.tf("s")
-    with pytest.raises(WeightError, match="not proper"):
+    with pytest.raises(SynthesisError, match="not proper"):
         _gp(_paper_nominal(), "control", "mic", s * s / (s + 1), WS, 0.5)
-    with pytest.raises(WeightError, match="not stable"):
+    with pytest.raises(SynthesisError, match="not stable"):
         _gp(_paper_nominal(), "control", "mic", WA, 1 / (s - 10), 0.5)
 
 

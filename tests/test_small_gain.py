@@ -13,17 +13,11 @@ import numpy as np
 import pytest
 from paper_case import paper_nominal, paper_truth
 
+from acoustics_casadi.analysis.small_gain import (measured_delta, shaped_actuator_weight,
+                                                  small_gain_check)
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.analysis.small_gain import (
-    measured_delta,
-    shaped_actuator_weight,
-    small_gain_check,
-)
-from acoustics_casadi.synthesis.weight_fit import (
-    WeightFitError,
-    covering_weight,
-    frequency_magnitude,
-)
+from acoustics_casadi.synthesis.errors import SynthesisError
+from acoustics_casadi.synthesis.weight_fit import covering_weight, frequency_magnitude
 
 F_PAPER = np.geomspace(1.0, 1000.0, 2000)
 
@@ -141,7 +135,7 @@ def test_floor_keeps_the_weight_off_zero():
     with one, W stays above the floor wherever the data are below it."""
     f = np.geomspace(1.0, 100.0, 100)
     mag = np.abs(np.sin(np.log(f)))          # zero at f = 1
-    with pytest.raises(WeightFitError, match="floor"):
+    with pytest.raises(SynthesisError, match="floor"):
         covering_weight(f, mag, order=2, envelope_octaves=0.0)
     W = covering_weight(f, mag, order=2, floor=0.1, envelope_octaves=0.0)
     assert _python_control_gain(W, f).min() > 0.09
@@ -166,7 +160,7 @@ def test_bad_input_is_an_input_error(kwargs, match):
     from acoustics_casadi.core.errors import InputError
 
     args = {"f_hz": [1.0, 2.0, 3.0, 4.0], "magnitude": [1.0, 2.0, 3.0, 2.0], "order": 1} | kwargs
-    with pytest.raises(WeightFitError, match=match) as err:
+    with pytest.raises(SynthesisError, match=match) as err:
         covering_weight(**args)
     assert isinstance(err.value, InputError)
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from acoustics_casadi.synthesis import weights
-from acoustics_casadi.synthesis.weights import WeightError
+from acoustics_casadi.synthesis.errors import SynthesisError
 
 
 def _gain(sys, f_hz):
@@ -63,9 +63,9 @@ def test_from_config_dict_and_object():
     a = weights.from_config(Cfg())
     b = weights.from_config({"kind": "butterworth_lowpass", "order": 2, "cutoff_hz": 500.0})
     assert a.nstates == 3 and b.nstates == 2
-    with pytest.raises(WeightError, match="unknown filter kind"):
+    with pytest.raises(SynthesisError, match="unknown filter kind"):
         weights.from_config({"kind": "elliptic", "order": 2, "cutoff_hz": 1.0})
-    with pytest.raises(WeightError, match="ripple_db"):
+    with pytest.raises(SynthesisError, match="ripple_db"):
         weights.from_config({"kind": "chebyshev1_highpass", "order": 3, "cutoff_hz": 380.0})
 
 
@@ -94,12 +94,12 @@ def test_bad_weights_raise_clear_errors(bad, match):
         "discrete": control.ss([[0.5]], [[1.0]], [[1.0]], [[0.0]], 0.1),
         "notasystem": np.eye(2),
     }[bad]
-    with pytest.raises(WeightError, match=match):
+    with pytest.raises(SynthesisError, match=match):
         weights.check_weight(sys, "W_s")
 
 
 @pytest.mark.parametrize("args", [(0, 380, 0.5), (2.5, 380, 0.5), (3, -1, 0.5), (3, 380, 0),
                                   (3, float("nan"), 0.5)])
 def test_bad_filter_parameters(args):
-    with pytest.raises(WeightError):
+    with pytest.raises(SynthesisError):
         weights.chebyshev1_highpass(*args)

@@ -14,12 +14,9 @@ import scipy.linalg as sla
 import slycot
 
 from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.synthesis.errors import AssumptionError
 
-__all__ = ["AssumptionError", "check_assumptions", "balanced_blocks"]
-
-
-class AssumptionError(InputError):
-    """A standard H-infinity assumption fails; the message says which and how to fix it."""
+__all__ = ["check_assumptions", "balanced_blocks"]
 
 
 def check_assumptions(gp, tol=1e-9, zero_tol=1e-12, eigenvalues=None, balanced=None):

@@ -25,32 +25,11 @@ from slycot.exceptions import SlycotArithmeticError, SlycotParameterError
 from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.synthesis.riccati import RiccatiTest
 
-__all__ = ["SlicotDesign", "HinfError", "HinfInfeasibleError", "HinfSolverError", "Solver",
+__all__ = ["SlicotDesign", "Solver",
            "lower_lft"]
 
 #: SB10AD's outputs by name (SB10FD's are stored in the same layout, the closed loop formed here).
 SlicotDesign = namedtuple("SlicotDesign", "gamma Ak Bk Ck Dk Ac Bc Cc Dc rcond")
-
-
-class HinfError(NumericalError):
-    """H-infinity synthesis failed."""
-
-
-class HinfInfeasibleError(HinfError, ValueError):
-    """No controller reaches the requested gamma; ``.best_gamma`` is the lowest feasible one found
-    (or None)."""
-
-    def __init__(self, msg, best_gamma=None):
-        super().__init__(msg)
-        self.best_gamma = best_gamma
-
-
-class HinfSolverError(HinfError):
-    """SLICOT failed for a structural or numerical reason (translated INFO code in the message)."""
-
-    def __init__(self, msg, info=None):
-        super().__init__(msg)
-        self.info = info
 
 
 # Plain-words translation of the SB10AD INFO codes (SB10FD's 1 to 9 mean the same), with the fix.
@@ -180,12 +159,12 @@ class Solver:
             if info in _INFEASIBLE_INFO:
                 self.history.append((float(gamma), False, f"{name} info={info}"))
                 return None, _SB10AD_INFO[info]
-            raise HinfSolverError(
+            raise NumericalError(
                 f"SLICOT {name} failed at gamma = {gamma:.6g} with INFO = {info}: "
-                f"{_SB10AD_INFO.get(info, str(e))}", info=info) from e
+                f"{_SB10AD_INFO.get(info, str(e))}") from e
         except SlycotParameterError as e:
             self.t_solver += time.perf_counter() - t0
-            raise HinfSolverError(f"SLICOT {name} rejected its arguments: {e}") from e
+            raise NumericalError(f"SLICOT {name} rejected its arguments: {e}") from e
         self.t_solver += time.perf_counter() - t0
         return out, "ok"
 

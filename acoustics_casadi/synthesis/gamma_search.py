@@ -20,7 +20,7 @@ import time
 import numpy as np
 
 from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.synthesis.central import HinfInfeasibleError
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError
 from acoustics_casadi.synthesis.norms import hinf_norm, parrott_lower_bound
 
 __all__ = ["search"]

@@ -36,9 +36,10 @@ from acoustics_casadi.core.checks import ArgumentTypeError, positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.synthesis import weights as _weights
-from acoustics_casadi.synthesis.assumptions import AssumptionError, check_assumptions
+from acoustics_casadi.synthesis.assumptions import check_assumptions
+from acoustics_casadi.synthesis.errors import SynthesisError
 
-__all__ = ["AssumptionError", "GeneralizedPlant", "Partition", "Weights", "generalized_plant",
+__all__ = ["GeneralizedPlant", "Partition", "Weights", "generalized_plant",
            "check_assumptions"]
 
 
@@ -238,7 +239,7 @@ def _weight_blocks(W, n, name):
         return _kron_eye(n, W.A), _kron_eye(n, W.B), _kron_eye(n, W.C), _kron_eye(n, W.D)
     if W.ninputs == n and W.noutputs == n:
         return W.A, W.B, W.C, W.D
-    raise _weights.WeightError(
+    raise SynthesisError(
         f"{name} must be SISO (applied to each of the {n} channels) or {n}x{n}, "
         f"got {W.noutputs}x{W.ninputs}")
 

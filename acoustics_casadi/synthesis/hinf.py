@@ -44,19 +44,19 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.core.errors import InputError, NumericalError
 from acoustics_casadi.core.freqresp import FreqResp
 from acoustics_casadi.core.threads import blas_threads
-from acoustics_casadi.synthesis.central import (HinfError, HinfInfeasibleError, HinfSolverError,
-                                                SlicotDesign, Solver, lower_lft)
-from acoustics_casadi.synthesis.gamma_search import search
 from acoustics_casadi.synthesis import assumptions
 from acoustics_casadi.synthesis.assumptions import balanced_blocks
+from acoustics_casadi.synthesis.central import SlicotDesign, Solver, lower_lft
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError
+from acoustics_casadi.synthesis.gamma_search import search
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.norms import certified_norm, hinf_norm, parrott_lower_bound
 from acoustics_casadi.synthesis.riccati import riccati_solutions
 
-__all__ = ["OMEGA0", "HinfError", "HinfInfeasibleError", "HinfSolverError", "HinfDesign",
+__all__ = ["OMEGA0", "HinfDesign",
            "hinf_synthesis", "hinf_norm", "riccati_solutions", "closed_loop", "lower_lft"]
 
 #: Time scale of the synthesis for plants built from a room model, rad/s (modes at ~10^3 rad/s).
@@ -301,7 +301,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
 
     Raises
     ------
-    AssumptionError, HinfInfeasibleError, HinfSolverError
+    AssumptionError, HinfInfeasibleError, NumericalError
     """
     t_start = time.perf_counter()
     rtol = positive(rtol, "rtol")
@@ -319,7 +319,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
                                                   gamma_hint, omega0, max_iter,
                                                   check_assumptions, norm_rtol, verify)
         except np.linalg.LinAlgError as exc:
-            raise HinfSolverError(
+            raise NumericalError(
                 f"a linear-algebra step of the synthesis failed ({exc}); the plant is probably "
                 "badly scaled or has non-finite entries: check its units, or pass omega0"
             ) from exc
@@ -407,7 +407,7 @@ def _final_design(gp, sc, solver, lo, hi, suboptimal, factors, norm_rtol, verify
             break
         first_why = first_why or why
     if last is None:
-        raise HinfSolverError(
+        raise NumericalError(
             f"no stabilising central controller between gamma = {hi:.6g} and "
             f"{gamma_d:.6g}: {first_why}. The plant is probably badly scaled; check omega0.")
     if first_why is not None and len(factors) > 1:

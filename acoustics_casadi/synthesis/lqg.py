@@ -18,14 +18,11 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, type_error
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.plant.plant import Plant
+from acoustics_casadi.synthesis.errors import SynthesisError
 
-__all__ = ["LQGDesign", "LQGError", "lqg_design"]
-
-
-class LQGError(InputError):
-    """Weights or a noise model that an LQG design cannot use."""
+__all__ = ["LQGDesign", "lqg_design"]
 
 
 @dataclass
@@ -57,14 +54,14 @@ class LQGDesign:
 def _weight_matrix(value, n, what):
     """A scalar (> 0, times the identity) or an ``n x n`` positive definite matrix."""
     if np.ndim(value) == 0:
-        return positive(value, what, error=LQGError) * np.eye(n)
-    W = np.atleast_2d(finite_array(value, what, error=LQGError))
+        return positive(value, what, error=SynthesisError) * np.eye(n)
+    W = np.atleast_2d(finite_array(value, what, error=SynthesisError))
     if W.size == 1:
-        W = positive(float(W[0, 0]), what, error=LQGError) * np.eye(n)
+        W = positive(float(W[0, 0]), what, error=SynthesisError) * np.eye(n)
     if W.shape != (n, n):
-        raise LQGError(f"{what} must be a scalar or a {n}x{n} matrix, got shape {W.shape}")
+        raise SynthesisError(f"{what} must be a scalar or a {n}x{n} matrix, got shape {W.shape}")
     if np.min(np.linalg.eigvalsh(0.5 * (W + W.T))) <= 0:
-        raise LQGError(f"{what} must be positive definite (> 0), got {value!r}")
+        raise SynthesisError(f"{what} must be positive definite (> 0), got {value!r}")
     return W
 
 
@@ -99,7 +96,7 @@ def lqg_design(plant: Plant, control_weight=1.0, process_noise=1.0, sensor_noise
 
     Raises
     ------
-    LQGError
+    SynthesisError
         A weight that is not a number > 0 or a positive definite matrix of the right size
         (a string or bool is an error of the TypeError kind too); a plant that is not a Plant.
     NumericalError
@@ -118,19 +115,19 @@ def lqg_design(plant: Plant, control_weight=1.0, process_noise=1.0, sensor_noise
     (14, True)
     """
     if not isinstance(plant, Plant):
-        raise type_error(LQGError)(f"lqg_design needs a Plant, got {type(plant).__name__}; make "
+        raise type_error(SynthesisError)(f"lqg_design needs a Plant, got {type(plant).__name__}; make "
                                    f"one with modal_plant(model, disturbances, controls, sensors)")
     A, B, C, Ce = plant.A, plant.columns("control"), plant.rows("sensor"), plant.Ce
     unames, ynames = list(plant.controls), list(plant.sensors)
     if not unames or not ynames:
-        raise LQGError(f"the plant needs controls and sensors for a design; it has controls "
-                       f"{unames}, sensors {ynames}")
+        raise SynthesisError(f"the plant needs controls and sensors for a design; it has controls "
+                             f"{unames}, sensors {ynames}")
     Q = Ce.T @ Ce
     n = A.shape[0]
     Ru = _weight_matrix(control_weight, len(unames), "control_weight")
-    Bw = plant.noise_input() if Bw is None else finite_array(Bw, "Bw", ndim=2, error=LQGError)
+    Bw = plant.noise_input() if Bw is None else finite_array(Bw, "Bw", ndim=2, error=SynthesisError)
     if Bw.shape[0] != n:
-        raise LQGError(f"Bw must have {n} rows, got shape {Bw.shape}")
+        raise SynthesisError(f"Bw must have {n} rows, got shape {Bw.shape}")
     Qn = _weight_matrix(process_noise, Bw.shape[1], "process_noise")
     Rn = _weight_matrix(sensor_noise, len(ynames), "sensor_noise")
     K, S, _ = _riccati(control.lqr, "regulator", A, B, Q, Ru)

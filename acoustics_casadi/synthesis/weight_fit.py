@@ -38,10 +38,11 @@ import numpy as np
 from scipy import optimize
 
 from acoustics_casadi.core.checks import finite_array, positive, real_number
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.core.freqresp import FreqResp
+from acoustics_casadi.synthesis.errors import SynthesisError
 
-__all__ = ["WeightFitError", "covering_weight", "frequency_magnitude"]
+__all__ = ["covering_weight", "frequency_magnitude"]
 
 
 #: Poles and zeros are kept within this factor below and above the grid's frequency range.
@@ -54,43 +55,39 @@ ZETA_RANGE = (1e-2, 5.0)
 MAX_NFEV = 300
 
 
-class WeightFitError(InputError):
-    """Data a covering weight cannot be fitted to (non-finite, too few points, bad order...)."""
-
-
 # ----------------------------------------------------------------------------- data
 def _check_data(f_hz, magnitude, order, margin, floor, envelope_octaves):
-    f = finite_array(f_hz, "f_hz (frequencies, Hz)", error=WeightFitError).ravel()
+    f = finite_array(f_hz, "f_hz (frequencies, Hz)", error=SynthesisError).ravel()
     try:
         mag = np.abs(np.asarray(magnitude, dtype=complex)).ravel()
     except (TypeError, ValueError) as exc:
-        raise WeightFitError(f"magnitude must be an array of numbers: {exc}") from exc
+        raise SynthesisError(f"magnitude must be an array of numbers: {exc}") from exc
     if not np.all(np.isfinite(mag)):
-        raise WeightFitError("magnitude holds NaN or inf values; give the finite |Delta| on the "
+        raise SynthesisError("magnitude holds NaN or inf values; give the finite |Delta| on the "
                              "grid (drop the frequencies where it is undefined)")
     if mag.size != f.size:
-        raise WeightFitError(f"f_hz has {f.size} points but magnitude {mag.size}; give one "
+        raise SynthesisError(f"f_hz has {f.size} points but magnitude {mag.size}; give one "
                              "magnitude per frequency")
     if np.any(f <= 0):
-        raise WeightFitError("f_hz must be > 0 Hz (the fit is over log frequency); drop f = 0 "
+        raise SynthesisError("f_hz must be > 0 Hz (the fit is over log frequency); drop f = 0 "
                              "and start the grid at a small positive frequency")
     if isinstance(order, (bool, np.bool_)) or not isinstance(order, (int, np.integer)):
-        raise WeightFitError(f"order must be an integer >= 0, got {order!r}")
+        raise SynthesisError(f"order must be an integer >= 0, got {order!r}")
     if order < 0:
-        raise WeightFitError(f"order must be >= 0 (number of poles = number of zeros), got {order}")
+        raise SynthesisError(f"order must be >= 0 (number of poles = number of zeros), got {order}")
     n_par = 1 + 2 * int(order)
     order_f = np.argsort(f, kind="stable")
     f, mag = f[order_f], mag[order_f]
     if np.any(np.diff(f) == 0):
-        raise WeightFitError("f_hz holds repeated frequencies; give each frequency once")
+        raise SynthesisError("f_hz holds repeated frequencies; give each frequency once")
     if f.size < n_par:
-        raise WeightFitError(f"an order-{order} weight has {n_par} parameters but the grid only "
+        raise SynthesisError(f"an order-{order} weight has {n_par} parameters but the grid only "
                              f"{f.size} frequencies; give more points or a lower order")
-    margin = positive(margin, "margin (of the cover |W| >= margin |data|)", error=WeightFitError)
+    margin = positive(margin, "margin (of the cover |W| >= margin |data|)", error=SynthesisError)
     floor = positive(floor, "floor (smallest magnitude fitted)", allow_zero=True,
-                     error=WeightFitError)
+                     error=SynthesisError)
     env_oct = positive(envelope_octaves, "envelope_octaves (half-width of the running maximum)",
-                       "octaves", allow_zero=True, error=WeightFitError)
+                       "octaves", allow_zero=True, error=SynthesisError)
     return f, mag, int(order), margin, floor, env_oct
 
 
@@ -286,18 +283,18 @@ def covering_weight(f_hz, magnitude, order=2, margin=1.0, floor=0.0, envelope_oc
 
     Raises
     ------
-    WeightFitError
+    SynthesisError
         Non-finite or mismatched data, a frequency <= 0, order < 0, fewer points than the
         ``1 + 2 order`` parameters, a margin <= 0, or data that are zero everywhere with no floor.
     """
     f, mag, order, margin, floor, env_oct = _check_data(f_hz, magnitude, order, margin,
                                                         floor, envelope_octaves)
-    undercover = real_number(undercover_weight, "undercover_weight", error=WeightFitError)
+    undercover = real_number(undercover_weight, "undercover_weight", error=SynthesisError)
     if undercover < 1.0:
-        raise WeightFitError(f"undercover_weight must be >= 1, got {undercover}")
+        raise SynthesisError(f"undercover_weight must be >= 1, got {undercover}")
     target = np.maximum(_upper_envelope(f, mag, env_oct), floor)
     if np.any(target <= 0):
-        raise WeightFitError("the magnitude is zero at some frequencies of the grid and there is "
+        raise SynthesisError("the magnitude is zero at some frequencies of the grid and there is "
                              "no floor; give floor > 0 (the smallest magnitude W may have)")
     w = 2.0 * np.pi * f
     w_ref = float(np.sqrt(w[0] * w[-1]))

@@ -20,20 +20,16 @@ import numpy as np
 from scipy import signal
 
 from acoustics_casadi.core.checks import positive, positive_int, type_error
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.synthesis.errors import SynthesisError
 
 __all__ = [
-    "WeightError",
     "chebyshev1_highpass",
     "butterworth_lowpass",
     "check_weight",
     "weight_filter",
     "from_config",
 ]
-
-
-class WeightError(InputError):
-    """A weighting filter that cannot be used (improper, unstable, non-finite, bad parameters)."""
 
 
 def _design(design, what: str, fix: str):
@@ -79,10 +75,10 @@ def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
     control.StateSpace
         SISO, continuous time, proper and stable; ``D = 1`` for odd orders.
     """
-    order = positive_int(order, "order (of the Chebyshev high-pass)", error=WeightError)
-    fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=WeightError)
+    order = positive_int(order, "order (of the Chebyshev high-pass)", error=SynthesisError)
+    fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=SynthesisError)
     rp = positive(ripple_db, "ripple_db (pass-band ripple of the Chebyshev high-pass)", "dB",
-                  error=WeightError)
+                  error=SynthesisError)
     b, a = _design(lambda: signal.cheby1(order, rp, 1.0, btype="highpass", analog=True),
                    f"a Chebyshev high-pass of order {order} with {rp:g} dB ripple",
                    "give ripple_db within 0.01 ... 3 dB and an order within 1 ... 12")
@@ -104,8 +100,8 @@ def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
     control.StateSpace
         SISO, continuous time, strictly proper (``D = 0``), stable, unit DC gain.
     """
-    order = positive_int(order, "order (of the Butterworth low-pass)", error=WeightError)
-    fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=WeightError)
+    order = positive_int(order, "order (of the Butterworth low-pass)", error=SynthesisError)
+    fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=SynthesisError)
     b, a = _design(lambda: signal.butter(order, 1.0, btype="lowpass", analog=True),
                    f"a Butterworth low-pass of order {order}", "give an order within 1 ... 12")
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_s")
@@ -124,7 +120,7 @@ def check_weight(sys, name="weight") -> control.StateSpace:
 
     Raises
     ------
-    WeightError
+    SynthesisError
         If the filter is not a python-control system, is discrete-time, improper (more zeros
         than poles), unstable or marginally stable (a pole with real part >= 0), or holds NaN/inf.
     """
@@ -134,24 +130,24 @@ def check_weight(sys, name="weight") -> control.StateSpace:
                 num = np.trim_zeros(np.atleast_1d(sys.num[i][j]), "f")
                 den = np.trim_zeros(np.atleast_1d(sys.den[i][j]), "f")
                 if num.size > den.size:
-                    raise WeightError(
+                    raise SynthesisError(
                         f"{name} is not proper (numerator degree {num.size - 1} > denominator "
                         f"degree {den.size - 1}): a weight must have at least as many poles as "
                         "zeros; add poles above the band of interest (e.g. s/(s/wh + 1)).")
         sys = control.ss(sys)
     if not isinstance(sys, control.StateSpace):
-        raise type_error(WeightError)(f"{name} must be a control.StateSpace or "
+        raise type_error(SynthesisError)(f"{name} must be a control.StateSpace or "
                                       f"control.TransferFunction, got {type(sys).__name__}")
     if sys.dt not in (0, None):
-        raise WeightError(f"{name} is discrete-time (dt={sys.dt}); give a continuous-time filter")
+        raise SynthesisError(f"{name} is discrete-time (dt={sys.dt}); give a continuous-time filter")
     for label, mat in (("A", sys.A), ("B", sys.B), ("C", sys.C), ("D", sys.D)):
         if not np.all(np.isfinite(mat)):
-            raise WeightError(f"{name}: matrix {label} holds NaN or inf")
+            raise SynthesisError(f"{name}: matrix {label} holds NaN or inf")
     if sys.nstates:
         poles = np.linalg.eigvals(sys.A)
         worst = poles[np.argmax(poles.real)]
         if worst.real >= 0:
-            raise WeightError(
+            raise SynthesisError(
                 f"{name} is not stable: pole at {worst:.6g} rad/s has real part >= 0. A weight "
                 "must be stable (its states become states of the generalized plant); move the "
                 "pole into the left half plane, e.g. replace 1/s by 1/(s + eps).")
@@ -175,12 +171,12 @@ def weight_filter(kind, order, cutoff_hz, ripple_db=None) -> control.StateSpace:
     """
     if kind == "chebyshev1_highpass":
         if ripple_db is None:
-            raise WeightError("chebyshev1_highpass needs ripple_db (pass-band ripple in dB)")
+            raise SynthesisError("chebyshev1_highpass needs ripple_db (pass-band ripple in dB)")
         return chebyshev1_highpass(order, cutoff_hz, ripple_db)
     if kind == "butterworth_lowpass":
         return butterworth_lowpass(order, cutoff_hz)
-    raise WeightError(f"unknown filter kind {kind!r}; use 'chebyshev1_highpass' or "
-                      "'butterworth_lowpass', or pass a control.StateSpace directly")
+    raise SynthesisError(f"unknown filter kind {kind!r}; use 'chebyshev1_highpass' or "
+                         "'butterworth_lowpass', or pass a control.StateSpace directly")
 
 
 def from_config(filter_cfg) -> control.StateSpace:
