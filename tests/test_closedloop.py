@@ -4,8 +4,8 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.analysis.loops import (ClosedLoopError, close_loop, controller_matrices,
-                                         open_loop, pole_summary)
+from acoustics_casadi.analysis.errors import AnalysisError
+from acoustics_casadi.analysis.loops import close_loop, controller_matrices, open_loop, pole_summary
 from acoustics_casadi.modal.truth import rectangle_modal_model
 from acoustics_casadi.plant.modal import modal_plant
 
@@ -79,9 +79,9 @@ def test_pole_summary_known_values():
 
 
 def test_errors(room, collocated):
-    with pytest.raises(ClosedLoopError, match="2 input"):
+    with pytest.raises(AnalysisError, match="2 input"):
         close_loop(collocated, np.ones((1, 2)))
     with pytest.raises(KeyError, match="unknown source"):
         close_loop(modal_plant(room, "primary", "speaker", "mic"), 1.0)
-    with pytest.raises(ClosedLoopError, match="NaN"):
+    with pytest.raises(AnalysisError, match="NaN"):
         controller_matrices((np.array([[np.nan]]), [[1.0]], [[1.0]], [[0.0]]))

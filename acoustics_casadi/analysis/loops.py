@@ -28,15 +28,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.plant.plant import Plant
 
-__all__ = ["ClosedLoop", "ClosedLoopError", "PoleSummary", "close_loop", "open_loop",
+__all__ = ["ClosedLoop", "PoleSummary", "close_loop", "open_loop",
            "pole_summary", "controller_matrices"]
-
-
-class ClosedLoopError(InputError):
-    """A controller and a plant that cannot be connected."""
 
 
 @dataclass(frozen=True)
@@ -107,7 +103,7 @@ def controller_matrices(K):
     Cc = Cc.reshape(Dc.shape[0], n)
     for name, m in (("A", Ac), ("B", Bc), ("C", Cc), ("D", Dc)):
         if not np.all(np.isfinite(m)):
-            raise ClosedLoopError(f"the controller's {name} matrix holds NaN or inf")
+            raise AnalysisError(f"the controller's {name} matrix holds NaN or inf")
     return Ac, Bc, Cc, Dc
 
 
@@ -186,13 +182,13 @@ class ClosedLoop:
 
 def _as_plant(plant, what):
     if not isinstance(plant, Plant):
-        raise ClosedLoopError(
+        raise AnalysisError(
             f"{what} needs a Plant, got {type(plant).__name__}; make one with "
             f"modal_plant(model, disturbances, controls, sensors) (a bare room) or "
             f"transducer_plant(...) (a room with a loudspeaker and a microphone)")
     if not plant.disturbances:
-        raise ClosedLoopError(f"{what}: the plant has no disturbance input (give "
-                              f"modal_plant(..., disturbances=...))")
+        raise AnalysisError(f"{what}: the plant has no disturbance input (give "
+                            f"modal_plant(..., disturbances=...))")
     return plant
 
 
@@ -265,13 +261,13 @@ def close_loop(plant: Plant, K, label="closed loop") -> ClosedLoop:
     Ac, Bc, Cc, Dc = controller_matrices(K)
     ny, nu = len(plant.sensors), len(plant.controls)
     if Dc.shape != (nu, ny):
-        raise ClosedLoopError(
+        raise AnalysisError(
             f"the controller maps {Dc.shape[1]} input(s) to {Dc.shape[0]} output(s), but the loop "
             f"has {ny} sensor(s) {list(plant.sensors)} and {nu} control(s) "
             f"{list(plant.controls)}: give a controller with {ny} input(s) and {nu} output(s)")
     if np.any(plant.feedthrough("sensor", "control")):
-        raise ClosedLoopError("the plant has a direct feed-through from its controls to its "
-                              "sensors; close_loop needs a strictly proper plant")
+        raise AnalysisError("the plant has a direct feed-through from its controls to its "
+                            "sensors; close_loop needs a strictly proper plant")
     Bu, Cy, Bw = plant.columns("control"), plant.rows("sensor"), plant.columns("disturbance")
     A, n, nc = plant.A, plant.n_states, Ac.shape[0]
     Acl = np.block([[A + Bu @ Dc @ Cy, Bu @ Cc], [Bc @ Cy, Ac]])

@@ -11,14 +11,17 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.analysis.errors import AnalysisError
 
 __all__ = ["RobustnessError", "direction_offsets", "sweep", "stability_margin",
            "monte_carlo_perturbations", "monte_carlo_statistics"]
 
 
-class RobustnessError(InputError):
-    """A perturbation or sweep that cannot be carried out."""
+class RobustnessError(AnalysisError):
+    """A perturbation or sweep that cannot be carried out.
+
+    It stays a class of its own only while ``analysis/sweep_engine.py`` imports it; it is to
+    become :class:`~acoustics_casadi.analysis.errors.AnalysisError` (issue 17)."""
 
 
 # ----------------------------------------------------------------------------- sweeps
