@@ -8,6 +8,7 @@ import pytest
 from test_implement_case import FS, paper_continuous, paper_gp, paper_route_a, paper_route_b
 
 from acoustics_casadi.implement import discretise as dis
+from acoustics_casadi.implement.errors import ImplementError
 
 
 def _oscillator(f0=120.0, zeta=0.02):
@@ -132,11 +133,11 @@ def test_design_discrete_is_optimal_for_the_sampled_plant():
 
 
 def test_bad_latency_and_method():
-    with pytest.raises(dis.DiscreteError, match="latency must be >= 0"):
+    with pytest.raises(ImplementError, match="latency must be >= 0"):
         dis.check_latency(-1)
-    with pytest.raises(dis.DiscreteError, match="whole number"):
+    with pytest.raises(ImplementError, match="whole number"):
         dis.check_latency(1.5)
-    with pytest.raises(dis.DiscreteError, match="tustin"):
+    with pytest.raises(ImplementError, match="tustin"):
         dis.discretise_controller(control.ss(*_oscillator()), 1e-3, "euler")
-    with pytest.raises(dis.DiscreteError, match="Nyquist"):
+    with pytest.raises(ImplementError, match="Nyquist"):
         dis.c2d_tustin(control.ss(*_oscillator()), 1e-3, prewarp_hz=600.0)

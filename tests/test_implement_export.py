@@ -12,9 +12,9 @@ from test_implement_case import (ALPHA, paper_continuous, paper_gp, paper_implem
                                  paper_nominal_plant, paper_truth_plant)
 
 from acoustics_casadi.cli.main import main
-from acoustics_casadi.implement import export as ex
-from acoustics_casadi.implement import sampled as S
+from acoustics_casadi.implement import export as ex, sampled as S
 from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.implement.sos import sos_response
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
@@ -214,7 +214,7 @@ def test_export_and_run_never_replace_each_others_folders(tmp_path):
     with atomic_output(run_out) as tmp:
         (tmp / "results.json").write_text("{}")
     before = sorted(p.name for p in run_out.iterdir())
-    with pytest.raises(ex.ExportExistsError, match="not an earlier export"):
+    with pytest.raises(ImplementError, match="not an earlier export"):
         ex.write_export(impl, run_out)
     assert sorted(p.name for p in run_out.iterdir()) == before
 

@@ -6,8 +6,8 @@ import pytest
 
 from test_implement_case import paper_continuous, paper_route_b
 
-from acoustics_casadi.implement.reduce import (ReductionError, balanced_truncation,
-                                               hankel_singular_values)
+from acoustics_casadi.implement.errors import ImplementError
+from acoustics_casadi.implement.reduce import balanced_truncation, hankel_singular_values
 from acoustics_casadi.synthesis.hinf import hinf_norm
 
 
@@ -64,14 +64,14 @@ def test_unstable_part_is_kept():
     assert red.n_unstable == 1 and red.order == 3
     ev = np.linalg.eigvals(red.A)
     assert np.sum(ev.real > 0) == 1 and np.isclose(ev.real.max(), 0.5)
-    with pytest.raises(ReductionError, match="2 unstable states.*at least 2"):
+    with pytest.raises(ImplementError, match="2 unstable states.*at least 2"):
         balanced_truncation(control.ss(np.diag([0.5, 0.7, -1.0]), np.ones((3, 1)),
                                        np.ones((1, 3)), 0.0), 1)
 
 
 @pytest.mark.parametrize("order", [0, 46, 2.5])
 def test_order_out_of_range(order):
-    with pytest.raises(ReductionError, match="order"):
+    with pytest.raises(ImplementError, match="order"):
         balanced_truncation(paper_continuous().controller, order)
 
 

@@ -14,10 +14,10 @@ from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, spectrum_metrics,
                                                to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
-from acoustics_casadi.implement import discretise as dis
-from acoustics_casadi.implement import sampled as S
+from acoustics_casadi.implement import discretise as dis, sampled as S
 from acoustics_casadi.implement.design import implement_controller
-from acoustics_casadi.implement.reduce import UnstableReductionError, balanced_truncation
+from acoustics_casadi.implement.errors import ImplementError
+from acoustics_casadi.implement.reduce import balanced_truncation
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.plant.signals import Signal
 
@@ -117,7 +117,7 @@ def test_paper_target_4khz_latency1_order16():
 
 
 def test_unstable_order_names_the_lowest_stable_order():
-    with pytest.raises(UnstableReductionError, match="lowest stable order found is") as exc:
+    with pytest.raises(ImplementError, match="lowest stable order found is") as exc:
         implement_controller(paper_gp(), paper_truth_plant(), FS, 1, order=2)
     low = int(re.search(r"lowest stable order found is (\d+)", str(exc.value)).group(1))
     _, design = paper_route_a(1)

@@ -21,8 +21,9 @@ from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement import discretise as dis
-from acoustics_casadi.implement.reduce import (Reduced, UnstableReductionError,
-                                               balanced_truncation, check_order, lowest_order)
+from acoustics_casadi.implement.errors import ImplementError
+from acoustics_casadi.implement.reduce import (Reduced, balanced_truncation, check_order,
+                                               lowest_order)
 from acoustics_casadi.implement.sampled import (SampledMetrics, sampled_loop, sampled_metrics,
                                                 sampled_open_loop)
 from acoustics_casadi.implement.sos import SosCheck, check_sos, ss_to_sos
@@ -58,11 +59,11 @@ def check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff=None) -> float:
     fs = positive(fs_hz, "fs", "Hz")
     f_top = float(np.max(nominal_freqs_hz))
     if fs < 2 * f_top:
-        raise dis.DiscreteError(
+        raise ImplementError(
             f"fs = {fs:g} Hz is below twice the highest nominal mode ({f_top:.1f} Hz): the "
             f"controller cannot act on it; use fs >= {2 * f_top:.0f} Hz")
     if ws_cutoff is not None and fs < 2 * ws_cutoff:
-        raise dis.DiscreteError(
+        raise ImplementError(
             f"fs = {fs:g} Hz is below twice W_s's cut-off ({ws_cutoff:.1f} Hz): the performance "
             f"weight is not representable; use fs >= {2 * ws_cutoff:.0f} Hz")
     return fs
@@ -266,9 +267,9 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     t = time.perf_counter()
     if auto_order:
         if not m_full.stable_with_truth:
-            raise UnstableReductionError("the full-order discrete controller already "
-                                         "destabilises the truth model: lower alpha (the gain), "
-                                         "the latency or raise fs")
+            raise ImplementError("the full-order discrete controller already "
+                                 "destabilises the truth model: lower alpha (the gain), "
+                                 "the latency or raise fs")
         cache = {}
 
         def ev_red(red):
@@ -290,7 +291,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
                 if evaluate(to_discrete(red_r)).stable_with_truth:
                     low = red_r.order
                     break
-            raise UnstableReductionError(
+            raise ImplementError(
                 f"the controller reduced to order {reduced.order} destabilises the truth model "
                 f"(sampled loop, spectral radius {m.spectral_radius:.6f}); "
                 + (f"the lowest stable order found is {low}: use --order {low} or higher, or "
@@ -300,7 +301,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
         Kd, m = Kd_full, m_full
     timings["reduce_verify"] = time.perf_counter() - t
     if not m.stable_with_truth:
-        raise UnstableReductionError(
+        raise ImplementError(
             f"the discrete controller (order {Kd.order}, route {route}) destabilises the truth "
             f"model in the sampled loop at fs = {fs:g} Hz with latency {latency} (spectral radius "
             f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha (the gain), or try "

@@ -33,20 +33,17 @@ import numpy as np
 import scipy.linalg as sla
 
 from acoustics_casadi.core.checks import positive, positive_int
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.hinf import hinf_synthesis
 
-__all__ = ["DiscreteError", "DiscreteSystem", "zoh", "c2d_zoh", "c2d_tustin", "d2c_tustin",
+__all__ = ["DiscreteSystem", "zoh", "c2d_zoh", "c2d_tustin", "d2c_tustin",
            "pade_system", "delayed_generalized_plant", "discrete_generalized_plant",
            "design_discretise", "design_discrete", "discretise_controller", "check_latency",
            "ROUTES"]
 
 ROUTES = ("design-discrete", "discretise")
-
-
-class DiscreteError(InputError):
-    """A sample rate, latency or discretisation method that cannot be used."""
 
 
 @dataclass
@@ -98,12 +95,12 @@ def _abcd(sys):
 
 
 def check_latency(latency) -> int:
-    """The latency as an int >= 0 samples (an :class:`DiscreteError` otherwise)."""
+    """The latency as an int >= 0 samples (an :class:`ImplementError` otherwise)."""
     if isinstance(latency, bool) or int(latency) != latency:
-        raise DiscreteError(f"latency must be a whole number of samples >= 0, got {latency!r}")
+        raise ImplementError(f"latency must be a whole number of samples >= 0, got {latency!r}")
     if latency < 0:
-        raise DiscreteError(f"latency must be >= 0 samples (the delay from the microphone sample "
-                            f"to the loudspeaker's hold), got {latency}")
+        raise ImplementError(f"latency must be >= 0 samples (the delay from the microphone sample "
+                             f"to the loudspeaker's hold), got {latency}")
     return int(latency)
 
 
@@ -151,8 +148,8 @@ def _tustin_c(dt, prewarp_hz):
         return 2.0 / dt
     w = 2 * np.pi * positive(prewarp_hz, "prewarp_hz", "Hz")
     if w * dt >= np.pi:
-        raise DiscreteError(f"the prewarp frequency {prewarp_hz:g} Hz must be below the Nyquist "
-                            f"frequency {0.5 / dt:g} Hz")
+        raise ImplementError(f"the prewarp frequency {prewarp_hz:g} Hz must be below the Nyquist "
+                             f"frequency {0.5 / dt:g} Hz")
     return w / np.tan(w * dt / 2.0)
 
 
@@ -200,8 +197,8 @@ def d2c_tustin(A, B, C, D, c):
     try:
         F = np.linalg.inv(A + np.eye(n))
     except np.linalg.LinAlgError as exc:
-        raise DiscreteError("the discrete system has a pole at z = -1 (the Nyquist frequency): "
-                            "the bilinear transform is undefined; change fs") from exc
+        raise ImplementError("the discrete system has a pole at z = -1 (the Nyquist frequency): "
+                             "the bilinear transform is undefined; change fs") from exc
     r = np.sqrt(2.0 * c)
     return c * F @ (A - np.eye(n)), r * F @ B, r * C @ F, D - C @ F @ B
 
@@ -241,8 +238,8 @@ def _split_control(gp: GeneralizedPlant):
     """``B2`` split into its actuator-weight part (rows of ``x_a``) and its sound-field part."""
     sa = None if gp.partition is None else gp.partition.x_a
     if sa is None:
-        raise DiscreteError("the loop delay needs a generalized plant from generalized_plant() "
-                            "(its state partition says where the control enters the sound field)")
+        raise ImplementError("the loop delay needs a generalized plant from generalized_plant() "
+                             "(its state partition says where the control enters the sound field)")
     B2a = np.zeros_like(gp.B2)
     B2a[sa] = gp.B2[sa]
     return B2a, gp.B2 - B2a
@@ -418,4 +415,4 @@ def discretise_controller(K, dt, method="tustin", prewarp_hz=None) -> DiscreteSy
         return c2d_tustin(K, dt, prewarp_hz)
     if method == "zoh":
         return c2d_zoh(K, dt)
-    raise DiscreteError(f"method must be 'tustin' or 'zoh', got {method!r}")
+    raise ImplementError(f"method must be 'tustin' or 'zoh', got {method!r}")

@@ -32,12 +32,12 @@ import numpy as np
 
 from acoustics_casadi.analysis.metrics import with_deprecated_aliases
 from acoustics_casadi.core.atomic import atomic_folder
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.implement.codegen import c_signatures, generate_c
 from acoustics_casadi.implement.design import Implementation, implement_controller
+from acoustics_casadi.implement.errors import ImplementError
 
-__all__ = ["ExportExistsError", "export_design", "write_export", "plant_units", "EXPORT_KIND",
+__all__ = ["export_design", "write_export", "plant_units", "EXPORT_KIND",
            "BARE_UNITS", "VOLT_UNITS"]
 
 EXPORT_KIND = "acoustics_casadi DSP controller export"
@@ -47,10 +47,6 @@ BARE_UNITS = {"input": "microphone pressure, Pa", "output": "control source stre
               "gain": "(1/s)/Pa"}
 #: A room with ``[transducers]`` in the plant: volts to volts.
 VOLT_UNITS = {"input": "microphone voltage, V", "output": "loudspeaker voltage, V", "gain": "V/V"}
-
-
-class ExportExistsError(InputError):
-    """The output folder exists and is not an earlier export."""
 
 
 def plant_units(plant) -> dict:
@@ -110,10 +106,10 @@ def _earlier_export(out: Path):
 
 def _check_destination(out: Path):
     if out.exists() and not out.is_dir():
-        raise ExportExistsError(f"{str(out)!r} exists and is not a folder: choose another --out")
+        raise ImplementError(f"{str(out)!r} exists and is not a folder: choose another --out")
     if out.is_dir() and any(out.iterdir()) and _earlier_export(out) is None:
-        raise ExportExistsError(f"the folder {str(out)!r} exists, is not empty and is not an "
-                                f"earlier export: choose another --out (nothing was changed)")
+        raise ImplementError(f"the folder {str(out)!r} exists, is not empty and is not an "
+                             f"earlier export: choose another --out (nothing was changed)")
 
 
 def _bode(path, impl: Implementation, f_hz, gain_unit="(1/s)/Pa"):

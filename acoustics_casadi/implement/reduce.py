@@ -24,19 +24,11 @@ from slycot.exceptions import SlycotError
 
 from acoustics_casadi.core.errors import InputError, NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.errors import ImplementError
 
-__all__ = ["ReductionError", "UnstableReductionError", "Reduced", "balanced_truncation",
+__all__ = ["Reduced", "balanced_truncation",
            "weighted_truncation", "loop_weight",
            "hankel_singular_values", "lowest_order", "check_order"]
-
-
-class ReductionError(InputError):
-    """An order that cannot be used (below 1 or above the full order)."""
-
-
-class UnstableReductionError(InputError):
-    """The reduced controller destabilises the truth model; the message names the lowest stable
-    order found."""
 
 
 @dataclass
@@ -81,11 +73,11 @@ def _dt(K):
 
 
 def check_order(order, full_order) -> int:
-    """``order`` as an int in ``1 .. full_order`` (a :class:`ReductionError` otherwise)."""
+    """``order`` as an int in ``1 .. full_order`` (a :class:`ImplementError` otherwise)."""
     if isinstance(order, bool) or int(order) != order:
-        raise ReductionError(f"the controller order must be a whole number, got {order!r}")
+        raise ImplementError(f"the controller order must be a whole number, got {order!r}")
     if not 1 <= order <= full_order:
-        raise ReductionError(f"the controller order must be between 1 and the full order "
+        raise ImplementError(f"the controller order must be between 1 and the full order "
                              f"{full_order}, got {order}")
     return int(order)
 
@@ -139,7 +131,7 @@ def balanced_truncation(K, order) -> Reduced:
             raise NumericalError(f"balanced truncation (SLICOT AB09MD) failed: {exc}") from exc
     nr = int(nr)
     if n - ns > order:
-        raise ReductionError(f"the controller has {n - ns} unstable states, which are kept: "
+        raise ImplementError(f"the controller has {n - ns} unstable states, which are kept: "
                              f"the order must be at least {n - ns}, got {order}")
     return Reduced(A=Ar[:nr, :nr].copy(), B=Br[:nr].copy(), C=Cr[:, :nr].copy(), D=D.copy(),
                    order=nr, n_unstable=n - int(ns), hsv=np.asarray(hsv[:ns]), dt=dt)
@@ -170,7 +162,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
 
     Raises
     ------
-    UnstableReductionError
+    ImplementError
         No order passes (the message names the lowest stable order).
     """
     n = np.atleast_2d(np.asarray(K.A)).shape[0]
@@ -178,7 +170,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
     for r in (orders or range(1, n + 1)):
         try:
             red = balanced_truncation(K, r)
-        except ReductionError:
+        except ImplementError:
             continue
         m = evaluate(red)
         tried.append((red.order, m))
@@ -188,7 +180,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
                 <= reference["max_increase_db_residual"] + tol_increase_db):
             return red, m, tried
     stable = [o for o, m in tried if m["stable_with_truth"]]
-    raise UnstableReductionError(
+    raise ImplementError(
         "no reduced order keeps the full design's performance "
         f"(mode 1 within {tol_mode1_db} dB, increase within +{tol_increase_db} dB); "
         + (f"the lowest stable order found is {min(stable)}" if stable else
@@ -216,7 +208,7 @@ def loop_weight(gp, K):
     A, B2, C2 = gp.A, gp.B2, gp.C2
     Ak, Bk, Ck, Dk = _abcd(K)
     if np.any(gp.D22) or np.any(Dk):
-        raise ReductionError("the closed-loop weight needs D22 = 0 and a strictly proper "
+        raise ImplementError("the closed-loop weight needs D22 = 0 and a strictly proper "
                              "controller")
     Acl = np.block([[A, B2 @ Ck], [Bk @ C2, Ak]])
     Bcl = np.vstack([B2, np.zeros((Ak.shape[0], B2.shape[1]))])
@@ -247,7 +239,7 @@ def weighted_truncation(K, order, W) -> Reduced:
     n = A.shape[0]
     order = check_order(order, n)
     if np.max(np.linalg.eigvals(A).real) >= 0:
-        raise ReductionError("the weighted reduction needs a stable controller; use "
+        raise ImplementError("the weighted reduction needs a stable controller; use "
                              "balanced_truncation (it keeps the unstable part)")
     Aw, Bw, Cw, Dw = (np.atleast_2d(np.asarray(M, dtype=float)) for M in W)
     nw = Aw.shape[0]

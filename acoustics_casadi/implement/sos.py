@@ -18,15 +18,12 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.signal as sig
 
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.errors import ImplementError
 
-__all__ = ["SosError", "SosCheck", "ss_to_sos", "sos_response", "sos_filter", "check_sos",
+__all__ = ["SosCheck", "ss_to_sos", "sos_response", "sos_filter", "check_sos",
            "zeros_poles"]
-
-
-class SosError(InputError):
-    """A controller that cannot be written as a SISO cascade of sections."""
 
 
 def zeros_poles(K: DiscreteSystem, inf_tol=1e8):
@@ -39,8 +36,8 @@ def zeros_poles(K: DiscreteSystem, inf_tol=1e8):
         Generalized eigenvalues larger than this (in modulus) are zeros at infinity.
     """
     if K.D.shape != (1, 1):
-        raise SosError(f"the SOS cascade needs a SISO controller, got {K.D.shape[0]} outputs x "
-                       f"{K.D.shape[1]} inputs")
+        raise ImplementError(f"the SOS cascade needs a SISO controller, got {K.D.shape[0]} outputs x "
+                             f"{K.D.shape[1]} inputs")
     n = K.order
     M = np.block([[K.A, K.B], [K.C, K.D]])
     N = np.zeros((n + 1, n + 1))
@@ -69,7 +66,7 @@ def _pair(zeros, poles):
     zc, zr = _groups(zeros)
     n_inf = len(poles) - len(zeros)
     if n_inf < 0:
-        raise SosError("the controller has more zeros than poles (it is not causal)")
+        raise ImplementError("the controller has more zeros than poles (it is not causal)")
     singles = list(zr) + [np.inf] * n_inf
     sections = [[p, np.conj(p)] for p in pc]
     pr = sorted(pr, key=abs)
