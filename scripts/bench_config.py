@@ -44,7 +44,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
 
     t = time.perf_counter()
-    from acoustics_casadi.config import ConfigError, load_model, parse_model
+    from acoustics_casadi.config import load_model, parse_model
+    from acoustics_casadi.config.errors import ConfigError
     print(f"import acoustics_casadi.config: {1e3 * (time.perf_counter() - t):.0f} ms")
 
     for path in sorted((ROOT / "models").glob("*.toml")):

@@ -14,7 +14,8 @@ import numpy as np
 import pytest
 import tomli_w
 
-from acoustics_casadi.config import ConfigError, ModelConfig, load_model, parse_model
+from acoustics_casadi.config import ModelConfig, load_model, parse_model
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.config.reference import reference_markdown, reference_rows
 from helpers import load_edited
 

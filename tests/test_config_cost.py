@@ -14,9 +14,9 @@ from pathlib import Path
 import pytest
 
 from acoustics_casadi.cli.main import main
-from acoustics_casadi.config import ConfigError, load_model, parse_model
-from acoustics_casadi.config import cost as cost_mod
-from acoustics_casadi.config.cost import CostError, check_cost, estimate
+from acoustics_casadi.config import cost as cost_mod, load_model, parse_model
+from acoustics_casadi.config.cost import check_cost, estimate
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.config.sanity import decay_time_estimate_s, first_mode_hz, model_warnings
 from helpers import build_fem, load
 
@@ -76,7 +76,7 @@ def test_every_shipped_model_fits_and_has_no_warning(path):
 
 # ----------------------------------------------------------------------------- refusal
 def test_100000_truth_modes_are_refused_by_memory_with_the_fix():
-    with pytest.raises(CostError) as err:
+    with pytest.raises(ConfigError) as err:
         check_cost(parse_model(BIG, "m.toml"))
     msg = str(err.value)
     line = next(i for i, s in enumerate(BIG.splitlines(), 1) if s.startswith("n_modes = 100000"))
@@ -95,7 +95,7 @@ def test_100000_truth_modes_are_refused_by_memory_with_the_fix():
 def test_the_refusal_follows_the_machine(monkeypatch):
     cfg = load("paper2d")
     monkeypatch.setattr(cost_mod, "machine_memory", lambda: 0.25 * 1024 ** 3)
-    with pytest.raises(CostError, match="this machine has 256 MiB"):
+    with pytest.raises(ConfigError, match="this machine has 256 MiB"):
         check_cost(cfg)
     monkeypatch.setattr(cost_mod, "machine_memory", lambda: None)       # unknown: not refused
     assert check_cost(cfg).fits
@@ -272,9 +272,9 @@ def test_a_too_fine_mesh_names_the_key_that_sets_it():
     cabin = (ROOT / "models" / "cabin2d.toml").read_text()
     text = _swap("h = 0.05 ", "h = 0.0002 ", cabin)
     line = next(i for i, s in enumerate(text.splitlines(), 1) if s.startswith("h = 0.0002"))
-    with pytest.raises(CostError, match=rf"^c.toml, line {line}: geometry.h: .*a larger "
+    with pytest.raises(ConfigError, match=rf"^c.toml, line {line}: geometry.h: .*a larger "
                                         rf"\[geometry\] h"):
         check_cost(parse_model(text, "c.toml"))
     grid = _swap("nx = 24 ", "nx = 20000 ", _swap("ny = 20 ", "ny = 20000 "))
-    with pytest.raises(CostError, match=r"geometry.nx: .*nominal FEM \(400,040,001 DOF"):
+    with pytest.raises(ConfigError, match=r"geometry.nx: .*nominal FEM \(400,040,001 DOF"):
         check_cost(parse_model(grid, "p.toml"))      # 20001^2 nodes of a 20000 x 20000 grid

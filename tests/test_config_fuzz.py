@@ -25,8 +25,9 @@ import tomli_w
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from acoustics_casadi.config import ConfigError, load_model, parse_model
+from acoustics_casadi.config import load_model, parse_model
 from acoustics_casadi.config.cost import check_cost, estimate
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.config.sanity import model_warnings
 
 ROOT = Path(__file__).resolve().parents[1]

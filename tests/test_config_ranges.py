@@ -13,8 +13,8 @@ from pathlib import Path
 import pytest
 from pydantic import BaseModel
 
-from acoustics_casadi.config import ConfigError, load_model, parse_model
-from acoustics_casadi.config import schema
+from acoustics_casadi.config import load_model, parse_model, schema
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.config.reference import reference_markdown, reference_rows
 from acoustics_casadi.core.errors import NumericalError
 

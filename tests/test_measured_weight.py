@@ -11,7 +11,7 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi.config.base import ConfigError
+from acoustics_casadi.config.errors import ConfigError
 
 from helpers import (compute, kinds_without, direct_siso_response, load, load_edited, model_data, model_truth,
                      parse, toml_text)

@@ -100,7 +100,7 @@ def test_robustness_table_of_a_model_file_is_validated_and_used():
     the options object of the study, and the design point shared with the perturbation engine."""
     from acoustics_casadi.analysis import robustness as rb
     from acoustics_casadi.config import robustness as rc
-    from acoustics_casadi.config.base import ConfigError
+    from acoustics_casadi.config.errors import ConfigError
 
     from helpers import load_edited
 
@@ -161,7 +161,7 @@ def test_humidity_sweep_is_opt_in_and_bounded_by_saturation():
     m = res["margins"]["humidity"]
     assert m["margin_above_percent"] == 100.0 and m["bounded_by_range"]
     assert "margin_below_percent" not in m and m["search_range"] == [0.0, 100.0]
-    from acoustics_casadi.config.base import ConfigError
+    from acoustics_casadi.config.errors import ConfigError
 
     with pytest.raises(ConfigError, match="humidity_pct"):       # refused before any design
         opts.replace(humidity_pct=(0.0, 150.0))
@@ -179,7 +179,7 @@ def test_mimo_study_completes_and_says_why_the_scalar_check_is_left_out(tmp_path
 
 
 def test_obstacles_are_validated_and_need_a_fem_truth():
-    from acoustics_casadi.config.base import ConfigError
+    from acoustics_casadi.config.errors import ConfigError
 
     with pytest.raises(ConfigError, match="obstacle 1"):
         QUICK.replace(obstacles=[[[0.5, 0.4], [0.1, 0.2]]])

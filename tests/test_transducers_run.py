@@ -13,7 +13,7 @@ import warnings
 import numpy as np
 import pytest
 
-from acoustics_casadi.config.base import ConfigError
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.plant import transducers as td
 
 from helpers import compute, load, load_edited, model_data, model_truth, parse, toml_text

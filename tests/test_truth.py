@@ -5,7 +5,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.config import ConfigError, load_model
+from acoustics_casadi.config import load_model
+from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.truth import box_modal_model, cuboid_modes, rectangle_modal_model
 from acoustics_casadi.run.build import build_fem, build_truth, truth_mesh

@@ -14,15 +14,10 @@ from typing import Annotated
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
-from acoustics_casadi.config.checks import FieldError
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.config.errors import ConfigError, FieldError
 
-__all__ = ["ConfigError", "Table", "Number", "Vector", "Interval", "LENGTH_RANGE_M",
+__all__ = ["Table", "Number", "Vector", "Interval", "LENGTH_RANGE_M",
            "LENGTH_HINT", "COORD_RANGE_M", "fmt_number", "range_message"]
-
-
-class ConfigError(InputError):
-    """A model file that cannot be used; the message names the file, line and key."""
 
 
 # ----------------------------------------------------------------------------- field helpers

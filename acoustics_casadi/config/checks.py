@@ -9,18 +9,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from acoustics_casadi.config.errors import FieldError
 
-__all__ = ["FieldError", "dimension", "bounds", "polygon", "source_placement", "default_alpha",
+__all__ = ["dimension", "bounds", "polygon", "source_placement", "default_alpha",
            "rigid_mode_hz", "implementation", "transducers", "measured_weight", "model"]
-
-
-class FieldError(ValueError):
-    """A value refused by a validator; ``path`` is the key (tuple of str / int) it concerns."""
-
-    def __init__(self, path: tuple, message: str):
-        super().__init__(message)
-        self.path = tuple(path)
-        self.message = message
 
 
 def dimension(geo) -> int | None:

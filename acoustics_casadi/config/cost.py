@@ -10,8 +10,8 @@ truth model and closed loop ``(2 n_truth + controller states)^2`` with its compl
 eigendecomposition, spectra ``n_points x states``, responses ``n_samples x states``).
 
 :func:`check_cost` refuses a model that would not fit this machine's memory
-(:class:`CostError`, a :class:`~acoustics_casadi.config.base.ConfigError` naming the key to
-change and its line) and returns the estimate, whose :attr:`CostEstimate.long` says when the run
+(a :class:`~acoustics_casadi.config.errors.ConfigError` naming the key to change and its
+line) and returns the estimate, whose :attr:`CostEstimate.long` says when the run
 would take more than :data:`LONG_S`. The estimates are rough (a factor of a few); they serve to
 refuse what cannot work and to say what will take long, before the work starts.
 """
@@ -24,9 +24,9 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from acoustics_casadi.config.base import ConfigError
+from acoustics_casadi.config.errors import ConfigError
 
-__all__ = ["CostError", "CostItem", "CostEstimate", "estimate", "check_cost", "machine_memory",
+__all__ = ["CostItem", "CostEstimate", "estimate", "check_cost", "machine_memory",
            "LONG_S", "MEMORY_FRACTION"]
 
 #: A run estimated longer than this (s) is announced before it starts.
@@ -41,10 +41,6 @@ _BASE_BYTES = 0.5 * _GIB   # the interpreter, numpy, scipy, CasADi, matplotlib
 _BASE_S = 3.0              # imports, files (figures: a few seconds more)
 _SIM_FLOPS = 6e9           # the closed-loop right-hand sides of CVODES (calibrated on paper2d)
 _DESIGN_S = 0.3            # fixed cost of one design (gamma search, checks)
-
-
-class CostError(ConfigError):
-    """A model file whose run would not fit this machine (the message says what to lower)."""
 
 
 @dataclass
@@ -375,7 +371,7 @@ def check_cost(cfg) -> CostEstimate:
 
     Raises
     ------
-    CostError
+    ConfigError
         ``FILE, line N: key: needs about X GiB for ...; this machine has Y GiB: lower ...``.
     """
     est = estimate(cfg)
@@ -395,10 +391,10 @@ def check_cost(cfg) -> CostEstimate:
     if key == ("truth", "n_modes"):
         advice += f" (to about {_modes_that_fit(cfg, est):,})"
     need = worst.bytes + _BASE_BYTES if worst.bytes > budget else est.peak_bytes
-    raise CostError(f"{where}: {_dotted(key)}: the run needs about "
-                    f"{format_bytes(need)} of memory for the {worst.what}; this "
+    raise ConfigError(f"{where}: {_dotted(key)}: the run needs about "
+                      f"{format_bytes(need)} of memory for the {worst.what}; this "
 
-                    f"machine has {format_bytes(est.machine_bytes)}: {advice}")
+                      f"machine has {format_bytes(est.machine_bytes)}: {advice}")
 
 
 def _modes_that_fit(cfg, est: CostEstimate) -> int:

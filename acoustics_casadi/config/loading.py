@@ -18,9 +18,8 @@ from pydantic import BaseModel, ValidationError
 
 from acoustics_casadi.config import schema
 from acoustics_casadi.config.base import fmt_number, range_message
-
-from acoustics_casadi.config.checks import FieldError
-from acoustics_casadi.config.schema import ConfigError, ModelConfig
+from acoustics_casadi.config.errors import ConfigError, FieldError
+from acoustics_casadi.config.schema import ModelConfig
 from acoustics_casadi.config.textfile import check_nesting, decode
 
 __all__ = ["load_model", "parse_model", "replace"]

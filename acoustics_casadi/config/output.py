@@ -12,7 +12,7 @@ from typing import Annotated, Literal
 from pydantic import BeforeValidator, Field, model_validator
 
 from acoustics_casadi.config.base import Number, Table, _f, _tupled
-from acoustics_casadi.config.checks import FieldError
+from acoustics_casadi.config.errors import FieldError
 
 __all__ = ["ReportConfig", "ImplementationConfig", "FIGURE_FORMATS", "ROUTES"]
 

@@ -12,9 +12,8 @@ from typing import Annotated
 
 from pydantic import BeforeValidator, Field, model_validator
 
-from acoustics_casadi.config.base import (COORD_RANGE_M, ConfigError, Interval, Number, Table, _f,
-                                          _tupled)
-from acoustics_casadi.config.checks import FieldError
+from acoustics_casadi.config.base import COORD_RANGE_M, Interval, Number, Table, _f, _tupled
+from acoustics_casadi.config.errors import ConfigError, FieldError
 from acoustics_casadi.core.air import T_DESIGN_DEGC
 
 __all__ = ["RobustnessConfig", "T_DESIGN_DEGC"]
@@ -124,7 +123,7 @@ class RobustnessConfig(Table):
     @classmethod
     def from_mapping(cls, data) -> "RobustnessConfig":
         """Options from a ``[robustness]`` mapping (``None``: the defaults); unknown keys and bad
-        values raise :class:`~acoustics_casadi.config.base.ConfigError` naming the key."""
+        values raise :class:`~acoustics_casadi.config.errors.ConfigError` naming the key."""
         if data is None:
             return cls()
         if isinstance(data, cls):

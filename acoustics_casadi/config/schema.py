@@ -22,10 +22,9 @@ from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainVal
 
 from acoustics_casadi.config import checks
 from acoustics_casadi.config.base import (COORD_RANGE_M, LENGTH_HINT,  # noqa: F401
-                                          ConfigError, Interval, Number, Table, Vector, _f,
-                                          _tupled)
-from acoustics_casadi.config.checks import FieldError
+                                          Interval, Number, Table, Vector, _f, _tupled)
 from acoustics_casadi.config.designs import HinfConfig, LQGConfig, RateFeedbackConfig, design_fields
+from acoustics_casadi.config.errors import ConfigError, FieldError
 from acoustics_casadi.config.geometry import (_GEOMETRIES, GEOMETRY_KEYS,  # noqa: F401
                                               GEOMETRY_KINDS, BoxGeometry,
                                               ExtrudedPolygonGeometry, GeometryConfig,
@@ -37,7 +36,7 @@ from acoustics_casadi.config.transducers import (LoudspeakerConfig, MicrophoneCo
 from acoustics_casadi.config.weights import FilterConfig, MeasuredWeightConfig, WeightsConfig
 
 __all__ = [
-    "ConfigError", "ModelConfig",
+    "ModelConfig",
     "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
     "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
     "SensorConfig", "NominalConfig", "FilterConfig", "MeasuredWeightConfig", "WeightsConfig",

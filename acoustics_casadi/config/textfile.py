@@ -8,7 +8,7 @@ deeper than :data:`MAX_DEPTH` before the TOML parser recurses into them.
 
 from __future__ import annotations
 
-from acoustics_casadi.config.base import ConfigError
+from acoustics_casadi.config.errors import ConfigError
 
 __all__ = ["MAX_DEPTH", "decode", "check_nesting"]
 

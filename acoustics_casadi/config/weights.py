@@ -14,7 +14,7 @@ from typing import Annotated, Literal, Union
 from pydantic import Discriminator, Tag, model_validator
 
 from acoustics_casadi.config.base import Number, Table, _f
-from acoustics_casadi.config.checks import FieldError
+from acoustics_casadi.config.errors import FieldError
 
 __all__ = ["FilterConfig", "MeasuredWeightConfig", "WeightsConfig", "ActuatorWeight"]
 
