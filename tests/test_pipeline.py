@@ -326,10 +326,10 @@ def test_run_writes_the_dsp_export_of_the_default_design(dsp_run):
 def test_a_sample_rate_below_twice_the_nominal_fem_modes_is_refused_before_the_synthesis():
     from types import SimpleNamespace
 
-    from acoustics_casadi.run.designs import PipelineError
+    from acoustics_casadi.run.errors import RunError
     from acoustics_casadi.run.implementation import check_implementation
 
     cfg = load_model(ROOT / "models" / "paper2d_dsp.toml")
     check_implementation(cfg, SimpleNamespace(frequencies_hz=np.array([100.0, 1999.0])))
-    with pytest.raises(PipelineError, match="twice the highest nominal mode"):
+    with pytest.raises(RunError, match="twice the highest nominal mode"):
         check_implementation(cfg, SimpleNamespace(frequencies_hz=np.array([100.0, 2001.0])))

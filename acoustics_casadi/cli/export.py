@@ -26,13 +26,10 @@ from pathlib import Path
 
 import numpy as np
 
+from acoustics_casadi.cli.errors import CLIError
 from acoustics_casadi.core.errors import InputError
 
 __all__ = ["add_parser", "run_export", "load_run"]
-
-
-class RunFolderError(InputError):
-    """A run folder that lacks what the export needs."""
 
 
 def add_parser(subparsers):
@@ -71,8 +68,8 @@ def add_parser(subparsers):
 
 def _npz(path):
     if not path.is_file():
-        raise RunFolderError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
-                             "`acoustics-casadi run`")
+        raise CLIError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
+                       "`acoustics-casadi run`")
     d = np.load(path)
     return {k: d[k] for k in d.files}
 
@@ -84,10 +81,10 @@ def _exportable(results, entry, controller):
     try:
         k = kind(entry.get("kind"))
     except DesignError as exc:
-        raise RunFolderError(f"{controller!r}: {exc}") from None
+        raise CLIError(f"{controller!r}: {exc}") from None
     if not k.exportable:
         ok = {x.name for x in kinds() if x.exportable}
-        raise RunFolderError(
+        raise CLIError(
             f"{controller!r} is a {entry.get('kind')} controller ({k.title}), which the export "
             f"cannot put on a DSP; choose one of "
             f"{[c['name'] for c in results.get('controllers', []) if c.get('kind') in ok]}")
@@ -134,8 +131,8 @@ def _plant_file(path, results, freqs, coupled, label):
     d = _npz(path)
     for key in ("input_names", "output_names"):
         if key not in d:
-            raise RunFolderError(f"{str(path)!r} has no {key}: RUN_DIR must be a folder written "
-                                 "by `acoustics-casadi run`")
+            raise CLIError(f"{str(path)!r} has no {key}: RUN_DIR must be a folder written "
+                           "by `acoustics-casadi run`")
     inputs, outputs = _signals_of(d, results, coupled)
     n = d["A"].shape[0]
     return Plant(A=d["A"], B=d["B"], C=d["C"], D=d["D"], inputs=inputs, outputs=outputs,
@@ -175,18 +172,18 @@ def load_run(run_dir, controller, model=None):
     try:
         results = json.loads((run / "results.json").read_text())
     except OSError as exc:
-        raise RunFolderError(f"no results.json in {str(run)!r}: RUN_DIR must be a folder written "
-                             "by `acoustics-casadi run`") from exc
+        raise CLIError(f"no results.json in {str(run)!r}: RUN_DIR must be a folder written "
+                       "by `acoustics-casadi run`") from exc
     names = [c["name"] for c in results.get("controllers", [])]
     if controller not in names:
-        raise RunFolderError(f"no controller named {controller!r} in the run; it has {names}")
+        raise CLIError(f"no controller named {controller!r} in the run; it has {names}")
     entry = results["controllers"][names.index(controller)]
     k = _exportable(results, entry, controller)
     candidates = [run / "model.toml", model, results.get("model_file")]
     path = next((Path(p) for p in candidates if p is not None and Path(p).is_file()), None)
     if path is None:
-        raise RunFolderError("the weights are read from the model file: RUN_DIR has no "
-                             "model.toml and results.json's model_file is missing; pass --model")
+        raise CLIError("the weights are read from the model file: RUN_DIR has no "
+                       "model.toml and results.json's model_file is missing; pass --model")
     cfg = load_model(path)
     coupled = bool(results.get("transducers"))          # volts to volts: the coupled plant's units
     sysdir = run / "systems"
@@ -266,17 +263,17 @@ def _state_partition(g, cfg, results, weights):
         if all(v and v == list(range(v[0], v[-1] + 1)) for v in idx.values()):
             return {p: slice(v[0], v[-1] + 1) for p, v in idx.items()}
     if cfg.weights.actuator.kind == "measured" or results.get("transducers"):
-        raise RunFolderError("the generalized plant file has no state partition (a run folder of "
-                             "an older version): run the model again")
+        raise CLIError("the generalized plant file has no state partition (a run folder of "
+                       "an older version): run the model again")
     W_a = weights.from_config(cfg.weights.actuator)
     W_s = weights.from_config(cfg.weights.performance)
     nu = len(results["signals"]["controls"])
     n_modes = results["nominal"]["n_modes"]
     nxa, nxs = W_a.nstates * nu, W_s.nstates * 2 * n_modes
     if nx != nxa + nxs + 2 * n_modes:
-        raise RunFolderError(f"the generalized plant has {nx} states but the model file's weights "
-                             f"and {n_modes} nominal modes give {nxa + nxs + 2 * n_modes}: the "
-                             f"model file is not the run's; pass the right --model")
+        raise CLIError(f"the generalized plant has {nx} states but the model file's weights "
+                       f"and {n_modes} nominal modes give {nxa + nxs + 2 * n_modes}: the "
+                       f"model file is not the run's; pass the right --model")
     return {"x_a": slice(0, nxa), "x_s": slice(nxa, nxa + nxs), "x_p": slice(nxa + nxs, nx)}
 
 
@@ -290,8 +287,8 @@ def run_export(args) -> int:
     res, cfg = r["results"], r["cfg"]
     sig = res["signals"]
     if len(sig["controls"]) != 1 or len(sig["sensors"]) != 1:
-        raise RunFolderError("the export handles one loudspeaker and one microphone; this run "
-                             f"has {len(sig['controls'])} and {len(sig['sensors'])}")
+        raise CLIError("the export handles one loudspeaker and one microphone; this run "
+                       f"has {len(sig['controls'])} and {len(sig['sensors'])}")
     entry = r["entry"]
     ref = {k: entry.get(k) for k in ("stable_with_truth", "reduction_db_at_mode1",
                                      "max_increase_db_residual", "max_reduction_db_controlled",

@@ -18,15 +18,11 @@ import dataclasses
 import time
 from pathlib import Path
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.run.errors import RunError
 
-__all__ = ["BuildError", "source_specs", "sensor_positions", "build_mesh", "build_fem",
+__all__ = ["source_specs", "sensor_positions", "build_mesh", "build_fem",
            "build_weight", "build_weights", "truth_mesh", "build_truth", "control_source_volume",
            "build_transducers", "build_plant", "build_plants", "measured_actuator_weight"]
-
-
-class BuildError(InputError):
-    """A model file whose objects cannot be built (e.g. H-infinity weights not given)."""
 
 
 def source_specs(cfg) -> dict:
@@ -96,8 +92,8 @@ def build_weight(filter_cfg):
 
     f = filter_cfg
     if f.kind == "measured":
-        raise BuildError("a measured W_a is fitted over the models' |Delta|: build it with "
-                         "measured_actuator_weight(cfg, nominal, truth)")
+        raise RunError("a measured W_a is fitted over the models' |Delta|: build it with "
+                       "measured_actuator_weight(cfg, nominal, truth)")
     return weights.weight_filter(f.kind, f.order, f.cutoff_hz, f.ripple_db)
 
 
@@ -129,8 +125,8 @@ def measured_actuator_weight(cfg, nominal, truth):
     opts = {"order": int(f.order), "margin": float(f.margin), "floor": float(f.floor)}
     f_min = float(f.f_min_hz)
     if not f_min < cfg.spectra.f_max_hz:
-        raise BuildError(f"[weights.actuator] f_min_hz = {f_min:g} Hz must lie below [spectra] "
-                         f"f_max_hz = {cfg.spectra.f_max_hz:g} Hz")
+        raise RunError(f"[weights.actuator] f_min_hz = {f_min:g} Hz must lie below [spectra] "
+                       f"f_max_hz = {cfg.spectra.f_max_hz:g} Hz")
     grid = np.geomspace(f_min, float(cfg.spectra.f_max_hz), int(f.n_points))
     control = next(s.name for s in cfg.sources if s.role == "control")
     W_a, fit = shaped_actuator_weight(nominal, truth, grid, control=control,
@@ -156,16 +152,16 @@ def build_weights(cfg, nominal=None, truth=None):
 
     Raises
     ------
-    BuildError
+    RunError
         A weight is not given (H-infinity designs need both), or a measured ``W_a`` without the
         models.
     """
     missing = [k for k in ("actuator", "performance") if getattr(cfg.weights, k) is None]
     if missing:
-        raise BuildError(f"H-infinity designs need [weights.{missing[0]}] in the model file")
+        raise RunError(f"H-infinity designs need [weights.{missing[0]}] in the model file")
     if cfg.weights.actuator.kind == "measured":
         if nominal is None or truth is None:
-            raise BuildError("a measured W_a needs the nominal and the truth model")
+            raise RunError("a measured W_a needs the nominal and the truth model")
         W_a = measured_actuator_weight(cfg, nominal, truth)[0]
     else:
         W_a = build_weight(cfg.weights.actuator)
@@ -203,8 +199,8 @@ def truth_mesh(cfg):
                 f"grid {geo.nx * r} x {geo.ny * r} x {geo.nz * r} (nominal x{r})")
     if geo.kind == "mesh":
         if cfg.truth.mesh_file is None:
-            raise BuildError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
-                             "(a finer mesh of the same room)")
+            raise RunError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
+                           "(a finer mesh of the same room)")
         path = _file(cfg, cfg.truth.mesh_file)
         return Mesh.read(path), f"mesh file {path.name}"
     from acoustics_casadi.fem import geometry
@@ -228,9 +224,9 @@ def _analytic_sources(cfg) -> dict:
     out = {}
     for s in cfg.sources:
         if s.region is not None:
-            raise BuildError(f"source {s.name!r} is given as the mesh region {s.region!r}; the "
-                             f"analytic truth model needs a box or a point: give one, or use "
-                             f"[truth] kind = \"fem\"")
+            raise RunError(f"source {s.name!r} is given as the mesh region {s.region!r}; the "
+                           f"analytic truth model needs a box or a point: give one, or use "
+                           f"[truth] kind = \"fem\"")
         out[s.name] = s.spec()
     return out
 
@@ -268,7 +264,7 @@ def build_truth(cfg, mesh=None, method=None):
 
     Raises
     ------
-    ModalError, BuildError
+    ModalError, RunError
         Transducers or a geometry the truth model cannot take.
     """
     from acoustics_casadi.modal import truth
@@ -277,8 +273,8 @@ def build_truth(cfg, mesh=None, method=None):
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
     if t.kind == "analytic":
         if geo.kind not in ("rectangle", "box") or cfg.damping.walls or zeta is None:
-            raise BuildError("an analytic truth model needs a rigid rectangle or box and a modal "
-                             "damping ratio: set [truth] kind = \"fem\"")
+            raise RunError("an analytic truth model needs a rigid rectangle or box and a modal "
+                           "damping ratio: set [truth] kind = \"fem\"")
         lengths = (geo.lx, geo.ly) if geo.kind == "rectangle" else (geo.lx, geo.ly, geo.lz)
         make = truth.rectangle_modal_model if geo.kind == "rectangle" else truth.box_modal_model
         return make(*lengths, med.c, med.rho, t.n_modes, zeta, _analytic_sources(cfg),
@@ -320,9 +316,9 @@ def control_source_volume(cfg, fem=None) -> float:
     if src.point is not None:
         return 1.0
     if fem is None:
-        raise BuildError(f"the loudspeaker's source {src.name!r} is the mesh region "
-                         f"{src.region!r}: its size comes from the nominal FEM mesh, which this "
-                         f"run does not have; give the source as a box")
+        raise RunError(f"the loudspeaker's source {src.name!r} is the mesh region "
+                       f"{src.region!r}: its size comes from the nominal FEM mesh, which this "
+                       f"run does not have; give the source as a box")
     mesh = fem.mesh
     return float(mesh.cell_measures()[mesh.regions[src.region]].sum())
 
@@ -346,8 +342,8 @@ def build_transducers(cfg, fem=None) -> dict | None:
     ls, mic = t.loudspeaker, t.microphone
     dim = fem.mesh.dim if fem is not None else len(cfg.sensors[0].position)
     if dim == 3 and t.depth is not None:
-        raise BuildError("[transducers] depth is the thickness of a 2-D room; this room is 3-D: "
-                         "remove it")
+        raise RunError("[transducers] depth is the thickness of a 2-D room; this room is 3-D: "
+                       "remove it")
     return {"speaker": Loudspeaker(Re=ls.Re, Le=ls.Le, Bl=ls.Bl, Mms=ls.Mms, Cms=ls.Cms,
                                    Rms=ls.Rms, Sd=ls.Sd, name=ls.name),
             "microphone": Microphone(sensitivity=mic.sensitivity, cutoff_hz=mic.cutoff_hz,

@@ -10,16 +10,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis.designs import Design, DesignKind, kinds
 
-__all__ = ["PipelineError", "Transducers", "DesignRequest", "design_requests",
+__all__ = ["Transducers", "DesignRequest", "design_requests",
            "design_controllers", "needs_weights"]
-
-
-class PipelineError(InputError):
-    """A model file that the run cannot carry out (missing sources, weights, ...)."""
 
 
 def _one_or_list(names):
@@ -39,12 +35,12 @@ class Transducers:
         """From a model file; refuses one without a primary, a control source or a microphone."""
         prim, ctrl, sens = cfg.primary_sources, cfg.control_sources, cfg.sensor_names
         if len(prim) < 1:
-            raise PipelineError("the model file needs a source with role = \"primary\" (the noise)")
+            raise RunError("the model file needs a source with role = \"primary\" (the noise)")
         if len(ctrl) < 1:
-            raise PipelineError("the model file needs at least one source with role = \"control\" "
-                                "(a loudspeaker)")
+            raise RunError("the model file needs at least one source with role = \"control\" "
+                           "(a loudspeaker)")
         if len(sens) < 1:
-            raise PipelineError("the model file needs at least one [[sensors]] microphone")
+            raise RunError("the model file needs at least one [[sensors]] microphone")
         return cls(tuple(prim), tuple(ctrl), tuple(sens))
 
     @property
@@ -113,7 +109,7 @@ def design_controllers(requests, nominal, weights, progress: Progress | None = N
     """
     progress = progress or Progress(quiet=True)
     if needs_weights(requests) and weights is None:
-        raise PipelineError("H-infinity designs need [weights.actuator] and [weights.performance]")
+        raise RunError("H-infinity designs need [weights.actuator] and [weights.performance]")
     designs = []
     for r in requests:
         d = r.kind.design(nominal, weights, r.table, r.value)

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.run.designs import PipelineError
+from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis.designs import kind
 
 __all__ = ["check_implementation", "implementation_controller", "export_implementation"]
@@ -49,9 +49,9 @@ def check_implementation(cfg, nominal):
         return
     f_top = float(np.max(nominal.frequencies_hz))
     if imp.fs_hz < 2 * f_top:
-        raise PipelineError(f"[implementation] fs_hz = {imp.fs_hz:g} Hz is below twice the "
-                            f"highest nominal mode ({f_top:.1f} Hz): use fs_hz >= "
-                            f"{2 * f_top:.0f}")
+        raise RunError(f"[implementation] fs_hz = {imp.fs_hz:g} Hz is below twice the "
+                       f"highest nominal mode ({f_top:.1f} Hz): use fs_hz >= "
+                       f"{2 * f_top:.0f}")
 
 
 def export_implementation(run, folder, progress=None) -> dict:
@@ -71,8 +71,8 @@ def export_implementation(run, folder, progress=None) -> dict:
     name = implementation_controller(cfg)
     design = next((d for d in run.designs if d.name == name), None)
     if design is None or not design.kind.exportable:
-        raise PipelineError(f"[implementation] controller {name!r} is not an exportable design "
-                            f"of the run ({[d.name for d in run.designs if d.kind.exportable]})")
+        raise RunError(f"[implementation] controller {name!r} is not an exportable design "
+                       f"of the run ({[d.name for d in run.designs if d.kind.exportable]})")
     entry = run.results.controller(name)
     ref = {k: entry.get(k) for k in _REFERENCE_KEYS}
     ref["stable_with_truth"] = bool(entry.stable_with_truth)

@@ -47,20 +47,21 @@ from pathlib import Path
 from acoustics_casadi.config.cost import check_cost
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
-from acoustics_casadi.run.designs import (Design, PipelineError, Transducers, design_controllers,
-                                          design_requests, needs_weights)
-from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
-                                           evaluate_controller, simulate, spectra, truth_zeta)
+from acoustics_casadi.persistence.files import check_output
+from acoustics_casadi.persistence.results import RunResult
 from acoustics_casadi.run.build import (build_fem, build_plants, build_truth, build_weight,
                                         build_weights, measured_actuator_weight)
-from acoustics_casadi.synthesis.generalized import Weights
-from acoustics_casadi.persistence.files import check_output
+from acoustics_casadi.run.designs import (Design, Transducers, design_controllers, design_requests,
+                                          needs_weights)
+from acoustics_casadi.run.errors import RunError
+from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
+                                           evaluate_controller, simulate, spectra, truth_zeta)
 from acoustics_casadi.run.implementation import check_implementation
 from acoustics_casadi.run.outputs import write_outputs
-from acoustics_casadi.persistence.results import RunResult
 from acoustics_casadi.run.summary import room_dimension, summarize
+from acoustics_casadi.synthesis.generalized import Weights
 
-__all__ = ["Design", "RunData", "PipelineError", "compute_run", "run_model", "write_outputs",
+__all__ = ["Design", "RunData", "compute_run", "run_model", "write_outputs",
            "design_controllers", "evaluate_controller", "compare_single_loudspeakers"]
 
 
@@ -145,7 +146,7 @@ def _weights(cfg, requests, plants):
     if not needs_weights(requests):
         return None, None
     if cfg.weights.actuator is None or cfg.weights.performance is None:
-        raise PipelineError("H-infinity designs need [weights.actuator] and [weights.performance]")
+        raise RunError("H-infinity designs need [weights.actuator] and [weights.performance]")
     if cfg.weights.actuator.kind == "measured":
         W_a, info = measured_actuator_weight(cfg, *plants)
         return Weights(W_a, build_weight(cfg.weights.performance)), info

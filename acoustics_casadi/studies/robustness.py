@@ -31,9 +31,9 @@ import numpy as np
 from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
+from acoustics_casadi.studies.errors import StudyError
 
 __all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
            "run_robustness", "obstacle_study", "SWEEP_UNITS"]
@@ -43,8 +43,11 @@ SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping
                "walls": ("wall_factor", "factor"), "humidity": ("relative_humidity_pct", "percent")}
 
 
-class RobustnessRunError(InputError):
-    """A model file or option set the robustness study cannot carry out."""
+class RobustnessRunError(StudyError):
+    """A model file or option set the robustness study cannot carry out.
+
+    It stays a class of its own only while ``cli/robustness.py`` imports it; it is to become
+    :class:`~acoustics_casadi.studies.errors.StudyError` (issue 17)."""
 
 
 RobustnessOptions = RobustnessConfig
