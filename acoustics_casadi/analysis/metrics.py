@@ -34,6 +34,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.core.checks import positive_int
 
 __all__ = ["Bands", "frequency_bands", "IncreaseMetrics", "increase_metrics", "largest_increase",
@@ -157,8 +158,8 @@ def largest_increase(f_hz, open_db, closed_db, mask) -> tuple:
     diff = np.asarray(closed_db, dtype=float) - np.asarray(open_db, dtype=float)
     mask = np.asarray(mask, dtype=bool)
     if diff.shape[-1] != f.size or mask.shape != f.shape:
-        raise ValueError(f"spectra of {diff.shape[-1]} points on a grid of {f.size} points "
-                         f"(mask {mask.shape}): give them on the same grid")
+        raise AnalysisError(f"spectra of {diff.shape[-1]} points on a grid of {f.size} points "
+                            f"(mask {mask.shape}): give them on the same grid")
     if not mask.any():
         nan = np.full(diff.shape[:-1], np.nan)
         return nan, nan.copy()
@@ -198,7 +199,7 @@ def increase_metrics(f_hz, open_db, closed_db, truth_freqs_hz, f_max_hz: float |
     f = np.asarray(f_hz, dtype=float)
     fr = np.asarray(truth_freqs_hz, dtype=float).ravel()
     if fr.size < 1:
-        raise ValueError("the metrics need the truth model's natural frequencies (none given)")
+        raise AnalysisError("the metrics need the truth model's natural frequencies (none given)")
     top = f[-1] if f_max_hz is None else float(f_max_hz)
     band = (f > 0) & (f <= top)
     below = band & (f < fr[0])

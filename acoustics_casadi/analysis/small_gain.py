@@ -18,9 +18,9 @@ from __future__ import annotations
 import numpy as np
 
 from acoustics_casadi.analysis import spectra as sp
+from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.synthesis.weight_fit import covering_weight
 
 __all__ = ["measured_delta", "shaped_actuator_weight", "small_gain_check"]
@@ -35,7 +35,7 @@ def _control_channel(plant, name):
     tset = plant.transducers
     if tset is not None and name == getattr(tset, "control", None):
         return _one(have, "control", plant)
-    raise InputError(f"the plant has no control {name!r}; its controls are {list(have)}")
+    raise AnalysisError(f"the plant has no control {name!r}; its controls are {list(have)}")
 
 
 def _sensor_channel(plant, name):
@@ -46,16 +46,16 @@ def _sensor_channel(plant, name):
         return _one([s.name for s in sens], "sensor", plant)
     hits = [s.name for s in sens if name in (s.name, s.position)]
     if not hits:
-        raise InputError(f"the plant has no sensor {name!r}; its sensors are "
-                         f"{[s.name for s in sens]}")
+        raise AnalysisError(f"the plant has no sensor {name!r}; its sensors are "
+                            f"{[s.name for s in sens]}")
     return hits[0]
 
 
 def _one(names, what, plant):
     names = list(names)
     if len(names) != 1:
-        raise InputError(f"the uncertainty here is SISO: name one {what} of the plant "
-                         f"({plant.label or 'plant'} has {names})")
+        raise AnalysisError(f"the uncertainty here is SISO: name one {what} of the plant "
+                            f"({plant.label or 'plant'} has {names})")
     return names[0]
 
 
@@ -89,8 +89,8 @@ def measured_delta(nominal, truth, f_hz, control=None, sensor=None) -> np.ndarra
     """
     for label, name in (("control", control), ("sensor", sensor)):
         if name is not None and not isinstance(name, str):
-            raise InputError(f"{label} must be one name (the uncertainty here is SISO: one control "
-                             f"source to one microphone), got {name!r}")
+            raise AnalysisError(f"{label} must be one name (the uncertainty here is SISO: one "
+                                f"control source to one microphone), got {name!r}")
     f = np.asarray(f_hz, dtype=float).ravel()
     return _siso_response(truth, control, sensor, f) - _siso_response(nominal, control, sensor, f)
 
@@ -154,17 +154,19 @@ def shaped_actuator_weight(nominal, truth, f_hz, order=4, margin=1.25, control=N
     """
     f = np.asarray(f_hz, dtype=float).ravel()
     if f.size == 0 or not np.all(np.isfinite(f)) or np.any(f <= 0):
-        raise InputError("f_hz must be finite frequencies > 0 Hz (the fit is over log frequency)")
+        raise AnalysisError("f_hz must be finite frequencies > 0 Hz (the fit is over log "
+                            "frequency)")
     rel = positive(floor, "floor (of W_a, fraction of max |Delta|)", allow_zero=True)
     if rel >= 1.0:
-        raise InputError(f"floor is a fraction of max |Delta| and must be < 1, got {rel}")
+        raise AnalysisError(f"floor is a fraction of max |Delta| and must be < 1, got {rel}")
     if include_modes:
         f = np.union1d(f, _mode_frequencies((nominal, truth), f))
     mag = np.abs(measured_delta(nominal, truth, f, control, sensor))
     peak = float(mag.max())
     if not peak > 0:
-        raise InputError("Delta = truth - nominal is zero on the whole grid: the truth equals the "
-                         "nominal model there, no uncertainty to shape W_a from; use a fixed W_a")
+        raise AnalysisError("Delta = truth - nominal is zero on the whole grid: the truth equals "
+                            "the nominal model there, no uncertainty to shape W_a from; use a "
+                            "fixed W_a")
     W, info = covering_weight(f, mag, order=order, margin=margin, floor=rel * peak, name="W_a",
                               full_output=True, **fit_options)
     if not full_output:
@@ -204,7 +206,7 @@ def small_gain_check(nominal, truth, K, W_a, f_hz, control=None, sensor=None) ->
     delta = measured_delta(nominal, truth, f, control, sensor)
     Ac, Bc, Cc, Dc = controller_matrices(K)
     if Dc.shape != (1, 1):
-        raise InputError("the small-gain check is for a SISO loop")
+        raise AnalysisError("the small-gain check is for a SISO loop")
     Kf = sp.transfer_response(Ac, Bc, Cc, Dc, f)[0, 0] if Ac.size else np.full(f.size, Dc[0, 0])
     Wa = tuple(np.asarray(m, dtype=float) for m in (W_a.A, W_a.B, W_a.C, W_a.D))
     Wf = sp.transfer_response(*Wa, f)[0, 0] if Wa[0].size else np.full(f.size, Wa[3][0, 0])

@@ -28,6 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.analysis.metrics import PAPER_N_CONTROLLED, frequency_bands
 from acoustics_casadi.core.freqresp import FreqResp
 
@@ -61,9 +62,9 @@ def frequency_grid(f_max_hz: float, n_points: int, poles=(), f_min_hz: float = 0
         Sorted, unique frequencies in Hz.
     """
     if not (np.isfinite(f_max_hz) and f_max_hz > f_min_hz >= 0):
-        raise ValueError(f"need 0 <= f_min_hz < f_max_hz, got {f_min_hz}, {f_max_hz}")
+        raise AnalysisError(f"need 0 <= f_min_hz < f_max_hz, got {f_min_hz}, {f_max_hz}")
     if int(n_points) != n_points or n_points < 2:
-        raise ValueError(f"n_points must be an integer >= 2, got {n_points}")
+        raise AnalysisError(f"n_points must be an integer >= 2, got {n_points}")
     parts = [np.linspace(f_min_hz, f_max_hz, int(n_points))]
     for p in poles:
         fp = np.abs(np.asarray(p, dtype=complex).imag) / (2 * np.pi)
@@ -144,8 +145,8 @@ def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
     names = list(loop.output_names)
     missing = [m for m in sensors if m not in names]
     if missing:
-        raise ValueError(f"microphone(s) {missing} are not outputs of the loop {loop.label!r}; "
-                         f"its outputs are {names[loop.energy_rows.stop:]}")
+        raise AnalysisError(f"microphone(s) {missing} are not outputs of the loop {loop.label!r}; "
+                            f"its outputs are {names[loop.energy_rows.stop:]}")
     rows = [names.index(m) for m in sensors]
     B = loop.B[:, [input_index]]
     C = loop.C[rows]
@@ -189,8 +190,8 @@ def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,
     cd = np.asarray(closed_db, dtype=float)
     fr = np.asarray(truth_freqs_hz, dtype=float)
     if fr.size < n_controlled + 1:
-        raise ValueError(f"the metrics of a {n_controlled}-mode nominal model need the truth "
-                         f"model's mode {n_controlled + 1}; it has {fr.size} modes")
+        raise AnalysisError(f"the metrics of a {n_controlled}-mode nominal model need the truth "
+                            f"model's mode {n_controlled + 1}; it has {fr.size} modes")
     bands = frequency_bands(fr, n_controlled, zeta, f[-1] if f_max_hz is None else f_max_hz)
     hi, lo = bands.residual(f), bands.controlled(f)
     inc = np.max(cd[..., hi] - od[..., hi], axis=-1) if np.any(hi) else np.full(od.shape[:-1], np.nan)

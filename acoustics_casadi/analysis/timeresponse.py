@@ -51,7 +51,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.analysis.errors import AnalysisError
+from acoustics_casadi.core.errors import NumericalError
 
 __all__ = ["EnergyResponse", "impulse_energy", "energy_matrix_exponential", "decay_time",
            "simulate_linear", "modal_form"]
@@ -108,12 +109,12 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
     t = np.asarray(t, dtype=float)
     e = np.asarray(energy, dtype=float)
     if t.shape != e.shape or t.ndim != 1 or t.size < 2:
-        raise InputError("t and energy must be 1-D arrays of the same length (>= 2)")
+        raise AnalysisError("t and energy must be 1-D arrays of the same length (>= 2)")
     if np.any(e < 0) or not np.all(np.isfinite(e)):
-        raise InputError("energy must be finite and >= 0")
+        raise AnalysisError("energy must be finite and >= 0")
     peak = e.max()
     if peak <= 0:
-        raise InputError("the energy is zero everywhere: the source does not excite the room")
+        raise AnalysisError("the energy is zero everywhere: the source does not excite the room")
     thr = peak * 10.0 ** (-drop_db / 10.0)
     i = np.nonzero(e >= thr)[0][-1]
     if i == e.size - 1:
@@ -193,11 +194,12 @@ def _check(A, x0, t, method):
     t = np.asarray(t, dtype=float).ravel()
     n = A.shape[0] if A.ndim == 2 else -1
     if A.shape != (n, n) or x0.shape != (n,):
-        raise InputError(f"A must be square and x0 match it, got {A.shape} and {x0.shape}")
+        raise AnalysisError(f"A must be square and x0 match it, got {A.shape} and {x0.shape}")
     if t.size < 2 or np.any(np.diff(t) <= 0):
-        raise InputError("the time grid must hold >= 2 strictly increasing times")
+        raise AnalysisError("the time grid must hold >= 2 strictly increasing times")
     if method not in METHODS:
-        raise InputError(f"method must be one of {', '.join(map(repr, METHODS))}, got {method!r}")
+        raise AnalysisError(f"method must be one of {', '.join(map(repr, METHODS))}, "
+                            f"got {method!r}")
     return A, x0, t
 
 
@@ -299,9 +301,9 @@ def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
 
 def _grid(duration_s: float, n_samples: int) -> np.ndarray:
     if not (np.isfinite(duration_s) and duration_s > 0):
-        raise InputError(f"duration_s must be > 0 s, got {duration_s}")
+        raise AnalysisError(f"duration_s must be > 0 s, got {duration_s}")
     if int(n_samples) != n_samples or n_samples < 2:
-        raise InputError(f"n_samples must be an integer >= 2, got {n_samples}")
+        raise AnalysisError(f"n_samples must be an integer >= 2, got {n_samples}")
     return np.linspace(0.0, float(duration_s), int(n_samples))
 
 

@@ -27,7 +27,6 @@ from pathlib import Path
 import numpy as np
 
 from acoustics_casadi.cli.errors import CLIError
-from acoustics_casadi.core.errors import InputError
 
 __all__ = ["add_parser", "run_export", "load_run"]
 
@@ -282,7 +281,7 @@ def run_export(args) -> int:
     from acoustics_casadi.implement.export import export_design
 
     if args.order is not None and args.order < 1:
-        raise InputError(f"--order must be >= 1, got {args.order}")
+        raise CLIError(f"--order must be >= 1, got {args.order}")
     r = load_run(args.run_dir, args.controller, args.model)
     res, cfg = r["results"], r["cfg"]
     sig = res["signals"]

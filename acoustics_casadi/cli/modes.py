@@ -16,7 +16,7 @@ import argparse
 import json
 import sys
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.cli.errors import CLIError
 from acoustics_casadi.modal.eigensolvers import METHODS
 from acoustics_casadi.modal.modes import room_modes
 
@@ -54,8 +54,8 @@ def _build(args):
     from acoustics_casadi.fem.mesh import Mesh
 
     if (args.model is None) == (args.mesh is None):
-        raise InputError("give either a model file (acoustics-casadi modes MODEL.toml) or "
-                         "--mesh FILE, not both and not neither")
+        raise CLIError("give either a model file (acoustics-casadi modes MODEL.toml) or "
+                       "--mesh FILE, not both and not neither")
     if args.mesh is not None:
         mesh = Mesh.read(args.mesh)
         c = 343.0 if args.c is None else args.c
@@ -79,7 +79,7 @@ def run(args) -> int:
     if args.method == "slepc":
         opts = {"mpi_ranks": args.mpi_ranks or 1, "hostfile": args.hostfile}
     elif args.mpi_ranks is not None or args.hostfile is not None:
-        raise InputError("--mpi-ranks and --hostfile need --eigensolver slepc")
+        raise CLIError("--mpi-ranks and --hostfile need --eigensolver slepc")
     import logging
 
     log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr

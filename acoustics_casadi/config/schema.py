@@ -66,21 +66,21 @@ def _impedance(value) -> complex:
               and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
             z = complex(value[0], value[1])
         else:
-            raise ValueError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got "
-                             f"{str(value)[:60]}")
+            raise ConfigError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got "
+                              f"{str(value)[:60]}")
     except OverflowError:
-        raise ValueError("a wall impedance must lie within 1 ... 1e9 Pa*s/m (air: rho c = "
-                         "415), got an integer too large for a number") from None
+        raise ConfigError("a wall impedance must lie within 1 ... 1e9 Pa*s/m (air: rho c = "
+                          "415), got an integer too large for a number") from None
 
     if not (math.isfinite(z.real) and math.isfinite(z.imag)):
-        raise ValueError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
-                         f"left out of walls)")
+        raise ConfigError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
+                          f"left out of walls)")
     if z == 0:
-        raise ValueError("z = 0 is a pressure-release wall (a Dirichlet condition), not an "
-                         "impedance: give a small z > 0 instead")
+        raise ConfigError("z = 0 is a pressure-release wall (a Dirichlet condition), not an "
+                          "impedance: give a small z > 0 instead")
     if z.real < 0:
-        raise ValueError(f"impedance {value!r} has a negative real part (an active wall): "
-                         f"give Re z >= 0")
+        raise ConfigError(f"impedance {value!r} has a negative real part (an active wall): "
+                          f"give Re z >= 0")
     return z
 
 

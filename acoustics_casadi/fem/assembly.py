@@ -30,8 +30,9 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.fem.elements import facet_mass_kernel, load_kernel, mass_stiffness_kernel, upper_pairs
+from acoustics_casadi.fem.elements import (facet_mass_kernel, load_kernel, mass_stiffness_kernel,
+                                           upper_pairs)
+from acoustics_casadi.fem.errors import FEMError
 
 __all__ = ["SparsityPattern", "evaluate_mapped", "compiled_kernel", "element_coordinates",
            "assemble_mass_stiffness", "assemble_facet_mass", "assemble_load"]
@@ -148,7 +149,7 @@ def evaluate_mapped(fn: ca.Function, X: np.ndarray, parallelization: str = "seri
     X = np.ascontiguousarray(X, dtype=float)
     n = X.shape[0]
     if X.ndim != 2 or X.shape[1] != fn.size1_in(0):
-        raise InputError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
+        raise FEMError(f"{fn.name()} expects {fn.size1_in(0)} values per element, got {X.shape}")
     outs = [np.empty((n, fn.size1_out(i))) for i in range(fn.n_out())]
     if n == 0:
         return outs
@@ -248,7 +249,7 @@ class SparsityPattern:
         ids = np.searchsorted(self._ekey, key)
         ids = np.minimum(ids, self._ekey.size - 1)
         if not np.all(self._ekey[ids] == key):
-            raise InputError("an element refers to a node pair that is not an edge of the mesh")
+            raise FEMError("an element refers to a node pair that is not an edge of the mesh")
         return ids
 
     def assemble(self, values: np.ndarray, conn: np.ndarray, edge_ids: np.ndarray | None = None,

@@ -30,7 +30,7 @@ from itertools import combinations_with_replacement
 import casadi as ca
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.errors import FEMError
 
 __all__ = [
     "ReferenceSimplex", "reference_simplex", "upper_pairs", "quadrature",
@@ -61,7 +61,7 @@ def quadrature(k: int):
         a, b = (5 + 3 * np.sqrt(5)) / 20, (5 - np.sqrt(5)) / 20
         p = np.array([[b, b, b], [a, b, b], [b, a, b], [b, b, a]])
         return p, np.full(4, 1 / 24)
-    raise InputError(f"no quadrature rule for a {k}-simplex (supported: 1, 2, 3)")
+    raise FEMError(f"no quadrature rule for a {k}-simplex (supported: 1, 2, 3)")
 
 
 class ReferenceSimplex:
@@ -87,7 +87,7 @@ class ReferenceSimplex:
 
     def __init__(self, k: int, d: int):
         if not (1 <= k <= d <= 3):
-            raise InputError(f"unsupported simplex: dimension {k} in {d}-D space")
+            raise FEMError(f"unsupported simplex: dimension {k} in {d}-D space")
         self.k, self.d = k, d
         self.n_nodes = k + 1
         self.xi = ca.SX.sym("xi", k)
@@ -115,7 +115,7 @@ class ReferenceSimplex:
     def gradients(self) -> ca.SX:
         """Physical gradients of the shape functions, ``(k + 1, d)``, rows ``grad N_a`` (cells only)."""
         if self.k != self.d:
-            raise InputError("physical gradients need a full-dimensional cell")
+            raise FEMError("physical gradients need a full-dimensional cell")
         return ca.mtimes(self.dN_dxi, ca.inv(self.J))
 
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.errors import FEMError
 
 __all__ = ["signed_measure", "local_faces", "facet_keys", "boundary_facets", "facet_positions",
            "unique_edges", "edge_lengths"]
@@ -52,7 +52,7 @@ def local_faces(d: int) -> np.ndarray:
     try:
         return _LOCAL_FACES[int(d)]
     except KeyError as exc:
-        raise InputError(f"no facets for a {d}-simplex (supported: 2, 3)") from exc
+        raise FEMError(f"no facets for a {d}-simplex (supported: 2, 3)") from exc
 
 
 def facet_keys(facets: np.ndarray, n_nodes: int) -> np.ndarray:

@@ -53,7 +53,6 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.fem.errors import FEMError
 
 __all__ = ["reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
@@ -162,7 +161,7 @@ def fem_state_matrix(fem, dense: bool = True):
     n = fem.ndof
     if dense:
         if n > 4000:
-            raise InputError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
+            raise FEMError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
         Mi = np.linalg.inv(fem.M.toarray())
         return np.block([[np.zeros((n, n)), np.eye(n)],
                          [-Mi @ fem.K.toarray(), -Mi @ fem.D.toarray()]])
@@ -228,14 +227,14 @@ def quadratic_poles(fem, k: int | None = None, near_hz: float | None = None) -> 
     Dc = fem.D.astype(complex) + 1j * fem.D_imag
     if k is None:
         if n > 2000:
-            raise InputError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
-                             f"near_hz for a sparse search")
+            raise FEMError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
+                           f"near_hz for a sparse search")
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-fem.K.toarray(), -Dc.toarray()]])
         B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), fem.M.toarray()]])
         s = la.eigvals(A, B)
     else:
         if near_hz is None:
-            raise InputError("give near_hz (Hz) with k for the sparse shift-invert search")
+            raise FEMError("give near_hz (Hz) with k for the sparse shift-invert search")
         I = sp.identity(n, format="csc")
         A = sp.bmat([[None, I], [-fem.K, -Dc]], format="csc").astype(complex)
         B = sp.block_diag([I, fem.M], format="csc").astype(complex)

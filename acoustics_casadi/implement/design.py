@@ -191,26 +191,26 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     timings = {}
     latency = dis.check_latency(latency)
     if route not in dis.ROUTES:
-        raise InputError(f"route must be one of {dis.ROUTES}, got {route!r}")
+        raise ImplementError(f"route must be one of {dis.ROUTES}, got {route!r}")
     if order is not None and auto_order:
-        raise InputError("give either order or auto_order, not both")
+        raise ImplementError("give either order or auto_order, not both")
     if gp is None:
         if controller is None:
-            raise InputError("give the generalized plant of an H-infinity design, or the "
-                             "controller (and the nominal plant) of a design without one")
+            raise ImplementError("give the generalized plant of an H-infinity design, or the "
+                                 "controller (and the nominal plant) of a design without one")
         if route != "discretise":
-            raise InputError(f"route {route!r} designs the controller again on the generalized "
-                             f"plant; a design without one takes route 'discretise' (the "
-                             f"controller reduced and discretised)")
+            raise ImplementError(f"route {route!r} designs the controller again on the generalized "
+                                 f"plant; a design without one takes route 'discretise' (the "
+                                 f"controller reduced and discretised)")
     elif controller is not None:
-        raise InputError("give either the generalized plant (the controller is designed again "
-                         "for the sample rate) or the controller, not both")
+        raise ImplementError("give either the generalized plant (the controller is designed again "
+                             "for the sample rate) or the controller, not both")
     if nominal is None and gp is not None:
         nominal = gp.plant
     if nominal_freqs_hz is None:
         if nominal is None:
-            raise InputError("the sample-rate check needs the nominal modes: give "
-                             "nominal_freqs_hz or the nominal plant")
+            raise ImplementError("the sample-rate check needs the nominal modes: give "
+                                 "nominal_freqs_hz or the nominal plant")
         nominal_freqs_hz = nominal.modal_frequencies_hz
     if gp is None:
         ws_cutoff = None                       # no performance weight in a design without gp

@@ -22,7 +22,7 @@ import numpy as np
 import slycot
 from slycot.exceptions import SlycotError
 
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 
@@ -59,7 +59,7 @@ class Reduced:
 
     def discrete(self) -> DiscreteSystem:
         if self.dt is None:
-            raise InputError("a continuous reduced controller has no sample period")
+            raise ImplementError("a continuous reduced controller has no sample period")
         return DiscreteSystem(self.A, self.B, self.C, self.D, self.dt)
 
 

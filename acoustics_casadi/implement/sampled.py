@@ -28,8 +28,8 @@ from acoustics_casadi.analysis.metrics import (PAPER_N_CONTROLLED, frequency_ban
 from acoustics_casadi.analysis.spectra import to_db
 from acoustics_casadi.analysis.timeresponse import decay_time
 from acoustics_casadi.core.checks import positive, positive_int
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement.discretise import DiscreteSystem, check_latency, zoh
+from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.plant.plant import Plant
 
 __all__ = ["SampledLoop", "SampledMetrics", "sampled_loop", "sampled_open_loop",
@@ -85,11 +85,11 @@ class SampledLoop:
 def _disturbance(plant: Plant, disturbance):
     """The column of ``B`` of one disturbance input (default the plant's first)."""
     if not isinstance(plant, Plant):
-        raise InputError(f"the sampled loop needs a Plant (modal_plant(...), transducer_plant(...)), "
-                         f"got {type(plant).__name__}")
+        raise ImplementError(f"the sampled loop needs a Plant (modal_plant(...), "
+                             f"transducer_plant(...)), got {type(plant).__name__}")
     if not plant.disturbances:
-        raise InputError("the plant has no disturbance input: the sampled impulse response starts "
-                         "from one (give modal_plant(..., disturbances=...))")
+        raise ImplementError("the plant has no disturbance input: the sampled impulse response "
+                             "starts from one (give modal_plant(..., disturbances=...))")
     name = plant.disturbances[0] if disturbance is None else disturbance
     return plant.columns("disturbance", name)[:, 0]
 
@@ -133,15 +133,15 @@ def sampled_loop(plant: Plant, K: DiscreteSystem, latency, disturbance=None) -> 
     Bw = _disturbance(plant, disturbance)
     A, Bu, Cy, Ce = plant.A, plant.columns("control"), plant.rows("sensor"), plant.Ce
     if Bu.shape[1] != 1 or Cy.shape[0] != 1:
-        raise InputError(f"the sampled loop is for one control and one sensor; the plant has "
-                         f"controls {list(plant.controls)} and sensors {list(plant.sensors)}")
+        raise ImplementError(f"the sampled loop is for one control and one sensor; the plant has "
+                             f"controls {list(plant.controls)} and sensors {list(plant.sensors)}")
     if np.any(plant.feedthrough("sensor", "control")):
-        raise InputError("the plant has a direct feed-through from its control to its sensor; "
-                         "the sampled loop needs a strictly proper plant")
+        raise ImplementError("the plant has a direct feed-through from its control to its sensor; "
+                             "the sampled loop needs a strictly proper plant")
     Ak, Bk, Ck, Dk = K.A, K.B, K.C, K.D
     if Dk.shape != (1, 1):
-        raise InputError(f"the sampled loop needs a SISO controller, got {Dk.shape[0]} x "
-                         f"{Dk.shape[1]}")
+        raise ImplementError(f"the sampled loop needs a SISO controller, got {Dk.shape[0]} x "
+                             f"{Dk.shape[1]}")
     Phi, Gu = zoh(A, Bu, dt)
     n, nk = A.shape[0], Ak.shape[0]
     N = n + nk + d

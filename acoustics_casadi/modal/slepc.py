@@ -36,8 +36,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse as sp
 
-from acoustics_casadi.core.errors import InputError, NumericalError
-from acoustics_casadi.modal.errors import SlepcUnavailableError
+from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.modal.errors import ModalError, SlepcUnavailableError
 
 __all__ = ["slepc_eigenpairs", "slepc_available", "write_petsc_binary", "read_petsc_binary",
            "find_python", "WORKER", "SOLVERS"]
@@ -68,7 +68,7 @@ def write_petsc_binary(path, A) -> None:
     A = sp.csr_matrix(A, dtype=np.float64)
     A.sort_indices()
     if A.nnz >= 2 ** 31:
-        raise InputError(f"{A.nnz} non-zeros do not fit PETSc's 32-bit binary format")
+        raise ModalError(f"{A.nnz} non-zeros do not fit PETSc's 32-bit binary format")
     header = np.array([_MAT_FILE_CLASSID, A.shape[0], A.shape[1], A.nnz], dtype=">i4")
     with open(path, "wb") as fh:
         header.tofile(fh)
@@ -82,7 +82,7 @@ def read_petsc_binary(path) -> sp.csr_matrix:
     with open(path, "rb") as fh:
         cid, rows, cols, nnz = np.fromfile(fh, dtype=">i4", count=4)
         if cid != _MAT_FILE_CLASSID:
-            raise InputError(f"{path} is not a PETSc binary matrix (class id {cid})")
+            raise ModalError(f"{path} is not a PETSc binary matrix (class id {cid})")
         lengths = np.fromfile(fh, dtype=">i4", count=rows)
         indices = np.fromfile(fh, dtype=">i4", count=nnz).astype(np.int32)
         data = np.fromfile(fh, dtype=">f8", count=nnz).astype(np.float64)
@@ -202,11 +202,11 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
         The job failed, timed out or converged fewer than ``n`` pairs.
     """
     if int(mpi_ranks) != mpi_ranks or mpi_ranks < 1:
-        raise InputError(f"mpi_ranks must be a whole number >= 1, got {mpi_ranks!r}")
+        raise ModalError(f"mpi_ranks must be a whole number >= 1, got {mpi_ranks!r}")
     if solver not in SOLVERS:
-        raise InputError(f"unknown SLEPc solver {solver!r}; choose one of {SOLVERS}")
+        raise ModalError(f"unknown SLEPc solver {solver!r}; choose one of {SOLVERS}")
     if hostfile is not None and not Path(hostfile).is_file():
-        raise InputError(f"MPI hostfile {hostfile} does not exist")
+        raise ModalError(f"MPI hostfile {hostfile} does not exist")
     if shutil.which(mpiexec) is None:
         raise SlepcUnavailableError(
             f"{mpiexec!r} not found: install an MPI (Debian: apt-get install mpi-default-bin "

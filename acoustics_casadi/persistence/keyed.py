@@ -28,7 +28,7 @@ class _Keyed:
 
     def __getitem__(self, key):
         if key not in {f.name for f in dataclasses.fields(self)}:
-            raise KeyError(key)
+            raise KeyError(key)  # the mapping protocol: get() and callers' `in` rely on KeyError
         return getattr(self, key)
 
     def get(self, key, default=None):

@@ -52,6 +52,7 @@ from dataclasses import dataclass, field
 
 from acoustics_casadi.persistence.bands import (BandEdges, BandMetrics, ControlledBand,
                                                 PrimaryResult, ResidualBand)
+from acoustics_casadi.persistence.errors import PersistenceError
 from acoustics_casadi.persistence.keyed import _Keyed, optional
 
 __all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "PrimaryResult",
@@ -352,4 +353,5 @@ class RunResult(_Keyed):
         for c in self.controllers:
             if c.name == name:
                 return c
-        raise KeyError(f"no controller {name!r}; the run has {[c.name for c in self.controllers]}")
+        raise PersistenceError(f"no controller {name!r}; the run has "
+                               f"{[c.name for c in self.controllers]}")

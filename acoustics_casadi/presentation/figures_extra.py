@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.presentation.figures_loop import controller_figure, controllers_figure, loop_responses
-from acoustics_casadi.presentation.style import figure_style, fixed_margins as _fixed_margins
-from acoustics_casadi.presentation.style import reuse_figure as _figure
+from acoustics_casadi.presentation.errors import PresentationError
+from acoustics_casadi.presentation.figures_loop import (controller_figure, controllers_figure,
+                                                        loop_responses)
+from acoustics_casadi.presentation.style import (figure_style, fixed_margins as _fixed_margins,
+                                                 reuse_figure as _figure)
 
 __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
            "controllers_figure",
@@ -62,13 +64,13 @@ def resolve_sources(mesh, sources) -> dict:
             out[name] = {"role": role, "cells": mesh.cells_in_box(spec["box"])}
         elif "region" in spec:
             if spec["region"] not in mesh.regions:
-                raise ValueError(f"source {name!r}: the mesh has no region {spec['region']!r} "
-                                 f"(it has {sorted(mesh.regions)})")
+                raise PresentationError(f"source {name!r}: the mesh has no region "
+                                        f"{spec['region']!r} (it has {sorted(mesh.regions)})")
             out[name] = {"role": role, "cells": np.asarray(mesh.regions[spec["region"]])}
         elif "point" in spec:
             out[name] = {"role": role, "point": np.asarray(spec["point"], dtype=float)}
         else:
-            raise ValueError(f"source {name!r} needs one of cells, box, region, point")
+            raise PresentationError(f"source {name!r} needs one of cells, box, region, point")
     return out
 
 
@@ -233,11 +235,11 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
     """
     shapes = np.asarray(shapes, dtype=float)
     if shapes.ndim != 2 or shapes.shape[0] != mesh.n_nodes:
-        raise ValueError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
+        raise PresentationError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
     f = np.asarray(frequencies_hz, dtype=float).ravel()
     n = min(int(n), shapes.shape[1], f.size)
     if n < 1:
-        raise ValueError("no mode shape to show")
+        raise PresentationError("no mode shape to show")
     V = shapes[:, :n] / np.max(np.abs(shapes[:, :n]), axis=0)
     cols = min(3, n)
     rows = -(-n // cols)

@@ -15,10 +15,10 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.analysis.spectra import transfer_response
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.presentation.style import ALPHA, HINF, db_label, figure_style, mode_axis
-from acoustics_casadi.presentation.style import fixed_margins as _fixed_margins
-from acoustics_casadi.presentation.style import reuse_figure as _figure
+from acoustics_casadi.presentation.errors import PresentationError
+from acoustics_casadi.presentation.style import (ALPHA, HINF, db_label, figure_style,
+                                                 fixed_margins as _fixed_margins, mode_axis,
+                                                 reuse_figure as _figure)
 
 __all__ = ["loop_responses", "controller_figure", "controllers_figure"]
 
@@ -59,8 +59,8 @@ def loop_responses(truth, controller, W_a, f_hz, plant=None) -> dict:
     ny, nu = G.shape[:2]
     K = transfer_response(*controller_matrices(controller), f)                      # (nu, ny, k)
     if K.shape[:2] != (nu, ny):
-        raise InputError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
-                         f"{nu} x {ny} (controls x sensors)")
+        raise PresentationError(f"the controller is {K.shape[0]} x {K.shape[1]}, the loop needs "
+                                f"{nu} x {ny} (controls x sensors)")
     W = transfer_response(*controller_matrices(W_a), f)[0, 0]
     GK = np.einsum("ijk,jlk->kil", G, K)                                            # (k, ny, ny)
     S = np.linalg.inv(np.eye(ny)[None] - GK)
@@ -165,7 +165,7 @@ def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", f
     """
     items = list(items)
     if not items:
-        raise ValueError("no controller to show")
+        raise PresentationError("no controller to show")
     f = np.asarray(items[0][0]["f_hz"], dtype=float)
     with figure_style():
         fig = _figure(fig, (7.5, 6.0))

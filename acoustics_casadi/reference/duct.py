@@ -31,6 +31,7 @@ end makes ``[-a, a]`` in an infinite duct, Green's function ``exp(-jk|x|) / (2jk
 from __future__ import annotations
 
 import numpy as np
+from acoustics_casadi.core.errors import InputError
 
 __all__ = ["reflection_coefficient", "decay_rate", "duct_poles", "duct_pressure"]
 
@@ -38,7 +39,7 @@ __all__ = ["reflection_coefficient", "decay_rate", "duct_poles", "duct_pressure"
 def _z(z):
     zc = complex(z)
     if zc == 0 or zc.real < 0 or not np.isfinite(abs(zc)):
-        raise ValueError(f"the end impedance must be finite, non-zero, with Re z >= 0; got {z!r}")
+        raise InputError(f"the end impedance must be finite, non-zero, with Re z >= 0; got {z!r}")
     return zc
 
 
@@ -70,10 +71,10 @@ def duct_poles(n, length: float, z, rho: float, c: float) -> np.ndarray:
     zc = _z(z)
     y = rho * c / zc
     if np.isclose(y, 1.0, rtol=1e-12, atol=0):
-        raise ValueError("z = rho c: the duct has no resonances (R = 0)")
+        raise InputError("z = rho c: the duct has no resonances (R = 0)")
     n = np.asarray(n)
     if np.any(n < 0) or np.any(n != np.round(n)):
-        raise ValueError(f"mode indices must be integers >= 0, got {n!r}")
+        raise InputError(f"mode indices must be integers >= 0, got {n!r}")
     return (c / length) * (1j * np.pi * n - np.arctanh(complex(y)))
 
 

@@ -13,8 +13,7 @@ import numpy as np
 import scipy.linalg as sla
 import slycot
 
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.synthesis.errors import AssumptionError
+from acoustics_casadi.synthesis.errors import AssumptionError, SynthesisError
 
 __all__ = ["check_assumptions", "balanced_blocks"]
 
@@ -60,8 +59,8 @@ def check_assumptions(gp, tol=1e-9, zero_tol=1e-12, eigenvalues=None, balanced=N
     else:
         lam = np.asarray(eigenvalues, dtype=complex).ravel()
         if lam.size != n:
-            raise InputError(f"eigenvalues must hold the {n} eigenvalues of A, got "
-                             f"{lam.size}")
+            raise SynthesisError(f"eigenvalues must hold the {n} eigenvalues of A, got "
+                                 f"{lam.size}")
     if balanced is None:
         w0 = max(float(np.max(np.abs(lam))), np.finfo(float).tiny) if n else 1.0
         blocks = balanced_blocks(gp, w0)[0]

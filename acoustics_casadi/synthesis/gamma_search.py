@@ -19,8 +19,7 @@ import time
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
-from acoustics_casadi.synthesis.errors import HinfInfeasibleError
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError, SynthesisError
 from acoustics_casadi.synthesis.norms import hinf_norm, parrott_lower_bound
 
 __all__ = ["search"]
@@ -54,7 +53,8 @@ def search(solver, sc, rtol, gamma_range=None, gamma_hint=None, max_iter=60):
     if gamma_range is not None:
         lo, hi = (float(v) for v in gamma_range)
         if not (0 <= lo < hi and np.isfinite(hi)):
-            raise InputError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, got {gamma_range}")
+            raise SynthesisError(f"gamma_range must be (lo, hi) with 0 <= lo < hi, "
+                                 f"got {gamma_range}")
         if not test(hi):
             top, n_up = hi, 0
             while n_up < 30:

@@ -33,7 +33,6 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import ArgumentTypeError, positive
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.synthesis import weights as _weights
 from acoustics_casadi.synthesis.assumptions import check_assumptions
@@ -220,8 +219,8 @@ class GeneralizedPlant:
         sys = control.ss(sys)
         nin, nout = sys.ninputs, sys.noutputs
         if not (0 < ncon < nin and 0 < nmeas < nout):
-            raise InputError(f"need 0 < ncon < {nin} inputs and 0 < nmeas < {nout} outputs, "
-                             f"got ncon={ncon}, nmeas={nmeas}")
+            raise SynthesisError(f"need 0 < ncon < {nin} inputs and 0 < nmeas < {nout} outputs, "
+                                 f"got ncon={ncon}, nmeas={nmeas}")
         nw, nz = nin - ncon, nout - nmeas
         A, B, C, D = (np.asarray(m, dtype=float) for m in (sys.A, sys.B, sys.C, sys.D))
         return cls(A=A, B1=B[:, :nw], B2=B[:, nw:], C1=C[:nz], C2=C[nz:], D11=D[:nz, :nw],
@@ -255,8 +254,8 @@ def _process_noise(plant: Plant, Bw):
         return plant.noise_input()
     Bw = np.asarray(Bw, dtype=float)
     if Bw.ndim != 2 or Bw.shape[0] != plant.n_states:
-        raise InputError(f"Bw must have {plant.n_states} rows (one per state of the plant), "
-                         f"got shape {Bw.shape}")
+        raise SynthesisError(f"Bw must have {plant.n_states} rows (one per state of the plant), "
+                             f"got shape {Bw.shape}")
     return Bw
 
 
@@ -331,8 +330,8 @@ def generalized_plant(plant: Plant, weights, alpha, *, Bw=None) -> GeneralizedPl
     alpha = positive(alpha, "alpha")
     w = Weights.of(weights)
     if not plant.controls or not plant.sensors:
-        raise InputError(f"the plant needs control inputs and sensors for a design; it has "
-                         f"controls {list(plant.controls)}, sensors {list(plant.sensors)}")
+        raise SynthesisError(f"the plant needs control inputs and sensors for a design; it has "
+                             f"controls {list(plant.controls)}, sensors {list(plant.sensors)}")
     Bw = _process_noise(plant, Bw)
     Wa = _weight_blocks(w.W_a, len(plant.controls), "W_a")
     Ws = _weight_blocks(w.W_s, plant.Ce.shape[0], "W_s")

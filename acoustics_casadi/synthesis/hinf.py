@@ -44,13 +44,13 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.core.freqresp import FreqResp
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.synthesis import assumptions
 from acoustics_casadi.synthesis.assumptions import balanced_blocks
 from acoustics_casadi.synthesis.central import SlicotDesign, Solver, lower_lft
-from acoustics_casadi.synthesis.errors import HinfInfeasibleError
+from acoustics_casadi.synthesis.errors import HinfInfeasibleError, SynthesisError
 from acoustics_casadi.synthesis.gamma_search import search
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.norms import certified_norm, hinf_norm, parrott_lower_bound
@@ -306,12 +306,12 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     t_start = time.perf_counter()
     rtol = positive(rtol, "rtol")
     if not rtol < 0.5:
-        raise InputError(f"rtol must be in (0, 0.5), got {rtol}")
+        raise SynthesisError(f"rtol must be in (0, 0.5), got {rtol}")
     suboptimal = positive(suboptimal, "suboptimal")
     if suboptimal < 1.0:
-        raise InputError(f"suboptimal must be >= 1 (a factor on gamma_opt), got {suboptimal}")
+        raise SynthesisError(f"suboptimal must be >= 1 (a factor on gamma_opt), got {suboptimal}")
     if verify not in ("certify", "sweep"):
-        raise InputError(f"verify must be 'certify' or 'sweep', got {verify!r}")
+        raise SynthesisError(f"verify must be 'certify' or 'sweep', got {verify!r}")
     norm_rtol = positive(norm_rtol, "norm_rtol")
     with blas_threads(threads):
         try:

@@ -22,8 +22,8 @@ import scipy.linalg as sla
 import slycot
 from slycot.exceptions import SlycotError
 
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.freqresp import FreqResp, avoid_poles
+from acoustics_casadi.synthesis.errors import SynthesisError
 
 __all__ = ["NormCertificate", "hinf_norm", "certified_norm", "norm_below", "ab13dd_norm",
            "parrott_lower_bound"]
@@ -246,7 +246,7 @@ def hinf_norm(A, B=None, C=None, D=None, rtol=1e-6, max_iter=40, return_peak=Fal
         The norm (``inf`` if A is not stable); with ``return_peak``, also the peak frequency.
     """
     if method not in ("hamiltonian", "sweep", "ab13dd"):
-        raise InputError(f"method must be 'hamiltonian', 'sweep' or 'ab13dd', got {method!r}")
+        raise SynthesisError(f"method must be 'hamiltonian', 'sweep' or 'ab13dd', got {method!r}")
     A, B, C, D, n = _as_abcd(A, B, C, D)
     if n == 0:
         lb = float(np.linalg.norm(D, 2)) if D.size else 0.0
@@ -404,7 +404,7 @@ def parrott_lower_bound(blocks, eig=None, n_extra=16, n_top=16, rel_gap=1e-4) ->
     n = A.shape[0] if A.size else 0
     try:
         if n == 0:
-            raise ValueError("no states")
+            raise ValueError("no states")  # internal: caught just below (the static bound)
         lam, V = eig if eig is not None else np.linalg.eig(A)
         fr = FreqResp(A, np.hstack([B1, B2]), np.vstack([C1, C2]), Dall, eig=(lam, V))
     except (np.linalg.LinAlgError, ValueError):

@@ -127,6 +127,7 @@ def _ric(H):
     # ordered real Schur form by LAPACK dgees directly (stable eigenvalues first)
     T, sdim, wr, wi, U, _, info = _dgees(_lhp, H, sort_t=1)
     if info < 0:
+        # internal assertion: the arguments are built here from a float array, no input reaches it
         raise ValueError(f"LAPACK dgees: illegal argument {-info}")
     sep = float(np.abs(wr).min())
     if info > 0 or sep <= AXIS_TOL * hn:
