@@ -24,7 +24,7 @@ about 2.4 Hz at 121 Hz) are sampled at their tops.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -313,7 +313,6 @@ def _single_input(loop, input_index):
     """``loop`` with only the disturbance column ``input_index`` (a view for the peak search)."""
     if loop.B.shape[1] == 1:
         return loop
-    from dataclasses import replace
 
     return replace(loop, B=loop.B[:, [input_index]], D=loop.D[:, [input_index]],
                    input_names=(loop.input_names[input_index],))

@@ -49,7 +49,10 @@ import sys
 import threading
 from dataclasses import dataclass
 
+import casadi as ca
 import numpy as np
+import scipy.sparse as sp
+from scipy.linalg import cdf2rdf, expm
 
 from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.core.errors import NumericalError
@@ -129,9 +132,6 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
 # ----------------------------------------------------------------------------- CasADi plumbing
 def _sparse_dm(M):
     """A CasADi DM holding only the nonzeros of ``M`` (so SX products cost one op per nonzero)."""
-    import casadi as ca
-    import scipy.sparse as sp
-
     M = sp.csc_matrix(np.atleast_2d(np.asarray(M, dtype=float)))
     M.eliminate_zeros()
     return ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
@@ -155,8 +155,6 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
     messages, written through ``sys.stderr``, are held back then); a failure of CVODES itself
     becomes a :class:`NumericalError`.
     """
-    import casadi as ca
-
     n = z0.size
     x = ca.SX.sym("x", n)
     F = ca.integrator("energy_impulse", "cvodes", {"x": x, "ode": ca.mtimes(_sparse_dm(ode_matrix), x)},
@@ -220,8 +218,6 @@ def modal_form(A, cond_max: float = 1e8):
         ``A_b`` block diagonal (exact eigenvalues), ``T`` real, ``blocks`` a list of index
         arrays (one per ``1 x 1`` or ``2 x 2`` block); ``None`` when ``T`` is ill-conditioned.
     """
-    from scipy.linalg import cdf2rdf
-
     A = np.asarray(A, dtype=float)
     if A.shape[0] == 0:
         return None
@@ -350,8 +346,6 @@ def energy_matrix_exponential(loop, t, input_index: int = 0) -> np.ndarray:
     input_index : int
         Which disturbance input is pulsed.
     """
-    from scipy.linalg import expm
-
     t = np.asarray(t, dtype=float)
     x = loop.B[:, input_index].astype(float)
     X = np.empty((x.size, t.size))

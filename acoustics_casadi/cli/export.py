@@ -75,7 +75,7 @@ def _npz(path):
 
 def _exportable(results, entry, controller):
     """The design kind of ``entry`` from the registry; refuses a kind the export cannot use."""
-    from acoustics_casadi.synthesis.designs import DesignError, kind, kinds
+    from acoustics_casadi.synthesis.designs import DesignError, kind, kinds  # deferred: the parser starts without scientific imports
 
     try:
         k = kind(entry.get("kind"))
@@ -93,8 +93,8 @@ def _exportable(results, entry, controller):
 def _signals_of(d, results, coupled):
     """The channels of a plant file (``systems/nominal_plant.npz``, ``truth_plant.npz``): inputs
     the primaries (disturbances) and the controls; outputs the sensors and ``e0 ..`` (energy)."""
-    from acoustics_casadi.plant.modal import energy_signals
-    from acoustics_casadi.plant.signals import Signal
+    from acoustics_casadi.plant.modal import energy_signals  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.plant.signals import Signal  # deferred: the parser starts without scientific imports
 
     sig = results["signals"]
     prim = set(sig.get("primaries") or [sig["primary"]])
@@ -125,7 +125,7 @@ def _signals_of(d, results, coupled):
 
 def _plant_file(path, results, freqs, coupled, label):
     """A :class:`~acoustics_casadi.plant.plant.Plant` of a run's plant file."""
-    from acoustics_casadi.plant.plant import Plant
+    from acoustics_casadi.plant.plant import Plant  # deferred: the parser starts without scientific imports
 
     d = _npz(path)
     for key in ("input_names", "output_names"):
@@ -160,12 +160,12 @@ def load_run(run_dir, controller, model=None):
         ``entry`` (results.json's controller), ``results``, ``cfg``, ``W_s_cutoff_hz``,
         ``model_path``, ``coupled``.
     """
-    import control
+    import control  # deferred: the parser starts without scientific imports
 
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.persistence.files import load_system
-    from acoustics_casadi.synthesis import weights
-    from acoustics_casadi.synthesis.generalized import GeneralizedPlant, Weights
+    from acoustics_casadi.config.schema import load_model  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.persistence.files import load_system  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.synthesis import weights  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.synthesis.generalized import GeneralizedPlant, Weights  # deferred: the parser starts without scientific imports
 
     run = Path(run_dir)
     try:
@@ -218,7 +218,7 @@ def load_run(run_dir, controller, model=None):
 def _actuator_weight(gp):
     """``W_a`` of a generalized plant, read off its ``x_a`` block: ``(A[x_a, x_a], B2[x_a],
     C1[z1, x_a], D12[z1])`` (the block-diagonal copies of a SISO weight on several controls)."""
-    import control
+    import control  # deferred: the parser starts without scientific imports
 
     pt = gp.partition
     xa, z1 = pt.x_a, pt.z1
@@ -231,7 +231,7 @@ def _partition(g, gp, cfg, results, weights):
     the model file's weights and the nominal modes; the inputs and outputs from their names
     (``w1_*``, ``w2_*``, ``z1_*``, ``z2_*``, ``z3_*``), else ``w1`` one per sensor, ``z1`` one per
     control and no penalty."""
-    from acoustics_casadi.synthesis.generalized import Partition
+    from acoustics_casadi.synthesis.generalized import Partition  # deferred: the parser starts without scientific imports
 
     states = _state_partition(g, cfg, results, weights)
     ins = [str(s) for s in g.get("input_names", [])][:gp.nw]
@@ -278,7 +278,7 @@ def _state_partition(g, cfg, results, weights):
 
 def run_export(args) -> int:
     """Carry out ``export``; returns the exit code (0 on success)."""
-    from acoustics_casadi.implement.export import export_design
+    from acoustics_casadi.implement.export import export_design  # deferred: the parser starts without scientific imports
 
     if args.order is not None and args.order < 1:
         raise CLIError(f"--order must be >= 1, got {args.order}")

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 
 from acoustics_casadi.cli.errors import CLIError
@@ -50,8 +51,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _build(args):
-    from acoustics_casadi.fem.model import AcousticFEM
-    from acoustics_casadi.fem.mesh import Mesh
+    from acoustics_casadi.fem.model import AcousticFEM  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.fem.mesh import Mesh  # deferred: the parser starts without scientific imports
 
     if (args.model is None) == (args.mesh is None):
         raise CLIError("give either a model file (acoustics-casadi modes MODEL.toml) or "
@@ -61,8 +62,8 @@ def _build(args):
         c = 343.0 if args.c is None else args.c
         rho = 1.21 if args.rho is None else args.rho
         return AcousticFEM(mesh, c=c, rho=rho), (10 if args.n is None else args.n), args.mesh
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.build import build_fem
+    from acoustics_casadi.config.schema import load_model  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.run.build import build_fem  # deferred: the parser starts without scientific imports
 
     cfg = load_model(args.model)
     fem = build_fem(cfg)
@@ -80,7 +81,6 @@ def run(args) -> int:
         opts = {"mpi_ranks": args.mpi_ranks or 1, "hostfile": args.hostfile}
     elif args.mpi_ranks is not None or args.hostfile is not None:
         raise CLIError("--mpi-ranks and --hostfile need --eigensolver slepc")
-    import logging
 
     log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr
     handler, level = logging.StreamHandler(sys.stderr), log.level

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 from acoustics_casadi.config.errors import FieldError
+from acoustics_casadi.fem.errors import FEMError
+from acoustics_casadi.fem.geometry import validate_polygon
 
 __all__ = ["dimension", "bounds", "polygon", "source_placement", "default_alpha",
            "rigid_mode_hz", "implementation", "transducers", "measured_weight", "model"]
@@ -53,9 +55,6 @@ def _walls(geo) -> set[str] | None:
 def polygon(geo):
     """A simple outline (:func:`acoustics_casadi.fem.geometry.validate_polygon`) and wall names
     that name every edge once."""
-    from acoustics_casadi.fem.geometry import validate_polygon
-    from acoustics_casadi.fem.errors import FEMError
-
     try:
         validate_polygon(geo.vertices)
     except FEMError as exc:

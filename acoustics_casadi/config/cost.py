@@ -24,7 +24,10 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from acoustics_casadi.config.checks import dimension
 from acoustics_casadi.config.errors import ConfigError
+from acoustics_casadi.config.loading import _Lines, _dotted
+from acoustics_casadi.config.sanity import room_extent
 
 __all__ = ["CostItem", "CostEstimate", "estimate", "check_cost", "machine_memory",
            "LONG_S", "MEMORY_FRACTION"]
@@ -231,8 +234,6 @@ def _nodes(cfg, refine: int = 1) -> int | None:
 
 
 def _dimension(cfg) -> int | None:
-    from acoustics_casadi.config.checks import dimension
-
     d = dimension(cfg.geometry)
     return d if d is not None else (len(cfg.sensors[0].position) if cfg.sensors else None)
 
@@ -326,8 +327,6 @@ def _mesh_key(geo) -> tuple:
 
 def _top_frequency_hz(cfg) -> float:
     """About the highest truth mode, Hz (the modal density of the room's volume or area)."""
-    from acoustics_casadi.config.sanity import room_extent
-
     ext = room_extent(cfg)
     c, n = cfg.medium.c, cfg.truth.n_modes
     if ext is None:
@@ -377,7 +376,6 @@ def check_cost(cfg) -> CostEstimate:
     est = estimate(cfg)
     if est.fits:
         return est
-    from acoustics_casadi.config.loading import _Lines, _dotted
 
     # the first stage too large on its own (the nominal mesh before the truth mesh made from
     # it), else the largest

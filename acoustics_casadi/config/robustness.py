@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BeforeValidator, Field, model_validator
+from pydantic import BeforeValidator, Field, ValidationError, model_validator
 
 from acoustics_casadi.config.base import COORD_RANGE_M, Interval, Number, Table, _f, _tupled
 from acoustics_casadi.config.errors import ConfigError, FieldError
@@ -128,7 +128,6 @@ class RobustnessConfig(Table):
             return cls()
         if isinstance(data, cls):
             return data
-        from pydantic import ValidationError
 
         try:
             return cls.model_validate({k: _tupled(v) for k, v in dict(data).items()})

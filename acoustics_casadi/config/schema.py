@@ -13,6 +13,7 @@ carries a description and a unit (``json_schema_extra["unit"]``), from which
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -49,7 +50,7 @@ __all__ = [
 
 def __getattr__(name):  # load_model / parse_model live in .loading (which imports this module)
     if name in ("load_model", "parse_model"):
-        from acoustics_casadi.config import loading
+        from acoustics_casadi.config import loading  # cycle: config.schema <-> config.loading
 
         return getattr(loading, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -286,8 +287,6 @@ class _ModelConfigBase(Table):
     @property
     def raw(self) -> dict:
         """The TOML data as given (no defaults filled in); a copy."""
-        import copy
-
         return copy.deepcopy(self._raw)
 
     @property
@@ -322,7 +321,7 @@ class _ModelConfigBase(Table):
         --------
         >>> short = cfg.replace(simulation={"duration_s": 0.05}, hinf={"alphas": [0.5]})  # doctest: +SKIP
         """
-        from acoustics_casadi.config import loading
+        from acoustics_casadi.config import loading  # cycle: config.schema <-> config.loading
 
         return loading.replace(self, changes)
 

@@ -41,7 +41,7 @@ def _controller():
     libraries scans the process' memory map, which is far slower than setting a limit)."""
     if not _CONTROLLER:
         try:
-            from threadpoolctl import ThreadpoolController
+            from threadpoolctl import ThreadpoolController  # optional: threadpoolctl, imported only where used
         except ImportError:  # pragma: no cover - optional
             _CONTROLLER.append(None)
             return None

@@ -94,7 +94,7 @@ def check_write_path(write) -> None:
 
 def _import_gmsh():
     try:
-        import gmsh
+        import gmsh  # optional: gmsh, imported only where used
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise GmshMissingError("meshing a room outline needs the gmsh Python package: "
                                "pip install 'acoustics_casadi[geometry]' (or pip install gmsh)"

@@ -16,9 +16,11 @@ Units: coordinates in metres.
 from __future__ import annotations
 
 import warnings
+from itertools import permutations
 from math import factorial
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int, type_error
 from acoustics_casadi.fem.errors import MeshError
@@ -298,8 +300,6 @@ class Mesh:
         if len(pts) * self.n_cells <= _BRUTE_FORCE_PAIRS:  # small meshes: every cell at once
             cand = np.broadcast_to(np.arange(self.n_cells), (len(pts), self.n_cells))
         else:  # candidates: the cells with the nearest centroids
-            from scipy.spatial import cKDTree
-
             if not hasattr(self, "_tree"):
                 self._tree = cKDTree(self.centroids)
             k = min(32, self.n_cells)
@@ -374,7 +374,6 @@ class Mesh:
                 for oz in (0, 1):
                     corner[(ox, oy, oz)] = idx[ox:nx + ox, oy:ny + oy, oz:nz + oz].ravel()
         tets = []
-        from itertools import permutations
         for perm in permutations(range(3)):
             path = [(0, 0, 0)]
             cur = [0, 0, 0]
@@ -432,7 +431,7 @@ class Mesh:
             The file is empty, its extension is not a format meshio knows, meshio cannot parse
             it, or it holds no triangles or tetrahedra; one line naming the file and the fix.
         """
-        from acoustics_casadi.fem.mesh_io import read_mesh
+        from acoustics_casadi.fem.mesh_io import read_mesh  # cycle: fem.mesh <-> fem.mesh_io
         return read_mesh(path)
 
     def write(self, path, point_data=None, cell_data=None):
@@ -459,7 +458,7 @@ class Mesh:
         as the integer cell field ``"region"`` (0 = none, k = k-th name in sorted order) for
         viewing only.
         """
-        from acoustics_casadi.fem.mesh_io import write_mesh
+        from acoustics_casadi.fem.mesh_io import write_mesh  # cycle: fem.mesh <-> fem.mesh_io
         write_mesh(self, path, point_data=point_data, cell_data=cell_data)
 
 

@@ -15,11 +15,17 @@ import os
 import warnings
 from pathlib import Path
 
+import meshio
 import numpy as np
 
 from acoustics_casadi.fem.errors import MeshError, MeshFileNotFoundError
-from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.mesh import Mesh, UnusedNodesWarning
 from acoustics_casadi.fem.simplices import signed_measure
+
+try:
+    from meshio._helpers import reader_map  # direct readers: no print, no sys.exit
+except ImportError:  # pragma: no cover - a meshio without the private table
+    reader_map = {}
 
 __all__ = ["read_mesh", "write_mesh"]
 
@@ -47,8 +53,6 @@ def _brief(exc: BaseException) -> str:
 
 def _formats(path: Path) -> list[str]:
     """The meshio formats the file's extension may hold (empty: an extension meshio lacks)."""
-    import meshio
-
     table = getattr(meshio, "extension_to_filetypes", {})
     suffixes = "".join(path.suffixes[-2:]).lower()
     for ext in (suffixes, path.suffix.lower()):
@@ -59,12 +63,6 @@ def _formats(path: Path) -> list[str]:
 
 def _parse(path: Path, formats: list[str]):
     """Try each reader of ``formats``; return the meshio mesh or raise one MeshError."""
-    import meshio
-
-    try:
-        from meshio._helpers import reader_map  # direct readers: no print, no sys.exit
-    except ImportError:  # pragma: no cover - a meshio without the private table
-        reader_map = {}
     reasons = []
     for fmt in formats:
         try:
@@ -125,7 +123,6 @@ def read_mesh(path) -> Mesh:
     cells, facets, regions = _groups(m, d)
     neg = signed_measure(pts, cells) < 0
     cells[neg, 0], cells[neg, 1] = cells[neg, 1].copy(), cells[neg, 0].copy()
-    from acoustics_casadi.fem.mesh import UnusedNodesWarning
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UnusedNodesWarning)
         try:
@@ -184,8 +181,6 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
     cell_data : dict of str -> (n_cells,) array, optional
         Cell fields (not for ``.msh``).
     """
-    import meshio
-
     path = Path(path)
     if path.suffix.lower() != ".msh" and not _formats(path):
         raise MeshError(f"cannot write {str(path)!r}: the extension "
@@ -230,8 +225,6 @@ def write_mesh(mesh: Mesh, path, point_data=None, cell_data=None) -> None:
 
 def _write(path: Path, out, **kwargs) -> None:
     """``meshio.write``, an operating-system error (no permission, disk full) as MeshError."""
-    import meshio
-
     try:
         meshio.write(path, out, **kwargs)
     except OSError as exc:

@@ -41,6 +41,7 @@ import numbers
 
 import numpy as np
 import scipy.sparse as sp
+import scipy.sparse.linalg as sla
 
 from acoustics_casadi.core.checks import finite_array, positive, type_error
 from acoustics_casadi.fem.assembly import (assemble_facet_mass, assemble_load,
@@ -191,8 +192,6 @@ class AcousticFEM:
         (n_sensors, k) complex ndarray
             Pressure amplitude, Pa per unit source strength (1/s).
         """
-        import scipy.sparse.linalg as sla
-
         f = np.atleast_1d(finite_array(frequencies_hz, "frequencies_hz", error=FEMError))
         if np.any(f <= 0):
             raise FEMError("frequencies must be finite and > 0 Hz")

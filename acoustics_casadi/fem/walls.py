@@ -51,6 +51,7 @@ without sources (:func:`fem_energy`, :func:`fem_energy_rate`).
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from acoustics_casadi.fem.errors import FEMError
@@ -123,8 +124,6 @@ def rediagonalise(stiffness, mass=None) -> tuple[np.ndarray, np.ndarray]:
         ``mass`` or ``stiffness`` not positive definite: the wall reactance is too strong for the
         modal approximation.
     """
-    import scipy.linalg as la
-
     K = 0.5 * (stiffness + np.asarray(stiffness).T)
     M = np.eye(K.shape[0]) if mass is None else 0.5 * (mass + np.asarray(mass).T)
     mmin = np.linalg.eigvalsh(M)[0]
@@ -221,8 +220,6 @@ def quadratic_poles(fem, k: int | None = None, near_hz: float | None = None) -> 
     -------
     (m,) complex ndarray, sorted by imaginary part.
     """
-    import scipy.linalg as la
-
     n = fem.ndof
     Dc = fem.D.astype(complex) + 1j * fem.D_imag
     if k is None:

@@ -31,6 +31,7 @@ from pathlib import Path
 import numpy as np
 
 from acoustics_casadi.analysis.metrics import with_deprecated_aliases
+from acoustics_casadi.analysis.spectra import transfer_response
 from acoustics_casadi.core.atomic import atomic_folder
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.implement.codegen import c_signatures, generate_c
@@ -113,12 +114,11 @@ def _check_destination(out: Path):
 
 
 def _bode(path, impl: Implementation, f_hz, gain_unit="(1/s)/Pa"):
-    import matplotlib
+    import matplotlib  # optional: matplotlib, imported only where used
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # optional: matplotlib, imported only where used
 
-    from acoustics_casadi.analysis.spectra import transfer_response
 
     curves = []
     if impl.full_continuous is not None:

@@ -19,6 +19,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import slycot
 from slycot.exceptions import SlycotError
 
@@ -89,8 +90,6 @@ def hankel_singular_values(K) -> np.ndarray:
     ----------
     K : object with A, B, C (and ``dt`` for discrete time)
     """
-    import scipy.linalg as sla
-
     A, B, C, _ = _abcd(K)
     if _dt(K) is None:
         P = sla.solve_continuous_lyapunov(A, -B @ B.T)
@@ -233,8 +232,6 @@ def weighted_truncation(K, order, W) -> Reduced:
     W : (A, B, C, D)
         Stable input weight, e.g. :func:`loop_weight`.
     """
-    import scipy.linalg as sla
-
     A, B, C, D = _abcd(K)
     n = A.shape[0]
     order = check_order(order, n)

@@ -72,6 +72,7 @@ the eigenspace.
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import time
 import warnings
@@ -84,6 +85,7 @@ from acoustics_casadi.core.checks import real_number
 from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.modal import factorize as _fz
 from acoustics_casadi.modal.errors import ModalError
+from acoustics_casadi.modal.slepc import slepc_eigenpairs
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
     from sksparse.cholmod import CholmodNotPositiveDefiniteError
@@ -251,8 +253,6 @@ def _one_blas_thread():
     factorisation itself (BLAS-3 on large fronts) runs before this, with all threads.
     """
     if threadpool_limits is None:  # pragma: no cover
-        import contextlib
-
         return contextlib.nullcontext()
     return threadpool_limits(limits=1)
 
@@ -339,8 +339,6 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
                               tol=0.0 if tol is None else tol, ncv=options.get("ncv"))
         t1 = time.perf_counter()
     elif method == "slepc":
-        from acoustics_casadi.modal.slepc import slepc_eigenpairs
-
         lam, vecs, sinfo = slepc_eigenpairs(K, M, n, sigma=sigma, tol=tol, log=_log.info,
                                             **options)
         info.update(sinfo)

@@ -98,11 +98,11 @@ class Factor:
 def _have(backend):
     try:
         if backend == "pardiso":
-            import pypardiso  # noqa: F401
+            import pypardiso  # noqa: F401  # optional: pypardiso, imported only where used
 
             _mkl_library()
         elif backend == "cholmod":
-            import sksparse.cholmod  # noqa: F401
+            import sksparse.cholmod  # noqa: F401  # optional: scikit-sparse, imported only where used
         return True
     except (ImportError, OSError):
         return False
@@ -129,7 +129,7 @@ def _mkl_library():
     """The ``mkl_rt`` shared library, located the way pypardiso locates it."""
     global _MKL
     if _MKL is None:
-        from pypardiso import PyPardisoSolver
+        from pypardiso import PyPardisoSolver  # optional: pypardiso, imported only where used
 
         _MKL = PyPardisoSolver().libmkl
     return _MKL
@@ -192,7 +192,7 @@ def _pardiso(A):
 
 
 def _cholmod(A):
-    from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky
+    from sksparse.cholmod import CholmodNotPositiveDefiniteError, cholesky  # optional: scikit-sparse, imported only where used
 
     try:
         try:

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.checks import positive_int
+from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 from acoustics_casadi.modal.eigensolvers import AUTO_EIGSH_MAX_DOF, lowest_eigenpairs
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
@@ -156,8 +157,6 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
     zeta : float or (n,) array_like, optional
         Modal damping ratio(s), >= 0, added to the wall damping.
     """
-    from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
-
     n = positive_int(n, "n (the number of modes)", error=ModalError)
     if n > modes.n:
         raise ModalError(f"{n} modes asked, only {modes.n} computed; compute more modes")

@@ -25,6 +25,8 @@ import os
 import sys
 import time
 
+import numpy as np
+
 
 def _peak_kib():
     try:
@@ -38,14 +40,13 @@ def _peak_kib():
 
 
 def main(workdir):
-    import numpy as np
-    import petsc4py
-    import slepc4py
+    import petsc4py  # optional: petsc4py, imported only where used
+    import slepc4py  # optional: slepc4py, imported only where used
 
     slepc4py.init([sys.argv[0]])
     del petsc4py
-    from petsc4py import PETSc
-    from slepc4py import SLEPc
+    from petsc4py import PETSc  # optional: petsc4py, imported only where used
+    from slepc4py import SLEPc  # optional: slepc4py, imported only where used
 
     comm = PETSc.COMM_WORLD
     rank, size = comm.getRank(), comm.getSize()

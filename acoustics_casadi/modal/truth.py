@@ -25,10 +25,13 @@ plays the real room; ``acoustics_casadi.run.build.build_truth`` builds either fr
 from __future__ import annotations
 
 import time
+import warnings
+from dataclasses import replace
 
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int
+from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 from acoustics_casadi.modal.modes import modal_model, room_modes
@@ -306,10 +309,6 @@ def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method
         The truth model's highest mode lies below ``f_max_hz``: the spectra above it miss the
         room's higher modes.
     """
-    import warnings
-    from dataclasses import replace
-
-    from acoustics_casadi.fem.model import AcousticFEM
 
     clock = [time.perf_counter()]
     timings = {}

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import control
 import numpy as np
 
 from acoustics_casadi.core.freqresp import FreqResp
@@ -256,8 +257,6 @@ class Plant(FrequencyResponse):
     def to_statespace(self, inputs=("disturbance", "control"), outputs=("sensor", "energy")):
         """A named ``control.StateSpace`` of the channels playing the given roles, in that
         order (default: every input; the sensors, then the energy channels)."""
-        import control
-
         iu = [i for r in inputs for i in self.input_index(r)]
         iy = [i for r in outputs for i in self.output_index(r)]
         return control.ss(self.A, self.B[:, iu], self.C[iy], self.D[np.ix_(iy, iu)],

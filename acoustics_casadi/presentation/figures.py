@@ -119,8 +119,8 @@ class FigureWriter:
     """
 
     def __init__(self, formats=("png",)):
-        from matplotlib.backends.backend_agg import FigureCanvasAgg
-        from matplotlib.figure import Figure
+        from matplotlib.backends.backend_agg import FigureCanvasAgg  # optional: matplotlib, imported only where used
+        from matplotlib.figure import Figure  # optional: matplotlib, imported only where used
 
         self.formats = tuple(formats)
         with figure_style():

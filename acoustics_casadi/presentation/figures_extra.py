@@ -130,9 +130,9 @@ def _role_label(name, role):
 
 
 def _geometry_2d(ax, mesh, src, sensors, walls):
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    from matplotlib.collections import LineCollection, PolyCollection  # optional: matplotlib, imported only where used
+    from matplotlib.lines import Line2D  # optional: matplotlib, imported only where used
+    from matplotlib.patches import Patch  # optional: matplotlib, imported only where used
 
     x, y = mesh.points[:, 0], mesh.points[:, 1]
     ax.triplot(x, y, mesh.cells, color="0.85", lw=0.3)
@@ -172,8 +172,8 @@ def _geometry_2d(ax, mesh, src, sensors, walls):
 
 
 def _geometry_projection(ax, mesh, src, sensors, walls, axes_idx, legend):
-    from matplotlib.collections import LineCollection
-    from matplotlib.lines import Line2D
+    from matplotlib.collections import LineCollection  # optional: matplotlib, imported only where used
+    from matplotlib.lines import Line2D  # optional: matplotlib, imported only where used
 
     i, j = axes_idx
     names = "xyz"
@@ -264,10 +264,10 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
                 ax.set_ylabel("y (m)")
                 ax.grid(False)
         else:
-            from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-            from matplotlib import colormaps
-            from matplotlib.cm import ScalarMappable
-            from matplotlib.colors import Normalize
+            from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # optional: matplotlib, imported only where used
+            from matplotlib import colormaps  # optional: matplotlib, imported only where used
+            from matplotlib.cm import ScalarMappable  # optional: matplotlib, imported only where used
+            from matplotlib.colors import Normalize  # optional: matplotlib, imported only where used
 
             fig = _figure(fig, (cols * 4.0 + 0.8, rows * 3.6 + 0.8))
             bf = mesh.boundary_facets()
@@ -300,7 +300,7 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int = 6, title: str = ""
 
 
 def _outline_2d(ax, mesh):
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # optional: matplotlib, imported only where used
 
     ax.add_collection(LineCollection(mesh.points[mesh.boundary_facets()], colors="k", linewidths=1.0))
 

@@ -29,10 +29,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.parallel import fork_split
+from acoustics_casadi.presentation import figures_extra as fx
 from acoustics_casadi.presentation.figures import Curve, FigureWriter, band_lines, metrics_text
+from acoustics_casadi.presentation.style import OPEN_COLOR, pyplot, save_figure, spectrum_unit
 from acoustics_casadi.synthesis.designs import kind, kinds
-from acoustics_casadi.presentation.style import (OPEN_COLOR,
-                                        spectrum_unit)
 
 __all__ = ["FigureEntry", "make_figures"]
 
@@ -164,9 +164,6 @@ def _controller(F: _Figures, c):
 
 def _setup(F: _Figures):
     """Geometry, mode shapes, frequencies, each H∞ controller against its weights."""
-    from acoustics_casadi.presentation import figures_extra as fx
-    from acoustics_casadi.presentation.style import pyplot, save_figure
-
     run, cfg, res = F.run, F.run.cfg, F.run.results
     fig = None
     if run.fem is not None:

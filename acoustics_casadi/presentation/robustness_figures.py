@@ -38,10 +38,10 @@ def _sweep_figure(plt, path, name, sweep, margins):
 def write_figures(folder, res) -> list:
     """Write the PNG figures of ``res`` (:func:`compute_robustness`) into ``folder``; returns
     their file names."""
-    import matplotlib
+    import matplotlib  # optional: matplotlib, imported only where used
 
     matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # optional: matplotlib, imported only where used
 
     names = []
     for name, sweep in res["sweeps"].items():

@@ -13,6 +13,7 @@ import warnings
 
 import control
 import numpy as np
+import scipy.linalg as sla
 
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
@@ -83,8 +84,6 @@ def gm_gamma_opt(G) -> float:
     """``gamma_opt = sqrt(1 + rho(X Z))`` of :func:`glover_mcfarlane` (McFarlane & Glover 1990;
     S&P Sec. 9.4.1): X, Z the stabilising solutions of the control and filter Riccati equations
     of ``G`` (strictly proper)."""
-    import scipy.linalg as sla
-
     G = control.ss(G)
     A, B, C = (np.asarray(M, dtype=float) for M in (G.A, G.B, G.C))
     X = sla.solve_continuous_are(A, B, C.T @ C, np.eye(B.shape[1]))
@@ -190,8 +189,6 @@ def _stable_random(rng, n, scale=1.0):
 
 
 def _block_diag(blocks):
-    import scipy.linalg as sla
-
     return sla.block_diag(*blocks)
 
 

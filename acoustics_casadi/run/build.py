@@ -15,10 +15,21 @@ The physics and control modules take plain parameters; these functions read a va
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 
+import numpy as np
+
+from acoustics_casadi.analysis.small_gain import shaped_actuator_weight
+from acoustics_casadi.fem import geometry
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal import truth
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.transducers import Loudspeaker, Microphone, transducer_plant
 from acoustics_casadi.run.errors import RunError
+from acoustics_casadi.synthesis import weights
 
 __all__ = ["source_specs", "sensor_positions", "build_mesh", "build_fem",
            "build_weight", "build_weights", "truth_mesh", "build_truth", "control_source_volume",
@@ -46,8 +57,6 @@ def _file(cfg, name) -> Path:
 
 def build_mesh(cfg):
     """The nominal mesh of ``[geometry]`` (structured grid, gmsh outline or mesh file)."""
-    from acoustics_casadi.fem.mesh import Mesh
-
     g = cfg.geometry
     if g.kind == "rectangle":
         return Mesh.rectangle(g.lx, g.ly, g.nx, g.ny)
@@ -55,7 +64,6 @@ def build_mesh(cfg):
         return Mesh.box(g.lx, g.ly, g.lz, g.nx, g.ny, g.nz)
     if g.kind == "mesh":
         return Mesh.read(_file(cfg, g.file))
-    from acoustics_casadi.fem import geometry  # gmsh, imported only for outlines
 
     opts = {k: getattr(g, k) for k in ("h", "f_max_hz", "elements_per_wavelength", "wall_names")
             if getattr(g, k) is not None}
@@ -78,8 +86,6 @@ def build_fem(cfg, mesh=None, **kwargs):
     **kwargs
         Passed on to ``AcousticFEM``.
     """
-    from acoustics_casadi.fem.model import AcousticFEM
-
     return AcousticFEM(build_mesh(cfg) if mesh is None else mesh, c=cfg.medium.c,
                        rho=cfg.medium.rho, walls=_walls(cfg), sources=source_specs(cfg),
                        sensors=sensor_positions(cfg), **kwargs)
@@ -88,8 +94,6 @@ def build_fem(cfg, mesh=None, **kwargs):
 def build_weight(filter_cfg):
     """One weighting filter of ``[weights.actuator]`` / ``[weights.performance]`` (a prototype;
     a measured ``W_a`` needs the models: :func:`measured_actuator_weight`)."""
-    from acoustics_casadi.synthesis import weights
-
     f = filter_cfg
     if f.kind == "measured":
         raise RunError("a measured W_a is fitted over the models' |Delta|: build it with "
@@ -117,9 +121,6 @@ def measured_actuator_weight(cfg, nominal, truth):
         ``overbound_db_median`` / ``_max``, ``gain`` (``D``), the moduli of its zeros and
         poles in Hz).
     """
-    import numpy as np
-
-    from acoustics_casadi.analysis.small_gain import shaped_actuator_weight
 
     f = cfg.weights.actuator
     opts = {"order": int(f.order), "margin": float(f.margin), "floor": float(f.floor)}
@@ -188,8 +189,6 @@ def truth_mesh(cfg):
     description : str
         One line for labels and reports ("grid 48 x 40", "gmsh, h = 0.03 m", ...).
     """
-    from acoustics_casadi.fem.mesh import Mesh
-
     geo, r = cfg.geometry, int(cfg.truth.refine)
     if geo.kind == "rectangle":
         return (Mesh.rectangle(geo.lx, geo.ly, geo.nx * r, geo.ny * r),
@@ -203,7 +202,6 @@ def truth_mesh(cfg):
                            "(a finer mesh of the same room)")
         path = _file(cfg, cfg.truth.mesh_file)
         return Mesh.read(path), f"mesh file {path.name}"
-    from acoustics_casadi.fem import geometry
 
     epw = geo.elements_per_wavelength or geometry.DEFAULT_ELEMENTS_PER_WAVELENGTH
     h_nom = geo.h if geo.h is not None else geometry.element_size(geo.f_max_hz, cfg.medium.c, epw)
@@ -267,8 +265,6 @@ def build_truth(cfg, mesh=None, method=None):
     ModalError, RunError
         Transducers or a geometry the truth model cannot take.
     """
-    from acoustics_casadi.modal import truth
-
     t, geo, med = cfg.truth, cfg.geometry, cfg.medium
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
     if t.kind == "analytic":
@@ -310,8 +306,6 @@ def control_source_volume(cfg, fem=None) -> float:
     """
     src = next(s for s in cfg.sources if s.role == "control")
     if src.box is not None:
-        import math
-
         return float(math.prod(hi - lo for lo, hi in src.box))
     if src.point is not None:
         return 1.0
@@ -337,7 +331,6 @@ def build_transducers(cfg, fem=None) -> dict | None:
     t = cfg.transducers
     if t is None:
         return None
-    from acoustics_casadi.plant.transducers import Loudspeaker, Microphone
 
     ls, mic = t.loudspeaker, t.microphone
     dim = fem.mesh.dim if fem is not None else len(cfg.sensors[0].position)
@@ -364,9 +357,6 @@ def build_plant(cfg, model, coupling: dict | None):
         Nominal or truth model.
     coupling : dict or None
     """
-    from acoustics_casadi.plant.modal import modal_plant
-    from acoustics_casadi.plant.transducers import transducer_plant
-
     primaries, controls = cfg.primary_sources, cfg.control_sources
     if coupling is None:
         return modal_plant(model, primaries, controls, cfg.sensor_names)

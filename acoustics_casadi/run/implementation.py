@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from acoustics_casadi.implement.export import export_design
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -65,8 +66,6 @@ def export_implementation(run, folder, progress=None) -> dict:
         The (temporary) results folder.
     progress : Progress, optional
     """
-    from acoustics_casadi.implement.export import export_design
-
     cfg, imp, tr = run.cfg, run.cfg.implementation, run.transducers
     name = implementation_controller(cfg)
     design = next((d for d in run.designs if d.name == name), None)

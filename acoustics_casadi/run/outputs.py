@@ -29,14 +29,18 @@ The folder (written completely or not at all, :func:`acoustics_casadi.persistenc
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 
 import numpy as np
 
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.presentation.figureset import FigureEntry, make_figures
 from acoustics_casadi.persistence.files import atomic_output, save_system, write_csv, write_json, write_text
-from acoustics_casadi.persistence.results import OutputFiles
+from acoustics_casadi.persistence.results import OutputFiles, Timings
+from acoustics_casadi.presentation.figureset import FigureEntry, make_figures
+from acoustics_casadi.presentation.html import write_html_report
+from acoustics_casadi.presentation.report import write_report
+from acoustics_casadi.run.implementation import export_implementation
 
 __all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "write_tables",
            "write_model_files"]
@@ -135,8 +139,6 @@ def write_model_files(cfg, folder):
     cfg : ModelConfig
     folder : Path
     """
-    import shutil
-
     write_text(folder / "model.toml", cfg.source_text)
     for rel in _mesh_files(cfg):
         src = cfg.base_dir / rel
@@ -163,17 +165,11 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     figures : bool
         Make the figures.
     """
-    from acoustics_casadi.presentation.html import write_html_report
-    from acoustics_casadi.presentation.report import write_report
-    from acoustics_casadi.persistence.results import Timings
-
     progress = progress or Progress(quiet=True)
     res = run.results
     with atomic_output(out_dir, force, protect=[run.cfg.path]) as tmp:
         if run.cfg.implementation is not None:
             with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
-                from acoustics_casadi.run.implementation import export_implementation
-
                 res.implementation = export_implementation(run, tmp, progress)
         figs = []
         if figures:

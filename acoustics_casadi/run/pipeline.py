@@ -45,8 +45,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from acoustics_casadi.config.cost import check_cost
+from acoustics_casadi.config.loading import load_model
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
+from acoustics_casadi.modal.modes import compute_modes, modal_model
 from acoustics_casadi.persistence.files import check_output
 from acoustics_casadi.persistence.results import RunResult
 from acoustics_casadi.run.build import (build_fem, build_plants, build_truth, build_weight,
@@ -171,8 +173,6 @@ def _note_weight_fit(progress, fit):
 # ----------------------------------------------------------------------------- the run
 def _models(cfg, progress, nominal):
     """``(nominal, truth, dim, fem, modes)``: the assembly and modes stages."""
-    from acoustics_casadi.modal.modes import compute_modes, modal_model
-
     fem = modes = None
     if nominal is None:
         with progress.stage("assembly", "FEM matrices"):
@@ -276,8 +276,6 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
         The content of ``results.json`` (``result.to_json()``).
     """
     if isinstance(cfg, (str, Path)):
-        from acoustics_casadi.config.schema import load_model
-
         cfg = load_model(cfg)
     check_cost(cfg)                  # refuse a model that would not fit this machine, before any work
     check_output(out_dir, force, protect=[cfg.path])    # refuse early, before minutes of work

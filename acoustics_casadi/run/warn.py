@@ -32,6 +32,7 @@ from __future__ import annotations
 
 import math
 
+from acoustics_casadi.config.sanity import model_warnings
 from acoustics_casadi.persistence.results import RunWarning
 
 __all__ = ["run_warnings", "config_warnings", "missing_metric_warnings", "STRICT_EXIT_CODE"]
@@ -124,8 +125,6 @@ def config_warnings(cfg) -> list:
     ----------
     cfg : ModelConfig
     """
-    from acoustics_casadi.config.sanity import model_warnings
-
     return [RunWarning(category, "", message) for category, message in model_warnings(cfg)]
 
 

@@ -26,14 +26,23 @@ import shutil
 import time
 from pathlib import Path
 
+import control
 import numpy as np
 
 from acoustics_casadi.analysis import robustness as rb
+from acoustics_casadi.analysis.robustness_fem import FEMTruth
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
+from acoustics_casadi.core.version import __version__
+from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.persistence.files import (atomic_output, check_output, json_clean, write_csv,
+                                                write_json)
+from acoustics_casadi.presentation import robustness_figures as rf
+from acoustics_casadi.run.build import (build_fem, build_plant, build_plants, build_transducers,
+                                        build_truth, build_weights, truth_mesh)
 from acoustics_casadi.studies.errors import StudyError
+from acoustics_casadi.synthesis.designs import kind
 
 __all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
            "run_robustness", "obstacle_study", "SWEEP_UNITS"]
@@ -85,11 +94,6 @@ def design(cfg, alpha, truth_model=None):
         The unperturbed truth, for a measured ``W_a`` and the small-gain check (built from
         ``cfg`` when not given and the ``W_a`` is measured).
     """
-    from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.run.build import (build_fem, build_plant, build_plants,
-                                            build_transducers, build_truth, build_weights)
-    from acoustics_casadi.synthesis.designs import kind
-
     _signals(cfg)
     fem = build_fem(cfg)
     nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
@@ -118,8 +122,6 @@ def _coupling(plant):
 def _design_id(cfg, alpha) -> str:
     """The cache identity of a design: the parsed model (its ``repr``: every value), alpha and
     the package version (a re-computed design differs only in round-off)."""
-    from acoustics_casadi.core.version import __version__
-
     return rb.fingerprint({"model": repr(cfg), "alpha": float(alpha), "version": __version__})
 
 
@@ -143,9 +145,6 @@ def truth_factory(cfg):
 
 
 def _fem_truth_factory(cfg, zeta):
-    from acoustics_casadi.analysis.robustness_fem import FEMTruth
-    from acoustics_casadi.run.build import truth_mesh
-
     mesh, _ = truth_mesh(cfg)
     sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
     return FEMTruth(mesh, float(cfg.medium.c), float(cfg.medium.rho), dict(cfg.damping.walls or {}),
@@ -301,8 +300,6 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
 
 def _actuator_weight(gp):
     """The SISO ``W_a`` of a design's generalized plant (bare or with transducers)."""
-    import control
-
     return control.ss(gp.weights.W_a)
 
 
@@ -400,8 +397,6 @@ def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = Tr
     with atomic_output(out_dir, force) as tmp:
         names = []
         if figures:
-            from acoustics_casadi.presentation import robustness_figures as rf
-
             names = rf.write_figures(tmp, res)
         data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
         write_json(tmp / "robustness.json", json_clean(data))
@@ -416,8 +411,6 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     """:func:`compute_robustness` then :func:`write_robustness`; the per-sample cache lives next
     to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
     study resumes where it stopped."""
-    from acoustics_casadi.persistence.files import check_output
-
     out = Path(out_dir).absolute()
     check_output(out, force)
     cache = out.parent / f".{out.name}.robustness-cache"
