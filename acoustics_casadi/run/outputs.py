@@ -37,9 +37,8 @@ import numpy as np
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, save_system, write_csv, write_json, write_text
 from acoustics_casadi.persistence.results import OutputFiles, Timings
+from acoustics_casadi.presentation import html, report  # modules: their writers stay patchable
 from acoustics_casadi.presentation.figureset import FigureEntry, make_figures
-from acoustics_casadi.presentation.html import write_html_report
-from acoustics_casadi.presentation.report import write_report
 from acoustics_casadi.run.implementation import export_implementation
 
 __all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "write_tables",
@@ -183,8 +182,8 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
                                     systems=systems)
             res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
             data = res.to_json()
-            write_report(tmp / "report.md", data,
-                         [{"file": f.file, "caption": f.caption, "paper": f.paper} for f in figs])
+            report.write_report(tmp / "report.md", data,
+                                [{"file": f.file, "caption": f.caption, "paper": f.paper} for f in figs])
             write_json(tmp / "results.json", data)
-            write_html_report(tmp)
+            html.write_html_report(tmp)
     return res
