@@ -19,7 +19,7 @@ import pytest
 
 from acoustics_casadi.core import folderlock
 from acoustics_casadi.core.errors import AcousticsError, OutputBusyError, OutputWriteError
-from acoustics_casadi.persistence.files import (MARKER, NotAResultsFolderError, OutputExistsError,
+from acoustics_casadi.persistence.files import (MARKER, OutputExistsError, OutputExistsError,
                                                 atomic_output, check_output, manifest)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -150,10 +150,10 @@ def test_force_refuses_a_file_the_run_did_not_write(tmp_path):
     (out / "my_notes.md").write_text("mine")
     before = sorted(p.name for p in out.rglob("*"))
     for force in (True, False):
-        with pytest.raises(NotAResultsFolderError, match="my_notes.md") as err:
+        with pytest.raises(OutputExistsError, match="my_notes.md") as err:
             check_output(out, force=force)
         assert "move that out" in str(err.value)
-    with pytest.raises(NotAResultsFolderError, match="my_notes.md"):
+    with pytest.raises(OutputExistsError, match="my_notes.md"):
         with atomic_output(out, force=True):
             raise AssertionError("must not get here")
     assert sorted(p.name for p in out.rglob("*")) == before
@@ -167,12 +167,12 @@ def test_hints_name_a_remedy_that_works(tmp_path):
     _result(out)
     with pytest.raises(OutputExistsError, match="--force") as err:
         check_output(out)                             # a clean results folder: --force helps
-    assert not isinstance(err.value, NotAResultsFolderError)
+    assert not isinstance(err.value, OutputExistsError)
     check_output(out, force=True)
     mine = tmp_path / "mine"
     mine.mkdir()
     (mine / "thesis.tex").write_text("x")
-    with pytest.raises(NotAResultsFolderError) as err:
+    with pytest.raises(OutputExistsError) as err:
         check_output(mine)                            # not ours: --force would be refused too
     assert "--force to" not in str(err.value) and "another --out" in str(err.value)
 

@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from acoustics_casadi.presentation.html import (HtmlReportError, markdown_to_html, render_html_report,
+from acoustics_casadi.presentation.html import (PresentationError, markdown_to_html, render_html_report,
                                        write_html_report)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -162,7 +162,7 @@ def test_without_report_md_a_summary_table(folder):
 
 
 def test_not_a_results_folder(tmp_path):
-    with pytest.raises(HtmlReportError, match="no results.json"):
+    with pytest.raises(PresentationError, match="no results.json"):
         write_html_report(tmp_path)
 
 

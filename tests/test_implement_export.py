@@ -12,9 +12,9 @@ from test_implement_case import (ALPHA, paper_continuous, paper_gp, paper_implem
                                  paper_nominal_plant, paper_truth_plant)
 
 from acoustics_casadi.cli.main import main
-from acoustics_casadi.implement import export as ex
-from acoustics_casadi.implement import sampled as S
+from acoustics_casadi.implement import export as ex, sampled as S
 from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.implement.sos import sos_response
 
 MODEL = Path(__file__).resolve().parents[1] / "models" / "paper2d.toml"
@@ -207,20 +207,20 @@ def test_export_and_run_never_replace_each_others_folders(tmp_path):
     """One writer, two policies: an export is refused on a run's results folder (it has no
     export.json of this kind), and a run's --force on an export folder (it has no run marker);
     both leave the other's files as they were. An earlier export is replaced."""
-    from acoustics_casadi.persistence.files import NotAResultsFolderError, atomic_output
+    from acoustics_casadi.persistence.files import OutputExistsError, atomic_output
 
     impl = paper_implementation(16, 1)
     run_out = tmp_path / "run"
     with atomic_output(run_out) as tmp:
         (tmp / "results.json").write_text("{}")
     before = sorted(p.name for p in run_out.iterdir())
-    with pytest.raises(ex.ExportExistsError, match="not an earlier export"):
+    with pytest.raises(ImplementError, match="not an earlier export"):
         ex.write_export(impl, run_out)
     assert sorted(p.name for p in run_out.iterdir()) == before
 
     exp_out = tmp_path / "dsp"
     first = ex.write_export(impl, exp_out)
-    with pytest.raises(NotAResultsFolderError):
+    with pytest.raises(OutputExistsError):
         with atomic_output(exp_out, force=True) as tmp:
             (tmp / "results.json").write_text("{}")
     assert sorted(p.name for p in exp_out.iterdir()) == first["files"]

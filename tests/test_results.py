@@ -8,7 +8,7 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.persistence.files import (MARKER, NotAResultsFolderError, OutputExistsError,
+from acoustics_casadi.persistence.files import (MARKER, OutputExistsError, OutputExistsError,
                                         atomic_output, check_output, is_results_folder, json_clean,
                                         load_system, save_system, write_csv, write_json)
 
@@ -48,7 +48,7 @@ def test_force_refuses_a_folder_that_is_not_a_results_folder(tmp_path):
     out.mkdir()
     (out / "thesis.tex").write_text("precious")
     before = sorted(p.name for p in out.iterdir())
-    with pytest.raises(NotAResultsFolderError, match="not a results folder") as err:
+    with pytest.raises(OutputExistsError, match="not a results folder") as err:
         with atomic_output(out, force=True):
             raise AssertionError("must not get here")
     assert str(out) in str(err.value) and "--out" in str(err.value)
@@ -61,9 +61,9 @@ def test_force_refuses_the_folder_holding_the_model(tmp_path):
     out = tmp_path / "res"
     with atomic_output(out) as tmp:
         (tmp / "model.toml").write_text("[model]")
-    with pytest.raises(NotAResultsFolderError, match="model file"):
+    with pytest.raises(OutputExistsError, match="model file"):
         check_output(out, force=True, protect=[out / "model.toml"])
-    with pytest.raises(NotAResultsFolderError, match="model file"):   # at any depth
+    with pytest.raises(OutputExistsError, match="model file"):   # at any depth
         check_output(tmp_path, force=True, protect=[out / "model.toml"])
     assert (out / "model.toml").read_text() == "[model]"
 

@@ -47,7 +47,7 @@ from acoustics_casadi.analysis.loops import close_loop, controller_matrices, ope
 from acoustics_casadi.analysis.metrics import (PAPER_N_CONTROLLED, frequency_bands,
                                                increase_metrics, largest_increase)
 from acoustics_casadi.analysis.small_gain import small_gain_check
-from acoustics_casadi.analysis.sweeps import (RobustnessError, direction_offsets,  # noqa: F401
+from acoustics_casadi.analysis.sweeps import (AnalysisError, direction_offsets,  # noqa: F401
                                               monte_carlo_perturbations, monte_carlo_statistics,
                                               stability_margin, sweep)
 from acoustics_casadi.core import air
@@ -55,7 +55,7 @@ from acoustics_casadi.modal.truth import box_modal_model, rectangle_modal_model
 from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.plant.transducers import transducer_plant
 
-__all__ = ["RobustnessError", "T_DESIGN_DEGC", "RH_DESIGN_PCT", "speed_of_sound", "truth_c",
+__all__ = ["AnalysisError", "T_DESIGN_DEGC", "RH_DESIGN_PCT", "speed_of_sound", "truth_c",
            "CuboidTruth", "LoopEvaluator", "sweep", "stability_margin", "monte_carlo_perturbations",
            "monte_carlo_statistics", "direction_offsets", "small_gain_check", "fingerprint"]
 
@@ -70,7 +70,7 @@ def speed_of_sound(T_degC, rh_percent=0.0) -> np.ndarray:
     """Speed of sound in air, m/s (:func:`acoustics_casadi.core.air.speed_of_sound`: dry
     ``331.3 sqrt(1 + T / 273.15)``, ``T`` in degC, times the humid-air factor of ``rh_percent``,
     % of 0 ... 100)."""
-    return air.speed_of_sound(T_degC, rh_percent, error=RobustnessError)
+    return air.speed_of_sound(T_degC, rh_percent, error=AnalysisError)
 
 
 def truth_c(c_design, perturbation, T_design=T_DESIGN_DEGC) -> float:
@@ -101,13 +101,13 @@ def fingerprint(obj) -> str:
 
 def _check_perturbation(p):
     if not isinstance(p, dict):
-        raise RobustnessError(f"a perturbation is a dict, got {type(p).__name__}")
+        raise AnalysisError(f"a perturbation is a dict, got {type(p).__name__}")
     unknown = sorted(set(p) - set(PERTURBATION_KEYS))
     if unknown:
-        raise RobustnessError(f"unknown perturbation key(s) {unknown}; use {list(PERTURBATION_KEYS)}")
+        raise AnalysisError(f"unknown perturbation key(s) {unknown}; use {list(PERTURBATION_KEYS)}")
     for key in ("damping_factor", "dimension_factor", "wall_factor"):
         if key in p and not (np.isfinite(p[key]) and p[key] > 0):
-            raise RobustnessError(f"{key} must be finite and > 0, got {p[key]!r}")
+            raise AnalysisError(f"{key} must be finite and > 0, got {p[key]!r}")
 
 
 def _shift_inside(lo, hi, d, L):
@@ -158,10 +158,10 @@ class CuboidTruth:
         p = dict(perturbation or {})
         _check_perturbation(p)
         if "wall_factor" in p and p["wall_factor"] != 1.0:
-            raise RobustnessError("the analytic truth has rigid walls: a wall impedance "
+            raise AnalysisError("the analytic truth has rigid walls: a wall impedance "
                                   "perturbation needs a FEM truth")
         if p.get("obstacle") is not None:
-            raise RobustnessError("the analytic truth is an empty room: an obstacle needs a FEM "
+            raise AnalysisError("the analytic truth is an empty room: an obstacle needs a FEM "
                                   "truth (robustness_fem.FEMTruth)")
         c = truth_c(self.c, p, self.T_design)
         zeta = self.zeta * p.get("damping_factor", 1.0)
@@ -170,7 +170,7 @@ class CuboidTruth:
         offsets = p.get("offsets", {}) or {}
         for name in offsets:
             if name not in self.sources and name not in self.sensors:
-                raise RobustnessError(f"offset for unknown transducer {name!r}; the truth has "
+                raise AnalysisError(f"offset for unknown transducer {name!r}; the truth has "
                                       f"{sorted(self.sources) + sorted(self.sensors)}")
         sources = {}
         for name, spec in self.sources.items():

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.analysis.robustness import (T_DESIGN_DEGC, RobustnessError, _check_perturbation,
+from acoustics_casadi.analysis.robustness import (T_DESIGN_DEGC, AnalysisError, _check_perturbation,
                                                   truth_c)
 from acoustics_casadi.fem.mesh import Mesh, boundary_facets
 from acoustics_casadi.fem.model import AcousticFEM
@@ -28,14 +28,14 @@ def without_box(mesh: Mesh, box) -> Mesh:
     wall facets that are no longer on the boundary are dropped, the new surface is untagged."""
     box = np.asarray(box, dtype=float)
     if box.shape != (mesh.dim, 2) or np.any(box[:, 1] <= box[:, 0]):
-        raise RobustnessError(f"an obstacle is a box [[min, max]] x {mesh.dim} with min < max, got "
+        raise AnalysisError(f"an obstacle is a box [[min, max]] x {mesh.dim} with min < max, got "
                               f"{box.tolist()}")
     cen = mesh.centroids
     inside = np.all((cen >= box[:, 0]) & (cen <= box[:, 1]), axis=1)
     if not inside.any():
-        raise RobustnessError(f"the obstacle {box.tolist()} contains no cell of the mesh")
+        raise AnalysisError(f"the obstacle {box.tolist()} contains no cell of the mesh")
     if inside.all():
-        raise RobustnessError("the obstacle fills the whole room")
+        raise AnalysisError("the obstacle fills the whole room")
     cells = mesh.cells[~inside]
     used = np.zeros(mesh.n_nodes, dtype=bool)
     used[cells.ravel()] = True

@@ -32,7 +32,7 @@ import tempfile
 from pathlib import Path
 
 from acoustics_casadi.analysis.dask_engine import WORKER_PRELOAD, WorkersLostError, run_samples
-from acoustics_casadi.analysis.robustness import RobustnessError, fingerprint
+from acoustics_casadi.analysis.robustness import AnalysisError, fingerprint
 from acoustics_casadi.core.atomic import write_error
 from acoustics_casadi.core.threads import blas_threads
 
@@ -99,9 +99,9 @@ class SampleRunner:
                  cache_dir=None, quiet: bool = True, retries: int = 2,
                  worker_timeout_s: float = 60.0):
         if int(n_workers) != n_workers or n_workers < 0:
-            raise RobustnessError(f"n_workers must be an integer >= 0, got {n_workers!r}")
+            raise AnalysisError(f"n_workers must be an integer >= 0, got {n_workers!r}")
         if (scheduler or n_workers) and not dask_available():
-            raise RobustnessError("distributed sweeps need dask.distributed: pip install "
+            raise AnalysisError("distributed sweeps need dask.distributed: pip install "
                                   "'dask[distributed]' (the 'sweeps' extra of acoustics_casadi)")
         self.evaluator = evaluator
         self.scheduler = scheduler

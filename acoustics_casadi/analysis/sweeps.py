@@ -11,14 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.analysis.errors import AnalysisError
 
-__all__ = ["RobustnessError", "direction_offsets", "sweep", "stability_margin",
+__all__ = ["direction_offsets", "sweep", "stability_margin",
            "monte_carlo_perturbations", "monte_carlo_statistics"]
-
-
-class RobustnessError(InputError):
-    """A perturbation or sweep that cannot be carried out."""
 
 
 # ----------------------------------------------------------------------------- sweeps
@@ -114,15 +110,15 @@ def stability_margin(evaluate, make, nominal: float, lo: float, hi: float, tol: 
         "bounded_by_range", "evaluations"}`` with ``margin = |inside - nominal|``.
     """
     if not lo <= nominal <= hi:
-        raise RobustnessError(f"need lo <= nominal <= hi, got {lo}, {nominal}, {hi}")
+        raise AnalysisError(f"need lo <= nominal <= hi, got {lo}, {nominal}, {hi}")
     if not tol > 0:
-        raise RobustnessError(f"tol must be > 0, got {tol}")
+        raise AnalysisError(f"tol must be > 0, got {tol}")
 
     def stable(v):
         return all(r["stable"] for r in evaluate(make(float(v))))
 
     if not stable(nominal):
-        raise RobustnessError(f"the loop is unstable at the design value {nominal}: no margin")
+        raise AnalysisError(f"the loop is unstable at the design value {nominal}: no margin")
     out = {}
     for side, end in (("below", lo), ("above", hi)):
         if end == nominal:
@@ -179,7 +175,7 @@ def monte_carlo_perturbations(n: int, seed: int, temperature_degC=None, damping_
         2 or 3 (dimension of the offsets).
     """
     if int(n) != n or n < 1:
-        raise RobustnessError(f"the number of samples must be a positive integer, got {n!r}")
+        raise AnalysisError(f"the number of samples must be a positive integer, got {n!r}")
     out = []
     for i in range(int(n)):
         rng = np.random.default_rng([int(seed), i])
@@ -216,7 +212,7 @@ def monte_carlo_statistics(results: list) -> dict:
     """
     n = len(results)
     if n == 0:
-        raise RobustnessError("no samples")
+        raise AnalysisError("no samples")
     stable = [r for r in results if r["stable"]]
 
     def dist(key):

@@ -25,13 +25,9 @@ import sys
 from pathlib import Path
 
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.cli.errors import CLIError
 
 __all__ = ["add_parser", "run_export", "load_run"]
-
-
-class RunFolderError(InputError):
-    """A run folder that lacks what the export needs."""
 
 
 def add_parser(subparsers):
@@ -70,9 +66,9 @@ def add_parser(subparsers):
 
 def _npz(path):
     if not path.is_file():
-        raise RunFolderError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
-                             "`acoustics-casadi run`")
-    import numpy as np
+        raise CLIError(f"{str(path)!r} is missing: RUN_DIR must be a folder written by "
+                       "`acoustics-casadi run`")
+    import numpy as np  # deferred: the parser starts without scientific imports
 
     d = np.load(path)
     return {k: d[k] for k in d.files}
@@ -80,15 +76,15 @@ def _npz(path):
 
 def _exportable(results, entry, controller):
     """The design kind of ``entry`` from the registry; refuses a kind the export cannot use."""
-    from acoustics_casadi.synthesis.designs import DesignError, kind, kinds
+    from acoustics_casadi.synthesis.designs import SynthesisError, kind, kinds  # deferred: the parser starts without scientific imports
 
     try:
         k = kind(entry.get("kind"))
-    except DesignError as exc:
-        raise RunFolderError(f"{controller!r}: {exc}") from None
+    except SynthesisError as exc:
+        raise CLIError(f"{controller!r}: {exc}") from None
     if not k.exportable:
         ok = {x.name for x in kinds() if x.exportable}
-        raise RunFolderError(
+        raise CLIError(
             f"{controller!r} is a {entry.get('kind')} controller ({k.title}), which the export "
             f"cannot put on a DSP; choose one of "
             f"{[c['name'] for c in results.get('controllers', []) if c.get('kind') in ok]}")
@@ -98,8 +94,8 @@ def _exportable(results, entry, controller):
 def _signals_of(d, results, coupled):
     """The channels of a plant file (``systems/nominal_plant.npz``, ``truth_plant.npz``): inputs
     the primaries (disturbances) and the controls; outputs the sensors and ``e0 ..`` (energy)."""
-    from acoustics_casadi.plant.modal import energy_signals
-    from acoustics_casadi.plant.signals import Signal
+    from acoustics_casadi.plant.modal import energy_signals  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.plant.signals import Signal  # deferred: the parser starts without scientific imports
 
     sig = results["signals"]
     prim = set(sig.get("primaries") or [sig["primary"]])
@@ -130,15 +126,15 @@ def _signals_of(d, results, coupled):
 
 def _plant_file(path, results, freqs, coupled, label):
     """A :class:`~acoustics_casadi.plant.plant.Plant` of a run's plant file."""
-    import numpy as np
+    import numpy as np  # deferred: the parser starts without scientific imports
 
-    from acoustics_casadi.plant.plant import Plant
+    from acoustics_casadi.plant.plant import Plant  # deferred: the parser starts without scientific imports
 
     d = _npz(path)
     for key in ("input_names", "output_names"):
         if key not in d:
-            raise RunFolderError(f"{str(path)!r} has no {key}: RUN_DIR must be a folder written "
-                                 "by `acoustics-casadi run`")
+            raise CLIError(f"{str(path)!r} has no {key}: RUN_DIR must be a folder written "
+                           "by `acoustics-casadi run`")
     inputs, outputs = _signals_of(d, results, coupled)
     n = d["A"].shape[0]
     return Plant(A=d["A"], B=d["B"], C=d["C"], D=d["D"], inputs=inputs, outputs=outputs,
@@ -187,29 +183,29 @@ def load_run(run_dir, controller, model=None):
     >>> run["kind"].name, run["gp"] is None, run["controller"].nstates, run["truth"].n_modes
     ('lqg', True, 6, 5)
     """
-    import control
+    import control  # deferred: the parser starts without scientific imports
 
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.persistence.files import load_system
-    from acoustics_casadi.synthesis import weights
-    from acoustics_casadi.synthesis.generalized import GeneralizedPlant, Weights
+    from acoustics_casadi.config.schema import load_model  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.persistence.files import load_system  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.synthesis import weights  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.synthesis.generalized import GeneralizedPlant, Weights  # deferred: the parser starts without scientific imports
 
     run = Path(run_dir)
     try:
         results = json.loads((run / "results.json").read_text())
     except OSError as exc:
-        raise RunFolderError(f"no results.json in {str(run)!r}: RUN_DIR must be a folder written "
-                             "by `acoustics-casadi run`") from exc
+        raise CLIError(f"no results.json in {str(run)!r}: RUN_DIR must be a folder written "
+                       "by `acoustics-casadi run`") from exc
     names = [c["name"] for c in results.get("controllers", [])]
     if controller not in names:
-        raise RunFolderError(f"no controller named {controller!r} in the run; it has {names}")
+        raise CLIError(f"no controller named {controller!r} in the run; it has {names}")
     entry = results["controllers"][names.index(controller)]
     k = _exportable(results, entry, controller)
     candidates = [run / "model.toml", model, results.get("model_file")]
     path = next((Path(p) for p in candidates if p is not None and Path(p).is_file()), None)
     if path is None:
-        raise RunFolderError("the weights are read from the model file: RUN_DIR has no "
-                             "model.toml and results.json's model_file is missing; pass --model")
+        raise CLIError("the weights are read from the model file: RUN_DIR has no "
+                       "model.toml and results.json's model_file is missing; pass --model")
     cfg = load_model(path)
     coupled = bool(results.get("transducers"))          # volts to volts: the coupled plant's units
     sysdir = run / "systems"
@@ -245,7 +241,7 @@ def load_run(run_dir, controller, model=None):
 def _actuator_weight(gp):
     """``W_a`` of a generalized plant, read off its ``x_a`` block: ``(A[x_a, x_a], B2[x_a],
     C1[z1, x_a], D12[z1])`` (the block-diagonal copies of a SISO weight on several controls)."""
-    import control
+    import control  # deferred: the parser starts without scientific imports
 
     pt = gp.partition
     xa, z1 = pt.x_a, pt.z1
@@ -258,7 +254,7 @@ def _partition(g, gp, cfg, results, weights):
     the model file's weights and the nominal modes; the inputs and outputs from their names
     (``w1_*``, ``w2_*``, ``z1_*``, ``z2_*``, ``z3_*``), else ``w1`` one per sensor, ``z1`` one per
     control and no penalty."""
-    from acoustics_casadi.synthesis.generalized import Partition
+    from acoustics_casadi.synthesis.generalized import Partition  # deferred: the parser starts without scientific imports
 
     states = _state_partition(g, cfg, results, weights)
     ins = [str(s) for s in g.get("input_names", [])][:gp.nw]
@@ -289,17 +285,17 @@ def _state_partition(g, cfg, results, weights):
         if all(v and v == list(range(v[0], v[-1] + 1)) for v in idx.values()):
             return {p: slice(v[0], v[-1] + 1) for p, v in idx.items()}
     if cfg.weights.actuator.kind == "measured" or results.get("transducers"):
-        raise RunFolderError("the generalized plant file has no state partition (a run folder of "
-                             "an older version): run the model again")
+        raise CLIError("the generalized plant file has no state partition (a run folder of "
+                       "an older version): run the model again")
     W_a = weights.from_config(cfg.weights.actuator)
     W_s = weights.from_config(cfg.weights.performance)
     nu = len(results["signals"]["controls"])
     n_modes = results["nominal"]["n_modes"]
     nxa, nxs = W_a.nstates * nu, W_s.nstates * 2 * n_modes
     if nx != nxa + nxs + 2 * n_modes:
-        raise RunFolderError(f"the generalized plant has {nx} states but the model file's weights "
-                             f"and {n_modes} nominal modes give {nxa + nxs + 2 * n_modes}: the "
-                             f"model file is not the run's; pass the right --model")
+        raise CLIError(f"the generalized plant has {nx} states but the model file's weights "
+                       f"and {n_modes} nominal modes give {nxa + nxs + 2 * n_modes}: the "
+                       f"model file is not the run's; pass the right --model")
     return {"x_a": slice(0, nxa), "x_s": slice(nxa, nxa + nxs), "x_p": slice(nxa + nxs, nx)}
 
 
@@ -329,16 +325,16 @@ def run_export(args) -> int:
     >>> (out.parent / "dsp" / "controller.c").is_file()
     True
     """
-    from acoustics_casadi.implement.export import export_design
+    from acoustics_casadi.implement.export import export_design  # deferred: the parser starts without scientific imports
 
     if args.order is not None and args.order < 1:
-        raise InputError(f"--order must be >= 1, got {args.order}")
+        raise CLIError(f"--order must be >= 1, got {args.order}")
     r = load_run(args.run_dir, args.controller, args.model)
     res, cfg = r["results"], r["cfg"]
     sig = res["signals"]
     if len(sig["controls"]) != 1 or len(sig["sensors"]) != 1:
-        raise RunFolderError("the export handles one loudspeaker and one microphone; this run "
-                             f"has {len(sig['controls'])} and {len(sig['sensors'])}")
+        raise CLIError("the export handles one loudspeaker and one microphone; this run "
+                       f"has {len(sig['controls'])} and {len(sig['sensors'])}")
     entry = r["entry"]
     ref = {k: entry.get(k) for k in ("stable_with_truth", "reduction_db_at_mode1",
                                      "max_increase_db_residual", "max_reduction_db_controlled",

@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import sys
 
+from acoustics_casadi.cli.errors import CLIError
 from acoustics_casadi.core.errors import InputError
 
 __all__ = ["add_parser", "run", "METHODS"]
@@ -53,19 +55,19 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 
 def _build(args):
-    from acoustics_casadi.fem.model import AcousticFEM
-    from acoustics_casadi.fem.mesh import Mesh
+    from acoustics_casadi.fem.model import AcousticFEM  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.fem.mesh import Mesh  # deferred: the parser starts without scientific imports
 
     if (args.model is None) == (args.mesh is None):
-        raise InputError("give either a model file (acoustics-casadi modes MODEL.toml) or "
-                         "--mesh FILE, not both and not neither")
+        raise CLIError("give either a model file (acoustics-casadi modes MODEL.toml) or "
+                       "--mesh FILE, not both and not neither")
     if args.mesh is not None:
         mesh = Mesh.read(args.mesh)
         c = 343.0 if args.c is None else args.c
         rho = 1.21 if args.rho is None else args.rho
         return AcousticFEM(mesh, c=c, rho=rho), (10 if args.n is None else args.n), args.mesh
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.build import build_fem
+    from acoustics_casadi.config.schema import load_model  # deferred: the parser starts without scientific imports
+    from acoustics_casadi.run.build import build_fem  # deferred: the parser starts without scientific imports
 
     cfg = load_model(args.model)
     fem = build_fem(cfg)
@@ -88,8 +90,7 @@ def run(args) -> int:
     if args.method == "slepc":
         opts = {"mpi_ranks": args.mpi_ranks or 1, "hostfile": args.hostfile}
     elif args.mpi_ranks is not None or args.hostfile is not None:
-        raise InputError("--mpi-ranks and --hostfile need --eigensolver slepc")
-    import logging
+        raise CLIError("--mpi-ranks and --hostfile need --eigensolver slepc")
 
     log = logging.getLogger("acoustics_casadi.modal")  # which factorisation runs, on stderr
     handler, level = logging.StreamHandler(sys.stderr), log.level

@@ -39,17 +39,17 @@ def run(args) -> int:
     """Carry out ``robustness``; returns the exit code (0 on success)."""
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.core.progress import Progress
-    from acoustics_casadi.studies.robustness import (RobustnessOptions, RobustnessRunError, margin_text,
+    from acoustics_casadi.studies.robustness import (RobustnessOptions, StudyError, margin_text,
                                                      monte_carlo_text, run_robustness)
 
     cfg = load_model(args.model)
     opts = RobustnessOptions.from_mapping(getattr(cfg, "robustness", None))
     if args.samples is not None:
         if args.samples < 1:
-            raise RobustnessRunError(f"--samples must be >= 1, got {args.samples}")
+            raise StudyError(f"--samples must be >= 1, got {args.samples}")
         opts = opts.replace(samples=args.samples)
     if args.workers < 0:
-        raise RobustnessRunError(f"--workers must be >= 0, got {args.workers}")
+        raise StudyError(f"--workers must be >= 0, got {args.workers}")
     res = run_robustness(cfg, args.out, opts, scheduler=args.scheduler,
                          n_workers=0 if args.scheduler else args.workers, force=args.force,
                          quiet=args.quiet, figures=not args.no_figures,

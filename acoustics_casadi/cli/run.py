@@ -54,7 +54,7 @@ def _fmt(v, spec):
 def _before(cfg, args) -> bool:
     """The cost check and the model file's warnings, before any work; True: stop (dry run).
 
-    Raises CostError when the run would not fit this machine's memory (after printing the
+    Raises ConfigError when the run would not fit this machine's memory (after printing the
     estimate with ``--dry-run``).
     """
     from acoustics_casadi.config.cost import check_cost, estimate, format_seconds

@@ -9,18 +9,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from acoustics_casadi.config.errors import FieldError
+from acoustics_casadi.fem.errors import FEMError
+from acoustics_casadi.fem.geometry import validate_polygon
 
-__all__ = ["FieldError", "dimension", "bounds", "polygon", "source_placement", "default_alpha",
+__all__ = ["dimension", "bounds", "polygon", "source_placement", "default_alpha",
            "rigid_mode_hz", "implementation", "transducers", "measured_weight", "model"]
-
-
-class FieldError(ValueError):
-    """A value refused by a validator; ``path`` is the key (tuple of str / int) it concerns."""
-
-    def __init__(self, path: tuple, message: str):
-        super().__init__(message)
-        self.path = tuple(path)
-        self.message = message
 
 
 def dimension(geo) -> int | None:
@@ -61,11 +55,9 @@ def _walls(geo) -> set[str] | None:
 def polygon(geo):
     """A simple outline (:func:`acoustics_casadi.fem.geometry.validate_polygon`) and wall names
     that name every edge once."""
-    from acoustics_casadi.fem.geometry import GeometryError, validate_polygon
-
     try:
         validate_polygon(geo.vertices)
-    except GeometryError as exc:
+    except FEMError as exc:
         raise FieldError(("vertices",), str(exc)) from exc
     k = len(geo.vertices)
     names = geo.wall_names

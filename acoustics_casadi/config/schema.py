@@ -13,6 +13,7 @@ carries a description and a unit (``json_schema_extra["unit"]``), from which
 
 from __future__ import annotations
 
+import copy
 import math
 from pathlib import Path
 from typing import Annotated, Any, Literal, Union
@@ -22,10 +23,9 @@ from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainVal
 
 from acoustics_casadi.config import checks
 from acoustics_casadi.config.base import (COORD_RANGE_M, LENGTH_HINT,  # noqa: F401
-                                          ConfigError, Interval, Number, Table, Vector, _f,
-                                          _tupled)
-from acoustics_casadi.config.checks import FieldError
+                                          Interval, Number, Table, Vector, _f, _tupled)
 from acoustics_casadi.config.designs import HinfConfig, LQGConfig, RateFeedbackConfig, design_fields
+from acoustics_casadi.config.errors import ConfigError, FieldError
 from acoustics_casadi.config.geometry import (_GEOMETRIES, GEOMETRY_KEYS,  # noqa: F401
                                               GEOMETRY_KINDS, BoxGeometry,
                                               ExtrudedPolygonGeometry, GeometryConfig,
@@ -37,7 +37,7 @@ from acoustics_casadi.config.transducers import (LoudspeakerConfig, MicrophoneCo
 from acoustics_casadi.config.weights import FilterConfig, MeasuredWeightConfig, WeightsConfig
 
 __all__ = [
-    "ConfigError", "ModelConfig",
+    "ModelConfig",
     "ModelSection", "GeometryConfig", "RectangleGeometry", "BoxGeometry", "PolygonGeometry",
     "ExtrudedPolygonGeometry", "MeshGeometry", "MediumConfig", "DampingConfig", "SourceConfig",
     "SensorConfig", "NominalConfig", "FilterConfig", "MeasuredWeightConfig", "WeightsConfig",
@@ -50,7 +50,7 @@ __all__ = [
 
 def __getattr__(name):  # load_model / parse_model live in .loading (which imports this module)
     if name in ("load_model", "parse_model"):
-        from acoustics_casadi.config import loading
+        from acoustics_casadi.config import loading  # cycle: config.schema <-> config.loading
 
         return getattr(loading, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
@@ -67,21 +67,21 @@ def _impedance(value) -> complex:
               and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
             z = complex(value[0], value[1])
         else:
-            raise ValueError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got "
-                             f"{str(value)[:60]}")
+            raise ConfigError(f"a wall impedance must be a number (Pa*s/m) or [re, im], got "
+                              f"{str(value)[:60]}")
     except OverflowError:
-        raise ValueError("a wall impedance must lie within 1 ... 1e9 Pa*s/m (air: rho c = "
-                         "415), got an integer too large for a number") from None
+        raise ConfigError("a wall impedance must lie within 1 ... 1e9 Pa*s/m (air: rho c = "
+                          "415), got an integer too large for a number") from None
 
     if not (math.isfinite(z.real) and math.isfinite(z.imag)):
-        raise ValueError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
-                         f"left out of walls)")
+        raise ConfigError(f"a wall impedance must be finite, got {value!r} (a rigid wall is one "
+                          f"left out of walls)")
     if z == 0:
-        raise ValueError("z = 0 is a pressure-release wall (a Dirichlet condition), not an "
-                         "impedance: give a small z > 0 instead")
+        raise ConfigError("z = 0 is a pressure-release wall (a Dirichlet condition), not an "
+                          "impedance: give a small z > 0 instead")
     if z.real < 0:
-        raise ValueError(f"impedance {value!r} has a negative real part (an active wall): "
-                         f"give Re z >= 0")
+        raise ConfigError(f"impedance {value!r} has a negative real part (an active wall): "
+                          f"give Re z >= 0")
     return z
 
 
@@ -302,8 +302,6 @@ class _ModelConfigBase(Table):
     @property
     def raw(self) -> dict:
         """The TOML data as given (no defaults filled in); a copy."""
-        import copy
-
         return copy.deepcopy(self._raw)
 
     @property
@@ -338,7 +336,7 @@ class _ModelConfigBase(Table):
         --------
         >>> short = cfg.replace(simulation={"duration_s": 0.05}, hinf={"alphas": [0.5]})  # doctest: +SKIP
         """
-        from acoustics_casadi.config import loading
+        from acoustics_casadi.config import loading  # cycle: config.schema <-> config.loading
 
         return loading.replace(self, changes)
 

@@ -37,7 +37,7 @@ the couplings ``V^T Psi^T F`` and the sensor shapes ``Cs Psi V``. Its energy
 ``rho/2 |x|^2 = rho/2 (xi'^T M_r xi' + xi^T K_r xi)`` includes the energy stored by the wall
 reactance, is conserved when ``D = 0`` and decays when ``D`` is PSD. ``M_r`` and ``K_r`` must be
 positive definite (a mass-like wall, ``Im z > 0``, lowers ``M_r``; a spring-like one lowers
-``K_r``); otherwise :class:`WallModelError`.
+``K_r``); otherwise :class:`FEMError`.
 
 What is not captured: the 0 Hz mode of the rigid room is not in a :class:`~.modal_model.ModalModel`
 (by design). With absorbing walls it is a decaying state (the mean pressure), coupled to the modes
@@ -51,16 +51,13 @@ without sources (:func:`fem_energy`, :func:`fem_energy_rate`).
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg as la
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.fem.errors import FEMError
 
-__all__ = ["WallModelError", "reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
+__all__ = ["reactive_modal_matrices", "reactive_modal_stiffness", "rediagonalise", "quadratic_poles",
            "fem_state_matrix", "fem_energy", "fem_energy_rate", "modal_poles"]
-
-
-class WallModelError(InputError):
-    """The wall model cannot be reduced as asked (e.g. a reactance that makes a mode unstable)."""
 
 
 def reactive_modal_matrices(omega, s_imag) -> tuple[np.ndarray, np.ndarray]:
@@ -123,23 +120,21 @@ def rediagonalise(stiffness, mass=None) -> tuple[np.ndarray, np.ndarray]:
 
     Raises
     ------
-    WallModelError
+    FEMError
         ``mass`` or ``stiffness`` not positive definite: the wall reactance is too strong for the
         modal approximation.
     """
-    import scipy.linalg as la
-
     K = 0.5 * (stiffness + np.asarray(stiffness).T)
     M = np.eye(K.shape[0]) if mass is None else 0.5 * (mass + np.asarray(mass).T)
     mmin = np.linalg.eigvalsh(M)[0]
     if mmin <= 0:
-        raise WallModelError(
+        raise FEMError(
             f"the wall reactance makes the modal mass indefinite (eigenvalue {mmin:.3g}): the "
             f"mass-like part of the impedance (Im z > 0) is too strong for the modal "
             f"approximation; use a larger |z| or a smaller Im z")
     lam, V = la.eigh(K, M)
     if lam[0] <= 0:
-        raise WallModelError(
+        raise FEMError(
             f"the wall reactance makes a modal stiffness eigenvalue {lam[0]:.4g} rad^2/s^2 <= 0: "
             f"the spring-like part of the impedance (Im z < 0) is too strong for the modal "
             f"approximation; use a larger |z| or a smaller |Im z|")
@@ -165,7 +160,7 @@ def fem_state_matrix(fem, dense: bool = True):
     n = fem.ndof
     if dense:
         if n > 4000:
-            raise InputError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
+            raise FEMError(f"a dense {2 * n}-state FEM matrix is too large; use dense=False")
         Mi = np.linalg.inv(fem.M.toarray())
         return np.block([[np.zeros((n, n)), np.eye(n)],
                          [-Mi @ fem.K.toarray(), -Mi @ fem.D.toarray()]])
@@ -225,20 +220,18 @@ def quadratic_poles(fem, k: int | None = None, near_hz: float | None = None) -> 
     -------
     (m,) complex ndarray, sorted by imaginary part.
     """
-    import scipy.linalg as la
-
     n = fem.ndof
     Dc = fem.D.astype(complex) + 1j * fem.D_imag
     if k is None:
         if n > 2000:
-            raise InputError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
-                             f"near_hz for a sparse search")
+            raise FEMError(f"dense quadratic eigenproblem of {n} dofs is too large; pass k and "
+                           f"near_hz for a sparse search")
         A = np.block([[np.zeros((n, n)), np.eye(n)], [-fem.K.toarray(), -Dc.toarray()]])
         B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), fem.M.toarray()]])
         s = la.eigvals(A, B)
     else:
         if near_hz is None:
-            raise InputError("give near_hz (Hz) with k for the sparse shift-invert search")
+            raise FEMError("give near_hz (Hz) with k for the sparse shift-invert search")
         I = sp.identity(n, format="csc")
         A = sp.bmat([[None, I], [-fem.K, -Dc]], format="csc").astype(complex)
         B = sp.block_diag([I, fem.M], format="csc").astype(complex)

@@ -21,8 +21,9 @@ from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement import discretise as dis
-from acoustics_casadi.implement.reduce import (Reduced, UnstableReductionError,
-                                               balanced_truncation, check_order, lowest_order)
+from acoustics_casadi.implement.errors import ImplementError
+from acoustics_casadi.implement.reduce import (Reduced, balanced_truncation, check_order,
+                                               lowest_order)
 from acoustics_casadi.implement.sampled import (SampledMetrics, sampled_loop, sampled_metrics,
                                                 sampled_open_loop)
 from acoustics_casadi.implement.sos import SosCheck, check_sos, ss_to_sos
@@ -58,11 +59,11 @@ def check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff=None) -> float:
     fs = positive(fs_hz, "fs", "Hz")
     f_top = float(np.max(nominal_freqs_hz))
     if fs < 2 * f_top:
-        raise dis.DiscreteError(
+        raise ImplementError(
             f"fs = {fs:g} Hz is below twice the highest nominal mode ({f_top:.1f} Hz): the "
             f"controller cannot act on it; use fs >= {2 * f_top:.0f} Hz")
     if ws_cutoff is not None and fs < 2 * ws_cutoff:
-        raise dis.DiscreteError(
+        raise ImplementError(
             f"fs = {fs:g} Hz is below twice W_s's cut-off ({ws_cutoff:.1f} Hz): the performance "
             f"weight is not representable; use fs >= {2 * ws_cutoff:.0f} Hz")
     return fs
@@ -219,26 +220,26 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     timings = {}
     latency = dis.check_latency(latency)
     if route not in dis.ROUTES:
-        raise InputError(f"route must be one of {dis.ROUTES}, got {route!r}")
+        raise ImplementError(f"route must be one of {dis.ROUTES}, got {route!r}")
     if order is not None and auto_order:
-        raise InputError("give either order or auto_order, not both")
+        raise ImplementError("give either order or auto_order, not both")
     if gp is None:
         if controller is None:
-            raise InputError("give the generalized plant of an H-infinity design, or the "
-                             "controller (and the nominal plant) of a design without one")
+            raise ImplementError("give the generalized plant of an H-infinity design, or the "
+                                 "controller (and the nominal plant) of a design without one")
         if route != "discretise":
-            raise InputError(f"route {route!r} designs the controller again on the generalized "
-                             f"plant; a design without one takes route 'discretise' (the "
-                             f"controller reduced and discretised)")
+            raise ImplementError(f"route {route!r} designs the controller again on the generalized "
+                                 f"plant; a design without one takes route 'discretise' (the "
+                                 f"controller reduced and discretised)")
     elif controller is not None:
-        raise InputError("give either the generalized plant (the controller is designed again "
-                         "for the sample rate) or the controller, not both")
+        raise ImplementError("give either the generalized plant (the controller is designed again "
+                             "for the sample rate) or the controller, not both")
     if nominal is None and gp is not None:
         nominal = gp.plant
     if nominal_freqs_hz is None:
         if nominal is None:
-            raise InputError("the sample-rate check needs the nominal modes: give "
-                             "nominal_freqs_hz or the nominal plant")
+            raise ImplementError("the sample-rate check needs the nominal modes: give "
+                                 "nominal_freqs_hz or the nominal plant")
         nominal_freqs_hz = nominal.modal_frequencies_hz
     if gp is None:
         ws_cutoff = None                       # no performance weight in a design without gp
@@ -295,9 +296,9 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     t = time.perf_counter()
     if auto_order:
         if not m_full.stable_with_truth:
-            raise UnstableReductionError("the full-order discrete controller already "
-                                         "destabilises the truth model: lower alpha (the gain), "
-                                         "the latency or raise fs")
+            raise ImplementError("the full-order discrete controller already "
+                                 "destabilises the truth model: lower alpha (the gain), "
+                                 "the latency or raise fs")
         cache = {}
 
         def ev_red(red):
@@ -319,7 +320,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
                 if evaluate(to_discrete(red_r)).stable_with_truth:
                     low = red_r.order
                     break
-            raise UnstableReductionError(
+            raise ImplementError(
                 f"the controller reduced to order {reduced.order} destabilises the truth model "
                 f"(sampled loop, spectral radius {m.spectral_radius:.6f}); "
                 + (f"the lowest stable order found is {low}: use --order {low} or higher, or "
@@ -329,7 +330,7 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
         Kd, m = Kd_full, m_full
     timings["reduce_verify"] = time.perf_counter() - t
     if not m.stable_with_truth:
-        raise UnstableReductionError(
+        raise ImplementError(
             f"the discrete controller (order {Kd.order}, route {route}) destabilises the truth "
             f"model in the sampled loop at fs = {fs:g} Hz with latency {latency} (spectral radius "
             f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha (the gain), or try "

@@ -19,24 +19,17 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg as sla
 import slycot
 from slycot.exceptions import SlycotError
 
-from acoustics_casadi.core.errors import InputError, NumericalError
+from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.errors import ImplementError
 
-__all__ = ["ReductionError", "UnstableReductionError", "Reduced", "balanced_truncation",
+__all__ = ["Reduced", "balanced_truncation",
            "weighted_truncation", "loop_weight",
            "hankel_singular_values", "lowest_order", "check_order"]
-
-
-class ReductionError(InputError):
-    """An order that cannot be used (below 1 or above the full order)."""
-
-
-class UnstableReductionError(InputError):
-    """The reduced controller destabilises the truth model; the message names the lowest stable
-    order found."""
 
 
 @dataclass
@@ -67,7 +60,7 @@ class Reduced:
 
     def discrete(self) -> DiscreteSystem:
         if self.dt is None:
-            raise InputError("a continuous reduced controller has no sample period")
+            raise ImplementError("a continuous reduced controller has no sample period")
         return DiscreteSystem(self.A, self.B, self.C, self.D, self.dt)
 
 
@@ -81,11 +74,11 @@ def _dt(K):
 
 
 def check_order(order, full_order) -> int:
-    """``order`` as an int from 1 to ``full_order`` (a :class:`ReductionError` otherwise)."""
+    """``order`` as an int in ``1 .. full_order`` (a :class:`ImplementError` otherwise)."""
     if isinstance(order, bool) or int(order) != order:
-        raise ReductionError(f"the controller order must be a whole number, got {order!r}")
+        raise ImplementError(f"the controller order must be a whole number, got {order!r}")
     if not 1 <= order <= full_order:
-        raise ReductionError(f"the controller order must be between 1 and the full order "
+        raise ImplementError(f"the controller order must be between 1 and the full order "
                              f"{full_order}, got {order}")
     return int(order)
 
@@ -97,8 +90,6 @@ def hankel_singular_values(K) -> np.ndarray:
     ----------
     K : object with A, B, C (and ``dt`` for discrete time)
     """
-    import scipy.linalg as sla
-
     A, B, C, _ = _abcd(K)
     if _dt(K) is None:
         P = sla.solve_continuous_lyapunov(A, -B @ B.T)
@@ -150,7 +141,7 @@ def balanced_truncation(K, order) -> Reduced:
             raise NumericalError(f"balanced truncation (SLICOT AB09MD) failed: {exc}") from exc
     nr = int(nr)
     if n - ns > order:
-        raise ReductionError(f"the controller has {n - ns} unstable states, which are kept: "
+        raise ImplementError(f"the controller has {n - ns} unstable states, which are kept: "
                              f"the order must be at least {n - ns}, got {order}")
     return Reduced(A=Ar[:nr, :nr].copy(), B=Br[:nr].copy(), C=Cr[:, :nr].copy(), D=D.copy(),
                    order=nr, n_unstable=n - int(ns), hsv=np.asarray(hsv[:ns]), dt=dt)
@@ -181,7 +172,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
 
     Raises
     ------
-    UnstableReductionError
+    ImplementError
         No order passes (the message names the lowest stable order).
     """
     n = np.atleast_2d(np.asarray(K.A)).shape[0]
@@ -189,7 +180,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
     for r in (orders or range(1, n + 1)):
         try:
             red = balanced_truncation(K, r)
-        except ReductionError:
+        except ImplementError:
             continue
         m = evaluate(red)
         tried.append((red.order, m))
@@ -199,7 +190,7 @@ def lowest_order(K, evaluate, reference, tol_mode1_db=0.5, tol_increase_db=0.5, 
                 <= reference["max_increase_db_residual"] + tol_increase_db):
             return red, m, tried
     stable = [o for o, m in tried if m["stable_with_truth"]]
-    raise UnstableReductionError(
+    raise ImplementError(
         "no reduced order keeps the full design's performance "
         f"(mode 1 within {tol_mode1_db} dB, increase within +{tol_increase_db} dB); "
         + (f"the lowest stable order found is {min(stable)}" if stable else
@@ -227,7 +218,7 @@ def loop_weight(gp, K):
     A, B2, C2 = gp.A, gp.B2, gp.C2
     Ak, Bk, Ck, Dk = _abcd(K)
     if np.any(gp.D22) or np.any(Dk):
-        raise ReductionError("the closed-loop weight needs D22 = 0 and a strictly proper "
+        raise ImplementError("the closed-loop weight needs D22 = 0 and a strictly proper "
                              "controller")
     Acl = np.block([[A, B2 @ Ck], [Bk @ C2, Ak]])
     Bcl = np.vstack([B2, np.zeros((Ak.shape[0], B2.shape[1]))])
@@ -252,13 +243,11 @@ def weighted_truncation(K, order, W) -> Reduced:
     W : (A, B, C, D)
         Stable input weight, e.g. :func:`loop_weight`.
     """
-    import scipy.linalg as sla
-
     A, B, C, D = _abcd(K)
     n = A.shape[0]
     order = check_order(order, n)
     if np.max(np.linalg.eigvals(A).real) >= 0:
-        raise ReductionError("the weighted reduction needs a stable controller; use "
+        raise ImplementError("the weighted reduction needs a stable controller; use "
                              "balanced_truncation (it keeps the unstable part)")
     Aw, Bw, Cw, Dw = (np.atleast_2d(np.asarray(M, dtype=float)) for M in W)
     nw = Aw.shape[0]

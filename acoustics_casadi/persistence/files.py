@@ -44,21 +44,19 @@ import numpy as np
 
 from acoustics_casadi.core import folderlock
 from acoustics_casadi.core.atomic import atomic_folder, is_staging, lock_output, probe_writable
-from acoustics_casadi.core.errors import InputError, OutputBusyError, OutputWriteError
+from acoustics_casadi.core.errors import OutputBusyError, OutputWriteError
+from acoustics_casadi.persistence.errors import PersistenceError
 
-__all__ = ["OutputExistsError", "NotAResultsFolderError", "OutputBusyError", "OutputWriteError",
+__all__ = ["OutputExistsError", "OutputExistsError", "OutputBusyError", "OutputWriteError",
            "MARKER", "atomic_output", "check_output", "manifest", "is_results_folder", "save_system", "load_system", "write_json", "write_csv", "write_text",
            "json_clean"]
 
 MARKER = ".acoustics-casadi-run"
 
 
-class OutputExistsError(InputError):
-    """The output folder exists and overwriting was not asked for."""
-
-
-class NotAResultsFolderError(OutputExistsError):
-    """``--force`` on a folder that is not a results folder, or that holds the model file."""
+class OutputExistsError(PersistenceError):
+    """The output folder exists and overwriting was not asked for (caught on purpose: the folder
+    is there)."""
 
 
 def json_clean(obj):
@@ -214,17 +212,17 @@ def _verdict(out: Path, force: bool, protect):
     """Raise unless the existing non-empty folder ``out`` may be replaced (with ``force``)."""
     held = [str(p) for p in protect if p is not None and _inside(Path(p), out)]
     if held:
-        raise NotAResultsFolderError(
+        raise OutputExistsError(
             f"refusing to replace {str(out)!r}: it holds the model file {held[0]!r} being run; "
             f"choose another --out (a new folder)")
     if not is_results_folder(out):
         why = " and --force only replaces those" if force else ""
-        raise NotAResultsFolderError(
+        raise OutputExistsError(
             f"refusing to replace {str(out)!r}: it is not a results folder of acoustics-casadi "
             f"(no {MARKER} file){why}; choose another --out (a new or empty folder)")
     other = _foreign(out)
     if other is not None:
-        raise NotAResultsFolderError(
+        raise OutputExistsError(
             f"refusing to replace {str(out)!r}: it holds {other!r}, which the earlier run did "
             f"not write; move that out of the folder (then --force replaces it), or choose "
             f"another --out")
@@ -254,7 +252,7 @@ def check_output(out_dir, force: bool = False, protect=()):
     ------
     OutputExistsError
         ``out_dir`` exists, is not empty and ``force`` is false, or it is not a folder.
-    NotAResultsFolderError
+    OutputExistsError
         ``out_dir`` holds files but no marker, a file its run did not write, or a protected
         file.
     OutputBusyError
@@ -298,7 +296,7 @@ def atomic_output(out_dir, force: bool = False, protect=(), marker: str | None =
 
     Raises
     ------
-    OutputExistsError, NotAResultsFolderError
+    OutputExistsError, OutputExistsError
         From :func:`check_output`.
     """
     from acoustics_casadi.core.version import __version__

@@ -27,6 +27,5 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Loudspeaker": "acoustics_casadi.plant.transducers",
     "Microphone": "acoustics_casadi.plant.transducers",
     "TransducerSet": "acoustics_casadi.plant.transducers",
-}, unlisted={"PlantError": "acoustics_casadi.plant.plant",
-             "SignalError": "acoustics_casadi.plant.signals",
-             "TransducerError": "acoustics_casadi.plant.transducers"})
+}, unlisted={"PlantError": "acoustics_casadi.plant.errors",
+             "SignalError": "acoustics_casadi.plant.errors"})

@@ -16,17 +16,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
+import control
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.freqresp import FreqResp
-from acoustics_casadi.plant.signals import INPUT_ROLES, OUTPUT_ROLES, SignalError, select
+from acoustics_casadi.plant.errors import PlantError, SignalError
+from acoustics_casadi.plant.signals import INPUT_ROLES, OUTPUT_ROLES, select
 
-__all__ = ["Plant", "PlantError", "FrequencyResponse"]
-
-
-class PlantError(InputError):
-    """Matrices and channels of a plant that do not fit together."""
+__all__ = ["Plant", "FrequencyResponse"]
 
 
 class FrequencyResponse:
@@ -272,8 +269,6 @@ class Plant(FrequencyResponse):
     def to_statespace(self, inputs=("disturbance", "control"), outputs=("sensor", "energy")):
         """A named ``control.StateSpace`` of the channels playing the given roles, in that
         order (default: every input; the sensors, then the energy channels)."""
-        import control
-
         iu = [i for r in inputs for i in self.input_index(r)]
         iy = [i for r in outputs for i in self.output_index(r)]
         return control.ss(self.A, self.B[:, iu], self.C[iy], self.D[np.ix_(iy, iu)],

@@ -46,22 +46,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant.modal import energy_signals, modal_energy_output
+from acoustics_casadi.plant.errors import PlantError
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.plant.signals import Signal, select
 
-__all__ = ["TransducerError", "Loudspeaker", "Microphone", "DEFAULT_WOOFER", "DEFAULT_MICROPHONE",
+__all__ = ["PlantError", "Loudspeaker", "Microphone", "DEFAULT_WOOFER", "DEFAULT_MICROPHONE",
            "TransducerSet", "transducer_plant"]
 
 
-class TransducerError(InputError):
-    """Transducer parameters or a coupling that cannot be used."""
-
-
 def _param(name, value, unit, allow_zero=False, allow_inf=False):
-    return positive(value, name, unit, allow_zero=allow_zero, error=TransducerError,
+    return positive(value, name, unit, allow_zero=allow_zero, error=PlantError,
                     allow_inf=allow_inf)
 
 
@@ -114,7 +110,7 @@ class Loudspeaker:
                                      ("Sd", "m^2", False, False)):
             object.__setattr__(self, key, _param(key, getattr(self, key), unit, zero, inf))
         if math.isinf(self.Re) and self.Le > 0:
-            raise TransducerError("Re = inf (open circuit) needs Le = 0: no current flows")
+            raise PlantError("Re = inf (open circuit) needs Le = 0: no current flows")
 
     # ----------------------------------------------------------------- derived
     @property
@@ -236,7 +232,7 @@ class Microphone:
         object.__setattr__(self, "sensitivity", _param("sensitivity", self.sensitivity, "V/Pa"))
         object.__setattr__(self, "cutoff_hz", _param("cutoff_hz", self.cutoff_hz, "Hz"))
         if self.order not in (1, 2):
-            raise TransducerError(f"microphone order must be 1 or 2, got {self.order!r}")
+            raise PlantError(f"microphone order must be 1 or 2, got {self.order!r}")
 
     def state_matrices(self):
         """``(A, B, C, D)`` from pressure (Pa) to voltage (V)."""
@@ -321,7 +317,7 @@ def _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker, microphone):
     rho, Sd = model.rho, speaker.Sd
     Ad, Bd, Cd, Dd = speaker.state_matrices()
     if np.any(Dd[0] != 0):
-        raise TransducerError("internal: the cone velocity must be a state output")
+        raise PlantError("internal: the cone velocity must be a state output")
     Am, Bm, Cm, Dm = microphone.state_matrices()
     kd, km = Ad.shape[0], Am.shape[0]
     N = m2 + kd + km
@@ -403,11 +399,11 @@ def transducer_plant(model: ModalModel, primary, control: str, sensor: str,
     (18, ('voltage',), ('mic_V',), ('mic',))
     """
     if not isinstance(model, ModalModel):
-        raise TransducerError(f"transducer_plant needs a ModalModel, got {type(model).__name__}")
+        raise PlantError(f"transducer_plant needs a ModalModel, got {type(model).__name__}")
     if not isinstance(speaker, Loudspeaker) or not isinstance(microphone, Microphone):
-        raise TransducerError("speaker must be a Loudspeaker and microphone a Microphone")
+        raise PlantError("speaker must be a Loudspeaker and microphone a Microphone")
     if not isinstance(control, str) or not isinstance(sensor, str):
-        raise TransducerError("one loudspeaker (control: a source name) and one microphone "
+        raise PlantError("one loudspeaker (control: a source name) and one microphone "
                               "(sensor: a sensor name) per transducer plant")
     V_src = _param("source_volume", source_volume, "m^2 (2-D) or m^3 (3-D)")
     depth = _param("depth", depth, "m")
@@ -416,7 +412,7 @@ def transducer_plant(model: ModalModel, primary, control: str, sensor: str,
     (iu,), _ = select(control, model.source_names, "source")
     (iy,), _ = select(sensor, model.sensor_names, "sensor")
     if iu in iw:
-        raise TransducerError(f"the source {control!r} cannot be both primary and the loudspeaker")
+        raise PlantError(f"the source {control!r} cannot be both primary and the loudspeaker")
     A, Bw, Bu, Cy, Cp, Ce, Cx, parts = _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker,
                                                          microphone)
     inputs = (tuple(Signal(n, ("disturbance",), "1/s", "primary source strength") for n in pnames)

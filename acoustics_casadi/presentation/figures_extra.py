@@ -24,9 +24,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.presentation.figures_loop import controller_figure, controllers_figure, loop_responses
-from acoustics_casadi.presentation.style import figure_style, fixed_margins as _fixed_margins
-from acoustics_casadi.presentation.style import reuse_figure as _figure
+from acoustics_casadi.presentation.errors import PresentationError
+from acoustics_casadi.presentation.figures_loop import (controller_figure, controllers_figure,
+                                                        loop_responses)
+from acoustics_casadi.presentation.style import (figure_style, fixed_margins as _fixed_margins,
+                                                 reuse_figure as _figure)
 
 __all__ = ["geometry_figure", "mode_shapes_figure", "frequencies_figure", "controller_figure",
            "controllers_figure",
@@ -62,13 +64,13 @@ def resolve_sources(mesh, sources) -> dict:
             out[name] = {"role": role, "cells": mesh.cells_in_box(spec["box"])}
         elif "region" in spec:
             if spec["region"] not in mesh.regions:
-                raise ValueError(f"source {name!r}: the mesh has no region {spec['region']!r} "
-                                 f"(it has {sorted(mesh.regions)})")
+                raise PresentationError(f"source {name!r}: the mesh has no region "
+                                        f"{spec['region']!r} (it has {sorted(mesh.regions)})")
             out[name] = {"role": role, "cells": np.asarray(mesh.regions[spec["region"]])}
         elif "point" in spec:
             out[name] = {"role": role, "point": np.asarray(spec["point"], dtype=float)}
         else:
-            raise ValueError(f"source {name!r} needs one of cells, box, region, point")
+            raise PresentationError(f"source {name!r} needs one of cells, box, region, point")
     return out
 
 
@@ -136,9 +138,9 @@ def _role_label(name, role):
 
 
 def _geometry_2d(ax, mesh, src, sensors, walls):
-    from matplotlib.collections import LineCollection, PolyCollection
-    from matplotlib.lines import Line2D
-    from matplotlib.patches import Patch
+    from matplotlib.collections import LineCollection, PolyCollection  # optional: matplotlib, imported only where used
+    from matplotlib.lines import Line2D  # optional: matplotlib, imported only where used
+    from matplotlib.patches import Patch  # optional: matplotlib, imported only where used
 
     x, y = mesh.points[:, 0], mesh.points[:, 1]
     ax.triplot(x, y, mesh.cells, color="0.85", lw=0.3)
@@ -178,8 +180,8 @@ def _geometry_2d(ax, mesh, src, sensors, walls):
 
 
 def _geometry_projection(ax, mesh, src, sensors, walls, axes_idx, legend):
-    from matplotlib.collections import LineCollection
-    from matplotlib.lines import Line2D
+    from matplotlib.collections import LineCollection  # optional: matplotlib, imported only where used
+    from matplotlib.lines import Line2D  # optional: matplotlib, imported only where used
 
     i, j = axes_idx
     names = "xyz"
@@ -241,11 +243,11 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title
     """
     shapes = np.asarray(shapes, dtype=float)
     if shapes.ndim != 2 or shapes.shape[0] != mesh.n_nodes:
-        raise ValueError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
+        raise PresentationError(f"shapes must be (n_nodes = {mesh.n_nodes}, m), got {shapes.shape}")
     f = np.asarray(frequencies_hz, dtype=float).ravel()
     n = min(shapes.shape[1] if n is None else int(n), shapes.shape[1], f.size)
     if n < 1:
-        raise ValueError("no mode shape to show")
+        raise PresentationError("no mode shape to show")
     V = shapes[:, :n] / np.max(np.abs(shapes[:, :n]), axis=0)
     cols = min(3 if n <= 6 or n == 9 else 4, n)      # 7 or 8 modes: two rows of four
     rows = -(-n // cols)
@@ -270,10 +272,10 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title
                 ax.set_ylabel("y (m)")
                 ax.grid(False)
         else:
-            from mpl_toolkits.mplot3d.art3d import Poly3DCollection
-            from matplotlib import colormaps
-            from matplotlib.cm import ScalarMappable
-            from matplotlib.colors import Normalize
+            from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # optional: matplotlib, imported only where used
+            from matplotlib import colormaps  # optional: matplotlib, imported only where used
+            from matplotlib.cm import ScalarMappable  # optional: matplotlib, imported only where used
+            from matplotlib.colors import Normalize  # optional: matplotlib, imported only where used
 
             fig = _figure(fig, (cols * 4.0 + 0.8, rows * 3.6 + 0.8))
             bf = mesh.boundary_facets()
@@ -306,7 +308,7 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title
 
 
 def _outline_2d(ax, mesh):
-    from matplotlib.collections import LineCollection
+    from matplotlib.collections import LineCollection  # optional: matplotlib, imported only where used
 
     ax.add_collection(LineCollection(mesh.points[mesh.boundary_facets()], colors="k", linewidths=1.0))
 

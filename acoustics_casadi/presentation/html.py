@@ -18,9 +18,9 @@ import json
 import re
 from pathlib import Path
 
-__all__ = ["write_html_report", "render_html_report", "markdown_to_html", "HtmlReportError"]
+from acoustics_casadi.presentation.errors import PresentationError
 
-from acoustics_casadi.core.errors import InputError
+__all__ = ["write_html_report", "render_html_report", "markdown_to_html"]
 
 _MIME = {".png": "image/png", ".svg": "image/svg+xml", ".jpg": "image/jpeg", ".jpeg": "image/jpeg"}
 _MODEL_NAMES = ("model.toml",)
@@ -49,10 +49,6 @@ details summary { cursor: pointer; font-weight: 600; margin: .6rem 0; }
 figure { margin: 1rem 0 1.6rem; }
 figcaption { font-size: .9rem; color: #333; }
 """
-
-
-class HtmlReportError(InputError):
-    """A folder that is not a finished results folder (no ``results.json``)."""
 
 
 # ----------------------------------------------------------------------------- markdown
@@ -170,12 +166,12 @@ def render_html_report(out_dir) -> str:
     folder = Path(out_dir)
     rpath = folder / "results.json"
     if not rpath.is_file():
-        raise HtmlReportError(f"{str(folder)!r} is not a results folder: it has no results.json "
+        raise PresentationError(f"{str(folder)!r} is not a results folder: it has no results.json "
                               f"(make one with `acoustics-casadi run MODEL.toml --out {folder}`)")
     try:
         results = json.loads(rpath.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
-        raise HtmlReportError(f"cannot read {str(rpath)!r}: {exc}") from exc
+        raise PresentationError(f"cannot read {str(rpath)!r}: {exc}") from exc
     figures = sorted(p for p in folder.iterdir() if p.suffix.lower() in (".png",) and p.is_file())
     images = {p.name: _data_uri(p) for p in figures}
     name = str(results.get("model") or _final_name(folder))
@@ -250,7 +246,7 @@ def write_html_report(out_dir, filename: str = "report.html") -> Path:
 
     Raises
     ------
-    HtmlReportError
+    PresentationError
         ``out_dir`` has no readable ``results.json``.
     """
     text = render_html_report(out_dir)

@@ -15,18 +15,25 @@ The physics and control modules take plain parameters; these functions read a va
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from pathlib import Path
 
-from acoustics_casadi.core.errors import InputError
+import numpy as np
 
-__all__ = ["BuildError", "source_specs", "sensor_positions", "build_mesh", "build_fem",
+from acoustics_casadi.analysis.small_gain import shaped_actuator_weight
+from acoustics_casadi.fem import geometry
+from acoustics_casadi.fem.mesh import Mesh
+from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal import truth
+from acoustics_casadi.plant.modal import modal_plant
+from acoustics_casadi.plant.transducers import Loudspeaker, Microphone, transducer_plant
+from acoustics_casadi.run.errors import RunError
+from acoustics_casadi.synthesis import weights
+
+__all__ = ["source_specs", "sensor_positions", "build_mesh", "build_fem",
            "build_weight", "build_weights", "truth_mesh", "build_truth", "control_source_volume",
            "build_transducers", "build_plant", "build_plants", "measured_actuator_weight"]
-
-
-class BuildError(InputError):
-    """A model file whose objects cannot be built (e.g. H-infinity weights not given)."""
 
 
 def source_specs(cfg) -> dict:
@@ -50,8 +57,6 @@ def _file(cfg, name) -> Path:
 
 def build_mesh(cfg):
     """The nominal mesh of ``[geometry]`` (structured grid, gmsh outline or mesh file)."""
-    from acoustics_casadi.fem.mesh import Mesh
-
     g = cfg.geometry
     if g.kind == "rectangle":
         return Mesh.rectangle(g.lx, g.ly, g.nx, g.ny)
@@ -59,7 +64,6 @@ def build_mesh(cfg):
         return Mesh.box(g.lx, g.ly, g.lz, g.nx, g.ny, g.nz)
     if g.kind == "mesh":
         return Mesh.read(_file(cfg, g.file))
-    from acoustics_casadi.fem import geometry  # gmsh, imported only for outlines
 
     opts = {k: getattr(g, k) for k in ("h", "f_max_hz", "elements_per_wavelength", "wall_names")
             if getattr(g, k) is not None}
@@ -82,8 +86,6 @@ def build_fem(cfg, mesh=None, **kwargs):
     **kwargs
         Passed on to ``AcousticFEM``.
     """
-    from acoustics_casadi.fem.model import AcousticFEM
-
     return AcousticFEM(build_mesh(cfg) if mesh is None else mesh, c=cfg.medium.c,
                        rho=cfg.medium.rho, walls=_walls(cfg), sources=source_specs(cfg),
                        sensors=sensor_positions(cfg), **kwargs)
@@ -92,12 +94,10 @@ def build_fem(cfg, mesh=None, **kwargs):
 def build_weight(filter_cfg):
     """One weighting filter of ``[weights.actuator]`` / ``[weights.performance]`` (a prototype;
     a measured ``W_a`` needs the models: :func:`measured_actuator_weight`)."""
-    from acoustics_casadi.synthesis import weights
-
     f = filter_cfg
     if f.kind == "measured":
-        raise BuildError("a measured W_a is fitted over the models' |Delta|: build it with "
-                         "measured_actuator_weight(cfg, nominal, truth)")
+        raise RunError("a measured W_a is fitted over the models' |Delta|: build it with "
+                       "measured_actuator_weight(cfg, nominal, truth)")
     return weights.weight_filter(f.kind, f.order, f.cutoff_hz, f.ripple_db)
 
 
@@ -121,16 +121,13 @@ def measured_actuator_weight(cfg, nominal, truth):
         ``overbound_db_median`` / ``_max``, ``gain`` (``D``), the moduli of its zeros and
         poles in Hz).
     """
-    import numpy as np
-
-    from acoustics_casadi.analysis.small_gain import shaped_actuator_weight
 
     f = cfg.weights.actuator
     opts = {"order": int(f.order), "margin": float(f.margin), "floor": float(f.floor)}
     f_min = float(f.f_min_hz)
     if not f_min < cfg.spectra.f_max_hz:
-        raise BuildError(f"[weights.actuator] f_min_hz = {f_min:g} Hz must lie below [spectra] "
-                         f"f_max_hz = {cfg.spectra.f_max_hz:g} Hz")
+        raise RunError(f"[weights.actuator] f_min_hz = {f_min:g} Hz must lie below [spectra] "
+                       f"f_max_hz = {cfg.spectra.f_max_hz:g} Hz")
     grid = np.geomspace(f_min, float(cfg.spectra.f_max_hz), int(f.n_points))
     control = next(s.name for s in cfg.sources if s.role == "control")
     W_a, fit = shaped_actuator_weight(nominal, truth, grid, control=control,
@@ -156,16 +153,16 @@ def build_weights(cfg, nominal=None, truth=None):
 
     Raises
     ------
-    BuildError
+    RunError
         A weight is not given (H-infinity designs need both), or a measured ``W_a`` without the
         models.
     """
     missing = [k for k in ("actuator", "performance") if getattr(cfg.weights, k) is None]
     if missing:
-        raise BuildError(f"H-infinity designs need [weights.{missing[0]}] in the model file")
+        raise RunError(f"H-infinity designs need [weights.{missing[0]}] in the model file")
     if cfg.weights.actuator.kind == "measured":
         if nominal is None or truth is None:
-            raise BuildError("a measured W_a needs the nominal and the truth model")
+            raise RunError("a measured W_a needs the nominal and the truth model")
         W_a = measured_actuator_weight(cfg, nominal, truth)[0]
     else:
         W_a = build_weight(cfg.weights.actuator)
@@ -192,8 +189,6 @@ def truth_mesh(cfg):
     description : str
         One line for labels and reports ("grid 48 x 40", "gmsh, h = 0.03 m", ...).
     """
-    from acoustics_casadi.fem.mesh import Mesh
-
     geo, r = cfg.geometry, int(cfg.truth.refine)
     if geo.kind == "rectangle":
         return (Mesh.rectangle(geo.lx, geo.ly, geo.nx * r, geo.ny * r),
@@ -203,11 +198,10 @@ def truth_mesh(cfg):
                 f"grid {geo.nx * r} x {geo.ny * r} x {geo.nz * r} (nominal x{r})")
     if geo.kind == "mesh":
         if cfg.truth.mesh_file is None:
-            raise BuildError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
-                             "(a finer mesh of the same room)")
+            raise RunError("a FEM truth model of a mesh-file room needs [truth] mesh_file "
+                           "(a finer mesh of the same room)")
         path = _file(cfg, cfg.truth.mesh_file)
         return Mesh.read(path), f"mesh file {path.name}"
-    from acoustics_casadi.fem import geometry
 
     epw = geo.elements_per_wavelength or geometry.DEFAULT_ELEMENTS_PER_WAVELENGTH
     h_nom = geo.h if geo.h is not None else geometry.element_size(geo.f_max_hz, cfg.medium.c, epw)
@@ -228,9 +222,9 @@ def _analytic_sources(cfg) -> dict:
     out = {}
     for s in cfg.sources:
         if s.region is not None:
-            raise BuildError(f"source {s.name!r} is given as the mesh region {s.region!r}; the "
-                             f"analytic truth model needs a box or a point: give one, or use "
-                             f"[truth] kind = \"fem\"")
+            raise RunError(f"source {s.name!r} is given as the mesh region {s.region!r}; the "
+                           f"analytic truth model needs a box or a point: give one, or use "
+                           f"[truth] kind = \"fem\"")
         out[s.name] = s.spec()
     return out
 
@@ -268,17 +262,15 @@ def build_truth(cfg, mesh=None, method=None):
 
     Raises
     ------
-    TruthModelError, BuildError
+    ModalError, RunError
         Transducers or a geometry the truth model cannot take.
     """
-    from acoustics_casadi.modal import truth
-
     t, geo, med = cfg.truth, cfg.geometry, cfg.medium
     zeta = t.modal_ratio if t.modal_ratio is not None else cfg.damping.modal_ratio
     if t.kind == "analytic":
         if geo.kind not in ("rectangle", "box") or cfg.damping.walls or zeta is None:
-            raise BuildError("an analytic truth model needs a rigid rectangle or box and a modal "
-                             "damping ratio: set [truth] kind = \"fem\"")
+            raise RunError("an analytic truth model needs a rigid rectangle or box and a modal "
+                           "damping ratio: set [truth] kind = \"fem\"")
         lengths = (geo.lx, geo.ly) if geo.kind == "rectangle" else (geo.lx, geo.ly, geo.lz)
         make = truth.rectangle_modal_model if geo.kind == "rectangle" else truth.box_modal_model
         return make(*lengths, med.c, med.rho, t.n_modes, zeta, _analytic_sources(cfg),
@@ -314,15 +306,13 @@ def control_source_volume(cfg, fem=None) -> float:
     """
     src = next(s for s in cfg.sources if s.role == "control")
     if src.box is not None:
-        import math
-
         return float(math.prod(hi - lo for lo, hi in src.box))
     if src.point is not None:
         return 1.0
     if fem is None:
-        raise BuildError(f"the loudspeaker's source {src.name!r} is the mesh region "
-                         f"{src.region!r}: its size comes from the nominal FEM mesh, which this "
-                         f"run does not have; give the source as a box")
+        raise RunError(f"the loudspeaker's source {src.name!r} is the mesh region "
+                       f"{src.region!r}: its size comes from the nominal FEM mesh, which this "
+                       f"run does not have; give the source as a box")
     mesh = fem.mesh
     return float(mesh.cell_measures()[mesh.regions[src.region]].sum())
 
@@ -341,13 +331,12 @@ def build_transducers(cfg, fem=None) -> dict | None:
     t = cfg.transducers
     if t is None:
         return None
-    from acoustics_casadi.plant.transducers import Loudspeaker, Microphone
 
     ls, mic = t.loudspeaker, t.microphone
     dim = fem.mesh.dim if fem is not None else len(cfg.sensors[0].position)
     if dim == 3 and t.depth is not None:
-        raise BuildError("[transducers] depth is the thickness of a 2-D room; this room is 3-D: "
-                         "remove it")
+        raise RunError("[transducers] depth is the thickness of a 2-D room; this room is 3-D: "
+                       "remove it")
     return {"speaker": Loudspeaker(Re=ls.Re, Le=ls.Le, Bl=ls.Bl, Mms=ls.Mms, Cms=ls.Cms,
                                    Rms=ls.Rms, Sd=ls.Sd, name=ls.name),
             "microphone": Microphone(sensitivity=mic.sensitivity, cutoff_hz=mic.cutoff_hz,
@@ -368,9 +357,6 @@ def build_plant(cfg, model, coupling: dict | None):
         Nominal or truth model.
     coupling : dict or None
     """
-    from acoustics_casadi.plant.modal import modal_plant
-    from acoustics_casadi.plant.transducers import transducer_plant
-
     primaries, controls = cfg.primary_sources, cfg.control_sources
     if coupling is None:
         return modal_plant(model, primaries, controls, cfg.sensor_names)

@@ -26,26 +26,31 @@ import shutil
 import time
 from pathlib import Path
 
+import control
 import numpy as np
 
 from acoustics_casadi.analysis import robustness as rb
+from acoustics_casadi.analysis.robustness_fem import FEMTruth
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.atomic import probe_writable
-from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.core.progress import Progress
-from acoustics_casadi.persistence.files import atomic_output, json_clean, write_csv, write_json
+from acoustics_casadi.core.version import __version__
+from acoustics_casadi.modal.modes import modal_model
+from acoustics_casadi.persistence.files import (atomic_output, check_output, json_clean, write_csv,
+                                                write_json)
+from acoustics_casadi.presentation import robustness_figures as rf
+from acoustics_casadi.run.build import (build_fem, build_plant, build_plants, build_transducers,
+                                        build_truth, build_weights, truth_mesh)
+from acoustics_casadi.studies.errors import StudyError
 from acoustics_casadi.studies.robustness_text import (SWEEP_UNITS, margin_text, monte_carlo_text,
                                                     report_markdown)
+from acoustics_casadi.synthesis.designs import kind
 
-__all__ = ["RobustnessOptions", "RobustnessRunError", "compute_robustness", "write_robustness",
+__all__ = ["RobustnessOptions", "StudyError", "compute_robustness", "write_robustness",
            "run_robustness", "obstacle_study", "SWEEP_UNITS", "margin_text", "monte_carlo_text"]
 
 
-
-
-class RobustnessRunError(InputError):
-    """A model file or option set the robustness study cannot carry out."""
 
 
 RobustnessOptions = RobustnessConfig
@@ -57,7 +62,7 @@ RobustnessOptions = RobustnessConfig
 def _signals(cfg):
     prim, ctrl, sens = list(cfg.primary_sources), list(cfg.control_sources), list(cfg.sensor_names)
     if len(prim) < 1 or len(ctrl) < 1 or len(sens) < 1:
-        raise RobustnessRunError("the model file needs a primary source, a control source and a "
+        raise StudyError("the model file needs a primary source, a control source and a "
                                  "microphone")
     return prim, ctrl, sens
 
@@ -83,11 +88,6 @@ def design(cfg, alpha, truth_model=None):
         The unperturbed truth, for a measured ``W_a`` and the small-gain check (built from
         ``cfg`` when not given and the ``W_a`` is measured).
     """
-    from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.run.build import (build_fem, build_plant, build_plants,
-                                            build_transducers, build_truth, build_weights)
-    from acoustics_casadi.synthesis.designs import kind
-
     _signals(cfg)
     fem = build_fem(cfg)
     nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
@@ -116,8 +116,6 @@ def _coupling(plant):
 def _design_id(cfg, alpha) -> str:
     """The cache identity of a design: the parsed model (its ``repr``: every value), alpha and
     the package version (a re-computed design differs only in round-off)."""
-    from acoustics_casadi.core.version import __version__
-
     return rb.fingerprint({"model": repr(cfg), "alpha": float(alpha), "version": __version__})
 
 
@@ -130,7 +128,7 @@ def truth_factory(cfg):
     if t.kind == "fem":
         return _fem_truth_factory(cfg, zeta)
     if t.kind != "analytic" or g.kind not in ("rectangle", "box"):
-        raise RobustnessRunError(
+        raise StudyError(
             f"the robustness study needs the analytic truth of a rectangle or a box or a FEM "
             f"truth; this model has [truth] kind = {t.kind!r} and geometry {g.kind!r}")
     lengths = (g.lx, g.ly) if g.kind == "rectangle" else (g.lx, g.ly, g.lz)
@@ -141,9 +139,6 @@ def truth_factory(cfg):
 
 
 def _fem_truth_factory(cfg, zeta):
-    from acoustics_casadi.analysis.robustness_fem import FEMTruth
-    from acoustics_casadi.run.build import truth_mesh
-
     mesh, _ = truth_mesh(cfg)
     sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
     return FEMTruth(mesh, float(cfg.medium.c), float(cfg.medium.rho), dict(cfg.damping.walls or {}),
@@ -155,7 +150,7 @@ def _cuboid_sources(cfg):
     for s in cfg.sources:
         spec = s.spec()
         if s.region is not None or not ("box" in spec or "point" in spec):
-            raise RobustnessRunError(f"source {s.name!r} must be a box or a point for the "
+            raise StudyError(f"source {s.name!r} must be a box or a point for the "
                                      "perturbed truths (they move it)")
         sources[s.name] = {k: np.asarray(v, dtype=float).tolist() for k, v in spec.items()
                            if k in ("box", "point")}
@@ -211,10 +206,10 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     prim, ctrl, sens = _signals(cfg)
     alpha = opt.alpha if opt.alpha is not None else cfg.hinf.default_alpha
     if alpha is None:
-        raise RobustnessRunError("no alpha: set [robustness] alpha or [hinf] alphas")
+        raise StudyError("no alpha: set [robustness] alpha or [hinf] alphas")
     truth = truth_factory(cfg)
     if opt.obstacles and cfg.truth.kind != "fem":
-        raise RobustnessRunError("[robustness] obstacles need a FEM truth (an analytic truth is an "
+        raise StudyError("[robustness] obstacles need a FEM truth (an analytic truth is an "
                                  "empty rectangle or box): set [truth] kind = \"fem\" or remove "
                                  "obstacles")
     with progress.stage("design", f"H-infinity at alpha = {alpha:g}"):
@@ -236,7 +231,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                       quiet=quiet) as runner:
         nominal_result = runner([{}])[0]
         if not nominal_result["stable"]:
-            raise RobustnessRunError(f"the alpha = {alpha:g} design is unstable with the "
+            raise StudyError(f"the alpha = {alpha:g} design is unstable with the "
                                      "unperturbed truth: no robustness to measure")
         out["nominal_sample"] = nominal_result
         n = opt.n_values
@@ -297,8 +292,6 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
 
 def _actuator_weight(gp):
     """The SISO ``W_a`` of a design's generalized plant (bare or with transducers)."""
-    import control
-
     return control.ss(gp.weights.W_a)
 
 
@@ -351,8 +344,6 @@ def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = Tr
     with atomic_output(out_dir, force) as tmp:
         names = []
         if figures:
-            from acoustics_casadi.presentation import robustness_figures as rf
-
             names = rf.write_figures(tmp, res)
         data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
         write_json(tmp / "robustness.json", json_clean(data))
@@ -367,8 +358,6 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
     """:func:`compute_robustness` then :func:`write_robustness`; the per-sample cache lives next
     to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
     study resumes where it stopped."""
-    from acoustics_casadi.persistence.files import check_output
-
     out = Path(out_dir).absolute()
     check_output(out, force)
     cache = out.parent / f".{out.name}.robustness-cache"

@@ -24,19 +24,15 @@ from typing import Callable
 
 import numpy as np
 
-from acoustics_casadi.core.errors import InputError
+from acoustics_casadi.synthesis.errors import SynthesisError
 
-__all__ = ["DesignKind", "Design", "DesignError", "register", "kinds", "kind", "PLUGINS"]
+__all__ = ["DesignKind", "Design", "register", "kinds", "kind", "PLUGINS"]
 
 #: The design modules, in the order their designs appear in results and figures.
 PLUGINS = ("acoustics_casadi.synthesis.designs.hinf", "acoustics_casadi.synthesis.designs.lqg",
            "acoustics_casadi.synthesis.designs.rate_feedback")
 
 _KINDS: dict = {}
-
-
-class DesignError(InputError):
-    """A design kind that is unknown or registered twice, or a table it cannot use."""
 
 
 @dataclass(frozen=True, repr=False)
@@ -199,7 +195,7 @@ class Design:
 def register(k: DesignKind) -> DesignKind:
     """Add a design kind to the registry (its module calls this once, at import)."""
     if k.name in _KINDS and _KINDS[k.name] is not k:
-        raise DesignError(f"design kind {k.name!r} is registered twice")
+        raise SynthesisError(f"design kind {k.name!r} is registered twice")
     _KINDS[k.name] = k
     return k
 
@@ -219,8 +215,8 @@ def kinds() -> list:
 
 
 def kind(name: str) -> DesignKind:
-    """The design kind called ``name`` (:class:`DesignError` naming the known ones)."""
+    """The design kind called ``name`` (:class:`SynthesisError` naming the known ones)."""
     known = {k.name: k for k in kinds()}
     if name not in known:
-        raise DesignError(f"unknown design kind {name!r}; the registered kinds are {list(known)}")
+        raise SynthesisError(f"unknown design kind {name!r}; the registered kinds are {list(known)}")
     return known[name]

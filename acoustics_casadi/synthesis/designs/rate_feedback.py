@@ -27,7 +27,7 @@ import control
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
-from acoustics_casadi.synthesis.designs import DesignError, DesignKind, register
+from acoustics_casadi.synthesis.designs import SynthesisError, DesignKind, register
 
 __all__ = ["KIND", "rate_feedback_controller"]
 
@@ -38,7 +38,7 @@ def _lowpass(cutoff_hz, order):
         return control.tf([wc], [1.0, wc])
     if order == 2:
         return control.tf([wc * wc], [1.0, np.sqrt(2.0) * wc, wc * wc])
-    raise DesignError(f"[rate_feedback] order must be 1 or 2, got {order!r}")
+    raise SynthesisError(f"[rate_feedback] order must be 1 or 2, got {order!r}")
 
 
 def rate_feedback_controller(gain, n_loops=1, cutoff_hz=1000.0, order=2, rate=False,
@@ -80,7 +80,7 @@ def rate_feedback_controller(gain, n_loops=1, cutoff_hz=1000.0, order=2, rate=Fa
 
 def _synthesize(plant, weights, table, gain):
     if len(plant.sensors) != len(plant.controls):
-        raise DesignError(f"direct collocated feedback pairs each sensor with a control: the plant "
+        raise SynthesisError(f"direct collocated feedback pairs each sensor with a control: the plant "
                           f"has {len(plant.sensors)} sensor(s) and {len(plant.controls)} "
                           f"control(s)")
     K = rate_feedback_controller(gain, len(plant.sensors), table.cutoff_hz, table.order,
