@@ -227,6 +227,7 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path, capsys, monkey
     """30 loaded mutants through the command line (in this process: an exception that is not an
     AcousticsError escapes ``main`` and fails the test, as a traceback would): each ends in rc
     0, 2 or 3, a refusal is one line, and every null metric is named by a warning."""
+    from acoustics_casadi.analysis.metrics import DEPRECATED_ALIASES
     from acoustics_casadi.cli.main import main
     from acoustics_casadi.run.warn import missing_metric_warnings
 
@@ -252,6 +253,8 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path, capsys, monkey
                 assert f"{c['name']}: UNSTABLE" in named
                 continue
             for key, value in c.items():
+                if key in DEPRECATED_ALIASES.values():
+                    continue                      # a JSON alias: its key is named under its new name
                 if ("_db_" in key or key.startswith("decay_time")) and value is None:
                     assert f"{c['name']}: {key} is null" in named, (f.name, changed, key)
     assert sum(rc in (0, 3) for rc in codes) >= len(codes) // 2, codes   # most of them ran

@@ -167,7 +167,7 @@ def test_hints_name_a_remedy_that_works(tmp_path):
     _result(out)
     with pytest.raises(OutputExistsError, match="--force") as err:
         check_output(out)                             # a clean results folder: --force helps
-    assert not isinstance(err.value, OutputExistsError)
+    assert "pass --force to replace it" in str(err.value)   # the remedy that works here
     check_output(out, force=True)
     mine = tmp_path / "mine"
     mine.mkdir()
