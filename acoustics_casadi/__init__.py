@@ -69,8 +69,8 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Plant": "acoustics_casadi.plant.plant",
     "Signal": "acoustics_casadi.plant.signals",
     "modal_plant": "acoustics_casadi.plant.modal",
-    "Loudspeaker": "acoustics_casadi.plant.transducers",
-    "Microphone": "acoustics_casadi.plant.transducers",
+    "Loudspeaker": "acoustics_casadi.plant.transducer_models",
+    "Microphone": "acoustics_casadi.plant.transducer_models",
     "transducer_plant": "acoustics_casadi.plant.transducers",
     # control
     "chebyshev1_highpass": "acoustics_casadi.synthesis.weights",

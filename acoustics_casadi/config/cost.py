@@ -24,10 +24,9 @@ import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from acoustics_casadi.config.checks import dimension
+from acoustics_casadi.config.cost_sizes import fem_nodes, mesh_key, room_dimension, top_frequency_hz
 from acoustics_casadi.config.errors import ConfigError
 from acoustics_casadi.config.loading import _Lines, _dotted
-from acoustics_casadi.config.sanity import room_extent
 
 __all__ = ["CostItem", "CostEstimate", "estimate", "check_cost", "machine_memory",
            "LONG_S", "MEMORY_FRACTION"]
@@ -172,72 +171,7 @@ def machine_memory() -> float | None:
         return None
 
 
-# ----------------------------------------------------------------------------- sizes
-def _msh_nodes(path: Path) -> int | None:
-    """The node count of an ASCII gmsh file from its ``$Nodes`` header (None otherwise)."""
-    try:
-        with open(path, "rb") as f:
-            fmt = None
-            for _ in range(100000):                    # the header sections are short
-                line = f.readline()
-                if not line:
-                    return None
-                if line.startswith(b"$MeshFormat"):
-                    parts = f.readline().split()
-                    fmt = parts if len(parts) >= 2 else None
-                    if fmt is None or fmt[1] != b"0":  # binary: not read
-                        return None
-                elif line.startswith(b"$Nodes"):
-                    parts = f.readline().split()
-                    if fmt is not None and fmt[0].startswith(b"4") and len(parts) >= 2:
-                        return int(parts[1])
-                    return int(parts[0]) if parts else None
-    except (OSError, ValueError):
-        return None
-    return None
-
-
-def _outline_area(vertices) -> float:
-    """Area of a simple polygon (shoelace), m^2."""
-    s = sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(vertices, vertices[1:] + vertices[:1]))
-    return abs(0.5 * s)
-
-
-def _element_size(geo, c: float) -> float:
-    if geo.h is not None:
-        return float(geo.h)
-    epw = geo.elements_per_wavelength or 10.0
-    return c / (float(geo.f_max_hz) * epw)
-
-
-def _nodes(cfg, refine: int = 1) -> int | None:
-    """FEM nodes of the room at ``refine`` x its resolution (None: a mesh file not read)."""
-    geo = cfg.geometry
-    if geo.kind == "rectangle":
-        return (refine * geo.nx + 1) * (refine * geo.ny + 1)
-    if geo.kind == "box":
-        return (refine * geo.nx + 1) * (refine * geo.ny + 1) * (refine * geo.nz + 1)
-    if geo.kind in ("polygon", "extruded_polygon"):
-        h = _element_size(geo, cfg.medium.c) / refine
-        area = _outline_area(list(geo.vertices))
-        if geo.kind == "polygon":     # a Delaunay triangulation: about 1.15 A / h^2 nodes
-            return int(1.15 * area / h ** 2) + len(geo.vertices)
-        return int(1.5 * area * geo.height / h ** 3) + 2 * len(geo.vertices)
-    path = Path(geo.file)
-    path = path if path.is_absolute() else cfg.base_dir / path
-    if refine != 1:
-        truth = cfg.truth.mesh_file
-        if truth is None:
-            return None
-        path = Path(truth) if Path(truth).is_absolute() else cfg.base_dir / truth
-    return _msh_nodes(path) if path.suffix == ".msh" else None
-
-
-def _dimension(cfg) -> int | None:
-    d = dimension(cfg.geometry)
-    return d if d is not None else (len(cfg.sensors[0].position) if cfg.sensors else None)
-
-
+# ----------------------------------------------------------------------------- the estimate
 def _fem_item(what, key, n, k, d) -> CostItem:
     """Sparse matrices, a sparse factor (shift-invert) and ``n x (2k + 1)`` Lanczos vectors."""
     d = d or 3
@@ -265,7 +199,7 @@ def estimate(cfg) -> CostEstimate:
     -------
     CostEstimate
     """
-    d = _dimension(cfg)
+    d = room_dimension(cfg)
     n_nom, n_tr = int(cfg.nominal.n_modes), int(cfg.truth.n_modes)
     wa, ws = cfg.weights.actuator, cfg.weights.performance
     n_u, n_y = max(len(cfg.control_sources), 1), max(len(cfg.sensors), 1)
@@ -277,12 +211,12 @@ def estimate(cfg) -> CostEstimate:
     big_n = 2 * n_tr + tr_states + k_states          # the closed loop with the truth model
     n_ctrl = len(cfg.hinf.alphas) + 1
     n_samples, n_points = int(cfg.simulation.n_samples), int(cfg.spectra.n_points)
-    nodes = _nodes(cfg)
-    nodes_tr = _nodes(cfg, int(cfg.truth.refine)) if cfg.truth.kind == "fem" else None
+    nodes = fem_nodes(cfg)
+    nodes_tr = fem_nodes(cfg, int(cfg.truth.refine)) if cfg.truth.kind == "fem" else None
     items = []
     if nodes is not None:
         items.append(_fem_item(f"nominal FEM ({nodes:,} DOF, {n_nom} modes)",
-                               _mesh_key(cfg.geometry), nodes, n_nom + 1, d))
+                               mesh_key(cfg.geometry), nodes, n_nom + 1, d))
     if nodes_tr is not None:
         items.append(_fem_item(f"truth FEM ({nodes_tr:,} DOF, {n_tr} modes)",
                                ("truth", "refine"), nodes_tr, n_tr + 1, d))
@@ -298,7 +232,7 @@ def estimate(cfg) -> CostEstimate:
     items.append(CostItem(f"H-infinity and LQG designs (plant {plant + w_states} states)",
                           ("nominal", "n_modes"), 40.0 * (2 * k_states) ** 2,
                           n_ctrl * (synth + _DESIGN_S)))
-    f_top = _top_frequency_hz(cfg)
+    f_top = top_frequency_hz(cfg)
     steps = max(cfg.simulation.duration_s * f_top * 20.0, n_samples)
     items.append(CostItem(f"impulse responses ({n_samples:,} samples x {big_n:,} states)",
                           ("simulation", "n_samples"), 8.0 * n_samples * big_n * 2,
@@ -314,28 +248,6 @@ def estimate(cfg) -> CostEstimate:
                         n_truth_modes=n_tr, closed_loop_states=big_n, n_controllers=n_ctrl,
                         n_samples=n_samples, n_points=n_points, items=items, peak_bytes=peak,
                         seconds=seconds, machine_bytes=machine_memory())
-
-
-def _mesh_key(geo) -> tuple:
-    """The key that sets the nominal mesh's size (for the message of a refusal)."""
-    if geo.kind in ("rectangle", "box"):
-        return ("geometry", "nx")
-    if geo.kind in ("polygon", "extruded_polygon"):
-        return ("geometry", "h") if geo.h is not None else ("geometry", "f_max_hz")
-    return ("geometry", "file")
-
-
-def _top_frequency_hz(cfg) -> float:
-    """About the highest truth mode, Hz (the modal density of the room's volume or area)."""
-    ext = room_extent(cfg)
-    c, n = cfg.medium.c, cfg.truth.n_modes
-    if ext is None:
-        return float(cfg.spectra.f_max_hz)
-    d, size = ext
-    # N(f) ~ (4 pi / 3) V f^3 / c^3 in 3-D, ~ pi A f^2 / c^2 in 2-D (size: V or A)
-    if d == 3:
-        return c * (3.0 * n / (4.0 * math.pi * size)) ** (1.0 / 3.0)
-    return c * math.sqrt(n / (math.pi * size))
 
 
 # ----------------------------------------------------------------------------- the check

@@ -131,10 +131,23 @@ _OPS = {"greater_than": (">", "gt"), "greater_than_equal": (">=", "ge"),
 def _describe(err: dict, loc: tuple, cls_at, tag: str | None) -> tuple[tuple, str]:
     """``(path, message)`` of one pydantic error at location ``loc`` (tags stripped)."""
     kind, ctx, value = err["type"], err.get("ctx") or {}, err.get("input")
-    key = loc[-1] if loc else None
     if kind == "value_error" and isinstance(ctx.get("error"), FieldError):
         fe = ctx["error"]
         return loc + fe.path, fe.message
+    found = _describe_table(kind, ctx, loc, cls_at, tag)
+    if found is None:
+        found = _describe_value(kind, ctx, value, loc, cls_at)
+    if found is not None:
+        return found
+    if kind == "value_error":
+        return loc, str(ctx.get("error", err["msg"]))
+    return loc, err["msg"]
+
+
+def _describe_table(kind: str, ctx: dict, loc: tuple, cls_at, tag: str | None):
+    """``(path, message)`` of an error in a table's make-up (a key unknown or missing, an
+    unknown geometry kind), or None for another kind of error."""
+    key = loc[-1] if loc else None
     if kind == "extra_forbidden":
         parent = loc[:-1]
         cls = cls_at(parent)
@@ -159,6 +172,13 @@ def _describe(err: dict, loc: tuple, cls_at, tag: str | None) -> tuple[tuple, st
                                  f"{', '.join(schema.GEOMETRY_KINDS)}")
     if kind == "union_tag_not_found":
         return loc, (f"[geometry] needs the key 'kind' ({' | '.join(schema.GEOMETRY_KINDS)})")
+    return None
+
+
+def _describe_value(kind: str, ctx: dict, value, loc: tuple, cls_at):
+    """``(path, message)`` of an error in one value (its type, range, length or choice), or
+    None for another kind of error."""
+    key = loc[-1] if loc else None
     if kind == "float_type" and isinstance(value, int) and not isinstance(value, bool):
         cls = cls_at(loc[:-1]) if isinstance(key, str) else None
         field = cls.model_fields.get(key) if cls is not None else None
@@ -191,9 +211,7 @@ def _describe(err: dict, loc: tuple, cls_at, tag: str | None) -> tuple[tuple, st
         if isinstance(key, str) and key in ("position", "point"):
             return loc, f"needs 2 (x, y) or 3 (x, y, z) coordinates, got {n}"
         return loc, f"needs {want} items, got {n}"
-    if kind == "value_error":
-        return loc, str(ctx.get("error", err["msg"]))
-    return loc, err["msg"]
+    return None
 
 
 _WEIGHT_TAGS = ("prototype", "measured")

@@ -16,15 +16,17 @@ Units: coordinates in metres.
 from __future__ import annotations
 
 import warnings
-from itertools import permutations
 from math import factorial
 
 import numpy as np
 from scipy.spatial import cKDTree
 
-from acoustics_casadi.core.checks import finite_array, positive, positive_int, type_error
+from acoustics_casadi.core.checks import finite_array
 from acoustics_casadi.fem.errors import MeshError
-from acoustics_casadi.fem.simplices import boundary_facets, facet_positions, signed_measure
+from acoustics_casadi.fem.grids import box_grid, box_walls, check_dims, rectangle_grid
+from acoustics_casadi.fem.mesh_checks import (check_boundary_tags, check_orientation,
+                                              checked_cells, checked_facets, checked_points)
+from acoustics_casadi.fem.simplices import boundary_facets, signed_measure
 
 __all__ = ["Mesh", "UnusedNodesWarning", "boundary_facets"]
 
@@ -33,12 +35,26 @@ class UnusedNodesWarning(UserWarning):
     """Nodes referenced by no cell were dropped."""
 
 
-def _real_array(value, name: str) -> np.ndarray:
-    """``value`` as a numpy array of numbers (strings, bools and objects refused)."""
-    arr = np.asarray(value)
-    if arr.dtype.kind not in "iuf" and arr.size:
-        raise type_error(MeshError)(f"{name} must be an array of numbers, got dtype {arr.dtype}")
-    return arr
+def _drop_unused(points, cells, fac):
+    """``(points, cells, fac)`` without the nodes no cell uses, renumbered (facets follow).
+
+    Warns :class:`UnusedNodesWarning` (at the caller of :class:`Mesh`) when there are some.
+    """
+    n = points.shape[0]
+    used = np.zeros(n, dtype=bool)
+    used[cells.ravel()] = True
+    if used.all():
+        return points, cells, fac
+    n_unused = int((~used).sum())
+    warnings.warn(f"{n_unused} node(s) are used by no cell and were dropped "
+                  f"(e.g. node {int(np.flatnonzero(~used)[0])})", UnusedNodesWarning,
+                  stacklevel=3)
+    new = np.cumsum(used) - 1
+    for tag, f in fac.items():
+        if f.size and not used[f].all():
+            raise MeshError(f"boundary tag {tag!r} uses nodes that belong to no cell")
+        fac[tag] = new[f]
+    return points[used], new[cells], fac
 
 
 #: Below this many (point, cell) pairs :meth:`Mesh.locate` tests every cell (no search tree).
@@ -83,73 +99,16 @@ class Mesh:
     """
 
     def __init__(self, points, cells, facets=None, regions=None):
-        points = _real_array(points, "points").astype(float)
-        if points.ndim != 2 or points.shape[1] not in (2, 3):
-            raise MeshError(f"points must be an (n, 2) or (n, 3) array, got shape {points.shape}")
-        bad = ~np.all(np.isfinite(points), axis=1)
-        if bad.any():
-            idx = np.flatnonzero(bad)
-            raise MeshError(f"{idx.size} node(s) have NaN or infinite coordinates, e.g. node "
-                            f"{idx[0]} at {points[idx[0]].tolist()}; fix the coordinates")
-        d = points.shape[1]
-        cells = _real_array(cells, "cells")
-        if cells.ndim != 2 or cells.shape[1] != d + 1 or cells.shape[0] == 0:
-            kind = "triangles (m, 3)" if d == 2 else "tetrahedra (m, 4)"
-            raise MeshError(f"a {d}-D mesh needs at least one cell of {kind}, got cells of shape "
-                            f"{cells.shape}")
-        if not np.issubdtype(cells.dtype, np.integer):
-            if not np.all(np.equal(np.mod(cells, 1), 0)):
-                raise MeshError("cells must hold integer node indices")
-        cells = cells.astype(np.int64)
-        n = points.shape[0]
-        if cells.min() < 0 or cells.max() >= n:
-            i = int(np.flatnonzero(np.any((cells < 0) | (cells >= n), axis=1))[0])
-            raise MeshError(f"cell {i} refers to node(s) {cells[i].tolist()} outside 0..{n - 1}")
-        srt = np.sort(cells, axis=1)
-        rep = np.any(srt[:, 1:] == srt[:, :-1], axis=1)
-        if rep.any():
-            i = int(np.flatnonzero(rep)[0])
-            raise MeshError(f"cell {i} repeats a node ({cells[i].tolist()}): it has zero "
-                            f"{'area' if d == 2 else 'volume'}; remove it")
-
-        facets = {} if facets is None else dict(facets)
+        points = checked_points(points)
+        n, d = points.shape
+        cells = checked_cells(cells, n, d)
+        fac = checked_facets(facets, n, d)
         regions = {} if regions is None else dict(regions)
-        fac = {}
-        for tag, f in facets.items():
-            f = np.asarray(f, dtype=np.int64).reshape(-1, d) if np.size(f) else np.zeros((0, d), np.int64)
-            if f.size and (f.min() < 0 or f.max() >= n):
-                raise MeshError(f"boundary tag {tag!r} refers to nodes outside 0..{n - 1}")
-            fac[str(tag)] = f
-
-        # drop unused nodes
-        used = np.zeros(n, dtype=bool)
-        used[cells.ravel()] = True
-        if not used.all():
-            n_unused = int((~used).sum())
-            warnings.warn(f"{n_unused} node(s) are used by no cell and were dropped "
-                          f"(e.g. node {int(np.flatnonzero(~used)[0])})", UnusedNodesWarning,
-                          stacklevel=2)
-            new = np.cumsum(used) - 1
-            for tag, f in fac.items():
-                if f.size and not used[f].all():
-                    raise MeshError(f"boundary tag {tag!r} uses nodes that belong to no cell")
-                fac[tag] = new[f]
-            points, cells = points[used], new[cells]
-
+        points, cells, fac = _drop_unused(points, cells, fac)
         self.points = np.ascontiguousarray(points)
         self.cells = np.ascontiguousarray(cells)
         self._check_orientation()
-
-        if fac:
-            bnd = boundary_facets(self.cells)
-            for tag, f in fac.items():
-                if not f.size:
-                    continue
-                found = facet_positions(f, bnd) >= 0
-                if not found.all():
-                    j = int(np.flatnonzero(~found)[0])
-                    raise MeshError(f"facet {j} {f[j].tolist()} of boundary tag {tag!r} is not a "
-                                    f"boundary facet of the mesh")
+        check_boundary_tags(self.cells, fac)
         self.facets = fac
         self.regions = {}
         for name, idx in regions.items():
@@ -157,24 +116,7 @@ class Mesh:
 
     # ------------------------------------------------------------------ validation
     def _check_orientation(self):
-        det = signed_measure(self.points, self.cells)
-        d = self.dim
-        # a cell is degenerate when its measure is tiny against the cube of its own size
-        X = self.points[self.cells]
-        h = np.max(np.linalg.norm(X[:, 1:, :] - X[:, :1, :], axis=2), axis=1)
-        tol = 1e-12 * h ** d
-        zero = np.abs(det) <= tol
-        what = "area" if d == 2 else "volume"
-        if zero.any():
-            idx = np.flatnonzero(zero)
-            raise MeshError(f"{idx.size} cell(s) have zero {what}, e.g. cell {idx[0]} with nodes "
-                            f"{self.cells[idx[0]].tolist()}; remove or repair them")
-        inv = det < 0
-        if inv.any():
-            idx = np.flatnonzero(inv)
-            raise MeshError(f"{idx.size} cell(s) are inverted (negatively oriented), e.g. cell "
-                            f"{idx[0]} with nodes {self.cells[idx[0]].tolist()}; swap two of their "
-                            f"nodes, or read the file with Mesh.read which reorients")
+        check_orientation(self.points, self.cells)
 
     def _set_region(self, name, idx):
         idx = np.unique(np.asarray(idx, dtype=np.int64).ravel())
@@ -347,15 +289,8 @@ class Mesh:
         nx, ny : int
             Rectangles along x and y (>= 1).
         """
-        lx, ly, nx, ny = _check_dims((lx, ly), (nx, ny))
-        x = np.linspace(0.0, lx, nx + 1)
-        y = np.linspace(0.0, ly, ny + 1)
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        pts = np.column_stack([X.ravel(), Y.ravel()])
-        idx = np.arange((nx + 1) * (ny + 1)).reshape(nx + 1, ny + 1)
-        a, b = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel()
-        c, d = idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
-        cells = np.vstack([np.column_stack([a, b, c]), np.column_stack([a, c, d])])
+        lx, ly, nx, ny = check_dims((lx, ly), (nx, ny))
+        pts, cells = rectangle_grid(lx, ly, nx, ny)
         return cls._with_box_walls(pts, cells, np.array([lx, ly]))
 
     @classmethod
@@ -373,42 +308,13 @@ class Mesh:
         nx, ny, nz : int
             Bricks along x, y and z (>= 1).
         """
-        lx, ly, lz, nx, ny, nz = _check_dims((lx, ly, lz), (nx, ny, nz))
-        g = [np.linspace(0.0, L, k + 1) for L, k in ((lx, nx), (ly, ny), (lz, nz))]
-        G = np.meshgrid(*g, indexing="ij")
-        pts = np.column_stack([a.ravel() for a in G])
-        idx = np.arange(pts.shape[0]).reshape(nx + 1, ny + 1, nz + 1)
-        corner = {}
-        for ox in (0, 1):
-            for oy in (0, 1):
-                for oz in (0, 1):
-                    corner[(ox, oy, oz)] = idx[ox:nx + ox, oy:ny + oy, oz:nz + oz].ravel()
-        tets = []
-        for perm in permutations(range(3)):
-            path = [(0, 0, 0)]
-            cur = [0, 0, 0]
-            for ax in perm:
-                cur[ax] = 1
-                path.append(tuple(cur))
-            # orientation of this reference tet
-            P = np.array(path, dtype=float)
-            if np.linalg.det(P[1:] - P[0]) < 0:
-                path[1], path[2] = path[2], path[1]
-            tets.append(np.column_stack([corner[p] for p in path]))
-        cells = np.vstack(tets)
+        lx, ly, lz, nx, ny, nz = check_dims((lx, ly, lz), (nx, ny, nz))
+        pts, cells = box_grid(lx, ly, lz, nx, ny, nz)
         return cls._with_box_walls(pts, cells, np.array([lx, ly, lz]))
 
     @classmethod
     def _with_box_walls(cls, pts, cells, lengths):
-        bnd = boundary_facets(cells)
-        c = pts[bnd].mean(axis=1)
-        names = "xyz"
-        facets = {}
-        tol = 1e-9 * lengths.max()
-        for ax in range(pts.shape[1]):
-            facets[names[ax] + "min"] = bnd[np.abs(c[:, ax]) <= tol]
-            facets[names[ax] + "max"] = bnd[np.abs(c[:, ax] - lengths[ax]) <= tol]
-        facets["walls"] = bnd
+        facets = box_walls(pts, cells, lengths)
         m = cls.__new__(cls)  # the builders' cells are valid by construction: skip facet checks
         m.points, m.cells = np.ascontiguousarray(pts), np.ascontiguousarray(cells, dtype=np.int64)
         m._check_orientation()
@@ -470,10 +376,3 @@ class Mesh:
         """
         from acoustics_casadi.fem.mesh_io import write_mesh  # cycle: fem.mesh <-> fem.mesh_io
         write_mesh(self, path, point_data=point_data, cell_data=cell_data)
-
-
-def _check_dims(lengths, counts):
-    """The builders' side lengths (m, > 0) and cell counts (int >= 1), checked by name."""
-    out = [positive(L, f"l{name}", "m") for name, L in zip("xyz", lengths)]
-    out += [positive_int(k, f"n{name}") for name, k in zip("xyz", counts)]
-    return out

@@ -36,7 +36,8 @@ Methods
 ``"lobpcg"``
     Pure pip: LOBPCG (``scipy.sparse.linalg.lobpcg``) preconditioned by one smoothed-aggregation
     AMG V-cycle (pyamg) on ``K + s M`` with ``s = -1e3 * sigma``, restarted until the residual
-    test below passes. No factorisation, low memory; slower to reach tight tolerances.
+    test below passes (:mod:`acoustics_casadi.modal.lobpcg`). No factorisation, low memory;
+    slower to reach tight tolerances.
 ``"scipy"``
     ``"splu"`` with more Lanczos vectors (``ncv = max(2 n + 1, n + 20)``): the default of
     :func:`acoustics_casadi.modal.modes.room_modes` up to :data:`AUTO_EIGSH_MAX_DOF` unknowns.
@@ -65,7 +66,7 @@ mode whose ``K v`` is pure round-off, ``||K v - lam M v|| / (lam_1 ||M v||) <= t
 ``lam_1`` the first non-zero wanted eigenvalue; for a
 symmetric pencil the eigenvalue error is of the order of the *square* of the residual (a
 standard result for symmetric eigenproblems). :func:`residual_norms` computes both
-measures. Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
+measures (:mod:`acoustics_casadi.modal.residuals`). Vectors are returned ``M``-orthonormal (``vecs.T M vecs = I`` to round-off);
 within a degenerate eigenvalue (a cube's triple modes) they are some ``M``-orthonormal basis of
 the eigenspace.
 """
@@ -75,7 +76,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import time
-import warnings
 
 import numpy as np
 import scipy.sparse as sp
@@ -85,6 +85,8 @@ from acoustics_casadi.core.checks import real_number
 from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.modal import factorize as _fz
 from acoustics_casadi.modal.errors import ModalError
+from acoustics_casadi.modal.lobpcg import lobpcg_amg
+from acoustics_casadi.modal.residuals import residual_norms
 from acoustics_casadi.modal.slepc import slepc_eigenpairs
 
 try:  # CHOLMOD through scikit-sparse (needs SuiteSparse headers to build; optional)
@@ -100,15 +102,8 @@ try:  # to keep the BLAS thread pools from fighting during the iteration (see _o
 except ImportError:  # pragma: no cover
     threadpool_limits = None
 
-try:
-    import pyamg
-
-    HAVE_PYAMG = True
-except ImportError:  # pragma: no cover
-    HAVE_PYAMG = False
-
 __all__ = ["lowest_eigenpairs", "residual_norms", "default_shift",
-           "HAVE_CHOLMOD", "HAVE_PYAMG", "METHODS", "AUTO_EIGSH_MAX_DOF"]
+           "HAVE_CHOLMOD", "METHODS", "AUTO_EIGSH_MAX_DOF"]
 
 #: Method names accepted by :func:`lowest_eigenpairs`.
 METHODS = ("auto", "eigsh", "cholmod", "splu", "scipy", "lobpcg", "pardiso", "slepc")
@@ -117,8 +112,6 @@ _log = logging.getLogger(__name__)
 
 #: Below this many unknowns ``method="auto"`` uses plain ``eigsh`` (fast enough, no set-up).
 AUTO_EIGSH_MAX_DOF = 5000
-
-_EPS = np.finfo(float).eps
 
 
 # --------------------------------------------------------------------------- helpers
@@ -136,55 +129,6 @@ def default_shift(K, M) -> float:
     """
     ratio = K.diagonal() / M.diagonal()
     return -1e-3 * float(np.max(ratio)) / K.shape[0]
-
-
-def residual_norms(K, M, lam, vecs):
-    """Residual measures of approximate eigenpairs of ``K v = lam M v``.
-
-    Parameters
-    ----------
-    K, M : sparse (ndof, ndof)
-    lam : (n,) array_like
-        Eigenvalues (rad^2/s^2).
-    vecs : (ndof, n) ndarray
-        Eigenvectors, one per column.
-
-    Returns
-    -------
-    relative : (n,) ndarray
-        ``||K v - lam M v|| / max(||K v||, |lam| ||M v||)`` (2-norms). About 1 for the rigid mode
-        (its ``K v`` is pure round-off), so use ``backward`` there.
-    backward : (n,) ndarray
-        Normwise backward error ``||K v - lam M v|| / ((||K||_1 + |lam| ||M||_1) ||v||)``:
-        the relative size of the smallest perturbation of ``K`` and
-        ``M`` for which the pair is exact. Round-off level (~1e-16) means as good as possible.
-    """
-    lam = np.asarray(lam, dtype=float)
-    KV = K @ vecs
-    MV = M @ vecs
-    R = KV - MV * lam
-    r = np.linalg.norm(R, axis=0)
-    kv = np.linalg.norm(KV, axis=0)
-    mv = np.linalg.norm(MV, axis=0)
-    rel = r / np.maximum(np.maximum(kv, np.abs(lam) * mv), np.finfo(float).tiny)
-    k1 = sp.linalg.norm(K, 1)
-    m1 = sp.linalg.norm(M, 1)
-    back = r / ((k1 + np.abs(lam) * m1) * np.linalg.norm(vecs, axis=0))
-    return rel, back
-
-
-def _rigid_rel(K, M, lam, vecs):
-    """Residual relative to the scale of the first non-zero wanted eigenvalue,
-    ``||K v - lam M v|| / (lam_1 ||M v||)``: the measure for the rigid mode (``lam ~ 0``)."""
-    a = np.abs(lam)
-    big = a > 1e-8 * a.max()
-    scale = a[big].min() if np.any(big) else 1.0
-    MV = M @ vecs
-    return np.linalg.norm(K @ vecs - MV * lam, axis=0) / (scale * np.linalg.norm(MV, axis=0))
-
-
-def _converged(rel, back, tol):
-    return (rel <= tol) | (back <= 100.0 * _EPS)
 
 
 def _check_inputs(K, M, n):
@@ -332,15 +276,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         raise ModalError(f"unknown eigensolver method {method!r}; choose one of {METHODS}")
     K = sp.csr_matrix(K, dtype=float)
     M = sp.csr_matrix(M, dtype=float)
-    N = K.shape[0]
-    if sigma is None:
-        sigma = default_shift(K, M)
-    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=ModalError)
-    if sigma >= 0:
-        raise ModalError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
-                         f"got {sigma}")
+    sigma = _checked_shift(default_shift(K, M) if sigma is None else sigma)
     if method == "auto":
-        method = "eigsh" if N < AUTO_EIGSH_MAX_DOF else _fz.default_backend()
+        method = "eigsh" if K.shape[0] < AUTO_EIGSH_MAX_DOF else _fz.default_backend()
     info = {"method": method, "sigma": sigma}
     t0 = time.perf_counter()
 
@@ -354,31 +292,9 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
         info.update(sinfo)
         t1 = t0 + sinfo.get("seconds_setup", 0.0)
     elif method in ("cholmod", "splu", "scipy", "pardiso"):
-        A = (K - sigma * M).tocsc()
-        _log.info("modal extraction: %s factorisation of K - sigma M (%d unknowns), then "
-                  "ARPACK shift-invert Lanczos", method, N)
-        if method in ("splu", "scipy"):
-            solve = _splu_solver(A)
-        elif method == "pardiso":
-            try:
-                factor = _fz.factorize(A, "pardiso")
-                solve = factor.solve
-                _log.info("  %s", factor.describe())
-            except (NumericalError, ModalError) as exc:
-                raise ModalError(str(exc)) from exc
-        else:
-            solve = _cholmod_solver(A).solve_A
-        t1 = time.perf_counter()
-        _log.info("  factorised in %.1f s", t1 - t0)
-        op = _fz.shift_invert_operator(_fz.Factor(method, N, solve, t1 - t0), log=_log.info)
-        ncv = options.get("ncv")
-        if ncv is None and method == "scipy":
-            ncv = min(N, max(2 * n + 1, n + 20))
-        with _one_blas_thread():
-            lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
-                                  tol=0.0 if tol is None else tol, ncv=ncv)
+        lam, vecs, t1 = _factorised_lanczos(K, M, n, method, sigma, tol, options.get("ncv"), t0)
     else:  # lobpcg
-        lam, vecs = _lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
+        lam, vecs = lobpcg_amg(K, M, n, 1e-9 if tol is None else tol, info, sigma, **options)
         t1 = info.pop("_t_setup")
     t2 = time.perf_counter()
     lam, vecs = _fix_output(lam, vecs, M)
@@ -390,42 +306,39 @@ def lowest_eigenpairs(K, M, n, method="auto", sigma=None, tol=None, return_info=
     return lam, vecs
 
 
-# --------------------------------------------------------------------------- LOBPCG + AMG
-def _lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
-    """LOBPCG with a smoothed-aggregation AMG preconditioner; restarted from its own iterate
-    until the relative residual test of the module doc passes (SciPy's stopping test is on the
-    absolute residual, so it is set from the current eigenvalue estimates)."""
-    if not HAVE_PYAMG:
-        raise ModalError("method 'lobpcg' needs pyamg (pip install pyamg)")
+def _checked_shift(sigma) -> float:
+    """``sigma`` as a float, < 0 (so that ``K - sigma M`` is positive definite)."""
+    sigma = real_number(sigma, "sigma", "rad^2/s^2", error=ModalError)
+    if sigma >= 0:
+        raise ModalError(f"the shift sigma must be < 0 (K - sigma M positive definite), "
+                         f"got {sigma}")
+    return sigma
+
+
+def _factorised_lanczos(K, M, n, method, sigma, tol, ncv, t0):
+    """``(lam, vecs, t1)``: ARPACK shift-invert Lanczos with ``OPinv`` a ``method``
+    factorisation of ``K - sigma M`` (``t1``: when the factorisation was done)."""
     N = K.shape[0]
-    p = min(block or n + max(8, n // 2), N // 3)
-    if p < n:
-        raise ModalError(f"lobpcg needs ndof >= 3 n (got ndof={N}, n={n}); use 'eigsh'")
-    s = -1e3 * sigma
-    ml = pyamg.smoothed_aggregation_solver((K + s * M).tocsr(), symmetry="symmetric")
-    P = ml.aspreconditioner(cycle="V")
-    info["_t_setup"] = time.perf_counter()
-    X = np.random.default_rng(seed).standard_normal((N, p))
-    tol_abs, iters = 1e-30, 0
-    for attempt in range(6):
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            theta, X, hist = sla.lobpcg(K, X, B=M, M=P, largest=False, tol=tol_abs,
-                                        maxiter=maxiter if attempt else 25,
-                                        retResidualNormsHistory=True)
-        iters += len(hist)
-        o = np.argsort(theta)
-        theta, X = theta[o], X[:, o]
-        rel, back = residual_norms(K, M, theta[:n], X[:, :n])
-        if np.all(_converged(rel, back, tol) | (_rigid_rel(K, M, theta[:n], X[:, :n]) <= tol)):
-            break
-        # absolute target for the next run: tol * ||K v|| of the smallest non-rigid wanted pair
-        kv = np.linalg.norm(K @ X[:, :n], axis=0)
-        tol_abs = 0.3 * tol * float(np.min(kv[kv > 1e-8 * kv.max()]))
+    A = (K - sigma * M).tocsc()
+    _log.info("modal extraction: %s factorisation of K - sigma M (%d unknowns), then "
+              "ARPACK shift-invert Lanczos", method, N)
+    if method in ("splu", "scipy"):
+        solve = _splu_solver(A)
+    elif method == "pardiso":
+        try:
+            factor = _fz.factorize(A, "pardiso")
+            solve = factor.solve
+            _log.info("  %s", factor.describe())
+        except (NumericalError, ModalError) as exc:
+            raise ModalError(str(exc)) from exc
     else:
-        raise ModalError(
-            f"lobpcg did not reach the relative residual {tol:.1e} (worst "
-            f"{np.max(np.minimum(rel, _rigid_rel(K, M, theta[:n], X[:, :n]))):.2e}); use "
-            f"method='cholmod' or 'splu'")
-    info.update(iterations=iters, amg_shift=s, block=p)
-    return theta[:n], X[:, :n]
+        solve = _cholmod_solver(A).solve_A
+    t1 = time.perf_counter()
+    _log.info("  factorised in %.1f s", t1 - t0)
+    op = _fz.shift_invert_operator(_fz.Factor(method, N, solve, t1 - t0), log=_log.info)
+    if ncv is None and method == "scipy":
+        ncv = min(N, max(2 * n + 1, n + 20))
+    with _one_blas_thread():
+        lam, vecs = sla.eigsh(K, k=n, M=M, sigma=sigma, which="LM", OPinv=op,
+                              tol=0.0 if tol is None else tol, ncv=ncv)
+    return lam, vecs, t1

@@ -201,21 +201,7 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
     NumericalError
         The job failed, timed out or converged fewer than ``n`` pairs.
     """
-    if int(mpi_ranks) != mpi_ranks or mpi_ranks < 1:
-        raise ModalError(f"mpi_ranks must be a whole number >= 1, got {mpi_ranks!r}")
-    if solver not in SOLVERS:
-        raise ModalError(f"unknown SLEPc solver {solver!r}; choose one of {SOLVERS}")
-    if hostfile is not None and not Path(hostfile).is_file():
-        raise ModalError(f"MPI hostfile {hostfile} does not exist")
-    if shutil.which(mpiexec) is None:
-        raise SlepcUnavailableError(
-            f"{mpiexec!r} not found: install an MPI (Debian: apt-get install mpi-default-bin "
-            f"python3-slepc4py python3-petsc4py) or use another eigensolver")
-    exe = find_python(python)
-    if exe is None:
-        raise SlepcUnavailableError(
-            "no Python with slepc4py/petsc4py found (Debian: apt-get install python3-slepc4py "
-            "python3-petsc4py; or set ACOUSTICS_CASADI_SLEPC_PYTHON); use another eigensolver")
+    exe = _checked_request(mpi_ranks, solver, hostfile, mpiexec, python)
     t0 = time.perf_counter()
     own = workdir is None
     work = Path(tempfile.mkdtemp(prefix="acoustics_slepc_") if own else workdir)
@@ -232,33 +218,9 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
                 ("CG + GAMG inner solves" if solver == "gamg" else f"{solver} Cholesky") +
                 f", {mpi_ranks} MPI rank(s): {' '.join(cmd)}")
         t1 = time.perf_counter()
-        lines = []
-        with subprocess.Popen(cmd, env=_environment(), stdout=subprocess.PIPE,
-                              stderr=subprocess.STDOUT, text=True) as proc:
-            try:
-                for line in proc.stdout:
-                    lines.append(line.rstrip())
-                    if log is not None and line.startswith("slepc:"):
-                        log("  " + line.rstrip())
-                    if timeout is not None and time.perf_counter() - t1 > timeout:
-                        proc.kill()
-                        raise NumericalError(f"the SLEPc job exceeded {timeout} s and was killed")
-                code = proc.wait()
-            except BaseException:
-                proc.kill()
-                raise
+        code, lines = _run_job(cmd, timeout, log, t1)
         t2 = time.perf_counter()
-        if code != 0 or not (work / "result.json").is_file():
-            tail = "\n".join(lines[-20:])
-            raise NumericalError(f"the SLEPc job failed (exit code {code}): {' '.join(cmd)}\n"
-                                 f"{tail}")
-        with open(work / "result.json") as fh:
-            res = json.load(fh)
-        if res["nconv"] < n:
-            raise NumericalError(f"SLEPc converged {res['nconv']} of {n} eigenpairs in "
-                                 f"{res['iterations']} iterations; raise ncv or tol")
-        lam = np.load(work / "eigenvalues.npy")
-        vecs = np.array(np.load(work / "eigenvectors.npy", mmap_mode="r"))
+        res, lam, vecs = _read_result(work, n, code, lines, cmd)
     finally:
         if own and not keep:
             shutil.rmtree(work, ignore_errors=True)
@@ -267,3 +229,60 @@ def slepc_eigenpairs(K, M, n, sigma, tol=None, mpi_ranks=1, hostfile=None, mpiex
                 seconds_setup=(t1 - t0) + res["times"]["load"] + res["times"]["setup"])
     info["workdir"] = str(work) if keep or not own else None
     return lam[order], vecs[:, order], info
+
+
+def _checked_request(mpi_ranks, solver, hostfile, mpiexec, python) -> str:
+    """The Python with slepc4py to run the worker, once the request is checked."""
+    if int(mpi_ranks) != mpi_ranks or mpi_ranks < 1:
+        raise ModalError(f"mpi_ranks must be a whole number >= 1, got {mpi_ranks!r}")
+    if solver not in SOLVERS:
+        raise ModalError(f"unknown SLEPc solver {solver!r}; choose one of {SOLVERS}")
+    if hostfile is not None and not Path(hostfile).is_file():
+        raise ModalError(f"MPI hostfile {hostfile} does not exist")
+    if shutil.which(mpiexec) is None:
+        raise SlepcUnavailableError(
+            f"{mpiexec!r} not found: install an MPI (Debian: apt-get install mpi-default-bin "
+            f"python3-slepc4py python3-petsc4py) or use another eigensolver")
+    exe = find_python(python)
+    if exe is None:
+        raise SlepcUnavailableError(
+            "no Python with slepc4py/petsc4py found (Debian: apt-get install python3-slepc4py "
+            "python3-petsc4py; or set ACOUSTICS_CASADI_SLEPC_PYTHON); use another eigensolver")
+    return exe
+
+
+def _run_job(cmd, timeout, log, t1):
+    """Run the MPI job: ``(exit code, its output lines)``; the ``slepc:`` progress lines go to
+    ``log``; killed after ``timeout`` s from ``t1`` (a ``perf_counter`` time)."""
+    lines = []
+    with subprocess.Popen(cmd, env=_environment(), stdout=subprocess.PIPE,
+                          stderr=subprocess.STDOUT, text=True) as proc:
+        try:
+            for line in proc.stdout:
+                lines.append(line.rstrip())
+                if log is not None and line.startswith("slepc:"):
+                    log("  " + line.rstrip())
+                if timeout is not None and time.perf_counter() - t1 > timeout:
+                    proc.kill()
+                    raise NumericalError(f"the SLEPc job exceeded {timeout} s and was killed")
+            code = proc.wait()
+        except BaseException:
+            proc.kill()
+            raise
+    return code, lines
+
+
+def _read_result(work, n, code, lines, cmd):
+    """``(result.json, eigenvalues, eigenvectors)`` of a finished job in ``work``."""
+    if code != 0 or not (work / "result.json").is_file():
+        tail = "\n".join(lines[-20:])
+        raise NumericalError(f"the SLEPc job failed (exit code {code}): {' '.join(cmd)}\n"
+                             f"{tail}")
+    with open(work / "result.json") as fh:
+        res = json.load(fh)
+    if res["nconv"] < n:
+        raise NumericalError(f"SLEPc converged {res['nconv']} of {n} eigenpairs in "
+                             f"{res['iterations']} iterations; raise ncv or tol")
+    lam = np.load(work / "eigenvalues.npy")
+    vecs = np.array(np.load(work / "eigenvectors.npy", mmap_mode="r"))
+    return res, lam, vecs

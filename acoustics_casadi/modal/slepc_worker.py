@@ -39,34 +39,19 @@ def _peak_kib():
     return 0
 
 
-def main(workdir):
-    import petsc4py  # optional: petsc4py, imported only where used
-    import slepc4py  # optional: slepc4py, imported only where used
+def _load(PETSc, comm, workdir, name):
+    """The row-distributed AIJ matrix of the PETSc binary file ``workdir/name``."""
+    viewer = PETSc.Viewer().createBinary(os.path.join(workdir, name), "r", comm=comm)
+    A = PETSc.Mat().create(comm=comm)
+    A.setType(PETSc.Mat.Type.AIJ)
+    A.load(viewer)
+    viewer.destroy()
+    return A
 
-    slepc4py.init([sys.argv[0]])
-    del petsc4py
-    from petsc4py import PETSc  # optional: petsc4py, imported only where used
-    from slepc4py import SLEPc  # optional: slepc4py, imported only where used
 
-    comm = PETSc.COMM_WORLD
-    rank, size = comm.getRank(), comm.getSize()
-    with open(os.path.join(workdir, "job.json")) as fh:
-        job = json.load(fh)
-    times = {}
-    t0 = time.perf_counter()
-
-    def load(name):
-        viewer = PETSc.Viewer().createBinary(os.path.join(workdir, name), "r", comm=comm)
-        A = PETSc.Mat().create(comm=comm)
-        A.setType(PETSc.Mat.Type.AIJ)
-        A.load(viewer)
-        viewer.destroy()
-        return A
-
-    K = load("K.petsc")
-    M = load("M.petsc")
-    times["load"] = time.perf_counter() - t0
-
+def _make_eps(PETSc, SLEPc, comm, K, M, job):
+    """Krylov-Schur for the ``n`` eigenpairs of ``K x = lam M x`` nearest ``sigma``, in
+    shift-and-invert: a Cholesky factorisation by ``solver``, or CG + GAMG (``"gamg"``)."""
     eps = SLEPc.EPS().create(comm=comm)
     eps.setOperators(K, M)
     eps.setProblemType(SLEPc.EPS.ProblemType.GHEP)
@@ -98,7 +83,11 @@ def main(workdir):
         opts.setValue(key, value)
     eps.setTolerances(tol=float(job.get("tol") or 1e-12), max_it=int(job.get("max_it", 1000)))
     eps.setFromOptions()
+    return eps
 
+
+def _monitor(rank, n, t0):
+    """The EPS monitor: on rank 0 a progress line when the converged count changes (or 10 s)."""
     last = [0.0, -1]
 
     def monitor(eps_, its, nconv, eig, err):
@@ -108,19 +97,12 @@ def main(workdir):
             print(f"slepc: iteration {its}, {nconv} of {n} pairs converged, "
                   f"{time.perf_counter() - t0:.1f} s", flush=True)
 
-    eps.setMonitor(monitor)
-    t1 = time.perf_counter()
-    eps.setUp()  # shift-invert: the factorisation of K - sigma M happens here
-    times["setup"] = time.perf_counter() - t1
-    if rank == 0:
-        print(f"slepc: {size} rank(s), {solver} set-up (factorisation) in "
-              f"{times['setup']:.1f} s", flush=True)
-    t2 = time.perf_counter()
-    eps.solve()
-    times["solve"] = time.perf_counter() - t2
-    nconv = min(eps.getConverged(), n)
+    return monitor
 
-    t3 = time.perf_counter()
+
+def _gather(PETSc, eps, K, nconv, rank, workdir):
+    """``(lam, errors, vecs)`` of the ``nconv`` pairs; the vectors gathered on rank 0 into the
+    memory map ``eigenvectors.tmp.npy`` (None on the other ranks)."""
     vr = K.createVecRight()
     scatter, v0 = PETSc.Scatter.toZero(vr)
     lam = np.empty(nconv)
@@ -136,27 +118,72 @@ def main(workdir):
         scatter.scatter(vr, v0, addv=PETSc.InsertMode.INSERT, mode=PETSc.ScatterMode.FORWARD)
         if rank == 0:
             vecs[:, i] = v0.getArray()
+    return lam, errors, vecs
+
+
+def _write_result(PETSc, SLEPc, eps, workdir, size, lam, errors, times, job):
+    """Rank 0, the vectors flushed: the eigenpairs as ``.npy`` and ``result.json`` (with every
+    rank's peak memory)."""
+    peaks = []
+    for r in range(size):
+        with open(os.path.join(workdir, f"peak_{r}.txt")) as fh:
+            peaks.append(int(fh.read()))
+    os.replace(os.path.join(workdir, "eigenvectors.tmp.npy"),
+               os.path.join(workdir, "eigenvectors.npy"))
+    np.save(os.path.join(workdir, "eigenvalues.npy"), lam)
+    its = eps.getIterationNumber()
+    result = dict(ranks=size, nconv=int(len(lam)), requested=int(job["n"]), iterations=int(its),
+                  times=times, peak_kib=peaks, errors=errors.tolist(),
+                  solver=job.get("solver", "mumps"), eps_type=eps.getType(),
+                  petsc=".".join(map(str, PETSc.Sys.getVersion())),
+                  slepc=".".join(map(str, SLEPc.Sys.getVersion())))
+    with open(os.path.join(workdir, "result.json"), "w") as fh:
+        json.dump(result, fh)
+
+
+def main(workdir):
+    import petsc4py  # optional: petsc4py, imported only where used
+    import slepc4py  # optional: slepc4py, imported only where used
+
+    slepc4py.init([sys.argv[0]])
+    del petsc4py
+    from petsc4py import PETSc  # optional: petsc4py, imported only where used
+    from slepc4py import SLEPc  # optional: slepc4py, imported only where used
+
+    comm = PETSc.COMM_WORLD
+    rank, size = comm.getRank(), comm.getSize()
+    with open(os.path.join(workdir, "job.json")) as fh:
+        job = json.load(fh)
+    times = {}
+    t0 = time.perf_counter()
+    K = _load(PETSc, comm, workdir, "K.petsc")
+    M = _load(PETSc, comm, workdir, "M.petsc")
+    times["load"] = time.perf_counter() - t0
+
+    n = int(job["n"])
+    eps = _make_eps(PETSc, SLEPc, comm, K, M, job)
+    eps.setMonitor(_monitor(rank, n, t0))
+    t1 = time.perf_counter()
+    eps.setUp()  # shift-invert: the factorisation of K - sigma M happens here
+    times["setup"] = time.perf_counter() - t1
+    if rank == 0:
+        print(f"slepc: {size} rank(s), {job.get('solver', 'mumps')} set-up (factorisation) in "
+              f"{times['setup']:.1f} s", flush=True)
+    t2 = time.perf_counter()
+    eps.solve()
+    times["solve"] = time.perf_counter() - t2
+    nconv = min(eps.getConverged(), n)
+
+    t3 = time.perf_counter()
+    lam, errors, vecs = _gather(PETSc, eps, K, nconv, rank, workdir)
     times["gather"] = time.perf_counter() - t3
     with open(os.path.join(workdir, f"peak_{rank}.txt"), "w") as fh:
         fh.write(str(_peak_kib()))
     comm.barrier()
     if rank == 0:
-        peaks = []
-        for r in range(size):
-            with open(os.path.join(workdir, f"peak_{r}.txt")) as fh:
-                peaks.append(int(fh.read()))
         vecs.flush()
         del vecs
-        os.replace(os.path.join(workdir, "eigenvectors.tmp.npy"),
-                   os.path.join(workdir, "eigenvectors.npy"))
-        np.save(os.path.join(workdir, "eigenvalues.npy"), lam)
-        its = eps.getIterationNumber()
-        result = dict(ranks=size, nconv=int(nconv), requested=n, iterations=int(its),
-                      times=times, peak_kib=peaks, errors=errors.tolist(), solver=solver,
-                      eps_type=eps.getType(), petsc=".".join(map(str, PETSc.Sys.getVersion())),
-                      slepc=".".join(map(str, SLEPc.Sys.getVersion())))
-        with open(os.path.join(workdir, "result.json"), "w") as fh:
-            json.dump(result, fh)
+        _write_result(PETSc, SLEPc, eps, workdir, size, lam, errors, times, job)
     comm.barrier()
     return 0
 

@@ -24,8 +24,8 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Signal": "acoustics_casadi.plant.signals",
     "modal_plant": "acoustics_casadi.plant.modal",
     "transducer_plant": "acoustics_casadi.plant.transducers",
-    "Loudspeaker": "acoustics_casadi.plant.transducers",
-    "Microphone": "acoustics_casadi.plant.transducers",
+    "Loudspeaker": "acoustics_casadi.plant.transducer_models",
+    "Microphone": "acoustics_casadi.plant.transducer_models",
     "TransducerSet": "acoustics_casadi.plant.transducers",
 }, unlisted={"PlantError": "acoustics_casadi.plant.errors",
              "SignalError": "acoustics_casadi.plant.errors"})
