@@ -13,7 +13,7 @@ from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.modes import modal_model
 from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.synthesis import generalized as plant, hinf, weights
+from acoustics_casadi.synthesis import generalized as plant, hinf, scaling, weights
 from acoustics_casadi.synthesis.errors import AssumptionError, HinfInfeasibleError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 
@@ -83,7 +83,7 @@ def test_bisection_brackets_the_riccati_optimum():
 
 def test_riccati_residuals_small_paper_plant():
     gp, d = _paper_design(0.5)
-    sc = hinf._scale(gp, hinf.OMEGA0)
+    sc = scaling._scale(gp, hinf.OMEGA0)
     r = hinf.riccati_solutions(*sc.blocks(), d.gamma_design)
     assert r.feasible
     assert r.res_X < 1e-12 and r.res_Y < 1e-12

@@ -25,7 +25,7 @@ import slycot
 
 from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.reference import textbook
-from acoustics_casadi.synthesis import hinf, norms
+from acoustics_casadi.synthesis import hinf, norms, scaling
 from acoustics_casadi.synthesis.assumptions import check_assumptions
 from acoustics_casadi.synthesis.errors import AssumptionError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
@@ -159,7 +159,7 @@ def test_parrott_bound_with_poles_on_the_axis():
     s = control.tf("s")
     G = 1 / (s * (s + 1))
     gp = textbook.glover_mcfarlane(G)
-    sc = hinf._scale(gp, 1.0)
+    sc = scaling._scale(gp, 1.0)
     lb = norms.parrott_lower_bound(sc.blocks())
     assert np.isfinite(lb) and 1.0 <= lb <= textbook.gm_gamma_opt(G)
 

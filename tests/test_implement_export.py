@@ -13,7 +13,7 @@ from test_implement_case import (ALPHA, paper_continuous, paper_gp, paper_implem
 
 from acoustics_casadi.cli.main import main
 from acoustics_casadi.implement import export as ex, sampled as S
-from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.implement.sos import sos_response
 

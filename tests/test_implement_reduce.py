@@ -48,7 +48,7 @@ def test_error_bound_random_and_discrete():
     hsv_d = hankel_singular_values(Kd)
     red = balanced_truncation(Kd, 14)
     th = np.linspace(0, np.pi, 20001)
-    from acoustics_casadi.implement.discretise import DiscreteSystem
+    from acoustics_casadi.implement.discrete_system import DiscreteSystem
     f = th / (2 * np.pi * Kd.dt)
     e = np.abs(Kd.response(f)[0, 0] - DiscreteSystem(red.A, red.B, red.C, red.D, Kd.dt)
                .response(f)[0, 0]).max()

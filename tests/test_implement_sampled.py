@@ -16,6 +16,7 @@ from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, 
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.implement import discretise as dis, sampled as S
 from acoustics_casadi.implement.design import implement_controller
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.implement.reduce import balanced_truncation
 from acoustics_casadi.plant.plant import Plant
@@ -54,7 +55,7 @@ def test_latency_wiring_gain_controller():
                  modal_frequencies_hz=np.array([120.0] * 8), noise_states=slice(0, 2))
     g = -150.0
     for d in (0, 1, 3):
-        K = dis.DiscreteSystem(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
+        K = DiscreteSystem(np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)),
                                np.array([[g]]), 1 / FS)
         lp = S.sampled_loop(room, K, d)
         Phi, Gam = dis.zoh(A, B[:, [1]], 1 / FS)

@@ -8,7 +8,7 @@ import scipy.signal as sig
 
 from test_implement_case import FS, paper_order16_tustin, simulate_ss
 
-from acoustics_casadi.implement import discretise as dis
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.sos import check_sos, sos_filter, sos_response, ss_to_sos, zeros_poles
 
 
@@ -31,7 +31,7 @@ def test_cascade_of_a_known_zpk(rel_degree):
     b, a = sig.zpk2tf(zeros, poles, 2.5)
     b = np.concatenate([np.zeros(rel_degree), b])        # H(z) = 2.5 prod(z - z_i) / prod(z - p_j)
     s = control.ss(control.tf(b, a, 1.0))
-    K = dis.DiscreteSystem(s.A, s.B, s.C, s.D, 1 / FS)
+    K = DiscreteSystem(s.A, s.B, s.C, s.D, 1 / FS)
     z, p = zeros_poles(K)
     np.testing.assert_allclose(_sorted_roots(z), _sorted_roots(zeros), atol=1e-8)
     np.testing.assert_allclose(_sorted_roots(p), _sorted_roots(poles), atol=1e-10)

@@ -11,7 +11,7 @@ import control
 import numpy as np
 import pytest
 
-from acoustics_casadi.synthesis import hinf, norms
+from acoustics_casadi.synthesis import hinf, norms, scaling
 
 from acoustics_casadi.synthesis import lqg
 
@@ -155,7 +155,7 @@ def test_mimo_hinf_norm_and_lqg_shapes():
     assert close_loop(mimo, K).summary().stable
     gp1 = _gp(nom, ["control1"], ["mic1", "mic2"])
     d1 = hinf.hinf_synthesis(gp1)
-    sc = hinf._scale(gp1, hinf.OMEGA0)
+    sc = scaling._scale(gp1, hinf.OMEGA0)
     lower = norms.parrott_lower_bound(sc.blocks(), eig=sc.eig())
     assert lower <= d1.gamma_opt <= lower * (1 + 2e-3) and d1.gamma <= d1.gamma_design
     with pytest.raises(HinfInfeasibleError):        # 10 % below the optimum: rejected

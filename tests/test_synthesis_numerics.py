@@ -24,7 +24,7 @@ import slycot
 from slycot.exceptions import SlycotArithmeticError
 
 from acoustics_casadi.reference import textbook
-from acoustics_casadi.synthesis import central, gamma_search, hinf, norms
+from acoustics_casadi.synthesis import central, certified, gamma_search, hinf, norms, scaling
 from acoustics_casadi.synthesis.central import Solver, lower_lft
 from acoustics_casadi.synthesis.riccati import RiccatiTest
 
@@ -131,7 +131,7 @@ def _riccati_bisection(test, lo, hi, rtol=1e-8):
 
 def _scaled(name):
     gp = textbook.all_problems()[name]
-    return gp, hinf._scale(gp, hinf.default_omega0(gp))
+    return gp, scaling._scale(gp, scaling.default_omega0(gp))
 
 
 @pytest.mark.parametrize("name", sorted(textbook.all_problems()))
@@ -190,7 +190,7 @@ def test_certified_norm_sweep_is_a_lower_bound_on_both_paths():
     A, B, C, D = (np.asarray(M, dtype=float) for M in (sys.A, sys.B, sys.C, sys.D))
     exact = 1.0 / (2 * z * np.sqrt(1 - z * z) * w * w)
     for max_states in (60, 0):
-        c = norms.certified_norm(A, B, C, D, rtol=1e-8, hamiltonian_max_states=max_states)
+        c = certified.certified_norm(A, B, C, D, rtol=1e-8, hamiltonian_max_states=max_states)
         assert c.method == "ab13dd" and c.certified
         assert c.value == pytest.approx(exact, rel=1e-8)
         assert c.sweep <= c.value * (1 + 1e-8) and c.sweep >= c.value * (1 - 1e-8)

@@ -22,7 +22,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 
 __all__ = ["step_function", "generate_c", "c_signatures"]
 

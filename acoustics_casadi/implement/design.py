@@ -21,6 +21,7 @@ from acoustics_casadi.analysis.loops import controller_matrices
 from acoustics_casadi.core.checks import positive
 from acoustics_casadi.core.errors import InputError
 from acoustics_casadi.implement import discretise as dis
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.implement.reduce import (Reduced, balanced_truncation, check_order,
                                                lowest_order)
@@ -115,8 +116,8 @@ class Implementation:
     (True, 0.000125, 'discretise')
     """
 
-    controller: dis.DiscreteSystem
-    full_discrete: dis.DiscreteSystem
+    controller: DiscreteSystem
+    full_discrete: DiscreteSystem
     full_continuous: object
     reduced: Reduced | None
     sos: np.ndarray
@@ -219,115 +220,25 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
     t0 = time.perf_counter()
     timings = {}
     latency = dis.check_latency(latency)
-    if route not in dis.ROUTES:
-        raise ImplementError(f"route must be one of {dis.ROUTES}, got {route!r}")
-    if order is not None and auto_order:
-        raise ImplementError("give either order or auto_order, not both")
-    if gp is None:
-        if controller is None:
-            raise ImplementError("give the generalized plant of an H-infinity design, or the "
-                                 "controller (and the nominal plant) of a design without one")
-        if route != "discretise":
-            raise ImplementError(f"route {route!r} designs the controller again on the generalized "
-                                 f"plant; a design without one takes route 'discretise' (the "
-                                 f"controller reduced and discretised)")
-    elif controller is not None:
-        raise ImplementError("give either the generalized plant (the controller is designed again "
-                             "for the sample rate) or the controller, not both")
-    if nominal is None and gp is not None:
-        nominal = gp.plant
-    if nominal_freqs_hz is None:
-        if nominal is None:
-            raise ImplementError("the sample-rate check needs the nominal modes: give "
-                                 "nominal_freqs_hz or the nominal plant")
-        nominal_freqs_hz = nominal.modal_frequencies_hz
-    if gp is None:
-        ws_cutoff = None                       # no performance weight in a design without gp
-    elif ws_cutoff is None:
-        ws_cutoff = ws_cutoff_hz(gp)
-    n_controlled = int(np.size(nominal_freqs_hz)) if n_controlled is None else n_controlled
-    fs = check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff)
-    dt = 1.0 / fs
+    _check_ways_in(gp, controller, route, order, auto_order)
+    fs, n_controlled = _sample_rate(gp, fs_hz, nominal, nominal_freqs_hz, ws_cutoff, n_controlled)
     truth_f = np.asarray(truth.modal_frequencies_hz, dtype=float)
     prewarp_hz = float(truth_f[0]) if prewarp_hz is None and method == "tustin" else prewarp_hz
-    hk = dict(hinf_kwargs or {})
-
-    gamma = None
-    if gp is None:
-        Kc_full = control.ss(*controller_matrices(controller))
-        Kd_full = dis.discretise_controller(Kc_full, dt, method, prewarp_hz)
-        full_order = Kc_full.nstates
-
-        def to_discrete(red):
-            return dis.discretise_controller(red, dt, method, prewarp_hz)
-    elif route == "discretise":
-        Kd_full, design = dis.design_discretise(gp, fs, latency, pade_order, method, prewarp_hz,
-                                                **hk)
-        Kc_full = design.controller
-        full_order = Kc_full.nstates
-        gamma = float(design.gamma)
-
-        def to_discrete(red):
-            return dis.discretise_controller(red, dt, method, prewarp_hz)
-    else:
-        Kd_full, design = dis.design_discrete(gp, fs, latency, **hk)
-        Kc_full = None
-        full_order = Kd_full.order
-        gamma = float(design.gamma)
-
-        def to_discrete(red):
-            return red.discrete()
+    Kd_full, Kc_full, full_order, gamma, to_discrete = _full_controller(
+        gp, controller, route, fs, latency, pade_order, method, prewarp_hz,
+        dict(hinf_kwargs or {}))
     timings["design"] = time.perf_counter() - t0
     if order is not None:
         order = check_order(order, full_order)
-
-    ol = sampled_open_loop(truth, fs, primary)
-
-    def evaluate(Kd):
-        lp = sampled_loop(truth, Kd, latency, primary)
-        return sampled_metrics(truth, lp, ol, f_max_hz=f_max_hz, n_points=n_points, zeta=zeta,
-                               duration_s=duration_s, n_controlled=n_controlled)
-
+    evaluate = _evaluator(truth, fs, latency, primary, f_max_hz=f_max_hz, n_points=n_points,
+                          zeta=zeta, duration_s=duration_s, n_controlled=n_controlled)
     t = time.perf_counter()
     m_full = evaluate(Kd_full)
     timings["verify_full"] = time.perf_counter() - t
     base = Kc_full if route == "discretise" else Kd_full
-    reduced, tried = None, []
     t = time.perf_counter()
-    if auto_order:
-        if not m_full.stable_with_truth:
-            raise ImplementError("the full-order discrete controller already "
-                                 "destabilises the truth model: lower alpha (the gain), "
-                                 "the latency or raise fs")
-        cache = {}
-
-        def ev_red(red):
-            cache[red.order] = (red, evaluate(to_discrete(red)))
-            return cache[red.order][1].as_dict()
-        reduced, _, tried = lowest_order(base, ev_red, m_full.as_dict())
-        Kd, m = to_discrete(reduced), cache[reduced.order][1]
-    elif order is not None and order < full_order:
-        reduced = balanced_truncation(base, order)
-        Kd = to_discrete(reduced)
-        m = evaluate(Kd)
-        if not m.stable_with_truth:
-            low = None
-            for r in range(1, full_order + 1):
-                try:
-                    red_r = balanced_truncation(base, r)
-                except InputError:
-                    continue
-                if evaluate(to_discrete(red_r)).stable_with_truth:
-                    low = red_r.order
-                    break
-            raise ImplementError(
-                f"the controller reduced to order {reduced.order} destabilises the truth model "
-                f"(sampled loop, spectral radius {m.spectral_radius:.6f}); "
-                + (f"the lowest stable order found is {low}: use --order {low} or higher, or "
-                   "--auto-order" if low is not None else
-                   "no reduced order is stable: use the full order"))
-    else:
-        Kd, m = Kd_full, m_full
+    reduced, Kd, m, tried = _reduce(base, full_order, order, auto_order, Kd_full, m_full,
+                                    evaluate, to_discrete)
     timings["reduce_verify"] = time.perf_counter() - t
     if not m.stable_with_truth:
         raise ImplementError(
@@ -349,3 +260,113 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
                           prewarp_hz=prewarp_hz if route == "discretise" else None,
                           gamma=gamma, orders_tried=tried, timings=timings,
                           inputs=tuple(truth.sensors), outputs=tuple(truth.controls))
+
+
+def _check_ways_in(gp, controller, route, order, auto_order):
+    """The two ways in of :func:`implement_controller`: a generalized plant or a controller."""
+    if route not in dis.ROUTES:
+        raise ImplementError(f"route must be one of {dis.ROUTES}, got {route!r}")
+    if order is not None and auto_order:
+        raise ImplementError("give either order or auto_order, not both")
+    if gp is None:
+        if controller is None:
+            raise ImplementError("give the generalized plant of an H-infinity design, or the "
+                                 "controller (and the nominal plant) of a design without one")
+        if route != "discretise":
+            raise ImplementError(f"route {route!r} designs the controller again on the generalized "
+                                 f"plant; a design without one takes route 'discretise' (the "
+                                 f"controller reduced and discretised)")
+    elif controller is not None:
+        raise ImplementError("give either the generalized plant (the controller is designed again "
+                             "for the sample rate) or the controller, not both")
+
+
+def _sample_rate(gp, fs_hz, nominal, nominal_freqs_hz, ws_cutoff, n_controlled):
+    """``(fs, n_controlled)``: the sample rate checked against the nominal modes and W_s's
+    cut-off (:func:`check_sample_rate`), and the nominal model's mode count."""
+    if nominal is None and gp is not None:
+        nominal = gp.plant
+    if nominal_freqs_hz is None:
+        if nominal is None:
+            raise ImplementError("the sample-rate check needs the nominal modes: give "
+                                 "nominal_freqs_hz or the nominal plant")
+        nominal_freqs_hz = nominal.modal_frequencies_hz
+    if gp is None:
+        ws_cutoff = None                       # no performance weight in a design without gp
+    elif ws_cutoff is None:
+        ws_cutoff = ws_cutoff_hz(gp)
+    n_controlled = int(np.size(nominal_freqs_hz)) if n_controlled is None else n_controlled
+    return check_sample_rate(fs_hz, nominal_freqs_hz, ws_cutoff), n_controlled
+
+
+def _full_controller(gp, controller, route, fs, latency, pade_order, method, prewarp_hz, hk):
+    """The full-order controller by the way in: ``(Kd_full, Kc_full, full_order, gamma,
+    to_discrete)``, ``to_discrete`` mapping a :class:`Reduced` to a discrete controller."""
+    dt = 1.0 / fs
+
+    def discretised(red):
+        return dis.discretise_controller(red, dt, method, prewarp_hz)
+    if gp is None:
+        Kc_full = control.ss(*controller_matrices(controller))
+        return discretised(Kc_full), Kc_full, Kc_full.nstates, None, discretised
+    if route == "discretise":
+        Kd_full, design = dis.design_discretise(gp, fs, latency, pade_order, method, prewarp_hz,
+                                                **hk)
+        Kc_full = design.controller
+        return Kd_full, Kc_full, Kc_full.nstates, float(design.gamma), discretised
+    Kd_full, design = dis.design_discrete(gp, fs, latency, **hk)
+    return Kd_full, None, Kd_full.order, float(design.gamma), lambda red: red.discrete()
+
+
+def _evaluator(truth, fs, latency, primary, **metrics_kwargs):
+    """``evaluate(Kd)``: the sampled loop of a discrete controller with the truth plant and its
+    :class:`SampledMetrics` (the open loop formed once)."""
+    ol = sampled_open_loop(truth, fs, primary)
+
+    def evaluate(Kd):
+        lp = sampled_loop(truth, Kd, latency, primary)
+        return sampled_metrics(truth, lp, ol, **metrics_kwargs)
+    return evaluate
+
+
+def _reduce(base, full_order, order, auto_order, Kd_full, m_full, evaluate, to_discrete):
+    """The reduction of ``base`` (a given order, the lowest one keeping the full design's
+    performance, or none): ``(Reduced or None, Kd, metrics, orders tried)``."""
+    if auto_order:
+        if not m_full.stable_with_truth:
+            raise ImplementError("the full-order discrete controller already "
+                                 "destabilises the truth model: lower alpha (the gain), "
+                                 "the latency or raise fs")
+        cache = {}
+
+        def ev_red(red):
+            cache[red.order] = (red, evaluate(to_discrete(red)))
+            return cache[red.order][1].as_dict()
+        reduced, _, tried = lowest_order(base, ev_red, m_full.as_dict())
+        return reduced, to_discrete(reduced), cache[reduced.order][1], tried
+    if order is None or order >= full_order:
+        return None, Kd_full, m_full, []
+    reduced = balanced_truncation(base, order)
+    Kd = to_discrete(reduced)
+    m = evaluate(Kd)
+    if not m.stable_with_truth:
+        low = _lowest_stable_order(base, full_order, evaluate, to_discrete)
+        raise ImplementError(
+            f"the controller reduced to order {reduced.order} destabilises the truth model "
+            f"(sampled loop, spectral radius {m.spectral_radius:.6f}); "
+            + (f"the lowest stable order found is {low}: use --order {low} or higher, or "
+               "--auto-order" if low is not None else
+               "no reduced order is stable: use the full order"))
+    return reduced, Kd, m, []
+
+
+def _lowest_stable_order(base, full_order, evaluate, to_discrete):
+    """The lowest order whose balanced truncation keeps the sampled loop stable (None if none)."""
+    for r in range(1, full_order + 1):
+        try:
+            red_r = balanced_truncation(base, r)
+        except InputError:
+            continue
+        if evaluate(to_discrete(red_r)).stable_with_truth:
+            return red_r.order
+    return None

@@ -26,68 +26,23 @@ Sign convention throughout: ``u = K y``; matrices in SI units, time in s.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import control
 import numpy as np
 import scipy.linalg as sla
 
 from acoustics_casadi.core.checks import positive, positive_int
 from acoustics_casadi.core.errors import NumericalError
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.hinf import hinf_synthesis
 
-__all__ = ["DiscreteSystem", "zoh", "c2d_zoh", "c2d_tustin", "d2c_tustin",
+__all__ = ["zoh", "c2d_zoh", "c2d_tustin", "d2c_tustin",
            "pade_system", "delayed_generalized_plant", "discrete_generalized_plant",
            "design_discretise", "design_discrete", "discretise_controller", "check_latency",
            "ROUTES"]
 
 ROUTES = ("design-discrete", "discretise")
-
-
-@dataclass
-class DiscreteSystem:
-    """A discrete-time state space ``x[k+1] = A x[k] + B y[k]``, ``u[k] = C x[k] + D y[k]``.
-
-    Attributes
-    ----------
-    A, B, C, D : ndarray
-        Matrices (SI units of the signals).
-    dt : float
-        Sample period, s.
-    """
-
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    dt: float
-
-    @property
-    def order(self) -> int:
-        return self.A.shape[0]
-
-    def response(self, f_hz) -> np.ndarray:
-        """Frequency response ``H(e^{j 2 pi f dt})``, shape ``(n_out, n_in, len(f))``."""
-        z = np.exp(2j * np.pi * np.asarray(f_hz, dtype=float) * self.dt)
-        n = self.order
-        out = np.empty((self.C.shape[0], self.B.shape[1], z.size), dtype=complex)
-        if n == 0:
-            out[:] = self.D[:, :, None]
-            return out
-        lam, V = np.linalg.eig(self.A)
-        if np.linalg.cond(V) < 1e8:
-            CV, ViB = self.C @ V, np.linalg.solve(V, self.B)
-            out[:] = np.einsum("ik,kl,kj->ijl", CV, 1.0 / (z[None, :] - lam[:, None]), ViB)
-        else:
-            eye = np.eye(n)
-            for i, zi in enumerate(z):
-                out[:, :, i] = self.C @ np.linalg.solve(zi * eye - self.A, self.B)
-        return out + self.D[:, :, None]
-
-    def to_statespace(self) -> control.StateSpace:
-        return control.ss(self.A, self.B, self.C, self.D, self.dt)
 
 
 def _abcd(sys):
@@ -231,7 +186,6 @@ def pade_system(tau, order) -> control.StateSpace:
         raise NumericalError(f"the Pade approximation of a {tau:g} s delay (order {order}) is "
                              f"not finite: {fix}")
     return sys
-
 
 
 def _split_control(gp: GeneralizedPlant):

@@ -24,7 +24,7 @@ import slycot
 from slycot.exceptions import SlycotError
 
 from acoustics_casadi.core.errors import NumericalError
-from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 
 __all__ = ["Reduced", "balanced_truncation",

@@ -28,7 +28,8 @@ from acoustics_casadi.analysis.metrics import (PAPER_N_CONTROLLED, frequency_ban
 from acoustics_casadi.analysis.spectra import to_db
 from acoustics_casadi.analysis.timeresponse import decay_time
 from acoustics_casadi.core.checks import positive, positive_int
-from acoustics_casadi.implement.discretise import DiscreteSystem, check_latency, zoh
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
+from acoustics_casadi.implement.discretise import check_latency, zoh
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.plant.plant import Plant
 

@@ -19,7 +19,7 @@ import scipy.linalg as sla
 import scipy.signal as sig
 
 from acoustics_casadi.core.errors import NumericalError
-from acoustics_casadi.implement.discretise import DiscreteSystem
+from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 
 __all__ = ["SosCheck", "ss_to_sos", "sos_response", "sos_filter", "check_sos",

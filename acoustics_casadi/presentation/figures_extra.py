@@ -251,52 +251,11 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title
     V = shapes[:, :n] / np.max(np.abs(shapes[:, :n]), axis=0)
     cols = min(3 if n <= 6 or n == 9 else 4, n)      # 7 or 8 modes: two rows of four
     rows = -(-n // cols)
-    levels = np.linspace(-1.0, 1.0, 21)
     with figure_style():
         if mesh.dim == 2:
-            ext = np.ptp(mesh.points, axis=0)
-            w = 3.6
-            fig = _figure(fig, (cols * w + 0.8, rows * w * ext[1] / ext[0] + 1.0))
-            x, y = mesh.points[:, 0], mesh.points[:, 1]
-            for k in range(n):
-                ax = fig.add_subplot(rows, cols, k + 1)
-                cs = ax.tricontourf(x, y, mesh.cells, V[:, k], levels=levels, cmap="RdBu_r")
-                ax.tricontour(x, y, mesh.cells, V[:, k], levels=[0.0], colors="k", linewidths=0.6)
-                _outline_2d(ax, mesh)
-                ax.set_aspect("equal")
-                ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
-                # three ticks per axis (fewer artists to draw)
-                ax.set_xticks(np.linspace(x.min(), x.max(), 3))
-                ax.set_yticks(np.linspace(y.min(), y.max(), 3))
-                ax.set_xlabel("x (m)")
-                ax.set_ylabel("y (m)")
-                ax.grid(False)
+            fig, cs = _mode_panels_2d(fig, mesh, V, f, n, rows, cols)
         else:
-            from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # optional: matplotlib, imported only where used
-            from matplotlib import colormaps  # optional: matplotlib, imported only where used
-            from matplotlib.cm import ScalarMappable  # optional: matplotlib, imported only where used
-            from matplotlib.colors import Normalize  # optional: matplotlib, imported only where used
-
-            fig = _figure(fig, (cols * 4.0 + 0.8, rows * 3.6 + 0.8))
-            bf = mesh.boundary_facets()
-            tri = mesh.points[bf]
-            norm, cmap = Normalize(-1.0, 1.0), colormaps["RdBu_r"]
-            lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
-            for k in range(n):
-                ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
-                # rasterized: thousands of facets stay a picture, not vectors, in PDF/SVG
-                ax.add_collection3d(Poly3DCollection(tri, facecolors=cmap(norm(V[bf, k].mean(axis=1))),
-                                                     edgecolors="none", rasterized=True))
-                ax.set_xlim(lo[0], hi[0])
-                ax.set_ylim(lo[1], hi[1])
-                ax.set_zlim(lo[2], hi[2])
-                ax.set_box_aspect(hi - lo)
-                ax.view_init(elev=25, azim=-60)
-                ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
-                ax.set_xlabel("x (m)")
-                ax.set_ylabel("y (m)")
-                ax.set_zlabel("z (m)")
-            cs = ScalarMappable(norm=norm, cmap=cmap)
+            fig, cs = _mode_panels_3d(fig, mesh, V, f, n, rows, cols)
         default = ("Nominal mode shapes on the walls" if mesh.dim == 3
                    else "Nominal mode shapes (nodal lines black)")
         fig.suptitle(title or default)
@@ -305,6 +264,60 @@ def mode_shapes_figure(mesh, shapes, frequencies_hz, n: int | None = None, title
         cb = fig.colorbar(cs, cax=cax, ticks=[-1, -0.5, 0, 0.5, 1])
         cb.set_label("potential φ / max|φ| (normalised)")
     return fig
+
+
+def _mode_panels_2d(fig, mesh, V, f, n, rows, cols):
+    """``(fig, contour set)``: the first ``n`` normalised shapes ``V`` of a 2-D mesh, filled
+    contours with the nodal lines black."""
+    levels = np.linspace(-1.0, 1.0, 21)
+    ext = np.ptp(mesh.points, axis=0)
+    w = 3.6
+    fig = _figure(fig, (cols * w + 0.8, rows * w * ext[1] / ext[0] + 1.0))
+    x, y = mesh.points[:, 0], mesh.points[:, 1]
+    for k in range(n):
+        ax = fig.add_subplot(rows, cols, k + 1)
+        cs = ax.tricontourf(x, y, mesh.cells, V[:, k], levels=levels, cmap="RdBu_r")
+        ax.tricontour(x, y, mesh.cells, V[:, k], levels=[0.0], colors="k", linewidths=0.6)
+        _outline_2d(ax, mesh)
+        ax.set_aspect("equal")
+        ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
+        # three ticks per axis (fewer artists to draw)
+        ax.set_xticks(np.linspace(x.min(), x.max(), 3))
+        ax.set_yticks(np.linspace(y.min(), y.max(), 3))
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.grid(False)
+    return fig, cs
+
+
+def _mode_panels_3d(fig, mesh, V, f, n, rows, cols):
+    """``(fig, scalar mappable)``: the first ``n`` normalised shapes ``V`` of a 3-D mesh on its
+    boundary facets."""
+    from mpl_toolkits.mplot3d.art3d import Poly3DCollection  # optional: matplotlib, imported only where used
+    from matplotlib import colormaps  # optional: matplotlib, imported only where used
+    from matplotlib.cm import ScalarMappable  # optional: matplotlib, imported only where used
+    from matplotlib.colors import Normalize  # optional: matplotlib, imported only where used
+
+    fig = _figure(fig, (cols * 4.0 + 0.8, rows * 3.6 + 0.8))
+    bf = mesh.boundary_facets()
+    tri = mesh.points[bf]
+    norm, cmap = Normalize(-1.0, 1.0), colormaps["RdBu_r"]
+    lo, hi = mesh.points.min(axis=0), mesh.points.max(axis=0)
+    for k in range(n):
+        ax = fig.add_subplot(rows, cols, k + 1, projection="3d")
+        # rasterized: thousands of facets stay a picture, not vectors, in PDF/SVG
+        ax.add_collection3d(Poly3DCollection(tri, facecolors=cmap(norm(V[bf, k].mean(axis=1))),
+                                             edgecolors="none", rasterized=True))
+        ax.set_xlim(lo[0], hi[0])
+        ax.set_ylim(lo[1], hi[1])
+        ax.set_zlim(lo[2], hi[2])
+        ax.set_box_aspect(hi - lo)
+        ax.view_init(elev=25, azim=-60)
+        ax.set_title(f"mode {k + 1}: {f[k]:.1f} Hz")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+    return fig, ScalarMappable(norm=norm, cmap=cmap)
 
 
 def _outline_2d(ax, mesh):

@@ -177,15 +177,7 @@ def render_html_report(out_dir) -> str:
     name = str(results.get("model") or _final_name(folder))
 
     parts = []
-    warnings = _warning_items(results.get("warnings"))
-    if warnings:
-        lis = "".join(f"<li>{'<strong>' + html.escape(k) + '</strong>: ' if k else ''}{html.escape(m)}</li>"
-                      for k, m in warnings)
-        warn = (f'<section class="warnings" id="warnings"><h2>Warnings ({len(warnings)})</h2>'
-                f"<ul>{lis}</ul></section>")
-    else:
-        warn = '<p class="nowarn" id="warnings">The run gave no warnings.</p>'
-
+    warn = _warnings_html(results)
     md = folder / "report.md"
     used = set()
     if md.is_file():
@@ -207,7 +199,28 @@ def render_html_report(out_dir) -> str:
             cap = html.escape(p.stem.replace("_", " "))
             parts.append(f'<figure id="fig-{html.escape(p.stem)}"><img alt="{cap}" src="{images[p.name]}">'
                          f"<figcaption>{cap} (<code>{html.escape(p.name)}</code>)</figcaption></figure>")
+    parts += _appendix(folder, results)
+    body = "\n".join(parts)
+    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
+            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
+            f"<title>{html.escape(name)}: acoustics_casadi report</title>\n<style>{_CSS}</style>\n"
+            f"</head>\n<body>\n{body}\n</body>\n</html>\n")
 
+
+def _warnings_html(results: dict) -> str:
+    """The run's warnings as a section (or a line saying there were none)."""
+    warnings = _warning_items(results.get("warnings"))
+    if not warnings:
+        return '<p class="nowarn" id="warnings">The run gave no warnings.</p>'
+    lis = "".join(f"<li>{'<strong>' + html.escape(k) + '</strong>: ' if k else ''}{html.escape(m)}</li>"
+                  for k, m in warnings)
+    return (f'<section class="warnings" id="warnings"><h2>Warnings ({len(warnings)})</h2>'
+            f"<ul>{lis}</ul></section>")
+
+
+def _appendix(folder: Path, results: dict) -> list:
+    """The report's end: the model file, the full results.json and who wrote it (HTML parts)."""
+    parts = []
     model = _model_file(folder, results)
     parts.append('<h2 id="model-file">Model file</h2>')
     if model is not None:
@@ -221,11 +234,7 @@ def render_html_report(out_dir) -> str:
     version = results.get("acoustics_casadi_version")
     parts.append(f'<p class="meta">Written by acoustics_casadi{" " + html.escape(str(version)) if version else ""} '
                  f"from <code>{html.escape(_final_name(folder))}</code>; every figure is embedded in this file.</p>")
-    body = "\n".join(parts)
-    return ("<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n"
-            "<meta name=\"viewport\" content=\"width=device-width, initial-scale=1\">\n"
-            f"<title>{html.escape(name)}: acoustics_casadi report</title>\n<style>{_CSS}</style>\n"
-            f"</head>\n<body>\n{body}\n</body>\n</html>\n")
+    return parts
 
 
 def write_html_report(out_dir, filename: str = "report.html") -> Path:

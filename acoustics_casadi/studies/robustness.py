@@ -234,60 +234,76 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
             raise StudyError(f"the alpha = {alpha:g} design is unstable with the "
                                      "unperturbed truth: no robustness to measure")
         out["nominal_sample"] = nominal_result
-        n = opt.n_values
-        specs = {
-            "temperature": (lambda v: [{"temperature_degC": v}], np.linspace(*opt.temperature_degC, n),
-                            rb.T_DESIGN_DEGC, opt.temperature_search_degC, opt.temperature_tol_degC),
-            "damping": (lambda v: [{"damping_factor": v}], np.geomspace(*opt.damping_factor, n), 1.0,
-                        opt.damping_search, opt.damping_tol),
-            "dimensions": (lambda v: [{"dimension_factor": v}], np.linspace(*opt.dimension_factor, n),
-                           1.0, opt.dimension_search, opt.dimension_tol),
-            "position": (lambda r: [{"offsets": o} for o in rb.direction_offsets(
-                moved, r, dim, opt.n_directions, opt.seed)],
-                np.linspace(0.0, opt.position_radius_m, n), 0.0, (0.0, opt.position_search_m),
-                opt.position_tol_m),
-        }
-        if opt.humidity_pct is not None:
-            specs["humidity"] = (lambda v: [{"relative_humidity_pct": v}],
-                                 np.linspace(*opt.humidity_pct, n), rb.RH_DESIGN_PCT, (0.0, 100.0),
-                                 opt.humidity_tol_pct)
-        if getattr(truth, "walls", None):
-            specs["walls"] = (lambda v: [{"wall_factor": v}], np.geomspace(*opt.wall_factor, n), 1.0,
-                              opt.wall_search, opt.wall_tol)
-        for name, (make, values, nom, search, tol) in specs.items():
+        for name, (make, values, nom, search, tol) in _sweep_specs(opt, truth, moved, dim).items():
             out["sweeps"][name], out["margins"][name] = _sweep_block(runner, name, make, values, nom,
                                                                      search, tol, progress)
         if opt.obstacles:
             with progress.stage("obstacles", f"{len(opt.obstacles)} boxes of furniture"):
                 out["obstacles"] = obstacle_study(runner, opt.obstacles)
-        with progress.stage("monte carlo", f"{opt.samples} samples"):
-            samples = rb.monte_carlo_perturbations(
-                opt.samples, opt.seed, temperature_degC=opt.mc_temperature_degC,
-                damping_factor=opt.mc_damping_factor, position_radius_m=opt.mc_position_radius_m,
-                moved=moved, dim=dim)
-            results = runner(samples)
-            stats = rb.monte_carlo_statistics(results)
-            progress.note(monte_carlo_text(stats))
-        out["monte_carlo"] = stats | {
-            "seed": opt.seed, "temperature_degC": list(opt.mc_temperature_degC),
-            "position_radius_m": opt.mc_position_radius_m,
-            "damping_factor": list(opt.mc_damping_factor)}
+        samples, results, out["monte_carlo"] = _monte_carlo(runner, opt, moved, dim, progress)
         out["engine"] = {"scheduler": scheduler, "n_workers": n_workers,
                          "computed": runner.n_computed, "cached": runner.n_cached,
                          "workers_lost": runner.workers_lost,
                          "seconds": time.perf_counter() - t0}
     out["_samples"] = (samples, results)
+    out["small_gain"], out["_small_gain"] = _small_gain(cfg, nominal, truth_plant, d, ctrl, sens)
+    return out
+
+
+def _sweep_specs(opt, truth, moved, dim) -> dict:
+    """The one-at-a-time sweeps of the study: ``name -> (make, values, nominal, search, tol)``,
+    ``make(value)`` the perturbations of one value (humidity when given, walls when the truth
+    has them)."""
+    n = opt.n_values
+    specs = {
+        "temperature": (lambda v: [{"temperature_degC": v}], np.linspace(*opt.temperature_degC, n),
+                        rb.T_DESIGN_DEGC, opt.temperature_search_degC, opt.temperature_tol_degC),
+        "damping": (lambda v: [{"damping_factor": v}], np.geomspace(*opt.damping_factor, n), 1.0,
+                    opt.damping_search, opt.damping_tol),
+        "dimensions": (lambda v: [{"dimension_factor": v}], np.linspace(*opt.dimension_factor, n),
+                       1.0, opt.dimension_search, opt.dimension_tol),
+        "position": (lambda r: [{"offsets": o} for o in rb.direction_offsets(
+            moved, r, dim, opt.n_directions, opt.seed)],
+            np.linspace(0.0, opt.position_radius_m, n), 0.0, (0.0, opt.position_search_m),
+            opt.position_tol_m),
+    }
+    if opt.humidity_pct is not None:
+        specs["humidity"] = (lambda v: [{"relative_humidity_pct": v}],
+                             np.linspace(*opt.humidity_pct, n), rb.RH_DESIGN_PCT, (0.0, 100.0),
+                             opt.humidity_tol_pct)
+    if getattr(truth, "walls", None):
+        specs["walls"] = (lambda v: [{"wall_factor": v}], np.geomspace(*opt.wall_factor, n), 1.0,
+                          opt.wall_search, opt.wall_tol)
+    return specs
+
+
+def _monte_carlo(runner, opt, moved, dim, progress):
+    """``(samples, results, the "monte_carlo" entry)`` of the joint random perturbations."""
+    with progress.stage("monte carlo", f"{opt.samples} samples"):
+        samples = rb.monte_carlo_perturbations(
+            opt.samples, opt.seed, temperature_degC=opt.mc_temperature_degC,
+            damping_factor=opt.mc_damping_factor, position_radius_m=opt.mc_position_radius_m,
+            moved=moved, dim=dim)
+        results = runner(samples)
+        stats = rb.monte_carlo_statistics(results)
+        progress.note(monte_carlo_text(stats))
+    return samples, results, stats | {
+        "seed": opt.seed, "temperature_degC": list(opt.mc_temperature_degC),
+        "position_radius_m": opt.mc_position_radius_m,
+        "damping_factor": list(opt.mc_damping_factor)}
+
+
+def _small_gain(cfg, nominal, truth_plant, d, ctrl, sens):
+    """``(the "small_gain" entry, the arrays for the figure or None)``: Eq. 5's check with the
+    design's actuator weight, for one loudspeaker and one microphone."""
     W_a = _actuator_weight(d.generalized_plant)                # the design's actuator weight
     f = np.linspace(1.0, float(cfg.spectra.f_max_hz), 2000)
     if len(ctrl) == 1 and len(sens) == 1:    # the plants' control and sensor (V/V when coupled)
         sg = rb.small_gain_check(nominal, truth_plant, d.controller, W_a, f)
-        out["small_gain"] = {k: v for k, v in sg.items() if not isinstance(v, np.ndarray)}
-    else:                      # Eq. 5's scalar check; a MIMO Delta needs structured singular values
-        sg = None
-        out["small_gain"] = {"skipped": f"the scalar check of Eqs. 5-6 is for one loudspeaker and "
-                                        f"one microphone; this design is {len(ctrl)}x{len(sens)}"}
-    out["_small_gain"] = sg
-    return out
+        return {k: v for k, v in sg.items() if not isinstance(v, np.ndarray)}, sg
+    # Eq. 5's scalar check; a MIMO Delta needs structured singular values
+    return ({"skipped": f"the scalar check of Eqs. 5-6 is for one loudspeaker and "
+                        f"one microphone; this design is {len(ctrl)}x{len(sens)}"}, None)
 
 
 def _actuator_weight(gp):

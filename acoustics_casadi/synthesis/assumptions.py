@@ -81,55 +81,75 @@ def check_assumptions(gp, tol=1e-9, zero_tol=1e-12, eigenvalues=None, balanced=N
         blocks, w0 = balanced
     A, B1, B2, C1, C2, D11, D12, D21 = blocks
     scale = max(1.0, np.linalg.norm(A, 1)) if n else 1.0
-    lam = lam / w0
     room = gp.plant is not None
-    # (A1) stabilisability / detectability by PBH on the non-decaying eigenvalues
+    _check_a1(A, B2, C2, lam / w0, w0, tol, scale, room)
+    _check_a2(D12, D21, gp.nu, gp.ny, tol, room)
+    _check_a3(A, B2, C1, D12, w0, zero_tol * scale, room)
+    _check_a4(A, B1, C2, D21, w0, zero_tol * scale, room)
+    return True
+
+
+def _check_a1(A, B2, C2, lam, w0, tol, scale, room):
+    """(A1) stabilisability / detectability by PBH on the non-decaying eigenvalues ``lam`` of the
+    scaled A (rank tolerance ``tol * scale``)."""
+    n = A.shape[0]
+    atol = tol * scale
     for l in lam[lam.real >= -tol * np.maximum(1.0, np.abs(lam))]:
         M = np.hstack([A - l * np.eye(n), B2])
-        if _smin(M) < tol * scale:
+        if _smin(M) < atol:
             raise AssumptionError(
                 f"(A1) (A, B2) is not stabilisable: the mode at s = {l * w0:.6g} rad/s is not "
                 "decaying and the control input cannot reach it. " + _ADVICE["A1u"][room])
         M = np.vstack([A - l * np.eye(n), C2])
-        if _smin(M) < tol * scale:
+        if _smin(M) < atol:
             raise AssumptionError(
                 f"(A1) (C2, A) is not detectable: the mode at s = {l * w0:.6g} rad/s is not "
                 "decaying and the measurement does not see it. " + _ADVICE["A1y"][room])
-    # (A2)
+
+
+def _check_a2(D12, D21, nu, ny, tol, room):
+    """(A2) D12 full column rank and D21 full row rank (relative tolerance ``tol``)."""
     s12 = np.linalg.svd(D12, compute_uv=False)
-    if D12.shape[0] < gp.nu or s12[-1] <= tol * max(1.0, s12[0]):
+    if D12.shape[0] < nu or s12[-1] <= tol * max(1.0, s12[0]):
         raise AssumptionError(
             "(A2) D12 does not have full column rank: some control input has no direct "
             "feed-through to z, so its size is not penalised at high frequency. "
             + _ADVICE["A2u"][room])
     s21 = np.linalg.svd(D21, compute_uv=False)
-    if D21.shape[1] < gp.ny or s21[-1] <= tol * max(1.0, s21[0]):
+    if D21.shape[1] < ny or s21[-1] <= tol * max(1.0, s21[0]):
         raise AssumptionError(
             "(A2) D21 does not have full row rank: some measurement is noise-free. "
             + _ADVICE["A2y"][room])
-    # (A3) zeros of (A, B2, C1, D12) on the imaginary axis
+
+
+def _check_a3(A, B2, C1, D12, w0, atol, room):
+    """(A3) no invariant zero of (A, B2, C1, D12) on the imaginary axis."""
+    n = A.shape[0]
     Dp = np.linalg.pinv(D12)
     At = A - B2 @ Dp @ C1
-    Ct = (np.eye(gp.nz) - D12 @ Dp) @ C1
+    Ct = (np.eye(C1.shape[0]) - D12 @ Dp) @ C1
     for l in _axis_candidates(np.linalg.eigvals(At)):
         M = np.vstack([At - l * np.eye(n), Ct])
-        if _smin(M) < zero_tol * scale:
+        if _smin(M) < atol:
             raise AssumptionError(
                 f"(A3) P12 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
                 "rad/s ([A - jwI, B2; C1, D12] loses column rank): the controller could "
                 "cancel it only with a pole there. " + _ADVICE["A3"][room])
-    # (A4) zeros of (A, B1, C2, D21) on the imaginary axis
+
+
+def _check_a4(A, B1, C2, D21, w0, atol, room):
+    """(A4) no invariant zero of (A, B1, C2, D21) on the imaginary axis."""
+    n = A.shape[0]
     Dp = np.linalg.pinv(D21)
     At = A - B1 @ Dp @ C2
-    Bt = B1 @ (np.eye(gp.nw) - Dp @ D21)
+    Bt = B1 @ (np.eye(B1.shape[1]) - Dp @ D21)
     for l in _axis_candidates(np.linalg.eigvals(At)):
         M = np.hstack([At - l * np.eye(n), Bt])
-        if _smin(M) < zero_tol * scale:
+        if _smin(M) < atol:
             raise AssumptionError(
                 f"(A4) P21 has an invariant zero on the imaginary axis at s = {l * w0:.6g} "
                 "rad/s ([A - jwI, B1; C2, D21] loses row rank): an undamped mode is not "
                 "excited by the disturbance w. " + _ADVICE["A4"][room])
-    return True
 
 
 # advice per assumption: (any plant, a plant built from a room model)

@@ -7,7 +7,7 @@ and its checks, at about half the cost; the closed loop is formed here (:func:`l
 stability and norm are checked by the synthesis anyway. When SB10FD refuses a gamma that the
 Riccati test accepted (INFO 6 to 8), SB10AD, with its own tolerances, is asked once.
 
-:class:`Solver` works on a scaled plant (:func:`acoustics_casadi.synthesis.hinf._scale`) and also
+:class:`Solver` works on a scaled plant (:func:`acoustics_casadi.synthesis.scaling._scale`) and also
 runs the Riccati feasibility tests of the gamma search
 (:class:`acoustics_casadi.synthesis.riccati.RiccatiTest`), so that every test and every SLICOT
 call of one design is counted in one place.

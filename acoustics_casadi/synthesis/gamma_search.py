@@ -38,7 +38,7 @@ def search(solver, sc, rtol, gamma_range=None, gamma_hint=None, max_iter=60):
     solver : acoustics_casadi.synthesis.central.Solver
         The counted Riccati tests of the scaled plant.
     sc : scaled plant
-        Its ``eig()`` and ``blocks()`` (:func:`acoustics_casadi.synthesis.hinf._scale`).
+        Its ``eig()`` and ``blocks()`` (:func:`acoustics_casadi.synthesis.scaling._scale`).
     rtol : float
         Relative width of the final bracket.
     gamma_range : (float, float), optional

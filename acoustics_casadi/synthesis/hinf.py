@@ -4,7 +4,7 @@ Why not ``control.hinfsyn`` as is (python-control issues #152 and #367): it star
 gamma search at 1e100 with no range or tolerance, does no scaling, checks no assumption and
 reports SLICOT's gamma estimate rather than the achieved norm. Here:
 
-1. the plant is scaled: time by ``omega0`` (:func:`default_omega0`: ``A~ = A / omega0``,
+1. the plant is scaled: time by ``omega0`` (:func:`acoustics_casadi.synthesis.scaling.default_omega0`: ``A~ = A / omega0``,
    ``B~ = B / omega0``), states
    balanced (SLICOT TB01ID on the whole system matrix), control and measurement channels
    normalised; the assumptions are checked
@@ -24,7 +24,7 @@ reports SLICOT's gamma estimate rather than the achieved norm. Here:
    off to a larger gamma, with a warning and ``HinfDesign.backoff`` saying why;
 4. the closed loop ``w -> z`` is formed in physical units (:func:`closed_loop`, the one lower
    LFT) and its norm certified on the balanced closed loop of the scaled plant
-   (:func:`acoustics_casadi.synthesis.norms.certified_norm`: SLICOT AB13DD, checked from below at
+   (:func:`acoustics_casadi.synthesis.certified.certified_norm`: SLICOT AB13DD, checked from below at
    its peak frequency, against the frequency sweep, and for small loops from above by a
    Hamiltonian test at ``gamma (1 + norm_rtol)``). That norm is ``.gamma``.
 
@@ -48,19 +48,19 @@ from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.core.freqresp import FreqResp
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.synthesis import assumptions
-from acoustics_casadi.synthesis.assumptions import balanced_blocks
 from acoustics_casadi.synthesis.central import SlicotDesign, Solver, lower_lft
+from acoustics_casadi.synthesis.certified import certified_norm
 from acoustics_casadi.synthesis.errors import HinfInfeasibleError, SynthesisError
 from acoustics_casadi.synthesis.gamma_search import search
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
-from acoustics_casadi.synthesis.norms import certified_norm, hinf_norm
+from acoustics_casadi.synthesis.norms import hinf_norm
 from acoustics_casadi.synthesis.riccati import riccati_solutions
+from acoustics_casadi.synthesis.scaling import (OMEGA0, _scale, _Scaled, _unscale_controller,
+                                               default_omega0)
 
 __all__ = ["OMEGA0", "HinfDesign",
            "hinf_synthesis", "hinf_norm", "riccati_solutions", "closed_loop", "lower_lft"]
 
-#: Time scale of the synthesis for plants built from a room model, rad/s (modes at ~10^3 rad/s).
-OMEGA0 = 2.0 * np.pi * 1000.0
 #: The conditioning safeguard: a central controller with a Riccati reciprocal condition number
 #: (SLICOT's estimates) below RCOND_MIN, or poles faster than POLE_RATIO_MAX times the plant's
 #: fastest pole, is ill-conditioned; the design then backs off by BACKOFF_FACTORS.
@@ -153,55 +153,6 @@ class HinfDesign:
     backoff: str | None = None
 
 
-# ------------------------------------------------------------------------ scaling
-@dataclass
-class _Scaled:
-    A: np.ndarray
-    B: np.ndarray
-    C: np.ndarray
-    D: np.ndarray
-    omega0: float
-    su: np.ndarray
-    sy: np.ndarray
-    nw: int
-    nz: int
-    _eig: tuple | None = None
-
-    def eig(self):
-        """Eigendecomposition ``(lam, V)`` of the scaled A, computed once."""
-        if self._eig is None:
-            self._eig = (np.linalg.eig(self.A) if self.A.size
-                         else (np.zeros(0, complex), np.zeros((0, 0), complex)))
-        return self._eig
-
-    def blocks(self):
-        nw, nz = self.nw, self.nz
-        B, C, D = self.B, self.C, self.D
-        return (self.A, B[:, :nw], B[:, nw:], C[:nz], C[nz:], D[:nz, :nw], D[:nz, nw:],
-                D[nz:, :nw])
-
-    @property
-    def D22(self):
-        return self.D[self.nz:, self.nw:]
-
-
-def default_omega0(gp: GeneralizedPlant) -> float:
-    """The synthesis time scale (rad/s): :data:`OMEGA0` for a plant built from a room model,
-    else the spectral radius of A (1 when it is 0)."""
-    if gp.plant is not None:
-        return OMEGA0
-    r = float(np.max(np.abs(np.linalg.eigvals(gp.A)))) if gp.nx else 0.0
-    return r if np.isfinite(r) and r > 0 else 1.0
-
-
-def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
-    """The plant on the one balanced, scaled copy of :func:`balanced_blocks`."""
-    (A, B1, B2, C1, C2, D11, D12, D21), su, sy = balanced_blocks(gp, omega0)
-    D22 = gp.D22 * su[None, :] * sy[:, None]
-    return _Scaled(A, np.hstack([B1, B2]), np.vstack([C1, C2]), np.block([[D11, D12], [D21, D22]]),
-                   omega0, su, sy, gp.nw, gp.nz)
-
-
 def closed_loop(gp: GeneralizedPlant, K) -> control.StateSpace:
     """Closed loop w -> z of the generalized plant with ``u = K y`` (lower LFT), physical units.
 
@@ -218,16 +169,6 @@ def closed_loop(gp: GeneralizedPlant, K) -> control.StateSpace:
         Dk = np.atleast_2d(np.asarray(K, dtype=float))
         parts = (np.zeros((0, 0)), np.zeros((0, gp.ny)), np.zeros((gp.nu, 0)), Dk)
     return control.ss(*lower_lft(gp, *parts))
-
-
-def _unscale_controller(out: SlicotDesign, sc: _Scaled, gp: GeneralizedPlant):
-    w0 = sc.omega0
-    Ak = w0 * out.Ak
-    Bk = w0 * out.Bk * sc.sy[None, :]
-    Ck = sc.su[:, None] * out.Ck
-    Dk = sc.su[:, None] * out.Dk * sc.sy[None, :]
-    return control.ss(Ak, Bk, Ck, Dk, inputs=list(gp.sensors), outputs=list(gp.controls),
-                      states=[f"xk{k}" for k in range(Ak.shape[0])], name="K_hinf")
 
 
 # ------------------------------------------------------------------ final design
@@ -292,7 +233,8 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
         A gamma near the optimum (e.g. the previous design's in a sweep of alpha): tested
         first, it narrows the bracket.
     omega0 : float, optional
-        Time scale in rad/s; default :func:`default_omega0`.
+        Time scale in rad/s; default
+        :func:`acoustics_casadi.synthesis.scaling.default_omega0`.
     max_iter : int
         Bisection steps at most.
     check_assumptions : bool
@@ -302,7 +244,7 @@ def hinf_synthesis(gp: GeneralizedPlant, gamma_range=None, rtol=1e-3, suboptimal
     verify : {"certify", "sweep"}
         How the achieved norm is measured: ``"certify"`` (default): SLICOT AB13DD, checked
         against the frequency response at its peak and confirmed as an upper bound by a
-        Hamiltonian test (:func:`acoustics_casadi.synthesis.norms.certified_norm`);
+        Hamiltonian test (:func:`acoustics_casadi.synthesis.certified.certified_norm`);
         ``"sweep"``: the frequency sweep alone (a lower bound, not certified; cheaper).
     threads : int or None
         BLAS threads inside the synthesis (default 1; None leaves the pool alone).
