@@ -16,10 +16,10 @@ from __future__ import annotations
 import copy
 import math
 from pathlib import Path
-from typing import Annotated, Any, Literal, Union
+from typing import Annotated, Any, Literal
 
-from pydantic import (BaseModel, BeforeValidator, Discriminator, Field, PlainValidator, PrivateAttr,
-                      Tag, create_model, model_validator)
+from pydantic import (BaseModel, BeforeValidator, Field, PlainValidator, PrivateAttr, create_model,
+                      model_validator)
 
 from acoustics_casadi.config import checks
 from acoustics_casadi.config.base import (COORD_RANGE_M, LENGTH_HINT,  # noqa: F401
