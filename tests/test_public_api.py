@@ -21,7 +21,7 @@ SUBPACKAGES = ("core", "fem", "modal", "plant", "synthesis", "analysis", "implem
 #: Public names of ``ac`` whose docstrings cannot have their Examples yet: the error classes are
 #: being renamed in parallel, and studies/robustness.py is being changed by another engineer.
 #: Remove a name here once its docstring has Examples (the test below says when).
-PENDING = {"run_robustness", "compute_robustness"}
+PENDING = set()
 
 _EXAMPLES = re.compile(r"^\s*Examples\n\s*-{8,}\s*$", re.M)
 

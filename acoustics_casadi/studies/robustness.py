@@ -187,6 +187,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     cfg : ModelConfig
         A parsed model file (analytic truth of a rectangle or a box).
     options : RobustnessOptions, optional
+        Default: the model file's ``[robustness]`` table (its defaults without one).
     scheduler : str, optional
         Dask scheduler address; ``n_workers``: local worker processes (0: serial).
     cache_dir : path, optional
@@ -200,8 +201,29 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     dict
         The content of ``robustness.json`` plus ``"_samples"`` (the Monte Carlo perturbations
         and results) and ``"_small_gain"`` (arrays for the figure).
+
+    Examples
+    --------
+    A tiny room (3 nominal, 5 truth modes), its H∞ design at α = 0.05, 4 Monte Carlo samples:
+    the design is stable with the unperturbed truth and has a margin for each parameter:
+
+    >>> from acoustics_casadi.config import parse_model
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... weights.actuator = {kind = "chebyshev1_highpass", order = 3, cutoff_hz = 380.0, ripple_db = 0.5}
+    ... weights.performance = {kind = "butterworth_lowpass", order = 2, cutoff_hz = 500.0}
+    ... hinf.alphas = [0.05]
+    ... robustness = {samples = 4, n_values = 3, n_points = 200}''')
+    >>> res = compute_robustness(cfg)
+    >>> res["nominal_sample"]["stable"], sorted(res["margins"]), res["monte_carlo"]["n"]
+    (True, ['damping', 'dimensions', 'position', 'temperature'], 4)
     """
-    opt = options or RobustnessOptions()
+    opt = options or cfg.robustness or RobustnessOptions()     # default: the model file's table
     progress = progress or Progress(quiet=True)
     prim, ctrl, sens = _signals(cfg)
     alpha = opt.alpha if opt.alpha is not None else cfg.hinf.default_alpha
@@ -373,7 +395,30 @@ def run_robustness(cfg, out_dir, options=None, scheduler=None, n_workers: int = 
                    progress: Progress | None = None) -> dict:
     """:func:`compute_robustness` then :func:`write_robustness`; the per-sample cache lives next
     to ``out_dir`` (``.<name>.robustness-cache``) until the folder is written, so an interrupted
-    study resumes where it stopped."""
+    study resumes where it stopped.
+
+    Examples
+    --------
+    The same tiny study as :func:`compute_robustness`, written as a folder:
+
+    >>> import pathlib, tempfile
+    >>> from acoustics_casadi.config import parse_model
+    >>> cfg = parse_model('''model.name = "tiny"
+    ... geometry = {kind = "rectangle", lx = 1.40, ly = 1.17, nx = 8, ny = 7}
+    ... sources = [{name = "primary", role = "primary", point = [0, 0]},
+    ...            {name = "control", role = "control", point = [1.40, 1.17]}]
+    ... sensors = [{name = "mic", position = [1.34, 1.11]}]
+    ... nominal.n_modes = 3
+    ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
+    ... weights.actuator = {kind = "chebyshev1_highpass", order = 3, cutoff_hz = 380.0, ripple_db = 0.5}
+    ... weights.performance = {kind = "butterworth_lowpass", order = 2, cutoff_hz = 500.0}
+    ... hinf.alphas = [0.05]
+    ... robustness = {samples = 4, n_values = 3, n_points = 200}''')
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "robust"
+    >>> data = run_robustness(cfg, out, figures=False)
+    >>> (out / "robustness.json").is_file(), data["monte_carlo"]["n"]
+    (True, 4)
+    """
     out = Path(out_dir).absolute()
     check_output(out, force)
     cache = out.parent / f".{out.name}.robustness-cache"
