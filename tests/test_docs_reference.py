@@ -133,15 +133,11 @@ def _empty_descriptions(md):
     return out
 
 
-@pytest.mark.xfail(strict=False, reason="results-file descriptions: the dataclasses of "
-                   "persistence/results.py are being rewritten (issue 21); remove this mark then")
 def test_every_results_field_is_described(refgen):
     empty = _empty_descriptions(refgen.results_file_markdown())
     assert not empty, f"{len(empty)} fields without a description:\n" + "\n".join(empty)
 
 
-@pytest.mark.xfail(strict=False, reason="model-file descriptions are being written in config/ "
-                   "(issue 21); remove this mark then")
 def test_every_model_key_is_described():
     from acoustics_casadi.config.reference import reference_rows     # the page adds "allowed: ..."
 

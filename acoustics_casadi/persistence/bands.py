@@ -60,6 +60,13 @@ class ResidualBand(_Keyed):
 class BandEdges(_Keyed):
     """The ``bands`` entry of ``results.json``: where the band metrics are taken (Hz).
 
+    Attributes
+    ----------
+    controlled : ControlledBand
+        0 Hz to truth mode ``n`` times ``1 + 3 zeta``, Hz (``n`` the nominal model's mode count).
+    residual : ResidualBand
+        Truth mode ``n + 1`` to ``[spectra] f_max_hz``, Hz.
+
     Examples
     --------
     The bands of a model with 3 nominal modes: the controlled band ends above mode 3, the residual
@@ -146,6 +153,12 @@ class BandMetrics(_Keyed):
 
 @dataclass
 class PrimaryResult(BandMetrics):
-    """Energy metrics and decay time for one primary source."""
+    """Energy metrics and decay time for one primary source.
+
+    Attributes
+    ----------
+    decay_time_60db_s : float or None
+        Last time ``E(t)`` after a unit impulse is >= peak - 60 dB, s (None: not in the response).
+    """
 
     decay_time_60db_s: float | None = None

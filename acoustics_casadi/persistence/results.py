@@ -47,27 +47,32 @@ residual band starts at truth mode ``n + 1`` whatever the alias says.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 
 from acoustics_casadi.persistence.bands import (BandEdges, BandMetrics, ControlledBand,
                                                 PrimaryResult, ResidualBand)
 from acoustics_casadi.persistence.errors import PersistenceError
+from acoustics_casadi.persistence.comparison import ComparisonResult, ComparisonRow
 from acoustics_casadi.persistence.keyed import _Keyed, optional
+from acoustics_casadi.persistence.summaries import (NominalSummary, OutputFiles, Signals,
+                                                    Timings, TruthSummary, Units, energy_unit)
 
 __all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "PrimaryResult",
            "OpenRoomResult", "ControllerResult", "ComparisonRow", "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
            "Timings", "OutputFiles", "RunResult", "energy_unit", "optional"]
 
 
-def energy_unit(dim: int) -> str:
-    """The unit of the energy ``E`` of a room of dimension ``dim`` (2 or 3)."""
-    return "J/m (2-D, per metre of depth)" if dim == 2 else "J"
-
-
 @dataclass
 class OpenPrimary(_Keyed):
-    """The open room's response to one primary source."""
+    """The open room's response to one primary source.
+
+    Attributes
+    ----------
+    decay_time_60db_s : float or None
+        Last time ``E(t)`` after a unit impulse is >= peak - 60 dB, s (None: not in the response).
+    peak_energy : float
+        Peak of ``E(t)`` after that impulse, J/m (2-D, per metre of depth) or J (3-D).
+    """
 
     decay_time_60db_s: float
     peak_energy: float
@@ -75,7 +80,23 @@ class OpenPrimary(_Keyed):
 
 @dataclass
 class OpenRoomResult(_Keyed):
-    """The room without control (first primary source; ``per_primary``: every one)."""
+    """The room without control (first primary source; ``per_primary``: every one).
+
+    Attributes
+    ----------
+    decay_time_60db_s : float or None
+        Last time ``E(t)`` after a unit impulse is >= peak - 60 dB, s (None: not in the response).
+    peak_energy : float
+        Peak of ``E(t)`` after a unit impulse, J/m (2-D, per metre of depth) or J (3-D).
+    least_damped_hz : float
+        ``|Im p| / 2 pi`` of the least-damped pole of the truth model without control, Hz.
+    least_damped_zeta : float
+        Its damping ratio ``-Re p / |p|`` (dimensionless).
+    mode1_peak_hz : float or None
+        Where the open-room energy peaks at mode 1 (near truth mode 1), Hz (None: no stable loop).
+    per_primary : dict
+        Several primary sources only: source -> ``decay_time_60db_s`` (s), ``peak_energy`` (J/m, J).
+    """
 
     decay_time_60db_s: float
     peak_energy: float
@@ -106,6 +127,38 @@ class ControllerResult(_Keyed):
         ``max_increase_hz_above_mode8`` are deprecated aliases of them, kept for one release.
     microphones : dict
         microphone -> :class:`BandMetrics` of the pressure there (first primary source).
+    name : str
+        The design's name in results and files (``hinf_alpha0.5``, ``rate_feedback_gain0.01``).
+    kind : str
+        The design kind's name in the registry (``hinf``, ``lqg``, ``rate_feedback``, ...).
+    alpha : float or None
+        The H∞ weight α, dimensionless (None for other kinds; every design point: ``parameters``).
+    gamma : float or None
+        Achieved closed-loop H∞ norm (frequency sweep, SLICOT AB13DD); None for kinds without one.
+    order : int
+        Number of states of the controller ``K`` (0 for a static gain).
+    n_controls : int
+        Number of control sources, the controller's outputs.
+    n_sensors : int
+        Number of microphones, the controller's inputs.
+    stable_with_truth : bool
+        Every closed-loop pole with the truth model has ``Re p < 0`` (else every metric is None).
+    reduction_db_at_mode1 : float or None
+        Open minus closed energy level at the open-loop peak of mode 1 (first primary source), dB.
+    decay_time_60db_s : float or None
+        Last time ``E(t)`` after a unit impulse is >= peak - 60 dB, s (None: not in the response).
+    least_damped_hz : float
+        ``|Im p| / 2 pi`` of the closed-loop pole (truth model) with the smallest damping ratio, Hz.
+    least_damped_zeta : float
+        Its damping ratio ``-Re p / |p|``, dimensionless (negative for an unstable pole).
+    max_real_pole : float
+        Largest real part of the closed-loop poles with the truth model, 1/s (>= 0: unstable).
+    nominal_closed_loop_stable : bool or None
+        The design closed with its own nominal plant is stable (None: that loop cannot be formed).
+    synthesis_s : float
+        Wall-clock time of the design's synthesis, s.
+    per_primary : dict
+        Several primary sources only: source -> :class:`PrimaryResult` (energy metrics, decay time).
     label : str
         The legend text of the design ("H∞, α = 0.5"), from its design kind.
     color : str
@@ -161,37 +214,6 @@ class ControllerResult(_Keyed):
 
 
 @dataclass
-class ComparisonRow(_Keyed):
-    """One design of the single-loudspeaker comparison."""
-
-    controls: list
-    sensors: list
-    gamma: float | None
-    stable_with_truth: bool
-    reduction_db_at_mode1: float | None
-    max_increase_db_residual: float | None
-    max_reduction_db_controlled: float | None
-    synthesis_s: float
-    max_increase_hz_residual: float | None = None
-    max_increase_db_any: float | None = None
-    max_increase_hz_any: float | None = None
-    max_increase_db_below_mode1: float | None = None
-    max_increase_hz_below_mode1: float | None = None
-
-
-@dataclass
-class ComparisonResult(_Keyed):
-    """The MIMO design against each single loudspeaker (``mimo_minus_best_single_db`` > 0:
-    MIMO reduces mode 1 more than the best single loudspeaker)."""
-
-    alpha: float
-    primary: str
-    designs: list
-    best_single: list | None
-    mimo_minus_best_single_db: float | None
-
-
-@dataclass
 class RunWarning(_Keyed):
     """One warning of a run (also printed on the terminal and listed in ``report.md``).
 
@@ -214,109 +236,6 @@ class RunWarning(_Keyed):
 
 
 @dataclass
-class Signals(_Keyed):
-    """The transducers of the run (single names, or lists when there are several)."""
-
-    primary: str
-    control: object
-    sensor: object
-    primaries: list
-    controls: list
-    sensors: list
-    metrics_primary: str
-    note: str = ("controller metrics are for the first primary source; per_primary holds every "
-                 "primary source, microphones the pressure at each microphone (first primary "
-                 "source)")
-
-
-@dataclass
-class NominalSummary(_Keyed):
-    label: str
-    n_modes: int
-
-
-@dataclass
-class TruthSummary(_Keyed):
-    """The truth model; the FEM facts only for a FEM truth model."""
-
-    label: str
-    n_modes: int
-    kind: str
-    truth_mesh: str | None = optional()
-    n_nodes: int | None = optional()
-    n_cells: int | None = optional()
-    refine: float | None = optional()
-    f_top_hz: float | None = optional()
-    timings_s: dict | None = optional()
-
-
-@dataclass
-class Units(_Keyed):
-    energy: str
-    controller: str = "microphone pressure (Pa) in, control source strength (1/s) out"
-    frequency: str = "Hz"
-    time: str = "s"
-    levels: str = "dB (10 log10 of an energy quantity)"
-    spectrum: str = "sum over y_e channels of |G(j 2 pi f)|^2, dB re 1 SI unit"
-    pressure_spectrum: str = "|G_{p_mic, primary}(j 2 pi f)|^2, dB re 1 (Pa s)^2"
-
-    @property
-    def energy_symbol(self) -> str:
-        """``J`` or ``J/m`` (for figure axes)."""
-        return self.energy.split(" ")[0]
-
-
-@dataclass
-class Timings(_Keyed):
-    """Wall-clock seconds per stage (``total``: their sum, without writing the files)."""
-
-    assembly: float = 0.0
-    modes: float = 0.0
-    synthesis: float = 0.0
-    simulation: float = 0.0
-    spectra: float = 0.0
-    comparison: float | None = optional()
-    implementation: float | None = optional()
-    figures: float | None = optional()
-    synthesis_per_controller: float | None = None
-    total: float = 0.0
-
-    @classmethod
-    def of(cls, stages: dict, synthesis_per_controller) -> "Timings":
-        """From ``Progress.timings``; the ``writing`` stage is not counted.
-
-        Parameters
-        ----------
-        stages : dict
-            Stage name -> seconds.
-        synthesis_per_controller : float or None
-            Mean H-infinity synthesis time, s.
-        """
-        known = {f.name for f in dataclasses.fields(cls)} - {"total", "synthesis_per_controller"}
-        kept = {k: float(v) for k, v in stages.items() if k in known}
-        return cls(**kept, synthesis_per_controller=synthesis_per_controller,
-                   total=float(sum(kept.values())))
-
-
-@dataclass
-class OutputFiles(_Keyed):
-    """The files of the results folder (names relative to it)."""
-
-    figures: list
-    systems: list
-    spectra: str = "spectra.csv"
-    impulse: str = "impulse.csv"
-    report: str = "report.md"
-    html: str = "report.html"
-    model: str = "model.toml"
-    resolved: str = "resolved.json"
-    columns: dict = field(default_factory=lambda: {
-        "spectra": "<loop>[@<primary>]_db: energy spectrum (first primary without @); "
-                   "<loop>_p_<mic>_db: pressure spectrum at a microphone (first primary)",
-        "impulse": "E_<loop>[@<primary>]"})
-
-
-@dataclass
 class RunResult(_Keyed):
     """Everything ``results.json`` holds (see the module docstring).
 
@@ -325,6 +244,32 @@ class RunResult(_Keyed):
     bands : BandEdges
         The controlled and the residual band of the metrics (written first; left out when not
         given).
+    model : str
+        ``[model] name``, the model's short identifier.
+    description : str
+        ``[model] description``, one line for people.
+    acoustics_casadi_version : str
+        The version of acoustics_casadi that made the results.
+    model_file : str or None
+        The model file's absolute path (None for a model parsed from text).
+    signals : Signals
+        The primary sources, control sources and microphones of the run.
+    open : OpenRoomResult
+        The room without control, with the truth model.
+    controllers : list of ControllerResult
+        One per design, in design order, each closed with the truth model.
+    nominal_frequencies_hz : list of float
+        Natural frequencies of the nominal model's modes, Hz, ascending.
+    truth_frequencies_hz : list of float
+        Natural frequencies of the truth model's modes, Hz, ascending (they set the bands).
+    nominal : NominalSummary
+        The nominal model the controllers are designed on.
+    truth : TruthSummary
+        The truth model the controllers are closed with.
+    units : Units
+        The units of the numbers (energy J/m in 2-D, J in 3-D).
+    single_loudspeaker_comparison : ComparisonResult
+        Several control sources and an H∞ design only: MIMO against each single loudspeaker.
     warnings : list of RunWarning
         Loops unstable with the truth model, decays slower than the open room's, increases
         above ``[report] max_increase_db`` (``run --strict`` exits with 3 when not empty).
@@ -341,6 +286,10 @@ class RunResult(_Keyed):
         the keys, ``fs_hz``, ``Qts``), the microphone, the control source it replaces, the
         source region's size (m^2 in 2-D, m^3 in 3-D), ``depth_m`` and ``excursion_weight``;
         the controllers then map volts to volts (``units.controller``).
+    timings_s : Timings
+        Wall-clock seconds per stage, s.
+    files : OutputFiles
+        The files of the results folder (left out of a run kept in memory).
 
     Examples
     --------
