@@ -63,6 +63,12 @@ def test_mimo_beats_best_single_loudspeaker(mimo_run):
     c = [c for c in res["controllers"] if c["name"] == "hinf_alpha0.5"][0]
     assert c["reduction_db_at_mode1"] == pytest.approx(mimo["reduction_db_at_mode1"])
     assert c["order"] == 3 * 2 + 2 * 14 + 14    # two W_a copies, W_s on 14 channels, 7 modes
+    # every row has the increase metrics too, the same for the MIMO row as for the run's design
+    # (the largest increase anywhere bounds the residual band's, which lies inside it)
+    assert mimo["max_increase_db_any"] == pytest.approx(c["max_increase_db_any"])
+    for d in cmp_["designs"]:
+        assert d["max_increase_db_any"] >= d["max_increase_db_residual"] - 1e-12
+        assert d["max_increase_db_below_mode1"] <= d["max_increase_db_any"] + 1e-12
 
 
 def test_results_per_microphone_and_files(mimo_run):

@@ -32,11 +32,11 @@ class ComparisonRow(_Keyed):
     synthesis_s : float
         Wall-clock time of the design's synthesis, s (the MIMO row: that of the run's design).
     max_increase_hz_residual : float or None
-        Where the residual band's largest increase is, Hz; not computed for the comparison (None).
+        Where the residual band's largest increase is, Hz.
     max_increase_db_any, max_increase_hz_any : float or None
-        Largest increase in ``0 < f <= f_max``, dB, and where, Hz; not computed here (None).
+        Largest closed minus open energy level in ``0 < f <= f_max``, dB, and where, Hz.
     max_increase_db_below_mode1, max_increase_hz_below_mode1 : float or None
-        The same below truth mode 1, dB and Hz; not computed here (None).
+        The same below truth mode 1, dB and Hz.
     """
 
     controls: list

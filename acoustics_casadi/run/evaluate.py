@@ -210,20 +210,23 @@ def evaluate_controller(truth, K, f_hz, open_loop_, zeta, f_max_hz, n_controlled
 
     Returns
     -------
-    (ClosedLoop, PoleSummary, dict)
-        The loop, its pole summary and, when stable, ``{primary: SpectrumMetrics}``.
+    (ClosedLoop, PoleSummary, dict, dict)
+        The loop, its pole summary and, when stable, ``{primary: SpectrumMetrics}`` and
+        ``{primary: IncreaseMetrics}``.
     """
     cl = close_loop(truth, K, label=label)
     summ = cl.summary()
-    metrics = {}
+    metrics, increases = {}, {}
     if summ.stable:
+        fr = truth.modal_frequencies_hz
         for i, p in enumerate(truth.disturbances):
             od = open_db[p] if open_db is not None else to_db(energy_spectrum(open_loop_, f_hz, i))
             cd = to_db(energy_spectrum(cl, f_hz, i))
-            metrics[p] = spectrum_metrics(f_hz, od, cd, truth.modal_frequencies_hz, open_loop_, cl,
-                                          zeta=zeta, f_max_hz=f_max_hz, input_index=i,
+            metrics[p] = spectrum_metrics(f_hz, od, cd, fr, open_loop_, cl, zeta=zeta,
+                                          f_max_hz=f_max_hz, input_index=i,
                                           n_controlled=n_controlled)
-    return cl, summ, metrics
+            increases[p] = increase_metrics(f_hz, od, cd, fr, f_max_hz, n_controlled)
+    return cl, summ, metrics, increases
 
 
 def compare_single_loudspeakers(request, nominal, truth, weights, mimo, f_hz, zeta, f_max_hz,
@@ -261,10 +264,10 @@ def compare_single_loudspeakers(request, nominal, truth, weights, mimo, f_hz, ze
         else:
             d = request.kind.design(nominal.with_controls(ctrl), weights, request.table,
                                     request.value)
-        _, summ, met = evaluate_controller(truth.with_controls(ctrl), d.controller, f_hz, ol, zeta,
-                                           f_max_hz, nominal.n_modes, open_db,
-                                           label=f"{d.kind.title} {'+'.join(ctrl)}")
-        m = BandMetrics.of(met.get(primaries[0]))
+        _, summ, met, inc = evaluate_controller(truth.with_controls(ctrl), d.controller, f_hz, ol,
+                                                zeta, f_max_hz, nominal.n_modes, open_db,
+                                                label=f"{d.kind.title} {'+'.join(ctrl)}")
+        m = BandMetrics.of(met.get(primaries[0]), inc.get(primaries[0]))
         rows.append(ComparisonRow(controls=ctrl, sensors=sensors, gamma=d.gamma,
                                   stable_with_truth=bool(summ.stable), synthesis_s=d.seconds,
                                   **vars(m)))
