@@ -83,7 +83,8 @@ def _numbers(value, path=()):
 
 
 def range_message(key: str, value, unit: str, lo, hi, hint: str = "") -> str:
-    """``key = value unit is outside lo ... hi unit: give a value in that range[; hint]``."""
+    """The message of a number out of its range: key, value, unit, the range and the fix (and the
+    hint, if any)."""
     u = f" {unit}" if unit and unit not in ("-", "") else ""
     fix = f"; {hint}" if hint else ""
     return (f"{key} = {fmt_number(value)}{u} is outside {fmt_number(lo)} ... {fmt_number(hi)}{u}:"

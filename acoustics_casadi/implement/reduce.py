@@ -74,7 +74,7 @@ def _dt(K):
 
 
 def check_order(order, full_order) -> int:
-    """``order`` as an int in ``1 .. full_order`` (a :class:`ImplementError` otherwise)."""
+    """``order`` as an int from 1 to ``full_order`` (a :class:`ImplementError` otherwise)."""
     if isinstance(order, bool) or int(order) != order:
         raise ImplementError(f"the controller order must be a whole number, got {order!r}")
     if not 1 <= order <= full_order:

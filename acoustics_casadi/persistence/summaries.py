@@ -124,9 +124,9 @@ class Units(_Keyed):
     levels : str
         Unit of every level and level difference (``*_db``): dB, 10 log10 of an energy quantity.
     spectrum : str
-        The energy spectra (``<loop>_db`` in ``spectra.csv``): sum over y_e of |G|^2, dB re 1 SI.
+        The energy spectra (``<loop>_db`` in ``spectra.csv``): sum over y_e of ``|G|^2``, dB re 1 SI.
     pressure_spectrum : str
-        The pressure spectra at the microphones (``<loop>_p_<mic>_db``): |G|^2, dB re 1 (Pa s)^2.
+        The pressure spectra at the microphones (``<loop>_p_<mic>_db``): ``|G|^2``, dB re 1 (Pa s)^2.
     """
 
     energy: str

@@ -46,7 +46,7 @@ def modal_energy_output(model: ModalModel) -> np.ndarray:
 
 
 def energy_signals(n: int) -> tuple:
-    """The ``n`` energy channels ``e0 .. e{n-1}`` (``|y_e|^2 = E``).
+    """The ``n`` energy channels ``e0`` to ``e{n-1}`` (``|y_e|^2 = E``).
 
     Examples
     --------
