@@ -118,7 +118,7 @@ def test_robustness_study_with_the_measured_weight_is_covered():
                                 damping_tol=0.5, dimension_search=(0.98, 1.02), dimension_tol=0.02,
                                 position_search_m=0.02, position_tol_m=0.02, n_directions=1,
                                 samples=2, alpha=200.0)
-    res = rr.compute_robustness(load(MODEL), opts)
+    res = rr.compute_robustness(load(MODEL), opts).data
     assert res["small_gain"]["covered"] and res["small_gain"]["small_gain_holds"]
 
 

@@ -112,7 +112,7 @@ def test_the_study_notes_lost_workers_in_robustness_json(monkeypatch):
                                 damping_tol=0.75, dimension_search=(0.98, 1.02),
                                 dimension_tol=0.02, position_search_m=0.05, position_tol_m=0.05,
                                 n_directions=1, samples=2)
-    res = rr.compute_robustness(load("paper2d"), opts)
+    res = rr.compute_robustness(load("paper2d"), opts).data
     assert res["engine"]["workers_lost"] == 1
 
 

@@ -126,7 +126,8 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     from helpers import compute, direct_siso_response, kinds_without, load, model_truth
 
     cfg = load("paper2d_transducers")
-    res = rr.compute_robustness(cfg, QUICK.replace(alpha=5.0))
+    study = rr.compute_robustness(cfg, QUICK.replace(alpha=5.0))
+    res = study.data
     assert res["nominal_sample"]["stable"]
     # the small-gain check in V/V: max |Delta T| recomputed from the coupled plants
     from acoustics_casadi.plant.transducers import transducer_plant
@@ -136,7 +137,7 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     area = (1.40 - 1.2833) * (1.17 - 1.053)
     p0, p1 = (transducer_plant(m, "primary", "control", "mic", area)
               for m in (run_nominal.model, model_truth("paper2d_transducers")))
-    sg = res["_small_gain"]
+    sg = study.small_gain_curves
     f = sg["f_hz"][::50]
     P0 = direct_siso_response(p0.A, p0.columns("control"), p0.rows("sensor"), 0.0, f)
     P1 = direct_siso_response(p1.A, p1.columns("control"), p1.rows("sensor"), 0.0, f)
@@ -155,7 +156,7 @@ def test_humidity_sweep_is_opt_in_and_bounded_by_saturation():
     by it for the paper design (100 % RH is worth about 2 degC); no side below dry air. Without
     the option the study is unchanged (test_files_and_keys)."""
     opts = QUICK.replace(humidity_pct=(0.0, 100.0), humidity_tol_pct=5.0, samples=2)
-    res = rr.compute_robustness(load("paper2d"), opts)
+    res = rr.compute_robustness(load("paper2d"), opts).data
     h = res["sweeps"]["humidity"]
     assert h["parameter"] == "relative_humidity_pct" and h["unit"] == "percent"
     assert h["values"] == pytest.approx([0.0, 50.0, 100.0]) and all(h["stable"])

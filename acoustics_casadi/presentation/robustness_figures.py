@@ -61,9 +61,19 @@ def _small_gain_figure(plt, path, sg):
     save_figure(fig, path)
 
 
-def write_figures(folder, res) -> list:
-    """Write the PNG figures of ``res`` (:func:`compute_robustness`) into ``folder``; returns
-    their file names."""
+def write_figures(folder, res, results, small_gain=None) -> list:
+    """Write the PNG figures of a robustness study into ``folder``; returns their file names.
+
+    Parameters
+    ----------
+    folder : Path
+    res : dict
+        What ``robustness.json`` holds (``sweeps``, ``margins``, ``monte_carlo``).
+    results : list of dict
+        The Monte Carlo samples' loop metrics.
+    small_gain : dict, optional
+        ``f_hz`` and ``|Delta T|`` of the small-gain check (None: no figure).
+    """
     plt = pyplot()
     names = []
     with figure_style():
@@ -71,7 +81,6 @@ def write_figures(folder, res) -> list:
             fn = f"sweep_{name}.png"
             _sweep_figure(plt, folder / fn, name, sweep, res["margins"][name])
             names.append(fn)
-        _, results = res["_samples"]
         red = [r["reduction_db_at_mode1"] for r in results if r["stable"]]
         fig, ax = plt.subplots(figsize=_SIZE)
         if red:
@@ -83,8 +92,7 @@ def write_figures(folder, res) -> list:
         fig.tight_layout()
         save_figure(fig, folder / "monte_carlo.png")
         names.append("monte_carlo.png")
-        sg = res["_small_gain"]
-        if sg is not None:                               # None: not computed (a MIMO design)
-            _small_gain_figure(plt, folder / "small_gain.png", sg)
+        if small_gain is not None:                       # None: not computed (a MIMO design)
+            _small_gain_figure(plt, folder / "small_gain.png", small_gain)
             names.append("small_gain.png")
     return names

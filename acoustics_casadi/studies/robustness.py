@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import shutil
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import control
@@ -43,7 +44,7 @@ from acoustics_casadi.studies.robustness_setup import (design, design_id, one_or
 from acoustics_casadi.studies.robustness_text import (SWEEP_UNITS, margin_text, monte_carlo_text,
                                                     report_markdown)
 
-__all__ = ["RobustnessOptions", "StudyError", "compute_robustness", "write_robustness",
+__all__ = ["RobustnessOptions", "RobustnessStudy", "StudyError", "compute_robustness", "write_robustness",
            "run_robustness", "obstacle_study", "SWEEP_UNITS", "margin_text", "monte_carlo_text"]
 
 
@@ -52,6 +53,32 @@ __all__ = ["RobustnessOptions", "StudyError", "compute_robustness", "write_robus
 RobustnessOptions = RobustnessConfig
 """The options of the study: the ``[robustness]`` table's class
 (:class:`acoustics_casadi.config.robustness.RobustnessConfig`; ``from_mapping``, ``replace``)."""
+
+
+@dataclass(repr=False)
+class RobustnessStudy:
+    """What :func:`compute_robustness` found.
+
+    Attributes
+    ----------
+    data : dict
+        What ``robustness.json`` holds (the design, the sweeps, the margins, the Monte Carlo
+        summary, the small-gain summary, the engine), JSON-ready.
+    samples, results : list of dict
+        The Monte Carlo perturbations and each one's loop metrics (``samples.csv``).
+    small_gain_curves : dict or None
+        ``f_hz`` and ``|Delta T|`` of the small-gain check for its figure (None: not computed).
+    """
+
+    data: dict
+    samples: list
+    results: list
+    small_gain_curves: dict | None = None
+
+    def __repr__(self):
+        return (f"RobustnessStudy({self.data.get('model')}: alpha = {self.data.get('alpha'):g}, "
+                f"margins {sorted(self.data.get('margins', {}))}, {len(self.samples)} Monte Carlo "
+                f"samples)")
 
 
 def _sweep_block(runner, name, make, values, nominal, search, tol, progress):
@@ -75,7 +102,7 @@ def _sweep_block(runner, name, make, values, nominal, search, tol, progress):
 
 def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=None,
                        n_workers: int = 0, cache_dir=None, progress: Progress | None = None,
-                       quiet: bool = True) -> dict:
+                       quiet: bool = True) -> "RobustnessStudy":
     """Carry out the study (no files); see the module docstring.
 
     Parameters
@@ -94,9 +121,9 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
 
     Returns
     -------
-    dict
-        The content of ``robustness.json`` plus ``"_samples"`` (the Monte Carlo perturbations
-        and results) and ``"_small_gain"`` (arrays for the figure).
+    RobustnessStudy
+        ``data`` (what ``robustness.json`` holds), the Monte Carlo ``samples`` and ``results``,
+        and the small-gain curves for their figure.
 
     Examples
     --------
@@ -115,9 +142,10 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     ... weights.performance = {kind = "butterworth_lowpass", order = 2, cutoff_hz = 500.0}
     ... hinf.alphas = [0.05]
     ... robustness = {samples = 4, n_values = 3, n_points = 200}''')
-    >>> res = compute_robustness(cfg)
-    >>> res["nominal_sample"]["stable"], sorted(res["margins"]), res["monte_carlo"]["n"]
-    (True, ['damping', 'dimensions', 'position', 'temperature'], 4)
+    >>> study = compute_robustness(cfg)
+    >>> d = study.data
+    >>> d["nominal_sample"]["stable"], sorted(d["margins"]), d["monte_carlo"]["n"], len(study.samples)
+    (True, ['damping', 'dimensions', 'position', 'temperature'], 4, 4)
     """
     opt = options or cfg.robustness or RobustnessOptions()     # default: the model file's table
     progress = progress or Progress(quiet=True)
@@ -163,9 +191,8 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                          "computed": runner.n_computed, "cached": runner.n_cached,
                          "workers_lost": runner.workers_lost,
                          "seconds": time.perf_counter() - t0}
-    out["_samples"] = (samples, results)
-    out["small_gain"], out["_small_gain"] = _small_gain(cfg, nominal, truth_plant, d, ctrl, sens)
-    return out
+    out["small_gain"], curves = _small_gain(cfg, nominal, truth_plant, d, ctrl, sens)
+    return RobustnessStudy(data=out, samples=samples, results=results, small_gain_curves=curves)
 
 
 def _sweep_specs(opt, truth, moved, dim) -> dict:
@@ -266,23 +293,22 @@ def write_robustness(res: dict, out_dir, force: bool = False, figures: bool = Tr
 
     Parameters
     ----------
-    res : dict
+    res : RobustnessStudy
         From :func:`compute_robustness`.
     out_dir : path
         The folder (must not exist unless ``force``).
     force : bool
     figures : bool
     """
-    samples, results = res["_samples"]
-    data = {k: v for k, v in res.items() if not k.startswith("_")}
+    data = dict(res.data)
     with atomic_output(out_dir, force) as tmp:
         names = []
         if figures:
-            names = rf.write_figures(tmp, res)
+            names = rf.write_figures(tmp, res.data, res.results, res.small_gain_curves)
         data["files"] = {"figures": names, "samples": "samples.csv", "report": "report.md"}
         write_json(tmp / "robustness.json", json_clean(data))
-        _samples_csv(tmp / "samples.csv", samples, results, res["moved"])
-        (tmp / "report.md").write_text(report_markdown(res), encoding="utf-8")
+        _samples_csv(tmp / "samples.csv", res.samples, res.results, res.data["moved"])
+        (tmp / "report.md").write_text(report_markdown(res.data), encoding="utf-8")
     return data
 
 
