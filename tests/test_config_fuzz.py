@@ -12,6 +12,7 @@ from __future__ import annotations
 import copy
 import json
 import math
+import time
 import os
 import subprocess
 import sys
@@ -237,8 +238,13 @@ def test_loaded_mutants_of_the_2d_models_run_end_to_end(tmp_path, capsys, monkey
     codes = []
     for f, changed in mutants:
         out = tmp_path / f"out_{f.stem}"
+        t0 = time.perf_counter()
         rc = main(["run", str(f), "--out", str(out), "--no-figures", "--force", "--quiet"])
+        seconds = time.perf_counter() - t0
         err = capsys.readouterr().err
+        # the time bound: a mutant that would run for long is refused or announced by the cost
+        # estimate before the work, so none of these small 2-D models takes a minute
+        assert seconds < 60.0, (f.name, changed, seconds)
         assert rc in (0, 2, 3), (f.name, changed, err[-2000:])
         assert "Traceback" not in err, (f.name, changed, err[-2000:])
         codes.append(rc)
