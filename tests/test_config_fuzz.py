@@ -13,9 +13,6 @@ import copy
 import json
 import math
 import time
-import os
-import subprocess
-import sys
 import tempfile
 import tomllib
 from pathlib import Path
