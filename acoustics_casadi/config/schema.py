@@ -111,6 +111,11 @@ class DampingConfig(Table):
                                              "[re, im]; unlisted walls are rigid; |z| within "
                                              "1 ... 1e9 Pa*s/m (air: rho c = 415)",
                                      unit="Pa*s/m", range=(1.0, 1e9))
+    leak_time_s: Number = _f(1.0, doc="time constant with which the room's leaks let a mean "
+                                      "over-pressure escape: the decay of the 0 Hz (compliance) "
+                                      "mode; about 0.1 s for a leaky room, seconds for a sealed "
+                                      "car cabin or studio; inf for a sealed room",
+                             unit="s", gt=0, allow_inf_nan=True, range=(1e-3, float("inf")))
 
 
 class SourceConfig(Table):
@@ -149,6 +154,8 @@ class SensorConfig(Table):
 class NominalConfig(Table):
     n_modes: int = _f(7, doc="retained non-rigid FEM modes of the design model", ge=1,
                       range=(1, 500))
+    compliance_mode: bool = _f(True, doc="the design model includes the 0 Hz (compliance) mode "
+                                         "with [damping] leak_time_s (false: the paper's model)")
 
 
 EIGENSOLVERS = ("auto", "eigsh", "cholmod", "splu", "lobpcg", "scipy", "pardiso", "slepc")
@@ -160,6 +167,8 @@ class TruthConfig(Table):
     kind: Literal["analytic", "fem"] = _f("analytic", doc="analytic (rigid rectangle or box) or "
                                                          "fem (a finer FEM of the same room)")
     n_modes: int = _f(51, doc="non-rigid modes of the truth model", ge=1, range=(1, 100000))
+    compliance_mode: bool = _f(True, doc="the truth model includes the 0 Hz (compliance) mode "
+                                         "with [damping] leak_time_s (false: the paper's model)")
     modal_ratio: Number | None = _f(None, doc="modal damping ratio (default: [damping] "
                                               "modal_ratio)", **_ZETA)
     refine: int = _f(2, doc="fem: resolution factor; structured grids get refine x the cells per "

@@ -17,7 +17,11 @@ Conventions (see ``DESIGN.md``)
   ``lap(phi) - phi_tt / c^2 = -q`` (unit 1/s), uniform over the source region.
 * The state is ``x = [Omega xi ; xi']`` (``2n`` entries). Then every entry of ``A`` is of the
   order of ``omega`` and the total acoustic energy is ``E = rho/2 |x|^2`` (J, or J/m in 2-D).
-* The 0 Hz rigid mode of a closed room is never part of a ``ModalModel``.
+* The 0 Hz (compliance) mode of the closed room is optional (:attr:`ModalModel.compliance`, a
+  :class:`~acoustics_casadi.modal.compliance.Compliance`): one more state ``x_0 = xi_0'``
+  appended to the state, ``x = [Omega xi; xi'; x_0]``, with its leak ``x_0' = -x_0 / tau + G_0 u``
+  and its energy ``rho/2 x_0^2`` (so ``E = rho/2 |x|^2`` still holds). Without it (the default
+  of the Python constructors; a model file includes it) the model is the paper's.
 """
 
 from __future__ import annotations
@@ -27,6 +31,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int
+from acoustics_casadi.modal.compliance import Compliance
 from acoustics_casadi.modal.errors import ModalError, UnknownNameError
 
 __all__ = ["ModalModel", "modal_damping_matrix"]
@@ -80,6 +85,10 @@ class ModalModel:
         Speed of sound, m/s.
     label : str
         Human-readable origin ("FEM P1, 525 dofs", "analytic rectangle", ...).
+    extra : dict
+        Origin-specific data (mode indices, mesh sizes, timings).
+    compliance : Compliance, optional
+        The 0 Hz mode and its leak (one more state); None leaves it out.
 
     Examples
     --------
@@ -99,6 +108,7 @@ class ModalModel:
     c: float
     label: str = ""
     extra: dict = field(default_factory=dict, compare=False)
+    compliance: Compliance | None = None
 
     def __post_init__(self):
         omega = np.asarray(self.omega, dtype=float).reshape(-1)
@@ -136,11 +146,26 @@ class ModalModel:
                 raise ModalError(f"{name} holds NaN or inf")
         object.__setattr__(self, "rho", positive(self.rho, "rho", "kg/m^3", error=ModalError))
         object.__setattr__(self, "c", positive(self.c, "c", "m/s", error=ModalError))
+        self._check_compliance()
+
+    def _check_compliance(self):
+        mode = self.compliance
+        if mode is None:
+            return
+        if not isinstance(mode, Compliance):
+            raise ModalError(f"compliance must be a Compliance or None, got {type(mode).__name__}")
+        if mode.coupling.size != len(self.source_names) or mode.shapes.size != len(self.sensor_names):
+            raise ModalError(f"the 0 Hz mode needs one coupling per source "
+                             f"({len(self.source_names)}) and one shape per sensor "
+                             f"({len(self.sensor_names)}), got {mode.coupling.size} and "
+                             f"{mode.shapes.size}")
 
     def __repr__(self):
         f = self.frequencies_hz
+        zero = ("" if self.compliance is None else
+                f" + 0 Hz mode (leak tau = {self.compliance.leak_time_s:g} s)")
         return (f"ModalModel({self.label or 'modal model'}: {self.n_modes} modes {f[0]:.1f}-"
-                f"{f[-1]:.1f} Hz, c = {self.c:g} m/s, rho = {self.rho:g} kg/m^3, sources "
+                f"{f[-1]:.1f} Hz{zero}, c = {self.c:g} m/s, rho = {self.rho:g} kg/m^3, sources "
                 f"{list(self.source_names)}, sensors {list(self.sensor_names)})")
 
     # ------------------------------------------------------------------ views
@@ -150,7 +175,23 @@ class ModalModel:
 
     @property
     def n_states(self) -> int:
-        return 2 * self.omega.size
+        """``2 n``, plus one for the 0 Hz mode."""
+        return 2 * self.omega.size + (self.compliance is not None)
+
+    @property
+    def leak_time_s(self) -> float | None:
+        """The leak's time constant of the 0 Hz mode, s (None: no 0 Hz mode)."""
+        return None if self.compliance is None else self.compliance.leak_time_s
+
+    def with_leak(self, leak_time_s) -> "ModalModel":
+        """The same room with the 0 Hz mode's leak time constant ``leak_time_s`` (s)."""
+        if self.compliance is None:
+            raise ModalError("this modal model has no 0 Hz mode: build it with leak_time_s=...")
+        return replace(self, compliance=self.compliance.with_leak(leak_time_s))
+
+    def without_compliance(self) -> "ModalModel":
+        """The same modes without the 0 Hz mode (the paper's model)."""
+        return replace(self, compliance=None)
 
     @property
     def frequencies_hz(self) -> np.ndarray:
@@ -195,13 +236,14 @@ class ModalModel:
 
         Returns
         -------
-        A : (2n, 2n) ndarray
-            ``[[0, Omega], [-Omega, -Xi]]`` (1/s).
-        B : (2n, n_sources) ndarray
-            ``[0 ; G]``.
-        Cp : (n_sensors, 2n) ndarray
-            Pressure at the microphones, ``[0, rho Psi(r)]`` (Pa per state unit).
-        Ce : (2n, 2n) ndarray
+        A : (N, N) ndarray
+            ``[[0, Omega], [-Omega, -Xi]]`` (1/s), and ``-1/tau`` (minus the walls' leak rate)
+            for the 0 Hz mode; ``N = 2n`` or ``2n + 1``.
+        B : (N, n_sources) ndarray
+            ``[0 ; G (; G_0)]``.
+        Cp : (n_sensors, N) ndarray
+            Pressure at the microphones, ``[0, rho Psi(r) (, rho Psi_0)]`` (Pa per state unit).
+        Ce : (N, N) ndarray
             Energy output ``sqrt(rho/2) I`` so that ``|Ce x|^2 = E(x)``.
         """
         n = self.n_modes
@@ -209,15 +251,21 @@ class ModalModel:
         A = np.block([[np.zeros((n, n)), om], [-om, -self.damping]])
         B = np.vstack([np.zeros_like(self.source_coupling), self.source_coupling])
         Cp = np.hstack([np.zeros_like(self.sensor_shapes), self.rho * self.sensor_shapes])
-        Ce = np.sqrt(self.rho / 2.0) * np.eye(2 * n)
+        mode = self.compliance
+        if mode is not None:
+            A = np.block([[A, np.zeros((2 * n, 1))], [np.zeros((1, 2 * n)), -np.array([[mode.rate]])]])
+            B = np.vstack([B, mode.coupling[None, :]])
+            Cp = np.hstack([Cp, self.rho * mode.shapes[:, None]])
+        Ce = np.sqrt(self.rho / 2.0) * np.eye(self.n_states)
         return A, B, Cp, Ce
 
     def energy_weight(self) -> np.ndarray:
         """``R`` with ``E = x^T R x`` (``rho/2 I`` in this state)."""
         return 0.5 * self.rho * np.eye(self.n_states)
 
-    def state_from_potential(self, xi: np.ndarray, xi_dot: np.ndarray) -> np.ndarray:
-        """The state ``[Omega xi; xi']`` from modal amplitudes and their rates.
+    def state_from_potential(self, xi: np.ndarray, xi_dot: np.ndarray,
+                             xi0_dot: float = 0.0) -> np.ndarray:
+        """The state ``[Omega xi; xi' (; xi_0')]`` from modal amplitudes and their rates.
 
         Parameters
         ----------
@@ -225,5 +273,10 @@ class ModalModel:
             Modal amplitudes.
         xi_dot : (n,) array_like
             Their time derivatives.
+        xi0_dot : float
+            The 0 Hz mode's rate ``x_0`` (a model with :attr:`compliance` only).
         """
-        return np.concatenate([self.omega * np.asarray(xi), np.asarray(xi_dot)])
+        parts = [self.omega * np.asarray(xi), np.asarray(xi_dot)]
+        if self.compliance is not None:
+            parts.append([float(xi0_dot)])
+        return np.concatenate(parts)

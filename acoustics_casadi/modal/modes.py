@@ -23,6 +23,7 @@ import numpy as np
 from acoustics_casadi.core.checks import positive_int
 from acoustics_casadi.fem.walls import reactive_modal_matrices, rediagonalise
 from acoustics_casadi.modal.eigensolvers import AUTO_EIGSH_MAX_DOF, lowest_eigenpairs
+from acoustics_casadi.modal.compliance import fem_compliance
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 
@@ -141,7 +142,8 @@ def compute_modes(fem, n: int, sigma: float | None = None, method: str | None = 
     return ModeSet(omega=omega, shapes=vecs, rigid_mode=rigid, rigid_shape=rigid_shape)
 
 
-def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
+def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None,
+                          leak_time_s=None) -> ModalModel:
     """Modal reduction (paper Eq. 21) of ``fem`` on its ``n`` lowest non-rigid modes.
 
     Damping: the wall damping ``Psi^T D Psi`` (full, symmetric PSD; kept as it is, no
@@ -166,6 +168,9 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
         Number of retained non-rigid modes.
     zeta : float or (n,) array_like, optional
         Modal damping ratio(s), >= 0, added to the wall damping.
+    leak_time_s : float, optional
+        Include the 0 Hz mode (:func:`~acoustics_casadi.modal.compliance.fem_compliance`) with
+        this leak time constant, s (``inf``: sealed); None leaves it out.
     """
     n = positive_int(n, "n (the number of modes)", error=ModalError)
     if n > modes.n:
@@ -196,7 +201,8 @@ def reduce_to_modal_model(fem, modes: ModeSet, n: int, zeta=None) -> ModalModel:
         source_names=fem.source_names, sensor_shapes=np.asarray(fem.Cs @ psi),
         sensor_names=fem.sensor_names, rho=fem.rho, c=fem.c,
         label=f"FEM P1, {fem.ndof} dofs, {fem.mesh.n_cells} {kind}, {n} modes, {how}",
-        extra=extra)
+        extra=extra,
+        compliance=None if leak_time_s is None else fem_compliance(fem, leak_time_s))
 
 
 def room_modes(fem, n: int, sigma: float | None = None, method: str | None = None,
@@ -231,7 +237,8 @@ def room_modes(fem, n: int, sigma: float | None = None, method: str | None = Non
     return compute_modes(fem, n, sigma=sigma, method=method, **options)
 
 
-def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalModel:
+def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None,
+                leak_time_s=None) -> ModalModel:
     """Reduced :class:`ModalModel` of the ``n`` lowest non-rigid modes of a FEM model.
 
     Parameters
@@ -247,6 +254,9 @@ def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalMo
         undamped. See :func:`reduce_to_modal_model`.
     modes : ModeSet, optional
         Reuse already computed modes (at least ``n`` of them).
+    leak_time_s : float, optional
+        Include the 0 Hz (compliance) mode with this leak time constant, s (``inf``: sealed);
+        None (the default) leaves it out, as the paper does.
 
     Examples
     --------
@@ -259,4 +269,4 @@ def modal_model(fem, n: int, zeta=None, modes: ModeSet | None = None) -> ModalMo
     """
     if modes is None:
         modes = compute_modes(fem, n)
-    return reduce_to_modal_model(fem, modes, n, zeta)
+    return reduce_to_modal_model(fem, modes, n, zeta, leak_time_s)

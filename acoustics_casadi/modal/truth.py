@@ -14,7 +14,7 @@ The analytic modal model of the paper's appendix (Eqs. A.1-A.8) for a rectangle 
   cosine product over the box; a point source couples with ``Psi_n(r_s)``.
 
 ``V`` is the area (m^2) in 2-D and the volume (m^3) in 3-D; the 2-D energy is then per metre of
-depth (J/m). The 0 Hz rigid mode is never included. Modes are sorted by frequency; degenerate
+depth (J/m). The 0 Hz mode is included with ``leak_time_s`` (:mod:`.compliance`, exact here). Modes are sorted by frequency; degenerate
 modes (equal frequencies, e.g. in a square) are all kept, in a fixed order (by the index tuple).
 
 Where no analytic modes exist, :func:`fem_truth_model` (a finer FEM of the same room, at least
@@ -32,6 +32,7 @@ import numpy as np
 
 from acoustics_casadi.core.checks import finite_array, positive, positive_int
 from acoustics_casadi.fem.model import AcousticFEM
+from acoustics_casadi.modal.compliance import cuboid_compliance
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.model import ModalModel, modal_damping_matrix
 from acoustics_casadi.modal.modes import modal_model, room_modes
@@ -164,7 +165,7 @@ def _parse_source(name, spec, d, lengths):
     return kind, arr
 
 
-def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label):
+def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label, leak_time_s):
     lengths = np.asarray(lengths, dtype=float)
     d = lengths.size
     omega, idx = cuboid_modes(lengths, c, n_modes)
@@ -174,13 +175,15 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
         raise ModalError("a truth model needs at least one source")
     if not sensors:
         raise ModalError("a truth model needs at least one sensor")
-    cols = []
+    cols, measures = [], []
     for name, spec in sources.items():
         kind, arr = _parse_source(name, spec, d, lengths)
         if kind == "box":
             cols.append(scale * _box_integral(arr, idx, lengths))
+            measures.append(float(np.prod(arr[:, 1] - arr[:, 0])))
         else:
             cols.append(scale * _psi_at(arr[None, :], idx, lengths)[0])
+            measures.append(1.0)
     G = np.stack(cols, axis=1)
     pts = []
     for name, pos in sensors.items():
@@ -190,10 +193,12 @@ def _cuboid_modal_model(lengths, c, rho, n_modes, zeta, sources, sensors, label)
         _check_inside(name, p[None, :], lengths, "sensor")
         pts.append(p)
     S = scale[None, :] * _psi_at(np.array(pts), idx, lengths)
+    zero = (None if leak_time_s is None else
+            cuboid_compliance(V, c, measures, len(pts), leak_time_s))
     return ModalModel(omega=omega, damping=modal_damping_matrix(omega, zeta), source_coupling=G,
                       source_names=tuple(sources), sensor_shapes=S, sensor_names=tuple(sensors),
                       rho=float(rho), c=float(c), label=label,
-                      extra={"mode_indices": idx, "lengths": lengths})
+                      extra={"mode_indices": idx, "lengths": lengths}, compliance=zero)
 
 
 def _medium(c, rho, n_modes, zeta):
@@ -209,7 +214,8 @@ def _medium(c, rho, n_modes, zeta):
     return c, rho, n_modes, zeta
 
 
-def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
+def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors,
+                          leak_time_s=None) -> ModalModel:
     """Analytic modal model of a rigid-walled rectangle (paper appendix, 2-D).
 
     Parameters
@@ -229,6 +235,10 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
         ``{"point": [x, y]}``, or the bare box / point array.
     sensors : dict
         name -> ``[x, y]`` (microphone positions, m).
+    leak_time_s : float, optional
+        Include the 0 Hz (compliance) mode with this leak time constant, s (``inf``: sealed);
+        exact for the rectangle (:func:`~acoustics_casadi.modal.compliance.cuboid_compliance`).
+        None (the default) leaves it out.
 
     Returns
     -------
@@ -247,10 +257,11 @@ def rectangle_modal_model(lx, ly, c, rho, n_modes, zeta, sources, sensors) -> Mo
     lx, ly = (positive(v, k, "m", error=ModalError) for v, k in ((lx, "lx"), (ly, "ly")))
     c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly), c, rho, n_modes, zeta, sources, sensors,
-                               f"analytic rectangle {lx} m x {ly} m, {n_modes} modes")
+                               f"analytic rectangle {lx} m x {ly} m, {n_modes} modes", leak_time_s)
 
 
-def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> ModalModel:
+def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors,
+                    leak_time_s=None) -> ModalModel:
     """Analytic modal model of a rigid-walled box (paper appendix, Eqs. A.1-A.8, 3-D).
 
     Parameters
@@ -264,6 +275,8 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
         or the bare box / point array.
     sensors : dict
         name -> ``[x, y, z]`` (microphone positions, m).
+    leak_time_s : float, optional
+        As for :func:`rectangle_modal_model`.
 
     Returns
     -------
@@ -283,12 +296,14 @@ def box_modal_model(lx, ly, lz, c, rho, n_modes, zeta, sources, sensors) -> Moda
                   for v, k in ((lx, "lx"), (ly, "ly"), (lz, "lz")))
     c, rho, n_modes, zeta = _medium(c, rho, n_modes, zeta)
     return _cuboid_modal_model((lx, ly, lz), c, rho, n_modes, zeta, sources, sensors,
-                               f"analytic box {lx} m x {ly} m x {lz} m, {n_modes} modes")
+                               f"analytic box {lx} m x {ly} m x {lz} m, {n_modes} modes",
+                               leak_time_s)
 
 
 # ----------------------------------------------------------------------------- FEM truth
 def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method="auto",
-                    f_max_hz=None, mesh_label="given mesh", **eigen_options) -> ModalModel:
+                    f_max_hz=None, mesh_label="given mesh", leak_time_s=None,
+                    **eigen_options) -> ModalModel:
     """A finer FEM of the room playing the real room (a model file's ``[truth] kind = "fem"``).
 
     The same medium, wall impedances, modal damping ratio and transducers as the nominal model,
@@ -320,6 +335,8 @@ def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method
         Highest frequency the truth model is used at, Hz (warns if its modes end below it).
     mesh_label : str
         How the label and ``extra["truth_mesh"]`` describe the mesh.
+    leak_time_s : float, optional
+        Include the 0 Hz mode with this leak time constant, s (``inf``: sealed).
     **eigen_options
         Passed to the eigensolver (e.g. ``mpi_ranks``, ``hostfile``, ``solver`` for ``"slepc"``).
 
@@ -349,7 +366,7 @@ def fem_truth_model(mesh, c, rho, walls, sources, sensors, n_modes, zeta, method
     lap("assembly")
     modes = room_modes(fem, n_modes, method=method, **eigen_options)
     lap("eigen")
-    model = modal_model(fem, n_modes, zeta, modes=modes)
+    model = modal_model(fem, n_modes, zeta, modes=modes, leak_time_s=leak_time_s)
     lap("reduction")
     f_top = float(model.frequencies_hz[-1])
     if f_max_hz is not None and f_top < f_max_hz:

@@ -26,6 +26,8 @@ Keys (SI units; frequencies in Hz, times in s, levels in dB):
 * ``implementation`` (with an ``[implementation]`` table): the DSP export of one controller,
   ``export.json`` of ``implementation/`` (fs, latency, order, route, the metrics of the sampled
   loop with the truth model under the controller keys, the files).
+* ``leak`` (the truth model has the 0 Hz mode): :class:`LeakResult`, the leak time constant,
+  each design's DC loop gain and its stability across a sweep of leak time constants.
 * ``units``: :class:`Units`; ``energy`` is ``J`` for a 3-D room and ``J/m`` (per metre of
   depth) for a 2-D one.
 * ``timings_s``: :class:`Timings`; ``files``: :class:`OutputFiles`.
@@ -54,12 +56,14 @@ from acoustics_casadi.persistence.bands import (BandEdges, BandMetrics, Controll
 from acoustics_casadi.persistence.errors import PersistenceError
 from acoustics_casadi.persistence.comparison import ComparisonResult, ComparisonRow
 from acoustics_casadi.persistence.keyed import _Keyed, optional
+from acoustics_casadi.persistence.leaks import LeakDesign, LeakResult
 from acoustics_casadi.persistence.summaries import (NominalSummary, OutputFiles, Signals,
                                                     Timings, TruthSummary, Units, energy_unit)
 
 __all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "PrimaryResult",
            "OpenRoomResult", "ControllerResult", "ComparisonRow", "ComparisonResult", "RunWarning", "Signals", "NominalSummary", "TruthSummary", "Units",
-           "Timings", "OutputFiles", "RunResult", "energy_unit", "optional"]
+           "Timings", "OutputFiles", "RunResult", "LeakResult", "LeakDesign", "energy_unit",
+           "optional"]
 
 
 @dataclass
@@ -281,6 +285,10 @@ class RunResult(_Keyed):
         With ``[weights.actuator] kind = "measured"``: the fit of ``W_a`` over the additive
         uncertainty (order, margin, floor, grid, ``cover_ratio``, ``overbound_db_median`` /
         ``_max``, ``gain``, ``zeros_hz``, ``poles_hz``).
+    leak : LeakResult
+        With the 0 Hz mode in the truth model: the leak time constant, the DC loop gain of each
+        design and its stability across a sweep of leak time constants
+        (:mod:`acoustics_casadi.persistence.leaks`).
     transducers : dict
         With a ``[transducers]`` table: the loudspeaker (Thiele-Small parameters with units in
         the keys, ``fs_hz``, ``Qts``), the microphone, the control source it replaces, the
@@ -328,6 +336,7 @@ class RunResult(_Keyed):
     warnings: list = field(default_factory=list)
     implementation: dict | None = optional()
     transducers: dict | None = optional()
+    leak: LeakResult | None = optional()
     actuator_weight: dict | None = optional()
     timings_s: Timings = field(default_factory=Timings)
     files: OutputFiles | None = optional()

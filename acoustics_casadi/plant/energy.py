@@ -69,11 +69,13 @@ def energy_expression(model=None, *, K=None, M=None, rho=None):
     """
     if isinstance(model, ModalModel):
         n = model.n_modes
-        x = ca.SX.sym("x", 2 * n)
+        x = ca.SX.sym("x", model.n_states)
         omega = ca.DM(model.omega)
         xi = x[:n] / omega                   # modal amplitudes
-        xi_dot = x[n:]
+        xi_dot = x[n:2 * n]
         E = 0.5 * model.rho * (ca.sumsqr(omega * xi) + ca.sumsqr(xi_dot))
+        if model.compliance is not None:     # the mean pressure's potential energy, rho/2 xi_0'^2
+            E = E + 0.5 * model.rho * ca.sumsqr(x[2 * n:])
         return E, x
     if model is not None:
         K, M, rho = model.K, model.M, model.rho

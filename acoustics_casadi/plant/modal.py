@@ -57,6 +57,16 @@ def energy_signals(n: int) -> tuple:
     return tuple(Signal(f"e{k}", ("energy",), "sqrt(J)", "energy channel") for k in range(n))
 
 
+def room_parts(model: ModalModel, start: int) -> dict:
+    """``{"room": ...}`` (and ``"compliance"``, the 0 Hz mode's state, last of the room's) for a
+    room whose states begin at ``start``."""
+    parts = {"room": slice(start, start + model.n_states)}
+    if model.compliance is not None:
+        k = start + model.n_states - 1
+        parts["compliance"] = slice(k, k + 1)
+    return parts
+
+
 def _names(names, available, kind):
     return select(names, available, kind)
 
@@ -115,4 +125,4 @@ def modal_plant(model: ModalModel, disturbances=None, controls=None, sensors=Non
                  inputs=inputs, outputs=outputs, modal_frequencies_hz=model.frequencies_hz,
                  noise_states=slice(0, A.shape[0]), label=label or model.label,
                  description=f"{label or model.label}; {_DESCRIPTION}",
-                 parts={"room": slice(0, A.shape[0])}, model=model)
+                 parts=room_parts(model, 0), model=model)

@@ -124,7 +124,8 @@ class Plant(FrequencyResponse):
     description : str
         One sentence on the state and the channels (written with the systems files).
     parts : dict
-        Name -> slice of the state (``"room"``, ``"loudspeaker"``, ``"microphone"``, ...).
+        Name -> slice of the state (``"room"``, ``"compliance"`` (the room's 0 Hz mode, one state),
+        ``"loudspeaker"``, ``"microphone"``, ...).
     transducers : object, optional
         The loudspeaker and microphone in the plant (:class:`~acoustics_casadi.plant.
         transducers.TransducerSet`), None for a bare room.
@@ -282,6 +283,36 @@ class Plant(FrequencyResponse):
         cols = [i for i, s in enumerate(self.inputs) if not s.has("control") or i in keep_u]
         return replace(self, B=self.B[:, cols], D=self.D[:, cols],
                        inputs=tuple(self.inputs[i] for i in cols))
+
+    @property
+    def leak_time_s(self) -> float | None:
+        """The leak time constant of the room's 0 Hz mode, s (None: the plant has no such mode)."""
+        mode = getattr(self.model, "compliance", None)
+        return None if mode is None or "compliance" not in self.parts else mode.leak_time_s
+
+    def with_leak(self, leak_time_s) -> "Plant":
+        """The same plant with the 0 Hz mode's leak time constant ``leak_time_s`` (s, ``inf``:
+        sealed): one diagonal entry of ``A`` changes (see :mod:`acoustics_casadi.modal.compliance`).
+
+        Examples
+        --------
+        >>> import acoustics_casadi as ac
+        >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+        ...                                 {"s": {"point": [0.0, 0.0]}}, {"mic": [1.34, 1.11]},
+        ...                                 leak_time_s=1.0)
+        >>> plant = ac.modal_plant(room, "s")
+        >>> sealed = plant.with_leak(float("inf"))
+        >>> plant.n_states, float(plant.A[6, 6]), float(sealed.A[6, 6]), sealed.leak_time_s
+        (7, -1.0, 0.0, inf)
+        """
+        if self.leak_time_s is None:
+            raise PlantError("the plant has no 0 Hz (compliance) mode: build its modal model "
+                             "with leak_time_s (a model file: compliance_mode = true)")
+        model = self.model.with_leak(leak_time_s)
+        k = self.parts["compliance"].start
+        A = self.A.copy()
+        A[k, k] = -model.compliance.rate
+        return replace(self, A=A, model=model)
 
     def __repr__(self):
         def group(sigs):

@@ -43,7 +43,7 @@ import numpy as np
 
 from acoustics_casadi.modal.model import ModalModel
 from acoustics_casadi.plant.errors import PlantError
-from acoustics_casadi.plant.modal import energy_signals, modal_energy_output
+from acoustics_casadi.plant.modal import energy_signals, modal_energy_output, room_parts
 from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.plant.signals import Signal, select
 from acoustics_casadi.plant.transducer_models import (DEFAULT_MICROPHONE, DEFAULT_WOOFER,
@@ -96,7 +96,7 @@ class TransducerSet:
         """One line: the drivers and what the state holds."""
         spk = self.speaker
         return (f"coupled with {spk.name} (fs {spk.fs_hz:.1f} Hz, Qts {spk.Qts:.2f}) and "
-                f"{self.microphone.name}; state [Omega xi; xi'; x_d, v(, i); x_mic], inputs primary "
+                f"{self.microphone.name}; state [Omega xi; xi'(; x_0); x_d, v(, i); x_mic], inputs primary "
                 f"source strengths (1/s) and loudspeaker voltage (V), outputs microphone voltage "
                 f"(V) and y_e (|y_e|^2 = E)")
 
@@ -106,8 +106,9 @@ def _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker, microphone):
     Ar, Br, Cpr, _ = model.state_matrices()
     Cer = modal_energy_output(model)
     m2 = Ar.shape[0]
-    n = m2 // 2
-    b = model.source_coupling[:, iu] / V_src                # modal load per unit volume velocity
+    # modal load per unit volume velocity, over the room's states (zero on Omega xi; G / V_src on
+    # xi'; G_0 / V_src on the 0 Hz mode's state when the model has it)
+    b = Br[:, iu] / V_src
     rho, Sd = model.rho, speaker.Sd
     Ad, Bd, Cd, Dd = speaker.state_matrices()
     if np.any(Dd[0] != 0):
@@ -119,10 +120,10 @@ def _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker, microphone):
     A = np.zeros((N, N))
     A[rs, rs] = Ar
     # room <- cone volume velocity Q = Sd v / depth (v = Cd[0] x_d)
-    A[n:m2, ds] = np.outer(b * Sd / depth, Cd[0])
-    # cone <- force -Sd p_c, p_c = rho b^T xi'
+    A[rs, ds] = np.outer(b * Sd / depth, Cd[0])
+    # cone <- force -Sd p_c, p_c = rho b^T x_room (the mean pressure over the source region)
     A[ds, ds] = Ad
-    A[ds, n:m2] = np.outer(Bd[:, 1], -Sd * rho * b)
+    A[ds, rs] = np.outer(Bd[:, 1], -Sd * rho * b)
     # microphone <- pressure at the sensor
     p_row = Cpr[iy]
     A[ms, rs] = Bm @ p_row[None, :]
@@ -140,7 +141,7 @@ def _coupled_matrices(model, iw, iu, iy, V_src, depth, speaker, microphone):
     Ce[:, rs] = Cer
     Cx = np.zeros((1, N))
     Cx[0, m2] = 1.0                                          # x_d is the driver's first state
-    parts = {"room": rs, "loudspeaker": ds, "microphone": ms}
+    parts = room_parts(model, 0) | {"loudspeaker": ds, "microphone": ms}
     return A, Bw, Bu, Cy, Cp, Ce, Cx, parts
 
 

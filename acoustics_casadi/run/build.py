@@ -26,13 +26,15 @@ from acoustics_casadi.fem import geometry
 from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal import truth
+from acoustics_casadi.modal.modes import modal_model
 from acoustics_casadi.plant.modal import modal_plant
 from acoustics_casadi.plant.transducers import Loudspeaker, Microphone, transducer_plant
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis import weights
 
 __all__ = ["source_specs", "sensor_positions", "build_mesh", "build_fem",
-           "build_weight", "build_weights", "truth_mesh", "build_truth", "control_source_volume",
+           "build_weight", "build_weights", "truth_mesh", "leak_time", "build_nominal",
+           "build_truth", "control_source_volume",
            "build_transducers", "build_plant", "build_plants", "measured_actuator_weight"]
 
 
@@ -241,6 +243,35 @@ def _eigen_options(cfg, method) -> dict:
     return {"mpi_ranks": int(t.mpi_ranks), "hostfile": hostfile, "solver": t.slepc_solver}
 
 
+def leak_time(cfg, table: str = "truth") -> float | None:
+    """``[damping] leak_time_s`` if the ``[nominal]`` or ``[truth]`` model has the 0 Hz mode.
+
+    Examples
+    --------
+    >>> import acoustics_casadi as ac
+    >>> cfg = ac.load_model("models/paper2d.toml")
+    >>> leak_time(cfg, "nominal"), leak_time(cfg.replace(truth={"compliance_mode": False}))
+    (1.0, None)
+    """
+    return float(cfg.damping.leak_time_s) if getattr(cfg, table).compliance_mode else None
+
+
+def build_nominal(cfg, fem, modes=None):
+    """The design model of ``[nominal]``: ``n_modes`` FEM modes, the 0 Hz mode if asked for.
+
+    Parameters
+    ----------
+    cfg : ModelConfig
+        A validated model file.
+    fem : AcousticFEM
+        Its nominal FEM (:func:`build_fem`).
+    modes : ModeSet, optional
+        Already computed modes of ``fem``.
+    """
+    return modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes,
+                       leak_time_s=leak_time(cfg, "nominal"))
+
+
 def build_truth(cfg, mesh=None, method=None):
     """The truth model asked for by a model file's ``[truth]`` table.
 
@@ -274,7 +305,7 @@ def build_truth(cfg, mesh=None, method=None):
         lengths = (geo.lx, geo.ly) if geo.kind == "rectangle" else (geo.lx, geo.ly, geo.lz)
         make = truth.rectangle_modal_model if geo.kind == "rectangle" else truth.box_modal_model
         return make(*lengths, med.c, med.rho, t.n_modes, zeta, _analytic_sources(cfg),
-                    sensor_positions(cfg))
+                    sensor_positions(cfg), leak_time_s=leak_time(cfg))
     start = time.perf_counter()
     what = "given mesh"
     if mesh is None:
@@ -283,7 +314,8 @@ def build_truth(cfg, mesh=None, method=None):
     model = truth.fem_truth_model(mesh, med.c, med.rho, _walls(cfg), source_specs(cfg),
                                   sensor_positions(cfg), t.n_modes, zeta,
                                   method=method or t.eigensolver, f_max_hz=cfg.spectra.f_max_hz,
-                                  mesh_label=what, **_eigen_options(cfg, method or t.eigensolver))
+                                  mesh_label=what, leak_time_s=leak_time(cfg),
+                                  **_eigen_options(cfg, method or t.eigensolver))
     extra = dict(model.extra)
     extra["refine"] = int(t.refine)
     extra["timings_s"] = {"mesh": t_mesh} | dict(extra.get("timings_s", {}))

@@ -159,7 +159,10 @@ def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta, n_controlle
     sim, primaries, mics = simulation, list(truth.disturbances), list(truth.pressures)
     ol = sim.open_loop
     stable = {n: cl for n, cl in sim.loops.items() if sim.stable(n)}
-    f = frequency_grid(f_max_hz, n_points, [ol.poles()] + [cl.poles() for cl in stable.values()])
+    # a sealed room (the 0 Hz mode without a leak) has a pole at s = 0: the grid starts one step up
+    f_min = f_max_hz / (n_points - 1) if truth.leak_time_s == float("inf") else 0.0
+    f = frequency_grid(f_max_hz, n_points, [ol.poles()] + [cl.poles() for cl in stable.values()],
+                       f_min_hz=f_min)
     fr, n = truth.modal_frequencies_hz, n_controlled
     energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(primaries)}
     pressure = {"open": to_db(pressure_spectrum(ol, f, mics, 0))}

@@ -48,14 +48,15 @@ from acoustics_casadi.config.cost import check_cost
 from acoustics_casadi.config.loading import load_model
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
-from acoustics_casadi.modal.modes import compute_modes, modal_model
+from acoustics_casadi.modal.modes import compute_modes
 from acoustics_casadi.persistence.files import check_output
 from acoustics_casadi.persistence.results import RunResult
-from acoustics_casadi.run.build import (build_fem, build_plants, build_truth, build_weight,
-                                        build_weights, measured_actuator_weight)
+from acoustics_casadi.run.build import (build_fem, build_nominal, build_plants, build_truth,
+                                        build_weight, build_weights, measured_actuator_weight)
 from acoustics_casadi.run.designs import (Design, Transducers, design_controllers, design_requests,
                                           needs_weights)
 from acoustics_casadi.run.errors import RunError
+from acoustics_casadi.run.leaks import leak_stage
 from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
                                            evaluate_controller, simulate, spectra, truth_zeta)
 from acoustics_casadi.run.implementation import check_implementation
@@ -195,7 +196,7 @@ def _models(cfg, progress, nominal):
             fem = _fem(cfg)
         with progress.stage("modes", f"{cfg.nominal.n_modes} nominal FEM modes, truth model"):
             modes = compute_modes(fem, cfg.nominal.n_modes)
-            nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio, modes=modes)
+            nominal = build_nominal(cfg, fem, modes)
             truth = _truth(cfg)
     else:
         progress.timings.setdefault("assembly", 0.0)
@@ -263,6 +264,8 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
     with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
         spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta,
                        plants[0].n_modes)
+    with progress.stage("leaks", "every design with the truth across the 0 Hz mode's leak"):
+        leak, leak_warnings = leak_stage(plants[1], designs, nominal.compliance is not None)
     comparison, req = None, _comparison_request(requests)
     if req is not None and (compare if compare is not None else len(tr.controls) > 1):
         with progress.stage("comparison", "MIMO against every single loudspeaker (largest alpha)"):
@@ -273,6 +276,8 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
     results = summarize(cfg, plants[0], plants[1], designs, sim, spec, comparison,
                         progress.timings, dim)
     results.actuator_weight = weight_fit
+    results.leak = leak
+    results.warnings.extend(leak_warnings)
     for w in results.warnings:
         progress.warning(w.category, w.message)
     return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,

@@ -8,9 +8,8 @@ import numpy as np
 from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.robustness_fem import FEMTruth
 from acoustics_casadi.core.version import __version__
-from acoustics_casadi.modal.modes import modal_model
-from acoustics_casadi.run.build import (build_fem, build_plant, build_plants, build_transducers,
-                                        build_truth, build_weights, truth_mesh)
+from acoustics_casadi.run.build import (build_fem, build_nominal, build_plant, build_plants,
+                                        build_transducers, build_truth, build_weights, truth_mesh)
 from acoustics_casadi.studies.errors import StudyError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -48,7 +47,7 @@ def design(cfg, alpha, truth_model=None):
     """
     signals_of(cfg)
     fem = build_fem(cfg)
-    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    nominal = build_nominal(cfg, fem)
     measured = cfg.weights.actuator is not None and cfg.weights.actuator.kind == "measured"
     if truth_model is None and measured:                 # W_a is fitted over |truth - nominal|
         truth_model = build_truth(cfg)
