@@ -13,7 +13,7 @@ PAPER = (Path(__file__).resolve().parents[1] / "models" / "paper2d.toml").read_t
 def _small(tmp_path, text=None):
     """The paper model with a shorter horizon, a coarser spectrum and a single alpha (fast)."""
     text = (text or PAPER).replace("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]")
-    text = text.replace("duration_s = 1.5", "duration_s = 0.4").replace("n_samples = 3000", "n_samples = 400")
+    text = text.replace("duration_s = 7.0", "duration_s = 0.4").replace("n_samples = 7000", "n_samples = 400")
     text = text.replace("n_points = 4000", "n_points = 400")
     p = tmp_path / "small.toml"
     p.write_text(text)
@@ -136,7 +136,7 @@ def test_sigint_during_simulation(tmp_path):
     import time
 
     text = _edited(PAPER, ("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"),
-                   ("duration_s = 1.5", "duration_s = 60.0"), ("n_samples = 3000", "n_samples = 6000"))
+                   ("duration_s = 7.0", "duration_s = 60.0"), ("n_samples = 7000", "n_samples = 6000"))
     model = tmp_path / "long.toml"
     model.write_text(text)
     out = tmp_path / "out"
@@ -185,16 +185,17 @@ def test_mesh_files_go_along(tmp_path):
 
 
 def test_strict_exit_code_follows_the_warning_threshold(tmp_path, capsys):
-    """paper2d at α = 0.5 raises the microphone pressure by about 6.8 dB below mode 1: a warning
+    """paper2d at α = 0.5 raises the microphone pressure by about 9.3 dB below mode 1: a warning
     with the default 3 dB threshold (``--strict``: exit 3), none with a 10 dB one (exit 0)."""
     strict = _small(tmp_path)
     assert main(["run", str(strict), "--out", str(tmp_path / "a"), "--no-figures", "--strict"]) == 3
     err = capsys.readouterr().err
     assert "warning (increase): hinf_alpha0.5: the pressure at microphone mic" in err
-    # a horizon long enough for the open room's decay (a 0.4 s one is itself a warning now)
+    # a horizon long enough for the open room's decay (a 0.4 s one is itself a warning): the 0 Hz
+    # mode's 4.7 s
     lenient = _small(tmp_path, PAPER + "\n[report]\nmax_increase_db = 10.0\n")
-    lenient.write_text(lenient.read_text().replace("duration_s = 0.4", "duration_s = 1.0")
-                       .replace("n_samples = 400", "n_samples = 1000"))
+    lenient.write_text(_edited(lenient.read_text(), ("duration_s = 0.4", "duration_s = 7.0"),
+                               ("n_samples = 400", "n_samples = 2000")))
     assert main(["run", str(lenient), "--out", str(tmp_path / "b"), "--no-figures", "--strict",
                  "--quiet"]) == 0
     res = json.loads((tmp_path / "b" / "results.json").read_text())

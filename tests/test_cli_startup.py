@@ -81,8 +81,8 @@ def test_sigterm_is_one_line_and_143(tmp_path):
 
 def _small_model(tmp_path):
     text = (ROOT / "models" / "paper2d.toml").read_text()
-    for a, b in (("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"), ("duration_s = 1.5", "duration_s = 0.4"),
-                 ("n_samples = 3000", "n_samples = 400"), ("n_points = 4000", "n_points = 400")):
+    for a, b in (("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"), ("duration_s = 7.0", "duration_s = 0.4"),
+                 ("n_samples = 7000", "n_samples = 400"), ("n_points = 4000", "n_points = 400")):
         text = text.replace(a, b)
     p = tmp_path / "small.toml"
     p.write_text(text)

@@ -196,8 +196,9 @@ def test_humidity_outside_cramers_range(monkeypatch):
 
 
 def test_the_decay_estimate_bounds_the_measured_open_room_decay():
-    """T60 ~ 3 ln 10 / (zeta omega_1) of the slowest (first) mode: an upper bound of the open
-    room's measured 60 dB decay (the other modes decay faster), within a factor 2."""
+    """T60 ~ 3 ln 10 / (zeta omega_1) of the slowest (first) mode, or 3 ln 10 tau of the 0 Hz mode
+    when it is slower: an upper bound of the open room's measured 60 dB decay (the other modes
+    decay faster, the 0 Hz mode's energy starts below the peak), within a factor 2."""
     from acoustics_casadi.analysis.loops import open_loop
     from acoustics_casadi.plant.modal import modal_plant
     from acoustics_casadi.analysis.timeresponse import impulse_energy
@@ -205,17 +206,20 @@ def test_the_decay_estimate_bounds_the_measured_open_room_decay():
 
     cfg = load("paper2d")
     assert first_mode_hz(cfg) == pytest.approx(340.0 / 2.8)
-    r = impulse_energy(open_loop(modal_plant(model_truth("paper2d"), "primary", sensors="mic")), duration_s=3.0,
-                       n_samples=3000)
-    measured = r.decay_time_60db_s
-    t60 = decay_time_estimate_s(cfg)
-    assert measured <= t60 <= 2 * measured
+    truth = model_truth("paper2d")
+    for room, t_end in ((truth, 12.0), (truth.without_compliance(), 3.0)):
+        r = impulse_energy(open_loop(modal_plant(room, "primary", sensors="mic")),
+                           duration_s=t_end, n_samples=3000)
+        measured = r.decay_time_60db_s
+        t60 = decay_time_estimate_s(cfg if room.compliance else
+                                    cfg.replace(truth={"compliance_mode": False}))
+        assert measured <= t60 <= 2 * measured
 
 
 def test_a_short_or_coarse_response_warns():
-    text = _swap("duration_s = 1.5 ", "duration_s = 0.3 ")
+    text = _swap("duration_s = 7.0 ", "duration_s = 0.3 ")
     assert "short_response" in _categories(text)
-    text = _swap("n_samples = 3000 ", "n_samples = 50 ")
+    text = _swap("n_samples = 7000 ", "n_samples = 50 ")
     warns = [m for c, m in model_warnings(parse_model(text)) if c == "short_response"]
     assert len(warns) == 1 and "n_samples = 50" in warns[0]
 

@@ -131,10 +131,10 @@ def test_every_shipped_model_lies_inside_the_ranges(path):
     ("ripple_db = 0.5", "ripple_db = 1e-300", "ripple_db = 1e-300 dB is outside 0.01 ... 3 dB"),
     ("control_weight = 2e-3 ", "control_weight = 1e-300 ",
      "lqg.control_weight: control_weight = 1e-300 is outside 1e-10 ... 1e+10"),
-    ("n_samples = 3000 ", "n_samples = 1000000000000000000000000000000 ",
+    ("n_samples = 7000 ", "n_samples = 1000000000000000000000000000000 ",
      "simulation.n_samples: n_samples = 1e+30 is outside 10 ... 1e+07"),
-    ("n_samples = 3000 ", "n_samples = 2 ", "n_samples = 2 is outside 10 ... 1e+07"),
-    ("duration_s = 1.5 ", "duration_s = 1e-300 ", "duration_s = 1e-300 s is outside 0.001"),
+    ("n_samples = 7000 ", "n_samples = 2 ", "n_samples = 2 is outside 10 ... 1e+07"),
+    ("duration_s = 7.0 ", "duration_s = 1e-300 ", "duration_s = 1e-300 s is outside 0.001"),
     ("f_max_hz = 1000.0", "f_max_hz = 1e-300", "f_max_hz = 1e-300 Hz is outside 1 ... 100000"),
     ("f_max_hz = 1000.0", "f_max_hz = 100.0", "spectra.f_max_hz: f_max_hz = 100 Hz is not above "
                                               "the room's first mode (about 121.4 Hz)"),

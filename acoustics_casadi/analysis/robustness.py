@@ -23,6 +23,9 @@ processes) with any of the keys
 ``obstacle``
     A box ``[[xmin, xmax], ...]`` (m) of furniture removed from the mesh (FEM truths,
     :class:`acoustics_casadi.analysis.robustness_fem.FEMTruth`).
+``leak_time_s``
+    The time constant of the leak of the room's 0 Hz mode, s (``inf``: sealed; a truth built
+    with the mode, :mod:`acoustics_casadi.modal.compliance`).
 
 A *truth factory* is a callable ``truth(perturbation) -> ModalModel``
 (:class:`CuboidTruth` for the analytic rectangle and box). :class:`LoopEvaluator` makes the
@@ -63,7 +66,7 @@ T_DESIGN_DEGC = air.T_DESIGN_DEGC
 RH_DESIGN_PCT = air.RH_DESIGN_PCT
 
 PERTURBATION_KEYS = ("temperature_degC", "relative_humidity_pct", "damping_factor",
-                     "dimension_factor", "wall_factor", "offsets", "obstacle")
+                     "dimension_factor", "wall_factor", "offsets", "obstacle", "leak_time_s")
 
 
 def speed_of_sound(T_degC, rh_percent=0.0) -> np.ndarray:
@@ -108,6 +111,19 @@ def _check_perturbation(p):
     for key in ("damping_factor", "dimension_factor", "wall_factor"):
         if key in p and not (np.isfinite(p[key]) and p[key] > 0):
             raise AnalysisError(f"{key} must be finite and > 0, got {p[key]!r}")
+    if "leak_time_s" in p and not float(p["leak_time_s"]) > 0:
+        raise AnalysisError(f"leak_time_s must be > 0 s (inf: sealed), got {p['leak_time_s']!r}")
+
+
+def leak_of(truth, p) -> float | None:
+    """The leak time constant of a perturbed truth: ``p["leak_time_s"]`` or the factory's own
+    (None: a truth without the 0 Hz mode, which cannot take a leak perturbation)."""
+    if "leak_time_s" not in p:
+        return truth.leak_time_s
+    if truth.leak_time_s is None:
+        raise AnalysisError("the truth has no 0 Hz mode: a leak perturbation needs a truth built "
+                            "with one ([truth] compliance_mode = true)")
+    return float(p["leak_time_s"])
 
 
 def _shift_inside(lo, hi, d, L):
@@ -138,6 +154,8 @@ class CuboidTruth:
         name -> ``[x, ...]``.
     T_design : float
         Temperature of the design, degC.
+    leak_time_s : float, optional
+        The 0 Hz mode's leak time constant, s (None: no 0 Hz mode).
     """
 
     lengths: tuple
@@ -148,11 +166,13 @@ class CuboidTruth:
     sources: dict
     sensors: dict
     T_design: float = T_DESIGN_DEGC
+    leak_time_s: float | None = None
 
     def describe(self) -> dict:
         return {"kind": "analytic", "lengths": list(self.lengths), "c": self.c, "rho": self.rho,
                 "n_modes": self.n_modes, "zeta": self.zeta, "sources": self.sources,
-                "sensors": self.sensors, "T_design": self.T_design}
+                "sensors": self.sensors, "T_design": self.T_design,
+                "leak_time_s": self.leak_time_s}
 
     def __call__(self, perturbation: dict | None = None):
         p = dict(perturbation or {})
@@ -186,9 +206,12 @@ class CuboidTruth:
         for name, pos in self.sensors.items():
             d = np.asarray(offsets.get(name, np.zeros(L.size)), dtype=float)
             sensors[name] = np.clip(np.asarray(pos, dtype=float) * k + d, 0.0, L)
+        tau = leak_of(self, p)
         if L.size == 2:
-            return rectangle_modal_model(L[0], L[1], c, self.rho, self.n_modes, zeta, sources, sensors)
-        return box_modal_model(L[0], L[1], L[2], c, self.rho, self.n_modes, zeta, sources, sensors)
+            return rectangle_modal_model(L[0], L[1], c, self.rho, self.n_modes, zeta, sources,
+                                         sensors, leak_time_s=tau)
+        return box_modal_model(L[0], L[1], L[2], c, self.rho, self.n_modes, zeta, sources, sensors,
+                               leak_time_s=tau)
 
 
 @dataclass(frozen=True)

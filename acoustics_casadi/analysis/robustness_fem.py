@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.robustness import (T_DESIGN_DEGC, AnalysisError, _check_perturbation,
-                                                  truth_c)
+                                                  leak_of, truth_c)
 from acoustics_casadi.fem.mesh import Mesh, boundary_facets
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal.modes import modal_model
@@ -70,6 +70,8 @@ class FEMTruth:
         name -> coordinates, m.
     T_design : float
         degC.
+    leak_time_s : float, optional
+        The 0 Hz mode's leak time constant, s (None: no 0 Hz mode).
     """
 
     mesh: Mesh
@@ -81,6 +83,7 @@ class FEMTruth:
     sources: dict
     sensors: dict
     T_design: float = T_DESIGN_DEGC
+    leak_time_s: float | None = None
 
     def describe(self) -> dict:
         h = hashlib.sha256(np.ascontiguousarray(self.mesh.points).tobytes()
@@ -88,7 +91,7 @@ class FEMTruth:
         return {"kind": "fem", "mesh_sha256": h, "c": self.c, "rho": self.rho,
                 "walls": {k: repr(v) for k, v in self.walls.items()}, "n_modes": self.n_modes,
                 "zeta": self.zeta, "sources": self.sources, "sensors": self.sensors,
-                "T_design": self.T_design}
+                "T_design": self.T_design, "leak_time_s": self.leak_time_s}
 
     def __call__(self, perturbation: dict | None = None):
         p = dict(perturbation or {})
@@ -118,4 +121,4 @@ class FEMTruth:
         walls = {t: z * p.get("wall_factor", 1.0) for t, z in self.walls.items()}
         fem = AcousticFEM(mesh, c=c, rho=self.rho, walls=walls, sources=sources, sensors=sensors)
         zeta = self.zeta * p.get("damping_factor", 1.0)
-        return modal_model(fem, self.n_modes, zeta)
+        return modal_model(fem, self.n_modes, zeta, leak_time_s=leak_of(self, p))

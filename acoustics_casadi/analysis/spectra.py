@@ -37,6 +37,12 @@ __all__ = ["frequency_grid", "transfer_response", "energy_spectrum", "pressure_s
            "open_loop_peak_hz"]
 
 
+#: The spectra are drawn on a logarithmic frequency axis from ``f_max / LOG_SPAN`` to ``f_max``
+#: (the 0 Hz mode's region below mode 1 and the modes both in view); the run's grid holds
+#: log-spaced points there.
+LOG_SPAN = 200.0
+
+
 def to_db(s) -> np.ndarray:
     """``10 log10(s)`` (power quantity), with zeros mapped to -300 dB."""
     return 10.0 * np.log10(np.maximum(np.asarray(s, dtype=float), 1e-30))

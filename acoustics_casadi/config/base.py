@@ -29,14 +29,18 @@ def _tupled(value):
 
 
 def _f(default=..., *, doc: str, unit: str = "", range: tuple | None = None, hint: str = "",
-       **constraints):
+       infinite: str = "", **constraints):
     """A field with its description and unit (``...``: required).
 
     ``range = (lo, hi)``: the physical range of a number (of every number of an array, of
     ``|z|`` of a complex value), inclusive, in ``unit``; ``hint`` is added to the message of a
-    value outside it (a likely cause, e.g. millimetres typed as metres).
+    value outside it (a likely cause, e.g. millimetres typed as metres). ``infinite``: what
+    ``inf`` means for this field (e.g. "a sealed room"); then ``inf`` is accepted beside the range.
     """
     extra = {"unit": unit}
+    if infinite:
+        extra["infinite"] = infinite
+        constraints["allow_inf_nan"] = True
     if range is not None:
         extra["range"] = (range[0], range[1])
         extra["hint"] = hint
@@ -107,6 +111,8 @@ class Table(BaseModel):
                 continue
             lo, hi = extra["range"]
             for path, x in _numbers(getattr(self, key)):
+                if extra.get("infinite") and x == float("inf"):
+                    continue
                 if not lo <= x <= hi:
                     name = key + "".join(f"[{p}]" if isinstance(p, int) else f".{p}"
                                          for p in path)

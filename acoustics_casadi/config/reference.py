@@ -97,6 +97,8 @@ def _allowed(field) -> str:
     if "range" in extra:                      # the physical range (Table._in_range checks it)
         lo, hi = extra["range"]
         parts.append(f"{fmt_number(lo)} ... {fmt_number(hi)}")
+    if extra.get("infinite"):
+        parts.append(f"inf ({extra['infinite']})")
 
     for a in _args(annotation) if _is_optional(annotation) else [annotation]:
         a, m = _unwrap(a)

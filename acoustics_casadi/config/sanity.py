@@ -75,16 +75,23 @@ def first_mode_hz(cfg) -> float | None:
 
 
 def decay_time_estimate_s(cfg) -> float | None:
-    """The open room's 60 dB energy decay time from the modal damping ratio, s.
+    """The open room's 60 dB energy decay time from the modal damping ratio and the leak, s.
 
     ``E ~ exp(-2 zeta omega_1 t)`` falls 60 dB in ``T60 = 3 ln(10) / (zeta omega_1)`` with the
-    first mode's ``omega_1 = 2 pi f_1``; None without a modal damping ratio or a first mode.
+    first mode's ``omega_1 = 2 pi f_1``; the 0 Hz mode's energy ``~ exp(-2 t / tau)`` in
+    ``3 ln(10) tau`` (an upper bound: it starts below the peak). The longer of the two (the leak
+    only in a room without absorbing walls, whose own leak is not known here, and not for a sealed
+    room, which never decays); None without a modal damping ratio or a first mode.
     """
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else cfg.damping.modal_ratio
     f1 = first_mode_hz(cfg)
     if not zeta or f1 is None:
         return None
-    return 3.0 * math.log(10.0) / (zeta * 2.0 * math.pi * f1)
+    t60 = 3.0 * math.log(10.0) / (zeta * 2.0 * math.pi * f1)
+    tau = cfg.damping.leak_time_s
+    if cfg.truth.compliance_mode and not cfg.damping.walls and math.isfinite(tau):
+        t60 = max(t60, 3.0 * math.log(10.0) * tau)
+    return t60
 
 
 def _weights(cfg, f1) -> list[tuple[str, str]]:

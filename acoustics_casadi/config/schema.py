@@ -115,7 +115,8 @@ class DampingConfig(Table):
                                       "over-pressure escape: the decay of the 0 Hz (compliance) "
                                       "mode; about 0.1 s for a leaky room, seconds for a sealed "
                                       "car cabin or studio; inf for a sealed room",
-                             unit="s", gt=0, allow_inf_nan=True, range=(1e-3, float("inf")))
+                             unit="s", gt=0, range=(1e-3, 1e4), infinite="a sealed room",
+                             hint="or inf for a sealed room")
 
 
 class SourceConfig(Table):

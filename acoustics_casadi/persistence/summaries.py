@@ -159,6 +159,9 @@ class Timings(_Keyed):
         The loops with the truth model and ``E(t)`` after each primary source's impulse, s.
     spectra : float
         The energy and pressure spectra and their metrics, s.
+    leaks : float
+        Every design closed with the truth across the 0 Hz mode's leak, s (only when the truth
+        has the mode).
     comparison : float
         The single-loudspeaker comparison, s (only when it ran).
     implementation : float
@@ -176,6 +179,7 @@ class Timings(_Keyed):
     synthesis: float = 0.0
     simulation: float = 0.0
     spectra: float = 0.0
+    leaks: float | None = optional()
     comparison: float | None = optional()
     implementation: float | None = optional()
     figures: float | None = optional()

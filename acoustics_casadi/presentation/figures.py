@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from acoustics_casadi.analysis.spectra import LOG_SPAN
 from acoustics_casadi.presentation.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
                                         save_figure)
 
@@ -193,13 +194,18 @@ class FigureWriter:
     def _spectrum_axes(self, ax, f, curves, truth_hz, span, f_lines):
         for k, c in enumerate(curves):
             ax.plot(f, c.data, color=c.color, lw=1.0 if k else 1.1, label=c.label)
-        data = np.concatenate([np.ravel(c.data) for c in curves])
+        seen = f >= f[-1] / LOG_SPAN
+        data = np.concatenate([np.atleast_2d(c.data)[:, seen].ravel() for c in curves])
         data = data[np.isfinite(data) & (data > -250)]
         hi, lo = float(np.max(data)), float(np.min(data))
         for k, fm in enumerate(f_lines):             # band edges: dashed, then dash-dotted
             fm, label = fm if isinstance(fm, tuple) else (fm, None)
             ax.axvline(fm, color="0.55", ls=("--", "-.")[k % 2], lw=0.7, label=label)
-        ax.set_xlim(f[0], f[-1])
+        # logarithmic in frequency, from f_max / 200: the 0 Hz mode's region below mode 1 and the
+        # modes above it both in view
+        ax.set_xscale("log")
+        ax.set_xlim(max(f[f > 0][0], f[-1] / LOG_SPAN), f[-1])
+        ax.xaxis.set_major_formatter(lambda x, pos: f"{x:g}")   # 10, 100, 1000 (Hz)
         ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
         if truth_hz is not None and len(truth_hz):
             mode_axis(ax, truth_hz, label="truth-model mode number")

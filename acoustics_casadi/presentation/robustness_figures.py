@@ -16,12 +16,16 @@ __all__ = ["write_figures"]
 
 _LABELS = {"temperature": "temperature (°C)", "damping": "modal damping factor",
            "dimensions": "room dimension factor", "position": "position offset radius (m)",
-           "humidity": "relative humidity (%)", "walls": "wall impedance factor"}
+           "humidity": "relative humidity (%)", "walls": "wall impedance factor",
+           "leak": "leak time constant of the 0 Hz mode τ (s)"}
 _SIZE = (7.5, 4.2)                 # inches: 1500 x 840 pixels at 200 dpi
 
 
 def _sweep_figure(plt, path, name, sweep, margins):
-    v = np.asarray(sweep["values"], dtype=float)
+    v = np.asarray([np.nan if x is None else x for x in sweep["values"]], dtype=float)
+    if name == "leak":                      # the sealed room (inf) drawn one decade beyond the grid
+        finite = v[np.isfinite(v)]
+        v = np.where(np.isfinite(v), v, 10 * finite.max())
     rows = sweep["metrics"]
     red = np.array([np.nan if r["reduction_db_at_mode1"] is None else r["reduction_db_at_mode1"]
                     for r in rows])
@@ -34,6 +38,9 @@ def _sweep_figure(plt, path, name, sweep, margins):
         ax.plot(v[~stable], np.zeros((~stable).sum()), "rx", ms=10, label="unstable with the truth")
     ax.axvline(sweep["nominal"], color="0.5", lw=0.8, label="design point")
     ax.set_xlabel(_LABELS.get(name, name))
+    if name == "leak":
+        ax.set_xscale("log")
+        ax.annotate("sealed", (v[-1], 0), textcoords="offset points", xytext=(0, 8), ha="center")
     ax.set_ylabel("level change (dB)")
     bound = " (margins bounded by the search range)" if margins["bounded_by_range"] else ""
     ax.set_title(f"Robustness to {name}{bound}")

@@ -21,8 +21,9 @@ import numpy as np
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.metrics import Bands, frequency_bands, increase_metrics
 from acoustics_casadi.core.parallel import fork_split
-from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, pressure_metrics,
-                                               pressure_spectrum, spectrum_metrics, to_db)
+from acoustics_casadi.analysis.spectra import (LOG_SPAN, energy_spectrum, frequency_grid,
+                                               pressure_metrics, pressure_spectrum,
+                                               spectrum_metrics, to_db)
 from acoustics_casadi.analysis.timeresponse import impulse_energy
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.results import BandMetrics, ComparisonResult, ComparisonRow
@@ -163,6 +164,8 @@ def spectra(truth, simulation: Simulation, f_max_hz, n_points, zeta, n_controlle
     f_min = f_max_hz / (n_points - 1) if truth.leak_time_s == float("inf") else 0.0
     f = frequency_grid(f_max_hz, n_points, [ol.poles()] + [cl.poles() for cl in stable.values()],
                        f_min_hz=f_min)
+    # log-spaced points below mode 1, where the 0 Hz mode acts (the figures' log axis)
+    f = np.union1d(f, np.geomspace(f_max_hz / LOG_SPAN, truth.modal_frequencies_hz[0], 100))
     fr, n = truth.modal_frequencies_hz, n_controlled
     energy = {p: {"open": to_db(energy_spectrum(ol, f, i))} for i, p in enumerate(primaries)}
     pressure = {"open": to_db(pressure_spectrum(ol, f, mics, 0))}

@@ -264,8 +264,10 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
     with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
         spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta,
                        plants[0].n_modes)
-    with progress.stage("leaks", "every design with the truth across the 0 Hz mode's leak"):
-        leak, leak_warnings = leak_stage(plants[1], designs, nominal.compliance is not None)
+    leak, leak_warnings = None, []
+    if plants[1].leak_time_s is not None:
+        with progress.stage("leaks", "every design with the truth across the 0 Hz mode's leak"):
+            leak, leak_warnings = leak_stage(plants[1], designs, nominal.compliance is not None)
     comparison, req = None, _comparison_request(requests)
     if req is not None and (compare if compare is not None else len(tr.controls) > 1):
         with progress.stage("comparison", "MIMO against every single loudspeaker (largest alpha)"):

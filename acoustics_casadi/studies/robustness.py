@@ -10,6 +10,9 @@ closes it with perturbed analytic truth models (:mod:`acoustics_casadi.analysis.
   (%, at the design temperature; searched over the physical 0 ... 100 %);
 * for each, the robust-stability margin either side of the design by bisection, searched over
   the sweep's ``*_search`` range, flagged ``bounded_by_range`` when no unstable loop lies inside;
+* the leak of the room's 0 Hz mode (a truth with the mode): the loop closed at every leak time
+  constant from 0.05 s to the sealed room, the *leak margin* the stretch around the design's
+  leak where it stays stable;
 * a Monte Carlo over the combination (temperature, positions, damping);
 * the small-gain check of the paper's Eqs. 5-6 (``Delta`` against ``W_a``).
 
@@ -31,6 +34,7 @@ import control
 import numpy as np
 
 from acoustics_casadi.analysis import robustness as rb
+from acoustics_casadi.analysis.leaks import LEAK_SWEEP_S
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.atomic import probe_writable
@@ -145,7 +149,7 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     >>> study = compute_robustness(cfg)
     >>> d = study.data
     >>> d["nominal_sample"]["stable"], sorted(d["margins"]), d["monte_carlo"]["n"], len(study.samples)
-    (True, ['damping', 'dimensions', 'position', 'temperature'], 4, 4)
+    (True, ['damping', 'dimensions', 'leak', 'position', 'temperature'], 4, 4)
     """
     opt = options or cfg.robustness or RobustnessOptions()     # default: the model file's table
     progress = progress or Progress(quiet=True)
@@ -183,6 +187,9 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
         for name, (make, values, nom, search, tol) in _sweep_specs(opt, truth, moved, dim).items():
             out["sweeps"][name], out["margins"][name] = _sweep_block(runner, name, make, values, nom,
                                                                      search, tol, progress)
+        if truth.leak_time_s is not None:
+            out["sweeps"]["leak"], out["margins"]["leak"] = _leak_block(runner, truth.leak_time_s,
+                                                                        progress)
         if opt.obstacles:
             with progress.stage("obstacles", f"{len(opt.obstacles)} boxes of furniture"):
                 out["obstacles"] = obstacle_study(runner, opt.obstacles)
@@ -193,6 +200,37 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                          "seconds": time.perf_counter() - t0}
     out["small_gain"], curves = _small_gain(cfg, nominal, truth_plant, d, ctrl, sens)
     return RobustnessStudy(data=out, samples=samples, results=results, small_gain_curves=curves)
+
+
+def _leak_block(runner, tau0, progress):
+    """The leak sweep (:data:`~acoustics_casadi.analysis.leaks.LEAK_SWEEP_S` and the design's
+    ``tau``, to the sealed room) and its margin: the stretch of the grid around the design's leak
+    where the loop stays stable (``inside``), and the first unstable grid value beyond it
+    (``outside``; None when the end of the grid is reached, ``bounded_by_range``)."""
+    values = sorted(set(LEAK_SWEEP_S) | {float(tau0)})
+    with progress.stage("sweep leak", f"{len(values)} leak time constants, "
+                                      f"{values[0]:g} s to the sealed room"):
+        rows = rb.sweep(runner, lambda v: [{"leak_time_s": float(v)}], values)
+    ok = [r["stable"] for r in rows]
+    k0 = values.index(float(tau0))
+    lo = hi = k0
+    while lo > 0 and ok[lo - 1]:
+        lo -= 1
+    while hi < len(ok) - 1 and ok[hi + 1]:
+        hi += 1
+    margins = {"margin_below_s": tau0 - values[lo], "inside_below": values[lo],
+               "outside_below": values[lo - 1] if lo > 0 else None,
+               "bounded_by_range_below": lo == 0,
+               "margin_above_s": values[hi] - tau0, "inside_above": values[hi],
+               "outside_above": values[hi + 1] if hi < len(ok) - 1 else None,
+               "bounded_by_range_above": hi == len(ok) - 1}
+    margins |= {"bounded_by_range": margins["bounded_by_range_below"] and
+                margins["bounded_by_range_above"], "always_stable": all(ok),
+                "search_range": [values[0], values[-1]], "tolerance": None}
+    for side in ("below", "above"):
+        progress.note(f"leak: {margin_text('leak', side, margins)}")
+    return {"parameter": "leak_time_s", "unit": "s", "values": values, "stable": ok,
+            "metrics": rows, "nominal": float(tau0)}, margins
 
 
 def _sweep_specs(opt, truth, moved, dim) -> dict:

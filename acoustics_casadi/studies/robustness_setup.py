@@ -9,7 +9,8 @@ from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.robustness_fem import FEMTruth
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.run.build import (build_fem, build_nominal, build_plant, build_plants,
-                                        build_transducers, build_truth, build_weights, truth_mesh)
+                                        build_transducers, build_truth, build_weights, leak_time,
+                                        truth_mesh)
 from acoustics_casadi.studies.errors import StudyError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -92,14 +93,16 @@ def truth_factory(cfg):
     sources = _cuboid_sources(cfg)
     sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
     return rb.CuboidTruth(tuple(map(float, lengths)), float(cfg.medium.c), float(cfg.medium.rho),
-                          int(t.n_modes), float(zeta), sources, sensors)
+                          int(t.n_modes), float(zeta), sources, sensors,
+                          leak_time_s=leak_time(cfg))
 
 
 def _fem_truth_factory(cfg, zeta):
     mesh, _ = truth_mesh(cfg)
     sensors = {s.name: list(map(float, s.position)) for s in cfg.sensors}
     return FEMTruth(mesh, float(cfg.medium.c), float(cfg.medium.rho), dict(cfg.damping.walls or {}),
-                    int(cfg.truth.n_modes), float(zeta or 0.0), _cuboid_sources(cfg), sensors)
+                    int(cfg.truth.n_modes), float(zeta or 0.0), _cuboid_sources(cfg), sensors,
+                    leak_time_s=leak_time(cfg))
 
 
 def _cuboid_sources(cfg):

@@ -7,10 +7,11 @@ __all__ = ["SWEEP_UNITS", "margin_text", "monte_carlo_text", "report_markdown"]
 
 SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping_factor", "factor"),
                "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m"),
-               "walls": ("wall_factor", "factor"), "humidity": ("relative_humidity_pct", "percent")}
+               "walls": ("wall_factor", "factor"), "humidity": ("relative_humidity_pct", "percent"),
+               "leak": ("leak_time_s", "s")}
 
 
-_UNIT_TEXT = {"degC": " °C", "factor": "×", "m": " m", "percent": " %"}
+_UNIT_TEXT = {"degC": " °C", "factor": "×", "m": " m", "percent": " %", "s": " s"}
 
 
 def margin_text(name: str, side: str, margins: dict) -> str:
@@ -37,6 +38,12 @@ def margin_text(name: str, side: str, margins: dict) -> str:
         return "n/a"
     u = _UNIT_TEXT.get(unit, f" {unit}")
     where = "down to" if side == "below" else "up to"
+    if name == "leak":                              # a grid, not a bisection; inf is the sealed room
+        value = "the sealed room" if last == float("inf") else f"{last:.4g} s"
+        out = margins.get(f"outside_{side}")
+        end = ("the end of the sweep" if out is None else
+               f"unstable at {'the sealed room' if out == float('inf') else f'{out:.4g} s'}")
+        return f"stable {where} {value} ({end})"
     if unit == "factor":
         value = f"{last:.3g}× the design value"
         tail = ""
