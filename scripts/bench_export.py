@@ -44,15 +44,15 @@ def main():
                       ("auto order", {"auto_order": True})):
         with tempfile.TemporaryDirectory() as tmp:
             t = time.perf_counter()
-            impl, info = export_design(gp, truth, Path(tmp) / "dsp", args.fs, args.latency,
-                                       controller_name=f"hinf_alpha{gp.alpha:g}", **common, **kw)
+            result = export_design(gp, truth, Path(tmp) / "dsp", args.fs, args.latency,
+                                   controller_name=f"hinf_alpha{gp.alpha:g}", **common, **kw)
             dt = time.perf_counter() - t
-        m = info["metrics"]
-        steps = ", ".join(f"{k} {v:.2f}" for k, v in info["timings_s"].items() if k != "total")
-        print(f"export ({label}): {dt:.2f} s (target < 5 s) -- order {info['order']}, "
-              f"{info['sos_sections']} sections, mode 1 {m['reduction_db_at_mode1']:.2f} dB, "
-              f"residual band {m['max_increase_db_residual']:+.2f} dB, stable "
-              f"{m['stable_with_truth']}; steps (s): {steps}")
+        m = result.metrics
+        steps = ", ".join(f"{k} {v:.2f}" for k, v in result.timings_s.items() if k != "total")
+        print(f"export ({label}): {dt:.2f} s (target < 5 s) -- order {result.order}, "
+              f"{result.sos_sections} sections, mode 1 {m.reduction_db_at_mode1:.2f} dB, "
+              f"residual band {m.max_increase_db_residual:+.2f} dB, stable "
+              f"{bool(m.stable_with_truth)}; steps (s): {steps}")
     print("uptime:", subprocess.run(["uptime"], capture_output=True, text=True).stdout.strip())
 
 

@@ -166,6 +166,7 @@ def test_mesh_files_go_along(tmp_path):
     from acoustics_casadi.config.schema import load_model
     from acoustics_casadi.fem.mesh import Mesh
     from acoustics_casadi.run.outputs import write_model_files
+    from acoustics_casadi.run.settings import ModelFiles
 
     (tmp_path / "meshes").mkdir()
     Mesh.rectangle(1.40, 1.17, 6, 5).write(tmp_path / "meshes" / "room.msh")
@@ -177,7 +178,7 @@ def test_mesh_files_go_along(tmp_path):
     cfg = load_model(tmp_path / "m.toml")
     out = tmp_path / "out"
     out.mkdir()
-    write_model_files(cfg, out)
+    write_model_files(ModelFiles.of(cfg), out)
     assert (out / "meshes" / "room.msh").read_bytes() == (tmp_path / "meshes" / "room.msh").read_bytes()
     assert (out / "meshes" / "fine.msh").is_file()
     again = load_model(out / "model.toml")

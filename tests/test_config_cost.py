@@ -222,7 +222,7 @@ def test_a_short_or_coarse_response_warns():
 
 def test_missing_metrics_of_a_stable_loop_are_named():
     from acoustics_casadi.persistence.results import ControllerResult, OpenRoomResult, RunResult
-    from acoustics_casadi.run.warn import run_warnings
+    from acoustics_casadi.run.warn import config_warnings, run_warnings
 
     c = ControllerResult(name="k", kind="lqg", alpha=None, gamma=None, order=2, n_controls=1,
                          n_sensors=1, stable_with_truth=True, reduction_db_at_mode1=1.0,
@@ -239,7 +239,7 @@ def test_missing_metrics_of_a_stable_loop_are_named():
                     truth_frequencies_hz=[30.0], nominal=None, truth=None, units=None)
     assert run_warnings(res, 3.0) == []                    # without the model file: as before
     cfg = parse_model(_swap("cutoff_hz = 380.0", "cutoff_hz = 0.38"))
-    warns = run_warnings(res, 3.0, cfg=cfg)
+    warns = run_warnings(res, 3.0, config_warnings(cfg))
     assert [w.category for w in warns] == ["weight_cutoff", "missing_metric", "missing_metric"]
     assert warns[0].controller == ""
     named = {w.message.split(": ")[1].split(" is null")[0] for w in warns[1:]}
@@ -250,14 +250,14 @@ def test_missing_metrics_of_a_stable_loop_are_named():
 def test_a_run_folder_names_every_null_metric(tmp_path):
     """End to end: a response too short to decay 60 dB gives null decay times, each named."""
     from acoustics_casadi.run.pipeline import compute_run
-    from acoustics_casadi.run.warn import run_warnings
+    from acoustics_casadi.run.warn import config_warnings, run_warnings
 
     cfg = load("paper2d").replace(hinf={"alphas": [0.25]}, simulation={"duration_s": 0.1,
                                                                        "n_samples": 200},
                                   spectra={"n_points": 300})
     res = compute_run(cfg).results
     data = res.to_json()
-    warns = run_warnings(res, cfg.report.max_increase_db, cfg=cfg)
+    warns = run_warnings(res, cfg.report.max_increase_db, config_warnings(cfg))
     messages = " ".join(w.message for w in warns)
     nulls = [(c["name"], k) for c in data["controllers"] if c["stable_with_truth"]
              for k, v in c.items() if k in ("decay_time_60db_s", "reduction_db_at_mode1",

@@ -223,9 +223,9 @@ def test_export_and_run_never_replace_each_others_folders(tmp_path):
     with pytest.raises(OutputExistsError):
         with atomic_output(exp_out, force=True) as tmp:
             (tmp / "results.json").write_text("{}")
-    assert sorted(p.name for p in exp_out.iterdir()) == first["files"]
+    assert tuple(sorted(p.name for p in exp_out.iterdir())) == first.files
     again = ex.write_export(impl, exp_out)                      # an earlier export: replaced
-    assert sorted(p.name for p in exp_out.iterdir()) == again["files"]
+    assert tuple(sorted(p.name for p in exp_out.iterdir())) == again.files
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []
 
 

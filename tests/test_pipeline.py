@@ -254,7 +254,7 @@ def test_files_report_and_modes(paper_run):
 def test_energy_unit_follows_the_room_dimension():
     """J in a 3-D room, J/m (per metre of depth) in a 2-D one, FEM truth or not."""
     from acoustics_casadi.persistence.results import energy_unit
-    from acoustics_casadi.run.summary import room_dimension
+    from acoustics_casadi.run.settings import room_dimension
 
     dims = {name: room_dimension(load_model(ROOT / "models" / f"{name}.toml"))
             for name in ("paper2d", "absorbing2d", "cabin2d", "lshape2d", "cabin3d", "studio3d")}

@@ -22,12 +22,15 @@ MODEL = "paper2d_transducers"
 CONTROL_AREA = (1.40 - 1.2833) * (1.17 - 1.053)       # the control piston's box, m^2
 
 
+def _cfg():
+    return load_edited(MODEL, set={"simulation.duration_s": 0.5, "simulation.n_samples": 500})
+
+
 @pytest.fixture(scope="module")
 def run():
-    cfg = load_edited(MODEL, set={"simulation.duration_s": 0.5, "simulation.n_samples": 500})
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        return compute(cfg, truth=model_truth(MODEL))
+        return compute(_cfg(), truth=model_truth(MODEL))
 
 
 # ----------------------------------------------------------------------------- the model file
@@ -168,7 +171,7 @@ def test_lqg_with_transducers_obeys_the_separation_principle(run):
 
     nominal = run.plants[0]
     assert nominal.transducers is not None and nominal.controls == ("voltage",)
-    cfg = run.cfg
+    cfg = _cfg()                                         # the model file of the run
     d = lqg_design(nominal, cfg.lqg.control_weight, cfg.lqg.process_noise, cfg.lqg.sensor_noise)
     cl = close_loop(nominal, d.controller)
     got = np.sort_complex(np.linalg.eigvals(cl.A))

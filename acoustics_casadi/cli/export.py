@@ -20,6 +20,7 @@ generalized plant (direct collocated feedback, LQG) is taken as the run made it
 from __future__ import annotations
 
 import json
+import math
 import re
 import sys
 from pathlib import Path
@@ -345,7 +346,7 @@ def run_export(args) -> int:
             {"suboptimal": cfg.hinf.suboptimal} if args.route == "discretise" else {})}
     else:                                   # the run's controller, reduced and discretised
         how = {"controller": r["controller"], "nominal": r["nominal"]}
-    impl, info = export_design(
+    result = export_design(
         r["gp"], r["truth"], args.out, args.fs, args.latency, controller_name=args.controller,
         continuous_reference=ref, extra={"run_dir": str(Path(args.run_dir).absolute()),
                                          "model_file": r["model_path"]},
@@ -355,15 +356,15 @@ def run_export(args) -> int:
         pade_order=args.pade_order, method=args.method, f_max_hz=cfg.spectra.f_max_hz,
         zeta=zeta, duration_s=cfg.simulation.duration_s, **how)
     if not args.quiet:
-        m = info["metrics"]
+        m, impl = result.metrics, result.implementation
 
         def db(v, spec=".2f"):
-            return "-" if v is None else format(v, spec)
-        print(f"wrote {args.out}: order {info['order']} ({info['sos_sections']} sections), "
-              f"fs {info['fs_hz']:g} Hz, latency {info['latency_samples']}, route {info['route']}; "
-              f"sampled loop with the truth model: stable {m['stable_with_truth']}, mode 1 "
-              f"{db(m['reduction_db_at_mode1'])} dB (continuous "
+            return "-" if v is None or not math.isfinite(v) else format(v, spec)
+        print(f"wrote {args.out}: order {result.order} ({result.sos_sections} sections), "
+              f"fs {impl.fs_hz:g} Hz, latency {impl.latency}, route {impl.route}; "
+              f"sampled loop with the truth model: stable {bool(m.stable_with_truth)}, mode 1 "
+              f"{db(m.reduction_db_at_mode1)} dB (continuous "
               f"{db(ref['reduction_db_at_mode1'])} dB), residual band "
-              f"{db(m['max_increase_db_residual'], '+.2f')} dB "
-              f"({info['timings_s']['export_total']:.1f} s)", file=sys.stderr)
+              f"{db(m.max_increase_db_residual, '+.2f')} dB "
+              f"({result.timings_s['export_total']:.1f} s)", file=sys.stderr)
     return 0

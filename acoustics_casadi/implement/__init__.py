@@ -16,6 +16,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "Implementation": "acoustics_casadi.implement.design",
     "implement_controller": "acoustics_casadi.implement.design",
     "export_design": "acoustics_casadi.implement.export",
+    "ExportResult": "acoustics_casadi.implement.export",
     "balanced_truncation": "acoustics_casadi.implement.reduce",
     "discretise_controller": "acoustics_casadi.implement.discretise",
     "ss_to_sos": "acoustics_casadi.implement.sos",

@@ -1,7 +1,9 @@
 """The export folder of a DSP controller, written completely or not at all.
 
 :func:`export_design` designs and verifies (:func:`acoustics_casadi.implement.design.implement_controller`)
-and :func:`write_export` writes::
+and :func:`write_export` writes (both return an :class:`ExportResult`, the implementation with
+the folder and its files; ``bode.png`` and ``report.md`` come from
+:mod:`acoustics_casadi.implement.export_report`)::
 
     export.json               fs, latency, order, route, C functions, sampled-loop metrics, files
     controller_discrete.npz   A, B, C, D, dt (u = K y, SI units, dt in s)
@@ -26,19 +28,21 @@ from __future__ import annotations
 
 import json
 import time
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from acoustics_casadi.analysis.metrics import with_deprecated_aliases
-from acoustics_casadi.analysis.spectra import transfer_response
 from acoustics_casadi.core.atomic import atomic_folder, is_staging
 from acoustics_casadi.core.version import __version__
 from acoustics_casadi.implement.codegen import c_signatures, generate_c
 from acoustics_casadi.implement.design import Implementation, implement_controller
 from acoustics_casadi.implement.errors import ImplementError
+from acoustics_casadi.implement.export_report import bode_figure, report_text
+from acoustics_casadi.implement.sampled import SampledMetrics
 
-__all__ = ["export_design", "write_export", "plant_units", "EXPORT_KIND",
+__all__ = ["ExportResult", "export_design", "write_export", "plant_units", "EXPORT_KIND",
            "BARE_UNITS", "VOLT_UNITS"]
 
 EXPORT_KIND = "acoustics_casadi DSP controller export"
@@ -114,75 +118,136 @@ def _check_destination(out: Path):
                              f"earlier export: choose another --out (nothing was changed)")
 
 
-def _bode(path, impl: Implementation, f_hz, gain_unit="(1/s)/Pa"):
-    import matplotlib  # optional: matplotlib, imported only where used
+@dataclass(frozen=True)
+class ExportResult:
+    """A DSP controller exported: its implementation, the folder and the files written, and
+    ``export.json``'s contents (:meth:`to_json`).
 
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt  # optional: matplotlib, imported only where used
+    Attributes
+    ----------
+    implementation : Implementation
+        The discrete controller, its sections and the sampled loop with the truth model.
+    folder : Path
+        The export folder (absolute).
+    files : tuple of str
+        The files in it, ``export.json`` included, sorted.
+    controller : str
+        The run's name of the controller.
+    units : dict
+        ``input``, ``output``, ``gain`` of ``u = K y`` (:data:`BARE_UNITS`, :data:`VOLT_UNITS`).
+    prefix : str
+        The C files' stem and symbol prefix.
+    continuous_reference : dict or None
+        The continuous run's metrics of this controller (results.json's entry).
+    extra : dict
+        More entries of ``export.json`` (e.g. ``run_dir``, ``model_file``).
+    timings_s : dict
+        Seconds per step: the implementation's, ``writing`` and, from :func:`export_design`,
+        ``export_total`` (not in ``export.json``, written before it is known).
+
+    Examples
+    --------
+    >>> import pathlib, tempfile
+    >>> import acoustics_casadi as ac
+    >>> src = {"primary": {"point": [0.0, 0.0]}, "control": {"point": [1.40, 1.17]}}
+    >>> nominal, truth = (ac.modal_plant(ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01,
+    ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
+    >>> out = pathlib.Path(tempfile.mkdtemp()) / "dsp"
+    >>> result = export_design(None, truth, out, 8000.0, 1, nominal=nominal, duration_s=0.1,
+    ...                        controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
+    >>> isinstance(result, ExportResult), result.folder == out, result.metrics.stable_with_truth
+    (True, True, True)
+    >>> "export.json" in result.files, result.to_json()["order"] == result.order
+    (True, True)
+    """
+
+    implementation: Implementation
+    folder: Path
+    files: tuple
+    controller: str = "controller"
+    units: dict = field(default_factory=lambda: dict(BARE_UNITS))
+    prefix: str = "controller"
+    continuous_reference: dict | None = None
+    extra: dict = field(default_factory=dict)
+    timings_s: dict = field(default_factory=dict)
+
+    @property
+    def metrics(self) -> SampledMetrics:
+        """The sampled loop of the exported controller with the truth model."""
+        return self.implementation.metrics
+
+    @property
+    def order(self) -> int:
+        """States of the exported (reduced) discrete controller."""
+        return self.implementation.controller.order
+
+    @property
+    def full_order(self) -> int:
+        """States of the full-order controller of the route."""
+        impl = self.implementation
+        return (impl.full_continuous.nstates if impl.full_continuous is not None
+                else impl.full_discrete.order)
+
+    @property
+    def sos_sections(self) -> int:
+        """Number of second-order sections."""
+        return int(self.implementation.sos.shape[0])
+
+    def to_json(self) -> dict:
+        """``export.json``'s contents, JSON-ready (without the deprecated aliases the file adds)."""
+        impl, units = self.implementation, self.units
+        data = {
+            "kind": EXPORT_KIND, "acoustics_casadi_version": __version__,
+            "controller": self.controller, "route": impl.route, "method": impl.method,
+            "pade_order": impl.pade_order, "prewarp_hz": impl.prewarp_hz,
+            "fs_hz": impl.fs_hz, "dt_s": 1.0 / impl.fs_hz, "latency_samples": impl.latency,
+            "latency_s": impl.latency / impl.fs_hz,
+            "latency_convention": "the output computed from microphone sample k reaches the "
+                                  "loudspeaker's zero-order hold at sample k + latency",
+            "order": self.order, "full_order": self.full_order,
+            "sos_sections": self.sos_sections,
+            "gamma_design": impl.gamma, "sign_convention": "u = K y",
+            "units": {"input": units["input"], "output": units["output"],
+                      "frequency": "Hz", "time": "s", "levels": "dB"},
+            "c_functions": c_signatures(self.prefix),
+            "c_files": [f"{self.prefix}.c", f"{self.prefix}.h"],
+            "metrics": impl.metrics.as_dict(), "metrics_full_order": impl.metrics_full.as_dict(),
+            "metrics_note": "sampled loop with the truth model (exact ZOH, the latency, the "
+                            "discrete controller); spectra of the sampled impulse response; "
+                            "keys as results.json's controllers",
+            "continuous_reference": self.continuous_reference,
+            "sos_check": dict(impl.sos_check.__dict__),
+            "orders_tried": [{"order": o, **m} for o, m in impl.orders_tried],
+            "timings_s": dict(self.timings_s),
+        } | dict(self.extra)
+        if self.files:
+            data["files"] = list(self.files)
+        return _clean(data)
 
 
-    curves = []
-    if impl.full_continuous is not None:
-        K = impl.full_continuous
-        curves.append((f"full continuous (order {K.nstates})",
-                       transfer_response(K.A, K.B, K.C, K.D, f_hz)[0, 0]))
-        if impl.reduced is not None:
-            r = impl.reduced
-            curves.append((f"reduced continuous (order {r.order})",
-                           transfer_response(r.A, r.B, r.C, r.D, f_hz)[0, 0]))
-    else:
-        curves.append((f"full discrete (order {impl.full_discrete.order})",
-                       impl.full_discrete.response(f_hz)[0, 0]))
-    curves.append((f"discrete, implemented (order {impl.controller.order}, "
-                   f"{impl.fs_hz:g} Hz)", impl.controller.response(f_hz)[0, 0]))
-    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
-    for (label, H), ls in zip(curves, ["-", "--", ":"]):
-        a1.semilogx(f_hz, 20 * np.log10(np.maximum(np.abs(H), 1e-300)), ls, label=label)
-        a2.semilogx(f_hz, np.degrees(np.unwrap(np.angle(H))), ls, label=label)   # no 360° jumps
-    a1.set_ylabel(f"|K| (dB re 1 {gain_unit})")
-    a2.set_ylabel("phase, unwrapped (deg)")
-    a2.set_xlabel("frequency (Hz)")
-    a1.set_title(f"Controller u = K y, route {impl.route}, latency {impl.latency} sample(s)")
-    a1.legend(fontsize=8)
-    for a in (a1, a2):
-        a.grid(True, which="both", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-
-
-def _fmt(v, spec=".2f"):
-    return "-" if v is None else (format(v, spec) if isinstance(v, float) else str(v))
-
-
-def _report(info):
-    rows = [("continuous design (results.json)", info.get("continuous_reference") or {}),
-            (f"sampled, full order {info['full_order']}", info["metrics_full_order"]),
-            (f"sampled, order {info['order']} (exported)", info["metrics"])]
-    lines = [f"# DSP controller: {info['controller']}", "",
-             f"Route `{info['route']}`, fs = {info['fs_hz']:g} Hz, latency "
-             f"{info['latency_samples']} sample(s) ({1e3 * info['latency_s']:.3f} ms), order "
-             f"{info['order']} ({info['sos_sections']} second-order sections). Metrics with the "
-             f"truth model (energy spectra of the sampled impulse response; dB).", "",
-             "| loop | stable | mode-1 reduction (dB) | max increase, residual band (dB) | "
-             "max increase 0-fs/2 (dB) | decay time 60 dB (s) |",
-             "|---|---|---|---|---|---|"]
-    for name, m in rows:
-        lines.append(f"| {name} | {m.get('stable_with_truth', '-')} | "
-                     f"{_fmt(m.get('reduction_db_at_mode1'))} | "
-                     f"{_fmt(m.get('max_increase_db_residual'))} | "
-                     f"{_fmt(m.get('max_increase_db_any'))} | "
-                     f"{_fmt(m.get('decay_time_60db_s'), '.3f')} |")
-    s = info["sos_check"]
-    lines += ["", f"SOS cascade against the state space: {s['max_dev_ss_db']:.2e} dB (where the "
-              f"gain is within 60 dB of its peak); float32 against float64: "
-              f"{s['max_dev_float32_db']:.2e} dB; largest pole radius after rounding to float32: "
-              f"{s['max_pole_radius_float32']:.6f}.", "", "![Bode](bode.png)", ""]
-    return "\n".join(lines)
+def _write_files(tmp: Path, impl: Implementation, units: dict, prefix: str):
+    """The controller's files: the state space, the sections, the C code and the Bode plot."""
+    K = impl.controller
+    np.savez(tmp / "controller_discrete.npz", A=K.A, B=K.B, C=K.C, D=K.D, dt=np.array(K.dt),
+             input_names=np.array(list(impl.inputs)),
+             output_names=np.array(list(impl.outputs)),
+             description=np.array(f"discrete controller u = K y: x[k+1] = A x[k] + B y[k], "
+                                  f"u[k] = C x[k] + D y[k]; y {units['input']}, u "
+                                  f"{units['output']}, dt sample period (s)"))
+    with open(tmp / "sos.csv", "w") as fh:
+        fh.write(f"# b0,b1,b2,a0,a1,a2 -- one row per second-order section, overall gain "
+                 f"folded into the first section; fs = {impl.fs_hz:g} Hz; u = K y\n")
+        for row in impl.sos:
+            fh.write(",".join("%.17g" % v for v in row) + "\n")
+    generate_c(K, impl.sos, tmp, prefix, impl.fs_hz, impl.latency)
+    fmax = impl.fs_hz / 2
+    f = np.unique(np.concatenate([np.geomspace(1.0, fmax * 0.999, 1500)]))
+    bode_figure(tmp / "bode.png", impl, f, units["gain"])
 
 
 def write_export(impl: Implementation, out_dir, controller_name="controller",
-                 continuous_reference=None, prefix="controller", extra=None, units=None) -> dict:
+                 continuous_reference=None, prefix="controller", extra=None,
+                 units=None) -> ExportResult:
     """Write the export folder of ``impl`` (see the module docstring).
 
     Parameters
@@ -205,64 +270,28 @@ def write_export(impl: Implementation, out_dir, controller_name="controller",
 
     Returns
     -------
-    dict
-        The contents of export.json.
+    ExportResult
+        What was written (``to_json()``: the contents of export.json).
     """
     units = dict(BARE_UNITS if units is None else units)
     t0 = time.perf_counter()
     out = Path(out_dir).absolute()
     with atomic_folder(out, _check_destination) as tmp:
-        K = impl.controller
-        np.savez(tmp / "controller_discrete.npz", A=K.A, B=K.B, C=K.C, D=K.D, dt=np.array(K.dt),
-                 input_names=np.array(list(impl.inputs)),
-                 output_names=np.array(list(impl.outputs)),
-                 description=np.array(f"discrete controller u = K y: x[k+1] = A x[k] + B y[k], "
-                                      f"u[k] = C x[k] + D y[k]; y {units['input']}, u "
-                                      f"{units['output']}, dt sample period (s)"))
-        with open(tmp / "sos.csv", "w") as fh:
-            fh.write(f"# b0,b1,b2,a0,a1,a2 -- one row per second-order section, overall gain "
-                     f"folded into the first section; fs = {impl.fs_hz:g} Hz; u = K y\n")
-            for row in impl.sos:
-                fh.write(",".join("%.17g" % v for v in row) + "\n")
-        generate_c(K, impl.sos, tmp, prefix, impl.fs_hz, impl.latency)
-        fmax = impl.fs_hz / 2
-        f = np.unique(np.concatenate([np.geomspace(1.0, fmax * 0.999, 1500)]))
-        _bode(tmp / "bode.png", impl, f, units["gain"])
-        full_order = (impl.full_continuous.nstates if impl.full_continuous is not None
-                      else impl.full_discrete.order)
-        info = {
-            "kind": EXPORT_KIND, "acoustics_casadi_version": __version__,
-            "controller": controller_name, "route": impl.route, "method": impl.method,
-            "pade_order": impl.pade_order, "prewarp_hz": impl.prewarp_hz,
-            "fs_hz": impl.fs_hz, "dt_s": 1.0 / impl.fs_hz, "latency_samples": impl.latency,
-            "latency_s": impl.latency / impl.fs_hz,
-            "latency_convention": "the output computed from microphone sample k reaches the "
-                                  "loudspeaker's zero-order hold at sample k + latency",
-            "order": K.order, "full_order": full_order, "sos_sections": int(impl.sos.shape[0]),
-            "gamma_design": impl.gamma, "sign_convention": "u = K y",
-            "units": {"input": units["input"], "output": units["output"],
-                      "frequency": "Hz", "time": "s", "levels": "dB"},
-            "c_functions": c_signatures(prefix), "c_files": [f"{prefix}.c", f"{prefix}.h"],
-            "metrics": impl.metrics.as_dict(), "metrics_full_order": impl.metrics_full.as_dict(),
-            "metrics_note": "sampled loop with the truth model (exact ZOH, the latency, the "
-                            "discrete controller); spectra of the sampled impulse response; "
-                            "keys as results.json's controllers",
-            "continuous_reference": continuous_reference,
-            "sos_check": dict(impl.sos_check.__dict__),
-            "orders_tried": [{"order": o, **m} for o, m in impl.orders_tried],
-            "timings_s": dict(impl.timings),
-        } | dict(extra or {})
-        (tmp / "report.md").write_text(_report(_clean(info)))
-        files = sorted(p.name for p in tmp.iterdir()) + ["export.json"]
-        info["files"] = sorted(set(files))
-        info["timings_s"]["writing"] = time.perf_counter() - t0
-        info = _clean(info)
-        (tmp / "export.json").write_text(json.dumps(with_deprecated_aliases(info), indent=2) + "\n")
-    return info
+        _write_files(tmp, impl, units, prefix)
+        result = ExportResult(impl, out, (), controller_name, units, prefix,
+                              continuous_reference, dict(extra or {}), dict(impl.timings))
+        (tmp / "report.md").write_text(report_text(result))
+        files = tuple(sorted({p.name for p in tmp.iterdir()} | {"export.json"}))
+        result = replace(result, files=files, timings_s=result.timings_s
+                         | {"writing": time.perf_counter() - t0})
+        (tmp / "export.json").write_text(
+            json.dumps(with_deprecated_aliases(result.to_json()), indent=2) + "\n")
+    return result
 
 
 def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="controller",
-                  continuous_reference=None, extra=None, units=None, **kwargs) -> tuple:
+                  continuous_reference=None, extra=None, units=None,
+                  **kwargs) -> ExportResult:
     """Design (or take), verify and export a DSP controller (plain objects; no model file needed).
 
     Parameters
@@ -292,8 +321,9 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
 
     Returns
     -------
-    (Implementation, dict)
-        The implementation and export.json's contents.
+    ExportResult
+        The implementation, the folder and its files (``to_json()``: export.json's contents;
+        ``timings_s["export_total"]``: the whole export, s).
 
     Examples
     --------
@@ -305,15 +335,15 @@ def export_design(gp, truth, out_dir, fs_hz, latency, *, controller_name="contro
     >>> nominal, truth = (ac.modal_plant(ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, n, 0.01,
     ...                   src, {"mic": [1.34, 1.11]}), "primary", "control", "mic") for n in (3, 7))
     >>> out = pathlib.Path(tempfile.mkdtemp()) / "dsp"
-    >>> impl, info = export_design(None, truth, out, 8000.0, 1, nominal=nominal, duration_s=0.1,
-    ...                            controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
-    >>> sorted(p.name for p in out.glob("controller.*")), info["fs_hz"]
+    >>> result = export_design(None, truth, out, 8000.0, 1, nominal=nominal, duration_s=0.1,
+    ...                        controller=ac.rate_feedback_controller(1e-4, cutoff_hz=1000.0))
+    >>> sorted(p.name for p in out.glob("controller.*")), result.implementation.fs_hz
     (['controller.c', 'controller.h'], 8000.0)
     """
     t = time.perf_counter()
     _check_destination(Path(out_dir).absolute())        # refuse before the work, again at the end
     impl = implement_controller(gp, truth, fs_hz, latency, **kwargs)
-    info = write_export(impl, out_dir, controller_name, continuous_reference, extra=extra,
-                        units=plant_units(truth) if units is None else units)
-    info["timings_s"]["export_total"] = time.perf_counter() - t
-    return impl, info
+    result = write_export(impl, out_dir, controller_name, continuous_reference, extra=extra,
+                          units=plant_units(truth) if units is None else units)
+    return replace(result, timings_s=result.timings_s
+                   | {"export_total": time.perf_counter() - t})

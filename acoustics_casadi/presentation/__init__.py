@@ -12,6 +12,7 @@ from acoustics_casadi.core.lazy import lazy_exports
 
 __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "make_figures": "acoustics_casadi.presentation.figureset",
+    "FigureOptions": "acoustics_casadi.presentation.figureset",
     "geometry_figure": "acoustics_casadi.presentation.figures_extra",
     "frequencies_figure": "acoustics_casadi.presentation.figures_extra",
 })

@@ -24,7 +24,7 @@ note. Files: PNG at 200 dpi plus the other ``[report] formats``; the report embe
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -34,7 +34,42 @@ from acoustics_casadi.presentation.figures import Curve, FigureWriter, band_line
 from acoustics_casadi.presentation.style import OPEN_COLOR, pyplot, save_figure, spectrum_unit
 from acoustics_casadi.synthesis.designs import kind, kinds
 
-__all__ = ["FigureEntry", "make_figures"]
+__all__ = ["FigureEntry", "FigureOptions", "make_figures"]
+
+
+@dataclass(frozen=True)
+class FigureOptions:
+    """What the figures take from the model file, unpacked by the run
+    (:func:`acoustics_casadi.run.settings.figure_options`).
+
+    Attributes
+    ----------
+    formats : tuple of str
+        ``[report] formats``: PNG (200 dpi, always) plus any of ``"pdf"``, ``"svg"``.
+    setup : bool
+        ``[report] figures = "all"``: the set-up and design figures too (geometry, mode shapes,
+        frequencies, controllers); False: the paper's only.
+    f_max_hz : float or None
+        ``[spectra] f_max_hz``, the top of the controllers figure, Hz (None: the spectra's top).
+    sources : dict
+        Source name -> ``{"role": ..., "point": [...]}`` (or its region), for the geometry.
+    sensors : dict
+        Microphone name -> position, m.
+    walls : dict
+        ``[damping] walls``: wall tag -> normal impedance (Pa·s/m), drawn on the geometry.
+
+    Examples
+    --------
+    >>> FigureOptions(formats=("png", "pdf")).setup, FigureOptions().formats
+    (False, ('png',))
+    """
+
+    formats: tuple = ("png",)
+    setup: bool = False
+    f_max_hz: float | None = None
+    sources: dict = field(default_factory=dict)
+    sensors: dict = field(default_factory=dict)
+    walls: dict = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -51,9 +86,9 @@ class FigureEntry:
 class _Figures:
     """The state of the figures stage: the run, the folder, colours and the writer."""
 
-    def __init__(self, run, folder):
-        self.run, self.folder = run, folder
-        self.formats = tuple(run.cfg.report.formats)
+    def __init__(self, run, folder, options: FigureOptions):
+        self.run, self.folder, self.options = run, folder, options
+        self.formats = tuple(options.formats)
         self.writer = FigureWriter(self.formats)
         res = run.results
         self.colors = {c.name: c.color for c in res.controllers}
@@ -164,12 +199,11 @@ def _controller(F: _Figures, c):
 
 def _setup(F: _Figures):
     """Geometry, mode shapes, frequencies, each H∞ controller against its weights."""
-    run, cfg, res = F.run, F.run.cfg, F.run.results
+    run, opts, res = F.run, F.options, F.run.results
     fig = None
     if run.fem is not None:
-        sources = {s.name: {"role": s.role} | s.spec() for s in cfg.sources}
-        sensors = {s.name: s.position for s in cfg.sensors}
-        fig = fx.geometry_figure(run.fem.mesh, sources, sensors, walls=dict(cfg.damping.walls or {}))
+        fig = fx.geometry_figure(run.fem.mesh, dict(opts.sources), dict(opts.sensors),
+                                 walls=dict(opts.walls))
         F.add("geometry", "the room with its primary sources, loudspeakers and microphones", "",
               save_figure(fig, F.folder / "geometry", F.formats, close=False, tight=False))
         if run.modes is not None:
@@ -183,7 +217,8 @@ def _setup(F: _Figures):
     weighted = [d for d in run.designs if d.generalized_plant is not None]
     if run.weights is not None and weighted:
         W_a, truth = run.weights.W_a, run.plants[1]
-        f = np.geomspace(cfg.spectra.f_max_hz / 100, cfg.spectra.f_max_hz, 600)
+        f_max = opts.f_max_hz if opts.f_max_hz is not None else float(np.max(run.spectra.f_hz))
+        f = np.geomspace(f_max / 100, f_max, 600)
         G = truth.freqresp(f)                        # controls -> sensors of the truth plant
         items = []
         for d in weighted:
@@ -205,12 +240,12 @@ def _gain_unit(out_unit: str, in_unit: str) -> str:
     return f"1 {wrap(out_unit)}/{wrap(in_unit)}" if out_unit != in_unit else f"1 {out_unit}/{in_unit}"
 
 
-def _tasks(run) -> list:
+def _tasks(run, options: FigureOptions) -> list:
     """The figure jobs of a run in report order, each ``(weight, function of _Figures)``; the
     weight is the job's rough rendering cost (PNG files at 200 dpi)."""
     tasks = [(1, _impulse), (1, _all_alpha)]
     tasks += [(3, lambda F, c=c: _controller(F, c)) for c in run.results.controllers]
-    if run.cfg.report.figures == "all":
+    if options.setup:
         tasks.append((6, _setup))
     return tasks
 
@@ -225,14 +260,14 @@ def _split(tasks) -> int:
     return len(tasks)
 
 
-def _run_tasks(run, folder, tasks) -> list:
-    F = _Figures(run, folder)
+def _run_tasks(run, folder, options, tasks) -> list:
+    F = _Figures(run, folder, options)
     for _, task in tasks:
         task(F)
     return F.entries
 
 
-def make_figures(run, folder) -> list:
+def make_figures(run, folder, options: FigureOptions | None = None) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
@@ -243,6 +278,9 @@ def make_figures(run, folder) -> list:
     ----------
     run : RunData
     folder : Path
+    options : FigureOptions, optional
+        The formats, which figures, the set-up to draw (default: the paper's figures, PNG; a
+        run gives its model file's, ``run.settings.figures``).
 
     Examples
     --------
@@ -261,13 +299,14 @@ def make_figures(run, folder) -> list:
     ... simulation = {duration_s = 0.05, n_samples = 50}
     ... report.figures = "paper"'''))
     >>> folder = pathlib.Path(tempfile.mkdtemp())
-    >>> entries = make_figures(run, folder)
+    >>> entries = make_figures(run, folder, run.settings.figures)
     >>> files = [e.file for e in entries]
     >>> all((folder / f).is_file() for f in files), "spectrum_lqg.png" in files
     (True, True)
     """
-    tasks = _tasks(run)
+    options = options if options is not None else FigureOptions()
+    tasks = _tasks(run, options)
     k = _split(tasks)
-    first, second = fork_split(lambda: _run_tasks(run, folder, tasks[:k]),
-                               lambda: _run_tasks(run, folder, tasks[k:]))
+    first, second = fork_split(lambda: _run_tasks(run, folder, options, tasks[:k]),
+                               lambda: _run_tasks(run, folder, options, tasks[k:]))
     return first + second

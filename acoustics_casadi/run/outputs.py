@@ -40,6 +40,7 @@ from acoustics_casadi.persistence.results import OutputFiles, Timings
 from acoustics_casadi.presentation import html, report  # modules: their writers stay patchable
 from acoustics_casadi.presentation.figureset import FigureEntry, make_figures
 from acoustics_casadi.run.implementation import export_implementation
+from acoustics_casadi.run.settings import ModelFiles
 
 __all__ = ["FigureEntry", "write_outputs", "make_figures", "write_systems", "write_tables",
            "write_model_files"]
@@ -122,29 +123,23 @@ def write_tables(run, folder):
     write_csv(folder / "impulse.csv", head, cols)
 
 
-def _mesh_files(cfg) -> list:
-    """The mesh files the model file names by a relative path inside its own folder."""
-    names = [getattr(cfg.geometry, "file", None), getattr(cfg.truth, "mesh_file", None)]
-    rel = [Path(n) for n in names if n]
-    return [r for r in rel if not r.is_absolute() and ".." not in r.parts]
-
-
-def write_model_files(cfg, folder):
+def write_model_files(files: ModelFiles, folder):
     """``model.toml`` (the model file as given), ``resolved.json`` (every default filled in) and
     the mesh files it names by a relative path below its folder (so ``model.toml`` finds them).
 
     Parameters
     ----------
-    cfg : ModelConfig
+    files : ModelFiles
+        From :meth:`ModelFiles.of <acoustics_casadi.run.settings.ModelFiles.of>` (a run:
+        ``run.settings.files``).
     folder : Path
     """
-    write_text(folder / "model.toml", cfg.source_text)
-    for rel in _mesh_files(cfg):
-        src = cfg.base_dir / rel
+    write_text(folder / "model.toml", files.source_text)
+    for src, rel in files.meshes:
         if src.is_file():
             (folder / rel).parent.mkdir(parents=True, exist_ok=True)
             shutil.copyfile(src, folder / rel)
-    write_json(folder / "resolved.json", cfg.resolved())
+    write_json(folder / "resolved.json", files.resolved)
 
 
 def write_outputs(run, out_dir, force: bool = False, progress: Progress | None = None,
@@ -165,19 +160,21 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
         Make the figures.
     """
     progress = progress or Progress(quiet=True)
-    res = run.results
-    with atomic_output(out_dir, force, protect=[run.cfg.path]) as tmp:
-        if run.cfg.implementation is not None:
+    res, settings = run.results, run.settings
+    with atomic_output(out_dir, force, protect=[settings.model_file]) as tmp:
+        if settings.implementation is not None:
             with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
-                res.implementation = export_implementation(run, tmp, progress)
+                res.implementation = export_implementation(run, settings.implementation, tmp,
+                                                           progress)
         figs = []
         if figures:
-            with progress.stage("figures", f"figures ({', '.join(run.cfg.report.formats)})"):
-                figs = make_figures(run, tmp)
+            opts = settings.figures
+            with progress.stage("figures", f"figures ({', '.join(opts.formats)})"):
+                figs = make_figures(run, tmp, opts)
         with progress.stage("writing", "results.json, CSV, systems, report"):
             systems = write_systems(run, tmp)
             write_tables(run, tmp)
-            write_model_files(run.cfg, tmp)
+            write_model_files(settings.files, tmp)
             res.files = OutputFiles(figures=[n for f in figs for n in (f.files or (f.file,))],
                                     systems=systems)
             res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)

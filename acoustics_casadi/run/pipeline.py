@@ -60,7 +60,8 @@ from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_l
                                            evaluate_controller, simulate, spectra, truth_zeta)
 from acoustics_casadi.run.implementation import check_implementation
 from acoustics_casadi.run.outputs import write_outputs
-from acoustics_casadi.run.summary import room_dimension, summarize
+from acoustics_casadi.run.settings import RunSettings, room_dimension, run_settings
+from acoustics_casadi.run.summary import summarize
 from acoustics_casadi.synthesis.generalized import Weights
 
 __all__ = ["Design", "RunData", "compute_run", "run_model", "write_outputs",
@@ -73,7 +74,9 @@ class RunData:
 
     Attributes
     ----------
-    cfg : ModelConfig
+    settings : RunSettings
+        What the later stages take from the model file (name, figure options, the files of the
+        results folder, the ``[implementation]`` export); the run keeps no ``ModelConfig``.
     nominal, truth : ModalModel
     plants : (Plant, Plant)
         The nominal and the truth model as the designs and loops use them: coupled with the
@@ -110,7 +113,7 @@ class RunData:
     (50,)
     """
 
-    cfg: object
+    settings: RunSettings
     nominal: object
     truth: object
     transducers: Transducers
@@ -270,14 +273,15 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
             comparison = compare_single_loudspeakers(req, plants[0], plants[1], weights, mimo,
                                                      spec.f_hz, zeta, cfg.spectra.f_max_hz,
                                                      progress)
-    results = summarize(cfg, plants[0], plants[1], designs, sim, spec, comparison,
+    settings = run_settings(cfg)
+    results = summarize(settings, tr, plants[0], plants[1], designs, sim, spec, comparison,
                         progress.timings, dim)
     results.actuator_weight = weight_fit
     for w in results.warnings:
         progress.warning(w.category, w.message)
-    return RunData(cfg=cfg, nominal=nominal, truth=truth, transducers=tr, designs=designs,
-                   simulation=sim, spectra=spec, results=results, fem=fem, modes=modes,
-                   weights=weights, plants=plants)
+    return RunData(settings=settings, nominal=nominal, truth=truth, transducers=tr,
+                   designs=designs, simulation=sim, spectra=spec, results=results, fem=fem,
+                   modes=modes, weights=weights, plants=plants)
 
 
 def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: Progress | None = None,

@@ -7,30 +7,15 @@ import numpy as np
 from acoustics_casadi.analysis.loops import close_loop
 from acoustics_casadi.core.errors import AcousticsError
 from acoustics_casadi.core.version import __version__
-from acoustics_casadi.run.designs import Transducers
 from acoustics_casadi.run.warn import run_warnings
 from acoustics_casadi.persistence.bands import BandEdges
 from acoustics_casadi.persistence.results import (BandMetrics, ControllerResult, NominalSummary,
                                           OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
                                           Signals, Timings, TruthSummary, Units, energy_unit)
 
-__all__ = ["summarize", "room_dimension"]
+__all__ = ["summarize"]
 
 _TRUTH_FACTS = ("truth_mesh", "n_nodes", "n_cells", "refine", "f_top_hz", "timings_s")
-
-
-def room_dimension(cfg, fem=None) -> int:
-    """2 or 3: the FEM mesh's dimension, else that of the microphone positions (in the room).
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-    fem : AcousticFEM, optional
-        The assembled FEM of the room.
-    """
-    if fem is not None:
-        return int(fem.mesh.dim)
-    return len(cfg.sensors[0].position)
 
 
 def _nominal_stable(d):
@@ -109,14 +94,18 @@ def _colors(designs) -> dict:
     return out
 
 
-def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: dict,
-              dim: int) -> RunResult:
+def summarize(settings, transducers, nominal, truth, designs, sim, spectra, comparison,
+              timings: dict, dim: int) -> RunResult:
     """The :class:`RunResult` of a run with its warnings (``files`` is filled in when the folder
     is written).
 
     Parameters
     ----------
-    cfg : ModelConfig
+    settings : RunSettings
+        The model file's name, description, path, truth kind, ``f_max_hz``, warning threshold
+        and warnings (:func:`acoustics_casadi.run.settings.run_settings`).
+    transducers : Transducers
+        The sources by role and the microphones.
     nominal, truth : Plant
         The plants the designs were made on and closed with.
     designs : list of Design
@@ -128,15 +117,15 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
     dim : int
         Room dimension (sets the energy unit).
     """
-    tr = Transducers.of(cfg)
+    s, tr = settings, transducers
     nominal_plant, truth_plant = nominal, truth
     nominal, truth = nominal_plant.model, truth_plant.model
     weighted_s = [d.seconds for d in designs if d.generalized_plant is not None]
     colors = _colors(designs)
     res = RunResult(
-        bands=BandEdges.of(spectra.bands, cfg.spectra.f_max_hz) if spectra.bands else None,
-        model=cfg.name, description=cfg.description, acoustics_casadi_version=__version__,
-        model_file=str(cfg.path) if cfg.path else None,
+        bands=BandEdges.of(spectra.bands, s.f_max_hz) if spectra.bands else None,
+        model=s.model, description=s.description, acoustics_casadi_version=__version__,
+        model_file=str(s.model_file) if s.model_file else None,
         signals=Signals(primary=tr.primary, control=tr.control, sensor=tr.sensor,
                         primaries=list(tr.primaries), controls=list(tr.controls),
                         sensors=list(tr.sensors), metrics_primary=tr.primary),
@@ -145,11 +134,11 @@ def summarize(cfg, nominal, truth, designs, sim, spectra, comparison, timings: d
         nominal_frequencies_hz=nominal.frequencies_hz.tolist(),
         truth_frequencies_hz=truth.frequencies_hz.tolist(),
         nominal=NominalSummary(label=nominal.label, n_modes=nominal.n_modes),
-        truth=TruthSummary(label=truth.label, n_modes=truth.n_modes, kind=cfg.truth.kind,
+        truth=TruthSummary(label=truth.label, n_modes=truth.n_modes, kind=s.truth_kind,
                            **{k: truth.extra[k] for k in _TRUTH_FACTS if k in truth.extra}),
         units=Units(energy=energy_unit(dim), controller=nominal_plant.controller_units),
         transducers=_transducers(nominal_plant),
         single_loudspeaker_comparison=comparison,
         timings_s=Timings.of(timings, float(np.mean(weighted_s)) if weighted_s else None))
-    res.warnings = run_warnings(res, cfg.report.max_increase_db, cfg=cfg)
+    res.warnings = run_warnings(res, s.max_increase_db, file_warnings=s.file_warnings)
     return res

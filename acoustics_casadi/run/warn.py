@@ -14,7 +14,8 @@
     above the open room at some frequency of the band (below mode 1, between the modes or
     in the residual band, from truth mode ``n + 1`` on: ``max_increase_db_any``).
 
-With the model file (``run_warnings(results, threshold_db, cfg=cfg)``) also:
+With the model file's warnings (``run_warnings(results, threshold_db, config_warnings(cfg))``,
+a run: :attr:`RunSettings.file_warnings <acoustics_casadi.run.settings.RunSettings>`) also:
 
 ``missing_metric``
     A metric of a controller stable with the truth model (or the open room's decay time) that
@@ -128,7 +129,7 @@ def config_warnings(cfg) -> list:
     return [RunWarning(category, "", message) for category, message in model_warnings(cfg)]
 
 
-def run_warnings(results, threshold_db: float, cfg=None) -> list:
+def run_warnings(results, threshold_db: float, file_warnings=None) -> list:
     """The warnings of a run (see the module docstring), in controller order.
 
     Parameters
@@ -137,16 +138,16 @@ def run_warnings(results, threshold_db: float, cfg=None) -> list:
         The typed results (controllers, the open room, the truth frequencies).
     threshold_db : float
         ``[report] max_increase_db``, dB.
-    cfg : ModelConfig, optional
-        The model file of the run: its warnings (:func:`config_warnings`) come first and every
-        missing metric is named (:func:`missing_metric_warnings`). Without it, only the
-        warnings of the results' values (unstable, slow decay, increase).
+    file_warnings : list of RunWarning, optional
+        The model file's warnings (:func:`config_warnings`): given (even empty), they come
+        first and every missing metric is named (:func:`missing_metric_warnings`). Without
+        them, only the warnings of the results' values (unstable, slow decay, increase).
 
     Returns
     -------
     list of RunWarning
     """
-    out = config_warnings(cfg) if cfg is not None else []
+    out = list(file_warnings) if file_warnings is not None else []
     t_open = results.open.decay_time_60db_s
     fr = list(results.truth_frequencies_hz)
     residual = results.bands.residual if results.bands is not None else None
@@ -170,7 +171,7 @@ def run_warnings(results, threshold_db: float, cfg=None) -> list:
             w = _increase(c, f"the pressure at microphone {mic}", m, threshold_db, fr, residual)
             if w is not None:
                 out.append(w)
-    if cfg is not None:
+    if file_warnings is not None:
         out += missing_metric_warnings(results)
     return out
 
