@@ -84,10 +84,11 @@ def main():
                 print(f"    truth {kk:<10} {vv:8.2f}")
     print(f"  {'total':<12} {total:8.2f}   (target < 300 s)")
     print(f"peak resident memory: {peak:.2f} GiB   (target < 8 GiB)")
-    for c in res["controllers"]:
-        print(f"  {c['name']:<16} stable with truth {c['stable_with_truth']!s:<5}  mode 1 "
-              f"{c['reduction_db_at_mode1'] if c['reduction_db_at_mode1'] is None else round(c['reduction_db_at_mode1'], 2)} dB"
-              f"  residual band {c['max_increase_db_residual'] if c['max_increase_db_residual'] is None else round(c['max_increase_db_residual'], 2)} dB")
+    for c in res.controllers:
+        red, inc = c.reduction_db_at_mode1, c.max_increase_db_residual
+        print(f"  {c.name:<16} stable with truth {c.stable_with_truth!s:<5}  mode 1 "
+              f"{red if red is None else round(red, 2)} dB"
+              f"  residual band {inc if inc is None else round(inc, 2)} dB")
     return res
 
 

@@ -45,13 +45,13 @@ def check(path, all_alphas=False):
     dt = time.perf_counter() - t
     res = run.results
     rows = []
-    for c in res["controllers"]:
-        if c["kind"] != "hinf" or not (all_alphas or c["alpha"] == cfg.hinf.default_alpha):
+    for c in res.controllers:
+        if c.kind != "hinf" or not (all_alphas or c.alpha == cfg.hinf.default_alpha):
             continue
-        ok = bool(c["stable_with_truth"]) and (c["reduction_db_at_mode1"] or 0) >= 6.0
+        ok = bool(c.stable_with_truth) and (c.reduction_db_at_mode1 or 0) >= 6.0
         rows.append((cfg.name, run.nominal, run.truth, c, dt, ok))
-    lqg = next((c for c in res["controllers"] if c["kind"] == "lqg"), None)
-    return rows, lqg, [str(w.message) for w in caught], res["timings_s"]
+    lqg = next((c for c in res.controllers if c.kind == "lqg"), None)
+    return rows, lqg, [str(w.message) for w in caught], res.timings_s.to_json()
 
 
 def _fmt(v, spec):
@@ -79,11 +79,11 @@ def _at(db, hz) -> str:
 
 def _worst_mic(c):
     """The largest pressure increase over every microphone: (dB, Hz)."""
-    mics = [m for m in (c.get("microphones") or {}).values() if m.get("max_increase_db_any") is not None]
+    mics = [m for m in (c.microphones or {}).values() if m.max_increase_db_any is not None]
     if not mics:
         return None, None
-    m = max(mics, key=lambda m: m["max_increase_db_any"])
-    return m["max_increase_db_any"], m["max_increase_hz_any"]
+    m = max(mics, key=lambda m: m.max_increase_db_any)
+    return m.max_increase_db_any, m.max_increase_hz_any
 
 
 def main(argv=None):
@@ -100,17 +100,17 @@ def main(argv=None):
             kind = "analytic" if "analytic" in truth.label else \
                 f"FEM {truth.extra.get('n_nodes', '?')} nodes"
             tl = f"{kind}, {truth.n_modes} modes to {truth.frequencies_hz[-1]:.0f} Hz"
-            print(f"{name:<12} {nl:<34} {tl:<40} {c['alpha']:>6g} {str(c['stable_with_truth']):>6} "
-                  f"{_fmt(c['reduction_db_at_mode1'], '8.2f')} "
-                  f"{_fmt(c['max_increase_db_residual'], '7.2f')} "
-                  f"{_at(c.get('max_increase_db_below_mode1'), c.get('max_increase_hz_below_mode1'))} "
+            print(f"{name:<12} {nl:<34} {tl:<40} {c.alpha:>6g} {str(c.stable_with_truth):>6} "
+                  f"{_fmt(c.reduction_db_at_mode1, '8.2f')} "
+                  f"{_fmt(c.max_increase_db_residual, '7.2f')} "
+                  f"{_at(c.max_increase_db_below_mode1, c.max_increase_hz_below_mode1)} "
                   f"{_at(*_worst_mic(c))} {dt:6.1f}  "
                   f"{'yes' if ok else 'NO'}")
             bad += not ok
         if lqg is not None:
-            print(f"{'':<12} LQG: stable {lqg['stable_with_truth']}, mode 1 "
-                  f"{_fmt(lqg['reduction_db_at_mode1'], '.2f')} dB, above mode "
-                  f"{rows[0][1].n_modes + 1} {_fmt(lqg['max_increase_db_residual'], '.2f')} dB")
+            print(f"{'':<12} LQG: stable {lqg.stable_with_truth}, mode 1 "
+                  f"{_fmt(lqg.reduction_db_at_mode1, '.2f')} dB, above mode "
+                  f"{rows[0][1].n_modes + 1} {_fmt(lqg.max_increase_db_residual, '.2f')} dB")
         print(f"{'':<12} stages (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()
                                                    if isinstance(v, float)))
         for w in sorted(set(warns)):

@@ -55,13 +55,13 @@ def main(argv=None):
     ax.set_title(f"{cfg.name}: energy spectra with and without control")
     fig.tight_layout()
     fig.savefig(f"{args.out}.png")
-    for c in run.results["controllers"]:
-        if c["reduction_db_at_mode1"] is None:
-            print(f"{c['name']:>16}: unstable with the truth model")
+    for c in run.results.controllers:
+        if c.reduction_db_at_mode1 is None:
+            print(f"{c.name:>16}: unstable with the truth model")
             continue
-        print(f"{c['name']:>16}: mode 1 {c['reduction_db_at_mode1']:.2f} dB less, residual band "
-              f"max {c['max_increase_db_residual']:+.2f} dB, controlled band max "
-              f"{c['max_reduction_db_controlled']:.2f} dB less")
+        print(f"{c.name:>16}: mode 1 {c.reduction_db_at_mode1:.2f} dB less, residual band "
+              f"max {c.max_increase_db_residual:+.2f} dB, controlled band max "
+              f"{c.max_reduction_db_controlled:.2f} dB less")
     print(f"wrote {args.out}.csv and {args.out}.png")
 
 

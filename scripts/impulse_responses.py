@@ -40,7 +40,7 @@ def main(argv=None):
               [t] + [run.impulse[n].energy for n in names])
     impulse_figure(f"{args.out}.png", t, {n: run.impulse[n].energy for n in names},
                    title=f"{cfg.name}: energy after a unit impulse of the primary source",
-                   unit=run.results["units"]["energy"].split(" ")[0])
+                   unit=run.results.units.energy.split(" ")[0])
     for n in names:
         print(f"{n:>16}: decay time (60 dB) {run.impulse[n].decay_time_60db_s:.3f} s")
     print(f"wrote {args.out}.csv and {args.out}.png")

@@ -98,9 +98,9 @@ def kinds_replacing(name, synthesize) -> list:
             for k in kinds()]
 
 
-def run_controllers(run) -> list[dict]:
-    """The per-controller metrics (as in results.json) of a :func:`compute` result."""
-    return run.results["controllers"]
+def run_controllers(run) -> list:
+    """The per-controller metrics (``ControllerResult``) of a :func:`compute` result."""
+    return run.results.controllers
 
 
 @dataclass(frozen=True)

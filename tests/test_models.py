@@ -142,14 +142,14 @@ def test_absorbing_room_damped_by_its_wall(nominal):
 def _default_run(name):
     """The pipeline on the default alpha only (no LQG, a short impulse response): its H-infinity
     controller (a model with more design kinds, e.g. paper2d_rate, has more controllers)."""
-    (c,) = [c for c in run_controllers(default_run(name)) if c["kind"] == "hinf"]
+    (c,) = [c for c in run_controllers(default_run(name)) if c.kind == "hinf"]
     return c
 
 
 def _check_targets(c):
-    assert c["stable_with_truth"], c
-    assert c["reduction_db_at_mode1"] >= 6.0, c
-    assert c["max_increase_db_residual"] <= 1.0, c
+    assert c.stable_with_truth, c
+    assert c.reduction_db_at_mode1 >= 6.0, c
+    assert c.max_increase_db_residual <= 1.0, c
 
 
 @pytest.mark.parametrize("name", ["lshape2d", "cabin2d", "absorbing2d"])

@@ -11,13 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acoustics_casadi.persistence.keyed import _Keyed
+from acoustics_casadi.persistence.jsonform import JsonForm
 
 __all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "PrimaryResult"]
 
 
 @dataclass
-class ControlledBand(_Keyed):
+class ControlledBand(JsonForm):
     """The controlled band: ``f_low_hz <= f <= f_high_hz``.
 
     Attributes
@@ -37,7 +37,7 @@ class ControlledBand(_Keyed):
 
 
 @dataclass
-class ResidualBand(_Keyed):
+class ResidualBand(JsonForm):
     """The residual band: ``f_low_hz <= f <= f_high_hz``, the truth modes the nominal model lacks.
 
     Attributes
@@ -57,7 +57,7 @@ class ResidualBand(_Keyed):
 
 
 @dataclass
-class BandEdges(_Keyed):
+class BandEdges(JsonForm):
     """The ``bands`` entry of ``results.json``: where the band metrics are taken (Hz).
 
     Attributes
@@ -97,7 +97,7 @@ class BandEdges(_Keyed):
 
 
 @dataclass
-class BandMetrics(_Keyed):
+class BandMetrics(JsonForm):
     """Spectrum metrics of one controller, dB and Hz (every value ``null`` for a loop unstable
     with the truth model).
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from acoustics_casadi.persistence.keyed import _Keyed
+from acoustics_casadi.persistence.jsonform import JsonForm
 
 __all__ = ["ComparisonRow", "ComparisonResult"]
 
 
 @dataclass
-class ComparisonRow(_Keyed):
+class ComparisonRow(JsonForm):
     """One design of the single-loudspeaker comparison (energy metrics of the first primary source).
 
     Attributes
@@ -55,7 +55,7 @@ class ComparisonRow(_Keyed):
 
 
 @dataclass
-class ComparisonResult(_Keyed):
+class ComparisonResult(JsonForm):
     """The MIMO design against each single loudspeaker (``mimo_minus_best_single_db`` > 0:
     MIMO reduces mode 1 more than the best single loudspeaker).
 

@@ -5,9 +5,8 @@ Python ones, NaN/inf into ``null``); fields marked optional are left out when th
 (``per_primary`` with a single primary source, ``single_loudspeaker_comparison`` with a single
 loudspeaker, the FEM-truth facts of an analytic truth model, the timings of stages not run).
 
-Every result also answers ``result["key"]``, ``result.get("key")`` and ``result.items()`` like
-the dictionaries the run returned before the results were typed, so scripts reading the JSON keys
-keep working.
+In Python the values are attributes (``result.controllers[0].reduction_db_at_mode1``,
+``result.units.energy``) named as the JSON keys; ``result.to_json()`` is the file's data.
 
 Keys (SI units; frequencies in Hz, times in s, levels in dB):
 
@@ -53,7 +52,7 @@ from acoustics_casadi.persistence.bands import (BandEdges, BandMetrics, Controll
                                                 PrimaryResult, ResidualBand)
 from acoustics_casadi.persistence.errors import PersistenceError
 from acoustics_casadi.persistence.comparison import ComparisonResult, ComparisonRow
-from acoustics_casadi.persistence.keyed import _Keyed, optional
+from acoustics_casadi.persistence.jsonform import JsonForm, optional
 from acoustics_casadi.persistence.summaries import (NominalSummary, OutputFiles, Signals,
                                                     Timings, TruthSummary, Units, energy_unit)
 
@@ -63,7 +62,7 @@ __all__ = ["BandEdges", "ControlledBand", "ResidualBand", "BandMetrics", "Primar
 
 
 @dataclass
-class OpenPrimary(_Keyed):
+class OpenPrimary(JsonForm):
     """The open room's response to one primary source.
 
     Attributes
@@ -79,7 +78,7 @@ class OpenPrimary(_Keyed):
 
 
 @dataclass
-class OpenRoomResult(_Keyed):
+class OpenRoomResult(JsonForm):
     """The room without control (first primary source; ``per_primary``: every one).
 
     Attributes
@@ -107,7 +106,7 @@ class OpenRoomResult(_Keyed):
 
 
 @dataclass
-class ControllerResult(_Keyed):
+class ControllerResult(JsonForm):
     """One controller closed with the truth model (``None`` metrics when that loop is unstable).
 
     The energy metrics of the first primary source are those of :class:`BandMetrics` (the
@@ -214,7 +213,7 @@ class ControllerResult(_Keyed):
 
 
 @dataclass
-class RunWarning(_Keyed):
+class RunWarning(JsonForm):
     """One warning of a run (also printed on the terminal and listed in ``report.md``).
 
     Attributes
@@ -236,7 +235,7 @@ class RunWarning(_Keyed):
 
 
 @dataclass
-class RunResult(_Keyed):
+class RunResult(JsonForm):
     """Everything ``results.json`` holds (see the module docstring).
 
     Attributes

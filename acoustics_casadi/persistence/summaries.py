@@ -7,7 +7,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
-from acoustics_casadi.persistence.keyed import _Keyed, optional
+from acoustics_casadi.persistence.jsonform import JsonForm, optional
 
 __all__ = ["Signals", "NominalSummary", "TruthSummary", "Units", "Timings", "OutputFiles",
            "energy_unit"]
@@ -19,7 +19,7 @@ def energy_unit(dim: int) -> str:
 
 
 @dataclass
-class Signals(_Keyed):
+class Signals(JsonForm):
     """The transducers of the run (single names, or lists when there are several).
 
     Attributes
@@ -55,7 +55,7 @@ class Signals(_Keyed):
 
 
 @dataclass
-class NominalSummary(_Keyed):
+class NominalSummary(JsonForm):
     """The nominal model the controllers are designed on.
 
     Attributes
@@ -71,7 +71,7 @@ class NominalSummary(_Keyed):
 
 
 @dataclass
-class TruthSummary(_Keyed):
+class TruthSummary(JsonForm):
     """The truth model; the FEM facts only for a FEM truth model.
 
     Attributes
@@ -108,7 +108,7 @@ class TruthSummary(_Keyed):
 
 
 @dataclass
-class Units(_Keyed):
+class Units(JsonForm):
     """The units of the numbers of ``results.json`` (SI).
 
     Attributes
@@ -144,7 +144,7 @@ class Units(_Keyed):
 
 
 @dataclass
-class Timings(_Keyed):
+class Timings(JsonForm):
     """Wall-clock seconds per stage (``total``: their sum, without writing the files).
 
     Attributes
@@ -200,7 +200,7 @@ class Timings(_Keyed):
 
 
 @dataclass
-class OutputFiles(_Keyed):
+class OutputFiles(JsonForm):
     """The files of the results folder (names relative to it).
 
     Attributes

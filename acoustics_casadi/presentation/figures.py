@@ -85,18 +85,18 @@ def metrics_text(m) -> str:
 
     Parameters
     ----------
-    m : mapping or None
-        With ``reduction_db_at_mode1``, ``max_increase_db_residual`` and, when present,
+    m : BandMetrics, PrimaryResult, ControllerResult or None
+        Its ``reduction_db_at_mode1``, ``max_increase_db_residual`` and, when not None,
         ``max_increase_db_any`` / ``max_increase_hz_any``.
     """
-    if not m or m.get("reduction_db_at_mode1") is None:
+    if m is None or m.reduction_db_at_mode1 is None:
         return ""
-    res = m.get("max_increase_db_residual")
-    lines = [f"mode 1: {m['reduction_db_at_mode1']:.1f} dB less",
+    res = m.max_increase_db_residual
+    lines = [f"mode 1: {m.reduction_db_at_mode1:.1f} dB less",
              "residual band: " + ("empty" if res is None else f"max {res:+.2f} dB")]
-    if m.get("max_increase_db_any") is not None:
-        lines.append(f"anywhere: max {m['max_increase_db_any']:+.2f} dB at "
-                     f"{m['max_increase_hz_any']:.0f} Hz")
+    if m.max_increase_db_any is not None:
+        lines.append(f"anywhere: max {m.max_increase_db_any:+.2f} dB at "
+                     f"{m.max_increase_hz_any:.0f} Hz")
     return "\n".join(lines)
 
 
@@ -321,7 +321,7 @@ def spectrum_figure(path, f, open_db, closed_db, label: str, title: str = "", tr
     title : str
     truth_hz : array_like, optional
         Truth-model natural frequencies (ticks on the top axis), Hz.
-    metrics : mapping, optional
+    metrics : BandMetrics, optional
         For the corner box (:func:`metrics_text`).
     unit : str
     formats : sequence of str
@@ -349,8 +349,9 @@ def pressure_figure(path, f, open_db, closed_db, sensors, label: str, title: str
         Legend entry of the controlled curves.
     title : str
     truth_hz : array_like, optional
-    metrics : mapping, optional
-        microphone -> mapping for :func:`metrics_text`.
+    metrics : dict, optional
+        microphone -> :class:`~acoustics_casadi.persistence.bands.BandMetrics` for
+        :func:`metrics_text`.
     formats : sequence of str
     """
     curves = [Curve("open room", open_db, OPEN_COLOR), Curve(label, closed_db, "C3")]

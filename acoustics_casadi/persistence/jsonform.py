@@ -1,9 +1,10 @@
-"""The base of the typed results: read access by JSON key and the JSON form of a dataclass.
+"""The JSON form of the typed results (what ``results.json`` holds).
 
-:class:`_Keyed` gives every result ``result["key"]``, ``result.get("key")``, ``result.items()``
-and :meth:`~_Keyed.to_json` (``dataclasses.asdict``, numpy values turned into Python ones,
-NaN/inf into ``null``, :func:`optional` fields left out when ``None``, the deprecated aliases
-of the band metrics added, see :mod:`acoustics_casadi.persistence.results`).
+:class:`JsonForm` gives every result :meth:`~JsonForm.to_json` (``dataclasses.asdict``, numpy
+values turned into Python ones, NaN/inf into ``null``, :func:`optional` fields left out when
+``None``, the deprecated aliases of the band metrics added, see
+:mod:`acoustics_casadi.persistence.results`). In Python a result's values are its attributes
+(``result.controllers[0].gamma``); the JSON keys are the attribute names.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from dataclasses import field
 from acoustics_casadi.analysis.metrics import with_deprecated_aliases
 from acoustics_casadi.persistence.files import json_clean
 
-__all__ = ["optional"]
+__all__ = ["JsonForm", "optional"]
 
 
 def optional(default=None):
@@ -22,31 +23,19 @@ def optional(default=None):
     return field(default=default, metadata={"optional": True})
 
 
-class _Keyed:
-    """Read access by JSON key (``r["name"]``, ``r.get("name")``) for scripts written against
-    the former dictionaries."""
+class JsonForm:
+    """The JSON form of a result dataclass (:meth:`to_json`); its values are read as attributes.
 
-    def __getitem__(self, key):
-        if key not in {f.name for f in dataclasses.fields(self)}:
-            raise KeyError(key)  # the mapping protocol: get() and callers' `in` rely on KeyError
-        return getattr(self, key)
-
-    def get(self, key, default=None):
-        try:
-            v = self[key]
-        except KeyError:
-            return default
-        return default if v is None else v
-
-    def __contains__(self, key):
-        return self.get(key) is not None
-
-    def keys(self):
-        return self.to_json().keys()
-
-    def items(self):
-        """``(key, JSON value)`` pairs, as in ``results.json``."""
-        return self.to_json().items()
+    Examples
+    --------
+    >>> from dataclasses import dataclass
+    >>> @dataclass
+    ... class Band(JsonForm):
+    ...     f_hz: float
+    ...     note: str | None = optional()
+    >>> Band(float("nan")).to_json(), Band(125.0, "mode 1").to_json()
+    ({'f_hz': None}, {'f_hz': 125.0, 'note': 'mode 1'})
+    """
 
     def to_json(self) -> dict:
         """JSON-ready data (``asdict``, cleaned, optional ``None`` fields left out, the
