@@ -31,8 +31,6 @@ The folder (written completely or not at all, :func:`acoustics_casadi.persistenc
 from __future__ import annotations
 
 import shutil
-from pathlib import Path
-
 
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.files import atomic_output, save_system, write_csv, write_json, write_text
