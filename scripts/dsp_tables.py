@@ -36,13 +36,13 @@ def paper2d(model=ROOT / "models" / "paper2d.toml"):
     or the largest alpha); ``truth`` is the truth :class:`~acoustics_casadi.plant.plant.Plant`.
     Also used by ``bench_export.py``."""
     from acoustics_casadi.config import load_model
-    from acoustics_casadi.modal.modes import modal_model
-    from acoustics_casadi.run.build import build_fem, build_plants, build_truth, build_weights
+    from acoustics_casadi.run.build import (build_fem, build_nominal, build_plants, build_truth,
+                                            build_weights)
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
     fem = build_fem(cfg)
-    nominal = modal_model(fem, cfg.nominal.n_modes, cfg.damping.modal_ratio)
+    nominal = build_nominal(cfg, fem)                    # as the run: with the 0 Hz mode
     nominal_plant, truth_plant = build_plants(cfg, nominal, build_truth(cfg), fem)
     alpha = getattr(cfg.hinf, "default_alpha", None) or max(cfg.hinf.alphas)
     gp = generalized_plant(nominal_plant, build_weights(cfg), alpha)

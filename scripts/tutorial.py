@@ -165,16 +165,14 @@ def alpha_sweep(model: Path, alphas) -> list:
     from acoustics_casadi.analysis.loops import close_loop, open_loop
     from acoustics_casadi.analysis.spectra import energy_spectrum, frequency_grid, spectrum_metrics, to_db
     from acoustics_casadi.config import load_model
-    from acoustics_casadi.modal.modes import modal_model
     from acoustics_casadi.plant.modal import modal_plant
-    from acoustics_casadi.run.build import build_fem, build_truth, build_weights
+    from acoustics_casadi.run.build import build_fem, build_nominal, build_truth, build_weights
     from acoustics_casadi.synthesis import hinf
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)
     roles = (cfg.primary_sources, cfg.control_sources, cfg.sensor_names)
-    nominal = modal_plant(modal_model(build_fem(cfg), cfg.nominal.n_modes, cfg.damping.modal_ratio),
-                          *roles)
+    nominal = modal_plant(build_nominal(cfg, build_fem(cfg)), *roles)   # with the 0 Hz mode
     truth = modal_plant(build_truth(cfg), *roles)
     weights = build_weights(cfg)
     ol = open_loop(truth)

@@ -86,4 +86,4 @@ def test_report_embeds_every_png_and_report_html_is_listed(fig_run):
     assert html.count("data:image/png;base64,") >= len([f for f in res["files"]["figures"]
                                                          if f.endswith(".png")])
     assert "Largest increase over the open room" in md and "below mode 1" in md
-    assert re.search(r"\| hinf_alpha0\.5 \| pressure at mic \| \+6\.\d\d @ 7\d\.\d Hz", md)
+    assert re.search(r"\| hinf_alpha0\.5 \| pressure at mic \| \+9\.\d\d @ 8\d\.\d Hz", md)

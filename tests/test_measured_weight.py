@@ -101,7 +101,7 @@ def test_measured_weight_beats_the_paper_weight_at_the_same_reduction(run):
     the design with the measured W_a raises the energy less above mode 8 and at any frequency."""
     from helpers import default_run
 
-    ours = run.results.controller("hinf_alpha200")
+    ours = run.results.controller("hinf_alpha215")
     paper = default_run("paper2d").results.controller("hinf_alpha0.5")
     assert ours.reduction_db_at_mode1 == pytest.approx(paper.reduction_db_at_mode1, abs=0.3)
     assert ours.max_increase_db_residual < paper.max_increase_db_residual

@@ -62,7 +62,8 @@ def test_mimo_beats_best_single_loudspeaker(mimo_run):
     # the run's own MIMO controller at that alpha is the comparison's first row
     c = [c for c in res["controllers"] if c["name"] == "hinf_alpha0.5"][0]
     assert c["reduction_db_at_mode1"] == pytest.approx(mimo["reduction_db_at_mode1"])
-    assert c["order"] == 3 * 2 + 2 * 14 + 14    # two W_a copies, W_s on 14 channels, 7 modes
+    # two W_a copies, W_s on 15 channels, 7 modes and the 0 Hz mode
+    assert c["order"] == 3 * 2 + 2 * 15 + 15
     # every row has the increase metrics too, the same for the MIMO row as for the run's design
     # (the largest increase anywhere bounds the residual band's, which lies inside it)
     assert mimo["max_increase_db_any"] == pytest.approx(c["max_increase_db_any"])
@@ -97,6 +98,7 @@ def test_results_per_microphone_and_files(mimo_run):
 def test_pressure_spectrum_is_the_modal_sum():
     """Open room, pressure p = rho dphi/dt at microphone r_k (modal_model.py conventions):
     p(jw)/q(jw) = rho jw sum_n psi_n(r_k) g_n / (w_n^2 - w^2 + 2 j zeta_n w_n w)
+    + rho psi_0 g_0 / (jw + 1/tau), the last term the 0 Hz mode with its leak
     (Kinsler et al., Fundamentals of Acoustics, modal expansion of the Green's function)."""
     truth = model_truth(MODEL)
     ol = open_loop(modal_plant(truth, "primary", sensors=["mic1", "mic2"]))
@@ -108,7 +110,10 @@ def test_pressure_spectrum_is_the_modal_sum():
     ref = []
     for mic in ("mic1", "mic2"):
         psi = truth.sensor_shapes[truth.sensor_names.index(mic)]
-        ref.append(np.abs(truth.rho * 1j * w * np.sum((psi * g)[:, None] / den, axis=0)) ** 2)
+        zero = truth.compliance
+        p0 = (truth.rho * zero.shapes[truth.sensor_names.index(mic)]
+              * zero.coupling[truth.source_names.index("primary")] / (1j * w + zero.rate))
+        ref.append(np.abs(truth.rho * 1j * w * np.sum((psi * g)[:, None] / den, axis=0) + p0) ** 2)
     np.testing.assert_allclose(pressure_spectrum(ol, f, ["mic1", "mic2"]), np.array(ref), rtol=1e-9)
     with pytest.raises(ValueError, match="not outputs"):
         pressure_spectrum(ol, f, ["ear"])

@@ -100,18 +100,21 @@ def test_paper_targets(paper_run):
 
 def test_truth_plant_file_is_the_analytic_rectangle(paper_run):
     """The saved truth plant's poles are the rectangle's modes c/2 sqrt((m/Lx)^2 + (n/Ly)^2) with
-    zeta = 0.01 (Kuttruff, Room Acoustics, Eq. 3.21), and |y_e|^2 = rho/2 |x|^2."""
+    zeta = 0.01 (Kuttruff, Room Acoustics, Eq. 3.21) and the 0 Hz mode's leak -1/tau (tau = 1 s),
+    and |y_e|^2 = rho/2 |x|^2 over the 2 x 51 + 1 states."""
     out, _, res = paper_run
     P = _npz(out, "truth_plant")
-    assert list(P["input_names"]) == ["primary", "control"] and P["C"].shape[0] == 1 + 102
+    assert list(P["input_names"]) == ["primary", "control"] and P["C"].shape[0] == 1 + 103
     m, n = np.meshgrid(np.arange(40), np.arange(40))
     f = np.sort((C_AIR / 2 * np.hypot(m / LX, n / 1.17)).ravel())[1:52]
     p = np.linalg.eigvals(P["A"])
     fp = np.sort(np.abs(p[p.imag > 0]) / (2 * np.pi))
     np.testing.assert_allclose(fp, f, rtol=1e-10)
-    np.testing.assert_allclose(-p.real / np.abs(p), 0.01, rtol=1e-8)
+    oscillating = p[p.imag != 0]
+    np.testing.assert_allclose(-oscillating.real / np.abs(oscillating), 0.01, rtol=1e-8)
+    np.testing.assert_allclose(p[p.imag == 0], [-1.0], rtol=1e-12)      # x_0' = -x_0 / tau
     Ce = P["C"][1:]
-    np.testing.assert_allclose(Ce.T @ Ce, 1.21 / 2 * np.eye(102), atol=1e-14)
+    np.testing.assert_allclose(Ce.T @ Ce, 1.21 / 2 * np.eye(103), atol=1e-14)
     np.testing.assert_allclose(res["truth_frequencies_hz"], f, rtol=1e-10)
 
 

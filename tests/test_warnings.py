@@ -1,8 +1,9 @@
 """Honest metrics and warnings (issue 10): the known cases of the shipped models.
 
-* paper2d, α = 0.5: the energy rises about +1.66 dB near 87.5 Hz (below mode 1, 121.4 Hz) and
-  the microphone pressure about +6.8 dB near 79 Hz, while the increase above mode 8 is +0.21 dB;
-  with the default 3 dB threshold the pressure gives a warning, the energy does not.
+* paper2d, α = 0.5 (designed and judged with the room's 0 Hz mode, leak tau = 1 s): the energy
+  rises about +4.55 dB near 82 Hz (below mode 1, 121.4 Hz) and the microphone pressure about
+  +9.3 dB near 82 Hz, while the increase above mode 8 is +0.13 dB; with the default 3 dB
+  threshold both give a warning.
 * absorbing2d: the LQG loop decays slower than the open room.
 * α = 1e6 destabilises the truth model: a warning, ``run --strict`` exits with 3, the figures say
   so.
@@ -24,31 +25,32 @@ def test_paper2d_alpha05_rises_below_mode1_energy_and_pressure():
     run = default_run("paper2d")
     c = run.results.controller("hinf_alpha0.5")
     f1 = run.results.truth_frequencies_hz[0]
-    assert c.max_increase_db_residual == pytest.approx(0.21, abs=0.02)
-    assert c.max_increase_db_below_mode1 == pytest.approx(1.66, abs=0.05)
-    assert c.max_increase_hz_below_mode1 == pytest.approx(87.5, abs=1.0) and c.max_increase_hz_below_mode1 < f1
+    assert c.max_increase_db_residual == pytest.approx(0.13, abs=0.02)
+    assert c.max_increase_db_below_mode1 == pytest.approx(4.55, abs=0.05)
+    assert c.max_increase_hz_below_mode1 == pytest.approx(82.0, abs=1.0) and c.max_increase_hz_below_mode1 < f1
     assert c.max_increase_db_any == c.max_increase_db_below_mode1       # the worst place of the band
     mic = c.microphones["mic"]
-    assert mic.max_increase_db_any == pytest.approx(6.8, abs=0.1)
-    assert mic.max_increase_hz_any == pytest.approx(79.0, abs=1.0)
+    assert mic.max_increase_db_any == pytest.approx(9.3, abs=0.1)
+    assert mic.max_increase_hz_any == pytest.approx(81.8, abs=1.0)
     # recomputed from the spectra of the run, independently of the run's metrics code path
     f, sp = run.spectra.f_hz, run.spectra
     d = sp.pressure_db["hinf_alpha0.5"][0] - sp.pressure_db["open"][0]
     band = (f > 0) & (f <= 1000.0)
     assert mic.max_increase_db_any == pytest.approx(np.max(d[band]), abs=1e-12)
     warns = [w for w in run.results.warnings if w.controller == "hinf_alpha0.5"]
-    # the pressure, not the energy; and the short 0.05 s horizon of the quick run leaves the
+    # the energy and the pressure; and the short 0.05 s horizon of the quick run leaves the
     # decay time undefined, which is named
-    assert [w.category for w in warns] == ["increase", "missing_metric"]
-    assert "microphone mic" in warns[0].message and "below mode 1" in warns[0].message
-    assert "decay_time_60db_s" in warns[1].message
+    assert [w.category for w in warns] == ["increase", "increase", "missing_metric"]
+    assert "the energy rises" in warns[0].message and "below mode 1" in warns[0].message
+    assert "microphone mic" in warns[1].message and "below mode 1" in warns[1].message
+    assert "decay_time_60db_s" in warns[2].message
 
 
 def test_threshold_decides_and_results_json_lists_the_warnings():
     run = default_run("paper2d")
     res = run.results
-    assert run_warnings(res, 10.0) == []                                 # 6.8 dB < 10 dB
-    both = run_warnings(res, 1.0)                                        # energy 1.66 dB, too
+    assert run_warnings(res, 10.0) == []                                 # 9.3 dB < 10 dB
+    both = run_warnings(res, 1.0)                                        # energy 4.55 dB, too
     assert {w.message.split(": ")[1].split(" rises")[0] for w in both} == {
         "the energy", "the pressure at microphone mic"}
     data = res.to_json()

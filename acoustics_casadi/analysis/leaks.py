@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.errors import AnalysisError
-from acoustics_casadi.analysis.loops import close_loop, controller_matrices
+from acoustics_casadi.analysis.loops import close_loop, controller_matrices, pole_summary
 
 __all__ = ["LEAK_SWEEP_S", "LeakStability", "leak_stability", "dc_gain", "dc_loop_gain"]
 
@@ -172,7 +172,8 @@ def leak_stability(plant, controllers: dict, leak_times_s=LEAK_SWEEP_S) -> LeakS
     plants = [plant.with_leak(t) for t in taus]
     stable, max_real, dc = {}, {}, {}
     for name, K in controllers.items():
-        summaries = [close_loop(p, K).summary() for p in plants]
+        # the poles only (no eigenvectors): a third of the cost of the loops' eigendecomposition
+        summaries = [pole_summary(np.linalg.eigvals(close_loop(p, K).A)) for p in plants]
         stable[name] = tuple(bool(s.stable) for s in summaries)
         max_real[name] = tuple(float(s.max_real) for s in summaries)
         dc[name] = dc_loop_gain(plant, K)

@@ -180,9 +180,10 @@ def load_run(run_dir, controller, model=None):
     ... nominal.n_modes = 3
     ... truth = {kind = "analytic", n_modes = 5, modal_ratio = 0.01}
     ... simulation = {duration_s = 0.05, n_samples = 50}'''), out, figures=False)
+    >>> # the LQG controller of 3 modes and the 0 Hz mode: 2 x 3 + 1 states
     >>> run = load_run(out, "lqg")
     >>> run["kind"].name, run["gp"] is None, run["controller"].nstates, run["truth"].n_modes
-    ('lqg', True, 6, 5)
+    ('lqg', True, 7, 5)
     """
     import control  # deferred: the parser starts without scientific imports
 
