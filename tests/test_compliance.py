@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 
 import acoustics_casadi as ac
-from acoustics_casadi.analysis.leaks import LEAK_SWEEP_S, dc_loop_gain, leak_stability
+from acoustics_casadi.analysis.leaks import (LEAK_SWEEP_S, conserved_modes, dc_loop_gain,
+                                             leak_stability)
 from acoustics_casadi.analysis.spectra import transfer_response
 from acoustics_casadi.modal.compliance import Compliance, fem_compliance
 from acoustics_casadi.modal.errors import ModalError
@@ -128,6 +129,11 @@ def test_loudspeaker_volume_velocity_has_no_dc():
     bare = np.abs(ac.modal_plant(room, "primary", "control", "mic").freqresp([0.01, 0.1]))[0, 0]
     assert bare[0] / bare[1] == pytest.approx(10.0, rel=1e-3)        # 1 / omega
     assert g[0] < g[1]                                               # rises with frequency
+    # so the sealed room's pole at s = 0 is out of the loudspeaker's reach (the air volume is
+    # conserved), while a source strength moves it
+    assert conserved_modes(coupled) == 1
+    assert conserved_modes(ac.modal_plant(room, "primary", "control", "mic")) == 0
+    assert conserved_modes(coupled.with_leak(1.0)) == 0
 
 
 def test_compliance_validation():

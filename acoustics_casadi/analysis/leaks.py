@@ -21,7 +21,8 @@ import numpy as np
 from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.analysis.loops import close_loop, controller_matrices, pole_summary
 
-__all__ = ["LEAK_SWEEP_S", "LeakStability", "leak_stability", "dc_gain", "dc_loop_gain"]
+__all__ = ["LEAK_SWEEP_S", "LeakStability", "leak_stability", "dc_gain", "dc_loop_gain",
+           "conserved_modes"]
 
 #: The leak time constants of the sweep, s: a leaky room (0.05 s) to a sealed one (``inf``).
 LEAK_SWEEP_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, math.inf)
@@ -49,8 +50,9 @@ def dc_gain(A, B, C, D) -> np.ndarray:
 
 
 def dc_loop_gain(plant, K) -> float:
-    """``L(0)``: the largest real eigenvalue part of ``K(0) G_yu(0)`` (``u = K y``; > 0 is positive
-    feedback), ``inf`` for a sealed room's integrator.
+    """``L(0)``: the real part of the dominant (largest in magnitude) eigenvalue of ``K(0) G_yu(0)``
+    (``u = K y``; > 0 is positive feedback; with several loudspeakers the others are the
+    directions the mean pressure does not see), ``inf`` for a sealed room's integrator.
 
     Parameters
     ----------
@@ -80,7 +82,8 @@ def dc_loop_gain(plant, K) -> float:
     L0 = K0 @ G0
     if not np.all(np.isfinite(L0)):
         return math.inf
-    return float(np.max(np.linalg.eigvals(L0).real))
+    lam = np.linalg.eigvals(L0)
+    return float(lam[np.argmax(np.abs(lam))].real)
 
 
 @dataclass(frozen=True)
@@ -139,8 +142,50 @@ class LeakStability:
         return (taus[lo], taus[hi])
 
 
+def conserved_modes(plant, tol: float = 1e-9) -> int:
+    """How many of the plant's poles at s = 0 no control input can move (PBH test
+    ``rank [A, B_u] < n``).
+
+    A sealed room driven by a closed-box loudspeaker conserves the volume of its air: the cone's
+    volume velocity has a zero at s = 0 that cancels the 0 Hz mode's integrator, so whatever the
+    controller, the loop keeps one pole at s = 0 (marginal, bounded: the primary source's
+    injected volume stays). A source-strength input (the bare room) injects volume and moves it.
+
+    Examples
+    --------
+    >>> import numpy as np
+    >>> from types import SimpleNamespace
+    >>> p = SimpleNamespace(A=np.diag([0.0, -1.0]), input_index=lambda role: [0],
+    ...                     B=np.array([[0.0], [1.0]]))
+    >>> conserved_modes(p)
+    1
+    """
+    A = np.asarray(plant.A, dtype=float)
+    Bu = np.asarray(plant.B, dtype=float)[:, plant.input_index("control")]
+    lam = np.linalg.eigvals(A)
+    n0 = int(np.sum(np.abs(lam) < tol * max(1.0, np.abs(lam).max())))
+    if n0 == 0:
+        return 0
+    sv = np.linalg.svd(np.hstack([A, Bu]), compute_uv=False)
+    rank = int(np.sum(sv > tol * sv[0]))
+    return min(n0, A.shape[0] - rank)
+
+
+def _summary(cl_A, n_conserved):
+    """The loop's pole summary without the ``n_conserved`` poles nearest s = 0 (see
+    :func:`conserved_modes`)."""
+    p = np.linalg.eigvals(cl_A)            # the poles only: a third of an eigendecomposition
+    if n_conserved:
+        p = np.delete(p, np.argsort(np.abs(p))[:n_conserved])
+    return pole_summary(p)
+
+
 def leak_stability(plant, controllers: dict, leak_times_s=LEAK_SWEEP_S) -> LeakStability:
     """Close every controller with ``plant`` at every leak time of the sweep.
+
+    A sealed room's pole at s = 0 that no control input can move (:func:`conserved_modes`: a
+    closed-box loudspeaker conserves the room's air volume) is left out of the stability test:
+    the loop is judged on its other poles.
 
     Parameters
     ----------
@@ -170,10 +215,10 @@ def leak_stability(plant, controllers: dict, leak_times_s=LEAK_SWEEP_S) -> LeakS
                             "model with leak_time_s (a model file: [truth] compliance_mode = true)")
     taus = tuple(float(t) for t in leak_times_s)
     plants = [plant.with_leak(t) for t in taus]
+    conserved = [conserved_modes(p) for p in plants]
     stable, max_real, dc = {}, {}, {}
     for name, K in controllers.items():
-        # the poles only (no eigenvectors): a third of the cost of the loops' eigendecomposition
-        summaries = [pole_summary(np.linalg.eigvals(close_loop(p, K).A)) for p in plants]
+        summaries = [_summary(close_loop(p, K).A, c) for p, c in zip(plants, conserved)]
         stable[name] = tuple(bool(s.stable) for s in summaries)
         max_real[name] = tuple(float(s.max_real) for s in summaries)
         dc[name] = dc_loop_gain(plant, K)
