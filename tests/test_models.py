@@ -9,11 +9,13 @@ truth model and the run of each model are built once per session (``helpers.py``
 ``scripts/check_models.py`` prints the table of figures.
 """
 
+import warnings
+
 import numpy as np
 import pytest
 
-from helpers import (MODELS, default_run, load, model_fem, model_truth, model_truth_warnings,
-                     run_controllers)
+from helpers import (MODELS, compute, default_run, load, load_edited, model_fem, model_truth,
+                     model_truth_warnings, run_controllers)
 from acoustics_casadi.modal.modes import room_modes, modal_model
 
 ALL = sorted(p.stem for p in MODELS.glob("*.toml"))
@@ -166,3 +168,24 @@ def test_run_targets_every_model(name):
     if len(cfg.control_sources) != 1 or len(cfg.sensors) != 1:
         pytest.skip("MIMO model: its targets are tested with the MIMO pipeline")
     _check_targets(_default_run(name))
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ALL)
+def test_every_design_stable_for_every_leak(name):
+    """Issue 19: every design of every shipped model (H-infinity at each alpha, LQG, direct
+    feedback) stable with its truth model for the 0 Hz mode's leak tau = 0.05 s ... 10 s and the
+    sealed room (tau = inf), and the results say so (results.json ``leak``, no ``leak`` warning)."""
+    from acoustics_casadi.analysis.leaks import LEAK_SWEEP_S
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        run = compute(load_edited(name, set={"simulation.duration_s": 0.05,   # every alpha
+                                             "simulation.n_samples": 100}), truth=model_truth(name))
+    leak = run.results.leak
+    assert leak is not None and leak.sweep_s[0] == 0.05 and leak.sweep_s[-1] is None
+    assert len(leak.sweep_s) == len(LEAK_SWEEP_S) and 10.0 in leak.sweep_s
+    assert {c.name for c in leak.controllers} == {c.name for c in run.results.controllers}
+    for row in leak.controllers:
+        assert row.always_stable, (name, row.name, row.max_real_pole)
+    assert not [w for w in run.results.warnings if w.category == "leak"]

@@ -46,8 +46,8 @@ def render_report(results: dict, figures: list) -> str:
         "",
     ]
     lines += _bands(r) + _plant(r)
-    lines += (_warnings(r) + _controllers(r) + _increases(r) + _implementation(r) + _comparison(r)
-              + _timings(r) + _figures(figures) + _DEFINITIONS)
+    lines += (_warnings(r) + _controllers(r) + _increases(r) + _leak(r) + _implementation(r)
+              + _comparison(r) + _timings(r) + _figures(figures) + _DEFINITIONS)
     return "\n".join(lines)
 
 
@@ -166,6 +166,27 @@ def _controllers(r) -> list:
                 lines.append(f"| {_e(c['name'])} | {_e(p)} | {_fmt(v['reduction_db_at_mode1'])} | "
                              f"{_fmt(v['max_increase_db_residual'])} | "
                              f"{_fmt(v.get('decay_time_60db_s'), '.3f')} |")
+    return lines
+
+
+def _tau(t) -> str:
+    return "sealed" if t is None else f"{t:g} s"
+
+
+def _leak(r) -> list:
+    """The 0 Hz mode's leak: each design's DC loop gain and stability across the sweep."""
+    leak = r.get("leak")
+    if not leak:
+        return []
+    head = " | ".join(_tau(t) for t in leak["sweep_s"])
+    lines = ["", f"### The 0 Hz mode: stability with the truth across the leak (model: τ = "
+                 f"{_tau(leak['leak_time_s'])}; design model "
+                 f"{'with' if leak['nominal_has_mode'] else '**without**'} the mode)", "",
+             f"| controller | DC loop gain L(0) (u = K y; > 0: positive feedback) | {head} |",
+             "|---|---|" + "---|" * len(leak["sweep_s"])]
+    for c in leak["controllers"]:
+        flags = " | ".join("yes" if ok else "**no**" for ok in c["stable"])
+        lines.append(f"| {_e(c['name'])} | {_fmt(c['dc_loop_gain'], '+.3g')} | {flags} |")
     return lines
 
 
