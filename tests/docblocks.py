@@ -137,7 +137,9 @@ def blocks(doc) -> list:
         while k >= 0 and (t := _TAG.match(lines[k].strip())):
             tags[t.group(1)] = t.group(2)
             k -= 1
-        body = [ln[indent:] if ln[:indent].isspace() else ln.lstrip() for ln in lines[i + 1:j]]
+        # a fence indented by `indent` (in a list item): strip that much, never the code's own
+        body = [ln[indent:] if not indent or ln[:indent].isspace() else ln.lstrip()
+                for ln in lines[i + 1:j]]
         b = Block(doc, i + 1, lang, "\n".join(body), cwd, tags)
         prev = out[-1] if out else None
         adjacent = all(not s.strip() for s in lines[last_end + 1:i]) and prev is not None
