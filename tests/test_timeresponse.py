@@ -138,3 +138,31 @@ def test_ctrl_c_inside_the_integrator_is_a_keyboard_interrupt(truth, capsys):
         timer.cancel()
     assert signal.getsignal(signal.SIGINT) is before
     assert capsys.readouterr().err == ""
+
+
+def test_decayed_blocks_dropped_over_a_long_horizon_stay_exact():
+    """With the room's 0 Hz mode (leak tau = 1 s) the open room decays 60 dB only after 4.7 s,
+    long after its modes: the integration drops the decayed modal blocks (the blocks are decoupled)
+    and carries on with the slow one, and E(t) still equals the matrix exponential's to 1e-7 of
+    itself down to 80 dB below the peak; the tail is the leak's exp(-2 t / tau)."""
+    from acoustics_casadi.analysis import timeresponse as tr
+
+    room = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 0.01,
+                                 {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]}},
+                                 {"mic": [1.3417, 1.1115]}, leak_time_s=1.0)
+    ol = open_loop(modal_plant(room, "primary"))
+    r = impulse_energy(ol, 7.0, 3501)
+    form = tr.modal_form(ol.A)
+    Ab, T, blocks = form
+    z0 = np.linalg.solve(T, ol.B[:, 0])
+    M = ol.Ce @ T
+    reach = np.array([np.linalg.norm(M[:, b]) * np.linalg.norm(z0[b]) for b in blocks])
+    split = tr._split(Ab, blocks, list(range(len(blocks))), reach, r.t)
+    assert split is not None and len(split[1]) < len(blocks) // 4          # the split happened
+    ref = energy_matrix_exponential(ol, r.t)
+    seen = ref > 1e-8 * ref.max()
+    np.testing.assert_allclose(r.energy[seen], ref[seen], rtol=1e-7)
+    late = r.t > 3.0
+    slope = np.polyfit(r.t[late], np.log(r.energy[late]), 1)[0]
+    assert slope == pytest.approx(-2.0, rel=1e-6)
+    assert r.decay_time_60db_s == pytest.approx(4.68, abs=0.01)

@@ -252,12 +252,63 @@ def _energy_modal(A, x0, Ce, t, method, reltol):
     keep = np.nonzero((reach > 1e-15 * reach.sum()) | ~stable)[0]
     if keep.size == 0 or reach.sum() == 0:
         return np.zeros(t.size)
+    opts = _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum()))
+    split = _split(Ab, blocks, keep, reach, t)
+    if split is None:
+        return _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts)
+    k, slow = split
+    head = _energy_blocks(Ab, z0, M, blocks, keep, cb, t[:k + 1], opts)
+    idx = np.concatenate([blocks[b] for b in slow])
+    z_k = expm(Ab[np.ix_(idx, idx)] * t[k]) @ z0[idx]          # exact: the blocks are decoupled
+    zk = np.zeros_like(z0)
+    zk[idx] = z_k
+    tail = _energy_blocks(Ab, zk, M, blocks, slow, cb, t[k:], opts)
+    return np.concatenate([head, tail[1:]])
+
+
+def _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts):
+    """``|M z(t)|^2`` of the blocks ``keep`` from ``z(t[0]) = z0`` by one CVODES call."""
     idx = np.concatenate([blocks[k] for k in keep])
     s = np.concatenate([np.full(blocks[k].size, cb[k] if cb[k] > 0 else 1.0) for k in keep])
-    Z = _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t,
-                   _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum())))
+    Z = _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t, opts)
     y = (M[:, idx] / s) @ Z
     return np.sum(y * y, axis=0)
+
+
+#: A block whose bound |C_e T_b| |z_b(0)| e^(Re p t) has fallen below DROP times the sum of the
+#: bounds is left out of the rest of the horizon: it changes E by less than 2 DROP of the bound
+#: of sqrt(E) times that bound, 1e-6 of E at its 60 dB point.
+DROP = 1e-9
+
+
+def _split(Ab, blocks, keep, reach, t):
+    """``(k, slow)``: integrate every kept block up to ``t[k]`` and only the ``slow`` ones after it,
+    when that saves at least a third of the work (None otherwise).
+
+    The blocks are decoupled, so one that has decayed below :data:`DROP` of the total bound is
+    dropped from then on. Work is estimated as (states) x (time) x (fastest frequency + decay
+    rate) of what is integrated, the step count of an oscillatory Adams method."""
+    sigma = np.array([-Ab[blocks[b][0], blocks[b][0]] for b in keep])
+    omega = np.array([abs(Ab[blocks[b][0], blocks[b][-1]]) for b in keep])
+    size = np.array([blocks[b].size for b in keep])
+    floor = DROP * float(reach.sum())
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t_drop = np.where(sigma > 0, np.log(np.maximum(reach[keep], floor) / floor) / sigma, np.inf)
+    rate = omega + np.abs(sigma)
+    T = t[-1] - t[0]
+    full = size.sum() * rate.max() * T
+    best, choice = full, None
+    for k in np.unique(np.searchsorted(t, np.sort(t_drop[np.isfinite(t_drop)]))):
+        if k <= 0 or k >= t.size - 1:
+            continue
+        alive = t_drop > t[k]
+        if not alive.any():          # every block below the floor: the slowest carries the tail
+            alive = t_drop == t_drop.max()
+        work = (size.sum() * rate.max() * (t[k] - t[0])
+                + size[alive].sum() * rate[alive].max() * (t[-1] - t[k]))
+        if work < best:
+            best, choice = work, (int(k), [b for b, a in zip(keep, alive) if a])
+    return choice if choice is not None and best < 2.0 / 3.0 * full else None
 
 
 # ----------------------------------------------------------------------------- original form
