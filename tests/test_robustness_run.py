@@ -31,7 +31,10 @@ def test_files_and_keys(study):
         ["robustness.json", "samples.csv", "report.md", ".acoustics-casadi-run"]
         + data["files"]["figures"])
     res = json.loads((out / "robustness.json").read_text())
-    assert set(res["sweeps"]) == {"temperature", "damping", "dimensions", "position"}
+    assert set(res["sweeps"]) == {"temperature", "damping", "dimensions", "position", "leak"}
+    leak = res["sweeps"]["leak"]          # the 0 Hz mode's leak: 0.05 s ... the sealed room (null)
+    assert leak["values"][0] == 0.05 and leak["values"][-1] is None and all(leak["stable"])
+    assert res["margins"]["leak"]["always_stable"] and res["margins"]["leak"]["inside_above"] is None
     t = res["sweeps"]["temperature"]
     assert t["parameter"] == "temperature_degC" and t["unit"] == "degC"
     assert t["values"] == pytest.approx([-10.0, 15.0, 40.0]) and all(t["stable"])

@@ -13,6 +13,8 @@ both layers share it. Frequencies are in rad/s.
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import scipy.linalg as sla
 
@@ -82,8 +84,12 @@ class FreqResp:
         if method != "schur":
             if V is None:
                 lam, V = np.linalg.eig(A)
-            # one LU of V gives V^-1 B and (LAPACK gecon, O(n^2)) the 1-norm condition number
-            lu, piv = sla.lu_factor(V, check_finite=False)
+            # one LU of V gives V^-1 B and (LAPACK gecon, O(n^2)) the 1-norm condition number;
+            # an exactly singular V (a defective A, e.g. a delay chain's Jordan block) is no
+            # warning: its rcond of 0 sends it to the fallback below
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", sla.LinAlgWarning)
+                lu, piv = sla.lu_factor(V, check_finite=False)
             gecon = sla.get_lapack_funcs("gecon", (lu,))
             rcond, _ = gecon(lu, np.linalg.norm(V, 1), norm="1")
             if rcond > EIG_RCOND_MIN and np.all(np.isfinite(lu)):

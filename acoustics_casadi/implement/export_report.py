@@ -76,8 +76,16 @@ def report_text(result) -> str:
                      f"{_fmt(m.get('max_increase_db_any'))} | "
                      f"{_fmt(m.get('decay_time_60db_s'), '.3f')} |")
     s = info["sos_check"]
-    lines += ["", f"SOS cascade against the state space: {s['max_dev_ss_db']:.2e} dB (where the "
-              f"gain is within 60 dB of its peak); float32 against float64: "
-              f"{s['max_dev_float32_db']:.2e} dB; largest pole radius after rounding to float32: "
-              f"{s['max_pole_radius_float32']:.6f}.", "", "![Bode](bode.png)", ""]
+    lines += ["", f"SOS cascade against the state space: {_fmt(s['max_dev_ss_db'], '.2e')} dB "
+              f"(where the gain is within 60 dB of its peak); float32 against float64: "
+              f"{_dev32(s)}; largest pole radius after rounding to float32: "
+              f"{_fmt(s['max_pole_radius_float32'], '.9f')}.", "", "![Bode](bode.png)", ""]
     return "\n".join(lines)
+
+
+def _dev32(s) -> str:
+    """The float32 deviation, or why there is none (JSON null: not finite)."""
+    if s.get("max_dev_float32_db") is not None:
+        return f"{s['max_dev_float32_db']:.2e} dB"
+    return ("not finite: float32 rounding puts a pole on or outside the unit circle (a controller "
+            "pole very close to z = 1); keep the coefficients in float64")
