@@ -483,7 +483,7 @@ def test_replace_validates_again_and_derives_defaults_again():
     short = cfg.replace(hinf={"alphas": [0.1, 0.25]}, simulation={"duration_s": 0.05})
     assert short.hinf.alphas == (0.1, 0.25) and short.hinf.default_alpha == 0.25
     assert short.simulation.duration_s == 0.05 and short.simulation.n_samples == 7000
-    assert cfg.simulation.duration_s == 1.5 and cfg.hinf.default_alpha == 0.5  # unchanged
+    assert cfg.simulation.duration_s == 7.0 and cfg.hinf.default_alpha == 0.5  # unchanged
     assert short.path == cfg.path and short.source_text == cfg.source_text
     assert isinstance(short, ModelConfig) and short.name == "paper2d"
     assert cfg.replace(name="p2").name == "p2"
