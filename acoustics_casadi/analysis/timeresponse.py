@@ -275,9 +275,9 @@ def _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts):
     return np.sum(y * y, axis=0)
 
 
-#: A block whose bound |C_e T_b| |z_b(0)| e^(Re p t) has fallen below DROP times the sum of the
-#: bounds is left out of the rest of the horizon: it changes E by less than 2 DROP of the bound
-#: of sqrt(E) times that bound, 1e-6 of E at its 60 dB point.
+#: A block whose bound ``norm(C_e T_b) norm(z_b(0)) exp(Re(p) t)`` has fallen below ``DROP``
+#: times the sum of the bounds is left out of the rest of the horizon: it changes E by less than
+#: 2 DROP of the bound of sqrt(E) times that bound, 1e-6 of E at its 60 dB point.
 DROP = 1e-9
 
 
