@@ -147,8 +147,10 @@ def _options(method: str, reltol: float, abstol) -> dict:
     return opts
 
 
-def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
-    """``z' = M z`` from ``z(t[0]) = z0`` by one CVODES call over the grid; returns (n, k).
+def _integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
+    """``z' = M z`` from ``z(t[0]) = z0`` by one CVODES call over the grid; returns (n, k), or
+    with an output matrix ``out`` only ``|out z|^2`` on the grid, (k,), formed inside CasADi
+    (the states never leave it: no n x k array to convert).
 
     Ctrl-C during the call raises ``KeyboardInterrupt``: a SIGINT handler (main thread only)
     records the signal and makes CasADi abort at its next interrupt check (its "rhs failed"
@@ -159,6 +161,10 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
     x = ca.SX.sym("x", n)
     F = ca.integrator("energy_impulse", "cvodes", {"x": x, "ode": ca.mtimes(_sparse_dm(ode_matrix), x)},
                       float(t[0]), [float(v) for v in t[1:]], opts)
+    if out is not None:                  # E on the grid: one row out of CasADi, not n x k states
+        xm = ca.MX.sym("x", n)
+        y = ca.mtimes(ca.DM(np.asarray(out, dtype=float)), F(x0=xm)["xf"])
+        F = ca.Function("energy_grid", [xm], [ca.sum1(y * y)], ["x0"], ["xf"])
     hit, said = [], io.StringIO()
 
     def on_sigint(signum, frame):
@@ -183,6 +189,9 @@ def _integrate(ode_matrix, z0, t, opts) -> np.ndarray:
             sys.stderr.write(said.getvalue())       # a solver warning is passed on
     if hit:
         raise KeyboardInterrupt
+    if out is not None:
+        y0 = np.asarray(out, dtype=float) @ z0
+        return np.concatenate([[float(y0 @ y0)], zf.full().ravel()])
     return np.hstack([z0[:, None], zf.full().reshape(n, t.size - 1)])
 
 
@@ -202,7 +211,7 @@ def _check(A, x0, t, method):
 
 
 # ----------------------------------------------------------------------------- modal form
-def modal_form(A, cond_max: float = 1e8):
+def modal_form(A, cond_max: float = 1e8, eig=None):
     """The real block-diagonal form ``A = T A_b T^{-1}`` (see the module docstring).
 
     Parameters
@@ -211,6 +220,8 @@ def modal_form(A, cond_max: float = 1e8):
         State matrix, 1/s.
     cond_max : float
         Largest accepted condition number of ``T``.
+    eig : (lam, V), optional
+        ``np.linalg.eig(A)`` when already known (a loop's cached ``eigen``).
 
     Returns
     -------
@@ -221,7 +232,7 @@ def modal_form(A, cond_max: float = 1e8):
     A = np.asarray(A, dtype=float)
     if A.shape[0] == 0:
         return None
-    lam, V = np.linalg.eig(A)
+    lam, V = np.linalg.eig(A) if eig is None else eig
     try:
         Ab, T = cdf2rdf(lam, V)
     except ValueError:                   # conjugate pairs not adjacent
@@ -237,9 +248,9 @@ def modal_form(A, cond_max: float = 1e8):
     return Ab, T, blocks
 
 
-def _energy_modal(A, x0, Ce, t, method, reltol):
+def _energy_modal(A, x0, Ce, t, method, reltol, eig=None):
     """``E(t)`` in the scaled modal form, or ``None`` if ``A`` has no well-conditioned one."""
-    form = modal_form(A)
+    form = modal_form(A, eig=eig)
     if form is None:
         return None
     Ab, T, blocks = form
@@ -254,10 +265,9 @@ def _energy_modal(A, x0, Ce, t, method, reltol):
         return np.zeros(t.size)
     idx = np.concatenate([blocks[k] for k in keep])
     s = np.concatenate([np.full(blocks[k].size, cb[k] if cb[k] > 0 else 1.0) for k in keep])
-    Z = _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t,
-                   _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum())))
-    y = (M[:, idx] / s) @ Z
-    return np.sum(y * y, axis=0)
+    return _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t,
+                      _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum())),
+                      out=M[:, idx] / s)
 
 
 # ----------------------------------------------------------------------------- original form
@@ -337,7 +347,7 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
     t = _grid(duration_s, n_samples)
     A, x0, t = _check(loop.A, loop.B[:, input_index], t, method)
     method = "adams-newton" if method == "auto" else method
-    E = _energy_modal(A, x0, loop.Ce, t, method, reltol)
+    E = _energy_modal(A, x0, loop.Ce, t, method, reltol, eig=getattr(loop, "eigen", None))
     if E is None:
         E = loop.energy(simulate_linear(A, x0, t, method=method, reltol=reltol))
     return EnergyResponse(t=t, energy=E, decay_time_60db_s=decay_time(t, E, drop_db),

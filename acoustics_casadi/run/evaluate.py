@@ -99,6 +99,16 @@ class Spectra:
     bands: Bands | None = None
 
 
+def _balanced_split(sizes) -> int:
+    """The ``k`` that splits the jobs into ``[:k]`` and ``[k:]`` of about equal work (the cost
+    of an integration grows with its state count); the same numbers either way."""
+    total, acc, best = sum(sizes), 0, (float("inf"), (len(sizes) + 1) // 2)
+    for k, n in enumerate(sizes, start=1):
+        acc += n
+        best = min(best, (abs(2 * acc - total), k))
+    return best[1] if sizes else 0
+
+
 def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = None) -> Simulation:
     """Close every design with the truth plant and integrate ``E(t)`` of the stable loops.
 
@@ -130,7 +140,7 @@ def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = 
         return [impulse_energy(loop, duration_s, n_samples, input_index=i)
                 for _, _, loop, i in part]
 
-    k = (len(jobs) + 1) // 2  # two halves at once (core.parallel), the same numbers either way
+    k = _balanced_split([loop.A.shape[0] for _, _, loop, _ in jobs])  # two halves at once
     first, second = fork_split(lambda: integrate(jobs[:k]), lambda: integrate(jobs[k:]))
     responses = {p: {} for p in truth.disturbances}
     for (p, name, _, _), resp in zip(jobs, first + second):
