@@ -26,7 +26,6 @@ from __future__ import annotations
 import functools
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from acoustics_casadi.analysis.errors import AnalysisError
@@ -187,6 +186,7 @@ class ClosedLoop:
 
     def to_statespace(self):
         """The closed loop as a ``control.StateSpace`` with named signals."""
+        import control  # deferred: heavy (scipy.signal, matplotlib.pyplot); only this conversion
         return control.ss(self.A, self.B, self.C, self.D, inputs=list(self.input_names),
                           outputs=list(self.output_names), name=self.label or None)
 

@@ -19,7 +19,6 @@ import warnings
 from math import factorial
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from acoustics_casadi.core.checks import finite_array
 from acoustics_casadi.fem.errors import MeshError
@@ -253,6 +252,7 @@ class Mesh:
             cand = np.broadcast_to(np.arange(self.n_cells), (len(pts), self.n_cells))
         else:  # candidates: the cells with the nearest centroids
             if not hasattr(self, "_tree"):
+                from scipy.spatial import cKDTree  # deferred: heavy (scipy.spatial), large meshes only
                 self._tree = cKDTree(self.centroids)
             k = min(32, self.n_cells)
             _, cand = self._tree.query(pts, k=k)

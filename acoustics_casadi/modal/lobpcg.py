@@ -7,6 +7,7 @@ No factorisation, low memory; slower to reach tight tolerances. Pure pip (``pyam
 
 from __future__ import annotations
 
+import importlib.util
 import time
 import warnings
 
@@ -16,12 +17,7 @@ import scipy.sparse.linalg as sla
 from acoustics_casadi.modal.errors import ModalError
 from acoustics_casadi.modal.residuals import converged, residual_norms, rigid_residual
 
-try:
-    import pyamg
-
-    HAVE_PYAMG = True
-except ImportError:  # pragma: no cover
-    HAVE_PYAMG = False
+HAVE_PYAMG = importlib.util.find_spec("pyamg") is not None  # imported where used (heavy)
 
 __all__ = ["lobpcg_amg", "HAVE_PYAMG"]
 
@@ -37,6 +33,7 @@ def lobpcg_amg(K, M, n, tol, info, sigma, maxiter=300, block=None, seed=0):
     if p < n:
         raise ModalError(f"lobpcg needs ndof >= 3 n (got ndof={N}, n={n}); use 'eigsh'")
     s = -1e3 * sigma
+    import pyamg  # deferred: heavy (pyamg, ~0.1 s), only for method 'lobpcg'
     ml = pyamg.smoothed_aggregation_solver((K + s * M).tocsr(), symmetry="symmetric")
     P = ml.aspreconditioner(cycle="V")
     info["_t_setup"] = time.perf_counter()

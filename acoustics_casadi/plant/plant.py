@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, replace
 
-import control
 import numpy as np
 
 from acoustics_casadi.core.freqresp import FreqResp
@@ -271,6 +270,7 @@ class Plant(FrequencyResponse):
         order (default: every input; the sensors, then the energy channels)."""
         iu = [i for r in inputs for i in self.input_index(r)]
         iy = [i for r in outputs for i in self.output_index(r)]
+        import control  # deferred: heavy (scipy.signal, matplotlib.pyplot); only this conversion
         return control.ss(self.A, self.B[:, iu], self.C[iy], self.D[np.ix_(iy, iu)],
                           inputs=[self.inputs[i].name for i in iu],
                           outputs=[self.outputs[i].name for i in iy],
