@@ -68,14 +68,10 @@ def _parse(text):
 
 
 @pytest.fixture(scope="session")
-def run_folder(tmp_path_factory):
-    """A finished results folder of models/paper2d.toml (the real `run`, figures included)."""
-    from acoustics_casadi.config.schema import load_model
-    from acoustics_casadi.run.pipeline import run_model
-
-    out = tmp_path_factory.mktemp("html") / "paper2d"
-    run_model(load_model(ROOT / "models" / "paper2d.toml"), out, force=True)
-    return out
+def run_folder(paper_run_folder):
+    """A finished results folder of models/paper2d.toml (the real `run`, figures included): the
+    session's one (conftest's ``paper_run_folder``), read only; tests copy it (``folder``)."""
+    return paper_run_folder.out
 
 
 @pytest.fixture()
