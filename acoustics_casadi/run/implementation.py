@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from acoustics_casadi.implement.export import export_design
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -79,6 +78,9 @@ def export_implementation(run, folder, progress=None) -> dict:
     if imp.route == "discretise":
         hk["suboptimal"] = cfg.hinf.suboptimal
     zeta = cfg.truth.modal_ratio if cfg.truth.modal_ratio is not None else 0.01
+    # deferred: heavy (python-control, scipy.signal: the implement layer), only with [implementation]
+    from acoustics_casadi.implement.export import export_design
+
     _, info = export_design(
         design.generalized_plant, run.plants[1], folder / "implementation", imp.fs_hz,
         imp.latency_samples, controller_name=name, continuous_reference=ref,

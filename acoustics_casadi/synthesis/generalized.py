@@ -29,7 +29,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import casadi as ca
-import control
 import numpy as np
 
 from acoustics_casadi.core.checks import ArgumentTypeError, positive
@@ -230,6 +229,7 @@ class GeneralizedPlant:
         >>> gp.nw, gp.nu, gp.nz, gp.ny
         (1, 1, 1, 1)
         """
+        import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only at design time
         sys = control.ss(sys)
         nin, nout = sys.ninputs, sys.noutputs
         if not (0 < ncon < nin and 0 < nmeas < nout):
@@ -258,6 +258,7 @@ def _weight_blocks(W, n, name):
 
 
 def _as_weight(W, name):
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only at design time
     if isinstance(W, (control.StateSpace, control.TransferFunction)):
         return _weights.check_weight(W, name)
     return _weights.from_config(W)
@@ -364,6 +365,7 @@ def generalized_plant(plant: Plant, weights, alpha, *, Bw=None) -> GeneralizedPl
                      x_s=slice(nxa, nxa + nxs), x_p=slice(nxa + nxs, nxa + nxs + nxp))
     states = ([f"xa{k}" for k in range(nxa)] + [f"xs{k}" for k in range(nxs)]
               + [f"xp{k}" for k in range(nxp)])
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only at design time
     sys = control.ss(A, np.hstack([J["B1"], J["B2"]]), C, np.hstack([Dw, Du]),
                      inputs=win + list(plant.controls), outputs=zout + list(plant.sensors),
                      states=states, name="generalized_plant")

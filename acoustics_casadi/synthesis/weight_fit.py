@@ -33,9 +33,7 @@ Frequencies in Hz at the interface, rad/s inside (the poles and zeros reported a
 
 from __future__ import annotations
 
-import control
 import numpy as np
-from scipy import optimize
 
 from acoustics_casadi.core.checks import finite_array, positive, real_number
 from acoustics_casadi.core.errors import NumericalError
@@ -163,6 +161,8 @@ def _starts(order, w_lo, w_hi, log_gain):
 
 def _fit(w, target_log, weights, order, undercover):
     """Asymmetric weighted least squares of log|W| against the target (normalised frequency)."""
+    from scipy import optimize  # deferred: heavy (scipy.optimize); only when fitting
+
     sw = np.sqrt(weights)
     w_lo, w_hi = w[0], w[-1]
     lo_w, hi_w = np.log(w_lo / BAND_FACTOR), np.log(w_hi * BAND_FACTOR)
@@ -221,6 +221,7 @@ def _realise(p, order, w_ref, name):
         B[sl, 0] = bj
         C[0, sl] = cj
         i += m
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only when fitting
     return control.ss(A, B, k * C, [[k]], inputs=["in"], outputs=["out"], name=name)
 
 
@@ -311,6 +312,7 @@ def covering_weight(f_hz, magnitude, order=2, margin=1.0, floor=0.0, envelope_oc
         raise NumericalError("the fitted weight has zero gain on the grid; try a lower order")
     # onto the bound at the worst point, no higher (data zero everywhere: the floor's fit as is)
     factor = (1.0 + 1e-12) / worst if np.isfinite(worst) else 1.0
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only when fitting
     W = control.ss(W.A, W.B, W.C * factor, W.D * factor, inputs=["in"], outputs=["out"],
                    name=name)
     got, ratio = got * factor, ratio * factor

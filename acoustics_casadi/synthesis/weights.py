@@ -15,9 +15,7 @@ A user can pass any python-control system instead; :func:`check_weight` validate
 
 from __future__ import annotations
 
-import control
 import numpy as np
-from scipy import signal
 
 from acoustics_casadi.core.checks import positive, positive_int, type_error
 from acoustics_casadi.core.errors import NumericalError
@@ -48,6 +46,9 @@ def _design(design, what: str, fix: str):
 
 def _scaled_prototype(b, a, wc, name):
     """State-space of the normalised prototype b/a (cut-off 1 rad/s) scaled to cut-off wc rad/s."""
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only at design time
+    from scipy import signal  # deferred: heavy (scipy.signal)
+
     A1, B1, C1, D1 = signal.tf2ss(b, a)
     if not np.isfinite(wc) or not all(np.all(np.isfinite(wc * m)) for m in (A1, B1)):
         raise NumericalError(f"{name}: the cut-off {wc / (2 * np.pi):g} Hz makes the filter's "
@@ -88,6 +89,8 @@ def chebyshev1_highpass(order, cutoff_hz, ripple_db) -> control.StateSpace:
     fc = positive(cutoff_hz, "cutoff_hz (of the Chebyshev high-pass)", "Hz", error=SynthesisError)
     rp = positive(ripple_db, "ripple_db (pass-band ripple of the Chebyshev high-pass)", "dB",
                   error=SynthesisError)
+    from scipy import signal  # deferred: heavy (scipy.signal)
+
     b, a = _design(lambda: signal.cheby1(order, rp, 1.0, btype="highpass", analog=True),
                    f"a Chebyshev high-pass of order {order} with {rp:g} dB ripple",
                    "give ripple_db within 0.01 ... 3 dB and an order within 1 ... 12")
@@ -120,6 +123,8 @@ def butterworth_lowpass(order, cutoff_hz) -> control.StateSpace:
     """
     order = positive_int(order, "order (of the Butterworth low-pass)", error=SynthesisError)
     fc = positive(cutoff_hz, "cutoff_hz (of the Butterworth low-pass)", "Hz", error=SynthesisError)
+    from scipy import signal  # deferred: heavy (scipy.signal)
+
     b, a = _design(lambda: signal.butter(order, 1.0, btype="lowpass", analog=True),
                    f"a Butterworth low-pass of order {order}", "give an order within 1 ... 12")
     return _scaled_prototype(b, a, 2.0 * np.pi * fc, "W_s")
@@ -142,6 +147,8 @@ def check_weight(sys, name="weight") -> control.StateSpace:
         If the filter is not a python-control system, is discrete-time, improper (more zeros
         than poles), unstable or marginally stable (a pole with real part >= 0), or holds NaN/inf.
     """
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~2 s); only at design time
+
     if isinstance(sys, control.TransferFunction):
         for i in range(sys.noutputs):
             for j in range(sys.ninputs):
