@@ -58,7 +58,7 @@ def _sweep_norm(cl, f_hz):
     lam, V = np.linalg.eig(cl.A)
     CV, VB = cl.C @ V, np.linalg.solve(V, cl.B)
     w = 2 * np.pi * np.asarray(f_hz)
-    G = np.einsum("ik,fk,kj->fij", CV, 1.0 / (1j * w[:, None] - lam[None, :]), VB) + cl.D
+    G = (CV[None, :, :] * (1.0 / (1j * w[:, None] - lam[None, :]))[:, None, :]) @ VB + cl.D
     return np.linalg.svd(G, compute_uv=False)[:, 0].max()
 
 
