@@ -215,9 +215,10 @@ def _tasks(run) -> list:
     return tasks
 
 
-def _split(tasks) -> int:
-    """The index that splits ``tasks`` into two runs of about equal weight (order kept)."""
-    total, acc = sum(w for w, _ in tasks), 0
+def _split(tasks, head: float = 0.0) -> int:
+    """The index that splits ``tasks`` into two runs of about equal weight (order kept); the
+    first run also carries ``head`` (work done before its figures)."""
+    total, acc = sum(w for w, _ in tasks) + head, head
     for i, (w, _) in enumerate(tasks):
         if acc + w / 2 >= total / 2:
             return max(i, 1)
@@ -232,17 +233,23 @@ def _run_tasks(run, folder, tasks) -> list:
     return F.entries
 
 
-def make_figures(run, folder) -> list:
+def make_figures(run, folder, during=None, during_weight: float = 2.0) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
-    process at the same time (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
-    are the same either way.
+    process started first (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
+    are the same either way. ``during()`` runs here while the child draws, before this
+    process's half (the run writes its other files then); an exception of it ends the child
+    and is raised.
 
     Parameters
     ----------
     run : RunData
     folder : Path
+    during : callable, optional
+        Work of no argument done in this process while the child draws.
+    during_weight : float
+        Its cost in the units of the figure jobs (a PNG at 200 dpi is about 1), for the split.
 
     Examples
     --------
@@ -267,7 +274,12 @@ def make_figures(run, folder) -> list:
     (True, True)
     """
     tasks = _tasks(run)
-    k = _split(tasks)
-    first, second = fork_split(lambda: _run_tasks(run, folder, tasks[:k]),
-                               lambda: _run_tasks(run, folder, tasks[k:]))
+    k = _split(tasks, during_weight if during is not None else 0.0)
+
+    def first_half():
+        if during is not None:
+            during()
+        return _run_tasks(run, folder, tasks[:k])
+
+    first, second = fork_split(first_half, lambda: _run_tasks(run, folder, tasks[k:]))
     return first + second

@@ -167,17 +167,27 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     progress = progress or Progress(quiet=True)
     res = run.results
     with atomic_output(out_dir, force, protect=[run.cfg.path]) as tmp:
-        if run.cfg.implementation is not None:
-            with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
-                res.implementation = export_implementation(run, tmp, progress)
+        written = {}
+
+        def data_files():       # while a second process draws figures (see make_figures)
+            if run.cfg.implementation is not None:
+                with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
+                    res.implementation = export_implementation(run, tmp, progress)
+            with progress.stage("writing", "CSV, systems, model files"):
+                written["systems"] = write_systems(run, tmp)
+                write_tables(run, tmp)
+                write_model_files(run.cfg, tmp)
+
         figs = []
         if figures:
-            with progress.stage("figures", f"figures ({', '.join(run.cfg.report.formats)})"):
-                figs = make_figures(run, tmp)
-        with progress.stage("writing", "results.json, CSV, systems, report"):
-            systems = write_systems(run, tmp)
-            write_tables(run, tmp)
-            write_model_files(run.cfg, tmp)
+            with progress.stage("figures", f"figures ({', '.join(run.cfg.report.formats)}), "
+                                           f"the data files meanwhile"):
+                figs = make_figures(run, tmp, during=data_files,
+                                    during_weight=2.0 + 6.0 * (run.cfg.implementation is not None))
+        else:
+            data_files()
+        systems = written["systems"]
+        with progress.stage("writing", "results.json, report"):
             res.files = OutputFiles(figures=[n for f in figs for n in (f.files or (f.file,))],
                                     systems=systems)
             res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
