@@ -3,6 +3,7 @@ SIGTERM, and --quiet / --strict with warnings."""
 
 import logging
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -50,8 +51,16 @@ def test_eigensolver_names_match_the_registry():
     assert tuple(METHODS) == tuple(eigensolvers.METHODS)
 
 
+def _progress(line: str) -> bool:
+    """A progress line of the run (``[   0.0 s] stage: ...`` or a note under it)."""
+    return bool(re.match(r"\[\s*\d+\.\d s\] |      \S", line))
+
+
 @pytest.mark.parametrize("delay", [0.2, 0.5, 1.0])
 def test_interrupt_at_any_moment_of_start_up(tmp_path, delay):
+    """Ctrl-C at 0.2, 0.5 or 1 s: one line of its own, 130, nothing left. Start-up (the imports
+    before the first stage) now ends before 1 s on an idle machine, so a late interrupt can
+    follow the run's first progress lines: those are the run's, not the interrupt's."""
     out = tmp_path / "out"
     proc = subprocess.Popen([*_command(), "run", str(ROOT / "models" / "paper2d.toml"), "--out",
                              str(out)], stderr=subprocess.PIPE, stdout=subprocess.PIPE, text=True,
@@ -59,7 +68,7 @@ def test_interrupt_at_any_moment_of_start_up(tmp_path, delay):
     time.sleep(delay)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
-    lines = err.strip().splitlines()
+    lines = [line for line in err.strip().splitlines() if not _progress(line)]
     assert proc.returncode == 130, err
     assert lines[-1] == "interrupted" and len(lines) <= 2 and "Traceback" not in err, err
     assert list(tmp_path.iterdir()) == []              # no folder, no partial, no lock
