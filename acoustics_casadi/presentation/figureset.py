@@ -211,7 +211,7 @@ def _tasks(run) -> list:
     tasks = [(1, _impulse), (1, _all_alpha)]
     tasks += [(3, lambda F, c=c: _controller(F, c)) for c in run.results.controllers]
     if run.cfg.report.figures == "all":
-        tasks.append((6, _setup))
+        tasks.append((9, _setup))     # four figures, the mode shapes many panels (measured)
     return tasks
 
 
@@ -233,7 +233,7 @@ def _run_tasks(run, folder, tasks) -> list:
     return F.entries
 
 
-def make_figures(run, folder, during=None, during_weight: float = 2.0) -> list:
+def make_figures(run, folder, during=None, during_weight: float = 1.5) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child

@@ -183,7 +183,7 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
             with progress.stage("figures", f"figures ({', '.join(run.cfg.report.formats)}), "
                                            f"the data files meanwhile"):
                 figs = make_figures(run, tmp, during=data_files,
-                                    during_weight=2.0 + 6.0 * (run.cfg.implementation is not None))
+                                    during_weight=1.5 + 6.0 * (run.cfg.implementation is not None))
         else:
             data_files()
         systems = written["systems"]
