@@ -246,13 +246,14 @@ def _tasks(run, options: FigureOptions) -> list:
     tasks = [(1, _impulse), (1, _all_alpha)]
     tasks += [(3, lambda F, c=c: _controller(F, c)) for c in run.results.controllers]
     if options.setup:
-        tasks.append((6, _setup))
+        tasks.append((9, _setup))     # four figures, the mode shapes many panels (measured)
     return tasks
 
 
-def _split(tasks) -> int:
-    """The index that splits ``tasks`` into two runs of about equal weight (order kept)."""
-    total, acc = sum(w for w, _ in tasks), 0
+def _split(tasks, head: float = 0.0) -> int:
+    """The index that splits ``tasks`` into two runs of about equal weight (order kept); the
+    first run also carries ``head`` (work done before its figures)."""
+    total, acc = sum(w for w, _ in tasks) + head, head
     for i, (w, _) in enumerate(tasks):
         if acc + w / 2 >= total / 2:
             return max(i, 1)
@@ -267,12 +268,15 @@ def _run_tasks(run, folder, options, tasks) -> list:
     return F.entries
 
 
-def make_figures(run, folder, options: FigureOptions | None = None) -> list:
+def make_figures(run, folder, options: FigureOptions | None = None, during=None,
+                 during_weight: float = 1.5) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
-    process at the same time (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
-    are the same either way.
+    process started first (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
+    are the same either way. ``during()`` runs here while the child draws, before this
+    process's half (the run writes its other files then); an exception of it ends the child
+    and is raised.
 
     Parameters
     ----------
@@ -281,6 +285,10 @@ def make_figures(run, folder, options: FigureOptions | None = None) -> list:
     options : FigureOptions, optional
         The formats, which figures, the set-up to draw (default: the paper's figures, PNG; a
         run gives its model file's, ``run.settings.figures``).
+    during : callable, optional
+        Work of no argument done in this process while the child draws.
+    during_weight : float
+        Its cost in the units of the figure jobs (a PNG at 200 dpi is about 1), for the split.
 
     Examples
     --------
@@ -306,7 +314,12 @@ def make_figures(run, folder, options: FigureOptions | None = None) -> list:
     """
     options = options if options is not None else FigureOptions()
     tasks = _tasks(run, options)
-    k = _split(tasks)
-    first, second = fork_split(lambda: _run_tasks(run, folder, options, tasks[:k]),
-                               lambda: _run_tasks(run, folder, options, tasks[k:]))
+    k = _split(tasks, during_weight if during is not None else 0.0)
+
+    def first_half():
+        if during is not None:
+            during()
+        return _run_tasks(run, folder, options, tasks[:k])
+
+    first, second = fork_split(first_half, lambda: _run_tasks(run, folder, options, tasks[k:]))
     return first + second

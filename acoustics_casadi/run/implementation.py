@@ -14,7 +14,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from acoustics_casadi.implement.export import export_design
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -165,6 +164,9 @@ def export_implementation(run, plan: ExportPlan, folder, progress=None) -> dict:
     entry = run.results.controller(name)
     ref = {k: getattr(entry, k) for k in _REFERENCE_KEYS}
     ref["stable_with_truth"] = bool(entry.stable_with_truth)
+    # deferred: heavy (python-control, scipy.signal: the implement layer), only with [implementation]
+    from acoustics_casadi.implement.export import export_design
+
     result = export_design(
         design.generalized_plant, run.plants[1], folder / "implementation", plan.fs_hz,
         plan.latency_samples, controller_name=name, continuous_reference=ref,

@@ -160,19 +160,29 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     progress = progress or Progress(quiet=True)
     res, settings = run.results, run.settings
     with atomic_output(out_dir, force, protect=[settings.model_file]) as tmp:
-        if settings.implementation is not None:
-            with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
-                res.implementation = export_implementation(run, settings.implementation, tmp,
-                                                           progress)
+        written = {}
+
+        def data_files():       # while a second process draws figures (see make_figures)
+            if settings.implementation is not None:
+                with progress.stage("implementation", "DSP export: discrete controller, SOS, C code"):
+                    res.implementation = export_implementation(run, settings.implementation, tmp,
+                                                               progress)
+            with progress.stage("writing", "CSV, systems, model files"):
+                written["systems"] = write_systems(run, tmp)
+                write_tables(run, tmp)
+                write_model_files(settings.files, tmp)
+
         figs = []
         if figures:
             opts = settings.figures
-            with progress.stage("figures", f"figures ({', '.join(opts.formats)})"):
-                figs = make_figures(run, tmp, opts)
-        with progress.stage("writing", "results.json, CSV, systems, report"):
-            systems = write_systems(run, tmp)
-            write_tables(run, tmp)
-            write_model_files(settings.files, tmp)
+            with progress.stage("figures", f"figures ({', '.join(opts.formats)}), "
+                                           f"the data files meanwhile"):
+                figs = make_figures(run, tmp, opts, during=data_files,
+                                    during_weight=1.5 + 6.0 * (settings.implementation is not None))
+        else:
+            data_files()
+        systems = written["systems"]
+        with progress.stage("writing", "results.json, report"):
             res.files = OutputFiles(figures=[n for f in figs for n in (f.files or (f.file,))],
                                     systems=systems)
             res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
