@@ -95,11 +95,8 @@ def main(argv=None) -> int:
         folderlock.keep_locks(True)          # a second run on the same --out is refused at once
         args = build_parser().parse_args(argv)
         return int(args.func(args) or 0)
-    except KeyboardInterrupt as exc:
-        _debug(args)
-        term = isinstance(exc, Terminated)
-        print("terminated" if term else "interrupted", file=sys.stderr)
-        return TERMINATE_EXIT if term else INTERRUPT_EXIT
+    except KeyboardInterrupt as intr:
+        return _interrupted(args, intr)
     except AcousticsError as exc:
         # An error raised on purpose: its message says what is wrong and how to mend it.
         _debug(args)
@@ -112,11 +109,39 @@ def main(argv=None) -> int:
         print(f"acoustics-casadi: error: {write_error(exc, exc.filename or '?')}",
               file=sys.stderr)
         return 2
+    except Exception as exc:
+        # Ctrl-C or SIGTERM inside an import (python-control and matplotlib are imported once
+        # the run has begun) can arrive wrapped: "ImportError: initialization failed" of a C
+        # extension, "RuntimeError: Error calling __set_name__" of a class body; any other
+        # exception is a bug and keeps its traceback
+        intr = _interrupt_of(exc)
+        if intr is None:
+            raise
+        return _interrupted(args, intr)
     finally:
         folderlock.release_all()
         folderlock.keep_locks(saved[2])
         signal.signal(signal.SIGINT, saved[0] if saved[0] is not None else signal.SIG_DFL)
         signal.signal(signal.SIGTERM, saved[1] if saved[1] is not None else signal.SIG_DFL)
+
+
+def _interrupted(args, intr) -> int:
+    """Say "interrupted" (Ctrl-C) or "terminated" (SIGTERM); the exit code."""
+    _debug(args)
+    term = isinstance(intr, Terminated)
+    print("terminated" if term else "interrupted", file=sys.stderr)
+    return TERMINATE_EXIT if term else INTERRUPT_EXIT
+
+
+def _interrupt_of(exc: BaseException):
+    """The KeyboardInterrupt (or Terminated) that caused ``exc``, or None."""
+    seen = set()
+    while exc is not None and id(exc) not in seen:
+        if isinstance(exc, KeyboardInterrupt):
+            return exc
+        seen.add(id(exc))
+        exc = exc.__cause__ or exc.__context__
+    return None
 
 
 def _debug(args):
