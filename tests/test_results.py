@@ -167,7 +167,10 @@ def test_ctrl_c_during_the_swap_is_held_back(tmp_path, monkeypatch):
     real = files._move_all
 
     def interrupted(src, dst, moved):
-        os.kill(os.getpid(), signal.SIGINT)           # arrives in the middle of the swap
+        # arrives in the middle of the swap; raise_signal sends it to this thread, so it is
+        # caught before the swap goes on (os.kill to the process may be taken by another
+        # thread of the test process and handled only after the block, on a loaded machine)
+        signal.raise_signal(signal.SIGINT)
         real(src, dst, moved)
     monkeypatch.setattr(files, "_move_all", interrupted)
     with pytest.raises(KeyboardInterrupt):
