@@ -159,22 +159,33 @@ def test_ctrl_c_during_the_swap_is_held_back(tmp_path, monkeypatch):
     """SIGINT while the new entries are moved in: the swap completes, then KeyboardInterrupt."""
     import signal
 
-    import acoustics_casadi.core.atomic as files      # the writer behind atomic_output
+    # the writer behind atomic_output, as the function imported above sees it: other tests drop
+    # acoustics_casadi modules from sys.modules and import them again, so `import ...atomic`
+    # here may give a newer module object than the one atomic_output calls into
+    import inspect
+
+    writer = inspect.unwrap(inspect.unwrap(atomic_output).__globals__["atomic_folder"]).__globals__
 
     out = tmp_path / "res"
     with atomic_output(out) as tmp:
         (tmp / "old.txt").write_text("old")
-    real = files._move_all
+    real = writer["_move_all"]
 
     def interrupted(src, dst, moved):
-        # arrives in the middle of the swap; raise_signal sends it to this thread, so it is
-        # caught before the swap goes on (os.kill to the process may be taken by another
-        # thread of the test process and handled only after the block, on a loaded machine)
-        signal.raise_signal(signal.SIGINT)
+        signal.raise_signal(signal.SIGINT)            # arrives in the middle of the swap
         real(src, dst, moved)
-    monkeypatch.setattr(files, "_move_all", interrupted)
-    with pytest.raises(KeyboardInterrupt):
-        with atomic_output(out, force=True) as tmp:
-            (tmp / "new.txt").write_text("new")
+    monkeypatch.setitem(writer, "_move_all", interrupted)
+    # the user's process: Ctrl-C raises KeyboardInterrupt (in a full run of the suite something
+    # may have left SIGINT ignored for the whole session; the handler is put back afterwards)
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    if before is not signal.default_int_handler:     # say which, to find who left it
+        import warnings
+        warnings.warn(f"SIGINT handler at the start of the test: {before!r}")
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            with atomic_output(out, force=True) as tmp:
+                (tmp / "new.txt").write_text("new")
+    finally:
+        signal.signal(signal.SIGINT, before if before is not None else signal.SIG_DFL)
     assert sorted(p.name for p in out.iterdir()) == sorted([MARKER, "new.txt"])
     assert _leftovers(tmp_path) == []
