@@ -175,12 +175,10 @@ def test_ctrl_c_during_the_swap_is_held_back(tmp_path, monkeypatch):
         signal.raise_signal(signal.SIGINT)            # arrives in the middle of the swap
         real(src, dst, moved)
     monkeypatch.setitem(writer, "_move_all", interrupted)
-    # the user's process: Ctrl-C raises KeyboardInterrupt (in a full run of the suite something
-    # may have left SIGINT ignored for the whole session; the handler is put back afterwards)
+    # the user's process: Ctrl-C raises KeyboardInterrupt. A suite started in the background by
+    # a non-interactive shell (CI, `cmd &`) inherits SIGINT ignored, and Python keeps it so: the
+    # held-back signal then goes, rightly, to SIG_IGN. The handler is put back afterwards.
     before = signal.signal(signal.SIGINT, signal.default_int_handler)
-    if before is not signal.default_int_handler:     # say which, to find who left it
-        import warnings
-        warnings.warn(f"SIGINT handler at the start of the test: {before!r}")
     try:
         with pytest.raises(KeyboardInterrupt):
             with atomic_output(out, force=True) as tmp:
