@@ -32,12 +32,12 @@ ROUTES = ("discretise", "design-discrete")
 def paper2d(model=ROOT / "models" / "paper2d.toml"):
     """``(cfg, gp, truth)`` of the model's default H-infinity design, built as a run builds them
     (FEM, nominal modes, the nominal and truth plants of
-    :func:`~acoustics_casadi.run.build.build_plants`, the generalized plant of ``default_alpha``
+    :func:`~acoustics_casadi.run.plants.build_plants`, the generalized plant of ``default_alpha``
     or the largest alpha); ``truth`` is the truth :class:`~acoustics_casadi.plant.plant.Plant`.
     Also used by ``bench_export.py``."""
     from acoustics_casadi.config import load_model
-    from acoustics_casadi.run.build import (build_fem, build_nominal, build_plants, build_truth,
-                                            build_weights)
+    from acoustics_casadi.run.build import build_fem, build_nominal, build_truth, build_weights
+    from acoustics_casadi.run.plants import build_plants
     from acoustics_casadi.synthesis.generalized import generalized_plant
 
     cfg = load_model(model)

@@ -20,7 +20,8 @@ from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.spectra import (energy_spectrum, frequency_grid, spectrum_metrics,
                                                to_db)
 from acoustics_casadi.config import load_model
-from acoustics_casadi.run.build import build_plant, build_truth
+from acoustics_casadi.run.build import build_truth
+from acoustics_casadi.run.plants import build_plant
 from acoustics_casadi.synthesis.designs.rate_feedback import rate_feedback_controller
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -37,7 +37,7 @@ def run():
 def test_table_defaults_are_the_documented_driver_and_microphone():
     """``[transducers]`` alone gives DEFAULT_WOOFER and DEFAULT_MICROPHONE (the config module
     repeats their values below the synthesis layer: they must agree)."""
-    from acoustics_casadi.run.build import build_transducers
+    from acoustics_casadi.run.plants import build_transducers
 
     data = model_data(MODEL)
     data["transducers"] = {}

@@ -42,25 +42,17 @@ is ``nan`` (make ``[simulation] duration_s`` longer).
 
 from __future__ import annotations
 
-import contextlib
-import io
-import signal
-import sys
-import threading
 from dataclasses import dataclass
 
-import casadi as ca
 import numpy as np
-import scipy.sparse as sp
 from scipy.linalg import cdf2rdf, expm
 
+from acoustics_casadi.analysis.cvodes import METHODS, integrate, options
 from acoustics_casadi.analysis.errors import AnalysisError
-from acoustics_casadi.core.errors import NumericalError
 
 __all__ = ["EnergyResponse", "impulse_energy", "energy_matrix_exponential", "decay_time",
            "simulate_linear", "modal_form"]
 
-METHODS = ("auto", "adams", "adams-newton", "bdf")
 
 
 @dataclass(frozen=True)
@@ -127,72 +119,6 @@ def decay_time(t, energy, drop_db: float = 60.0) -> float:
         return float(t[i])
     s = (np.log(thr) - np.log(e0)) / (np.log(e1) - np.log(e0))
     return float(t[i] + np.clip(s, 0.0, 1.0) * (t[i + 1] - t[i]))
-
-
-# ----------------------------------------------------------------------------- CasADi plumbing
-def _sparse_dm(M):
-    """A CasADi DM holding only the nonzeros of ``M`` (so SX products cost one op per nonzero)."""
-    M = sp.csc_matrix(np.atleast_2d(np.asarray(M, dtype=float)))
-    M.eliminate_zeros()
-    return ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
-                 M.data.tolist())
-
-
-def _options(method: str, reltol: float, abstol) -> dict:
-    opts = {"reltol": float(reltol), "abstol": abstol,
-            "linear_multistep_method": "bdf" if method == "bdf" else "adams",
-            "max_num_steps": 10 ** 8}
-    if method == "adams":
-        opts["nonlinear_solver_iteration"] = "functional"
-    return opts
-
-
-def _integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
-    """``z' = M z`` from ``z(t[0]) = z0`` by one CVODES call over the grid; returns (n, k), or
-    with an output matrix ``out`` only ``|out z|^2`` on the grid, (k,), formed inside CasADi
-    (the states never leave it: no n x k array to convert).
-
-    Ctrl-C during the call raises ``KeyboardInterrupt``: a SIGINT handler (main thread only)
-    records the signal and makes CasADi abort at its next interrupt check (its "rhs failed"
-    messages, written through ``sys.stderr``, are held back then); a failure of CVODES itself
-    becomes a :class:`NumericalError`.
-    """
-    n = z0.size
-    x = ca.SX.sym("x", n)
-    F = ca.integrator("energy_impulse", "cvodes", {"x": x, "ode": ca.mtimes(_sparse_dm(ode_matrix), x)},
-                      float(t[0]), [float(v) for v in t[1:]], opts)
-    if out is not None:                  # E on the grid: one row out of CasADi, not n x k states
-        xm = ca.MX.sym("x", n)
-        y = ca.mtimes(ca.DM(np.asarray(out, dtype=float)), F(x0=xm)["xf"])
-        F = ca.Function("energy_grid", [xm], [ca.sum1(y * y)], ["x0"], ["xf"])
-    hit, said = [], io.StringIO()
-
-    def on_sigint(signum, frame):
-        hit.append(signum)
-        raise KeyboardInterrupt
-
-    main = threading.current_thread() is threading.main_thread()
-    old = signal.signal(signal.SIGINT, on_sigint) if main else None
-    try:
-        with contextlib.redirect_stderr(said):      # CasADi's messages go through sys.stderr
-            zf = F(x0=ca.DM(z0))["xf"]
-    except RuntimeError as exc:
-        if hit or "KeyboardInterrupt" in said.getvalue():
-            hit.append(signal.SIGINT)
-            raise KeyboardInterrupt from exc
-        raise NumericalError(f"CVODES failed on a {n}-state linear ODE ({said.getvalue().strip() or exc}); "
-                             f"try method='bdf' or a looser reltol") from exc
-    finally:
-        if main:
-            signal.signal(signal.SIGINT, old if old is not None else signal.default_int_handler)
-        if said.getvalue() and not hit:
-            sys.stderr.write(said.getvalue())       # a solver warning is passed on
-    if hit:
-        raise KeyboardInterrupt
-    if out is not None:
-        y0 = np.asarray(out, dtype=float) @ z0
-        return np.concatenate([[float(y0 @ y0)], zf.full().ravel()])
-    return np.hstack([z0[:, None], zf.full().reshape(n, t.size - 1)])
 
 
 def _check(A, x0, t, method):
@@ -263,7 +189,7 @@ def _energy_modal(A, x0, Ce, t, method, reltol, eig=None):
     keep = np.nonzero((reach > 1e-15 * reach.sum()) | ~stable)[0]
     if keep.size == 0 or reach.sum() == 0:
         return np.zeros(t.size)
-    opts = _options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum()))
+    opts = options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum()))
     split = _split(Ab, blocks, keep, reach, t)
     if split is None:
         return _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts)
@@ -281,7 +207,7 @@ def _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts):
     """``|M z(t)|^2`` of the blocks ``keep`` from ``z(t[0]) = z0`` by one CVODES call."""
     idx = np.concatenate([blocks[k] for k in keep])
     s = np.concatenate([np.full(blocks[k].size, cb[k] if cb[k] > 0 else 1.0) for k in keep])
-    return _integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t, opts, out=M[:, idx] / s)
+    return integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t, opts, out=M[:, idx] / s)
 
 
 #: A block whose bound ``norm(C_e T_b) norm(z_b(0)) exp(Re(p) t)`` has fallen below ``DROP``
@@ -351,8 +277,8 @@ def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
     A, x0, t = _check(A, x0, t, method)
     method = "adams-newton" if method == "auto" else method
     scale = float(np.linalg.norm(x0)) or 1.0
-    opts = _options(method, reltol, 1e-13 * scale if abstol is None else float(abstol))
-    return _integrate(A, x0, t, opts)
+    opts = options(method, reltol, 1e-13 * scale if abstol is None else float(abstol))
+    return integrate(A, x0, t, opts)
 
 
 def _grid(duration_s: float, n_samples: int) -> np.ndarray:

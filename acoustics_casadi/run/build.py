@@ -7,15 +7,15 @@ The physics and control modules take plain parameters; these functions read a va
 * :func:`build_weights`: the weighting filters ``W_a``, ``W_s`` of ``[weights]``;
 * :func:`truth_mesh` / :func:`build_truth`: the model playing the real room (``[truth]``):
   analytic for a rigid rectangle or box, else a finer FEM of the same room;
-* :func:`source_specs` / :func:`sensor_positions`: the transducers as those functions take them;
-* :func:`build_transducers` / :func:`build_plants`: ``[transducers]`` (loudspeaker and
-  microphone models) and the plants a run works with, coupled with them or not.
+* :func:`source_specs` / :func:`sensor_positions`: the transducers as those functions take them.
+
+The plants a run works with (``[transducers]`` coupled or not) are built by
+:mod:`acoustics_casadi.run.plants`.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import math
 import time
 from pathlib import Path
 
@@ -27,15 +27,12 @@ from acoustics_casadi.fem.mesh import Mesh
 from acoustics_casadi.fem.model import AcousticFEM
 from acoustics_casadi.modal import truth
 from acoustics_casadi.modal.modes import modal_model
-from acoustics_casadi.plant.modal import modal_plant
-from acoustics_casadi.plant.transducers import Loudspeaker, Microphone, transducer_plant
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.synthesis import weights
 
 __all__ = ["source_specs", "sensor_positions", "build_mesh", "build_fem",
            "build_weight", "build_weights", "truth_mesh", "leak_time", "build_nominal",
-           "build_truth", "control_source_volume",
-           "build_transducers", "build_plant", "build_plants", "measured_actuator_weight"]
+           "build_truth", "measured_actuator_weight"]
 
 
 def source_specs(cfg) -> dict:
@@ -320,92 +317,3 @@ def build_truth(cfg, mesh=None, method=None):
     extra["refine"] = int(t.refine)
     extra["timings_s"] = {"mesh": t_mesh} | dict(extra.get("timings_s", {}))
     return dataclasses.replace(model, extra=extra)
-
-
-# ----------------------------------------------------------------------------- transducers
-def control_source_volume(cfg, fem=None) -> float:
-    """The size of the loudspeaker's source region: m^2 in a 2-D room, m^3 in 3-D.
-
-    A box: the product of its side lengths; a point: 1 (the coupling is then the mode shapes at
-    the point); a mesh region: the measure of its cells in the nominal mesh.
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-        With ``[transducers]`` (one control source).
-    fem : AcousticFEM, optional
-        The nominal FEM (needed for a region).
-    """
-    src = next(s for s in cfg.sources if s.role == "control")
-    if src.box is not None:
-        return float(math.prod(hi - lo for lo, hi in src.box))
-    if src.point is not None:
-        return 1.0
-    if fem is None:
-        raise RunError(f"the loudspeaker's source {src.name!r} is the mesh region "
-                       f"{src.region!r}: its size comes from the nominal FEM mesh, which this "
-                       f"run does not have; give the source as a box")
-    mesh = fem.mesh
-    return float(mesh.cell_measures()[mesh.regions[src.region]].sum())
-
-
-def build_transducers(cfg, fem=None) -> dict | None:
-    """The keywords of :func:`~acoustics_casadi.plant.transducers.transducer_plant` that
-    ``[transducers]`` gives (``speaker``, ``microphone``, ``source_volume``, ``depth``), or None
-    without the table.
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-    fem : AcousticFEM, optional
-        The nominal FEM (for a loudspeaker given as a mesh region, and the room's dimension).
-    """
-    t = cfg.transducers
-    if t is None:
-        return None
-
-    ls, mic = t.loudspeaker, t.microphone
-    dim = fem.mesh.dim if fem is not None else len(cfg.sensors[0].position)
-    if dim == 3 and t.depth is not None:
-        raise RunError("[transducers] depth is the thickness of a 2-D room; this room is 3-D: "
-                       "remove it")
-    return {"speaker": Loudspeaker(Re=ls.Re, Le=ls.Le, Bl=ls.Bl, Mms=ls.Mms, Cms=ls.Cms,
-                                   Rms=ls.Rms, Sd=ls.Sd, name=ls.name),
-            "microphone": Microphone(sensitivity=mic.sensitivity, cutoff_hz=mic.cutoff_hz,
-                                     order=mic.order, name=mic.name),
-            "source_volume": control_source_volume(cfg, fem),
-            "depth": float(t.depth) if t.depth is not None else 1.0}
-
-
-def build_plant(cfg, model, coupling: dict | None):
-    """The :class:`~acoustics_casadi.plant.plant.Plant` a run works with, of a modal model: the
-    bare room, or the room coupled with the ``[transducers]`` when ``coupling`` (from
-    :func:`build_transducers`) is given.
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-    model : ModalModel
-        Nominal or truth model.
-    coupling : dict or None
-    """
-    primaries, controls = cfg.primary_sources, cfg.control_sources
-    if coupling is None:
-        return modal_plant(model, primaries, controls, cfg.sensor_names)
-    return transducer_plant(model, primaries, controls[0], cfg.sensors[0].name, **coupling,
-                            excursion_weight=float(cfg.transducers.excursion_weight))
-
-
-def build_plants(cfg, nominal, truth, fem=None) -> tuple:
-    """``(nominal_plant, truth_plant)``: both modal models as the plants of a run (see
-    :func:`build_plant`), with the same transducers.
-
-    Parameters
-    ----------
-    cfg : ModelConfig
-    nominal, truth : ModalModel
-    fem : AcousticFEM, optional
-        The nominal FEM (for a loudspeaker given as a mesh region).
-    """
-    coupling = build_transducers(cfg, fem)
-    return build_plant(cfg, nominal, coupling), build_plant(cfg, truth, coupling)

@@ -11,7 +11,7 @@ Stages (each timed, see ``results.json["timings_s"]``):
     (``[hinf] alphas``: the generalized plant of Eq. 20; ``[lqg]``; ``[rate_feedback] gains``;
     :mod:`acoustics_casadi.run.designs`), on the nominal plant. With ``[transducers]`` the
     nominal and the truth plant are both coupled with the loudspeaker and the microphone
-    (:func:`acoustics_casadi.run.build.build_plants`) and the controllers map volts to volts.
+    (:func:`acoustics_casadi.run.plants.build_plants`) and the controllers map volts to volts.
 ``simulation``
     Each controller closed with the truth model, stability from the closed-loop poles, and
     ``E(t)`` after a unit impulse of every primary source by the CasADi CVODES integrator, open
@@ -51,12 +51,13 @@ from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.modal.modes import compute_modes
 from acoustics_casadi.persistence.files import check_output
 from acoustics_casadi.persistence.results import RunResult
-from acoustics_casadi.run.build import (build_fem, build_nominal, build_plants, build_truth,
-                                        build_weight, build_weights, measured_actuator_weight)
+from acoustics_casadi.run.build import (build_fem, build_nominal, build_truth, build_weight,
+                                        build_weights, measured_actuator_weight)
 from acoustics_casadi.run.designs import (Design, Transducers, design_controllers, design_requests,
                                           needs_weights)
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.run.leaks import leak_stage
+from acoustics_casadi.run.plants import build_plants
 from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
                                            evaluate_controller, simulate, spectra, truth_zeta)
 from acoustics_casadi.run.implementation import check_implementation

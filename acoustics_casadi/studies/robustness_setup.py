@@ -8,9 +8,9 @@ import numpy as np
 from acoustics_casadi.analysis import robustness as rb
 from acoustics_casadi.analysis.robustness_fem import FEMTruth
 from acoustics_casadi.core.version import __version__
-from acoustics_casadi.run.build import (build_fem, build_nominal, build_plant, build_plants,
-                                        build_transducers, build_truth, build_weights, leak_time,
-                                        truth_mesh)
+from acoustics_casadi.run.build import (build_fem, build_nominal, build_truth, build_weights,
+                                        leak_time, truth_mesh)
+from acoustics_casadi.run.plants import build_plant, build_plants, build_transducers
 from acoustics_casadi.studies.errors import StudyError
 from acoustics_casadi.synthesis.designs import kind
 
@@ -31,7 +31,7 @@ def one_or_list(names):
 
 def design(cfg, alpha, truth_model=None):
     """``(nominal, design, truth)``: the nominal plant, the H-infinity design of ``cfg`` at
-    ``alpha`` (the run's steps: :func:`~acoustics_casadi.run.build.build_plants`, then the
+    ``alpha`` (the run's steps: :func:`~acoustics_casadi.run.plants.build_plants`, then the
     registry's ``hinf`` kind) and the truth plant (None when no truth model was given and the
     design needs none).
 
