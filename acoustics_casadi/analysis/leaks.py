@@ -22,7 +22,7 @@ from acoustics_casadi.analysis.errors import AnalysisError
 from acoustics_casadi.analysis.loops import close_loop, controller_matrices, pole_summary
 
 __all__ = ["LEAK_SWEEP_S", "LeakStability", "leak_stability", "dc_gain", "dc_loop_gain",
-           "conserved_modes"]
+           "conserved_modes", "stable_stretch"]
 
 #: The leak time constants of the sweep, s: a leaky room (0.05 s) to a sealed one (``inf``).
 LEAK_SWEEP_S = (0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, math.inf)
@@ -134,12 +134,24 @@ class LeakStability:
                             for t in taus]))
         if not flags[k0]:
             k0 = flags.index(True)
-        lo = hi = k0
-        while lo > 0 and flags[lo - 1]:
-            lo -= 1
-        while hi < len(flags) - 1 and flags[hi + 1]:
-            hi += 1
+        lo, hi = stable_stretch(flags, k0)
         return (taus[lo], taus[hi])
+
+
+def stable_stretch(flags, k0: int) -> tuple:
+    """``(lo, hi)``: the indices of the run of true ``flags`` around index ``k0`` (True there).
+
+    Examples
+    --------
+    >>> stable_stretch([False, True, True, False, True], 2)
+    (1, 2)
+    """
+    lo = hi = int(k0)
+    while lo > 0 and flags[lo - 1]:
+        lo -= 1
+    while hi < len(flags) - 1 and flags[hi + 1]:
+        hi += 1
+    return lo, hi
 
 
 def conserved_modes(plant, tol: float = 1e-9) -> int:
@@ -215,7 +227,8 @@ def leak_stability(plant, controllers: dict, leak_times_s=LEAK_SWEEP_S) -> LeakS
                             "model with leak_time_s (a model file: [truth] compliance_mode = true)")
     taus = tuple(float(t) for t in leak_times_s)
     plants = [plant.with_leak(t) for t in taus]
-    conserved = [conserved_modes(p) for p in plants]
+    # only a sealed room has a pole at s = 0 to test
+    conserved = [conserved_modes(p) if p.model.compliance.sealed else 0 for p in plants]
     stable, max_real, dc = {}, {}, {}
     for name, K in controllers.items():
         summaries = [_summary(close_loop(p, K).A, c) for p, c in zip(plants, conserved)]

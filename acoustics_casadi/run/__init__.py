@@ -1,7 +1,8 @@
 """run: the ``run`` job in stages. A model file becomes physics objects (:mod:`.build`, the
 plants in :mod:`.plants`) and the few values the later stages need (:mod:`.settings`), the
-designs are made (:mod:`.designs`), closed with the truth model and measured (:mod:`.evaluate`), summarised into a
-:class:`~acoustics_casadi.persistence.results.RunResult` and written (:mod:`.outputs`);
+designs are made (:mod:`.designs`), closed with the truth model and measured
+(:mod:`.evaluate`), summarised into a :class:`~acoustics_casadi.persistence.results.RunResult`
+and written (:mod:`.outputs`);
 :func:`compute_run` and :func:`run_model` do all of it.
 
 A tiny model file (3 nominal modes, an analytic truth with 5, the default LQG design), in memory:

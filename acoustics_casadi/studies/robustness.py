@@ -34,7 +34,7 @@ import control
 import numpy as np
 
 from acoustics_casadi.analysis import robustness as rb
-from acoustics_casadi.analysis.leaks import LEAK_SWEEP_S
+from acoustics_casadi.analysis.leaks import LEAK_SWEEP_S, stable_stretch
 from acoustics_casadi.analysis.sweep_engine import SampleRunner
 from acoustics_casadi.config.robustness import RobustnessConfig
 from acoustics_casadi.core.atomic import probe_writable
@@ -212,12 +212,7 @@ def _leak_block(runner, tau0, progress):
                                       f"{values[0]:g} s to the sealed room"):
         rows = rb.sweep(runner, lambda v: [{"leak_time_s": float(v)}], values)
     ok = [r["stable"] for r in rows]
-    k0 = values.index(float(tau0))
-    lo = hi = k0
-    while lo > 0 and ok[lo - 1]:
-        lo -= 1
-    while hi < len(ok) - 1 and ok[hi + 1]:
-        hi += 1
+    lo, hi = stable_stretch(ok, values.index(float(tau0)))
     margins = {"margin_below_s": tau0 - values[lo], "inside_below": values[lo],
                "outside_below": values[lo - 1] if lo > 0 else None,
                "bounded_by_range_below": lo == 0,
