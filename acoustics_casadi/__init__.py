@@ -92,6 +92,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "close_loop": "acoustics_casadi.analysis.loops",
     "energy_spectrum": "acoustics_casadi.analysis.spectra",
     "impulse_energy": "acoustics_casadi.analysis.timeresponse",
+    "impulse_energies": "acoustics_casadi.analysis.timeresponse",
     "shaped_actuator_weight": "acoustics_casadi.analysis.small_gain",
     "small_gain_check": "acoustics_casadi.analysis.small_gain",
     # the DSP controller

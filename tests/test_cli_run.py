@@ -136,7 +136,9 @@ def test_sigint_during_simulation(tmp_path):
     import time
 
     text = _edited(PAPER, ("alphas = [0.1, 0.25, 0.5]", "alphas = [0.5]"),
-                   ("duration_s = 7.0", "duration_s = 60.0"), ("n_samples = 7000", "n_samples = 6000"))
+                   ("duration_s = 7.0", "duration_s = 60.0"), ("n_samples = 7000", "n_samples = 6000"),
+                   ("n_modes = 51                # non-rigid modes, the 51st at about 995 Hz\n"
+                    "modal_ratio = 0.01", "n_modes = 51\nmodal_ratio = 1e-5"))   # no mode decays
     model = tmp_path / "long.toml"
     model.write_text(text)
     out = tmp_path / "out"
@@ -153,7 +155,7 @@ def test_sigint_during_simulation(tmp_path):
     else:
         proc.wait()
         raise AssertionError("no simulation stage: " + "".join(lines))
-    time.sleep(1.0)                       # inside an integrator call (60 s of E(t) take longer)
+    time.sleep(1.0)                       # inside an integrator call (60 s of E(t) take ~40 s)
     proc.send_signal(signal.SIGINT)
     rest = proc.stderr.read()
     assert proc.wait(timeout=60) == 130

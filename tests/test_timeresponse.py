@@ -128,12 +128,16 @@ def test_ctrl_c_inside_the_integrator_is_a_keyboard_interrupt(truth, capsys):
     import signal
     import threading
 
+    undamped = rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 51, 1e-5,
+                                     {"primary": {"box": [[0.0, 0.1167], [0.0, 0.117]]}},
+                                     {"mic": [1.3417, 1.1115]})
     before = signal.getsignal(signal.SIGINT)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
     timer.start()
     try:
         with pytest.raises(KeyboardInterrupt):
-            impulse_energy(open_loop(truth), duration_s=200.0, n_samples=1000)   # ~30 s of work
+            impulse_energy(open_loop(modal_plant(undamped, "primary")), duration_s=60.0,
+                           n_samples=1000)              # ~45 s of work: no block decays
     finally:
         timer.cancel()
     assert signal.getsignal(signal.SIGINT) is before
@@ -142,8 +146,8 @@ def test_ctrl_c_inside_the_integrator_is_a_keyboard_interrupt(truth, capsys):
 
 def test_decayed_blocks_dropped_over_a_long_horizon_stay_exact():
     """With the room's 0 Hz mode (leak tau = 1 s) the open room decays 60 dB only after 4.7 s,
-    long after its modes: the integration drops the decayed modal blocks (the blocks are decoupled)
-    and carries on with the slow one, and E(t) still equals the matrix exponential's to 1e-7 of
+    long after its modes: the integration drops each group of decayed modal blocks at its own
+    horizon (the blocks are decoupled) and carries on with the slow ones, and E(t) still equals the matrix exponential's to 1e-7 of
     itself down to 80 dB below the peak; the tail is the leak's exp(-2 t / tau)."""
     from acoustics_casadi.analysis import timeresponse as tr
 
@@ -152,13 +156,12 @@ def test_decayed_blocks_dropped_over_a_long_horizon_stay_exact():
                                  {"mic": [1.3417, 1.1115]}, leak_time_s=1.0)
     ol = open_loop(modal_plant(room, "primary"))
     r = impulse_energy(ol, 7.0, 3501)
-    form = tr.modal_form(ol.A)
-    Ab, T, blocks = form
-    z0 = np.linalg.solve(T, ol.B[:, 0])
-    M = ol.Ce @ T
-    reach = np.array([np.linalg.norm(M[:, b]) * np.linalg.norm(z0[b]) for b in blocks])
-    split = tr._split(Ab, blocks, list(range(len(blocks))), reach, r.t)
-    assert split is not None and len(split[1]) < len(blocks) // 4          # the split happened
+    from acoustics_casadi.analysis import modal_groups as mg
+    job = mg.prepare(tr.modal_form(ol.A), ol.B[:, 0], ol.Ce, r.t[-1])
+    groups = mg.plan([job], r.t)
+    longest = max(groups, key=lambda g: g.k)
+    assert longest.k == r.t.size - 1 and longest.n_states < job.w0.size // 4  # the rest dropped
+    assert sum(g.k for g in groups) < len(groups) * r.t.size / 2
     ref = energy_matrix_exponential(ol, r.t)
     seen = ref > 1e-8 * ref.max()
     np.testing.assert_allclose(r.energy[seen], ref[seen], rtol=1e-7)

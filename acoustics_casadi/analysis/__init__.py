@@ -22,6 +22,7 @@ __getattr__, __dir__, __all__ = lazy_exports(__name__, {
     "energy_spectrum": "acoustics_casadi.analysis.spectra",
     "pressure_spectrum": "acoustics_casadi.analysis.spectra",
     "impulse_energy": "acoustics_casadi.analysis.timeresponse",
+    "impulse_energies": "acoustics_casadi.analysis.timeresponse",
     "frequency_bands": "acoustics_casadi.analysis.metrics",
     "shaped_actuator_weight": "acoustics_casadi.analysis.small_gain",
     "small_gain_check": "acoustics_casadi.analysis.small_gain",

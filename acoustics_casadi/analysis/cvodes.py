@@ -29,7 +29,8 @@ METHODS = ("auto", "adams", "adams-newton", "bdf")
 
 def _sparse_dm(M):
     """A CasADi DM holding only the nonzeros of ``M`` (so SX products cost one op per nonzero)."""
-    M = sp.csc_matrix(np.atleast_2d(np.asarray(M, dtype=float)))
+    M = sp.csc_matrix(M, dtype=float) if sp.issparse(M) else \
+        sp.csc_matrix(np.atleast_2d(np.asarray(M, dtype=float)))
     M.eliminate_zeros()
     return ca.DM(ca.Sparsity(M.shape[0], M.shape[1], M.indptr.tolist(), M.indices.tolist()),
                  M.data.tolist())

@@ -11,12 +11,18 @@ Form of the ODE
 eigendecomposition ``A = V Lambda V^{-1}`` made real (``scipy.linalg.cdf2rdf``), ``A = T A_b T^{-1}``
 with ``A_b`` made of ``2 x 2`` blocks ``[[s, w], [-w, s]]`` (a pair ``s +- j w``) and ``1 x 1``
 blocks (a real pole). In ``z = T^{-1} x`` every block evolves on its own (``z_b' = A_b z_b``) and
-``y_e = C_e T z``. Each block is scaled so that its columns of ``C_e T`` have unit norm: a unit
-error in any state then means the same error in ``y_e``, so one absolute tolerance
-(``min(1e-13, 1e-2 reltol)`` times the bound ``sum_b |C_e T_b| |z_b(0)|`` of ``|y_e|``) controls
-the error of ``E`` evenly. Blocks that do not reach ``E`` (``|C_e T_b| |z_b(0)| = 0`` to rounding, for a stable
+``y_e = C_e T z``. Each block is scaled so that its columns of ``C_e T`` have unit norm and the
+bound ``sum_b |C_e T_b| |z_b(0)|`` of ``|y_e|`` is 1: a unit error in any state then means the
+same share of ``y_e``, so one absolute tolerance (``1e-4 reltol``) controls the error of ``E``
+evenly. Blocks that do not reach ``E`` (``|C_e T_b| |z_b(0)| = 0`` to rounding, for a stable
 block) are left out: they cannot change ``E``. The right-hand side then costs two multiplications
-per state and the Newton matrix of CVODES is block diagonal. When the eigenvectors are
+per state and the Newton matrix of CVODES is block diagonal.
+
+Because the blocks are decoupled, the blocks of every loop asked for at once
+(:func:`impulse_energies`) are integrated in groups of neighbouring rates, each group by one
+CVODES call up to the time after which its blocks no longer change ``E``
+(:mod:`acoustics_casadi.analysis.modal_groups`): the slow blocks take long steps, the fast ones
+stop early. When the eigenvectors are
 ill-conditioned (``cond(T) > 1e8``, close to a defective ``A``) the loop is integrated in its
 original coordinates instead (:func:`simulate_linear`).
 
@@ -47,10 +53,12 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import cdf2rdf, expm
 
+from acoustics_casadi.analysis import modal_groups as mg
 from acoustics_casadi.analysis.cvodes import METHODS, integrate, options
 from acoustics_casadi.analysis.errors import AnalysisError
+from acoustics_casadi.core.parallel import fork_split
 
-__all__ = ["EnergyResponse", "impulse_energy", "energy_matrix_exponential", "decay_time",
+__all__ = ["EnergyResponse", "impulse_energy", "impulse_energies", "energy_matrix_exponential", "decay_time",
            "simulate_linear", "modal_form"]
 
 
@@ -174,78 +182,6 @@ def modal_form(A, cond_max: float = 1e8, eig=None):
     return Ab, T, blocks
 
 
-def _energy_modal(A, x0, Ce, t, method, reltol, eig=None):
-    """``E(t)`` in the scaled modal form, or ``None`` if ``A`` has no well-conditioned one."""
-    form = modal_form(A, eig=eig)
-    if form is None:
-        return None
-    Ab, T, blocks = form
-    z0 = np.linalg.solve(T, x0)
-    M = Ce @ T
-    cb = np.array([np.linalg.norm(M[:, b]) for b in blocks])
-    zb = np.array([np.linalg.norm(z0[b]) for b in blocks])
-    stable = np.array([Ab[b[0], b[0]] <= 0 for b in blocks])
-    reach = cb * zb
-    keep = np.nonzero((reach > 1e-15 * reach.sum()) | ~stable)[0]
-    if keep.size == 0 or reach.sum() == 0:
-        return np.zeros(t.size)
-    opts = options(method, reltol, min(1e-13, 1e-2 * reltol) * float(reach.sum()))
-    split = _split(Ab, blocks, keep, reach, t)
-    if split is None:
-        return _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts)
-    k, slow = split
-    head = _energy_blocks(Ab, z0, M, blocks, keep, cb, t[:k + 1], opts)
-    idx = np.concatenate([blocks[b] for b in slow])
-    z_k = expm(Ab[np.ix_(idx, idx)] * t[k]) @ z0[idx]          # exact: the blocks are decoupled
-    zk = np.zeros_like(z0)
-    zk[idx] = z_k
-    tail = _energy_blocks(Ab, zk, M, blocks, slow, cb, t[k:], opts)
-    return np.concatenate([head, tail[1:]])
-
-
-def _energy_blocks(Ab, z0, M, blocks, keep, cb, t, opts):
-    """``|M z(t)|^2`` of the blocks ``keep`` from ``z(t[0]) = z0`` by one CVODES call."""
-    idx = np.concatenate([blocks[k] for k in keep])
-    s = np.concatenate([np.full(blocks[k].size, cb[k] if cb[k] > 0 else 1.0) for k in keep])
-    return integrate(Ab[np.ix_(idx, idx)], z0[idx] * s, t, opts, out=M[:, idx] / s)
-
-
-#: A block whose bound ``norm(C_e T_b) norm(z_b(0)) exp(Re(p) t)`` has fallen below ``DROP``
-#: times the sum of the bounds is left out of the rest of the horizon: it changes E by less than
-#: 2 DROP of the bound of sqrt(E) times that bound, 1e-6 of E at its 60 dB point.
-DROP = 1e-9
-
-
-def _split(Ab, blocks, keep, reach, t):
-    """``(k, slow)``: integrate every kept block up to ``t[k]`` and only the ``slow`` ones after it,
-    when that saves at least a third of the work (None otherwise).
-
-    The blocks are decoupled, so one that has decayed below :data:`DROP` of the total bound is
-    dropped from then on. Work is estimated as (states) x (time) x (fastest frequency + decay
-    rate) of what is integrated, the step count of an oscillatory Adams method."""
-    sigma = np.array([-Ab[blocks[b][0], blocks[b][0]] for b in keep])
-    omega = np.array([abs(Ab[blocks[b][0], blocks[b][-1]]) for b in keep])
-    size = np.array([blocks[b].size for b in keep])
-    floor = DROP * float(reach.sum())
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t_drop = np.where(sigma > 0, np.log(np.maximum(reach[keep], floor) / floor) / sigma, np.inf)
-    rate = omega + np.abs(sigma)
-    T = t[-1] - t[0]
-    full = size.sum() * rate.max() * T
-    best, choice = full, None
-    for k in np.unique(np.searchsorted(t, np.sort(t_drop[np.isfinite(t_drop)]))):
-        if k <= 0 or k >= t.size - 1:
-            continue
-        alive = t_drop > t[k]
-        if not alive.any():          # every block below the floor: the slowest carries the tail
-            alive = t_drop == t_drop.max()
-        work = (size.sum() * rate.max() * (t[k] - t[0])
-                + size[alive].sum() * rate[alive].max() * (t[-1] - t[k]))
-        if work < best:
-            best, choice = work, (int(k), [b for b, a in zip(keep, alive) if a])
-    return choice if choice is not None and best < 2.0 / 3.0 * full else None
-
-
 # ----------------------------------------------------------------------------- original form
 def simulate_linear(A, x0, t, method: str = "auto", reltol: float = 1e-10,
                     abstol: float | None = None) -> np.ndarray:
@@ -320,14 +256,89 @@ def impulse_energy(loop, duration_s: float = 1.5, n_samples: int = 3000, input_i
     >>> r.t.shape, bool(r.energy[-1] < 0.5 * r.peak)
     ((21,), True)
     """
+    return impulse_energies([(loop, input_index)], duration_s, n_samples, method, reltol,
+                            drop_db)[0]
+
+
+def impulse_energies(jobs, duration_s: float = 1.5, n_samples: int = 3000, method: str = "auto",
+                     reltol: float = 1e-10, drop_db: float = 60.0, processes: int = 1) -> list:
+    """``E(t)`` of several loops at once: one :class:`EnergyResponse` per ``(loop, input)``.
+
+    The modal blocks of all loops are integrated together, grouped by rate, one CVODES call per
+    group (:mod:`acoustics_casadi.analysis.modal_groups`); a loop without a well-conditioned
+    modal form is integrated on its own in its original coordinates. The numbers do not depend
+    on which loops are asked for together.
+
+    Parameters
+    ----------
+    jobs : list of (ClosedLoop, int)
+        Each loop with the index of the disturbance input that is pulsed.
+    duration_s, n_samples, method, reltol, drop_db
+        See :func:`impulse_energy`.
+    processes : {1, 2}
+        With 2, the groups are split in two halves of about equal modelled work, the second
+        computed by a forked child (:func:`acoustics_casadi.core.parallel.fork_split`; one
+        process where fork is not available).
+
+    Examples
+    --------
+    The open room and the same room pulsed at twice the strength (``E`` scales with the square):
+
+    >>> import acoustics_casadi as ac
+    >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,
+    ...                                 {"p": {"point": [0.0, 0.0]}, "q": {"point": [0.0, 0.0]}},
+    ...                                 {"mic": [1.34, 1.11]})
+    >>> ol = ac.open_loop(ac.modal_plant(room, "p"))
+    >>> r1, r2 = impulse_energies([(ol, 0), (ol, 0)], 0.2, 21)
+    >>> bool(abs(r2.energy - r1.energy).max() == 0)
+    True
+    """
     t = _grid(duration_s, n_samples)
-    A, x0, t = _check(loop.A, loop.B[:, input_index], t, method)
     method = "adams-newton" if method == "auto" else method
-    E = _energy_modal(A, x0, loop.Ce, t, method, reltol, eig=getattr(loop, "eigen", None))
-    if E is None:
-        E = loop.energy(simulate_linear(A, x0, t, method=method, reltol=reltol))
-    return EnergyResponse(t=t, energy=E, decay_time_60db_s=decay_time(t, E, drop_db),
-                          peak=float(E.max()))
+    checked = [_check(loop.A, loop.B[:, i], t, method)[:2] for loop, i in jobs]
+    forms = [modal_form(A, eig=getattr(loop, "eigen", None)) if A.shape[0] else None
+             for (A, _), (loop, _) in zip(checked, jobs)]
+    prepared = [mg.prepare(f, x0, loop.Ce, t[-1]) if f is not None else None
+                for f, (_, x0), (loop, _) in zip(forms, checked, jobs)]
+    modal = [j for j, f in enumerate(forms) if f is not None and prepared[j] is not None]
+    E = {j: np.zeros(t.size) for j, f in enumerate(forms) if f is not None and prepared[j] is None}
+    E |= dict(zip(modal, _grouped([prepared[j] for j in modal], t, method, reltol, processes)))
+    for j, (A, x0) in enumerate(checked):
+        if j not in E:
+            E[j] = jobs[j][0].energy(simulate_linear(A, x0, t, method=method, reltol=reltol))
+    return [EnergyResponse(t=t, energy=E[j], decay_time_60db_s=decay_time(t, E[j], drop_db),
+                           peak=float(E[j].max())) for j in range(len(jobs))]
+
+
+def _grouped(jobs, t, method, reltol, processes) -> list:
+    """``E(t)`` of prepared :class:`~acoustics_casadi.analysis.modal_groups.ModalJob` s."""
+    groups = mg.plan(jobs, t)
+    opts = mg.tolerances(method, reltol)
+
+    def run(part):
+        return [mg.integrate_group(jobs, groups[g], t, opts) for g in part]
+
+    if processes >= 2 and len(groups) > 1:
+        first, second = _halves(groups, t)
+        a, b = fork_split(lambda: run(first), lambda: run(second))
+        states = dict(zip(first, a)) | dict(zip(second, b))
+    else:
+        states = dict(enumerate(run(range(len(groups)))))
+    return mg.energies(jobs, groups, [states[g] for g in range(len(groups))], t)
+
+
+def _halves(groups, t):
+    """Group indices in two sets of about equal modelled work (largest first, to the lighter)."""
+    cost = [mg.group_cost(g.rate, t[g.k], g.n_states, g.k) for g in groups]
+    first, second, w1, w2 = [], [], 0.0, 0.0
+    for g in np.argsort(cost)[::-1]:
+        if w1 <= w2:
+            first.append(int(g))
+            w1 += cost[g]
+        else:
+            second.append(int(g))
+            w2 += cost[g]
+    return sorted(first), sorted(second)
 
 
 def energy_matrix_exponential(loop, t, input_index: int = 0) -> np.ndarray:

@@ -2,7 +2,7 @@
 
 * :func:`simulate`: the open room and each controller closed with the truth model, stability
   from the closed-loop poles, ``E(t)`` after a unit impulse of every primary source (CasADi
-  CVODES, :func:`acoustics_casadi.analysis.timeresponse.impulse_energy`).
+  CVODES, all loops at once: :func:`acoustics_casadi.analysis.timeresponse.impulse_energies`).
 * :func:`spectra`: the energy spectra of every stable loop for every primary source, the
   pressure spectra at the microphones (first primary source), and their metrics.
 * :func:`compare_single_loudspeakers`: the MIMO H-infinity design against one design per single
@@ -20,11 +20,11 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.metrics import Bands, frequency_bands, increase_metrics
-from acoustics_casadi.core.parallel import fork_split
+from acoustics_casadi.core.parallel import parallel_enabled
 from acoustics_casadi.analysis.spectra import (LOG_SPAN, energy_spectrum, frequency_grid,
                                                pressure_metrics, pressure_spectrum,
                                                spectrum_metrics, to_db)
-from acoustics_casadi.analysis.timeresponse import impulse_energy
+from acoustics_casadi.analysis.timeresponse import impulse_energies
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.persistence.results import BandMetrics, ComparisonResult, ComparisonRow
 
@@ -100,16 +100,6 @@ class Spectra:
     bands: Bands | None = None
 
 
-def _balanced_split(sizes) -> int:
-    """The ``k`` that splits the jobs into ``[:k]`` and ``[k:]`` of about equal work (the cost
-    of an integration grows with its state count); the same numbers either way."""
-    total, acc, best = sum(sizes), 0, (float("inf"), (len(sizes) + 1) // 2)
-    for k, n in enumerate(sizes, start=1):
-        acc += n
-        best = min(best, (abs(2 * acc - total), k))
-    return best[1] if sizes else 0
-
-
 def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = None) -> Simulation:
     """Close every design with the truth plant and integrate ``E(t)`` of the stable loops.
 
@@ -137,14 +127,11 @@ def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = 
             continue
         jobs += [(p, name, loop, i) for i, p in enumerate(truth.disturbances)]
 
-    def integrate(part):
-        return [impulse_energy(loop, duration_s, n_samples, input_index=i)
-                for _, _, loop, i in part]
-
-    k = _balanced_split([loop.A.shape[0] for _, _, loop, _ in jobs])  # two halves at once
-    first, second = fork_split(lambda: integrate(jobs[:k]), lambda: integrate(jobs[k:]))
+    processes = 2 if parallel_enabled() else 1      # the integrator's groups in two halves
+    energies = impulse_energies([(loop, i) for _, _, loop, i in jobs], duration_s, n_samples,
+                                processes=processes)
     responses = {p: {} for p in truth.disturbances}
-    for (p, name, _, _), resp in zip(jobs, first + second):
+    for (p, name, _, _), resp in zip(jobs, energies):
         responses[p][name] = resp
     return Simulation(open_loop=ol, loops=loops, poles=poles, responses=responses)
 
