@@ -44,8 +44,10 @@ def test_two_processes_give_the_same_numbers(loops):
     """The groups are independent: split over two processes (forked child) the energies are
     bit for bit those of one process (the same calls, summed in the same order)."""
     jobs = [(loop, 0) for loop in loops]
-    one = tr.impulse_energies(jobs, 1.0, 1000, processes=1)
-    two = tr.impulse_energies(jobs, 1.0, 1000, processes=2)
+    t = np.linspace(0.0, 0.5, 500)
+    assert len(mg.plan(_jobs(loops, t), t)) > 1                  # so there are two halves
+    one = tr.impulse_energies(jobs, 0.5, 500, processes=1)
+    two = tr.impulse_energies(jobs, 0.5, 500, processes=2)
     for a, b in zip(one, two):
         np.testing.assert_array_equal(a.energy, b.energy)
 

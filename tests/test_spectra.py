@@ -132,3 +132,32 @@ def test_avoid_poles_moves_frequencies_off_axis_poles():
     assert np.all(fr.sigma_max([0.0, 2.0]) > 1e12)          # on the poles (rounding: huge)
     assert np.max(fr.sigma_max(w)) < 1e7
     assert np.all(np.isfinite(fr.sigma_max(w)))
+
+
+@pytest.mark.parametrize("method", ["eig", "schur"])
+def test_a_selection_is_the_response_of_the_sub_system(method):
+    """FreqResp.select(rows, cols) on the factorisation of the whole system equals the response
+    of the system with only those inputs and outputs (and the D given), to rounding; the loop's
+    energy spectrum through its cached whole response equals the one forced through a fresh
+    decomposition of the sub-system."""
+    from acoustics_casadi.core.freqresp import FreqResp
+    rng = np.random.default_rng(7)
+    A = rng.normal(size=(9, 9)) - 4.0 * np.eye(9)
+    B, C, D = rng.normal(size=(9, 3)), rng.normal(size=(5, 9)), rng.normal(size=(5, 3))
+    w = np.linspace(0.0, 20.0, 41)
+    whole = FreqResp(A, B, C, D, method=method)
+    rows, cols = [4, 0], [2]
+    sub = FreqResp(A, B[:, cols], C[rows], D[rows][:, cols], method=method)
+    np.testing.assert_allclose(whole.select(rows, cols)(w), sub(w), rtol=1e-11, atol=1e-13)
+    zero = whole.select(rows, cols, D=np.zeros((2, 1)))(w)
+    np.testing.assert_allclose(zero + D[rows][:, cols], sub(w), rtol=1e-11, atol=1e-13)
+
+
+def test_energy_spectrum_through_the_loops_cached_response(truth):
+    from acoustics_casadi.analysis.loops import open_loop
+    from acoustics_casadi.analysis.spectra import energy_spectrum
+    ol = open_loop(truth)
+    f = np.linspace(10.0, 600.0, 300)
+    np.testing.assert_allclose(energy_spectrum(ol, f), energy_spectrum(ol, f, method="eig"),
+                               rtol=1e-10)
+    assert "response" in ol.__dict__                          # built once, kept by the loop

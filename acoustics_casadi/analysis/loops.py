@@ -29,6 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.errors import AnalysisError
+from acoustics_casadi.core.freqresp import FreqResp
 from acoustics_casadi.plant.plant import Plant
 
 __all__ = ["ClosedLoop", "PoleSummary", "close_loop", "open_loop",
@@ -171,6 +172,13 @@ class ClosedLoop:
         """``(lam, V)``: the eigendecomposition of ``A`` (rad/s), computed once per loop and
         shared by :meth:`poles` and the frequency responses of :mod:`.spectra`."""
         return np.linalg.eig(self.A)
+
+    @functools.cached_property
+    def response(self) -> FreqResp:
+        """The frequency response of the whole loop (every input to every output), built once on
+        :attr:`eigen`; :mod:`.spectra` takes the rows and columns it needs
+        (:meth:`~acoustics_casadi.core.freqresp.FreqResp.select`)."""
+        return FreqResp(self.A, self.B, self.C, self.D, eig=self.eigen)
 
     def poles(self) -> np.ndarray:
         """Closed-loop poles, rad/s."""

@@ -132,9 +132,7 @@ def energy_spectrum(loop, f_hz, input_index: int = 0, method: str = "auto") -> n
     >>> int(s.argmax())
     1
     """
-    B = loop.B[:, [input_index]]
-    G = transfer_response(loop.A, B, loop.Ce, np.zeros((loop.Ce.shape[0], 1)), f_hz, method=method,
-                          eig=_eigen(loop))
+    G = _loop_response(loop, loop.energy_rows, [input_index], f_hz, method)
     return np.sum(np.abs(G[:, 0, :]) ** 2, axis=0)
 
 
@@ -178,16 +176,20 @@ def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
         raise AnalysisError(f"microphone(s) {missing} are not outputs of the loop {loop.label!r}; "
                             f"its outputs are {names[loop.energy_rows.stop:]}")
     rows = [names.index(m) for m in sensors]
-    B = loop.B[:, [input_index]]
-    C = loop.C[rows]
-    G = transfer_response(loop.A, B, C, np.zeros((C.shape[0], 1)), f_hz, method=method,
-                          eig=_eigen(loop))
+    G = _loop_response(loop, rows, [input_index], f_hz, method)
     return np.abs(G[:, 0, :]) ** 2
 
 
-def _eigen(loop):
-    """The loop's cached eigendecomposition (``ClosedLoop.eigen``), if it has one."""
-    return getattr(loop, "eigen", None)
+def _loop_response(loop, rows, cols, f_hz, method) -> np.ndarray:
+    """``(p, m, K)``: the loop from inputs ``cols`` to outputs ``rows`` without feedthrough; on
+    the loop's own factorisation (``ClosedLoop.response``, built once) unless a method is forced."""
+    w = 2 * np.pi * np.asarray(f_hz, dtype=float).ravel()
+    C = loop.C[rows]
+    D = np.zeros((C.shape[0], len(cols)))
+    if method == "auto" and hasattr(loop, "response"):
+        return np.moveaxis(loop.response.select(rows, cols, D=D)(w), 0, -1)
+    return np.moveaxis(FreqResp(loop.A, loop.B[:, cols], C, D, eig=getattr(loop, "eigen", None),
+                                method=method)(w), 0, -1)
 
 
 def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,

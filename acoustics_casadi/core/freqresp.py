@@ -117,6 +117,29 @@ class FreqResp:
         """``(p, m)``: outputs and inputs."""
         return self.D.shape
 
+    def select(self, rows, cols, D=None) -> "FreqResp":
+        """The response from inputs ``cols`` to outputs ``rows`` (index lists or slices), sharing
+        this one's factorisation: no decomposition is repeated. ``D`` replaces the selection's
+        feedthrough (default: those rows and columns of this one's).
+
+        Examples
+        --------
+        >>> import numpy as np
+        >>> G = FreqResp(np.diag([-1.0, -2.0]), np.eye(2), np.eye(2), np.zeros((2, 2)))
+        >>> g = G.select([1], [1])
+        >>> g.shape, np.round(g([0.0]).ravel().real, 3)
+        ((1, 1), array([0.5]))
+        """
+        sub = object.__new__(FreqResp)
+        sub.__dict__.update(self.__dict__)
+        sub.B, sub.C = self.B[:, cols], self.C[rows]
+        sub.D = self.D[rows][:, cols] if D is None else np.atleast_2d(np.asarray(D, dtype=float))
+        if self.mode == "eig":
+            sub.CV, sub.VB = self.CV[rows], self.VB[:, cols]
+        elif self.mode == "schur":
+            sub.CZ, sub.ZB = self.CZ[rows], self.ZB[:, cols]
+        return sub
+
     def __call__(self, omegas):
         """``G(j w)`` for the real frequencies ``omegas`` (rad/s): ``(K, p, m)`` complex array.
 
