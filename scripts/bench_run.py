@@ -32,8 +32,8 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS_S = {"figures": 4.0, "no figures": 2.5}
 IMPORT_TARGET_S = 1.2
-STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "comparison", "figures",
-          "writing")
+STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "leaks", "comparison",
+          "verification", "implementation", "figures", "writing")
 LINE = re.compile(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)")
 
 

@@ -121,9 +121,8 @@ def write_csv(path, header, columns):
         raise ValueError("write_csv needs one header entry per column and equal-length columns")
     data = np.column_stack(cols) if cols else np.zeros((0, 0))
     with open(path, "w", newline="", encoding="utf-8") as fh:
-        w = csv.writer(fh)
-        w.writerow(header)
-        w.writerows([[repr(v) for v in row] for row in data.tolist()])
+        csv.writer(fh).writerow(header)          # numbers need no quoting: joined directly
+        fh.write("".join(",".join(map(repr, row)) + "\r\n" for row in data.tolist()))
 
 
 def save_system(path, A, B, C, D, input_names, output_names, description="", state_names=()):
