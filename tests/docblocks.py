@@ -32,7 +32,8 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["Block", "blocks", "run_block", "compare_output", "SHELL", "PYTHON"]
+__all__ = ["Block", "blocks", "run_block", "compare_output", "SHELL", "PYTHON", "ROOT", "ALL_DOCS",
+           "params", "repository_copies", "check_block"]
 
 SHELL = ("bash", "sh", "shell", "console")
 PYTHON = ("python", "py", "pycon")
@@ -249,3 +250,58 @@ def compare_output(expected: str, printed: str) -> list:
         else:
             p = hit + 1
     return problems
+
+
+# ----------------------------------------------------------------------------- the test's parts
+ROOT = Path(__file__).resolve().parents[1]
+#: Every document whose blocks run: the README and docs/*.md.
+ALL_DOCS = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
+_IGNORE = (".git", ".venv", "out", "results", "_build", "_generated", "__pycache__",
+           ".pytest_cache", "*.partial-*", "*.egg-info")
+
+
+def params(docs) -> list:
+    """One ``pytest.param`` per runnable block of ``docs``, marked skip (no-run) or slow."""
+    import pytest
+    out = []
+    for doc in docs:
+        for b in blocks(doc):
+            if not b.runnable:
+                continue
+            marks = []
+            if "no-run" in b.tags:
+                marks.append(pytest.mark.skip(reason=f"no-run: {b.tags['no-run'] or 'no reason given'}"))
+            if "slow" in b.tags:
+                marks.append(pytest.mark.slow)
+            out.append(pytest.param(b, id=b.id, marks=marks))
+    return out
+
+
+def repository_copies(tmp_path_factory):
+    """``document -> a copy of the repository`` (made on first use, one per document)."""
+    import shutil
+    made = {}
+
+    def get(doc: Path) -> Path:
+        if doc not in made:
+            dst = tmp_path_factory.mktemp(f"docs_{doc.stem}") / "repo"
+            shutil.copytree(ROOT, dst, ignore=shutil.ignore_patterns(*_IGNORE), symlinks=True)
+            made[doc] = dst
+        return made[doc]
+
+    return get
+
+
+def check_block(block: Block, root: Path) -> None:
+    """Run ``block`` in the copy ``root``: exit code 0, and the output the text shows printed."""
+    (root / block.cwd).mkdir(parents=True, exist_ok=True)
+    proc = run_block(block, root)
+    where = f"{block.doc.relative_to(ROOT)}, line {block.line} (run from {block.cwd})"
+    assert proc.returncode == 0, (f"{where}: exit code {proc.returncode}\n--- block\n{block.text}\n"
+                                  f"--- output (last 3000 characters)\n{proc.stdout[-3000:]}")
+    expected = block.expected()
+    if expected:
+        problems = compare_output(expected, proc.stdout)
+        assert not problems, (f"{where}: the output the text shows is not what the block prints "
+                              f"(run it, copy its output):\n" + "\n".join(problems)
+                              + f"\n--- printed\n{proc.stdout[-4000:]}")

@@ -1,4 +1,5 @@
-"""Documentation that runs: every shell and Python block of README.md and docs/*.md.
+"""Documentation that runs: every shell and Python block of README.md (docs/*.md: in
+test_docs_run_guides.py, the same test on another xdist worker).
 
 Each block runs in a private copy of the repository (one per document, so nothing is written into
 the checkout), from the folder the text has reached by its ``cd`` lines, and must exit with 0.
@@ -11,68 +12,27 @@ The conventions are in ``tests/docblocks.py``.
 
 from __future__ import annotations
 
-import shutil
-from pathlib import Path
-
 import pytest
 
-from docblocks import blocks, compare_output, run_block
+from docblocks import (ALL_DOCS, ROOT, blocks, check_block, compare_output, params,
+                       repository_copies, run_block)
 
-ROOT = Path(__file__).resolve().parents[1]
-DOCS = [ROOT / "README.md"] + sorted((ROOT / "docs").glob("*.md"))
-_IGNORE = shutil.ignore_patterns(".git", ".venv", "out", "results", "_build", "_generated",
-                                 "__pycache__", ".pytest_cache", "*.partial-*", "*.egg-info")
-
-
-def _params():
-    out = []
-    for doc in DOCS:
-        for b in blocks(doc):
-            if not b.runnable:
-                continue
-            marks = []
-            if "no-run" in b.tags:
-                marks.append(pytest.mark.skip(reason=f"no-run: {b.tags['no-run'] or 'no reason given'}"))
-            if "slow" in b.tags:
-                marks.append(pytest.mark.slow)
-            out.append(pytest.param(b, id=b.id, marks=marks))
-    return out
+DOCS = ALL_DOCS[:1]            # the README; docs/*.md in test_docs_run_guides.py (another worker)
 
 
 @pytest.fixture(scope="session")
 def copies(tmp_path_factory):
-    """``document -> a copy of the repository`` (made on first use)."""
-    made = {}
-
-    def get(doc: Path) -> Path:
-        if doc not in made:
-            dst = tmp_path_factory.mktemp(f"docs_{doc.stem}") / "repo"
-            shutil.copytree(ROOT, dst, ignore=_IGNORE, symlinks=True)
-            made[doc] = dst
-        return made[doc]
-
-    return get
+    return repository_copies(tmp_path_factory)
 
 
-@pytest.mark.parametrize("block", _params())
+@pytest.mark.parametrize("block", params(DOCS))
 def test_block_runs_and_prints_what_the_text_shows(block, copies):
-    root = copies(block.doc)
-    (root / block.cwd).mkdir(parents=True, exist_ok=True)
-    proc = run_block(block, root)
-    where = f"{block.doc.relative_to(ROOT)}, line {block.line} (run from {block.cwd})"
-    assert proc.returncode == 0, (f"{where}: exit code {proc.returncode}\n--- block\n{block.text}\n"
-                                  f"--- output (last 3000 characters)\n{proc.stdout[-3000:]}")
-    expected = block.expected()
-    if expected:
-        problems = compare_output(expected, proc.stdout)
-        assert not problems, (f"{where}: the output the text shows is not what the block prints "
-                              f"(run it, copy its output):\n" + "\n".join(problems)
-                              + f"\n--- printed\n{proc.stdout[-4000:]}")
+    check_block(block, copies(block.doc))
 
 
 def test_every_document_has_its_blocks_classified():
     """Every fenced block is runnable, tagged no-run, or not a command (toml, text, an image...)."""
-    seen = [b for doc in DOCS for b in blocks(doc)]
+    seen = [b for doc in ALL_DOCS for b in blocks(doc)]
     assert sum(b.runnable for b in seen) >= 10
     for b in seen:
         if b.lang == "":
