@@ -63,13 +63,13 @@ def test_controller_colours_distinct_and_stable():
     designs, and none is the open room's black."""
     from matplotlib.colors import to_rgb
 
-    from acoustics_casadi.run.summary import _colors
+    from acoustics_casadi.run.summary import design_colors
     from acoustics_casadi.synthesis.designs import Design, kind
 
     hinf, lqg = kind("hinf"), kind("lqg")
     ds = [Design(hinf.design_name(a), hinf, a, None) for a in (0.5, 0.1, 0.25)]
     ds.append(Design("lqg", lqg, None, None))
-    c1, c2 = _colors(ds), _colors(list(reversed(ds)))
+    c1, c2 = design_colors(ds), design_colors(list(reversed(ds)))
     assert c1 == c2                                         # independent of the order given
     assert len(set(c1.values())) == len(c1) == 4            # 3 H-inf + LQG
     assert c1["lqg"] == lqg.color

@@ -6,7 +6,8 @@ one child that shares that memory, gives it the second half of the jobs and does
 itself; the child's results come back pickled through a pipe. Where fork is not available, on
 one core, or with ``ACOUSTICS_CASADI_PROCESSES=1``, everything runs here; if the child fails,
 its half is done again here, so the results never depend on the path taken. Ctrl-C ends the
-child and is raised here.
+child and is raised here. :func:`fork_start` starts one such child and returns at once: the job
+is collected later (:meth:`Forked.result`), this process doing other work meanwhile.
 
 The child leaves with ``os._exit`` whatever happens: it never runs its parent's clean-up
 (``finally`` blocks, ``atexit`` handlers, the removal of a partial folder or a lock) and has the
@@ -22,7 +23,7 @@ import traceback
 
 from acoustics_casadi.core.signals import flush_std, reset_in_child
 
-__all__ = ["fork_split", "parallel_enabled"]
+__all__ = ["Forked", "fork_split", "fork_start", "parallel_enabled"]
 
 
 def parallel_enabled() -> bool:
@@ -62,6 +63,83 @@ def _collect(pid, f):
     return status == "ok", value
 
 
+class Forked:
+    """A job of no argument started by :func:`fork_start`: a forked child computes it while
+    this process goes on; :meth:`result` collects it (or computes it here).
+
+    Use it as a context manager (``with fork_start(job) as job: ...``): leaving the block by an
+    exception (Ctrl-C included) ends the child, so no child outlives its parent's error.
+
+    Parameters
+    ----------
+    run : callable
+        The job; its result must be picklable.
+    pid : int, optional
+        The child computing it (None: nothing forked, :meth:`result` computes it here).
+    pipe : file, optional
+        The read end of the child's pipe.
+    """
+
+    def __init__(self, run, pid=None, pipe=None):
+        self._run, self._pid, self._pipe = run, pid, pipe
+
+    def result(self):
+        """The job's result: the child's, or (not forked, the child failed) computed here."""
+        if self._pid is None:
+            return self._run()
+        pid, pipe, self._pid, self._pipe = self._pid, self._pipe, None, None
+        try:
+            ok, value = _collect(pid, pipe)
+        except BaseException:
+            _end_child(pid, pipe)
+            raise
+        return value if ok else self._run()
+
+    def cancel(self):
+        """End the child (if one still runs) and reap it; :meth:`result` then computes here."""
+        if self._pid is not None:
+            pid, pipe, self._pid, self._pipe = self._pid, self._pipe, None, None
+            _end_child(pid, pipe)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.cancel()
+        return False
+
+
+def fork_start(run) -> Forked:
+    """Start ``run()`` in a forked child and return at once (see :class:`Forked`).
+
+    Where :func:`parallel_enabled` says no, nothing is forked and :meth:`Forked.result` computes
+    it here, when asked.
+
+    Parameters
+    ----------
+    run : callable
+        A function of no argument; its result must be picklable. It may write files (into a
+        folder of its own or with names nothing else writes).
+
+    Examples
+    --------
+    >>> with fork_start(lambda: sum(range(10))) as job:
+    ...     here = 2 * 3                       # this process goes on meanwhile
+    ...     job.result(), here
+    (45, 6)
+    """
+    if not parallel_enabled():
+        return Forked(run)
+    flush_std()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # pragma: no cover - runs in the child (its exit code is checked instead)
+        _child(r, w, run)
+    os.close(w)
+    return Forked(run, pid, os.fdopen(r, "rb"))
+
+
 def fork_split(run_first, run_second):
     """``(run_first(), run_second())``, the second computed by a forked child at the same time.
 
@@ -71,22 +149,8 @@ def fork_split(run_first, run_second):
         Functions of no argument; ``run_second``'s result must be picklable. Both may write
         files (into folders of their own or with distinct names).
     """
-    if not parallel_enabled():
-        return run_first(), run_second()
-    flush_std()
-    r, w = os.pipe()
-    pid = os.fork()
-    if pid == 0:  # pragma: no cover - runs in the child (its exit code is checked instead)
-        _child(r, w, run_second)
-    os.close(w)
-    f = os.fdopen(r, "rb")
-    try:
-        first = run_first()
-        ok, second = _collect(pid, f)
-    except BaseException:
-        _end_child(pid, f)
-        raise
-    return first, (second if ok else run_second())
+    with fork_start(run_second) as second:
+        return run_first(), second.result()
 
 
 def _end_child(pid, f):

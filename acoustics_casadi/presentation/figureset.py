@@ -24,14 +24,16 @@ note. Files: PNG at 200 dpi plus the other ``[report] formats``; the report embe
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from acoustics_casadi.core.parallel import fork_split
-from acoustics_casadi.presentation import figures_extra as fx
 from acoustics_casadi.presentation.figures import Curve, FigureWriter, band_lines, metrics_text
-from acoustics_casadi.presentation.style import OPEN_COLOR, pyplot, save_figure, spectrum_unit
+from acoustics_casadi.presentation.setup_figures import (draw_setup, setup_data,
+                                                         take_setup_figures, to_folder)
+from acoustics_casadi.presentation.style import OPEN_COLOR, spectrum_unit
 from acoustics_casadi.synthesis.designs import kind, kinds
 
 __all__ = ["FigureEntry", "FigureOptions", "make_figures"]
@@ -199,53 +201,17 @@ def _controller(F: _Figures, c):
 
 def _setup(F: _Figures):
     """Geometry, mode shapes, frequencies, each H∞ controller against its weights."""
-    run, opts, res = F.run, F.options, F.run.results
-    fig = None
-    if run.fem is not None:
-        fig = fx.geometry_figure(run.fem.mesh, dict(opts.sources), dict(opts.sensors),
-                                 walls=dict(opts.walls))
-        F.add("geometry", "the room with its primary sources, loudspeakers and microphones", "",
-              save_figure(fig, F.folder / "geometry", F.formats, close=False, tight=False))
-        if run.modes is not None:
-            fig = fx.mode_shapes_figure(run.fem.mesh, run.modes.shapes, run.modes.frequencies_hz,
-                                        fig=fig)
-            F.add("mode_shapes", "every nominal mode shape", "",
-                  save_figure(fig, F.folder / "mode_shapes", F.formats, close=False, tight=False))
-    fig = fx.frequencies_figure(res.nominal_frequencies_hz, res.truth_frequencies_hz, fig=fig)
-    F.add("frequencies", "natural frequencies: nominal against truth model", "",
-          save_figure(fig, F.folder / "frequencies", F.formats, close=False, tight=False))
-    weighted = [d for d in run.designs if d.generalized_plant is not None]
-    if run.weights is not None and weighted:
-        W_a, truth = run.weights.W_a, run.plants[1]
-        f_max = opts.f_max_hz if opts.f_max_hz is not None else float(np.max(run.spectra.f_hz))
-        f = np.geomspace(f_max / 100, f_max, 600)
-        G = truth.freqresp(f)                        # controls -> sensors of the truth plant
-        items = []
-        for d in weighted:
-            r = fx.loop_responses(None, d.controller, W_a, f, plant=G)
-            items.append((r, d.value, F.colors[d.name]))
-        fig = fx.controllers_figure(items, res.truth_frequencies_hz, res.nominal_frequencies_hz,
-                                    fig=fig, k_unit=_gain_unit(truth.unit(truth.controls[0]),
-                                                               truth.unit(truth.sensors[0])))
-        F.add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "
-              "of each loop with the truth model", "",
-              save_figure(fig, F.folder / "controllers", F.formats, close=False, tight=False))
-    if fig is not None:
-        pyplot().close(fig)
+    F.entries += draw_setup(setup_data(F.run, F.options), F.options,
+                            to_folder(F.folder, F.formats))
 
 
-def _gain_unit(out_unit: str, in_unit: str) -> str:
-    """The dB reference of a controller's gain: ``"1 V/V"``, ``"1 (1/s)/Pa"``."""
-    wrap = lambda u: f"({u})" if "/" in u else u          # noqa: E731
-    return f"1 {wrap(out_unit)}/{wrap(in_unit)}" if out_unit != in_unit else f"1 {out_unit}/{in_unit}"
-
-
-def _tasks(run, options: FigureOptions) -> list:
+def _tasks(run, options: FigureOptions, setup: bool = True) -> list:
     """The figure jobs of a run in report order, each ``(weight, function of _Figures)``; the
-    weight is the job's rough rendering cost (PNG files at 200 dpi)."""
+    weight is the job's rough rendering cost (PNG files at 200 dpi); ``setup``: with the
+    set-up figures (when ``options.setup``)."""
     tasks = [(1, _impulse), (1, _all_alpha)]
     tasks += [(3, lambda F, c=c: _controller(F, c)) for c in run.results.controllers]
-    if options.setup:
+    if options.setup and setup:
         tasks.append((9, _setup))     # four figures, the mode shapes many panels (measured)
     return tasks
 
@@ -269,7 +235,7 @@ def _run_tasks(run, folder, options, tasks) -> list:
 
 
 def make_figures(run, folder, options: FigureOptions | None = None, during=None,
-                 during_weight: float = 1.5) -> list:
+                 during_weight: float = 1.5, setup=None) -> list:
     """Write the figures of ``run`` into ``folder``; returns their :class:`FigureEntry` list.
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
@@ -289,6 +255,10 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
         Work of no argument done in this process while the child draws.
     during_weight : float
         Its cost in the units of the figure jobs (a PNG at 200 dpi is about 1), for the split.
+    setup : Forked, optional
+        The set-up figures already started
+        (:func:`~acoustics_casadi.presentation.setup_figures.start_setup_figures`): taken from
+        it, written last, instead of drawn here (an exception here ends its child).
 
     Examples
     --------
@@ -313,7 +283,7 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
     (True, True)
     """
     options = options if options is not None else FigureOptions()
-    tasks = _tasks(run, options)
+    tasks = _tasks(run, options, setup=setup is None)
     k = _split(tasks, during_weight if during is not None else 0.0)
 
     def first_half():
@@ -321,5 +291,6 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
             during()
         return _run_tasks(run, folder, options, tasks[:k])
 
-    first, second = fork_split(first_half, lambda: _run_tasks(run, folder, options, tasks[k:]))
-    return first + second
+    with setup if setup is not None else nullcontext():
+        first, second = fork_split(first_half, lambda: _run_tasks(run, folder, options, tasks[k:]))
+        return first + second + (take_setup_figures(setup, folder) if setup is not None else [])

@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "energy_unit", "spectrum_unit", "db_label", "save_figure",
+__all__ = ["ALPHA", "GAMMA", "HINF", "DPI", "FORMATS", "OPEN_COLOR", "energy_unit", "spectrum_unit", "db_label", "save_figure", "figure_bytes",
            "mode_axis", "figure_style", "pyplot", "reuse_figure", "fixed_margins"]
 
 ALPHA = "α"
@@ -109,6 +109,24 @@ def db_label(quantity: str, reference: str) -> str:
     return f"{quantity} (dB re {reference})"
 
 
+def _formats(formats) -> list:
+    """``formats`` lower-cased without dots, checked against :data:`FORMATS`."""
+    formats = [str(f).lower().lstrip(".") for f in formats]
+    bad = [f for f in formats if f not in FORMATS]
+    if bad:
+        raise ValueError(f"unknown figure format(s) {bad}; use any of {list(FORMATS)}")
+    return formats
+
+
+def _savefig(fig, target, fmt, dpi, tight):
+    """``fig.savefig`` in the project's style into ``target`` (a path or a binary file)."""
+    import matplotlib
+
+    extra = {"pil_kwargs": {"compress_level": 1}} if fmt == "png" else {}
+    with figure_style(), matplotlib.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
+        fig.savefig(target, dpi=dpi, format=fmt, metadata=_metadata(fmt), **extra)
+
+
 def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True,
                 tight: bool = True) -> list:
     """Write ``fig`` as ``stem.png`` (at ``dpi``) and any other of ``formats``.
@@ -134,25 +152,46 @@ def save_figure(fig, stem, formats=("png",), dpi: int = DPI, close: bool = True,
     list of Path
         The files written, in the order of ``formats``.
     """
-    formats = [str(f).lower().lstrip(".") for f in formats]
-    bad = [f for f in formats if f not in FORMATS]
-    if bad:
-        raise ValueError(f"unknown figure format(s) {bad}; use any of {list(FORMATS)}")
+    formats = _formats(formats)
     stem = Path(stem)
     if stem.suffix.lower().lstrip(".") in FORMATS:
         stem = stem.with_suffix("")
     paths = []
-    import matplotlib
-
-    with figure_style(), matplotlib.rc_context({"savefig.bbox": "tight" if tight else "standard"}):
-        for f in formats:
-            p = stem.with_name(stem.name + "." + f)
-            extra = {"pil_kwargs": {"compress_level": 1}} if f == "png" else {}
-            fig.savefig(p, dpi=dpi, format=f, metadata=_metadata(f), **extra)
-            paths.append(p)
+    for f in formats:
+        p = stem.with_name(stem.name + "." + f)
+        _savefig(fig, p, f, dpi, tight)
+        paths.append(p)
     if close:
         pyplot().close(fig)
     return paths
+
+
+def figure_bytes(fig, name: str, formats=("png",), dpi: int = DPI, tight: bool = True) -> dict:
+    """The files :func:`save_figure` would write for ``fig``, in memory: file name -> bytes.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    name : str
+        The file name without suffix.
+    formats, dpi, tight
+        As in :func:`save_figure` (the figure is not closed).
+
+    Examples
+    --------
+    >>> from matplotlib.figure import Figure
+    >>> files = figure_bytes(Figure(figsize=(2, 1)), "empty", ("png", "svg"))
+    >>> list(files), files["empty.png"][:4]
+    (['empty.png', 'empty.svg'], b'\\x89PNG')
+    """
+    import io
+
+    out = {}
+    for f in _formats(formats):
+        buf = io.BytesIO()
+        _savefig(fig, buf, f, dpi, tight)
+        out[f"{name}.{f}"] = buf.getvalue()
+    return out
 
 
 def _metadata(fmt):

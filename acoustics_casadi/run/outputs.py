@@ -141,7 +141,7 @@ def write_model_files(files: ModelFiles, folder):
 
 
 def write_outputs(run, out_dir, force: bool = False, progress: Progress | None = None,
-                  figures: bool = True):
+                  figures: bool = True, setup=None):
     """Write the results folder of ``run`` (see the module docstring); returns its RunResult.
 
     Parameters
@@ -156,6 +156,9 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
     progress : Progress, optional
     figures : bool
         Make the figures.
+    setup : Forked, optional
+        The set-up figures started early (:mod:`acoustics_casadi.run.early_figures`), written
+        here with the others.
     """
     progress = progress or Progress(quiet=True)
     res, settings = run.results, run.settings
@@ -178,7 +181,8 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
             with progress.stage("figures", f"figures ({', '.join(opts.formats)}), "
                                            f"the data files meanwhile"):
                 figs = make_figures(run, tmp, opts, during=data_files,
-                                    during_weight=1.5 + 6.0 * (settings.implementation is not None))
+                                    during_weight=1.5 + 6.0 * (settings.implementation is not None),
+                                    setup=setup)
         else:
             data_files()
         systems = written["systems"]

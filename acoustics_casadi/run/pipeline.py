@@ -29,7 +29,9 @@ Stages (each timed, see ``results.json["timings_s"]``):
     follow the synthesis is the truth kind's (:mod:`acoustics_casadi.run.truths`).
 ``figures``, ``writing``
     The results folder (:mod:`acoustics_casadi.run.outputs`; a measured truth:
-    :func:`acoustics_casadi.run.measured.write_measured_outputs`).
+    :func:`acoustics_casadi.run.measured.write_measured_outputs`). :func:`run_model` starts the
+    set-up figures right after the synthesis, in a second process beside the simulation
+    (:mod:`acoustics_casadi.run.early_figures`).
 
 Python API::
 
@@ -61,6 +63,7 @@ from acoustics_casadi.run.build import (build_fem, build_nominal, build_weight, 
                                         measured_actuator_weight)
 from acoustics_casadi.run.designs import (Design, Transducers, design_controllers, design_requests,
                                           needs_weights)
+from acoustics_casadi.run.early_figures import EarlyFigures
 from acoustics_casadi.run.errors import RunError
 from acoustics_casadi.run.leaks import leak_stage
 from acoustics_casadi.run.evaluate import (Simulation, Spectra, compare_single_loudspeakers,
@@ -265,6 +268,13 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
     >>> run.results.controller("lqg").stable_with_truth
     True
     """
+    return _compute(cfg, progress, design_kinds, nominal, compare, measurements)
+
+
+def _compute(cfg, progress, design_kinds=None, nominal=None, compare=None, measurements=None,
+             on_designed=None):
+    """:func:`compute_run`; ``on_designed(ctx)`` is called with the :class:`Designed` run right
+    after the synthesis (``run_model`` starts the set-up figures there)."""
     progress = progress or Progress(quiet=True)
     tr = Transducers.of(cfg)
     kind = truth_kind(cfg)
@@ -282,10 +292,12 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
         weights, weight_fit = _weights(cfg, requests, plants)
         _note_weight_fit(progress, weight_fit)
         designs = design_controllers(requests, plants[0], weights, progress)
-    return kind.evaluate(Designed(cfg=cfg, progress=progress, transducers=tr, nominal=nominal,
-                                  truth=truth, plants=plants, requests=requests, designs=designs,
-                                  weights=weights, weight_fit=weight_fit, fem=fem, modes=modes,
-                                  dim=dim, compare=compare))
+    ctx = Designed(cfg=cfg, progress=progress, transducers=tr, nominal=nominal, truth=truth,
+                   plants=plants, requests=requests, designs=designs, weights=weights,
+                   weight_fit=weight_fit, fem=fem, modes=modes, dim=dim, compare=compare)
+    if on_designed is not None:
+        on_designed(ctx)
+    return kind.evaluate(ctx)
 
 
 def evaluate_with_model(ctx: Designed) -> RunData:
@@ -378,8 +390,8 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
     check_cost(cfg)                  # refuse a model that would not fit this machine, before any work
     check_output(out_dir, force, protect=[cfg.path])    # refuse early, before minutes of work
     progress = progress or Progress(quiet=quiet)
-    with blas_threads(blas_thread_limit):
-        run = compute_run(cfg, progress, design_kinds=design_kinds, nominal=nominal,
-                          measurements=measurements)
+    with blas_threads(blas_thread_limit), EarlyFigures(figures) as early:
+        run = _compute(cfg, progress, design_kinds, nominal, measurements=measurements,
+                       on_designed=early.start)         # the set-up figures drawn meanwhile
         return truth_kind(cfg).write(run, out_dir, force=force, progress=progress,
-                                     figures=figures)
+                                     figures=figures, setup=early.job)

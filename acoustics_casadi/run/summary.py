@@ -13,7 +13,7 @@ from acoustics_casadi.persistence.results import (BandMetrics, ControllerResult,
                                           OpenPrimary, OpenRoomResult, PrimaryResult, RunResult,
                                           Signals, Timings, TruthSummary, Units, energy_unit)
 
-__all__ = ["summarize"]
+__all__ = ["design_colors", "summarize"]
 
 _TRUTH_FACTS = ("truth_mesh", "n_nodes", "n_cells", "refine", "f_top_hz", "timings_s")
 
@@ -84,7 +84,7 @@ def _transducers(plant):
             "excursion_weight": t.excursion_weight}
 
 
-def _colors(designs) -> dict:
+def design_colors(designs) -> dict:
     """name -> colour: each kind's family spread over its colour map in design-point order."""
     out = {}
     for k in dict.fromkeys(d.kind for d in designs):
@@ -121,7 +121,7 @@ def summarize(settings, transducers, nominal, truth, designs, sim, spectra, comp
     nominal_plant, truth_plant = nominal, truth
     nominal, truth = nominal_plant.model, truth_plant.model
     weighted_s = [d.seconds for d in designs if d.generalized_plant is not None]
-    colors = _colors(designs)
+    colors = design_colors(designs)
     res = RunResult(
         bands=BandEdges.of(spectra.bands, s.f_max_hz) if spectra.bands else None,
         model=s.model, description=s.description, acoustics_casadi_version=__version__,

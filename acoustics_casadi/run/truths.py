@@ -67,6 +67,8 @@ class TruthKind:
     """The interface of a truth kind (see the module docstring)."""
 
     name = ""
+    #: Whether a run draws its set-up figures while it evaluates (:mod:`acoustics_casadi.run.early_figures`).
+    early_figures = False
 
     def build(self, cfg, measurements=None):
         raise NotImplementedError
@@ -77,7 +79,8 @@ class TruthKind:
     def evaluate(self, ctx: Designed):
         raise NotImplementedError
 
-    def write(self, run, out_dir, **kwargs):
+    def write(self, run, out_dir, setup=None, **kwargs):
+        """The results folder; ``setup``: the set-up figures' job started early, if any."""
         raise NotImplementedError
 
 
@@ -85,6 +88,7 @@ class ModelTruth(TruthKind):
     """A truth model (analytic or a finer FEM): closed loops, ``E(t)``, spectra, leaks."""
 
     name = "model"
+    early_figures = True
 
     def build(self, cfg, measurements=None):
         return build_truth(cfg)
@@ -96,9 +100,9 @@ class ModelTruth(TruthKind):
         from acoustics_casadi.run import pipeline      # the pipeline imports this registry
         return pipeline.evaluate_with_model(ctx)
 
-    def write(self, run, out_dir, **kwargs):
+    def write(self, run, out_dir, setup=None, **kwargs):
         from acoustics_casadi.run import pipeline
-        return pipeline.write_outputs(run, out_dir, **kwargs)
+        return pipeline.write_outputs(run, out_dir, setup=setup, **kwargs)
 
 
 class MeasuredTruth(TruthKind):
@@ -116,8 +120,8 @@ class MeasuredTruth(TruthKind):
     def evaluate(self, ctx: Designed):
         return evaluate_measured(ctx, run_settings(ctx.cfg))
 
-    def write(self, run, out_dir, **kwargs):
-        return write_measured_outputs(run, out_dir, **kwargs)
+    def write(self, run, out_dir, setup=None, **kwargs):
+        return write_measured_outputs(run, out_dir, **kwargs)      # no early figures (setup)
 
 
 #: ``[truth] kind`` -> its truth kind.

@@ -1,0 +1,177 @@
+"""The set-up and design figures of a run, which need no simulation: drawn early.
+
+``geometry`` (the room, its sources, loudspeakers and microphones), ``mode_shapes`` (every
+nominal mode), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞
+controller's ``|K|`` against ``1/|W_a|`` and the sensitivity of its loop with the truth model),
+drawn by :mod:`acoustics_casadi.presentation.figures_extra` from a :class:`SetupData`.
+
+Everything they show is known once the designs are made, so a run draws them in a forked child
+while it simulates (:func:`start_setup_figures`); the child keeps the files in memory and sends
+them back, and :func:`take_setup_figures` writes them into the results folder once the run has
+one. The child never touches a folder, so what a failed or interrupted run leaves is decided by
+the run alone (see :mod:`acoustics_casadi.core.parallel` for the child's life).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from acoustics_casadi.core.parallel import Forked, fork_start
+from acoustics_casadi.presentation import figures_extra as fx
+from acoustics_casadi.presentation.style import figure_bytes, pyplot, save_figure
+
+__all__ = ["SetupData", "setup_data", "draw_setup", "start_setup_figures", "take_setup_figures"]
+
+
+@dataclass(frozen=True)
+class SetupData:
+    """What the set-up figures draw, known once the designs are made.
+
+    Attributes
+    ----------
+    fem : AcousticFEM or None
+        The room's FEM (None: no geometry and no mode shapes).
+    modes : ModeSet or None
+        The nominal FEM modes.
+    designs : list of Design
+        Every design; the weighted ones (with a generalized plant) are in ``controllers``.
+    weights : Weights or None
+        ``(W_a, W_s)`` of the H∞ designs.
+    truth : Plant
+        The truth plant the loops are closed with.
+    nominal_hz, truth_hz : list of float
+        Natural frequencies of the nominal and the truth model, Hz.
+    colors : dict
+        Design name -> its colour (the same in every figure of the run).
+    f_max_hz : float
+        The top of the controllers figure, Hz.
+    """
+
+    fem: object
+    modes: object
+    designs: list
+    weights: object
+    truth: object
+    nominal_hz: list
+    truth_hz: list
+    colors: dict
+    f_max_hz: float
+
+
+def setup_data(run, options) -> SetupData:
+    """The :class:`SetupData` of a computed run.
+
+    Parameters
+    ----------
+    run : RunData
+        Every stage done (its results give the frequencies and the colours).
+    options : FigureOptions
+        Its ``f_max_hz`` (None: the top of the run's spectra).
+    """
+    res = run.results
+    f_max = options.f_max_hz if options.f_max_hz is not None else float(np.max(run.spectra.f_hz))
+    return SetupData(fem=run.fem, modes=run.modes, designs=run.designs, weights=run.weights,
+                     truth=run.plants[1], nominal_hz=res.nominal_frequencies_hz,
+                     truth_hz=res.truth_frequencies_hz,
+                     colors={c.name: c.color for c in res.controllers}, f_max_hz=f_max)
+
+
+def _gain_unit(out_unit: str, in_unit: str) -> str:
+    """The dB reference of a controller's gain: ``"1 V/V"``, ``"1 (1/s)/Pa"``."""
+    wrap = lambda u: f"({u})" if "/" in u else u          # noqa: E731
+    return f"1 {wrap(out_unit)}/{wrap(in_unit)}" if out_unit != in_unit else f"1 {out_unit}/{in_unit}"
+
+
+def _controllers(S: SetupData, fig):
+    """The controllers figure (``fig`` reused), or None without weighted designs."""
+    weighted = [d for d in S.designs if d.generalized_plant is not None]
+    if S.weights is None or not weighted:
+        return None
+    f = np.geomspace(S.f_max_hz / 100, S.f_max_hz, 600)
+    G = S.truth.freqresp(f)                          # controls -> sensors of the truth plant
+    items = [(fx.loop_responses(None, d.controller, S.weights.W_a, f, plant=G), d.value,
+              S.colors[d.name]) for d in weighted]
+    return fx.controllers_figure(items, S.truth_hz, S.nominal_hz, fig=fig,
+                                 k_unit=_gain_unit(S.truth.unit(S.truth.controls[0]),
+                                                   S.truth.unit(S.truth.sensors[0])))
+
+
+def draw_setup(S: SetupData, options, save) -> list:
+    """Draw the set-up figures in report order; returns their :class:`FigureEntry` list.
+
+    Parameters
+    ----------
+    S : SetupData
+    options : FigureOptions
+        The sources, microphones and walls of the geometry.
+    save : callable
+        ``save(fig, stem)`` writes (or keeps) one figure and returns its file names.
+    """
+    from acoustics_casadi.presentation.figureset import FigureEntry
+
+    entries, fig = [], None
+
+    def add(stem, caption):
+        entries.append(FigureEntry(f"{stem}.png", caption, "", tuple(save(fig, stem))))
+
+    if S.fem is not None:
+        fig = fx.geometry_figure(S.fem.mesh, dict(options.sources), dict(options.sensors),
+                                 walls=dict(options.walls))
+        add("geometry", "the room with its primary sources, loudspeakers and microphones")
+        if S.modes is not None:
+            fig = fx.mode_shapes_figure(S.fem.mesh, S.modes.shapes, S.modes.frequencies_hz,
+                                        fig=fig)
+            add("mode_shapes", "every nominal mode shape")
+    fig = fx.frequencies_figure(S.nominal_hz, S.truth_hz, fig=fig)
+    add("frequencies", "natural frequencies: nominal against truth model")
+    controllers = _controllers(S, fig)
+    if controllers is not None:
+        fig = controllers
+        add("controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity of "
+                           "each loop with the truth model")
+    pyplot().close(fig)
+    return entries
+
+
+def to_folder(folder, formats):
+    """The ``save`` of :func:`draw_setup` that writes ``folder/stem.*`` (the figure's own
+    margins)."""
+    return lambda fig, stem: [p.name for p in save_figure(fig, Path(folder) / stem, formats,
+                                                          close=False, tight=False)]
+
+
+def _in_memory(S: SetupData, options) -> tuple:
+    """``(entries, {file name: bytes})``: the set-up figures drawn, nothing written."""
+    files = {}
+
+    def keep(fig, stem):
+        out = figure_bytes(fig, stem, options.formats, tight=False)
+        files.update(out)
+        return list(out)
+
+    return draw_setup(S, options, keep), files
+
+
+def start_setup_figures(S: SetupData, options) -> Forked:
+    """Start drawing the set-up figures in a forked child (into memory); returns the job for
+    :func:`take_setup_figures`. Without a second process (``ACOUSTICS_CASADI_PROCESSES=1``,
+    one core) nothing happens here and the figures are drawn when taken.
+
+    Parameters
+    ----------
+    S : SetupData
+    options : FigureOptions
+    """
+    return fork_start(lambda: _in_memory(S, options))
+
+
+def take_setup_figures(job: Forked, folder) -> list:
+    """Wait for the job of :func:`start_setup_figures`, write its files into ``folder`` and
+    return its :class:`FigureEntry` list (a failed child's figures are drawn here instead)."""
+    entries, files = job.result()
+    for name, data in files.items():
+        (Path(folder) / name).write_bytes(data)
+    return entries
