@@ -13,9 +13,12 @@ appears as a note on the figure (``dropped``), never silently. Each curve is a
 :class:`Curve` (label, data, colour: a controller's ``color`` in the results, the same in every
 figure).
 
-:class:`FigureWriter` draws every figure on one reused matplotlib ``Figure`` with the Agg canvas
-(no pyplot, fixed margins, no tight bounding box: one draw per file) and writes PNG at 200 dpi
-plus the other ``[report] formats``. :func:`impulse_figure`, :func:`spectrum_figure` and
+:class:`FigureWriter` draws each kind of figure on one reused matplotlib ``Figure`` with the Agg
+canvas (no pyplot, fixed margins, no tight bounding box: one draw per file) and writes PNG at
+200 dpi plus the other ``[report] formats``. While the layout stays the same (the x-limits, the
+modes of the mode axis) the next figure of a kind keeps the axes of the last one, their ticks
+and mode axis (what costs the most to make), and only its curves, texts, legend and y-limits
+are new: the files are the same as drawn on new axes. :func:`impulse_figure`, :func:`spectrum_figure` and
 :func:`pressure_figure` make one figure each through it.
 """
 
@@ -26,8 +29,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from acoustics_casadi.analysis.spectra import LOG_SPAN
-from acoustics_casadi.presentation.style import (DPI, OPEN_COLOR, db_label, figure_style, mode_axis,
-                                        save_figure)
+from acoustics_casadi.presentation.layouts import Layouts
+from acoustics_casadi.presentation.style import (OPEN_COLOR, db_label, figure_style, mode_axis,
+                                                 save_figure)
 
 __all__ = ["band_lines", "Curve", "FigureWriter", "impulse_figure", "spectrum_figure",
            "pressure_figure"]
@@ -55,9 +59,6 @@ class Curve:
     label: str
     data: np.ndarray
     color: str = "C0"
-
-
-#: the legend entry of the dashed lines at the 7th and 8th truth modes
 
 
 def _impulse_floor(ends_db) -> float:
@@ -121,8 +122,32 @@ def band_lines(truth_hz, n_controlled: int) -> list:
     return out
 
 
+def _log_xlim(f) -> tuple:
+    """The x-limits of a spectrum on ``f`` (Hz): from ``f_max / LOG_SPAN`` (or the first
+    ``f > 0``) to ``f_max``."""
+    return float(max(f[f > 0][0], f[-1] / LOG_SPAN)), float(f[-1])
+
+
+def _drawn(f, first: bool) -> slice:
+    """The samples of a spectrum's curves that are drawn, as on new axes: matplotlib draws of a
+    long sorted line (over 1000 points) plotted on linear axes only the part inside the
+    x-limits and one point beyond each end (Line2D's "subslice"). The first panel of a new
+    layout is linear when its curves are plotted (the next ones share its logarithmic x-axis);
+    on kept axes, logarithmic already, the same points are given here."""
+    if not first or len(f) <= 1000:
+        return slice(None)
+    lo, hi = _log_xlim(f)
+    return slice(max(int(f.searchsorted(lo, "left")) - 1, 0), int(f.searchsorted(hi, "right")) + 1)
+
+
+def _spectrum_key(f, truth_hz) -> tuple:
+    """What a spectrum's kept axes depend on: its x-limits and the modes of its mode axis."""
+    modes = None if truth_hz is None else tuple(np.asarray(truth_hz, dtype=float).ravel())
+    return _log_xlim(f), modes
+
+
 class FigureWriter:
-    """Writes the figures of a run on one reused Agg figure (see the module docstring).
+    """Writes the figures of a run on reused Agg figures, one per kind (see the module docstring).
 
     Parameters
     ----------
@@ -131,25 +156,14 @@ class FigureWriter:
     """
 
     def __init__(self, formats=("png",)):
-        from matplotlib.backends.backend_agg import FigureCanvasAgg  # optional: matplotlib, imported only where used
-        from matplotlib.figure import Figure  # optional: matplotlib, imported only where used
-
         self.formats = tuple(formats)
-        with figure_style():
-            self.fig = Figure(figsize=(_WIDTH, 4.8), dpi=DPI)
-        FigureCanvasAgg(self.fig)
+        self._layouts = Layouts(_WIDTH, (_LEFT, _RIGHT, _BOTTOM))
 
-    def _axes(self, n: int = 1, height: float = 4.8, top: float = _TOP):
-        self.fig.clear()
-        self.fig.set_size_inches(_WIDTH, height)
-        axes = self.fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-        self.fig.subplots_adjust(left=_LEFT / _WIDTH, right=1 - _RIGHT / _WIDTH,
-                                 bottom=_BOTTOM / height, top=1 - (top + 0.2 * (n > 1)) / height,
-                                 hspace=0.55)
-        return axes
+    def _axes(self, kind, key, n: int = 1, height: float = 4.8, top: float = _TOP):
+        return self._layouts.axes(kind, key, n, height, top)
 
-    def _save(self, stem) -> list:
-        return save_figure(self.fig, stem, self.formats, close=False, tight=False)
+    def _save(self, fig, stem) -> list:
+        return save_figure(fig, stem, self.formats, close=False, tight=False)
 
     def impulse(self, stem, t, curves, title: str = "", unit: str = "J", dropped=()) -> list:
         """``E(t)`` in dB re the first curve's peak (the open room); returns the files written.
@@ -169,7 +183,7 @@ class FigureWriter:
             Notes on controllers left out (unstable with the truth model).
         """
         with figure_style():
-            (ax,) = self._axes(top=0.4)               # no mode axis: only the title above
+            (ax,), _ = self._axes("impulse", None, top=0.4)   # no mode axis: the title above
             t = np.asarray(t)
             peak = float(np.max(curves[0].data))
             ends = []
@@ -189,11 +203,13 @@ class FigureWriter:
                          pad=6)
             ax.legend(loc="upper right")
             _note(ax, list(dropped))
-            return self._save(stem)
+            return self._save(ax.figure, stem)
 
-    def _spectrum_axes(self, ax, f, curves, truth_hz, span, f_lines):
+    def _spectrum_axes(self, ax, f, curves, truth_hz, span, f_lines, fresh=True, first=True):
+        drawn = _drawn(f, first)
         for k, c in enumerate(curves):
-            ax.plot(f, c.data, color=c.color, lw=1.0 if k else 1.1, label=c.label)
+            ax.plot(f[drawn], np.asarray(c.data)[drawn], color=c.color, lw=1.0 if k else 1.1,
+                    label=c.label)
         seen = f >= f[-1] / LOG_SPAN
         data = np.concatenate([np.atleast_2d(c.data)[:, seen].ravel() for c in curves])
         data = data[np.isfinite(data) & (data > -250)]
@@ -201,13 +217,14 @@ class FigureWriter:
         for k, fm in enumerate(f_lines):             # band edges: dashed, then dash-dotted
             fm, label = fm if isinstance(fm, tuple) else (fm, None)
             ax.axvline(fm, color="0.55", ls=("--", "-.")[k % 2], lw=0.7, label=label)
-        # logarithmic in frequency, from f_max / 200: the 0 Hz mode's region below mode 1 and the
-        # modes above it both in view
-        ax.set_xscale("log")
-        ax.set_xlim(max(f[f > 0][0], f[-1] / LOG_SPAN), f[-1])
-        ax.xaxis.set_major_formatter(lambda x, pos: f"{x:g}")   # 10, 100, 1000 (Hz)
+        if fresh:                                    # else kept: the layout's _spectrum_key
+            # logarithmic in frequency, from f_max / 200: the 0 Hz mode's region below mode 1
+            # and the modes above it both in view
+            ax.set_xscale("log")
+            ax.set_xlim(*_log_xlim(f))
+            ax.xaxis.set_major_formatter(lambda x, pos: f"{x:g}")   # 10, 100, 1000 (Hz)
         ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
-        if truth_hz is not None and len(truth_hz):
+        if fresh and truth_hz is not None and len(truth_hz):
             mode_axis(ax, truth_hz, label="truth-model mode number")
 
     def spectrum(self, stem, f, curves, title: str = "", unit: str = "J·s²/m", truth_hz=None,
@@ -235,15 +252,16 @@ class FigureWriter:
             edges of :func:`band_lines`: truth modes ``n`` and ``n + 1``).
         """
         with figure_style():
-            (ax,) = self._axes()
-            self._spectrum_axes(ax, np.asarray(f), curves, truth_hz, 70, f_lines)
+            f = np.asarray(f)
+            (ax,), fresh = self._axes("spectrum", _spectrum_key(f, truth_hz))
+            self._spectrum_axes(ax, f, curves, truth_hz, 70, f_lines, fresh)
             ax.set_xlabel("frequency f (Hz)")
             ax.set_ylabel(db_label("energy spectrum Σ|G_e(j2πf)|²", f"1 {unit}"))
             ax.set_title(title or "Energy spectrum", y=1.0, pad=32)
             ax.legend(loc="upper right")
             _box(ax, box)
             _note(ax, list(dropped))
-            return self._save(stem)
+            return self._save(ax.figure, stem)
 
     def pressure(self, stem, f, curves, sensors, title: str = "", truth_hz=None, boxes=None,
                  dropped=(), f_lines=()) -> list:
@@ -268,11 +286,13 @@ class FigureWriter:
         """
         n = len(sensors)
         with figure_style():
-            axes = self._axes(n, 1.6 + 2.6 * n)
             f = np.asarray(f)
+            axes, fresh = self._axes("pressure", (n, _spectrum_key(f, truth_hz)), n,
+                                     1.6 + 2.6 * n)
             for k, (ax, mic) in enumerate(zip(axes, sensors)):
                 rows = [Curve(c.label, np.atleast_2d(c.data)[k], c.color) for c in curves]
-                self._spectrum_axes(ax, f, rows, truth_hz if k == 0 else None, 80, f_lines)
+                self._spectrum_axes(ax, f, rows, truth_hz if k == 0 else None, 80, f_lines,
+                                    fresh, first=k == 0)
                 ax.set_ylabel(db_label("|p/q|²", "1 (Pa·s)²"))
                 ax.set_title(f"microphone {mic}", y=1.0, pad=32 if k == 0 else 4)
                 _box(ax, (boxes or {}).get(mic, ""))
@@ -280,8 +300,8 @@ class FigureWriter:
                     ax.legend(loc="upper right")
                     _note(ax, list(dropped))
             axes[-1].set_xlabel("frequency f (Hz)")
-            self.fig.suptitle(title or "Pressure spectra at the microphones", fontsize=10)
-            return self._save(stem)
+            ax.figure.suptitle(title or "Pressure spectra at the microphones", fontsize=10)
+            return self._save(ax.figure, stem)
 
 
 def impulse_figure(path, t, energies: dict, title: str = "", ref: str = "open", unit: str = "J",
