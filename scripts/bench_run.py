@@ -7,7 +7,8 @@ with figures and ``--repeat`` times without, alternating, and prints:
 * the wall and CPU time of every run, their best and median, against the targets (4 s with
   figures, 2.5 s without, on a 2-core machine);
 * the stage times of ``results.json["timings_s"]`` (median over the runs) and what lies outside
-  the stages (start, imports, parsing, writing);
+  the stages (start, imports, parsing, writing); the ``figures`` stage (the wall time of the
+  figures after the last compute stage) of every run against its target (1.2 s);
 * the imports of one more run under ``python -X importtime``: their total and the top-level
   modules that cost the most (cumulative time);
 * the load average (``uptime``) before and after, since the machine may be shared.
@@ -31,6 +32,7 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 TARGETS_S = {"figures": 4.0, "no figures": 2.5}
+FIGURES_TARGET_S = 1.2          # the figures stage: wall time after the last compute stage
 IMPORT_TARGET_S = 1.2
 STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "comparison", "figures",
           "writing")
@@ -107,6 +109,12 @@ def _report_stages(runs: dict):
     for label, rs in runs.items():
         other = statistics.median(r[0] - sum(r[2].get(s) or 0.0 for s in STAGES) for r in rs)
         print(f"{label:>10}: outside the stages (start, imports, parsing) {other:.2f} s")
+    figs = [r[2]["figures"] for r in runs["figures"] if r[2].get("figures") is not None]
+    if figs:
+        print(f"   figures: the figures stage (after the last compute stage, the set-up figures "
+              f"drawn earlier) {', '.join(f'{x:.2f}' for x in figs)} s, {_stats(figs)}; target "
+              f"{FIGURES_TARGET_S:g} s (median): "
+              f"{'meets' if statistics.median(figs) <= FIGURES_TARGET_S else 'MISSES'} it")
 
 
 def main(argv=None):

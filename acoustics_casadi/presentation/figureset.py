@@ -15,7 +15,8 @@ With ``[report] figures = "all"`` (the default) also the set-up and design figur
 (:mod:`acoustics_casadi.presentation.figures_extra`): ``geometry``, ``mode_shapes`` (every nominal
 mode), ``frequencies`` (nominal against truth) and ``controllers`` (every H∞ controller's Bode
 magnitude against ``1/|W_a|`` and the sensitivity of its loop with the truth model, one colour
-per controller as in the other figures).
+per controller as in the other figures; :mod:`acoustics_casadi.presentation.setup_figures`, which
+a run starts early, in a second process beside its simulation).
 
 A controller unstable with the truth model has no closed-loop curve: every figure it would
 be in carries a note saying so, and its ``spectrum_<controller>`` shows the open room with that
@@ -240,7 +241,8 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
     process started first (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
-    are the same either way. ``during()`` runs here while the child draws, before this
+    are the same either way. Set-up figures started early (``setup``) are written last, in
+    their place in the report's order. ``during()`` runs here while the child draws, before this
     process's half (the run writes its other files then); an exception of it ends the child
     and is raised.
 
