@@ -202,8 +202,13 @@ def _controller(F: _Figures, c):
 
 def _setup(F: _Figures):
     """Geometry, mode shapes, frequencies, each H∞ controller against its weights."""
-    F.entries += draw_setup(setup_data(F.run, F.options), F.options,
-                            to_folder(F.folder, F.formats))
+    F.entries += _entries(draw_setup(setup_data(F.run, F.options), F.options,
+                                     to_folder(F.folder, F.formats)))
+
+
+def _entries(drawn) -> list:
+    """The :class:`FigureEntry` list of the set-up figures drawn (``(stem, caption, files)``)."""
+    return [FigureEntry(f"{stem}.png", caption, "", tuple(files)) for stem, caption, files in drawn]
 
 
 def _tasks(run, options: FigureOptions, setup: bool = True) -> list:
@@ -241,8 +246,7 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
 
     The jobs are split in two halves of about equal cost, the second drawn by a forked child
     process started first (:func:`acoustics_casadi.core.parallel.fork_split`); the figures
-    are the same either way. Set-up figures started early (``setup``) are written last, in
-    their place in the report's order. ``during()`` runs here while the child draws, before this
+    are the same either way; set-up figures started early (``setup``) are written last. ``during()`` runs here while the child draws, before this
     process's half (the run writes its other files then); an exception of it ends the child
     and is raised.
 
@@ -258,9 +262,8 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
     during_weight : float
         Its cost in the units of the figure jobs (a PNG at 200 dpi is about 1), for the split.
     setup : Forked, optional
-        The set-up figures already started
-        (:func:`~acoustics_casadi.presentation.setup_figures.start_setup_figures`): taken from
-        it, written last, instead of drawn here (an exception here ends its child).
+        The set-up figures started early (:mod:`~acoustics_casadi.presentation.setup_figures`):
+        taken from it instead of drawn here (an exception here ends its child).
 
     Examples
     --------
@@ -295,4 +298,5 @@ def make_figures(run, folder, options: FigureOptions | None = None, during=None,
 
     with setup if setup is not None else nullcontext():
         first, second = fork_split(first_half, lambda: _run_tasks(run, folder, options, tasks[k:]))
-        return first + second + (take_setup_figures(setup, folder) if setup is not None else [])
+        early = _entries(take_setup_figures(setup, folder)) if setup is not None else []
+        return first + second + early

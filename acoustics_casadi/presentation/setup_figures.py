@@ -100,7 +100,7 @@ def _controllers(S: SetupData, fig):
 
 
 def draw_setup(S: SetupData, options, save) -> list:
-    """Draw the set-up figures in report order; returns their :class:`FigureEntry` list.
+    """Draw the set-up figures in report order; returns ``[(stem, caption, file names)]``.
 
     Parameters
     ----------
@@ -110,12 +110,10 @@ def draw_setup(S: SetupData, options, save) -> list:
     save : callable
         ``save(fig, stem)`` writes (or keeps) one figure and returns its file names.
     """
-    from acoustics_casadi.presentation.figureset import FigureEntry
-
     entries, fig = [], None
 
     def add(stem, caption):
-        entries.append(FigureEntry(f"{stem}.png", caption, "", tuple(save(fig, stem))))
+        entries.append((stem, caption, tuple(save(fig, stem))))
 
     if S.fem is not None:
         fig = fx.geometry_figure(S.fem.mesh, dict(options.sources), dict(options.sensors),
@@ -169,8 +167,20 @@ def start_setup_figures(S: SetupData, options) -> Forked:
 
 
 def take_setup_figures(job: Forked, folder) -> list:
-    """Wait for the job of :func:`start_setup_figures`, write its files into ``folder`` and
-    return its :class:`FigureEntry` list (a failed child's figures are drawn here instead)."""
+    """Wait for the job of :func:`start_setup_figures` and write its files into ``folder`` (a
+    failed child's figures are drawn here instead).
+
+    Parameters
+    ----------
+    job : Forked
+    folder : Path
+        The results folder (its partial folder while the run writes it).
+
+    Returns
+    -------
+    list of (str, str, tuple)
+        As :func:`draw_setup`.
+    """
     entries, files = job.result()
     for name, data in files.items():
         (Path(folder) / name).write_bytes(data)
