@@ -46,7 +46,24 @@ def same_modes(monkeypatch):
     monkeypatch.setattr(pipeline, "compute_modes", cached)
 
 
+@pytest.fixture(autouse=True)
+def _earlier_children():
+    """The children this worker already had (another test's server, say): not this test's."""
+    global _BEFORE
+    _BEFORE = set(_all_children())
+    yield
+
+
+_BEFORE = set()
+
+
 def _children() -> list:
+    """This test's processes (zombies included) whose parent is this process: those it did not
+    have before the test."""
+    return [p for p in _all_children() if p not in _BEFORE]
+
+
+def _all_children() -> list:
     """The processes (zombies included) whose parent is this process."""
     me, out = os.getpid(), []
     for stat in Path("/proc").glob("[0-9]*/stat"):
