@@ -9,9 +9,9 @@ same share of any job's ``|y_e|``, so one absolute tolerance serves every job of
 
 Why groups
 ----------
-The Adams steps of CVODES on a lightly damped block are bounded by stability, not accuracy
-(about 27 steps per period of the fastest block, whatever the tolerance, measured on the paper's
-loops), and a step costs about ``1 + 0.06 n`` microseconds for ``n`` states. So:
+The Adams steps of CVODES are set by the fastest block of a call (about 4 to 10 steps per
+radian of its rate at the tolerances used, measured on the paper's loops), and a step costs
+about ``5 + 0.03 n`` microseconds for ``n`` states. So:
 
 * a block is integrated only up to its **horizon**: the time after which its bound
   ``|M_b| |z_b(0)| exp(-sigma_b t)`` stays below :data:`DROP` of ``R_j`` (it then changes ``E``
@@ -45,10 +45,11 @@ __all__ = ["DROP", "ModalJob", "Group", "prepare", "plan", "group_cost", "integr
 DROP = 1e-10
 
 #: The cost model of :func:`group_cost` (microseconds), measured with CVODES Adams-Newton at
-#: reltol 1e-10 on the paper's loops: steps per radian of the fastest block's rate, the cost of
-#: a step (fixed and per state), of an output point, and of building and calling an integrator.
-STEPS_PER_RADIAN = 4.2
-STEP_US, STATE_STEP_US, OUTPUT_US, GROUP_US = 1.0, 0.06, 0.5, 3000.0
+#: reltol 1e-10 on the paper run's loops (``scripts/bench_time_responses.py``): steps per radian
+#: of the fastest block's rate, the cost of a step (fixed and per state), of an output point,
+#: and of building and calling an integrator.
+STEPS_PER_RADIAN = 7.5
+STEP_US, STATE_STEP_US, OUTPUT_US, GROUP_US = 4.8, 0.035, 0.5, 3000.0
 
 #: Neighbouring rates within this factor share a bin (the unit :func:`plan` cuts along).
 BIN_RATIO = 1.15
@@ -242,7 +243,8 @@ def tolerances(method: str, reltol: float) -> dict:
     """CVODES options of a grouped call: the scaled states share one absolute tolerance,
     ``1e-4 reltol`` of each job's bound (``1e-14`` at the default ``reltol = 1e-10``).
 
-    The steps are bounded by stability, so a tight absolute tolerance costs little: on the
-    paper's open room over 1.5 s, ``1e-14`` instead of ``1e-13`` takes the largest error of
-    ``E`` down to its 60 dB point from 1.0e-6 to 6e-9 of ``E`` (measured)."""
+    ``1e-13`` (the tolerance of one loop integrated alone) is not enough once the groups stop
+    early: on the paper's open room over 1.5 s the largest error of ``E`` down to its 60 dB point
+    is then 1.0e-6 of ``E``, at the limit of what the tests ask; ``1e-14`` takes it to 6e-9 for
+    about 20 % more steps on the paper run's five loops (measured)."""
     return options(method, reltol, 1e-4 * reltol)
