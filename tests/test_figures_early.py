@@ -26,7 +26,7 @@ from acoustics_casadi.presentation.figureset import make_figures
 from acoustics_casadi.run import early_figures, pipeline
 from helpers import edited_text, load_edited
 
-CHANGES = dict(set={"hinf.alphas": [0.25, 0.5], "simulation.duration_s": 0.3,
+CHANGES = dict(set={"hinf.alphas": [0.5], "simulation.duration_s": 0.3,
                     "simulation.n_samples": 300, "spectra.n_points": 400})
 SETUP = ["geometry.png", "mode_shapes.png", "frequencies.png", "controllers.png"]
 
@@ -190,4 +190,4 @@ def test_compute_run_starts_no_figures(monkeypatch):
 
     monkeypatch.setattr(early_figures, "start_setup_figures", refuse)
     run = pipeline.compute_run(load_edited("paper2d", **CHANGES))
-    assert [c.name for c in run.results.controllers][:2] == ["hinf_alpha0.25", "hinf_alpha0.5"]
+    assert [c.name for c in run.results.controllers] == ["hinf_alpha0.5", "lqg"]
