@@ -19,6 +19,10 @@ Stages (each timed, see ``results.json["timings_s"]``):
 ``spectra``
     Energy spectra open and closed for every primary source, pressure spectra at every
     microphone (first primary source), and their metrics (:func:`~acoustics_casadi.run.evaluate.spectra`).
+``leaks``
+    With the room's 0 Hz mode: every design closed with the truth across the leak's time
+    constant (:func:`acoustics_casadi.run.leaks.leak_stage`), computed by a second process
+    beside the spectra (the stage's time is the wait for it).
 ``comparison``
     Only with several control sources: the MIMO H-infinity design at the largest alpha against
     one design per single loudspeaker.
@@ -49,11 +53,13 @@ bound). The results are typed (:mod:`acoustics_casadi.persistence.results`).
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass
 from pathlib import Path
 
 from acoustics_casadi.config.cost import check_cost
 from acoustics_casadi.config.loading import load_model
+from acoustics_casadi.core.parallel import fork_start
 from acoustics_casadi.core.progress import Progress
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.modal.modes import compute_modes
@@ -310,13 +316,18 @@ def evaluate_with_model(ctx: Designed) -> RunData:
     with progress.stage("simulation", "closed loops with the truth model, E(t) by CasADi CVODES"):
         sim = simulate(plants[1], designs, cfg.simulation.duration_s, cfg.simulation.n_samples,
                        progress)
-    with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
-        spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta,
-                       plants[0].n_modes)
-    leak, leak_warnings = None, []
-    if plants[1].leak_time_s is not None:
-        with progress.stage("leaks", "every design with the truth across the 0 Hz mode's leak"):
-            leak, leak_warnings = leak_stage(plants[1], designs, nominal.compliance is not None)
+    # the leak sweep needs only the designs: a second process computes it beside the spectra
+    job = (fork_start(lambda: leak_stage(plants[1], designs, nominal.compliance is not None))
+           if plants[1].leak_time_s is not None else None)
+    with job or contextlib.nullcontext():
+        with progress.stage("spectra", f"energy and pressure spectra 0-{cfg.spectra.f_max_hz:g} Hz"):
+            spec = spectra(plants[1], sim, cfg.spectra.f_max_hz, cfg.spectra.n_points, zeta,
+                           plants[0].n_modes)
+        leak, leak_warnings = None, []
+        if job is not None:
+            with progress.stage("leaks", "every design with the truth across the 0 Hz mode's "
+                                         "leak (computed beside the spectra)"):
+                leak, leak_warnings = job.result()
     comparison, req = None, _comparison_request(ctx.requests)
     if req is not None and (compare if compare is not None else len(tr.controls) > 1):
         with progress.stage("comparison", "MIMO against every single loudspeaker (largest alpha)"):
