@@ -37,7 +37,7 @@ import scipy.sparse as sp
 from acoustics_casadi.analysis.cvodes import integrate, options
 
 __all__ = ["DROP", "ModalJob", "Group", "prepare", "plan", "group_cost", "integrate_group",
-           "energies"]
+           "energies", "tolerances"]
 
 #: A block whose bound has fallen below ``DROP`` times its job's bound ``R_j`` is left out of the
 #: rest of the horizon: it changes ``E`` by less than ``2 DROP`` of it, 1e-6 of ``E`` at its 60 dB

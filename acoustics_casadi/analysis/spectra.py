@@ -183,13 +183,13 @@ def pressure_spectrum(loop, f_hz, sensors, input_index: int = 0,
 def _loop_response(loop, rows, cols, f_hz, method) -> np.ndarray:
     """``(p, m, K)``: the loop from inputs ``cols`` to outputs ``rows`` without feedthrough; on
     the loop's own factorisation (``ClosedLoop.response``, built once) unless a method is forced."""
-    w = 2 * np.pi * np.asarray(f_hz, dtype=float).ravel()
     C = loop.C[rows]
     D = np.zeros((C.shape[0], len(cols)))
     if method == "auto" and hasattr(loop, "response"):
+        w = 2 * np.pi * np.asarray(f_hz, dtype=float).ravel()
         return np.moveaxis(loop.response.select(rows, cols, D=D)(w), 0, -1)
-    return np.moveaxis(FreqResp(loop.A, loop.B[:, cols], C, D, eig=getattr(loop, "eigen", None),
-                                method=method)(w), 0, -1)
+    return transfer_response(loop.A, loop.B[:, cols], C, D, f_hz, method=method,
+                             eig=getattr(loop, "eigen", None))
 
 
 def band_metrics(f_hz, open_db, closed_db, truth_freqs_hz, zeta: float = 0.01,

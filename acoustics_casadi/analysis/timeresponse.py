@@ -266,8 +266,8 @@ def impulse_energies(jobs, duration_s: float = 1.5, n_samples: int = 3000, metho
 
     The modal blocks of all loops are integrated together, grouped by rate, one CVODES call per
     group (:mod:`acoustics_casadi.analysis.modal_groups`); a loop without a well-conditioned
-    modal form is integrated on its own in its original coordinates. The numbers do not depend
-    on which loops are asked for together.
+    modal form is integrated on its own in its original coordinates. Which loops are asked for
+    together changes the groups, so the numbers only to the integration's tolerance.
 
     Parameters
     ----------
@@ -282,7 +282,8 @@ def impulse_energies(jobs, duration_s: float = 1.5, n_samples: int = 3000, metho
 
     Examples
     --------
-    The open room and the same room pulsed at twice the strength (``E`` scales with the square):
+    The same loop asked for twice: each job is scaled to its own bound, so both get the same
+    numbers:
 
     >>> import acoustics_casadi as ac
     >>> room = ac.rectangle_modal_model(1.40, 1.17, 340.0, 1.21, 3, 0.01,

@@ -20,7 +20,6 @@ import numpy as np
 
 from acoustics_casadi.analysis.loops import close_loop, open_loop
 from acoustics_casadi.analysis.metrics import Bands, frequency_bands, increase_metrics
-from acoustics_casadi.core.parallel import parallel_enabled
 from acoustics_casadi.analysis.spectra import (LOG_SPAN, energy_spectrum, frequency_grid,
                                                pressure_metrics, pressure_spectrum,
                                                spectrum_metrics, to_db)
@@ -127,9 +126,8 @@ def simulate(truth, designs, duration_s, n_samples, progress: Progress | None = 
             continue
         jobs += [(p, name, loop, i) for i, p in enumerate(truth.disturbances)]
 
-    processes = 2 if parallel_enabled() else 1      # the integrator's groups in two halves
     energies = impulse_energies([(loop, i) for _, _, loop, i in jobs], duration_s, n_samples,
-                                processes=processes)
+                                processes=2)        # the groups in two halves where fork works
     responses = {p: {} for p in truth.disturbances}
     for (p, name, _, _), resp in zip(jobs, energies):
         responses[p][name] = resp
