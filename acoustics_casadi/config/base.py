@@ -10,13 +10,14 @@ with ``key = value unit is outside lo-hi unit``), from which
 
 from __future__ import annotations
 
+import typing
 from typing import Annotated
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from acoustics_casadi.config.errors import ConfigError, FieldError
 
-__all__ = ["Table", "Number", "Vector", "Interval", "LENGTH_RANGE_M",
+__all__ = ["table_type", "Table", "Number", "Vector", "Interval", "LENGTH_RANGE_M",
            "LENGTH_HINT", "COORD_RANGE_M", "ZETA", "fmt_number", "range_message"]
 
 #: A modal damping ratio: 0 (undamped) ... 0.5, a loss a room never exceeds (the keyword arguments
@@ -133,3 +134,22 @@ class Table(BaseModel):
                               f"use ModelConfig.replace(...), which validates the changes")
         return super().model_copy(deep=deep)
 
+
+def table_type(annotation):
+    """The pydantic model inside an annotation (``X | None``, ``tuple[X, ...]``,
+    ``Annotated[X, ...]``), or None.
+
+    Examples
+    --------
+    >>> class T(Table):
+    ...     x: float = 1.0
+    >>> table_type(T | None) is T, table_type(tuple[T, ...]) is T, table_type(float)
+    (True, True, None)
+    """
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return annotation
+    for arg in typing.get_args(annotation):
+        found = table_type(arg)
+        if found is not None:
+            return found
+    return None

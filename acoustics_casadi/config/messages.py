@@ -9,12 +9,11 @@ kinds of a table). :mod:`.loading` raises them.
 from __future__ import annotations
 
 import re
-import typing
 
-from pydantic import BaseModel, ValidationError
+from pydantic import ValidationError
 
 from acoustics_casadi.config import schema
-from acoustics_casadi.config.base import fmt_number, range_message
+from acoustics_casadi.config.base import fmt_number, range_message, table_type
 from acoustics_casadi.config.errors import ConfigError, FieldError
 from acoustics_casadi.config.schema import ModelConfig
 
@@ -88,19 +87,8 @@ def _model_at(path):
         field = cls.model_fields.get(p) if isinstance(cls, type) else None
         if field is None:
             return None
-        cls = _table_type(field.annotation)
+        cls = table_type(field.annotation)
     return cls
-
-
-def _table_type(annotation):
-    """The pydantic model inside an annotation (``X | None``, ``tuple[X, ...]``), or None."""
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for arg in typing.get_args(annotation):
-        found = _table_type(arg)
-        if found is not None:
-            return found
-    return None
 
 
 def _short(value, limit: int = 60) -> str:

@@ -17,7 +17,7 @@ from pydantic.fields import FieldInfo
 from pydantic_core import PydanticUndefined
 
 from acoustics_casadi.config import schema
-from acoustics_casadi.config.base import fmt_number
+from acoustics_casadi.config.base import fmt_number, table_type
 
 __all__ = ["reference_rows", "reference_markdown"]
 
@@ -146,7 +146,7 @@ def reference_rows() -> list[tuple]:
     for name, field in schema.ModelConfig.model_fields.items():
         if name in ("model", "geometry"):
             continue
-        cls = _table(field.annotation)
+        cls = table_type(field.annotation)
         if cls is schema.WeightsConfig:
             for sub in cls.model_fields:
                 rows += _rows_of(schema.FilterConfig, f"[weights.{sub}]")
@@ -156,7 +156,7 @@ def reference_rows() -> list[tuple]:
         else:
             rows += _rows_of(cls, f"[{name}]")
             for sub, f in cls.model_fields.items():      # sub-tables, e.g. [transducers.microphone]
-                inner = _table(f.annotation)
+                inner = table_type(f.annotation)
                 if inner is not None:
                     rows += _rows_of(inner, _sub_label(name, sub, f.annotation))
     return rows
@@ -172,17 +172,6 @@ def _sub_label(name: str, sub: str, annotation) -> str:
         if origin is tuple:
             return f"[[{name}.{sub}]]"
     return f"[{name}.{sub}]"
-
-
-def _table(annotation):
-    annotation, _ = _unwrap(annotation)
-    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
-        return annotation
-    for a in typing.get_args(annotation):
-        found = _table(a)
-        if found is not None:
-            return found
-    return None
 
 
 def reference_markdown() -> str:
