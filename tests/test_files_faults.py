@@ -253,7 +253,8 @@ def test_killed_mid_write_leaves_no_partial_after_the_next_run(tmp_path, sig, ex
             with atomic_output(sys.argv[1], force=True) as tmp:
                 (tmp / "half.txt").write_text("x")
                 print("writing", flush=True)
-                time.sleep(60)
+                for _ in range(600):     # short sleeps: a signal that lands before a sleep
+                    time.sleep(0.1)      # begins is handled at the next loop, not after 60 s
         except Terminated:
             print("terminated", file=sys.stderr)
             sys.exit(143)
