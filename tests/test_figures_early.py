@@ -1,5 +1,6 @@
-"""The set-up figures drawn early (issue 21): a forked child started right after the synthesis
-draws geometry, mode shapes, frequencies and controllers while the run simulates.
+"""The set-up figures drawn early (issue 21): a forked child started once the models are built
+draws geometry, mode shapes and frequencies while the run imports python-control and
+synthesises, a second one started right after the synthesis the controllers while it simulates.
 
 * the same figure files, the same FigureEntry list (file, caption, order) and the same pixels
   as one process (``ACOUSTICS_CASADI_PROCESSES=1``) and as the figures drawn from the finished
@@ -117,6 +118,8 @@ def test_early_setup_equals_the_setup_of_the_finished_run(tmp_path):
     late = setup_figures.setup_data(run, opts)
     for field in ("nominal_hz", "truth_hz", "colors", "f_max_hz"):
         assert getattr(early, field) == getattr(late, field), field
+    room = early_figures.room_setup(seen["ctx"].fem, seen["ctx"].modes, seen["ctx"].plants)
+    assert (room.nominal_hz, room.truth_hz) == (late.nominal_hz, late.truth_hz)
     assert (early.fem, early.modes, early.designs, early.weights, early.truth) == \
            (late.fem, late.modes, late.designs, late.weights, late.truth)
     (tmp_path / "a").mkdir()
@@ -174,7 +177,7 @@ def test_ctrl_c_during_the_simulation_ends_the_early_child(tmp_path, monkeypatch
         return job
 
     def interrupted(*args, **kwargs):
-        assert len(started) == 1                     # the child draws while this simulates
+        assert len(started) == 2                     # the children draw while this simulates
         raise KeyboardInterrupt
 
     monkeypatch.setattr(early_figures, "start_setup_figures", recorded)
@@ -182,6 +185,34 @@ def test_ctrl_c_during_the_simulation_ends_the_early_child(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         pipeline.run_model(load_edited("paper2d", **CHANGES), tmp_path / "out", quiet=True)
     assert _children() == [] and not (tmp_path / "out").exists() and _partials(tmp_path) == []
+
+
+def test_the_room_figures_start_before_the_designs(tmp_path, monkeypatch):
+    """The room part is forked once the models exist, before the design kinds (and with them
+    python-control) are loaded; the design part after the synthesis; in report order."""
+    order = []
+    start, requests = early_figures.start_setup_figures, pipeline.design_requests
+
+    def recorded(S, options, parts):
+        order.append(("figures", tuple(parts), len(S.designs)))
+        return start(S, options, parts)
+
+    def designs(*args, **kwargs):
+        order.append(("designs",))
+        return requests(*args, **kwargs)
+
+    monkeypatch.setattr(early_figures, "start_setup_figures", recorded)
+    monkeypatch.setattr(pipeline, "design_requests", designs)
+    pipeline.run_model(load_edited("paper2d", **CHANGES), tmp_path / "out", quiet=True)
+    assert order == [("figures", ("room",), 0), ("designs",), ("figures", ("design",), 2)]
+    files, _, listed = _figures(tmp_path / "out")
+    assert listed[-4:] == SETUP and set(SETUP) <= set(files)
+    assert _children() == []
+
+
+def test_an_unknown_part_is_refused():
+    with pytest.raises(ValueError, match="unknown set-up figure part 'walls'"):
+        setup_figures.draw_setup(None, None, None, parts=("room", "walls"))
 
 
 def test_compute_run_starts_no_figures(monkeypatch):

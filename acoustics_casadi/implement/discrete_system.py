@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 __all__ = ["DiscreteSystem"]
@@ -55,4 +54,5 @@ class DiscreteSystem:
         return out + self.D[:, :, None]
 
     def to_statespace(self) -> control.StateSpace:
+        import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
         return control.ss(self.A, self.B, self.C, self.D, self.dt)

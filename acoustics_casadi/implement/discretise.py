@@ -26,7 +26,6 @@ Sign convention throughout: ``u = K y``; matrices in SI units, time in s.
 
 from __future__ import annotations
 
-import control
 import numpy as np
 import scipy.linalg as sla
 
@@ -168,6 +167,7 @@ def pade_system(tau, order) -> control.StateSpace:
     order : int
         Order of the approximation (>= 1).
     """
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     tau = positive(tau, "tau", "s", allow_zero=True)
     if tau == 0:
         return control.ss([], [], [], [[1.0]])
@@ -214,6 +214,7 @@ def delayed_generalized_plant(gp: GeneralizedPlant, tau, pade_order=3) -> Genera
     pade_order : int
         Order of the Pade approximation.
     """
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     B2a, B2p = _split_control(gp)
     P = pade_system(tau, pade_order)
     Ad, Bd, Cd, Dd = _abcd(P) if P.nstates else (np.zeros((0, 0)), np.zeros((0, 1)),
@@ -296,6 +297,7 @@ def design_discrete(gp: GeneralizedPlant, fs_hz, latency, **hinf_kwargs):
         The discrete controller (``u = K y``, order ``gp.nx + latency``) and the design of the
         equivalent continuous problem (its ``gamma`` is the discrete closed loop's norm).
     """
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     dt = 1.0 / positive(fs_hz, "fs", "Hz")
     A, B, C, D = discrete_generalized_plant(gp, fs_hz, latency)
     c = 2.0 / dt

@@ -16,7 +16,6 @@ FFT convolution per block (:func:`simulate_fir_loop`).
 from __future__ import annotations
 
 import numpy as np
-from scipy.signal import fftconvolve
 
 from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.discretise import check_latency
@@ -98,6 +97,7 @@ def simulate_fir_loop(g, w, K: DiscreteSystem, latency: int = 0, block: int = 12
     >>> np.round(simulate_fir_loop([[[0.0, 0.5]]], [[1.0, 0.0, 0.0]], K)[0], 12).tolist()
     [1.0, -0.5, 0.25]
     """
+    from scipy.signal import fftconvolve  # deferred: heavy (scipy.signal, scipy.stats)
     d = check_latency(latency)
     g, w = _check(g, w, K)
     ny, nu, L = g.shape

@@ -34,8 +34,9 @@ Stages (each timed, see ``results.json["timings_s"]``):
 ``figures``, ``writing``
     The results folder (:mod:`acoustics_casadi.run.outputs`; a measured truth:
     :func:`acoustics_casadi.run.measured.write_measured_outputs`). :func:`run_model` starts the
-    set-up figures right after the synthesis, in a second process beside the simulation
-    (:mod:`acoustics_casadi.run.early_figures`).
+    set-up figures early, in second processes: the room's once the models are built (beside
+    python-control's import and the synthesis), the controllers figure right after the
+    synthesis (beside the simulation; :mod:`acoustics_casadi.run.early_figures`).
 
 Python API::
 
@@ -197,9 +198,11 @@ def compute_run(cfg, progress: Progress | None = None, design_kinds=None, nomina
 
 
 def _compute(cfg, progress, design_kinds=None, nominal=None, compare=None, measurements=None,
-             on_designed=None):
-    """:func:`compute_run`; ``on_designed(ctx)`` is called with the :class:`Designed` run right
-    after the synthesis (``run_model`` starts the set-up figures there)."""
+             on_models=None, on_designed=None):
+    """:func:`compute_run`; ``on_models(cfg, fem, modes, plants)`` is called once the models are
+    built, before python-control is imported for the designs, and ``on_designed(ctx)`` with the
+    :class:`Designed` run right after the synthesis (``run_model`` starts the set-up figures
+    there)."""
     progress = progress or Progress(quiet=True)
     tr = Transducers.of(cfg)
     kind = truth_kind(cfg)
@@ -212,7 +215,9 @@ def _compute(cfg, progress, design_kinds=None, nominal=None, compare=None, measu
                   f"loudspeaker(s), {len(tr.sensors)} microphone(s), {len(tr.primaries)} primary "
                   f"source(s)" + (f"; transducers in the plant: {t.speaker.name}, "
                                   f"{t.microphone.name} (controller volts to volts)" if t else ""))
-    requests = design_requests(cfg, design_kinds)
+    if on_models is not None:
+        on_models(cfg, fem, modes, plants)
+    requests = design_requests(cfg, design_kinds)          # the design kinds import python-control
     with progress.stage("synthesis", f"{len(requests)} designs"):
         weights, weight_fit = _weights(cfg, requests, plants)
         _note_weight_fit(progress, weight_fit)
@@ -322,6 +327,6 @@ def run_model(cfg, out_dir, force: bool = False, quiet: bool = True, progress: P
     progress = progress or Progress(quiet=quiet)
     with blas_threads(blas_thread_limit), EarlyFigures(figures) as early:
         run = _compute(cfg, progress, design_kinds, nominal, measurements=measurements,
-                       on_designed=early.start)         # the set-up figures drawn meanwhile
+                       on_models=early.start_room, on_designed=early.start)  # drawn meanwhile
         return truth_kind(cfg).write(run, out_dir, force=force, progress=progress,
                                      figures=figures, setup=early.job)

@@ -40,7 +40,6 @@ import time
 import warnings
 from dataclasses import dataclass, field
 
-import control
 import numpy as np
 
 from acoustics_casadi.core.checks import positive
@@ -163,6 +162,7 @@ def closed_loop(gp: GeneralizedPlant, K) -> control.StateSpace:
     K : control.StateSpace or array_like
         The controller (a static gain as an array).
     """
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     if isinstance(K, control.StateSpace):
         parts = (K.A, K.B, K.C, K.D)
     else:
@@ -192,6 +192,7 @@ def _evaluate(gp, sc, out, norm_rtol, verify):
     """``(K, closed loop, poles, NormCertificate or sweep value)``; K and the closed loop in
     physical units, the norm measured on the closed loop of the scaled plant (``SlicotDesign.Ac ..
     Dc``: balanced states, time scaled; the same norm from w to z)."""
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     K = _unscale_controller(out, sc, gp)
     cl = control.ss(*lower_lft(gp, K.A, K.B, K.C, K.D))
     As, Bs, Cs, Ds = out.Ac, out.Bc, out.Cc, out.Dc

@@ -13,7 +13,6 @@ Frequencies in rad/s; the engine is :class:`acoustics_casadi.core.freqresp.FreqR
 
 from __future__ import annotations
 
-import control
 import numpy as np
 import scipy.linalg as sla
 import slycot
@@ -122,6 +121,7 @@ def _peak_sweep(fr, lam, rtol=1e-6, n_top=16, n_refine=2, n_grid=12, steps=4):
 
 
 def _as_abcd(A, B, C, D):
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     if isinstance(A, control.StateSpace):
         A, B, C, D = A.A, A.B, A.C, A.D
     A = np.atleast_2d(np.asarray(A, dtype=float))

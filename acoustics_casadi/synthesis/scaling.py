@@ -11,7 +11,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import control
 import numpy as np
 
 from acoustics_casadi.synthesis.assumptions import balanced_blocks
@@ -73,6 +72,7 @@ def _scale(gp: GeneralizedPlant, omega0: float) -> _Scaled:
 
 
 def _unscale_controller(out: SlicotDesign, sc: _Scaled, gp: GeneralizedPlant):
+    import control  # deferred: heavy (scipy.signal, matplotlib.pyplot, ~1.3 s); a run loads it at synthesis
     w0 = sc.omega0
     Ak = w0 * out.Ak
     Bk = w0 * out.Bk * sc.sy[None, :]
