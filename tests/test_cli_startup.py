@@ -34,6 +34,32 @@ def test_parser_imports_no_scientific_library():
     assert out.stdout.strip() == "[]"
 
 
+def test_the_run_loads_python_control_only_for_its_designs():
+    """Up to the models a run loads neither python-control nor scipy.signal nor matplotlib
+    (about 1.3 s of imports; the room's figures are drawn beside them), the designs load it."""
+    code = """
+import sys
+from acoustics_casadi.config import load_model
+from acoustics_casadi.run import pipeline
+HEAVY = ('control', 'scipy.signal', 'scipy.stats', 'matplotlib')
+class Stop(Exception):
+    pass
+def models(*args):
+    print(sorted(m for m in HEAVY if m in sys.modules))
+def designed(ctx):
+    print(sorted(m for m in HEAVY[:2] if m in sys.modules))
+    raise Stop
+try:
+    pipeline._compute(load_model(sys.argv[1]), None, on_models=models, on_designed=designed)
+except Stop:
+    pass
+"""
+    out = subprocess.run([sys.executable, "-c", code, str(ROOT / "models" / "paper2d.toml")],
+                         capture_output=True, text=True, env=ENV)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split("\n")[:2] == ["[]", "['control', 'scipy.signal']"]
+
+
 def test_help_answers_fast():
     times = []
     for _ in range(3):
