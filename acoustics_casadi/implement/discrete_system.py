@@ -7,8 +7,12 @@ consumed by the reduction, the second-order sections, the C code and the sampled
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["DiscreteSystem"]
 

@@ -26,6 +26,8 @@ Sign convention throughout: ``u = K y``; matrices in SI units, time in s.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 import scipy.linalg as sla
 
@@ -35,6 +37,9 @@ from acoustics_casadi.implement.discrete_system import DiscreteSystem
 from acoustics_casadi.implement.errors import ImplementError
 from acoustics_casadi.synthesis.generalized import GeneralizedPlant
 from acoustics_casadi.synthesis.hinf import hinf_synthesis
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["zoh", "c2d_zoh", "c2d_tustin", "d2c_tustin",
            "pade_system", "delayed_generalized_plant", "discrete_generalized_plant",

@@ -27,6 +27,7 @@ largest alpha corresponds to ``alpha ~ 0.5`` here (the README's tables, ``script
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import casadi as ca
 import numpy as np
@@ -36,6 +37,9 @@ from acoustics_casadi.plant.plant import Plant
 from acoustics_casadi.synthesis import weights as _weights
 from acoustics_casadi.synthesis.assumptions import check_assumptions
 from acoustics_casadi.synthesis.errors import SynthesisError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["GeneralizedPlant", "Partition", "Weights", "generalized_plant",
            "check_assumptions"]

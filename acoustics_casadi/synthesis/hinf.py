@@ -39,6 +39,7 @@ from __future__ import annotations
 import time
 import warnings
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -56,6 +57,9 @@ from acoustics_casadi.synthesis.norms import hinf_norm
 from acoustics_casadi.synthesis.riccati import riccati_solutions
 from acoustics_casadi.synthesis.scaling import (OMEGA0, _scale, _Scaled, _unscale_controller,
                                                default_omega0)
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = ["OMEGA0", "HinfDesign",
            "hinf_synthesis", "hinf_norm", "riccati_solutions", "closed_loop", "lower_lft"]

@@ -15,11 +15,16 @@ A user can pass any python-control system instead; :func:`check_weight` validate
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from acoustics_casadi.core.checks import positive, positive_int, type_error
 from acoustics_casadi.core.errors import NumericalError
 from acoustics_casadi.synthesis.errors import SynthesisError
+
+if TYPE_CHECKING:
+    import control
 
 __all__ = [
     "chebyshev1_highpass",
