@@ -66,7 +66,7 @@ class SetupData:
     truth: object
     nominal_hz: list
     truth_hz: list
-    designs: list = ()
+    designs: list = field(default_factory=list)
     weights: object = None
     colors: dict = field(default_factory=dict)
     f_max_hz: float | None = None
@@ -111,6 +111,8 @@ def _controllers(S: SetupData):
 
 
 def _room(S: SetupData, options, add):
+    """The room part: geometry and mode shapes (with a FEM), frequencies; returns the last
+    figure (each reuses the one before)."""
     fig = None
     if S.fem is not None:
         fig = fx.geometry_figure(S.fem.mesh, dict(options.sources), dict(options.sensors),
@@ -126,6 +128,7 @@ def _room(S: SetupData, options, add):
 
 
 def _design(S: SetupData, options, add):
+    """The design part: the controllers figure (none without weighted designs)."""
     fig = _controllers(S)
     if fig is not None:
         add(fig, "controllers", "|K| of every H∞ controller against 1/|W_a|, and the sensitivity "
