@@ -127,6 +127,32 @@ def test_degenerate_cube_modes(method):
     assert np.sqrt(np.max(np.einsum("ij,ij->j", resid, M @ resid))) < 1e-6
 
 
+def test_sign_does_not_depend_on_round_off(room):
+    """A box's mode is as large at mirrored nodes (its corners), so "the largest entry positive"
+    alone would leave the sign to round-off, and a shape would flip from one solve to the next
+    (the paper room's mode 7 did, between runs). Of the entries as large, the lowest node's is
+    made positive: signs and round-off of the solver's vectors change nothing."""
+    K, M, lam, vecs = room
+    mag = np.abs(vecs[:, 1:])
+    assert np.all(np.sum(mag >= (1 - es.SIGN_TIE) * mag.max(axis=0), axis=0) >= 2)  # ties
+    _, ref = es._fix_output(lam, vecs, M)
+    rng = np.random.default_rng(1)
+    for _ in range(8):
+        noisy = (vecs * (1 + 1e-10 * rng.standard_normal(vecs.shape))
+                 * rng.choice([-1.0, 1.0], vecs.shape[1]))
+        _, v = es._fix_output(lam, noisy, M)
+        np.testing.assert_allclose(v, ref, atol=1e-8 * np.abs(ref).max())
+
+
+def test_repeated_solves_give_the_same_shapes(room):
+    """ARPACK starts every solve from a new random vector; the shapes come out the same."""
+    K, M, _, _ = room
+    first = es.lowest_eigenpairs(K, M, 13, method="eigsh", sigma=-1.0)[1]
+    for _ in range(3):
+        again = es.lowest_eigenpairs(K, M, 13, method="eigsh", sigma=-1.0)[1]
+        np.testing.assert_allclose(again, first, atol=1e-6 * np.abs(first).max())
+
+
 def test_auto_choice(room, monkeypatch):
     """'auto' uses eigsh on small problems and a factorisation method above the threshold."""
     K, M, _, _ = room

@@ -201,16 +201,24 @@ def _one_blas_thread():
     return threadpool_limits(limits=1)
 
 
+#: Entries within this relative distance of a vector's largest magnitude count as its largest
+#: (a symmetric room's mode is as large at mirrored nodes, to round-off).
+SIGN_TIE = 1e-6
+
+
 def _fix_output(lam, vecs, M):
-    """Ascending order, exact M-normalisation, sign: the largest entry of each vector positive."""
+    """Ascending order, exact M-normalisation, sign: the largest entry of each vector positive,
+    of several as large (within :data:`SIGN_TIE`) the one of the lowest node number, so the sign
+    does not depend on round-off (nor on the solver's start vector)."""
     order = np.argsort(lam)
     lam = np.asarray(lam, dtype=float)[order]
     vecs = np.asarray(vecs)[:, order]
     # exact M-normalisation (Rayleigh-Ritz / ARPACK vectors are M-orthogonal to round-off)
     nrm = np.sqrt(np.einsum("ij,ij->j", vecs, M @ vecs))
     vecs = vecs / nrm
-    big = np.argmax(np.abs(vecs), axis=0)
-    return lam, vecs * np.sign(vecs[big, np.arange(vecs.shape[1])])
+    mag = np.abs(vecs)
+    first = np.argmax(mag >= (1.0 - SIGN_TIE) * mag.max(axis=0), axis=0)
+    return lam, vecs * np.sign(vecs[first, np.arange(vecs.shape[1])])
 
 
 # --------------------------------------------------------------------------- public entry
