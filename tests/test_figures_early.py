@@ -210,6 +210,33 @@ def test_the_room_figures_start_before_the_designs(tmp_path, monkeypatch):
     assert _children() == []
 
 
+def test_a_failed_synthesis_ends_the_room_child(tmp_path, monkeypatch, capsys):
+    """The room's child draws while the designs are made: a synthesis error is the run's one
+    line, and the child, the folder and its partial folder are gone."""
+    from acoustics_casadi.synthesis.errors import SynthesisError
+
+    started = []
+    start = early_figures.start_setup_figures
+
+    def recorded(*args):
+        started.append(start(*args))
+        return started[-1]
+
+    def failing(*args, **kwargs):
+        assert len(started) == 1                     # the room's child draws meanwhile
+        raise SynthesisError("no controller: the weights cannot be met")
+
+    monkeypatch.setattr(early_figures, "start_setup_figures", recorded)
+    monkeypatch.setattr(pipeline, "design_controllers", failing)
+    model = tmp_path / "small.toml"
+    model.write_text(edited_text("paper2d", **CHANGES))
+    out = tmp_path / "out"
+    assert main(["run", str(model), "--out", str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == ["acoustics-casadi: error: no controller: the weights cannot be met"]
+    assert not out.exists() and _partials(tmp_path) == [] and _children() == []
+
+
 def test_an_unknown_part_is_refused():
     with pytest.raises(ValueError, match="unknown set-up figure part 'walls'"):
         setup_figures.draw_setup(None, None, None, parts=("room", "walls"))
