@@ -78,6 +78,19 @@ def test_pole_summary_known_values():
     assert s.least_damped_hz == pytest.approx(2 / (2 * np.pi))
 
 
+def test_least_damped_of_equally_damped_modes_is_the_slowest():
+    """A room with one modal damping ratio for all modes: every pole has the same zeta (to
+    round-off), and the least-damped pole reported is the lowest mode's (it decays slowest,
+    ``exp(-zeta omega t)``), not whichever round-off makes smallest."""
+    omega = 2 * np.pi * np.array([507.0, 121.4, 880.0, 145.3])
+    zeta = 0.01 * (1 + 1e-12 * np.array([-1.0, 1.0, 0.5, 2.0]))  # round-off: 507 Hz "least"
+    p = omega * (-zeta + 1j * np.sqrt(1 - zeta ** 2))
+    p = np.concatenate([p, p.conj(), [-1.0]])                    # and the leak's real pole
+    s = pole_summary(p)
+    assert s.least_damped_hz == pytest.approx(121.4 * np.sqrt(1 - 0.01 ** 2), rel=1e-9)
+    assert s.least_damped_zeta == pytest.approx(0.01, rel=1e-9)
+
+
 def test_errors(room, collocated):
     with pytest.raises(AnalysisError, match="2 input"):
         close_loop(collocated, np.ones((1, 2)))

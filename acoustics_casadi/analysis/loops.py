@@ -58,11 +58,17 @@ class PoleSummary:
     least_damped_zeta: float
 
 
+#: Damping ratios within this relative distance of the least count as equal (:func:`pole_summary`).
+ZETA_TIE = 1e-6
+
+
 def pole_summary(poles, tol: float = 0.0) -> PoleSummary:
     """Stability and least-damped pole of ``poles`` (rad/s).
 
     The damping ratio of a pole ``p`` is ``zeta = -Re p / |p|``; a pole at the origin counts as
-    ``zeta = 0`` (not stable).
+    ``zeta = 0`` (not stable). Of poles as little damped (``zeta`` within :data:`ZETA_TIE` of the
+    least; a room with one modal damping for all its modes has dozens), the slowest, the one of
+    the lowest ``|p|``, is reported.
 
     Parameters
     ----------
@@ -77,7 +83,8 @@ def pole_summary(poles, tol: float = 0.0) -> PoleSummary:
     mag = np.abs(p)
     with np.errstate(invalid="ignore", divide="ignore"):
         zeta = np.where(mag > 0, -p.real / np.where(mag > 0, mag, 1.0), 0.0)
-    k = int(np.argmin(zeta))
+    tied = np.flatnonzero(zeta <= zeta.min() + ZETA_TIE * max(abs(zeta.min()), 1e-300))
+    k = int(tied[np.argmin(mag[tied])])
     return PoleSummary(stable=bool(np.all(p.real < -tol)), max_real=float(p.real.max()),
                        least_damped_hz=float(abs(p[k].imag) / (2 * np.pi)),
                        least_damped_zeta=float(zeta[k]))
