@@ -94,10 +94,34 @@ def _partials(tmp_path) -> list:
     return [p.name for p in tmp_path.rglob("*") if ".partial-" in p.name]
 
 
+def _record_order(monkeypatch) -> list:
+    """What a run starts, in order: each set-up figures job (its parts, how many designs it
+    has) and the loading of the design kinds (which imports python-control)."""
+    order = []
+    start, requests = early_figures.start_setup_figures, pipeline.design_requests
+
+    def recorded(S, options, parts):
+        order.append(("figures", tuple(parts), len(S.designs)))
+        return start(S, options, parts)
+
+    def designs(*args, **kwargs):
+        order.append(("designs",))
+        return requests(*args, **kwargs)
+
+    monkeypatch.setattr(early_figures, "start_setup_figures", recorded)
+    monkeypatch.setattr(pipeline, "design_requests", designs)
+    return order
+
+
 @pytest.mark.skipif(not parallel_enabled(), reason="needs fork and two cores")
 def test_forked_and_one_process_give_the_same_figures(tmp_path, monkeypatch, same_modes):
+    """The figures of the two children (the room's forked once the models exist, before the
+    design kinds and python-control are loaded; the design's after the synthesis) are those of
+    one process."""
     cfg = load_edited("paper2d", **CHANGES)
+    order = _record_order(monkeypatch)
     pipeline.run_model(cfg, tmp_path / "two", quiet=True)
+    assert order == [("figures", ("room",), 0), ("designs",), ("figures", ("design",), 2)]
     assert _children() == []
     monkeypatch.setenv("ACOUSTICS_CASADI_PROCESSES", "1")
     pipeline.run_model(cfg, tmp_path / "one", quiet=True)
@@ -185,29 +209,6 @@ def test_ctrl_c_during_the_simulation_ends_the_early_child(tmp_path, monkeypatch
     with pytest.raises(KeyboardInterrupt):
         pipeline.run_model(load_edited("paper2d", **CHANGES), tmp_path / "out", quiet=True)
     assert _children() == [] and not (tmp_path / "out").exists() and _partials(tmp_path) == []
-
-
-def test_the_room_figures_start_before_the_designs(tmp_path, monkeypatch):
-    """The room part is forked once the models exist, before the design kinds (and with them
-    python-control) are loaded; the design part after the synthesis; in report order."""
-    order = []
-    start, requests = early_figures.start_setup_figures, pipeline.design_requests
-
-    def recorded(S, options, parts):
-        order.append(("figures", tuple(parts), len(S.designs)))
-        return start(S, options, parts)
-
-    def designs(*args, **kwargs):
-        order.append(("designs",))
-        return requests(*args, **kwargs)
-
-    monkeypatch.setattr(early_figures, "start_setup_figures", recorded)
-    monkeypatch.setattr(pipeline, "design_requests", designs)
-    pipeline.run_model(load_edited("paper2d", **CHANGES), tmp_path / "out", quiet=True)
-    assert order == [("figures", ("room",), 0), ("designs",), ("figures", ("design",), 2)]
-    files, _, listed = _figures(tmp_path / "out")
-    assert listed[-4:] == SETUP and set(SETUP) <= set(files)
-    assert _children() == []
 
 
 def test_a_failed_synthesis_ends_the_room_child(tmp_path, monkeypatch, capsys):
