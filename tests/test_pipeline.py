@@ -80,6 +80,22 @@ def test_results_json_is_the_returned_result(paper_run):
     assert "per_primary" not in on_disk["open"]                    # one primary source
 
 
+def test_each_design_records_what_defines_it(paper_run):
+    """results.json names each design's point and its table's settings: LQG's r and noise
+    intensities are the model file's (read here as plain TOML), H-infinity's alpha its point."""
+    import tomllib
+
+    _, _, res = paper_run
+    table = tomllib.loads(MODEL.read_text())
+    lqg = next(c for c in res["controllers"] if c["kind"] == "lqg")
+    want = {"control_weight": 2e-3, "process_noise": 1.0, "sensor_noise": 1.0}
+    want.update({k: v for k, v in table.get("lqg", {}).items() if k in want})
+    assert lqg["settings"] == want and lqg["settings"]["control_weight"] == 2e-3
+    assert lqg["parameters"] == {}
+    for c in (c for c in res["controllers"] if c["kind"] == "hinf"):
+        assert c["parameters"] == {"alpha": c["alpha"]} and c["settings"] == {}
+
+
 def test_paper_targets(paper_run):
     """Paper section 4.2: stable H-inf loops, faster decay with alpha, ~13 dB at mode 1, unchanged
     above mode 8; LQG on the same nominal model raises the residual modes (Fig. 14)."""

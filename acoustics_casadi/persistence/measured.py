@@ -43,6 +43,11 @@ class MeasuredDesign(JsonForm):
         Synthesis time, s.
     parameters : dict
         The design point.
+    settings : dict
+        The settings of its table that define it besides the design point: LQG's
+        ``control_weight`` (r in ``J = int (E + r u^2) dt``), ``process_noise`` and
+        ``sensor_noise``; the collocated law's ``cutoff_hz`` (Hz) and ``order``; empty for H∞
+        (its weights are the run's ``[weights]``, in ``resolved.json``).
     stable_on_data : bool
         By the Nyquist test on the measured data.
     winding_number : int
@@ -95,6 +100,7 @@ class MeasuredDesign(JsonForm):
     predicted_reduction_db: dict
     sampled: dict | None = None
     warnings: list = field(default_factory=list)
+    settings: dict = field(default_factory=dict)
 
     @classmethod
     def of(cls, design, v) -> "MeasuredDesign":
@@ -102,7 +108,8 @@ class MeasuredDesign(JsonForm):
         m = v.margins
         return cls(name=design.name, kind=design.kind.name, label=design.label,
                    gamma=design.gamma, order=int(design.order), synthesis_s=float(design.seconds),
-                   parameters=dict(design.parameters), stable_on_data=bool(v.stable),
+                   parameters=dict(design.parameters), settings=dict(design.settings),
+                   stable_on_data=bool(v.stable),
                    winding_number=int(v.winding_number),
                    n_unstable_controller=int(v.nyquist.n_unstable_controller),
                    gain_margin_db=m.gain_margin_db, gain_margin_hz=m.gain_margin_hz,

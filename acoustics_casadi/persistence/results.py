@@ -169,6 +169,11 @@ class ControllerResult(JsonForm):
     parameters : dict
         The design point, ``{parameter: value}`` (``{"alpha": 0.5}``, ``{"gain": 0.01}``;
         empty for a single design such as LQG).
+    settings : dict
+        The settings of its table that define it besides the design point: LQG's
+        ``control_weight`` (r in ``J = int (E + r u^2) dt``), ``process_noise`` and
+        ``sensor_noise``; the collocated law's ``cutoff_hz`` (Hz) and ``order``; empty for H∞
+        (its weights are the run's ``[weights]``, in ``resolved.json``).
 
     Examples
     --------
@@ -214,6 +219,7 @@ class ControllerResult(JsonForm):
     label: str = ""
     color: str = ""
     parameters: dict = field(default_factory=dict)
+    settings: dict = field(default_factory=dict)
 
 
 @dataclass

@@ -63,6 +63,7 @@ def _controller(d, tr, sim, spectra, color) -> ControllerResult:
         least_damped_hz=s.least_damped_hz, least_damped_zeta=s.least_damped_zeta,
         max_real_pole=s.max_real, nominal_closed_loop_stable=_nominal_stable(d),
         synthesis_s=d.seconds, label=d.label, color=color, parameters=d.parameters,
+        settings=dict(d.settings),
         microphones={mic: BandMetrics.of(v, mic_inc.get(mic))
                      for mic, v in spectra.microphones.get(d.name, {}).items()},
         per_primary=per)

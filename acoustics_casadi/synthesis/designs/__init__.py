@@ -68,6 +68,10 @@ class DesignKind:
         ``export`` can put it on a DSP (reduction, discretisation, SOS, C code).
     paper_impulse, paper_spectra : str
         The paper's figures its impulse responses and spectra correspond to (captions).
+    settings : tuple of str
+        The keys of its table that define a design besides the design point (LQG's
+        ``control_weight`` r, ``process_noise``, ``sensor_noise``), recorded with each design
+        (:attr:`Design.settings`, ``results.json``).
 
     Examples
     --------
@@ -90,6 +94,7 @@ class DesignKind:
     exportable: bool = True
     paper_impulse: str = ""
     paper_spectra: str = ""
+    settings: tuple = ()
 
     def __repr__(self):
         pts = f", one design per {self.parameter}" if self.parameter else ""
@@ -126,7 +131,7 @@ class DesignKind:
         K, gp, gamma = self.synthesize(plant, weights, table, value)
         return Design(name=self.design_name(value), kind=self, value=value, controller=K,
                       generalized_plant=gp, gamma=gamma, seconds=time.perf_counter() - t,
-                      plant=plant)
+                      plant=plant, settings={k: getattr(table, k) for k in self.settings})
 
 
 @dataclass(repr=False)
@@ -148,6 +153,9 @@ class Design:
         Synthesis wall time, s.
     plant : Plant
         The nominal plant it was designed on.
+    settings : dict
+        Its table's settings named by :attr:`DesignKind.settings` (``{"control_weight": 1.0,
+        ...}`` for LQG; empty for H∞, whose weights are the run's ``[weights]``).
 
     Examples
     --------
@@ -159,8 +167,11 @@ class Design:
     ...                                 {"primary": {"point": [0.0, 0.0]},
     ...                                  "control": {"point": [1.40, 1.17]}}, {"mic": [1.34, 1.11]})
     >>> plant = ac.modal_plant(room, "primary", "control", "mic")
-    >>> kind("rate_feedback").design(plant, None, SimpleNamespace(cutoff_hz=500.0, order=1), 0.01)
+    >>> d = kind("rate_feedback").design(plant, None, SimpleNamespace(cutoff_hz=500.0, order=1), 0.01)
+    >>> d
     Design(rate_feedback_gain0.01: ..., order 1, 1 in x 1 out)
+    >>> d.parameters, d.settings
+    ({'gain': 0.01}, {'cutoff_hz': 500.0, 'order': 1})
     """
 
     name: str
@@ -171,6 +182,7 @@ class Design:
     gamma: float | None = None
     seconds: float = 0.0
     plant: object = field(default=None, repr=False)
+    settings: dict = field(default_factory=dict)
 
     def __repr__(self):
         g = "" if self.gamma is None else f", gamma = {self.gamma:.4g}"

@@ -17,4 +17,5 @@ def _synthesize(plant, weights, table, value):
 #: LQG, one design.
 KIND = register(DesignKind(name="lqg", title="LQG", synthesize=_synthesize,
                            points=lambda table: [None], color="#d62728",
-                           paper_spectra="Fig. 14"))
+                           paper_spectra="Fig. 14",
+                           settings=("control_weight", "process_noise", "sensor_noise")))

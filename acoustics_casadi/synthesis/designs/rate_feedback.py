@@ -95,4 +95,5 @@ def _points(table) -> list:
 
 #: Direct collocated feedback, one design per gain (orange-red family).
 KIND = register(DesignKind(name="rate_feedback", title="collocated", synthesize=_synthesize,
-                           points=_points, parameter="gain", symbol="g", colormap="autumn"))
+                           points=_points, parameter="gain", symbol="g", colormap="autumn",
+                           settings=("cutoff_hz", "order")))
