@@ -257,7 +257,10 @@ def check_sos(K: DiscreteSystem, sos, n_points=8192) -> SosCheck:
     Hss = np.abs(K.response(f)[0, 0])
     H64 = np.abs(sos_response(sos, f, fs))
     sos32 = np.asarray(sos).astype(np.float32).astype(np.float64)
-    H32 = np.abs(sos_response(sos32, f, fs))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        # rounding may put a pole on the unit circle (one very close to z = 1): the response is
+        # then infinite there and the deviation not finite, which the export's report explains
+        H32 = np.abs(sos_response(sos32, f, fs))
     keep = Hss >= Hss.max() * 1e-3
     # float32 against float64 wherever float64 is not an exact zero (a Tustin controller has
     # zeros exactly at z = -1, i.e. fs/2): within 120 dB of the peak, below float32's range
