@@ -23,7 +23,7 @@ import traceback
 
 from acoustics_casadi.core.signals import flush_std, reset_in_child
 
-__all__ = ["Forked", "fork_split", "fork_start", "parallel_enabled"]
+__all__ = ["CancelOnError", "Forked", "fork_split", "fork_start", "parallel_enabled"]
 
 
 def parallel_enabled() -> bool:
@@ -63,7 +63,23 @@ def _collect(pid, f):
     return status == "ok", value
 
 
-class Forked:
+class CancelOnError:
+    """A context manager that calls ``self.cancel()`` when its block is left by an exception
+    (Ctrl-C included), so no child outlives its parent's error."""
+
+    def cancel(self):
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        if exc_type is not None:
+            self.cancel()
+        return False
+
+
+class Forked(CancelOnError):
     """A job of no argument started by :func:`fork_start`: a forked child computes it while
     this process goes on; :meth:`result` collects it (or computes it here).
 
@@ -100,14 +116,6 @@ class Forked:
         if self._pid is not None:
             pid, pipe, self._pid, self._pipe = self._pid, self._pipe, None, None
             _end_child(pid, pipe)
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            self.cancel()
-        return False
 
 
 def fork_start(run) -> Forked:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from acoustics_casadi.core.parallel import Forked, fork_start
+from acoustics_casadi.core.parallel import CancelOnError, Forked, fork_start
 from acoustics_casadi.presentation import figures_extra as fx
 from acoustics_casadi.presentation.style import figure_bytes, pyplot, save_figure
 
@@ -204,7 +204,7 @@ def start_setup_figures(S: SetupData, options, parts=PARTS) -> Forked:
     return fork_start(lambda: _in_memory(S, options, parts))
 
 
-class SetupJobs:
+class SetupJobs(CancelOnError):
     """The set-up figures' jobs of a run (:func:`start_setup_figures`), in report order, taken
     as one: :meth:`result` joins their entries and files, :meth:`cancel` (and leaving a ``with``
     block by an exception) ends every child.
@@ -244,14 +244,6 @@ class SetupJobs:
     def cancel(self):
         for job in self.jobs:
             job.cancel()
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, exc_type, exc, tb):
-        if exc_type is not None:
-            self.cancel()
-        return False
 
 
 def take_setup_figures(job, folder) -> list:
