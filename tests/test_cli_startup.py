@@ -100,6 +100,25 @@ def test_interrupt_at_any_moment_of_start_up(tmp_path, delay):
     assert list(tmp_path.iterdir()) == []              # no folder, no partial, no lock
 
 
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_interrupt_while_python_control_is_imported(tmp_path, sig, code):
+    """Right after the models (the note naming them), the run imports python-control for its
+    designs: an interrupt there ends it with one line and its code, no crash of the interpreter
+    at exit (a KeyboardInterrupt inside an extension's import did: "Fatal Python error")."""
+    proc = subprocess.Popen([*_command(), "run", str(ROOT / "models" / "paper2d.toml"), "--out",
+                             str(tmp_path / "out")], stderr=subprocess.PIPE, text=True, env=ENV,
+                            cwd=tmp_path)
+    for line in proc.stderr:
+        if "nominal:" in line:                         # the models are built
+            break
+    proc.send_signal(sig)
+    rest = proc.stderr.read()
+    assert proc.wait(timeout=120) == code, rest
+    assert rest.strip().splitlines()[-1:] == ["interrupted" if code == 130 else "terminated"], rest
+    assert "Traceback" not in rest and "Fatal" not in rest, rest
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_sigterm_is_one_line_and_143(tmp_path):
     proc = subprocess.Popen([*_command(), "run", str(ROOT / "models" / "paper2d.toml"), "--out",
                              str(tmp_path / "out")], stderr=subprocess.PIPE, text=True, env=ENV,

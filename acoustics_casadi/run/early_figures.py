@@ -15,6 +15,7 @@ folder) starts nothing.
 
 from __future__ import annotations
 
+from acoustics_casadi.core.signals import interrupts_deferred
 from acoustics_casadi.presentation.setup_figures import SetupData, SetupJobs, start_setup_figures
 from acoustics_casadi.presentation.style import pyplot
 from acoustics_casadi.run.settings import figure_options
@@ -95,7 +96,8 @@ class EarlyFigures:
         """Fork the child of the room figures (the hook after the models)."""
         options = self._options(cfg)
         if options is not None:
-            pyplot()     # loaded here before the fork (python-control loads it here next): shared
+            with interrupts_deferred():       # Ctrl-C inside an extension's import: held back
+                pyplot()     # loaded before the fork (python-control loads it here next): shared
             self._jobs.add(start_setup_figures(room_setup(fem, modes, plants), options,
                                                ("room",)))
 

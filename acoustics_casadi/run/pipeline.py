@@ -61,6 +61,7 @@ from acoustics_casadi.config.cost import check_cost
 from acoustics_casadi.config.loading import load_model
 from acoustics_casadi.core.parallel import fork_start
 from acoustics_casadi.core.progress import Progress
+from acoustics_casadi.core.signals import interrupts_deferred
 from acoustics_casadi.core.threads import blas_threads
 from acoustics_casadi.modal.modes import compute_modes
 from acoustics_casadi.persistence.files import check_output
@@ -217,7 +218,8 @@ def _compute(cfg, progress, design_kinds=None, nominal=None, compare=None, measu
                                   f"{t.microphone.name} (controller volts to volts)" if t else ""))
     if on_models is not None:
         on_models(cfg, fem, modes, plants)
-    requests = design_requests(cfg, design_kinds)          # the design kinds import python-control
+    with interrupts_deferred():          # the design kinds import python-control: Ctrl-C inside
+        requests = design_requests(cfg, design_kinds)   # an extension's import can crash the exit
     with progress.stage("synthesis", f"{len(requests)} designs"):
         weights, weight_fit = _weights(cfg, requests, plants)
         _note_weight_fit(progress, weight_fit)
