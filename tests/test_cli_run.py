@@ -1,7 +1,10 @@
 """Tests of ``acoustics-casadi run``: outputs, refusal of an existing folder, bad model files."""
 
 import json
+import signal
 from pathlib import Path
+
+import pytest
 
 
 from acoustics_casadi.cli.main import main
@@ -204,3 +207,49 @@ def test_strict_exit_code_follows_the_warning_threshold(tmp_path, capsys):
     res = json.loads((tmp_path / "b" / "results.json").read_text())
     assert res["warnings"] == []
     assert "report.html" in {p.name for p in (tmp_path / "b").iterdir()}
+
+
+
+def _swallow_during_assembly(monkeypatch, signum):
+    """CasADi, converting its arguments, calls the Python property ``SX.shape`` and clears any
+    error it raises: a signal whose handler runs there has its interrupt swallowed (seen with
+    SIGTERM under load, inside the element kernels' ``ca.jacobian``). This makes the handler
+    that main() installed run exactly there, once, right after the FEM assembly."""
+    import casadi as ca
+
+    from acoustics_casadi.run import pipeline
+
+    shape, fem, calls = ca.SX.shape, pipeline._fem, []
+
+    def interrupted_shape(self):
+        if not calls:
+            calls.append(signum)
+            signal.getsignal(signum)(signum, None)   # what the interpreter runs on the signal
+        return shape.fget(self)
+
+    def fem_then_casadi(cfg):
+        out = fem(cfg)
+        monkeypatch.setattr(ca.SX, "shape", property(interrupted_shape))
+        x = ca.SX.sym("x", 2)
+        calls.append(ca.jacobian(x, x).shape)        # CasADi returns: the interrupt is lost
+        monkeypatch.setattr(ca.SX, "shape", shape)
+        return out
+
+    monkeypatch.setattr(pipeline, "_fem", fem_then_casadi)
+    return calls
+
+
+@pytest.mark.parametrize("signum, code, word", [(signal.SIGTERM, 143, "terminated"),
+                                                (signal.SIGINT, 130, "interrupted")])
+def test_an_interrupt_casadi_swallowed_ends_the_run_at_the_end_of_the_stage(
+        tmp_path, capsys, monkeypatch, signum, code, word):
+    """Before, such a run went on to the end, wrote its folder and exited 0 (the CI saw
+    test_sigterm_is_one_line_and_143 fail so): the end of the stage now raises it again."""
+    calls = _swallow_during_assembly(monkeypatch, signum)
+    out = tmp_path / "out"
+    assert main(["run", str(_small(tmp_path)), "--out", str(out), "--no-figures"]) == code
+    assert calls == [signum, (2, 2)]                 # the handler ran; CasADi swallowed it
+    err = capsys.readouterr().err
+    assert err.strip().splitlines()[-1] == word and "Traceback" not in err, err
+    assert "assembly done" not in err and "] modes" not in err, err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["small.toml"]

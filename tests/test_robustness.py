@@ -348,3 +348,41 @@ def test_obstacle_removes_its_cells_and_keeps_the_walls_valid():
     assert np.max(np.abs(moved - t({}).frequencies_hz)) > 1.0
     with pytest.raises(InputError, match="no cell"):
         without_box(mesh, [[2.0, 3.0], [2.0, 3.0]])
+
+
+def test_a_swallowed_interrupt_ends_a_serial_study_after_its_sample(tmp_path):
+    """Ctrl-C whose interrupt CasADi swallowed inside a sample (its argument conversion clears
+    Python errors) is raised again once that sample is stored, while the command line watches
+    (core.signals.watching): the next samples are not computed, the finished one is cached."""
+    import signal
+
+    import casadi as ca
+
+    from acoustics_casadi.analysis.sweep_engine import SampleRunner
+    from acoustics_casadi.core import signals
+
+    shape, done = ca.SX.shape, []
+
+    class Evaluator:
+        def fingerprint(self):
+            return "swallowed-interrupt"
+
+        def __call__(self, sample):
+            if not done:                   # the first sample: Ctrl-C lands inside CasADi
+                def interrupted(self):
+                    ca.SX.shape = shape
+                    signals._raise_interrupt(signal.SIGINT, None)
+                    return shape.fget(self)
+                ca.SX.shape = property(interrupted)
+                x = ca.SX.sym("x", 2)
+                ca.jacobian(x, x)          # returns: the interrupt is lost here
+                ca.SX.shape = shape
+            done.append(sample)
+            return {"sample": sample}
+
+    evaluator = Evaluator()
+
+    with pytest.raises(KeyboardInterrupt), signals.watching():
+        SampleRunner(evaluator, cache_dir=tmp_path, quiet=True)([{"i": i} for i in range(4)])
+    assert done == [{"i": 0}] and len(list(tmp_path.glob("*.json"))) == 1
+    assert SampleRunner(evaluator, cache_dir=tmp_path, quiet=True)([{"i": 0}]) == [{"sample": {"i": 0}}]

@@ -34,6 +34,7 @@ from pathlib import Path
 from acoustics_casadi.analysis.dask_engine import WORKER_PRELOAD, WorkersLostError, run_samples
 from acoustics_casadi.analysis.robustness import AnalysisError, fingerprint
 from acoustics_casadi.core.atomic import write_error
+from acoustics_casadi.core.signals import checkpoint
 from acoustics_casadi.core.threads import blas_threads
 
 __all__ = ["SampleRunner", "sample_key", "dask_available", "WorkersLostError"]
@@ -211,6 +212,7 @@ class SampleRunner:
                     results[i] = _run_one(self.evaluator, samples[i])
                     self._store(keys[i], samples[i], results[i])
                     self.n_computed += 1
+                    checkpoint()          # a Ctrl-C that CasADi swallowed in this sample
                     if bar is not None:
                         bar.update(1)
         finally:

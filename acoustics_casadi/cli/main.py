@@ -103,7 +103,10 @@ def main(argv=None) -> int:
         handle_sigterm()
         folderlock.keep_locks(True)          # a second run on the same --out is refused at once
         args = build_parser().parse_args(argv)
-        return int(args.func(args) or 0)
+        with signals.watching():             # an interrupt an extension swallowed is raised
+            code = int(args.func(args) or 0)  # again at the next checkpoint (core.signals)
+            lost = signals.swallowed()        # ... or after the last one
+        return code if lost is None else _interrupted(args, lost)
     except KeyboardInterrupt as intr:
         return _interrupted(args, intr)
     except AcousticsError as exc:

@@ -43,7 +43,7 @@ from pathlib import Path
 
 from acoustics_casadi.core import folderlock
 from acoustics_casadi.core.errors import AcousticsError, OutputWriteError
-from acoustics_casadi.core.signals import interrupts_deferred
+from acoustics_casadi.core.signals import checkpoint, interrupts_deferred
 
 __all__ = ["atomic_folder", "is_staging", "remove_stale", "write_error", "lock_output",
            "probe_writable", "STAGING_PREFIX"]
@@ -211,6 +211,7 @@ def _is_write_fault(exc, out: Path, tmp) -> bool:
 
 
 def _put_in_place(tmp: Path, out: Path):
+    checkpoint()                   # an interrupt an extension swallowed: the folder is not put
     with interrupts_deferred():
         if out.is_dir():
             _swap_into(tmp, out)

@@ -11,6 +11,7 @@ import time
 from contextlib import contextmanager
 
 from acoustics_casadi.core.log import log_warning
+from acoustics_casadi.core.signals import checkpoint
 
 __all__ = ["Progress"]
 
@@ -83,11 +84,15 @@ class Progress:
         """Time a stage; the time is added to ``timings[key]`` (stages may repeat).
 
         "done" is printed (and the time recorded) only when the stage finishes; a stage left by an
-        exception or an interrupt prints nothing more.
+        exception or an interrupt prints nothing more. Its start and its end are checkpoints of
+        the command line's interrupts (:func:`~acoustics_casadi.core.signals.checkpoint`): a
+        Ctrl-C that an extension swallowed is raised there.
         """
+        checkpoint()
         self._print(f"[{time.perf_counter() - self._t0:6.1f} s] {key}: {text}".rstrip(": "))
         t = time.perf_counter()
         yield self
+        checkpoint()
         dt = time.perf_counter() - t
         self.timings[key] = self.timings.get(key, 0.0) + dt
         self.note(f"{key} done in {dt:.2f} s")

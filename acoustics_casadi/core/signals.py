@@ -10,6 +10,10 @@
   ``interrupted`` and ends the process with 130, so no traceback of a half-done import is shown.
 * :func:`reset_in_child` gives a forked child the default dispositions (it never runs the
   parent's handlers).
+* :func:`watching` and :func:`checkpoint`: an interrupt whose exception an extension swallowed
+  (CasADi's argument conversion calls Python properties and clears the error they raise) is
+  raised again at the next checkpoint (each stage of a run, each sample of a study, the swap of
+  a results folder into place) while the command line watches.
 """
 
 from __future__ import annotations
@@ -21,7 +25,8 @@ import threading
 from contextlib import contextmanager
 
 __all__ = ["Terminated", "handle_sigterm", "handle_sigint", "arrived", "interrupts_deferred",
-           "exit_on_early_interrupt", "reset_in_child", "INTERRUPT_EXIT", "TERMINATE_EXIT"]
+           "exit_on_early_interrupt", "reset_in_child", "watching", "swallowed",
+           "checkpoint", "INTERRUPT_EXIT", "TERMINATE_EXIT"]
 
 #: Exit code after Ctrl-C (128 + SIGINT) and after SIGTERM (128 + SIGTERM).
 INTERRUPT_EXIT = 130
@@ -78,6 +83,65 @@ def arrived(since: int = 0):
 def seen() -> int:
     """How many signals the handlers have seen so far (the ``since`` of :func:`arrived`)."""
     return len(_ARRIVED)
+
+
+#: While the command line watches (:func:`watching`): the first signal of ``_ARRIVED`` of its
+#: command; None when nothing watches (a library call: :func:`checkpoint` does nothing).
+_UNREPORTED: list = [None]
+
+
+@contextmanager
+def watching():
+    """The command line's watch (around its command): inside it, a signal the handlers saw
+    counts as swallowed, since its interrupt has not left the block.
+
+    Examples
+    --------
+    An extension that clears the error of a Python frame it calls swallows an interrupt raised
+    there (CasADi does, converting its arguments); the next checkpoint raises it again:
+
+    >>> def extension():
+    ...     try:
+    ...         _raise_interrupt(signal.SIGINT, None)      # what Ctrl-C runs
+    ...     except KeyboardInterrupt:
+    ...         pass                                       # swallowed
+    >>> try:
+    ...     with watching():
+    ...         extension()
+    ...         checkpoint()
+    ...         print("not reached")
+    ... except KeyboardInterrupt:
+    ...     print("raised again")
+    raised again
+    >>> extension()
+    >>> checkpoint()                                       # nothing watches: nothing raised
+    """
+    previous = _UNREPORTED[0]
+    _UNREPORTED[0] = len(_ARRIVED)
+    try:
+        yield
+    finally:
+        _UNREPORTED[0] = previous
+
+
+def swallowed():
+    """The interrupt of a signal seen while the command line watches that has not reached it
+    (its exception was swallowed), or None; None too when nothing watches."""
+    since = _UNREPORTED[0]
+    return None if since is None else arrived(since)
+
+
+def checkpoint():
+    """Raise again an interrupt that an extension swallowed (see :func:`watching`).
+
+    Called in the normal flow only (never in clean-up): the start and end of a stage
+    (:class:`~acoustics_casadi.core.progress.Progress`), each sample of a study, the swap of a
+    results folder into place. An interrupt that propagates reaches the command line before any
+    checkpoint runs again, so this raises only one that was lost; while an exception is being
+    handled (an ``except`` or ``finally`` block, an ``__exit__``) it does nothing."""
+    intr = swallowed()
+    if intr is not None and sys.exc_info()[1] is None:
+        raise intr
 
 
 def _main_thread() -> bool:
