@@ -19,6 +19,7 @@ import casadi as ca
 import numpy as np
 import scipy.sparse as sp
 
+from acoustics_casadi.core import signals
 from acoustics_casadi.core.errors import NumericalError
 
 __all__ = ["METHODS", "integrate", "options"]
@@ -53,8 +54,10 @@ def integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
 
     Ctrl-C during the call raises ``KeyboardInterrupt``: a SIGINT handler (main thread only)
     records the signal and makes CasADi abort at its next interrupt check (its "rhs failed"
-    messages, written through ``sys.stderr``, are held back then); a failure of CVODES itself
-    becomes a :class:`NumericalError`.
+    messages, written through ``sys.stderr``, are held back then). SIGTERM, which the command
+    line's handler turns into :class:`~acoustics_casadi.core.signals.Terminated`, aborts it the
+    same way and is raised as that. A failure of CVODES itself becomes a
+    :class:`NumericalError`.
     """
     n = z0.size
     x = ca.SX.sym("x", n)
@@ -64,7 +67,7 @@ def integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
         xm = ca.MX.sym("x", n)
         y = ca.mtimes(ca.DM(np.asarray(out, dtype=float)), F(x0=xm)["xf"])
         F = ca.Function("energy_grid", [xm], [ca.sum1(y * y)], ["x0"], ["xf"])
-    hit, said = [], io.StringIO()
+    hit, said, since = [], io.StringIO(), signals.seen()
 
     def on_sigint(signum, frame):
         hit.append(signum)
@@ -76,9 +79,9 @@ def integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
         with contextlib.redirect_stderr(said):      # CasADi's messages go through sys.stderr
             zf = F(x0=ca.DM(z0))["xf"]
     except RuntimeError as exc:
-        if hit or "KeyboardInterrupt" in said.getvalue():
+        if hit or "KeyboardInterrupt" in said.getvalue():   # SIGTERM's Terminated included
             hit.append(signal.SIGINT)
-            raise KeyboardInterrupt from exc
+            raise (signals.arrived(since) or KeyboardInterrupt()) from exc
         raise NumericalError(f"CVODES failed on a {n}-state linear ODE ({said.getvalue().strip() or exc}); "
                              f"try method='bdf' or a looser reltol") from exc
     finally:
@@ -87,7 +90,7 @@ def integrate(ode_matrix, z0, t, opts, out=None) -> np.ndarray:
         if said.getvalue() and not hit:
             sys.stderr.write(said.getvalue())       # a solver warning is passed on
     if hit:
-        raise KeyboardInterrupt
+        raise signals.arrived(since) or KeyboardInterrupt()
     if out is not None:
         y0 = np.asarray(out, dtype=float) @ z0
         return np.concatenate([[float(y0 @ y0)], zf.full().ravel()])
