@@ -34,8 +34,8 @@ ROOT = Path(__file__).resolve().parents[1]
 TARGETS_S = {"figures": 4.0, "no figures": 2.5}
 FIGURES_TARGET_S = 1.2          # the figures stage: wall time after the last compute stage
 IMPORT_TARGET_S = 1.2
-STAGES = ("assembly", "modes", "synthesis", "simulation", "spectra", "leaks", "comparison",
-          "verification", "implementation", "figures", "writing")
+STAGES = ("assembly", "modes", "imports", "synthesis", "simulation", "spectra", "leaks",
+          "comparison", "verification", "implementation", "figures", "writing")
 LINE = re.compile(r"import time:\s+(\d+) \|\s+(\d+) \|( *)(\S+)")
 
 
@@ -108,7 +108,8 @@ def _report_stages(runs: dict):
             f"{statistics.median(v or 0.0 for v in col):11.3f}" for col in vals))
     for label, rs in runs.items():
         other = statistics.median(r[0] - sum(r[2].get(s) or 0.0 for s in STAGES) for r in rs)
-        print(f"{label:>10}: outside the stages (start, imports, parsing) {other:.2f} s")
+        print(f"{label:>10}: outside the stages (start, the command line's imports, parsing) "
+              f"{other:.2f} s")
     figs = [r[2]["figures"] for r in runs["figures"] if r[2].get("figures") is not None]
     if figs:
         print(f"   figures: the figures stage (after the last compute stage, the set-up figures "

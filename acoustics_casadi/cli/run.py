@@ -58,7 +58,7 @@ def _summary(res, out) -> list:
         return own(out)
     lines = [f"wrote {out}: results.json, report.md, spectra.csv, impulse.csv, model.toml, "
              f"resolved.json, {len(res.files.figures)} figures, {len(res.files.systems)} systems "
-             f"({res.timings_s.total:.1f} s)"]
+             f"({res.timings_s.wall:.1f} s)"]
     for c in res.controllers:
         lines.append(f"  {c.name:>16}: stable {c.stable_with_truth}, mode 1 "
                      f"{_fmt(c.reduction_db_at_mode1, '.1f')} dB, residual band "

@@ -145,7 +145,7 @@ class Units(JsonForm):
 
 @dataclass
 class Timings(JsonForm):
-    """Wall-clock seconds per stage (``total``: their sum, without writing the files).
+    """Wall-clock seconds per stage, the compute stages' sum (``total``), the run (``wall``).
 
     Attributes
     ----------
@@ -168,10 +168,17 @@ class Timings(JsonForm):
         The DSP export of ``[implementation]``, s (only when it ran).
     figures : float
         The figures, s (only when they were made).
+    imports : float
+        Loading python-control and the design kinds before the synthesis, s (about 0 when the
+        process has them already).
     synthesis_per_controller : float or None
         Mean synthesis time of the designs with a generalized plant (H∞), s (None: none).
     total : float
-        Sum of the stages above (not ``synthesis_per_controller``, not writing the files), s.
+        Sum of the compute stages above (not ``imports``, not ``synthesis_per_controller``, not
+        writing the files), s.
+    wall : float
+        The run from its start (its model file read) until its results are written, imports
+        and writing included, s; the time the command line prints.
     """
 
     assembly: float = 0.0
@@ -183,11 +190,13 @@ class Timings(JsonForm):
     comparison: float | None = optional()
     implementation: float | None = optional()
     figures: float | None = optional()
+    imports: float | None = optional()
     synthesis_per_controller: float | None = None
     total: float = 0.0
+    wall: float = 0.0
 
     @classmethod
-    def of(cls, stages: dict, synthesis_per_controller) -> "Timings":
+    def of(cls, stages: dict, synthesis_per_controller, wall: float = 0.0) -> "Timings":
         """From ``Progress.timings``; the ``writing`` stage is not counted.
 
         Parameters
@@ -196,11 +205,22 @@ class Timings(JsonForm):
             Stage name -> seconds.
         synthesis_per_controller : float or None
             Mean H-infinity synthesis time, s.
+        wall : float
+            The whole run so far, s (``Progress.total``).
+
+        Examples
+        --------
+        >>> t = Timings.of({"assembly": 0.5, "imports": 1.0, "synthesis": 0.25, "writing": 2.0},
+        ...                None, wall=4.0)
+        >>> t.total, t.imports, t.wall
+        (0.75, 1.0, 4.0)
         """
-        known = {f.name for f in dataclasses.fields(cls)} - {"total", "synthesis_per_controller"}
+        known = {f.name for f in dataclasses.fields(cls)} - {"total", "synthesis_per_controller",
+                                                             "wall"}
         kept = {k: float(v) for k, v in stages.items() if k in known}
         return cls(**kept, synthesis_per_controller=synthesis_per_controller,
-                   total=float(sum(kept.values())))
+                   total=float(sum(v for k, v in kept.items() if k != "imports")),
+                   wall=float(wall))
 
 
 @dataclass

@@ -189,7 +189,8 @@ def write_outputs(run, out_dir, force: bool = False, progress: Progress | None =
         with progress.stage("writing", "results.json, report"):
             res.files = OutputFiles(figures=[n for f in figs for n in (f.files or (f.file,))],
                                     systems=systems)
-            res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller)
+            res.timings_s = Timings.of(progress.timings, res.timings_s.synthesis_per_controller,
+                                       wall=progress.total)
             data = res.to_json()
             report.write_report(tmp / "report.md", data,
                                 [{"file": f.file, "caption": f.caption, "paper": f.paper} for f in figs])

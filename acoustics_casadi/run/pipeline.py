@@ -218,8 +218,8 @@ def _compute(cfg, progress, design_kinds=None, nominal=None, compare=None, measu
                                   f"{t.microphone.name} (controller volts to volts)" if t else ""))
     if on_models is not None:
         on_models(cfg, fem, modes, plants)
-    with interrupts_deferred():          # the design kinds import python-control: Ctrl-C inside
-        requests = design_requests(cfg, design_kinds)   # an extension's import can crash the exit
+    with progress.stage("imports", "python-control for the designs"), interrupts_deferred():
+        requests = design_requests(cfg, design_kinds)   # Ctrl-C inside an extension's import
     with progress.stage("synthesis", f"{len(requests)} designs"):
         weights, weight_fit = _weights(cfg, requests, plants)
         _note_weight_fit(progress, weight_fit)
