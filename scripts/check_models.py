@@ -7,8 +7,8 @@ Usage::
     .venv/bin/python scripts/check_models.py [models/lshape2d.toml ...] [--all-alphas]
 
 Prints one table row per model: nominal and truth model sizes, the default alpha, stability with
-the truth model, the mode-1 reduction (dB), the largest increase above the 8th truth mode (dB) and
-the run time (s). No files are written (``compute_run``, figures skipped). Exit status 1 when a
+the truth model, the mode-1 reduction (dB), the largest increase in the residual band (from truth
+mode n + 1 up, n the nominal model's modes; dB) and the run time (s). No files are written (``compute_run``, figures skipped). Exit status 1 when a
 model misses a target.
 """
 
@@ -109,8 +109,9 @@ def main(argv=None):
             bad += not ok
         if lqg is not None:
             print(f"{'':<12} LQG: stable {lqg.stable_with_truth}, mode 1 "
-                  f"{_fmt(lqg.reduction_db_at_mode1, '.2f')} dB, above mode "
-                  f"{rows[0][1].n_modes + 1} {_fmt(lqg.max_increase_db_residual, '.2f')} dB")
+                  f"{_fmt(lqg.reduction_db_at_mode1, '.2f')} dB, residual band (truth mode "
+                  f"{rows[0][1].n_modes + 1} and above) "
+                  f"{_fmt(lqg.max_increase_db_residual, '+.2f')} dB")
         print(f"{'':<12} stages (s): " + ", ".join(f"{k} {v:.1f}" for k, v in timings.items()
                                                    if isinstance(v, float)))
         for w in sorted(set(warns)):

@@ -241,3 +241,27 @@ def test_controller_figure_labels(loop):
     # one figure object reused for the next controller
     fig2 = fx.controller_figure(r, 1.0, fig=fig)
     assert fig2 is fig and "α = 1" in fig._suptitle.get_text() and len(fig.axes) == 2
+
+
+def test_spectrum_legend_and_box_beside_the_curves_and_band_edges_numbered(tmp_path):
+    """The legend and the metrics box of a spectrum sit in the right margin, so no curve is
+    under them, and the mode axis numbers the band's edges (truth modes 7 and 8 of paper2d,
+    which on the log axis crowd modes 5 and 6 out of their row)."""
+    from acoustics_casadi.presentation import figures as fg
+
+    truth_hz = [121.4, 145.3, 189.4, 242.9, 283.0, 290.6, 314.9, 364.3, 378.7, 392.2]
+    f = np.linspace(1.0, 1000.0, 4000)
+    curves = [fg.Curve("open room", -20 - 0.01 * f, "k"), fg.Curve("H∞", -25 - 0.01 * f, "C0")]
+    writer = fg.FigureWriter()
+    writer.spectrum(tmp_path / "s", f, curves, truth_hz=truth_hz, box="mode 1: 5 dB less",
+                    f_lines=fg.band_lines(truth_hz, 7))
+    fig = writer._layouts._last["spectrum"][1]
+    ax = fig.axes[0]
+    fig.canvas.draw()
+    inside = ax.get_window_extent()
+    assert ax.get_legend().get_window_extent().x0 > inside.x1
+    box = [t for t in ax.texts if t.get_text().startswith("mode 1")][0]
+    assert box.get_window_extent().x0 > inside.x1
+    sec = ax.child_axes[0]                           # the mode axis
+    numbers = [t.get_text().strip() for t in sec.xaxis.get_majorticklabels()]
+    assert {"7", "8"} <= set(numbers)

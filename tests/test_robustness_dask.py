@@ -149,9 +149,14 @@ def test_ctrl_c_of_a_dask_study_is_one_line(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "acoustics_casadi.cli.main", "robustness",
                              str(model), "--out", str(tmp_path / "out"), "--workers", "2"],
                             stderr=subprocess.PIPE, text=True, env=env, start_new_session=True)
+    before = []
     for line in proc.stderr:
         if "] sweep" in line:                       # the first samples on the workers
             break
+        before.append(line)
+    # the seconds the workers take to start are announced (they were silent)
+    assert any("] nominal: the unperturbed truth, starting 2 local Dask worker" in b
+               for b in before), before
     time.sleep(2.0)
     os.killpg(proc.pid, signal.SIGINT)
     rest = proc.stderr.read()

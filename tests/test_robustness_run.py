@@ -145,6 +145,7 @@ def test_robustness_of_a_transducer_design_couples_every_truth():
     P0 = direct_siso_response(p0.A, p0.columns("control"), p0.rows("sensor"), 0.0, f)
     P1 = direct_siso_response(p1.A, p1.columns("control"), p1.rows("sensor"), 0.0, f)
     np.testing.assert_allclose(sg["abs_delta"][::50], np.abs(P1 - P0), rtol=1e-6)
+    assert sg["unit"] == "V/V"                      # small_gain.png's axis: volts per volt
     run = compute(cfg.replace(hinf={"alphas": [5.0]}, simulation={"duration_s": 0.05,
                                                                   "n_samples": 50}),
                   truth=model_truth("paper2d_transducers"), design_kinds=kinds_without("lqg"))
@@ -212,3 +213,9 @@ def test_obstacle_study_puts_each_box_into_the_fem_truth():
         assert o["truth_mode1_hz"] == pytest.approx(direct, rel=1e-12)
         assert abs(direct - empty) > 1e-3 * empty
         assert isinstance(o["stable"], bool)
+
+
+def test_the_small_gain_figure_names_the_unit_of_its_plant():
+    """|Delta| and |W_a| are in the plant's unit from loudspeaker to microphone: Pa per unit
+    source strength (1/s), i.e. Pa·s, for the bare plant (V/V with transducers: above)."""
+    assert rr.design(load("paper2d"), 0.5)[0].loop_unit == "Pa·s"

@@ -83,10 +83,14 @@ def _constraints(meta, prefix="", text=False) -> list[str]:
             if isinstance(m, cls):
                 out.append(f"{prefix}{op} {getattr(m, attr):g}")
         if isinstance(m, at.MinLen):
-            out.append(f"{prefix}at least {m.min_length} items")
+            out.append(f"{prefix}at least {_items(m.min_length)}")
         if isinstance(m, at.MaxLen):
-            out.append(f"{prefix}at most {m.max_length} items")
+            out.append(f"{prefix}at most {_items(m.max_length)}")
     return out
+
+
+def _items(n: int) -> str:
+    return "1 item" if n == 1 else f"{n} items"
 
 
 def _allowed(field) -> str:

@@ -230,6 +230,17 @@ class Plant(FrequencyResponse):
         return (f"{ins[0].quantity or 'sensor'} ({ins[0].unit}) in, "
                 f"{outs[0].quantity or 'control'} ({outs[0].unit}) out")
 
+    @property
+    def loop_unit(self) -> str:
+        """The unit of the plant from its (first) loudspeaker to its (first) microphone, that of
+        a model error ``Delta`` and of ``W_a``: ``Pa·s`` for a pressure per source strength
+        (1/s), ``V/V`` with transducers."""
+        sensor = next(s.unit for s in self.outputs if s.has("sensor"))
+        control = next(s.unit for s in self.inputs if s.has("control"))
+        if (sensor, control) == ("Pa", "1/s"):
+            return "Pa·s"
+        return f"{sensor}/{control}" if sensor == control else f"{sensor}/({control})"
+
     # ------------------------------------------------------------------ responses
     def freqresp(self, f_hz, inputs="control", outputs="sensor") -> np.ndarray:
         """Frequency response ``G(j 2 pi f)`` between channels, ``(n_out, n_in, k)`` complex.

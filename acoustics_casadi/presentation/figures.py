@@ -39,6 +39,7 @@ __all__ = ["band_lines", "Curve", "FigureWriter", "impulse_figure", "spectrum_fi
 _WIDTH = 8.0
 _LEFT, _RIGHT = 0.95, 0.2          # inches
 _BOTTOM, _TOP = 0.55, 0.95         # inches (the top holds the mode axis, two rows, and the title)
+_BESIDE = 2.45                     # inches: the right margin of the spectra, their legend and box
 
 
 @dataclass(frozen=True)
@@ -76,9 +77,15 @@ def _note(ax, dropped, y=0.02):
                 bbox=dict(facecolor="white", alpha=0.9, edgecolor="#b00000"))
 
 
-def _box(ax, text, y=0.02):
-    if text:
-        ax.text(0.99, y, text, transform=ax.transAxes, ha="right", va="bottom", fontsize=8,
+def _beside(ax, box: str = ""):
+    """The legend, and the metrics box under it, in the right margin (off the curves)."""
+    ax.legend(loc="upper left", bbox_to_anchor=(1.015, 1.0), frameon=False, fontsize=8)
+    _box_beside(ax, box)
+
+
+def _box_beside(ax, box: str):
+    if box:
+        ax.text(1.02, 0.0, box, transform=ax.transAxes, ha="left", va="bottom", fontsize=8,
                 bbox=dict(facecolor="white", alpha=0.85, edgecolor="0.8"))
 
 
@@ -140,10 +147,15 @@ def _drawn(f, first: bool) -> slice:
     return slice(max(int(f.searchsorted(lo, "left")) - 1, 0), int(f.searchsorted(hi, "right")) + 1)
 
 
-def _spectrum_key(f, truth_hz) -> tuple:
-    """What a spectrum's kept axes depend on: its x-limits and the modes of its mode axis."""
+def _spectrum_key(f, truth_hz, f_lines=()) -> tuple:
+    """What a spectrum's kept axes depend on: its x-limits, the modes of its mode axis and the
+    band edges whose modes it always labels."""
     modes = None if truth_hz is None else tuple(np.asarray(truth_hz, dtype=float).ravel())
-    return _log_xlim(f), modes
+    return _log_xlim(f), modes, tuple(_line_hz(fm) for fm in f_lines)
+
+
+def _line_hz(fm) -> float:
+    return float(fm[0] if isinstance(fm, tuple) else fm)
 
 
 class FigureWriter:
@@ -159,8 +171,9 @@ class FigureWriter:
         self.formats = tuple(formats)
         self._layouts = Layouts(_WIDTH, (_LEFT, _RIGHT, _BOTTOM))
 
-    def _axes(self, kind, key, n: int = 1, height: float = 4.8, top: float = _TOP):
-        return self._layouts.axes(kind, key, n, height, top)
+    def _axes(self, kind, key, n: int = 1, height: float = 4.8, top: float = _TOP,
+              right: float | None = None):
+        return self._layouts.axes(kind, key, n, height, top, right)
 
     def _save(self, fig, stem) -> list:
         return save_figure(fig, stem, self.formats, close=False, tight=False)
@@ -224,8 +237,9 @@ class FigureWriter:
             ax.set_xlim(*_log_xlim(f))
             ax.xaxis.set_major_formatter(lambda x, pos: f"{x:g}")   # 10, 100, 1000 (Hz)
         ax.set_ylim(max(lo, hi - span) - 2, hi + 4)
-        if fresh and truth_hz is not None and len(truth_hz):
-            mode_axis(ax, truth_hz, label="truth-model mode number")
+        if fresh and truth_hz is not None and len(truth_hz):    # the band edges' numbers first
+            mode_axis(ax, truth_hz, label="truth-model mode number",
+                      always=[_line_hz(fm) for fm in f_lines])
 
     def spectrum(self, stem, f, curves, title: str = "", unit: str = "J·s²/m", truth_hz=None,
                  box: str = "", dropped=(), f_lines=()) -> list:
@@ -253,13 +267,13 @@ class FigureWriter:
         """
         with figure_style():
             f = np.asarray(f)
-            (ax,), fresh = self._axes("spectrum", _spectrum_key(f, truth_hz))
+            (ax,), fresh = self._axes("spectrum", _spectrum_key(f, truth_hz, f_lines),
+                                      right=_BESIDE)
             self._spectrum_axes(ax, f, curves, truth_hz, 70, f_lines, fresh)
             ax.set_xlabel("frequency f (Hz)")
             ax.set_ylabel(db_label("energy spectrum Σ|G_e(j2πf)|²", f"1 {unit}"))
             ax.set_title(title or "Energy spectrum", y=1.0, pad=32)
-            ax.legend(loc="upper right")
-            _box(ax, box)
+            _beside(ax, box)
             _note(ax, list(dropped))
             return self._save(ax.figure, stem)
 
@@ -287,18 +301,19 @@ class FigureWriter:
         n = len(sensors)
         with figure_style():
             f = np.asarray(f)
-            axes, fresh = self._axes("pressure", (n, _spectrum_key(f, truth_hz)), n,
-                                     1.6 + 2.6 * n)
+            axes, fresh = self._axes("pressure", (n, _spectrum_key(f, truth_hz, f_lines)), n,
+                                     1.6 + 2.6 * n, right=_BESIDE)
             for k, (ax, mic) in enumerate(zip(axes, sensors)):
                 rows = [Curve(c.label, np.atleast_2d(c.data)[k], c.color) for c in curves]
                 self._spectrum_axes(ax, f, rows, truth_hz if k == 0 else None, 80, f_lines,
                                     fresh, first=k == 0)
                 ax.set_ylabel(db_label("|p/q|²", "1 (Pa·s)²"))
                 ax.set_title(f"microphone {mic}", y=1.0, pad=32 if k == 0 else 4)
-                _box(ax, (boxes or {}).get(mic, ""))
                 if k == 0:
-                    ax.legend(loc="upper right")
+                    _beside(ax, (boxes or {}).get(mic, ""))
                     _note(ax, list(dropped))
+                else:                                # the legend once, each panel's own box
+                    _box_beside(ax, (boxes or {}).get(mic, ""))
             axes[-1].set_xlabel("frequency f (Hz)")
             ax.figure.suptitle(title or "Pressure spectra at the microphones", fontsize=10)
             return self._save(ax.figure, stem)

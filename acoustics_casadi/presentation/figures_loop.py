@@ -135,8 +135,9 @@ def _finish(fig, ax1, ax2, f, inv_wa, s_label, truth_hz, nominal_hz, legend_size
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=legend_size, frameon=False)
     fig.suptitle(title)
     _fixed_margins(fig, _WIDTH, _HEIGHT, top=0.95 if truth_hz is not None else 0.55, right=_RIGHT)
-    if truth_hz is not None:
-        mode_axis(ax1, truth_hz, label="truth mode number")
+    if truth_hz is not None:                    # the band's last mode always numbered
+        band_end = [float(np.max(nominal_hz))] if nominal_hz is not None and len(nominal_hz) else []
+        mode_axis(ax1, truth_hz, label="truth mode number", always=band_end)
 
 
 def controllers_figure(items, truth_hz=None, nominal_hz=None, title: str = "", fig=None,

@@ -55,7 +55,8 @@ class Layouts:
         self.width, self.margins = width, margins
         self._last = {}                              # kind -> (key, Figure, axes)
 
-    def axes(self, kind: str, key, n: int = 1, height: float = 4.8, top: float = 0.95) -> tuple:
+    def axes(self, kind: str, key, n: int = 1, height: float = 4.8, top: float = 0.95,
+             right: float | None = None) -> tuple:
         """``(axes, fresh)``: ``n`` stacked axes sharing x; the last figure's of ``kind``,
         emptied, when its ``key`` is the same (``fresh`` False), else newly laid out on it.
 
@@ -68,18 +69,23 @@ class Layouts:
             Panels.
         height, top : float
             Figure height and top margin, inches.
+        right : float, optional
+            A wider right margin, inches, for a legend beside the axes: the figure is widened by
+            as much, so the axes keep their width (default: the margin of the layouts).
         """
         old_key, fig, axes = self._last.get(kind, (None, None, None))
         if fig is not None and old_key == key:
             for ax in axes:
                 _empty(ax)
             return axes, False
-        fig = fig if fig is not None else _new_figure(self.width, height)
+        left, default_right, bottom = self.margins
+        right = default_right if right is None else right
+        width = self.width + right - default_right
+        fig = fig if fig is not None else _new_figure(width, height)
         fig.clear()
-        fig.set_size_inches(self.width, height)
+        fig.set_size_inches(width, height)
         axes = fig.subplots(n, 1, sharex=True, squeeze=False)[:, 0]
-        left, right, bottom = self.margins
-        fig.subplots_adjust(left=left / self.width, right=1 - right / self.width,
+        fig.subplots_adjust(left=left / width, right=1 - right / width,
                             bottom=bottom / height, top=1 - (top + 0.2 * (n > 1)) / height,
                             hspace=0.55)
         self._last[kind] = (key, fig, axes)

@@ -53,7 +53,7 @@ def _small_gain_figure(plt, path, sg):
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(_SIZE[0], 6.0), sharex=True)
     a1.semilogy(sg["f_hz"], sg["abs_delta"], label="|Δ| = |P_truth − P_nominal|")
     a1.semilogy(sg["f_hz"], np.maximum(sg["abs_wa"], 1e-300), label="|W_a| (actuator weight)")
-    a1.set_ylabel("|Δ|, |W_a| (Pa·s; V/V with transducers)")
+    a1.set_ylabel(f"|Δ|, |W_a| ({sg.get('unit', 'Pa·s')})")
     a1.set_title("Eq. 6: does W_a cover the model error Δ?")
     a1.legend(loc="best")
     a2.semilogy(sg["f_hz"], sg["abs_delta_T"], color="C2", label="|Δ T|")

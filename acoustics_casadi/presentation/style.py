@@ -206,14 +206,15 @@ def _metadata(fmt):
 
 
 def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first: int = 1,
-              rows: int = 2):
+              rows: int = 2, always=()):
     """Mark mode frequencies as ticks of a secondary x-axis at the top of ``ax``.
 
     Every mode inside the current x-limits gets a tick and, where there is room, its mode number.
-    The labels take up to ``rows`` staggered rows: a label goes into the first row whose last
-    label is at least ``min_gap_pt`` points to its left, so labels never overlap and crowded
-    modes are still numbered (the other ticks stay unlabelled). Set the x-limits and the layout
-    (``tight_layout``) before calling.
+    The labels take up to ``rows`` staggered rows: a label goes into the first row where it is
+    at least ``min_gap_pt`` points from every label already there, so labels never overlap and
+    crowded modes are still numbered (the other ticks stay unlabelled). The modes nearest the
+    frequencies ``always`` (the band edges a figure marks) are placed first, so their numbers
+    are never the ones left out. Set the x-limits and the layout before calling.
 
     Parameters
     ----------
@@ -229,11 +230,30 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
         Number of the first mode in ``freqs_hz``.
     rows : int
         Rows of labels (1: one row).
+    always : sequence of float
+        Frequencies, Hz, whose nearest mode is labelled whatever its neighbours.
 
     Returns
     -------
     matplotlib.axes.Axes
         The secondary axis.
+
+    Examples
+    --------
+    On a logarithmic axis from 5 Hz to 1 kHz, paper2d's truth modes 5, 6 and 7 (283.0, 290.6 and
+    314.9 Hz) lie closer than a label is wide; the 7th, where the controlled band ends, keeps its
+    number when asked:
+
+    >>> from matplotlib.figure import Figure
+    >>> ax = Figure(figsize=(8, 3), dpi=200).subplots()
+    >>> ax.set_xscale("log")
+    >>> _ = ax.set_xlim(5, 1000)
+    >>> hz = [121.4, 145.3, 189.4, 242.9, 283.0, 290.6, 314.9, 364.3]
+    >>> labels = lambda sec: [t.get_text().strip() for t in sec.xaxis.get_majorticklabels()]
+    >>> labels(mode_axis(ax, hz, rows=1))
+    ['1', '2', '3', '4', '5', '8']
+    >>> labels(mode_axis(ax, hz, rows=1, always=[314.9, 364.3]))
+    ['1', '2', '3', '4', '7', '8']
     """
     from matplotlib.ticker import FixedFormatter, FixedLocator, NullFormatter
 
@@ -247,11 +267,14 @@ def mode_axis(ax, freqs_hz, label: str = "mode", min_gap_pt: float = 11.0, first
     y0 = ax.get_ylim()[0]
     x_pt = ax.transData.transform(np.column_stack([f, np.full_like(f, y0)]))[:, 0] * 72.0 / ax.figure.dpi
     row = np.full(f.size, -1)
-    last = np.full(max(int(rows), 1), -np.inf)
-    for k, x in enumerate(x_pt):          # greedy over the (few) modes, not over data points
-        free = np.flatnonzero(x - last >= min_gap_pt)
-        if free.size:
-            row[k], last[free[0]] = free[0], x
+    placed = [[] for _ in range(max(int(rows), 1))]     # label positions of each row, points
+    first_ones = {int(np.argmin(np.abs(f - a))) for a in always} if f.size else set()
+    for k in [*sorted(first_ones), *(k for k in range(f.size) if k not in first_ones)]:
+        for r, xs in enumerate(placed):   # greedy over the (few) modes, not over data points
+            if all(abs(x_pt[k] - x) >= min_gap_pt for x in xs):
+                row[k] = r
+                xs.append(x_pt[k])
+                break
     keep = row >= 0
     # a second row is the label with an empty line under it: one line higher on a top axis
     texts = [str(n) + "\n" * int(r) for n, r in zip(numbers[keep], row[keep])]

@@ -179,7 +179,8 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
     t0 = time.perf_counter()
     with SampleRunner(ev, scheduler=scheduler, n_workers=n_workers, cache_dir=cache_dir,
                       quiet=quiet) as runner:
-        nominal_result = runner([{}])[0]
+        with progress.stage("nominal", "the unperturbed truth" + _engine_text(scheduler, n_workers)):
+            nominal_result = runner([{}])[0]      # the first sample starts the Dask workers
         if not nominal_result["stable"]:
             raise StudyError(f"the alpha = {alpha:g} design is unstable with the "
                                      "unperturbed truth: no robustness to measure")
@@ -200,6 +201,15 @@ def compute_robustness(cfg, options: RobustnessOptions | None = None, scheduler=
                          "seconds": time.perf_counter() - t0}
     out["small_gain"], curves = _small_gain(cfg, nominal, truth_plant, d, ctrl, sens)
     return RobustnessStudy(data=out, samples=samples, results=results, small_gain_curves=curves)
+
+
+def _engine_text(scheduler, n_workers) -> str:
+    """What the first sample also waits for (the workers start: a few seconds, silent before)."""
+    if scheduler:
+        return f", connecting to the Dask scheduler at {scheduler}"
+    if n_workers:
+        return f", starting {n_workers} local Dask worker process(es)"
+    return ""
 
 
 def _leak_block(runner, tau0, progress):
@@ -278,7 +288,8 @@ def _small_gain(cfg, nominal, truth_plant, d, ctrl, sens):
     f = np.linspace(1.0, float(cfg.spectra.f_max_hz), 2000)
     if len(ctrl) == 1 and len(sens) == 1:    # the plants' control and sensor (V/V when coupled)
         sg = rb.small_gain_check(nominal, truth_plant, d.controller, W_a, f)
-        return {k: v for k, v in sg.items() if not isinstance(v, np.ndarray)}, sg
+        return ({k: v for k, v in sg.items() if not isinstance(v, np.ndarray)},
+                sg | {"unit": nominal.loop_unit})
     # Eq. 5's scalar check; a MIMO Delta needs structured singular values
     return ({"skipped": f"the scalar check of Eqs. 5-6 is for one loudspeaker and "
                         f"one microphone; this design is {len(ctrl)}x{len(sens)}"}, None)

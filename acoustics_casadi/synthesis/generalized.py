@@ -21,7 +21,7 @@ leak state): it asks the plant for its channels by role.
 
 alpha in this project's scaling: the plant is in physical time and SI units (``|C_e x_p|^2 = E``
 in J, J/m in 2-D; ``B_w = I`` on the room's states; ``w1`` in Pa); the paper's 13 dB at its
-largest alpha corresponds to ``alpha ~ 0.5`` here (the README's tables, ``scripts/explore_alpha.py``).
+largest alpha corresponds to ``alpha ~ 0.5`` here (the README's tables and its alpha sweep).
 """
 
 from __future__ import annotations
