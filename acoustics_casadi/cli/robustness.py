@@ -41,6 +41,7 @@ def run(args) -> int:
     from acoustics_casadi.core.progress import Progress
     from acoustics_casadi.studies.robustness import (RobustnessOptions, StudyError, margin_text,
                                                      monte_carlo_text, run_robustness)
+    from acoustics_casadi.studies.robustness_text import small_gain_text
 
     cfg = load_model(args.model)
     opts = RobustnessOptions.from_mapping(getattr(cfg, "robustness", None))
@@ -62,4 +63,5 @@ def run(args) -> int:
             sides = [margin_text(name, s, m) for s in ("below", "above")]
             print(f"  {name:>12}: " + ", ".join(s for s in sides if s != "n/a"), file=sys.stderr)
         print(f"  monte carlo: {monte_carlo_text(mc)}", file=sys.stderr)
+        print(f"   small gain: {small_gain_text(res['small_gain'])}", file=sys.stderr)
     return 0

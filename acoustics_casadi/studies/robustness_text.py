@@ -3,7 +3,7 @@
 
 from __future__ import annotations
 
-__all__ = ["SWEEP_UNITS", "margin_text", "monte_carlo_text", "report_markdown"]
+__all__ = ["SWEEP_UNITS", "margin_text", "monte_carlo_text", "small_gain_text", "report_markdown"]
 
 SWEEP_UNITS = {"temperature": ("temperature_degC", "degC"), "damping": ("damping_factor", "factor"),
                "dimensions": ("dimension_factor", "factor"), "position": ("radius_m", "m"),
@@ -65,6 +65,26 @@ def monte_carlo_text(mc: dict) -> str:
     r1 = mc["reduction_db_at_mode1"]
     return (f"unstable {mc['n_unstable']}/{mc['n']}; mode-1 reduction median {_db(r1['median'])}, "
             f"5th percentile {_db(r1['p5'])}")
+
+
+def small_gain_text(sg: dict) -> str:
+    """The small-gain check (Eqs. 5-6) in one line: whether ``|Delta T| < 1`` holds, and whether
+    ``W_a`` covers ``Delta``; or why it was not computed.
+
+    Examples
+    --------
+    >>> small_gain_text({"small_gain_peak": 0.3883, "small_gain_peak_hz": 70.47,
+    ...                  "small_gain_holds": True, "covered": False,
+    ...                  "worst_cover_ratio": 1.07e6, "worst_cover_hz": 1.0})
+    'max |Delta T| = 0.388 at 70.5 Hz: the small-gain condition holds; W_a does not cover Delta (|Delta|/|W_a| up to 1.07e+06, at 1.0 Hz)'
+    """
+    if "skipped" in sg:
+        return f"not computed: {sg['skipped']}"
+    holds = "holds" if sg["small_gain_holds"] else "does not hold"
+    cover = "covers" if sg["covered"] else "does not cover"
+    return (f"max |Delta T| = {sg['small_gain_peak']:.3g} at {sg['small_gain_peak_hz']:.1f} Hz: "
+            f"the small-gain condition {holds}; W_a {cover} Delta (|Delta|/|W_a| up to "
+            f"{sg['worst_cover_ratio']:.3g}, at {sg['worst_cover_hz']:.1f} Hz)")
 
 
 def report_markdown(res) -> str:
