@@ -9,6 +9,7 @@ truth model and the run of each model are built once per session (``helpers.py``
 ``scripts/check_models.py`` prints the table of figures.
 """
 
+import re
 import warnings
 
 import numpy as np
@@ -168,6 +169,58 @@ def test_run_targets_every_model(name):
     if len(cfg.control_sources) != 1 or len(cfg.sensors) != 1:
         pytest.skip("MIMO model: its targets are tested with the MIMO pipeline")
     _check_targets(_default_run(name))
+
+
+def _readme_rows() -> dict:
+    """The README's model-variants table: model name -> its cells."""
+    text = (MODELS.parent / "README.md").read_text(encoding="utf-8")
+    table = text[text.index("## Model variants"):].split("\n\n")[2]
+    rows = {}
+    for line in table.splitlines():
+        m = re.match(r"\| `(\w+)` \|", line)
+        if m:
+            rows[m.group(1)] = [c.strip() for c in re.split(r"(?<!\\)\|", line)[1:-1]]
+    return rows
+
+
+README_ROWS = _readme_rows()
+
+
+#: How far a spectrum's maximum moves with where the grid's points fall: the pole frequencies of
+#: a 48-state controller, equal designs up to round-off, move the peak of a lightly damped
+#: closed-loop pole by about 0.002 dB (paper2d_transducers' +7.334 / +7.336 dB at 91.8 Hz).
+GRID_DB = 0.005
+
+
+def _shown(cell: str, value, k: int = 0, allowance: float = 0.0):
+    """Whether the ``k``-th number written in ``cell`` is ``value`` to its printed digits (and
+    ``allowance``)."""
+    text = re.findall(r"[-+]?\d+(?:\.\d+)?", cell.replace("−", "-"))[k]
+    digits = len(text.split(".")[1]) if "." in text else 0
+    return value is not None and abs(float(text) - value) <= 0.5 * 10.0 ** -digits + allowance
+
+
+@pytest.mark.parametrize("name", [_slow_3d_fem_truth(n) for n in ALL if n in README_ROWS])
+def test_the_readme_table_is_what_each_model_gives(name):
+    """The README's table of model variants (what scripts/check_models.py prints, copied by
+    hand) against the default design's run: alpha, stability, the mode-1 reduction, the residual
+    band, the energy increase below mode 1 and the largest pressure increase at a microphone,
+    each with its frequency, to the digits shown, within the grid's own precision (GRID_DB; a
+    grid step in Hz): a change of the code or of a model that moves one of them shows here."""
+    cells, cfg = README_ROWS[name], _cfg(name)
+    c = _default_run(name)
+    df = cfg.spectra.f_max_hz / (cfg.spectra.n_points - 1)      # the uniform grid's step, Hz
+    assert float(cells[3]) == c.alpha and cells[4] == ("yes" if c.stable_with_truth else "no")
+    dB = {"allowance": GRID_DB}
+    assert _shown(cells[5], c.reduction_db_at_mode1, **dB), (cells[5], c.reduction_db_at_mode1)
+    assert _shown(cells[6], c.max_increase_db_residual, **dB), (cells[6],
+                                                                c.max_increase_db_residual)
+    below = (c.max_increase_db_below_mode1, c.max_increase_hz_below_mode1)
+    assert _shown(cells[7], below[0], **dB) and _shown(cells[7], below[1], 1, df), (cells[7],
+                                                                                  below)
+    mic = max((m for m in c.microphones.values()), key=lambda m: m.max_increase_db_any)
+    mic = (mic.max_increase_db_any, mic.max_increase_hz_any)
+    assert _shown(cells[8], mic[0], **dB) and _shown(cells[8], mic[1], 1, df), (cells[8], mic)
 
 
 @pytest.mark.slow
