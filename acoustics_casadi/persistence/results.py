@@ -124,10 +124,17 @@ class ControllerResult(JsonForm):
         and its frequency, Hz.
     max_increase_db_below_mode1, max_increase_hz_below_mode1 : float
         The same below the truth model's first mode.
-    max_increase_db_residual, max_reduction_db_controlled, max_increase_hz_residual : float
-        The band metrics of :class:`BandMetrics` (``bands`` of :class:`RunResult`); their JSON
-        aliases ``max_increase_db_above_mode8``, ``max_reduction_db_below_mode7`` and
-        ``max_increase_hz_above_mode8`` are deprecated aliases of them, kept for one release.
+    max_increase_db_residual : float
+        Largest increase of the energy over the open room in the residual band (truth mode
+        ``n + 1``'s frequency to ``f_max``, ``n`` the nominal model's mode count), dB. JSON
+        alias ``max_increase_db_above_mode8`` (deprecated, kept for one release).
+    max_reduction_db_controlled : float
+        Largest reduction of the energy below the open room in the controlled band (0 Hz to
+        truth mode ``n`` times ``1 + 3 zeta``), dB. JSON alias ``max_reduction_db_below_mode7``
+        (deprecated, kept for one release).
+    max_increase_hz_residual : float
+        Where the largest increase in the residual band occurs, Hz. JSON alias
+        ``max_increase_hz_above_mode8`` (deprecated, kept for one release).
     microphones : dict
         microphone -> :class:`BandMetrics` of the pressure there (first primary source).
     name : str

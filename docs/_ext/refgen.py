@@ -109,9 +109,14 @@ def _default(f) -> str:
     return "required"
 
 
+_ROLE = re.compile(r":(?:class|mod|func|meth|attr|data|exc):`~?(?:[\w.]+\.)?(\w+)`")
+
+
 def _cell(text: str) -> str:
-    """Text for a table cell: one line, ``|`` escaped."""
-    return " ".join(str(text).split()).replace("|", "\\|")
+    """Text for a table cell: one line, ``|`` escaped, Sphinx roles as plain code (the pages are
+    read on GitHub too, where ``:class:`X``` would show as it is written)."""
+    text = _ROLE.sub(r"`\1`", " ".join(str(text).split()))
+    return text.replace("|", "\\|")
 
 
 def _nested(tp, seen) -> list:
