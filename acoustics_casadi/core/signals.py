@@ -87,7 +87,7 @@ def seen() -> int:
 
 #: While the command line watches (:func:`watching`): the first signal of ``_ARRIVED`` of its
 #: command; None when nothing watches (a library call: :func:`checkpoint` does nothing).
-_UNREPORTED: list = [None]
+_WATCH_SINCE: list = [None]
 
 
 @contextmanager
@@ -116,18 +116,18 @@ def watching():
     >>> extension()
     >>> checkpoint()                                       # nothing watches: nothing raised
     """
-    previous = _UNREPORTED[0]
-    _UNREPORTED[0] = len(_ARRIVED)
+    previous = _WATCH_SINCE[0]
+    _WATCH_SINCE[0] = len(_ARRIVED)
     try:
         yield
     finally:
-        _UNREPORTED[0] = previous
+        _WATCH_SINCE[0] = previous
 
 
 def swallowed():
     """The interrupt of a signal seen while the command line watches that has not reached it
     (its exception was swallowed), or None; None too when nothing watches."""
-    since = _UNREPORTED[0]
+    since = _WATCH_SINCE[0]
     return None if since is None else arrived(since)
 
 
