@@ -17,6 +17,10 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 
+# the fast suite runs every command of docs/tutorial.md (test_docs_run_guides.py) and compares
+# what each prints; this runs the tutorial's script end to end again (10-25 s): under slow
+pytestmark = pytest.mark.slow
+
 
 @pytest.fixture(scope="module")
 def tutorial(tmp_path_factory):
