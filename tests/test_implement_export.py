@@ -251,3 +251,23 @@ def test_implement_controller_takes_a_generalized_plant_or_a_controller():
     impl = implement_controller(None, tr, 4000.0, 0, controller=K, nominal=nom, ws_cutoff=1e4)
     assert impl.gamma is None and impl.full_continuous.nstates == 2          # W_s: no part here
     assert impl.inputs == ("mic",) and impl.outputs == ("control",)
+
+
+def test_a_sampled_loop_the_controller_destabilises_says_what_to_change():
+    """An LQG controller too aggressive for 4 kHz and one sample of latency (r = 1e-3 on the
+    paper's case; r = 2e-3 is stable there): the error names the sample rate, the latency and,
+    as the design has no generalized plant, LQG's control_weight, not an alpha it does not
+    have; a larger r (less gain) is stable."""
+    from acoustics_casadi.implement.design import implement_controller
+    from acoustics_casadi.synthesis import lqg
+
+    nom, tr = paper_nominal_plant(), paper_truth_plant()
+    K = lqg.lqg_design(nom, 1e-3, 1.0, 1.0).controller
+    with pytest.raises(ImplementError, match="destabilises the truth model") as info:
+        implement_controller(None, tr, 4000.0, 1, controller=K, nominal=nom)
+    assert "raise fs, lower the latency" in str(info.value) and "control_weight" in str(info.value)
+    assert "alpha" not in str(info.value)
+    impl = implement_controller(None, tr, 4000.0, 1, controller=lqg.lqg_design(nom, 4e-3, 1.0,
+                                                                              1.0).controller,
+                                nominal=nom)
+    assert impl.metrics.stable_with_truth

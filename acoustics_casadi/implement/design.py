@@ -241,11 +241,13 @@ def implement_controller(gp: GeneralizedPlant | None, truth, fs_hz, latency, *,
                                     evaluate, to_discrete)
     timings["reduce_verify"] = time.perf_counter() - t
     if not m.stable_with_truth:
+        remedy = ("lower alpha (the gain), or try the other route" if gp is not None else
+                  "or give the design less gain in the model file (for LQG a larger "
+                  "control_weight r)")       # no generalized plant: no alpha, one route
         raise ImplementError(
             f"the discrete controller (order {Kd.order}, route {route}) destabilises the truth "
             f"model in the sampled loop at fs = {fs:g} Hz with latency {latency} (spectral radius "
-            f"{m.spectral_radius:.6f}): raise fs, lower the latency or alpha (the gain), or try "
-            "the other route")
+            f"{m.spectral_radius:.6f}): raise fs, lower the latency, {remedy}")
     t = time.perf_counter()
     sos = ss_to_sos(Kd)
     chk = check_sos(Kd, sos)
