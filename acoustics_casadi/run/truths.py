@@ -16,8 +16,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from acoustics_casadi.run.build import build_truth
-from acoustics_casadi.run.measured import (evaluate_measured, load_measurement_set,
-                                           measured_plant, write_measured_outputs)
 from acoustics_casadi.run.plants import build_plant, build_plants, build_transducers
 from acoustics_casadi.run.settings import run_settings
 
@@ -111,6 +109,8 @@ class MeasuredTruth(TruthKind):
     name = "measured"
 
     def build(self, cfg, measurements=None):
+        from acoustics_casadi.run.measured import load_measurement_set, measured_plant  # deferred: a model's run does not load the measured room's modules
+
         data = measurements if measurements is not None else load_measurement_set(cfg)
         return measured_plant(cfg, data)
 
@@ -118,9 +118,13 @@ class MeasuredTruth(TruthKind):
         return build_plant(cfg, nominal, build_transducers(cfg, fem), design=True), truth
 
     def evaluate(self, ctx: Designed):
+        from acoustics_casadi.run.measured import evaluate_measured  # deferred: as in build
+
         return evaluate_measured(ctx, run_settings(ctx.cfg))
 
     def write(self, run, out_dir, setup=None, **kwargs):
+        from acoustics_casadi.run.measured import write_measured_outputs  # deferred: as in build
+
         return write_measured_outputs(run, out_dir, **kwargs)      # no early figures (setup)
 
 
