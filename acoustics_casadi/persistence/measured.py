@@ -182,7 +182,8 @@ class MeasuredRunResult(JsonForm):
         With ``[implementation]``: the DSP export (its ``metrics`` with the nominal plant) and
         ``on_data``, the exported discrete controller judged on the measured data.
     timings_s : dict
-        Wall-clock seconds per stage (``verification`` among them), s.
+        Wall-clock seconds per stage (``verification`` among them) and ``wall``, the run from
+        its start until its results are written (what the command line prints), s.
     files : dict or None
         ``figures``, ``systems``, ``report`` of the results folder.
     """
@@ -203,12 +204,17 @@ class MeasuredRunResult(JsonForm):
     timings_s: dict = field(default_factory=dict)
     files: dict | None = optional()
 
+    def _wall(self) -> float:
+        """The run's wall time (a results file without ``wall``: its stages' sum)."""
+        t = self.timings_s
+        return t["wall"] if "wall" in t else sum(t.values())
+
     def console_lines(self, out) -> list:
         """What ``acoustics-casadi run`` prints of the results folder ``out``."""
         f = self.files or {}
         lines = [f"wrote {out}: results.json, report.md, model.toml, resolved.json, "
                  f"{len(f.get('figures', []))} figures, {len(f.get('systems', []))} systems "
-                 f"({sum(self.timings_s.values()):.1f} s); truth: measured data"]
+                 f"({self._wall():.1f} s); truth: measured data"]
         for d in self.measured.designs:
             gm = "n/a" if d.gain_margin_db is None else f"{d.gain_margin_db:.1f} dB"
             red = next(iter(d.predicted_reduction_db.values()), {})

@@ -126,8 +126,10 @@ def _finish(fig, ax1, ax2, f, inv_wa, s_label, truth_hz, nominal_hz, legend_size
     ax2.set_ylabel(db_label(s_label, "1"))
     ax2.set_xlabel("frequency f (Hz)")
     ax2.set_xlim(f[0], f[-1])
+    band_end = []                               # the nominal band's top: its mode is numbered
     if nominal_hz is not None and len(nominal_hz):
         top = float(np.max(nominal_hz))
+        band_end = [top]
         for ax in (ax1, ax2):
             ax.axvspan(f[0], top, color="#1f77b4", alpha=0.07, lw=0,
                        label=f"nominal band (modes 1–{len(nominal_hz)})")
@@ -135,8 +137,7 @@ def _finish(fig, ax1, ax2, f, inv_wa, s_label, truth_hz, nominal_hz, legend_size
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=legend_size, frameon=False)
     fig.suptitle(title)
     _fixed_margins(fig, _WIDTH, _HEIGHT, top=0.95 if truth_hz is not None else 0.55, right=_RIGHT)
-    if truth_hz is not None:                    # the band's last mode always numbered
-        band_end = [float(np.max(nominal_hz))] if nominal_hz is not None and len(nominal_hz) else []
+    if truth_hz is not None:
         mode_axis(ax1, truth_hz, label="truth mode number", always=band_end)
 
 

@@ -232,6 +232,7 @@ def write_measured_outputs(run: MeasuredRunData, out_dir, force: bool = False,
             res.files = {"figures": [f["file"] for f in figs], "systems": systems,
                          "report": "report.md"}
             res.timings_s = {k: float(v) for k, v in progress.timings.items() if k != "writing"}
+            res.timings_s["wall"] = float(progress.total)      # the run so far, as a model's
             data = res.to_json()
             write_measured_report(tmp / "report.md", data, figs)
             write_json(tmp / "results.json", data)
