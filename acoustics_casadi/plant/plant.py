@@ -222,21 +222,23 @@ class Plant(FrequencyResponse):
         """``D21`` of the sensor noise: diag of each sensor's output per pascal of noise."""
         return np.diag([s.noise_per_pa for s in self.outputs if s.has("sensor")])
 
+    def _first(self, role: str):
+        """The first channel of ``role``: ``"sensor"`` among the outputs, else the inputs."""
+        return next(s for s in (self.outputs if role == "sensor" else self.inputs) if s.has(role))
+
     @property
     def controller_units(self) -> str:
         """What a controller ``u = K y`` of this plant takes and gives, in words and units."""
-        ins = [s for s in self.outputs if s.has("sensor")]
-        outs = [s for s in self.inputs if s.has("control")]
-        return (f"{ins[0].quantity or 'sensor'} ({ins[0].unit}) in, "
-                f"{outs[0].quantity or 'control'} ({outs[0].unit}) out")
+        y, u = self._first("sensor"), self._first("control")
+        return (f"{y.quantity or 'sensor'} ({y.unit}) in, "
+                f"{u.quantity or 'control'} ({u.unit}) out")
 
     @property
     def loop_unit(self) -> str:
         """The unit of the plant from its (first) loudspeaker to its (first) microphone, that of
         a model error ``Delta`` and of ``W_a``: ``Pa·s`` for a pressure per source strength
         (1/s), ``V/V`` with transducers."""
-        sensor = next(s.unit for s in self.outputs if s.has("sensor"))
-        control = next(s.unit for s in self.inputs if s.has("control"))
+        sensor, control = self._first("sensor").unit, self._first("control").unit
         if (sensor, control) == ("Pa", "1/s"):
             return "Pa·s"
         return f"{sensor}/{control}" if sensor == control else f"{sensor}/({control})"
@@ -313,7 +315,7 @@ class Plant(FrequencyResponse):
         ...                                 leak_time_s=1.0)
         >>> plant = ac.modal_plant(room, "s")
         >>> sealed = plant.with_leak(float("inf"))
-        >>> plant.n_states, float(plant.A[6, 6]), float(sealed.A[6, 6]), sealed.leak_time_s
+        >>> plant.n_states, float(plant.A[6, 6]), abs(float(sealed.A[6, 6])), sealed.leak_time_s
         (7, -1.0, 0.0, inf)
         """
         if self.leak_time_s is None:
